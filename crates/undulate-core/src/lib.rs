@@ -24,6 +24,7 @@
 //! ```
 
 pub mod coupling;
+pub mod isa;
 pub mod model;
 pub mod network;
 pub mod neuron;

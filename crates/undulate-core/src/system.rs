@@ -6,9 +6,11 @@
 //! does the translation.
 
 use crate::coupling::Rectification;
+use crate::isa::Isa;
 use crate::network::Network;
-use crate::neuron::NeuronModel;
+use crate::neuron::{Cubic, ModelKind, NeuronModel, PiecewiseLinear};
 use crate::solver::OdeRhs;
+use std::collections::BTreeMap;
 use std::ops::Range;
 
 #[derive(Debug, Clone, Copy)]
@@ -16,6 +18,55 @@ struct CompiledEdge {
     from: usize,
     to: usize,
     d: f64,
+}
+
+/// Couplings whose pre-synaptic neuron sits a fixed `offset` from the post-synaptic one, over a
+/// contiguous run of post-synaptic neurons: `dv[i] += d[i - start] * g(v[i + offset] - v[i])`.
+/// The chain's gap junctions (`V(k-1) -> Vk`, `D(k-1) -> Dk`) form one such band, which is
+/// evaluated as a vector loop instead of one scattered update per edge. Neurons of the run with
+/// no edge have `d = 0` and add exactly nothing.
+#[derive(Debug, Clone)]
+struct Band {
+    offset: isize,
+    start: usize,
+    d: Vec<f64>,
+}
+
+/// Splits edges into bands (at least 4 edges filling at least half of their run) and the rest.
+fn bands_of(edges: &[CompiledEdge]) -> (Vec<Band>, Vec<CompiledEdge>) {
+    let mut by_offset: BTreeMap<isize, Vec<CompiledEdge>> = BTreeMap::new();
+    let mut rest = Vec::new();
+    for e in edges {
+        let group = by_offset
+            .entry(e.from as isize - e.to as isize)
+            .or_default();
+        // A second edge onto the same neuron with the same offset cannot share the band slot.
+        if group.iter().any(|g| g.to == e.to) {
+            rest.push(*e);
+        } else {
+            group.push(*e);
+        }
+    }
+    let mut bands = Vec::new();
+    for (offset, group) in by_offset {
+        let lo = group.iter().map(|e| e.to).min().unwrap_or(0);
+        let hi = group.iter().map(|e| e.to).max().unwrap_or(0);
+        let len = hi + 1 - lo;
+        if group.len() >= 4 && 2 * group.len() >= len {
+            let mut d = vec![0.0; len];
+            for e in &group {
+                d[e.to - lo] = e.d;
+            }
+            bands.push(Band {
+                offset,
+                start: lo,
+                d,
+            });
+        } else {
+            rest.extend(group);
+        }
+    }
+    (bands, rest)
 }
 
 /// A network compiled for fast evaluation of `dy/dt`.
@@ -35,14 +86,20 @@ struct CompiledEdge {
 #[derive(Debug, Clone)]
 pub struct NetworkSystem {
     n: usize,
-    /// Maximal runs of consecutive neurons sharing a nonlinearity: one dynamic call each.
-    runs: Vec<(Range<usize>, &'static dyn NeuronModel)>,
+    /// Maximal runs of consecutive neurons sharing a nonlinearity.
+    runs: Vec<(Range<usize>, ModelKind)>,
     eps: Vec<f64>,
     gamma: Vec<f64>,
     alpha: Vec<f64>,
     drive: Vec<f64>,
     rectified: Vec<CompiledEdge>,
     plain: Vec<CompiledEdge>,
+    /// The right-hand side's view of the edges: banded and scattered, rectified and plain.
+    rect_bands: Vec<Band>,
+    rect_rest: Vec<CompiledEdge>,
+    plain_bands: Vec<Band>,
+    plain_rest: Vec<CompiledEdge>,
+    isa: Isa,
     /// Neurons whose nonlinearity has corners at v = +-1 (the piecewise-linear Keener f).
     corners: Vec<usize>,
     names: Vec<String>,
@@ -52,11 +109,11 @@ impl NetworkSystem {
     /// Compiles a network. Zero-strength edges are dropped: they add exactly nothing.
     pub fn new(net: &Network) -> Self {
         let n = net.neurons.len();
-        let mut runs: Vec<(Range<usize>, &'static dyn NeuronModel)> = Vec::new();
+        let mut runs: Vec<(Range<usize>, ModelKind)> = Vec::new();
         for (i, neuron) in net.neurons.iter().enumerate() {
-            let model = neuron.params.nonlinearity();
+            let model = neuron.params.model;
             match runs.last_mut() {
-                Some((r, m)) if m.name() == model.name() => r.end = i + 1,
+                Some((r, m)) if *m == model => r.end = i + 1,
                 _ => runs.push((i..i + 1, model)),
             }
         }
@@ -76,9 +133,16 @@ impl NetworkSystem {
                 Rectification::Plain => plain.push(ce),
             }
         }
+        let (rect_bands, rect_rest) = bands_of(&rectified);
+        let (plain_bands, plain_rest) = bands_of(&plain);
         NetworkSystem {
             n,
             runs,
+            rect_bands,
+            rect_rest,
+            plain_bands,
+            plain_rest,
+            isa: Isa::detect(),
             eps: net.neurons.iter().map(|x| x.params.epsilon).collect(),
             gamma: net.neurons.iter().map(|x| x.params.gamma).collect(),
             alpha: net.neurons.iter().map(|x| x.params.alpha).collect(),
@@ -94,6 +158,16 @@ impl NetworkSystem {
                 .collect(),
             names: net.neurons.iter().map(|x| x.name.clone()).collect(),
         }
+    }
+
+    /// The same system evaluated on instruction-set path `isa` ([`Isa::detect`] by default), or
+    /// `None` where this CPU lacks it. All paths give the same bits; this exists for tests and
+    /// benchmarks.
+    pub fn with_isa(mut self, isa: Isa) -> Option<Self> {
+        Isa::available().contains(&isa).then(|| {
+            self.isa = isa;
+            self
+        })
     }
 
     /// Number of neurons.
@@ -120,7 +194,7 @@ impl NetworkSystem {
         let (v, _) = y.split_at(n);
         for (r, m) in &self.runs {
             for i in r.clone() {
-                jac[i * dim + i] = m.df(v[i]);
+                jac[i * dim + i] = m.nonlinearity().df(v[i]);
             }
         }
         for i in 0..n {
@@ -148,7 +222,7 @@ impl NetworkSystem {
         let (ov, ow) = out.split_at_mut(n);
         for (r, m) in &self.runs {
             for i in r.clone() {
-                ov[i] = m.df(v[i]) * uv[i] - uw[i];
+                ov[i] = m.nonlinearity().df(v[i]) * uv[i] - uw[i];
             }
         }
         for i in 0..n {
@@ -165,19 +239,55 @@ impl NetworkSystem {
     }
 }
 
-impl OdeRhs for NetworkSystem {
-    fn dim(&self) -> usize {
-        2 * self.n
+/// `out[i] = f(v[i])`, statically dispatched so that it inlines into the vector loop.
+#[inline(always)]
+fn nonlinearity<M: NeuronModel>(m: &M, v: &[f64], out: &mut [f64]) {
+    for (o, &x) in out.iter_mut().zip(v) {
+        *o = m.f(x);
+    }
+}
+
+/// `dv[i] += d[i - start] * g(v[i + offset] - v[i])` over a band.
+#[inline(always)]
+fn band(b: &Band, v: &[f64], dv: &mut [f64], rectified: bool) {
+    let len = b.d.len();
+    // In range by construction: every slot of the band is an edge's `to`, or lies between two,
+    // and `to + offset` is that edge's `from`; both are neurons of the network.
+    let pre_start = (b.start as isize + b.offset) as usize;
+    let (post, pre) = (&v[b.start..b.start + len], &v[pre_start..pre_start + len]);
+    let out = &mut dv[b.start..b.start + len];
+    let d = &b.d[..len];
+    for i in 0..len {
+        let diff = pre[i] - post[i];
+        out[i] += d[i] * if rectified { diff.max(0.0) } else { diff };
+    }
+}
+
+impl NetworkSystem {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn rhs_avx2(&self, y: &[f64], dy: &mut [f64]) {
+        self.rhs_impl(y, dy)
     }
 
-    #[inline]
-    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn rhs_avx512(&self, y: &[f64], dy: &mut [f64]) {
+        self.rhs_impl(y, dy)
+    }
+
+    #[inline(always)]
+    fn rhs_impl(&self, y: &[f64], dy: &mut [f64]) {
         let n = self.n;
         let (v, w) = y.split_at(n);
         let (dv, dw) = dy.split_at_mut(n);
         let (w, dw) = (&w[..n], &mut dw[..n]);
         for (r, m) in &self.runs {
-            m.f_slice(&v[r.clone()], &mut dv[r.clone()]);
+            let (v, o) = (&v[r.clone()], &mut dv[r.clone()]);
+            match m {
+                ModelKind::Fhn => nonlinearity(&Cubic, v, o),
+                ModelKind::Keener => nonlinearity(&PiecewiseLinear, v, o),
+            }
         }
         let (eps, gamma, alpha, drive) = (
             &self.eps[..n],
@@ -189,12 +299,37 @@ impl OdeRhs for NetworkSystem {
             dv[i] += drive[i] - w[i];
             dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
         }
-        for e in &self.rectified {
+        for b in &self.rect_bands {
+            band(b, v, dv, true);
+        }
+        for e in &self.rect_rest {
             // from, to < n by construction (indices of the network's neurons).
             dv[e.to] += e.d * (v[e.from] - v[e.to]).max(0.0);
         }
-        for e in &self.plain {
+        for b in &self.plain_bands {
+            band(b, v, dv, false);
+        }
+        for e in &self.plain_rest {
             dv[e.to] += e.d * (v[e.from] - v[e.to]);
+        }
+    }
+}
+
+impl OdeRhs for NetworkSystem {
+    fn dim(&self) -> usize {
+        2 * self.n
+    }
+
+    fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+        match self.isa {
+            Isa::Baseline => self.rhs_impl(y, dy),
+            // SAFETY: `isa` comes from `Isa::detect`, so the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.rhs_avx2(y, dy) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.rhs_avx512(y, dy) },
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => self.rhs_impl(y, dy),
         }
     }
 
@@ -227,6 +362,56 @@ impl OdeRhs for NetworkSystem {
 mod tests {
     use super::*;
     use crate::model::Model;
+
+    /// The banded right-hand side equals the plain per-edge sum, and every instruction-set path
+    /// gives the same bits.
+    #[test]
+    fn banded_rhs_matches_the_edge_sum_on_every_path() {
+        let model = Model::from_toml_str(
+            "[coupling]\nbody_inhibition = -0.05\ndrive = 0.01\n[network]\npairs = 7\n",
+            "t",
+            &[] as &[&str],
+        )
+        .unwrap();
+        let net = Network::from_model(&model).unwrap();
+        let sys = NetworkSystem::new(&net);
+        assert!(
+            !sys.rect_bands.is_empty(),
+            "the chain's gap junctions form a band"
+        );
+        let n = sys.neurons();
+        let y: Vec<f64> = (0..2 * n)
+            .map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.31 + 0.017 * i as f64)
+            .collect();
+        let mut expected = vec![0.0; 2 * n];
+        for i in 0..n {
+            let p = &net.neurons[i];
+            expected[i] = p.params.nonlinearity().f(y[i]) - y[n + i] + p.drive;
+            expected[n + i] =
+                p.params.epsilon * (y[i] - p.params.gamma * y[n + i] + p.params.alpha);
+        }
+        for e in &net.edges {
+            expected[e.to] += e.rectification.current(e.strength, y[e.from], y[e.to]);
+        }
+        let mut first: Option<Vec<f64>> = None;
+        for isa in Isa::available() {
+            let sys = sys.clone().with_isa(isa).unwrap();
+            let mut dy = vec![0.0; 2 * n];
+            sys.rhs(0.0, &y, &mut dy);
+            for i in 0..2 * n {
+                assert!(
+                    (dy[i] - expected[i]).abs() < 1e-14,
+                    "{i}: {} vs {}",
+                    dy[i],
+                    expected[i]
+                );
+            }
+            match &first {
+                None => first = Some(dy),
+                Some(f) => assert_eq!(f, &dy, "{} differs", isa.name()),
+            }
+        }
+    }
 
     #[test]
     fn jacobian_matches_finite_differences_and_jvp() {

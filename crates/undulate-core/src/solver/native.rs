@@ -24,6 +24,7 @@ use super::dop853_tableau::*;
 use super::{
     Integrator, OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid, check_input,
 };
+use crate::isa::Isa;
 use crate::model::Method;
 use std::time::Instant;
 
@@ -39,72 +40,121 @@ const BETA: f64 = 0.0;
 /// A kink closer to the step's start than this fraction is left to the ordinary controller.
 const KINK_THETA_MIN: f64 = 1e-3;
 
-/// `out = y + h * sum(c_j k_j)`.
+/// Components per chunk. The stage arithmetic runs over `[f64; W]` chunks, which compile to one
+/// AVX-512, two AVX2 or four SSE2 instructions per operation with no remainder loop; states are
+/// padded with zeros to whole chunks (the right-hand side only ever sees the real components, so
+/// the padding stays zero).
+const W: usize = 8;
+type Chunk = [f64; W];
+
+/// `out = y + h * sum(c_j k_j)`, the sum in stage order.
 #[inline(always)]
-fn combine<const M: usize>(out: &mut [f64], y: &[f64], h: f64, terms: [(f64, &[f64]); M]) {
-    let n = out.len();
-    assert!(y.len() >= n && terms.iter().all(|(_, k)| k.len() >= n));
-    for i in 0..n {
-        let mut acc = 0.0;
-        for (c, k) in &terms {
-            // SAFETY: every slice was checked to hold at least n values; unchecked reads let the
-            // compiler keep the unrolled sum in registers and vectorise over i.
-            acc += c * unsafe { *k.get_unchecked(i) };
+fn combine<const M: usize>(out: &mut [Chunk], y: &[Chunk], h: f64, terms: [(f64, &[Chunk]); M]) {
+    let c = out.len();
+    let y = &y[..c];
+    assert!(terms.iter().all(|(_, k)| k.len() >= c));
+    for i in 0..c {
+        let mut acc = [0.0; W];
+        for (a, k) in &terms {
+            // SAFETY: i < c <= k.len() (asserted above); unchecked so that the unrolled sum
+            // keeps its pointers in registers.
+            let kc = unsafe { k.get_unchecked(i) };
+            for l in 0..W {
+                acc[l] += a * kc[l];
+            }
         }
-        // SAFETY: as above.
-        unsafe { *out.get_unchecked_mut(i) = *y.get_unchecked(i) + h * acc };
+        let (yc, o) = (&y[i], &mut out[i]);
+        for l in 0..W {
+            o[l] = yc[l] + h * acc[l];
+        }
     }
 }
 
-/// `out = sum(c_j k_j)`.
+/// `out = sum(c_j k_j)`, in stage order.
 #[inline(always)]
-fn sum<const M: usize>(out: &mut [f64], terms: [(f64, &[f64]); M]) {
-    let n = out.len();
-    assert!(terms.iter().all(|(_, k)| k.len() >= n));
-    for i in 0..n {
-        let mut acc = 0.0;
-        for (c, k) in &terms {
-            // SAFETY: every slice was checked to hold at least n values.
-            acc += c * unsafe { *k.get_unchecked(i) };
+fn sum<const M: usize>(out: &mut [Chunk], terms: [(f64, &[Chunk]); M]) {
+    let c = out.len();
+    assert!(terms.iter().all(|(_, k)| k.len() >= c));
+    for i in 0..c {
+        let mut acc = [0.0; W];
+        for (a, k) in &terms {
+            // SAFETY: i < c <= k.len() (asserted above); unchecked so that the unrolled sum
+            // keeps its pointers in registers.
+            let kc = unsafe { k.get_unchecked(i) };
+            for l in 0..W {
+                acc[l] += a * kc[l];
+            }
         }
-        // SAFETY: i < n = out.len().
-        unsafe { *out.get_unchecked_mut(i) = acc };
+        out[i] = acc;
     }
 }
 
-/// Buffers of one solve: stages `k[1..=16]`, the trial state and the dense-output coefficients.
+#[inline(always)]
+fn flat(c: &[Chunk], n: usize) -> &[f64] {
+    &c.as_flattened()[..n]
+}
+
+#[inline(always)]
+fn flat_mut(c: &mut [Chunk], n: usize) -> &mut [f64] {
+    &mut c.as_flattened_mut()[..n]
+}
+
+/// Buffers of one solve: stages `k[1..=16]`, the state, the trial state, the dense-output
+/// coefficients, all in zero-padded chunks.
 struct Work {
-    k: Vec<Vec<f64>>,
-    ytmp: Vec<f64>,
-    ynew: Vec<f64>,
-    cont: Vec<Vec<f64>>,
+    k: [Vec<Chunk>; 17],
+    y: Vec<Chunk>,
+    ytmp: Vec<Chunk>,
+    ynew: Vec<Chunk>,
+    cont: [Vec<Chunk>; 8],
+    /// 0 on real components, 1 on padding: added to the error scale so that padding contributes
+    /// exactly 0 to the norm even when `atol = 0`.
+    pad: Vec<Chunk>,
+    sample: Vec<Chunk>,
 }
 
 impl Work {
     fn new(n: usize) -> Self {
+        let c = n.div_ceil(W);
+        let zeros = || vec![[0.0; W]; c];
+        let mut pad = zeros();
+        for i in n..c * W {
+            pad[i / W][i % W] = 1.0;
+        }
         Work {
-            k: vec![vec![0.0; n]; 17],
-            ytmp: vec![0.0; n],
-            ynew: vec![0.0; n],
-            cont: vec![vec![0.0; n]; 8],
+            k: std::array::from_fn(|_| zeros()),
+            y: zeros(),
+            ytmp: zeros(),
+            ynew: zeros(),
+            cont: std::array::from_fn(|_| zeros()),
+            pad,
+            sample: zeros(),
         }
     }
 }
 
 /// The 7th-order dense output at `s = (t - x_old)/h` (Hairer's `contd8`).
-#[inline]
-fn dense(cont: &[Vec<f64>], s: f64, out: &mut [f64]) {
+#[inline(always)]
+fn dense(cont: &[Vec<Chunk>; 8], s: f64, out: &mut [Chunk]) {
     let s1 = 1.0 - s;
-    let n = out.len();
-    let (c0, c1, c2, c3) = (&cont[0][..n], &cont[1][..n], &cont[2][..n], &cont[3][..n]);
-    let (c4, c5, c6, c7) = (&cont[4][..n], &cont[5][..n], &cont[6][..n], &cont[7][..n]);
-    for i in 0..n {
-        let conpar = c4[i] + s * (c5[i] + s1 * (c6[i] + s * c7[i]));
-        out[i] = c0[i] + s * (c1[i] + s1 * (c2[i] + s * (c3[i] + s1 * conpar)));
+    let c = out.len();
+    let [c0, c1, c2, c3, c4, c5, c6, c7] = cont;
+    let (c0, c1, c2, c3) = (&c0[..c], &c1[..c], &c2[..c], &c3[..c]);
+    let (c4, c5, c6, c7) = (&c4[..c], &c5[..c], &c6[..c], &c7[..c]);
+    for i in 0..c {
+        let (a0, a1, a2, a3) = (&c0[i], &c1[i], &c2[i], &c3[i]);
+        let (a4, a5, a6, a7) = (&c4[i], &c5[i], &c6[i], &c7[i]);
+        let mut o = [0.0; W];
+        for l in 0..W {
+            let conpar = a4[l] + s * (a5[l] + s1 * (a6[l] + s * a7[l]));
+            o[l] = a0[l] + s * (a1[l] + s1 * (a2[l] + s * (a3[l] + s1 * conpar)));
+        }
+        out[i] = o;
     }
 }
 
 /// Hairer's initial step heuristic (`hinit` with order 8).
+#[allow(clippy::too_many_arguments)]
 fn initial_step(
     rhs: &dyn OdeRhs,
     x: f64,
@@ -159,6 +209,67 @@ impl Integrator for NativeIntegrator {
         grid: &TimeGrid,
         settings: &SolverSettings,
     ) -> Result<Samples, SolveError> {
+        solve_with(Isa::detect(), rhs, y0, grid, settings)
+    }
+}
+
+/// [`NativeIntegrator::solve`] on a chosen instruction-set path (for tests and benchmarks; the
+/// integrator itself picks [`Isa::detect`]).
+pub fn solve_with(
+    isa: Isa,
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+) -> Result<Samples, SolveError> {
+    if !Isa::available().contains(&isa) {
+        return Err(SolveError::BadInput(format!(
+            "this CPU has no {} instructions",
+            isa.name()
+        )));
+    }
+    match isa {
+        Isa::Baseline => solve_impl(rhs, y0, grid, settings),
+        // SAFETY: the CPU supports the path's instructions (checked above).
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => unsafe { solve_avx2(rhs, y0, grid, settings) },
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => unsafe { solve_avx512(rhs, y0, grid, settings) },
+        #[cfg(not(target_arch = "x86_64"))]
+        _ => solve_impl(rhs, y0, grid, settings),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn solve_avx2(
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+) -> Result<Samples, SolveError> {
+    solve_impl(rhs, y0, grid, settings)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn solve_avx512(
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+) -> Result<Samples, SolveError> {
+    solve_impl(rhs, y0, grid, settings)
+}
+
+#[inline(always)]
+fn solve_impl(
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+) -> Result<Samples, SolveError> {
+    {
         check_input(rhs, y0, grid)?;
         if settings.method != Method::Dop853 {
             return Err(SolveError::BadInput(format!(
@@ -173,7 +284,7 @@ impl Integrator for NativeIntegrator {
         let mut next = 1usize;
 
         let mut w = Work::new(n);
-        let mut y = y0.to_vec();
+        flat_mut(&mut w.y, n).copy_from_slice(y0);
         let mut x = grid.t_start;
         let x_end = grid.t_end;
         let hmax = if settings.max_step.is_finite() {
@@ -184,19 +295,19 @@ impl Integrator for NativeIntegrator {
         let (rtol, atol) = (settings.rtol, settings.atol);
         let mut stats = SolveStats::default();
 
-        rhs.rhs(x, &y, &mut w.k[1]);
+        rhs.rhs(x, flat(&w.y, n), flat_mut(&mut w.k[1], n));
         stats.rhs_evaluations += 1;
         let mut h = {
             let (k1, rest) = w.k.split_at_mut(2);
             let h = initial_step(
                 rhs,
                 x,
-                &y,
-                &k1[1],
+                flat(&w.y, n),
+                flat(&k1[1], n),
                 settings,
                 hmax,
-                &mut w.ytmp,
-                &mut rest[0],
+                flat_mut(&mut w.ytmp, n),
+                flat_mut(&mut rest[0], n),
             );
             stats.rhs_evaluations += 1;
             h
@@ -212,7 +323,7 @@ impl Integrator for NativeIntegrator {
         let nsw = rhs.switching_count();
         let mut g0 = vec![0.0; nsw];
         let mut g1 = vec![0.0; nsw];
-        rhs.switching(&y, &mut g0);
+        rhs.switching(flat(&w.y, n), &mut g0);
         let mut resume: Option<f64> = None;
         // Switching functions are affine, so their rates are g(k1) - g(0).
         let mut g_zero = vec![0.0; nsw];
@@ -232,7 +343,7 @@ impl Integrator for NativeIntegrator {
             // Predict the next kink from the switching functions' rates and end the step on it.
             if nsw > 0 && !predicted && resume.is_none() {
                 predicted = true;
-                rhs.switching(&w.k[1], &mut rate);
+                rhs.switching(flat(&w.k[1], n), &mut rate);
                 let mut tau = f64::INFINITY;
                 for j in 0..nsw {
                     let r = rate[j] - g_zero[j];
@@ -251,11 +362,11 @@ impl Integrator for NativeIntegrator {
             }
             nstep += 1;
             let k = &mut w.k;
-            let (yt, ynew) = (&mut w.ytmp, &mut w.ynew);
+            let (y, yt, ynew) = (&w.y, &mut w.ytmp, &mut w.ynew);
             macro_rules! stage {
                 ($s:expr, $c:expr, [$( ($a:expr, $j:expr) ),+]) => {{
-                    combine(yt, &y, h, [$( ($a, &k[$j][..]) ),+]);
-                    rhs.rhs(x + $c * h, yt, &mut k[$s]);
+                    combine(yt, y, h, [$( ($a, &k[$j][..]) ),+]);
+                    rhs.rhs(x + $c * h, flat(yt, n), flat_mut(&mut k[$s], n));
                 }};
             }
             stage!(2, C2, [(A2_1, 1)]);
@@ -341,35 +452,56 @@ impl Integrator for NativeIntegrator {
                     ],
                 );
             }
-            let mut err = 0.0;
-            let mut err2 = 0.0;
+            // Per-lane partial sums of the two error norms, added up in a fixed order at the end:
+            // the same bits on every instruction-set path.
+            let mut err_l = [0.0; W];
+            let mut err2_l = [0.0; W];
             {
-                let (k1, k6, k7, k8, k9, k10, k11, k12, inc) = (
-                    &k[1], &k[6], &k[7], &k[8], &k[9], &k[10], &k[11], &k[12], &k[13],
-                );
-                for i in 0..n {
-                    ynew[i] = y[i] + h * inc[i];
-                    let sk = atol + rtol * y[i].abs().max(ynew[i].abs());
-                    let e2 = inc[i] - BHH1 * k1[i] - BHH2 * k9[i] - BHH3 * k12[i];
-                    err2 += (e2 / sk) * (e2 / sk);
-                    let e = E1 * k1[i]
-                        + E6 * k6[i]
-                        + E7 * k7[i]
-                        + E8 * k8[i]
-                        + E9 * k9[i]
-                        + E10 * k10[i]
-                        + E11 * k11[i]
-                        + E12 * k12[i];
-                    err += (e / sk) * (e / sk);
+                let c = y.len();
+                let (k1, k6, k7, k8, k9) =
+                    (&k[1][..c], &k[6][..c], &k[7][..c], &k[8][..c], &k[9][..c]);
+                let (k10, k11, k12, inc) = (&k[10][..c], &k[11][..c], &k[12][..c], &k[13][..c]);
+                let (pad, ynew) = (&w.pad[..c], &mut ynew[..c]);
+                for i in 0..c {
+                    let (yc, ic, pc) = (&y[i], &inc[i], &pad[i]);
+                    let (c1, c6, c7, c8, c9) = (&k1[i], &k6[i], &k7[i], &k8[i], &k9[i]);
+                    let (c10, c11, c12) = (&k10[i], &k11[i], &k12[i]);
+                    let mut yn = [0.0; W];
+                    let mut r = [0.0; W];
+                    let mut r2 = [0.0; W];
+                    for l in 0..W {
+                        yn[l] = yc[l] + h * ic[l];
+                    }
+                    for l in 0..W {
+                        let sk = atol + rtol * yc[l].abs().max(yn[l].abs()) + pc[l];
+                        let e2 = ic[l] - BHH1 * c1[l] - BHH2 * c9[l] - BHH3 * c12[l];
+                        let e = E1 * c1[l]
+                            + E6 * c6[l]
+                            + E7 * c7[l]
+                            + E8 * c8[l]
+                            + E9 * c9[l]
+                            + E10 * c10[l]
+                            + E11 * c11[l]
+                            + E12 * c12[l];
+                        r[l] = e / sk;
+                        r2[l] = e2 / sk;
+                    }
+                    for l in 0..W {
+                        err_l[l] += r[l] * r[l];
+                        err2_l[l] += r2[l] * r2[l];
+                    }
+                    ynew[i] = yn;
                 }
             }
+            let err: f64 = err_l.iter().sum();
+            let err2: f64 = err2_l.iter().sum();
             let mut deno = err + 0.01 * err2;
             if deno <= 0.0 {
                 deno = 1.0;
             }
             let err = h.abs() * err * (1.0 / (deno * n as f64)).sqrt();
             if !err.is_finite() {
-                if let Some(i) = ynew.iter().position(|v| !v.is_finite()) {
+                if let Some(i) = flat(ynew, n).iter().position(|v| !v.is_finite()) {
                     return Err(SolveError::NonFinite {
                         t: x + h,
                         component: rhs.component_name(i),
@@ -384,9 +516,9 @@ impl Integrator for NativeIntegrator {
                 facold = err.max(1e-4);
                 stats.steps += 1;
                 let xph = x + h;
-                rhs.rhs(xph, ynew, &mut k[13]);
+                rhs.rhs(xph, flat(ynew, n), flat_mut(&mut k[13], n));
                 stats.rhs_evaluations += 1;
-                if let Some(i) = ynew.iter().position(|v| !v.is_finite()) {
+                if let Some(i) = flat(ynew, n).iter().position(|v| !v.is_finite()) {
                     return Err(SolveError::NonFinite {
                         t: xph,
                         component: rhs.component_name(i),
@@ -394,72 +526,45 @@ impl Integrator for NativeIntegrator {
                 }
                 let needs_dense = next < grid.samples && grid.time(next) < xph;
                 if needs_dense {
-                    let cont = &mut w.cont;
-                    for i in 0..n {
-                        let ydiff = ynew[i] - y[i];
-                        let bspl = h * k[1][i] - ydiff;
-                        cont[0][i] = y[i];
-                        cont[1][i] = ydiff;
-                        cont[2][i] = bspl;
-                        cont[3][i] = ydiff - h * k[13][i] - bspl;
-                    }
                     {
-                        let [_, c1, c2, c3, c4, c5, c6, c7] = &mut cont[..] else {
-                            unreachable!()
-                        };
-                        let _ = (c1, c2, c3);
-                        sum(
-                            c4,
-                            [
-                                (D4_1, &k[1][..]),
-                                (D4_6, &k[6]),
-                                (D4_7, &k[7]),
-                                (D4_8, &k[8]),
-                                (D4_9, &k[9]),
-                                (D4_10, &k[10]),
-                                (D4_11, &k[11]),
-                                (D4_12, &k[12]),
-                            ],
-                        );
-                        sum(
-                            c5,
-                            [
-                                (D5_1, &k[1][..]),
-                                (D5_6, &k[6]),
-                                (D5_7, &k[7]),
-                                (D5_8, &k[8]),
-                                (D5_9, &k[9]),
-                                (D5_10, &k[10]),
-                                (D5_11, &k[11]),
-                                (D5_12, &k[12]),
-                            ],
-                        );
-                        sum(
-                            c6,
-                            [
-                                (D6_1, &k[1][..]),
-                                (D6_6, &k[6]),
-                                (D6_7, &k[7]),
-                                (D6_8, &k[8]),
-                                (D6_9, &k[9]),
-                                (D6_10, &k[10]),
-                                (D6_11, &k[11]),
-                                (D6_12, &k[12]),
-                            ],
-                        );
-                        sum(
-                            c7,
-                            [
-                                (D7_1, &k[1][..]),
-                                (D7_6, &k[6]),
-                                (D7_7, &k[7]),
-                                (D7_8, &k[8]),
-                                (D7_9, &k[9]),
-                                (D7_10, &k[10]),
-                                (D7_11, &k[11]),
-                                (D7_12, &k[12]),
-                            ],
-                        );
+                        let [c0, c1, c2, c3, c4, c5, c6, c7] = &mut w.cont;
+                        let c = y.len();
+                        let (k1, k13) = (&k[1][..c], &k[13][..c]);
+                        let (c0, c1, c2, c3) =
+                            (&mut c0[..c], &mut c1[..c], &mut c2[..c], &mut c3[..c]);
+                        for i in 0..c {
+                            let (yc, ync, a, b) = (&y[i], &ynew[i], &k1[i], &k13[i]);
+                            let (mut ydiff, mut bspl, mut o3) = ([0.0; W], [0.0; W], [0.0; W]);
+                            for l in 0..W {
+                                ydiff[l] = ync[l] - yc[l];
+                                bspl[l] = h * a[l] - ydiff[l];
+                                o3[l] = ydiff[l] - h * b[l] - bspl[l];
+                            }
+                            c0[i] = *yc;
+                            c1[i] = ydiff;
+                            c2[i] = bspl;
+                            c3[i] = o3;
+                        }
+                        for (ci, d) in [
+                            (c4, [D4_1, D4_6, D4_7, D4_8, D4_9, D4_10, D4_11, D4_12]),
+                            (c5, [D5_1, D5_6, D5_7, D5_8, D5_9, D5_10, D5_11, D5_12]),
+                            (c6, [D6_1, D6_6, D6_7, D6_8, D6_9, D6_10, D6_11, D6_12]),
+                            (c7, [D7_1, D7_6, D7_7, D7_8, D7_9, D7_10, D7_11, D7_12]),
+                        ] {
+                            sum(
+                                ci,
+                                [
+                                    (d[0], &k[1][..]),
+                                    (d[1], &k[6]),
+                                    (d[2], &k[7]),
+                                    (d[3], &k[8]),
+                                    (d[4], &k[9]),
+                                    (d[5], &k[10]),
+                                    (d[6], &k[11]),
+                                    (d[7], &k[12]),
+                                ],
+                            );
+                        }
                     }
                     // Three more stages for the 7th-order interpolant.
                     stage!(
@@ -505,21 +610,28 @@ impl Integrator for NativeIntegrator {
                         ]
                     );
                     stats.rhs_evaluations += 3;
-                    let (k13, k14, k15, k16) = (&k[13], &k[14], &k[15], &k[16]);
-                    for (row, d) in [
-                        (4usize, [D4_13, D4_14, D4_15, D4_16]),
-                        (5, [D5_13, D5_14, D5_15, D5_16]),
-                        (6, [D6_13, D6_14, D6_15, D6_16]),
-                        (7, [D7_13, D7_14, D7_15, D7_16]),
+                    let c = y.len();
+                    let (k13, k14, k15, k16) = (&k[13][..c], &k[14][..c], &k[15][..c], &k[16][..c]);
+                    let [_, _, _, _, c4, c5, c6, c7] = &mut w.cont;
+                    for (cr, d) in [
+                        (c4, [D4_13, D4_14, D4_15, D4_16]),
+                        (c5, [D5_13, D5_14, D5_15, D5_16]),
+                        (c6, [D6_13, D6_14, D6_15, D6_16]),
+                        (c7, [D7_13, D7_14, D7_15, D7_16]),
                     ] {
-                        let c = &mut cont[row];
-                        for i in 0..n {
-                            c[i] = h
-                                * (c[i]
-                                    + d[0] * k13[i]
-                                    + d[1] * k14[i]
-                                    + d[2] * k15[i]
-                                    + d[3] * k16[i]);
+                        let cr = &mut cr[..c];
+                        for i in 0..c {
+                            let (a, b1, b2, b3, b4) = (cr[i], &k13[i], &k14[i], &k15[i], &k16[i]);
+                            let mut o = [0.0; W];
+                            for l in 0..W {
+                                o[l] = h
+                                    * (a[l]
+                                        + d[0] * b1[l]
+                                        + d[1] * b2[l]
+                                        + d[2] * b3[l]
+                                        + d[3] * b4[l]);
+                            }
+                            cr[i] = o;
                         }
                     }
                 }
@@ -529,18 +641,17 @@ impl Integrator for NativeIntegrator {
                     if t > xph {
                         break;
                     }
-                    let at = out.len();
-                    out.resize(at + n, 0.0);
                     if t == xph {
-                        out[at..].copy_from_slice(ynew);
+                        out.extend_from_slice(flat(ynew, n));
                     } else {
-                        dense(&w.cont, (t - x) / h, &mut out[at..]);
+                        dense(&w.cont, (t - x) / h, &mut w.sample);
+                        out.extend_from_slice(flat(&w.sample, n));
                     }
                     next += 1;
                 }
                 let (lo, hi) = k.split_at_mut(13);
                 lo[1].copy_from_slice(&hi[0]);
-                y.copy_from_slice(ynew);
+                w.y.copy_from_slice(ynew);
                 x = xph;
                 if hnew.abs() > hmax {
                     hnew = hmax;
@@ -552,7 +663,7 @@ impl Integrator for NativeIntegrator {
                 }
                 reject = false;
                 if nsw > 0 {
-                    rhs.switching(&y, &mut g0);
+                    rhs.switching(flat(&w.y, n), &mut g0);
                     predicted = false;
                 }
                 if last {
@@ -565,7 +676,7 @@ impl Integrator for NativeIntegrator {
                 // being shrunk until the kink's O(h^3) error fits the tolerance. The step size the
                 // controller had before the kink is resumed after it.
                 if nsw > 0 && resume.is_none() {
-                    rhs.switching(ynew, &mut g1);
+                    rhs.switching(flat(ynew, n), &mut g1);
                     let mut theta = 1.0;
                     for j in 0..nsw {
                         let (a, b) = (g0[j], g1[j]);
@@ -649,6 +760,35 @@ mod tests {
             }
             Err(SolveError::StepSize { t }) => assert!((0.99..=1.01).contains(&t), "t = {t}"),
             other => panic!("expected a blow-up error, got {other:?}"),
+        }
+    }
+
+    /// Every instruction-set path gives the same bits, on a system whose size is not a whole
+    /// number of chunks (so the padding is exercised too).
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let model = crate::Model::from_toml_str(
+            "[simulation]\nt_end = 200.0\nsamples = 2001\n[network]\npairs = 5\n[coupling]\nbody_inhibition = -0.05\n",
+            "t",
+            &[] as &[&str],
+        )
+        .unwrap();
+        let net = crate::Network::from_model(&model).unwrap();
+        let sys = crate::system::NetworkSystem::new(&net);
+        assert_ne!(sys.dim() % W, 0);
+        let y0 = sys.pack(&net.initial_states(&model));
+        let grid = crate::grid_of(&model);
+        let settings = SolverSettings::from(&model.solver);
+        let runs: Vec<Samples> = Isa::available()
+            .into_iter()
+            .map(|isa| {
+                let sys = sys.clone().with_isa(isa).unwrap();
+                solve_with(isa, &sys, &y0, &grid, &settings).unwrap()
+            })
+            .collect();
+        for r in &runs[1..] {
+            assert_eq!(r.y, runs[0].y);
+            assert_eq!(r.stats.rhs_evaluations, runs[0].stats.rhs_evaluations);
         }
     }
 
