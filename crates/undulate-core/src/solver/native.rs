@@ -9,13 +9,21 @@
 //!   it and shrinks the step until the kink's error fits: on the paper's network about 45% of all
 //!   steps are rejected at rtol 1e-9. Here the system exposes its switching functions
 //!   ([`OdeRhs::switching`]: `v_pre - v_post` per rectified edge, `v -+ 1` per piecewise-linear
-//!   neuron); the integrator predicts the next sign change from their rates and ends the step on it,
-//!   and a step that was rejected across a kink is retried ending on the kink. Measured on the
-//!   default network at rtol 1e-9: 217k instead of 346k right-hand-side evaluations, and a 3x
-//!   smaller global error. No general-purpose crate offers step control on switching surfaces.
+//!   neuron); the integrator predicts the next sign change from their rates and the rates' change
+//!   since the last step (a quadratic in time, since most kinks come from one neuron curving
+//!   towards its neighbour) and ends the step on it, and a step that was rejected across a kink is
+//!   retried ending on the kink. A crossing within the first 0.1% of a step (a landing that fell a
+//!   hair short) is ignored: it is harmless, and it must not hide the next kink. After a kink the
+//!   controller starts from the landing step's own estimate. Measured on the default network, at
+//!   the accuracy of the paper's odeint pipeline (worst grid deviation 3.5e-5): 167k right-hand-side
+//!   evaluations, against 346k for plain DOP853 and 199k for this integrator's first, linear
+//!   prediction. No general-purpose crate offers step control on switching surfaces.
 //! * **No allocation in the step.** The crate clones its `Vec` state for every stage; this works
 //!   over preallocated buffers.
-//!
+//! * **Vectors.** States are padded to whole `[f64; 8]` chunks so every stage loop runs without a
+//!   remainder, and the integrator is compiled for the baseline, AVX2 and AVX-512 and picks the
+//!   widest at run time ([`crate::isa`]); all paths give the same bits.
+
 //! Otherwise it follows Hairer's `dop853.f`: same stages, the same mixed 5th/3rd-order error norm,
 //! step-size rules and initial-step heuristic, and the same 7th-order dense output, which fills the
 //! uniform output grid.
@@ -151,6 +159,32 @@ fn dense(cont: &[Vec<Chunk>; 8], s: f64, out: &mut [Chunk]) {
         }
         out[i] = o;
     }
+}
+
+/// The first `tau > 0` where `g + r tau + q tau^2` vanishes (infinite if none). A function that
+/// starts on zero is left to the step-size controller.
+#[inline]
+fn first_crossing(g: f64, r: f64, q: f64) -> f64 {
+    if g == 0.0 {
+        return f64::INFINITY;
+    }
+    let linear = if g * r < 0.0 { -g / r } else { f64::INFINITY };
+    if q == 0.0 {
+        return linear;
+    }
+    let disc = r * r - 4.0 * q * g;
+    if disc < 0.0 {
+        return f64::INFINITY;
+    }
+    // The cancellation-free pair of roots: t / q and g / t.
+    let t = -0.5 * (r + r.signum() * disc.sqrt());
+    let mut best = f64::INFINITY;
+    for root in [t / q, g / t] {
+        if root > 0.0 && root < best {
+            best = root;
+        }
+    }
+    best
 }
 
 /// Hairer's initial step heuristic (`hinit` with order 8).
@@ -324,10 +358,13 @@ fn solve_impl(
         let mut g0 = vec![0.0; nsw];
         let mut g1 = vec![0.0; nsw];
         rhs.switching(flat(&w.y, n), &mut g0);
-        let mut resume: Option<f64> = None;
+        // Whether the step being tried was cut short to end on a kink.
+        let mut landing = false;
         // Switching functions are affine, so their rates are g(k1) - g(0).
         let mut g_zero = vec![0.0; nsw];
         let mut rate = vec![0.0; nsw];
+        let mut rate_prev = vec![0.0; nsw];
+        let mut x_rate: Option<f64> = None;
         if nsw > 0 {
             rhs.switching(&vec![0.0; n], &mut g_zero);
         }
@@ -340,19 +377,33 @@ fn solve_impl(
             if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
                 return Err(SolveError::StepSize { t: x });
             }
-            // Predict the next kink from the switching functions' rates and end the step on it.
-            if nsw > 0 && !predicted && resume.is_none() {
+            // Predict the next kink from the switching functions' rates and their change since
+            // the last prediction (a quadratic in time: a kink that comes from a curving approach,
+            // a neuron turning towards its neighbour, is missed by a straight line), and end the
+            // step on it.
+            if nsw > 0 && !predicted && !landing {
                 predicted = true;
                 rhs.switching(flat(&w.k[1], n), &mut rate);
+                let dt = x_rate.map_or(0.0, |xr| x - xr);
                 let mut tau = f64::INFINITY;
                 for j in 0..nsw {
                     let r = rate[j] - g_zero[j];
-                    if g0[j] * r < 0.0 {
-                        tau = tau.min(-g0[j] / r);
+                    let half_accel = if dt > 0.0 {
+                        0.5 * (r - rate_prev[j]) / dt
+                    } else {
+                        0.0
+                    };
+                    rate_prev[j] = r;
+                    // A kink right at the start (a landing that stopped a hair short) is harmless
+                    // and must not hide the next one.
+                    let t = first_crossing(g0[j], r, half_accel);
+                    if t > KINK_THETA_MIN * h {
+                        tau = tau.min(t);
                     }
                 }
-                if tau < h && tau > KINK_THETA_MIN * h {
-                    resume = Some(h);
+                x_rate = Some(x);
+                if tau < h {
+                    landing = true;
                     h = tau * (1.0 + 1e-9);
                 }
             }
@@ -656,8 +707,12 @@ fn solve_impl(
                 if hnew.abs() > hmax {
                     hnew = hmax;
                 }
-                if let Some(h_before) = resume.take() {
-                    hnew = hnew.max(h_before.min(hmax));
+                // After a kink the controller starts again from the landing step's own estimate:
+                // resuming the step size from before the kink was measured to cost accuracy (the
+                // dynamics change at a kink: a neuron starts to receive current) for few saved
+                // evaluations.
+                if landing {
+                    landing = false;
                 } else if reject {
                     hnew = hnew.abs().min(h.abs());
                 }
@@ -673,20 +728,23 @@ fn solve_impl(
                 hnew = h / facc1.min(fac11 / SAFE);
                 // A step rejected because it crossed a kink of the right-hand side (a rectifier
                 // switching) is retried ending on the kink, where both sides are smooth, instead of
-                // being shrunk until the kink's O(h^3) error fits the tolerance. The step size the
-                // controller had before the kink is resumed after it.
-                if nsw > 0 && resume.is_none() {
+                // being shrunk until the kink's O(h^3) error fits the tolerance.
+                if nsw > 0 && !landing {
                     rhs.switching(flat(ynew, n), &mut g1);
                     let mut theta = 1.0;
                     for j in 0..nsw {
                         let (a, b) = (g0[j], g1[j]);
                         if (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0) {
-                            theta = f64::min(theta, a / (a - b));
+                            // As in the prediction, a crossing at the very start is harmless.
+                            let th = a / (a - b);
+                            if th > KINK_THETA_MIN {
+                                theta = f64::min(theta, th);
+                            }
                         }
                     }
-                    if theta > KINK_THETA_MIN && theta < 1.0 {
+                    if theta < 1.0 {
                         hnew = theta * h * (1.0 + 1e-9);
-                        resume = Some(h);
+                        landing = true;
                     }
                 }
                 reject = true;
