@@ -137,6 +137,29 @@ pub struct SolveStats {
     pub wall_s: f64,
 }
 
+/// An empty buffer with room for `len` output values. A full default run's samples take 7.7 MB,
+/// and touching that many fresh 4 KiB pages costs about as much as a quarter of the solve; on
+/// Linux the buffer's interior is therefore offered to the kernel for transparent huge pages
+/// (`madvise(MADV_HUGEPAGE)`; a hint only, without effect where huge pages are off).
+pub fn output_buffer(len: usize) -> Vec<f64> {
+    let v: Vec<f64> = Vec::with_capacity(len);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_ptr() as usize;
+        let end = start + v.capacity() * std::mem::size_of::<f64>();
+        let (a, b) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if b > a {
+            // SAFETY: [a, b) lies inside this vector's own allocation, and MADV_HUGEPAGE changes
+            // only how the kernel backs the pages, never their contents.
+            unsafe {
+                libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    v
+}
+
 /// States on the grid, row-major: sample `i` is `y[i*dim .. (i+1)*dim]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Samples {

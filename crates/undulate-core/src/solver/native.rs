@@ -313,7 +313,7 @@ fn solve_impl(
         }
         let start = Instant::now();
         let n = rhs.dim();
-        let mut out = Vec::with_capacity(n * grid.samples);
+        let mut out = super::output_buffer(n * grid.samples);
         out.extend_from_slice(y0);
         let mut next = 1usize;
 
