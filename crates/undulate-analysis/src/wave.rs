@@ -246,15 +246,34 @@ fn refine(t: &[f64], x: &[f64], i: usize, slope: Option<&dyn Fn(usize) -> f64>, 
         }
         prev = v;
     }
+    // Safeguarded Newton on the cubic: quadratic convergence (a handful of steps instead of 60
+    // halvings), falling back to bisection whenever a step would leave the bracket.
+    let dp = |s: f64| {
+        let s2 = s * s;
+        (6.0 * s2 - 6.0 * s) * x0
+            + (3.0 * s2 - 4.0 * s + 1.0) * h * m0
+            + (-6.0 * s2 + 6.0 * s) * x1
+            + (3.0 * s2 - 2.0 * s) * h * m1
+    };
+    let mut s = 0.5 * (lo + hi);
     for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if p(mid) < 0.0 {
-            lo = mid;
+        let v = p(s);
+        if v < 0.0 {
+            lo = s;
         } else {
-            hi = mid;
+            hi = s;
+        }
+        let mut next = s - v / dp(s);
+        if !(next > lo && next < hi) {
+            next = 0.5 * (lo + hi);
+        }
+        let done = (next - s).abs() <= 4.0 * f64::EPSILON || hi - lo <= 4.0 * f64::EPSILON;
+        s = next;
+        if done {
+            break;
         }
     }
-    t0 + h * 0.5 * (lo + hi)
+    t0 + h * s
 }
 
 /// Mean interval and relative spread of a sorted list of firing times.

@@ -188,15 +188,26 @@ impl Network {
     /// neuron's resting equilibrium under its constant drive (computed, see
     /// [`NeuronParams::resting_state`]).
     pub fn initial_states(&self, model: &Model) -> Vec<(f64, f64)> {
+        // Neurons with the same parameters and drive (every body neuron of the chain) share one
+        // resting state, computed once: the root search costs ~10 us per neuron, which sweeps of
+        // millions of short runs notice.
+        let mut known: Vec<(crate::neuron::NeuronParams, u64, (f64, f64))> = Vec::new();
         self.neurons
             .iter()
             .map(|n| match model.initial.get(&n.name) {
                 Some([v, w]) => (*v, *w),
                 None => {
+                    let key = n.drive.to_bits();
+                    if let Some((_, _, s)) =
+                        known.iter().find(|(p, d, _)| *p == n.params && *d == key)
+                    {
+                        return *s;
+                    }
                     let eq = n
                         .params
                         .resting_state(n.drive)
                         .expect("gamma > 0 always has a fixed point");
+                    known.push((n.params, key, (eq.v, eq.w)));
                     (eq.v, eq.w)
                 }
             })
