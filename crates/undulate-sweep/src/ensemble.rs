@@ -1,10 +1,11 @@
 //! The ensemble integrator: Dormand-Prince 5(4) over several runs at once.
 //!
 //! Runs of a sweep share a network *structure* (neurons, nonlinearities, which couplings exist) and
-//! differ in parameters. [`EnsembleSolver`] integrates [`LANES`] of them side by side in a
+//! differ in parameters. [`EnsembleSolver`] integrates [`LANES`] (8) of them side by side in a
 //! structure-of-arrays layout: every state component is a `[f64; LANES]`, so each arithmetic
-//! operation of the Runge-Kutta step works on all lanes and compiles to one SIMD instruction (AVX2
-//! where the CPU has it, chosen at run time; SSE2 otherwise; no FMA, so both give the same bits).
+//! operation of the Runge-Kutta step works on all lanes at once: one AVX-512 instruction, two AVX2
+//! ones, or a portable loop, chosen at run time (`crate::simd` spells the vector operations out, so
+//! the compiler cannot vectorise the wrong way; no FMA, so every path gives the same bits).
 //!
 //! * **Method**: the Dormand-Prince 5(4) pair with FSAL and Hairer's 4th-order dense output
 //!   (`dopri5.f`), the grid values come from the dense output as in the crate path.
@@ -41,9 +42,8 @@ use undulate_core::network::Network;
 use undulate_core::neuron::ModelKind;
 use undulate_core::solver::{Samples, SolveError, SolveStats, TimeGrid};
 
-/// Runs integrated side by side.
-pub const LANES: usize = 4;
-type Lane = [f64; LANES];
+pub use crate::simd::LANES;
+use crate::simd::{Lane, Portable, Simd};
 
 /// What runs must share to go into the same ensemble: neurons, nonlinearities and the couplings
 /// that exist (non-zero strength), in order.
@@ -194,7 +194,7 @@ struct Work {
     y1: Vec<Lane>,
     yt: Vec<Lane>,
     k: [Vec<Lane>; 7],
-    rc: [Vec<f64>; 5],
+    rc: [Vec<Lane>; 5],
 }
 
 /// The state of one lane.
@@ -211,7 +211,7 @@ struct LaneState {
 }
 
 #[inline(always)]
-fn rhs(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
+fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
     let n = s.neurons;
     let (v, w) = y.split_at(n);
     let (dv, dw) = dy.split_at_mut(n);
@@ -219,73 +219,60 @@ fn rhs(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
     let (eps, gamma, alpha, drive) = (&p.eps[..n], &p.gamma[..n], &p.alpha[..n], &p.drive[..n]);
     for &(a, b, kind) in &s.kinds {
         for i in a..b.min(n) {
-            let x = v[i];
-            let mut o = [0.0; LANES];
-            match kind {
-                ModelKind::Fhn => {
-                    for l in 0..LANES {
-                        o[l] = x[l] - x[l] * x[l] * x[l] * (1.0 / 3.0);
-                    }
-                }
+            let x = V::load(&v[i]);
+            // The same operations, in the same order, as `Cubic` and `PiecewiseLinear`.
+            let f = match kind {
+                ModelKind::Fhn => x.sub(x.mul(x).mul(x).mul(V::splat(1.0 / 3.0))),
                 ModelKind::Keener => {
-                    for l in 0..LANES {
-                        let c = x[l].clamp(-1.0, 1.0);
-                        o[l] = (2.0 / 3.0) * (2.0 * c - x[l]);
-                    }
+                    let c = x.max(V::splat(-1.0)).min(V::splat(1.0));
+                    V::splat(2.0 / 3.0).mul(V::splat(2.0).mul(c).sub(x))
                 }
-            }
-            dv[i] = o;
+            };
+            f.store(&mut dv[i]);
         }
     }
     for i in 0..n {
-        let (x, g, f) = (v[i], w[i], dv[i]);
-        let (e, ga, al, dr) = (eps[i], gamma[i], alpha[i], drive[i]);
-        let (mut ov, mut ow) = ([0.0; LANES], [0.0; LANES]);
-        for l in 0..LANES {
-            ov[l] = f[l] + (dr[l] - g[l]);
-            ow[l] = e[l] * (x[l] - ga[l] * g[l] + al[l]);
-        }
-        dv[i] = ov;
-        dw[i] = ow;
+        let (x, g, f) = (V::load(&v[i]), V::load(&w[i]), V::load(&dv[i]));
+        let (e, ga) = (V::load(&eps[i]), V::load(&gamma[i]));
+        let (al, dr) = (V::load(&alpha[i]), V::load(&drive[i]));
+        f.add(dr.sub(g)).store(&mut dv[i]);
+        e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
     }
+    let zero = V::splat(0.0);
     for (e, &(from, to)) in s.rectified.iter().enumerate() {
-        let (a, b, d, mut o) = (v[from], v[to], p.d_rect[e], dv[to]);
-        for l in 0..LANES {
-            let diff = a[l] - b[l];
-            o[l] += d[l] * if diff > 0.0 { diff } else { 0.0 };
-        }
-        dv[to] = o;
+        let (a, b, d) = (V::load(&v[from]), V::load(&v[to]), V::load(&p.d_rect[e]));
+        let o = V::load(&dv[to]);
+        o.add(d.mul(a.sub(b).max(zero))).store(&mut dv[to]);
     }
     for (e, &(from, to)) in s.plain.iter().enumerate() {
-        let (a, b, d, mut o) = (v[from], v[to], p.d_plain[e], dv[to]);
-        for l in 0..LANES {
-            o[l] += d[l] * (a[l] - b[l]);
-        }
-        dv[to] = o;
+        let (a, b, d) = (V::load(&v[from]), V::load(&v[to]), V::load(&p.d_plain[e]));
+        let o = V::load(&dv[to]);
+        o.add(d.mul(a.sub(b))).store(&mut dv[to]);
     }
 }
 
 /// `out = y + h * sum_s a_s k_s` for every component and lane (sums in stage order, so the bits do
-/// not depend on vectorisation).
+/// not depend on the instruction set).
 #[inline(always)]
-fn combine<const S: usize>(out: &mut [Lane], y: &[Lane], h: &Lane, a: [f64; S], k: [&[Lane]; S]) {
+fn combine<V: Simd, const S: usize>(
+    out: &mut [Lane],
+    y: &[Lane],
+    h: &Lane,
+    a: [f64; S],
+    k: [&[Lane]; S],
+) {
     let n = out.len();
     let y = &y[..n];
-    let k = k.map(|x| &x[..n]);
+    assert!(k.iter().all(|x| x.len() >= n));
+    let h = V::load(h);
+    let a = a.map(V::splat);
     for i in 0..n {
-        let mut acc = [0.0; LANES];
+        let mut acc = V::splat(0.0);
         for s in 0..S {
-            let ks = k[s][i];
-            for l in 0..LANES {
-                acc[l] += a[s] * ks[l];
-            }
+            // SAFETY: i < n <= k[s].len() (asserted above).
+            acc = acc.add(a[s].mul(V::load(unsafe { k[s].get_unchecked(i) })));
         }
-        let yi = y[i];
-        let mut o = [0.0; LANES];
-        for l in 0..LANES {
-            o[l] = yi[l] + h[l] * acc[l];
-        }
-        out[i] = o;
+        V::load(&y[i]).add(h.mul(acc)).store(&mut out[i]);
     }
 }
 
@@ -293,7 +280,7 @@ fn combine<const S: usize>(out: &mut [Lane], y: &[Lane], h: &Lane, a: [f64; S], 
 /// scaled error summed over components, per lane.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn stages(
+fn stages<V: Simd>(
     s: &Structure,
     p: &Params,
     h: &Lane,
@@ -305,18 +292,18 @@ fn stages(
     atol: f64,
 ) -> Lane {
     let [k1, k2, k3, k4, k5, k6, k7] = k;
-    combine(yt, y, h, [A21], [k1]);
-    rhs(s, p, yt, k2);
-    combine(yt, y, h, [A31, A32], [k1, k2]);
-    rhs(s, p, yt, k3);
-    combine(yt, y, h, [A41, A42, A43], [k1, k2, k3]);
-    rhs(s, p, yt, k4);
-    combine(yt, y, h, [A51, A52, A53, A54], [k1, k2, k3, k4]);
-    rhs(s, p, yt, k5);
-    combine(yt, y, h, [A61, A62, A63, A64, A65], [k1, k2, k3, k4, k5]);
-    rhs(s, p, yt, k6);
-    combine(y1, y, h, [A71, A73, A74, A75, A76], [k1, k3, k4, k5, k6]);
-    rhs(s, p, y1, k7);
+    combine::<V, 1>(yt, y, h, [A21], [k1]);
+    rhs::<V>(s, p, yt, k2);
+    combine::<V, 2>(yt, y, h, [A31, A32], [k1, k2]);
+    rhs::<V>(s, p, yt, k3);
+    combine::<V, 3>(yt, y, h, [A41, A42, A43], [k1, k2, k3]);
+    rhs::<V>(s, p, yt, k4);
+    combine::<V, 4>(yt, y, h, [A51, A52, A53, A54], [k1, k2, k3, k4]);
+    rhs::<V>(s, p, yt, k5);
+    combine::<V, 5>(yt, y, h, [A61, A62, A63, A64, A65], [k1, k2, k3, k4, k5]);
+    rhs::<V>(s, p, yt, k6);
+    combine::<V, 5>(y1, y, h, [A71, A73, A74, A75, A76], [k1, k3, k4, k5, k6]);
+    rhs::<V>(s, p, y1, k7);
     let n = y.len();
     let (y1, k1, k3, k4, k5, k6, k7) = (
         &y1[..n],
@@ -327,33 +314,33 @@ fn stages(
         &k6[..n],
         &k7[..n],
     );
-    let mut err2 = [0.0; LANES];
+    let hv = V::load(h);
+    let (rt, at) = (V::splat(rtol), V::splat(atol));
+    let e = [E1, E3, E4, E5, E6, E7].map(V::splat);
+    let mut err2 = V::splat(0.0);
     for i in 0..n {
-        let (a, b) = (y[i], y1[i]);
-        let (c1, c3, c4, c5, c6, c7) = (k1[i], k3[i], k4[i], k5[i], k6[i], k7[i]);
-        for l in 0..LANES {
-            let e = h[l]
-                * (E1 * c1[l] + E3 * c3[l] + E4 * c4[l] + E5 * c5[l] + E6 * c6[l] + E7 * c7[l]);
-            let sk = atol + rtol * a[l].abs().max(b[l].abs());
-            let r = e / sk;
-            err2[l] += r * r;
-        }
+        let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
+        let sum = e[0]
+            .mul(V::load(&k1[i]))
+            .add(e[1].mul(V::load(&k3[i])))
+            .add(e[2].mul(V::load(&k4[i])))
+            .add(e[3].mul(V::load(&k5[i])))
+            .add(e[4].mul(V::load(&k6[i])))
+            .add(e[5].mul(V::load(&k7[i])));
+        let err = hv.mul(sum);
+        let sk = at.add(rt.mul(a.abs().max(b.abs())));
+        let r = err.div(sk);
+        err2 = err2.add(r.mul(r));
     }
-    err2
+    let mut out = [0.0; LANES];
+    err2.store(&mut out);
+    out
 }
 
-/// Hairer's dense-output coefficients of lane `l`'s step just taken, stored lane-major
-/// (`rc[j][l * n + i]`) so that interpolating runs over contiguous components. Only lanes with a
-/// grid time inside their step pay for it.
+/// Hairer's dense-output coefficients of the step just taken, for all lanes at once (lanes
+/// that do not need them this step just compute unused values: cheaper than picking lanes).
 #[inline(always)]
-fn dense_lane(
-    l: usize,
-    h: f64,
-    y: &[Lane],
-    y1: &[Lane],
-    k: &[Vec<Lane>; 7],
-    rc: &mut [Vec<f64>; 5],
-) {
+fn dense<V: Simd>(h: &Lane, y: &[Lane], y1: &[Lane], k: &[Vec<Lane>; 7], rc: &mut [Vec<Lane>; 5]) {
     let n = y.len();
     let (y1, k1, k3, k4, k5, k6, k7) = (
         &y1[..n],
@@ -365,38 +352,49 @@ fn dense_lane(
         &k[6][..n],
     );
     let [rc1, rc2, rc3, rc4, rc5] = rc;
-    let r = l * n..(l + 1) * n;
     let (rc1, rc2, rc3, rc4, rc5) = (
-        &mut rc1[r.clone()],
-        &mut rc2[r.clone()],
-        &mut rc3[r.clone()],
-        &mut rc4[r.clone()],
-        &mut rc5[r],
+        &mut rc1[..n],
+        &mut rc2[..n],
+        &mut rc3[..n],
+        &mut rc4[..n],
+        &mut rc5[..n],
     );
+    let h = V::load(h);
+    let d = [D1, D3, D4, D5, D6, D7].map(V::splat);
     for i in 0..n {
-        let (a, b) = (y[i][l], y1[i][l]);
-        let (c1, c7) = (k1[i][l], k7[i][l]);
-        let ydiff = b - a;
-        let bspl = h * c1 - ydiff;
-        rc1[i] = a;
-        rc2[i] = ydiff;
-        rc3[i] = bspl;
-        rc4[i] = ydiff - h * c7 - bspl;
-        rc5[i] =
-            h * (D1 * c1 + D3 * k3[i][l] + D4 * k4[i][l] + D5 * k5[i][l] + D6 * k6[i][l] + D7 * c7);
+        let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
+        let (c1, c7) = (V::load(&k1[i]), V::load(&k7[i]));
+        let ydiff = b.sub(a);
+        let bspl = h.mul(c1).sub(ydiff);
+        a.store(&mut rc1[i]);
+        ydiff.store(&mut rc2[i]);
+        bspl.store(&mut rc3[i]);
+        ydiff.sub(h.mul(c7)).sub(bspl).store(&mut rc4[i]);
+        let sum = d[0]
+            .mul(c1)
+            .add(d[1].mul(V::load(&k3[i])))
+            .add(d[2].mul(V::load(&k4[i])))
+            .add(d[3].mul(V::load(&k5[i])))
+            .add(d[4].mul(V::load(&k6[i])))
+            .add(d[5].mul(c7));
+        h.mul(sum).store(&mut rc5[i]);
     }
 }
 
-/// Appends lane `l`'s dense output at `theta` (fraction of the step) to `out`.
+/// The dense output of every lane at its own `theta` (fraction of its step) into `out`.
 #[inline(always)]
-fn interpolate(rc: &[Vec<f64>; 5], l: usize, n: usize, theta: f64, out: &mut Vec<f64>) {
-    let theta1 = 1.0 - theta;
-    let r = |j: usize| &rc[j][l * n..(l + 1) * n];
-    let (r1, r2, r3, r4, r5) = (r(0), r(1), r(2), r(3), r(4));
-    out.extend(
-        (0..n)
-            .map(|i| r1[i] + theta * (r2[i] + theta1 * (r3[i] + theta * (r4[i] + theta1 * r5[i])))),
-    );
+fn interpolate<V: Simd>(rc: &[Vec<Lane>; 5], theta: &Lane, out: &mut [Lane]) {
+    let n = out.len();
+    let [r1, r2, r3, r4, r5] = rc;
+    let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
+    let th = V::load(theta);
+    let th1 = V::splat(1.0).sub(th);
+    for i in 0..n {
+        let (a1, a2, a3) = (V::load(&r1[i]), V::load(&r2[i]), V::load(&r3[i]));
+        let (a4, a5) = (V::load(&r4[i]), V::load(&r5[i]));
+        a1.add(th.mul(a2.add(th1.mul(a3.add(th.mul(a4.add(th1.mul(a5))))))))
+            .store(&mut out[i]);
+    }
 }
 
 impl EnsembleSolver {
@@ -431,22 +429,44 @@ impl EnsembleSolver {
         }
         #[cfg(target_arch = "x86_64")]
         {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                return unsafe { self.solve_avx512(members) };
+            }
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above).
                 return unsafe { self.solve_avx2(members) };
             }
         }
-        self.solve_inner(members)
+        self.solve_inner::<Portable>(members)
+    }
+
+    /// [`EnsembleSolver::solve_all`] on the portable path, whatever the CPU: the reference the
+    /// vector paths are tested against (they give the same bits).
+    pub fn solve_all_portable(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+        for m in members {
+            assert_eq!(
+                m.structure, self.structure,
+                "ensemble members must share one structure"
+            );
+        }
+        self.solve_inner::<Portable>(members)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn solve_avx2(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
-        self.solve_inner(members)
+        self.solve_inner::<crate::simd::Avx2>(members)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn solve_avx512(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+        self.solve_inner::<crate::simd::Avx512>(members)
     }
 
     #[inline(always)]
-    fn solve_inner(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+    fn solve_inner<V: Simd>(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
         let s = &self.structure;
         let n = s.neurons;
         let dim = 2 * n;
@@ -466,7 +486,7 @@ impl EnsembleSolver {
             y1: lanes_of(dim),
             yt: lanes_of(dim),
             k: std::array::from_fn(|_| lanes_of(dim)),
-            rc: std::array::from_fn(|_| vec![0.0; LANES * dim]),
+            rc: std::array::from_fn(|_| lanes_of(dim)),
         };
         let mut results: Vec<Option<Result<Samples, SolveError>>> =
             (0..members.len()).map(|_| None).collect();
@@ -528,8 +548,8 @@ impl EnsembleSolver {
                         continue;
                     }
                     // k1 = f(y0) for the new lane (the other lanes' k1 are recomputed identically).
-                    rhs(s, &p, &wk.y, &mut wk.k[0]);
-                    lane[l].h = self.initial_step(s, &p, &mut wk, l, h_max);
+                    rhs::<V>(s, &p, &wk.y, &mut wk.k[0]);
+                    lane[l].h = self.initial_step::<V>(s, &p, &mut wk, l, h_max);
                     lane[l].stats.rhs_evaluations += 2;
                     next_member += 1;
                 }
@@ -554,7 +574,7 @@ impl EnsembleSolver {
                     };
                 }
             }
-            let err2 = stages(
+            let err2 = stages::<V>(
                 s, &p, &h, &wk.y, &mut wk.k, &mut wk.yt, &mut wk.y1, self.rtol, self.atol,
             );
             let (y, y1) = (&wk.y, &wk.y1);
@@ -620,9 +640,47 @@ impl EnsembleSolver {
                     ls.member = usize::MAX;
                 }
             }
-            for l in 0..LANES {
-                if needs[l] && accepted[l] {
-                    dense_lane(l, h[l], y, y1, &wk.k, &mut wk.rc);
+            if (0..LANES).any(|l| needs[l] && accepted[l]) {
+                dense::<V>(&h, y, y1, &wk.k, &mut wk.rc);
+            }
+            // Grid samples inside the accepted steps, in rounds: each round interpolates the next
+            // sample of every lane that has one, all lanes in one vector pass.
+            let t_new: [f64; LANES] = std::array::from_fn(|l| {
+                if h[l] == grid.t_end - lane[l].t {
+                    grid.t_end
+                } else {
+                    lane[l].t + h[l]
+                }
+            });
+            loop {
+                let mut theta = [0.0; LANES];
+                let mut take = [false; LANES];
+                for l in 0..LANES {
+                    let ls = &mut lane[l];
+                    while accepted[l] && ls.next_sample < grid.samples {
+                        let ts = grid.time(ls.next_sample);
+                        if ts > t_new[l] {
+                            break;
+                        }
+                        if ts == t_new[l] {
+                            outputs[l].extend((0..dim).map(|i| y1[i][l]));
+                            ls.next_sample += 1;
+                            continue;
+                        }
+                        theta[l] = (ts - ls.t) / h[l];
+                        take[l] = true;
+                        break;
+                    }
+                }
+                if !take.iter().any(|&x| x) {
+                    break;
+                }
+                interpolate::<V>(&wk.rc, &theta, &mut wk.yt);
+                for l in 0..LANES {
+                    if take[l] {
+                        outputs[l].extend(wk.yt.iter().map(|x| x[l]));
+                        lane[l].next_sample += 1;
+                    }
                 }
             }
             for l in 0..LANES {
@@ -630,24 +688,8 @@ impl EnsembleSolver {
                     continue;
                 }
                 let ls = &mut lane[l];
-                let t_new = if h[l] == grid.t_end - ls.t {
-                    grid.t_end
-                } else {
-                    ls.t + h[l]
-                };
                 let out = &mut outputs[l];
-                while ls.next_sample < grid.samples {
-                    let ts = grid.time(ls.next_sample);
-                    if ts > t_new {
-                        break;
-                    }
-                    if ts == t_new {
-                        out.extend((0..dim).map(|i| y1[i][l]));
-                    } else {
-                        interpolate(&wk.rc, l, dim, (ts - ls.t) / h[l], out);
-                    }
-                    ls.next_sample += 1;
-                }
+                let t_new = t_new[l];
                 // A non-finite y1 makes the error norm NaN (caught above), so accepted states are
                 // finite.
                 ls.t = t_new;
@@ -663,21 +705,15 @@ impl EnsembleSolver {
                 }
             }
             // Accepted lanes move on (FSAL: k7 becomes k1); rejected lanes keep y and k1.
-            let mask: Lane = std::array::from_fn(|l| if accepted[l] { 1.0 } else { 0.0 });
+            let mask = V::load(&std::array::from_fn(
+                |l| if accepted[l] { 1.0 } else { 0.0 },
+            ));
             {
                 let [k1, .., k7] = &mut wk.k;
                 let (y, y1, k1, k7) = (&mut wk.y[..dim], &wk.y1[..dim], &mut k1[..dim], &k7[..dim]);
                 for i in 0..dim {
-                    let (a, b, c, d) = (y[i], y1[i], k1[i], k7[i]);
-                    let (mut o, mut q) = (a, c);
-                    for l in 0..LANES {
-                        if mask[l] != 0.0 {
-                            o[l] = b[l];
-                            q[l] = d[l];
-                        }
-                    }
-                    y[i] = o;
-                    k1[i] = q;
+                    V::select(mask, V::load(&y1[i]), V::load(&y[i])).store(&mut y[i]);
+                    V::select(mask, V::load(&k7[i]), V::load(&k1[i])).store(&mut k1[i]);
                 }
             }
         }
@@ -689,7 +725,14 @@ impl EnsembleSolver {
 
     /// Hairer's starting step for lane `l` (`k[0]` holds `f(y0)`); uses `yt` and `k[1]` as scratch.
     #[inline(always)]
-    fn initial_step(&self, s: &Structure, p: &Params, wk: &mut Work, l: usize, h_max: f64) -> f64 {
+    fn initial_step<V: Simd>(
+        &self,
+        s: &Structure,
+        p: &Params,
+        wk: &mut Work,
+        l: usize,
+        h_max: f64,
+    ) -> f64 {
         let dim = wk.y.len();
         let (mut dnf, mut dny) = (0.0, 0.0);
         for i in 0..dim {
@@ -709,7 +752,7 @@ impl EnsembleSolver {
             }
         }
         let [k1, k2, ..] = &mut wk.k;
-        rhs(s, p, &wk.yt, k2);
+        rhs::<V>(s, p, &wk.yt, k2);
         let mut der2 = 0.0;
         for i in 0..dim {
             let sk = self.atol + self.rtol * wk.y[i][l].abs();
@@ -812,6 +855,38 @@ mod tests {
             // Same method, same controller: the step counts agree closely.
             let (a, b) = (ens.stats.steps as f64, crate5.stats.steps as f64);
             assert!((a / b - 1.0).abs() < 0.2, "steps {a} vs {b}");
+        }
+    }
+
+    /// The vector path this CPU takes and the portable path give the same bits.
+    #[test]
+    fn vector_and_portable_paths_agree_bit_for_bit() {
+        let models: Vec<Model> = ["0.03", "0.05", "0.08"]
+            .iter()
+            .map(|g| {
+                model(&[
+                    &format!("coupling.gap={g}"),
+                    "coupling.body_inhibition=-0.02",
+                ])
+            })
+            .collect();
+        let members: Vec<Member> = models
+            .iter()
+            .map(|m| {
+                let net = Network::from_model(m).unwrap();
+                Member::new(&net, &net.initial_states(m))
+            })
+            .collect();
+        let solver = EnsembleSolver::new(
+            members[0].structure.clone(),
+            undulate_core::grid_of(&models[0]),
+            1e-6,
+            1e-9,
+        );
+        let fast = solver.solve_all(&members);
+        let portable = solver.solve_all_portable(&members);
+        for (a, b) in fast.iter().zip(&portable) {
+            assert_eq!(a.as_ref().unwrap().y, b.as_ref().unwrap().y);
         }
     }
 

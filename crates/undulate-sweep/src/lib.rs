@@ -33,5 +33,6 @@ pub mod metrics;
 pub mod noise;
 pub mod plot;
 pub mod runner;
+mod simd;
 pub mod spec;
 pub mod table;

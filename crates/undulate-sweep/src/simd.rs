@@ -1,0 +1,335 @@
+//! Eight-lane vectors for the ensemble integrator, written out per instruction set.
+//!
+//! The ensemble keeps every state component as a `[f64; 8]` (one value per run). Left to
+//! itself, the compiler vectorises its loops the wrong way round for AVX-512: across components,
+//! with gathers and scatters, instead of across the eight runs (measured: 2.7x slower than AVX2).
+//! [`Simd`] states the intended vector operations explicitly, once for AVX-512 (one register),
+//! once for AVX2 (two) and once portably (plain arrays, the reference semantics). All three do
+//! the same IEEE operations in the same order, with no fused multiply-add, so they give the same
+//! bits. Why not a SIMD crate: `std::simd` is unstable, and the stable crates pick their
+//! instruction set at compile time, while undulate's binaries choose at run time.
+
+/// Lanes per vector: runs integrated side by side.
+pub const LANES: usize = 8;
+/// One value per lane.
+pub type Lane = [f64; LANES];
+
+/// An eight-lane vector of `f64`.
+///
+/// # Safety
+/// Implementations may use instructions the baseline target lacks. Their methods are only
+/// called from code compiled with those instructions enabled (the ensemble's dispatch checks
+/// the CPU first), which is what makes the `unsafe` calls sound.
+pub(crate) unsafe trait Simd: Copy {
+    /// Loads a lane vector.
+    fn load(x: &Lane) -> Self;
+    /// Stores it.
+    fn store(self, x: &mut Lane);
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self;
+    /// `self + o`.
+    fn add(self, o: Self) -> Self;
+    /// `self - o`.
+    fn sub(self, o: Self) -> Self;
+    /// `self * o`.
+    fn mul(self, o: Self) -> Self;
+    /// `self / o`.
+    fn div(self, o: Self) -> Self;
+    /// `self > o ? self : o` per lane (x86 `max` semantics: `o` when either is NaN).
+    fn max(self, o: Self) -> Self;
+    /// `self < o ? self : o` per lane.
+    fn min(self, o: Self) -> Self;
+    /// `|self|`.
+    fn abs(self) -> Self;
+    /// Per lane, `a` where `mask` is non-zero, else `b`.
+    fn select(mask: Self, a: Self, b: Self) -> Self;
+}
+
+/// Plain arrays: the portable path and the reference for the others.
+#[derive(Clone, Copy)]
+pub struct Portable(Lane);
+
+macro_rules! lanewise {
+    ($a:expr, $b:expr, |$x:ident, $y:ident| $e:expr) => {{
+        let mut o = [0.0; LANES];
+        for l in 0..LANES {
+            let ($x, $y) = ($a.0[l], $b.0[l]);
+            o[l] = $e;
+        }
+        Portable(o)
+    }};
+}
+
+// SAFETY: plain Rust, no special instructions.
+unsafe impl Simd for Portable {
+    #[inline(always)]
+    fn load(x: &Lane) -> Self {
+        Portable(*x)
+    }
+    #[inline(always)]
+    fn store(self, x: &mut Lane) {
+        *x = self.0;
+    }
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Portable([x; LANES])
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| x + y)
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| x - y)
+    }
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| x * y)
+    }
+    #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| x / y)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| if x > y { x } else { y })
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        lanewise!(self, o, |x, y| if x < y { x } else { y })
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        lanewise!(self, self, |x, _y| x.abs())
+    }
+    #[inline(always)]
+    fn select(mask: Self, a: Self, b: Self) -> Self {
+        Portable(std::array::from_fn(|l| {
+            if mask.0[l] != 0.0 { a.0[l] } else { b.0[l] }
+        }))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{LANES, Lane, Simd};
+    use std::arch::x86_64::*;
+
+    /// Two AVX2 registers.
+    #[derive(Clone, Copy)]
+    pub struct Avx2(__m256d, __m256d);
+
+    // SAFETY: only used inside functions compiled with `avx2` (see the trait's contract).
+    unsafe impl Simd for Avx2 {
+        #[inline(always)]
+        fn load(x: &Lane) -> Self {
+            let p = x.as_ptr();
+            // SAFETY: `x` holds LANES = 8 values; AVX2 is enabled by the caller's contract.
+            unsafe { Avx2(_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4))) }
+        }
+        #[inline(always)]
+        fn store(self, x: &mut Lane) {
+            let p = x.as_mut_ptr();
+            // SAFETY: as in `load`.
+            unsafe {
+                _mm256_storeu_pd(p, self.0);
+                _mm256_storeu_pd(p.add(4), self.1);
+            }
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            // SAFETY: AVX2 is enabled by the caller's contract.
+            unsafe { Avx2(_mm256_set1_pd(x), _mm256_set1_pd(x)) }
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx2(_mm256_add_pd(self.0, o.0), _mm256_add_pd(self.1, o.1)) }
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx2(_mm256_sub_pd(self.0, o.0), _mm256_sub_pd(self.1, o.1)) }
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx2(_mm256_mul_pd(self.0, o.0), _mm256_mul_pd(self.1, o.1)) }
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx2(_mm256_div_pd(self.0, o.0), _mm256_div_pd(self.1, o.1)) }
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx2(_mm256_max_pd(self.0, o.0), _mm256_max_pd(self.1, o.1)) }
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx2(_mm256_min_pd(self.0, o.0), _mm256_min_pd(self.1, o.1)) }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            // SAFETY: as above.
+            unsafe {
+                let m = _mm256_set1_pd(-0.0);
+                Avx2(_mm256_andnot_pd(m, self.0), _mm256_andnot_pd(m, self.1))
+            }
+        }
+        #[inline(always)]
+        fn select(mask: Self, a: Self, b: Self) -> Self {
+            // SAFETY: as above.
+            unsafe {
+                let z = _mm256_setzero_pd();
+                let (m0, m1) = (
+                    _mm256_cmp_pd::<_CMP_NEQ_UQ>(mask.0, z),
+                    _mm256_cmp_pd::<_CMP_NEQ_UQ>(mask.1, z),
+                );
+                Avx2(
+                    _mm256_blendv_pd(b.0, a.0, m0),
+                    _mm256_blendv_pd(b.1, a.1, m1),
+                )
+            }
+        }
+    }
+
+    /// One AVX-512 register.
+    #[derive(Clone, Copy)]
+    pub struct Avx512(__m512d);
+
+    const _: () = assert!(LANES == 8);
+
+    // SAFETY: only used inside functions compiled with `avx512f` (see the trait's contract).
+    unsafe impl Simd for Avx512 {
+        #[inline(always)]
+        fn load(x: &Lane) -> Self {
+            // SAFETY: `x` holds 8 values; AVX-512F is enabled by the caller's contract.
+            unsafe { Avx512(_mm512_loadu_pd(x.as_ptr())) }
+        }
+        #[inline(always)]
+        fn store(self, x: &mut Lane) {
+            // SAFETY: as in `load`.
+            unsafe { _mm512_storeu_pd(x.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            // SAFETY: AVX-512F is enabled by the caller's contract.
+            unsafe { Avx512(_mm512_set1_pd(x)) }
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx512(_mm512_add_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx512(_mm512_sub_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx512(_mm512_mul_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx512(_mm512_div_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx512(_mm512_max_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx512(_mm512_min_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            // SAFETY: as above.
+            unsafe { Avx512(_mm512_abs_pd(self.0)) }
+        }
+        #[inline(always)]
+        fn select(mask: Self, a: Self, b: Self) -> Self {
+            // SAFETY: as above.
+            unsafe {
+                let k = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(mask.0, _mm512_setzero_pd());
+                Avx512(_mm512_mask_blend_pd(k, b.0, a.0))
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub use x86::{Avx2, Avx512};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each path against the portable one, on values that include ties, signed zeros and
+    /// numbers of very different size.
+    #[test]
+    fn every_path_matches_the_portable_one() {
+        let a: Lane = [1.5, -0.0, 0.0, -3.25, 1e-300, 7.0, -1e10, 2.0 / 3.0];
+        let b: Lane = [1.5, 0.0, -0.0, 2.0, -1e-300, 1.0 / 3.0, 1e-10, -5.5];
+        fn run<V: Simd>(a: &Lane, b: &Lane) -> Vec<Lane> {
+            let (x, y) = (V::load(a), V::load(b));
+            let ops = [
+                x.add(y),
+                x.sub(y),
+                x.mul(y),
+                x.div(y),
+                x.max(y),
+                x.min(y),
+                x.abs(),
+                V::splat(0.1).mul(x).add(y),
+                V::select(
+                    V::load(&[0.0, 1.0, -0.0, f64::NAN, 2.0, 0.0, 1.0, 0.0]),
+                    x,
+                    y,
+                ),
+            ];
+            ops.iter()
+                .map(|v| {
+                    let mut o = [0.0; LANES];
+                    v.store(&mut o);
+                    o
+                })
+                .collect()
+        }
+        // Bit for bit, except that NaN payloads (which the hardware and constant folding choose
+        // differently, and which nothing reads) count as one value.
+        let bits = |v: Vec<Lane>| -> Vec<u64> {
+            v.iter()
+                .flatten()
+                .map(|x| if x.is_nan() { u64::MAX } else { x.to_bits() })
+                .collect()
+        };
+        let reference = bits(run::<Portable>(&a, &b));
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                #[target_feature(enable = "avx2")]
+                fn avx2(a: &Lane, b: &Lane) -> Vec<Lane> {
+                    run::<Avx2>(a, b)
+                }
+                // SAFETY: the CPU has AVX2.
+                assert_eq!(bits(unsafe { avx2(&a, &b) }), reference);
+            }
+            if std::is_x86_feature_detected!("avx512f") {
+                #[target_feature(enable = "avx512f")]
+                fn avx512(a: &Lane, b: &Lane) -> Vec<Lane> {
+                    run::<Avx512>(a, b)
+                }
+                // SAFETY: the CPU has AVX-512F.
+                assert_eq!(bits(unsafe { avx512(&a, &b) }), reference);
+            }
+        }
+    }
+}
