@@ -15,7 +15,7 @@ use undulate_core::network::Network;
 use undulate_core::solver::native::NativeIntegrator;
 use undulate_core::solver::{CrateIntegrator, Integrator, SolverSettings};
 use undulate_core::system::NetworkSystem;
-use undulate_sweep::ensemble::{EnsembleSolver, Member};
+use undulate_sweep::ensemble::{EnsembleSolver, LANES, Member};
 
 fn model(sets: &[String]) -> Model {
     Model::from_toml_str("", "bench", sets).unwrap()
@@ -76,7 +76,7 @@ fn ensemble_runs(models: &[Model], parallel: bool) -> f64 {
         m0.solver.rtol,
         m0.solver.atol,
     );
-    let chunk = 16;
+    let chunk = 4 * LANES;
     // Integration only: the members (networks, resting states) are built before the clock starts.
     let start = Instant::now();
     let steps: usize = if parallel {
@@ -169,12 +169,13 @@ fn scale(big: bool, full: bool) {
         &[6, 12, 24, 48, 96]
     };
     for &p in pair_counts {
+        // Whole multiples of the lane count, so that no lane idles.
         let n = if p >= 1000 {
-            4
+            LANES
         } else if full {
-            16
+            4 * LANES
         } else {
-            4
+            2 * LANES
         };
         let ms = gap_models(
             n,
@@ -194,7 +195,7 @@ fn scale(big: bool, full: bool) {
         "t_end  (12 pairs, output every 0.5, 1 thread): seconds per run, per run and time unit"
     );
     for &t_end in &[500.0, 1000.0, 2000.0, 4000.0] {
-        let n = if full { 32 } else { 8 };
+        let n = if full { 4 * LANES } else { 2 * LANES };
         let samples = (t_end / 0.5) as usize + 1;
         let ms = gap_models(
             n,

@@ -11,7 +11,7 @@
 //!   they are joined (streaming, one batch in memory) into `OUT`, atomically, and `OUT.parts`
 //!   is removed. `OUT.parts/manifest.json` records the spec's fingerprint: resuming with a
 //!   changed spec is refused.
-//! * **Parallelism**: rayon over chunks of 16 runs; each chunk groups its runs by network
+//! * **Parallelism**: rayon over chunks of `8 * LANES` = 64 runs (enough that no lane idles for long); each chunk groups its runs by network
 //!   structure and integrates them with the [`EnsembleSolver`] ([`LANES`] at a time), then
 //!   measures each run with `undulate_analysis`'s wave metrics.
 
@@ -538,7 +538,7 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
         let lo = b * spec.batch;
         let hi = (lo + spec.batch).min(count);
         let indices: Vec<u64> = (lo..hi).map(|j| shard.global(j)).collect();
-        let chunk = 4 * LANES;
+        let chunk = 8 * LANES;
         let rows: Vec<Vec<(String, Cell)>> = indices
             .par_chunks(chunk)
             .map(|c| {
