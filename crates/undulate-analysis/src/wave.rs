@@ -27,7 +27,6 @@
 
 use serde::Serialize;
 use undulate_core::network::{Network, Side};
-use undulate_core::solver::OdeRhs;
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
 
@@ -194,9 +193,12 @@ pub fn crossings(
         }
         if armed && i + 1 < n && xi < threshold && x[i + 1] >= threshold && x[i + 1].is_finite() {
             armed = false;
-            let tc = refine(t, x, i, slope, threshold);
-            if tc >= t_min {
-                out.push(tc);
+            // A crossing inside [t_i, t_(i+1)] cannot reach t_min when t_(i+1) is before it.
+            if t[i + 1] >= t_min {
+                let tc = refine(t, x, i, slope, threshold);
+                if tc >= t_min {
+                    out.push(tc);
+                }
             }
         }
     }
@@ -504,22 +506,12 @@ impl WaveMetrics {
         let system = consistent.then(|| NetworkSystem::new(net));
         let n = traj.neurons();
         // Firing times of every neuron.
-        // Scratch for the exact slopes, only evaluated at the few samples bracketing a crossing.
-        let scratch = std::cell::RefCell::new((vec![0.0; 2 * n], vec![0.0; 2 * n]));
+        // Exact slopes, only evaluated at the few samples bracketing a crossing.
         let mut fire: Vec<Vec<f64>> = Vec::with_capacity(n);
         for k in 0..n {
             let times = match &system {
                 Some(sys) => {
-                    let slope = |i: usize| {
-                        let mut guard = scratch.borrow_mut();
-                        let (row, dy) = &mut *guard;
-                        for j in 0..n {
-                            row[j] = traj.v(j)[i];
-                            row[n + j] = traj.w(j)[i];
-                        }
-                        sys.rhs(traj.t[i], row, dy);
-                        dy[k]
-                    };
+                    let slope = |i: usize| sys.membrane_rate(k, &|j| traj.v(j)[i], traj.w(k)[i]);
                     crossings(
                         &traj.t,
                         traj.v(k),

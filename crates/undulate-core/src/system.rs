@@ -170,6 +170,25 @@ impl NetworkSystem {
         })
     }
 
+    /// `dv/dt` of neuron `k` alone, with the membrane potentials read through `v` and `k`'s gate
+    /// `w_k`: the same sum as [`OdeRhs::rhs`] (up to the order of the coupling terms), for
+    /// analyses that need one neuron's rate at a few samples without assembling whole states.
+    pub fn membrane_rate(&self, k: usize, v: &dyn Fn(usize) -> f64, w_k: f64) -> f64 {
+        let vk = v(k);
+        let f = match self.runs.iter().find(|(r, _)| r.contains(&k)) {
+            Some((_, m)) => m.nonlinearity().f(vk),
+            None => return f64::NAN,
+        };
+        let mut dv = f + (self.drive[k] - w_k);
+        for e in self.rectified.iter().filter(|e| e.to == k) {
+            dv += e.d * (v(e.from) - vk).max(0.0);
+        }
+        for e in self.plain.iter().filter(|e| e.to == k) {
+            dv += e.d * (v(e.from) - vk);
+        }
+        dv
+    }
+
     /// Number of neurons.
     pub fn neurons(&self) -> usize {
         self.n
@@ -392,6 +411,10 @@ mod tests {
         }
         for e in &net.edges {
             expected[e.to] += e.rectification.current(e.strength, y[e.from], y[e.to]);
+        }
+        for k in 0..n {
+            let rate = sys.membrane_rate(k, &|j| y[j], y[n + k]);
+            assert!((rate - expected[k]).abs() < 1e-14, "rate of {k}");
         }
         let mut first: Option<Vec<f64>> = None;
         for isa in Isa::available() {

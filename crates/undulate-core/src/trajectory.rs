@@ -71,12 +71,14 @@ impl Trajectory {
     }
 
     /// Membrane potential series of neuron `k`.
+    #[inline]
     pub fn v(&self, k: usize) -> &[f64] {
         let m = self.t.len();
         &self.columns[k * m..(k + 1) * m]
     }
 
     /// Gate series of neuron `k`.
+    #[inline]
     pub fn w(&self, k: usize) -> &[f64] {
         let m = self.t.len();
         let n = self.names.len();
