@@ -29,6 +29,7 @@ pub mod model;
 pub mod network;
 pub mod neuron;
 pub mod output;
+pub mod simd;
 pub mod solver;
 pub mod system;
 pub mod trajectory;

@@ -42,8 +42,8 @@ use undulate_core::network::Network;
 use undulate_core::neuron::ModelKind;
 use undulate_core::solver::{Samples, SolveError, SolveStats, TimeGrid};
 
-pub use crate::simd::LANES;
-use crate::simd::{Lane, Portable, Simd};
+pub use undulate_core::simd::LANES;
+use undulate_core::simd::{Lane, Portable, Simd};
 
 /// What runs must share to go into the same ensemble: neurons, nonlinearities and the couplings
 /// that exist (non-zero strength), in order.
@@ -211,7 +211,10 @@ struct LaneState {
 }
 
 #[inline(always)]
-fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
     let n = s.neurons;
     let (v, w) = y.split_at(n);
     let (dv, dw) = dy.split_at_mut(n);
@@ -254,7 +257,10 @@ fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
 /// `out = y + h * sum_s a_s k_s` for every component and lane (sums in stage order, so the bits do
 /// not depend on the instruction set).
 #[inline(always)]
-fn combine<V: Simd, const S: usize>(
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+unsafe fn combine<V: Simd, const S: usize>(
     out: &mut [Lane],
     y: &[Lane],
     h: &Lane,
@@ -265,7 +271,11 @@ fn combine<V: Simd, const S: usize>(
     let y = &y[..n];
     assert!(k.iter().all(|x| x.len() >= n));
     let h = V::load(h);
-    let a = a.map(V::splat);
+    let mut av = [V::splat(0.0); S];
+    for j in 0..S {
+        av[j] = V::splat(a[j]);
+    }
+    let a = av;
     for i in 0..n {
         let mut acc = V::splat(0.0);
         for s in 0..S {
@@ -280,7 +290,10 @@ fn combine<V: Simd, const S: usize>(
 /// scaled error summed over components, per lane.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn stages<V: Simd>(
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+unsafe fn stages<V: Simd>(
     s: &Structure,
     p: &Params,
     h: &Lane,
@@ -316,7 +329,14 @@ fn stages<V: Simd>(
     );
     let hv = V::load(h);
     let (rt, at) = (V::splat(rtol), V::splat(atol));
-    let e = [E1, E3, E4, E5, E6, E7].map(V::splat);
+    let e = [
+        V::splat(E1),
+        V::splat(E3),
+        V::splat(E4),
+        V::splat(E5),
+        V::splat(E6),
+        V::splat(E7),
+    ];
     let mut err2 = V::splat(0.0);
     for i in 0..n {
         let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
@@ -340,7 +360,16 @@ fn stages<V: Simd>(
 /// Hairer's dense-output coefficients of the step just taken, for all lanes at once (lanes
 /// that do not need them this step just compute unused values: cheaper than picking lanes).
 #[inline(always)]
-fn dense<V: Simd>(h: &Lane, y: &[Lane], y1: &[Lane], k: &[Vec<Lane>; 7], rc: &mut [Vec<Lane>; 5]) {
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+unsafe fn dense<V: Simd>(
+    h: &Lane,
+    y: &[Lane],
+    y1: &[Lane],
+    k: &[Vec<Lane>; 7],
+    rc: &mut [Vec<Lane>; 5],
+) {
     let n = y.len();
     let (y1, k1, k3, k4, k5, k6, k7) = (
         &y1[..n],
@@ -360,7 +389,14 @@ fn dense<V: Simd>(h: &Lane, y: &[Lane], y1: &[Lane], k: &[Vec<Lane>; 7], rc: &mu
         &mut rc5[..n],
     );
     let h = V::load(h);
-    let d = [D1, D3, D4, D5, D6, D7].map(V::splat);
+    let d = [
+        V::splat(D1),
+        V::splat(D3),
+        V::splat(D4),
+        V::splat(D5),
+        V::splat(D6),
+        V::splat(D7),
+    ];
     for i in 0..n {
         let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
         let (c1, c7) = (V::load(&k1[i]), V::load(&k7[i]));
@@ -383,7 +419,10 @@ fn dense<V: Simd>(h: &Lane, y: &[Lane], y1: &[Lane], k: &[Vec<Lane>; 7], rc: &mu
 
 /// The dense output of every lane at its own `theta` (fraction of its step) into `out`.
 #[inline(always)]
-fn interpolate<V: Simd>(rc: &[Vec<Lane>; 5], theta: &Lane, out: &mut [Lane]) {
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+unsafe fn interpolate<V: Simd>(rc: &[Vec<Lane>; 5], theta: &Lane, out: &mut [Lane]) {
     let n = out.len();
     let [r1, r2, r3, r4, r5] = rc;
     let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
@@ -438,7 +477,8 @@ impl EnsembleSolver {
                 return unsafe { self.solve_avx2(members) };
             }
         }
-        self.solve_inner::<Portable>(members)
+        // SAFETY: the portable path runs on every CPU.
+        unsafe { self.solve_inner::<Portable>(members) }
     }
 
     /// [`EnsembleSolver::solve_all`] on the portable path, whatever the CPU: the reference the
@@ -450,23 +490,29 @@ impl EnsembleSolver {
                 "ensemble members must share one structure"
             );
         }
-        self.solve_inner::<Portable>(members)
+        // SAFETY: the portable path runs on every CPU.
+        unsafe { self.solve_inner::<Portable>(members) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn solve_avx2(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
-        self.solve_inner::<crate::simd::Avx2>(members)
+        // SAFETY: the caller checked the CPU for AVX2.
+        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(members) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
     unsafe fn solve_avx512(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
-        self.solve_inner::<crate::simd::Avx512>(members)
+        // SAFETY: the caller checked the CPU for AVX-512F.
+        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(members) }
     }
 
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    fn solve_inner<V: Simd>(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+    #[allow(unsafe_op_in_unsafe_fn)]
+    unsafe fn solve_inner<V: Simd>(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
         let s = &self.structure;
         let n = s.neurons;
         let dim = 2 * n;
@@ -724,8 +770,11 @@ impl EnsembleSolver {
     }
 
     /// Hairer's starting step for lane `l` (`k[0]` holds `f(y0)`); uses `yt` and `k[1]` as scratch.
+    /// # Safety
+    /// As [`EnsembleSolver::solve_inner`].
     #[inline(always)]
-    fn initial_step<V: Simd>(
+    #[allow(unsafe_op_in_unsafe_fn)]
+    unsafe fn initial_step<V: Simd>(
         &self,
         s: &Structure,
         p: &Params,

@@ -33,6 +33,5 @@ pub mod metrics;
 pub mod noise;
 pub mod plot;
 pub mod runner;
-mod simd;
 pub mod spec;
 pub mod table;

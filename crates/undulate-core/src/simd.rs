@@ -1,15 +1,17 @@
-//! Eight-lane vectors for the ensemble integrator, written out per instruction set.
+//! Eight-wide `f64` vectors, written out per instruction set.
 //!
-//! The ensemble keeps every state component as a `[f64; 8]` (one value per run). Left to
-//! itself, the compiler vectorises its loops the wrong way round for AVX-512: across components,
-//! with gathers and scatters, instead of across the eight runs (measured: 2.7x slower than AVX2).
-//! [`Simd`] states the intended vector operations explicitly, once for AVX-512 (one register),
-//! once for AVX2 (two) and once portably (plain arrays, the reference semantics). All three do
-//! the same IEEE operations in the same order, with no fused multiply-add, so they give the same
-//! bits. Why not a SIMD crate: `std::simd` is unstable, and the stable crates pick their
-//! instruction set at compile time, while undulate's binaries choose at run time.
+//! Two integrators work on `[f64; 8]` values: the native DOP853 ([`crate::solver::native`]) over
+//! chunks of eight state components, and the sweep crate's ensemble over eight runs at once. Left
+//! to itself, the compiler vectorises their loops the wrong way round: across chunks, assembling
+//! vectors from scattered scalars (gathers on AVX-512, inserts on AVX2), which measured 1.2-2.7x
+//! slower than the intended code. [`Simd`] states the intended vector operations explicitly: once
+//! for AVX-512 (one register), once for AVX2 (two) and once portably (plain arrays, the reference
+//! semantics). All three do the same IEEE operations in the same order, with no fused
+//! multiply-add, so they give the same bits. Why not a crate: `std::simd` is unstable, and the
+//! stable SIMD crates pick their instruction set at compile time, while undulate's binaries
+//! choose at run time ([`crate::isa`]).
 
-/// Lanes per vector: runs integrated side by side.
+/// Lanes per vector.
 pub const LANES: usize = 8;
 /// One value per lane.
 pub type Lane = [f64; LANES];
@@ -17,16 +19,23 @@ pub type Lane = [f64; LANES];
 /// An eight-lane vector of `f64`.
 ///
 /// # Safety
-/// Implementations may use instructions the baseline target lacks. Their methods are only
-/// called from code compiled with those instructions enabled (the ensemble's dispatch checks
-/// the CPU first), which is what makes the `unsafe` calls sound.
-pub(crate) unsafe trait Simd: Copy {
+/// Implementations may use instructions the baseline target lacks. A value can only be made by
+/// [`Simd::load`] or [`Simd::splat`], which are `unsafe`: their caller promises that the CPU runs
+/// the implementation's instructions (by checking [`crate::isa::Isa::available`] first). Every
+/// other operation needs a value, so it is covered by that promise.
+pub unsafe trait Simd: Copy {
     /// Loads a lane vector.
-    fn load(x: &Lane) -> Self;
+    ///
+    /// # Safety
+    /// The CPU must support this implementation's instructions.
+    unsafe fn load(x: &Lane) -> Self;
+    /// Every lane `x`.
+    ///
+    /// # Safety
+    /// As [`Simd::load`].
+    unsafe fn splat(x: f64) -> Self;
     /// Stores it.
     fn store(self, x: &mut Lane);
-    /// Every lane `x`.
-    fn splat(x: f64) -> Self;
     /// `self + o`.
     fn add(self, o: Self) -> Self;
     /// `self - o`.
@@ -63,7 +72,7 @@ macro_rules! lanewise {
 // SAFETY: plain Rust, no special instructions.
 unsafe impl Simd for Portable {
     #[inline(always)]
-    fn load(x: &Lane) -> Self {
+    unsafe fn load(x: &Lane) -> Self {
         Portable(*x)
     }
     #[inline(always)]
@@ -71,7 +80,7 @@ unsafe impl Simd for Portable {
         *x = self.0;
     }
     #[inline(always)]
-    fn splat(x: f64) -> Self {
+    unsafe fn splat(x: f64) -> Self {
         Portable([x; LANES])
     }
     #[inline(always)]
@@ -122,7 +131,7 @@ mod x86 {
     // SAFETY: only used inside functions compiled with `avx2` (see the trait's contract).
     unsafe impl Simd for Avx2 {
         #[inline(always)]
-        fn load(x: &Lane) -> Self {
+        unsafe fn load(x: &Lane) -> Self {
             let p = x.as_ptr();
             // SAFETY: `x` holds LANES = 8 values; AVX2 is enabled by the caller's contract.
             unsafe { Avx2(_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(4))) }
@@ -137,7 +146,7 @@ mod x86 {
             }
         }
         #[inline(always)]
-        fn splat(x: f64) -> Self {
+        unsafe fn splat(x: f64) -> Self {
             // SAFETY: AVX2 is enabled by the caller's contract.
             unsafe { Avx2(_mm256_set1_pd(x), _mm256_set1_pd(x)) }
         }
@@ -205,7 +214,7 @@ mod x86 {
     // SAFETY: only used inside functions compiled with `avx512f` (see the trait's contract).
     unsafe impl Simd for Avx512 {
         #[inline(always)]
-        fn load(x: &Lane) -> Self {
+        unsafe fn load(x: &Lane) -> Self {
             // SAFETY: `x` holds 8 values; AVX-512F is enabled by the caller's contract.
             unsafe { Avx512(_mm512_loadu_pd(x.as_ptr())) }
         }
@@ -215,7 +224,7 @@ mod x86 {
             unsafe { _mm512_storeu_pd(x.as_mut_ptr(), self.0) }
         }
         #[inline(always)]
-        fn splat(x: f64) -> Self {
+        unsafe fn splat(x: f64) -> Self {
             // SAFETY: AVX-512F is enabled by the caller's contract.
             unsafe { Avx512(_mm512_set1_pd(x)) }
         }
@@ -278,7 +287,10 @@ mod tests {
     fn every_path_matches_the_portable_one() {
         let a: Lane = [1.5, -0.0, 0.0, -3.25, 1e-300, 7.0, -1e10, 2.0 / 3.0];
         let b: Lane = [1.5, 0.0, -0.0, 2.0, -1e-300, 1.0 / 3.0, 1e-10, -5.5];
-        fn run<V: Simd>(a: &Lane, b: &Lane) -> Vec<Lane> {
+        /// # Safety
+        /// The CPU must run `V`.
+        #[allow(unsafe_op_in_unsafe_fn)]
+        unsafe fn run<V: Simd>(a: &Lane, b: &Lane) -> Vec<Lane> {
             let (x, y) = (V::load(a), V::load(b));
             let ops = [
                 x.add(y),
@@ -311,13 +323,15 @@ mod tests {
                 .map(|x| if x.is_nan() { u64::MAX } else { x.to_bits() })
                 .collect()
         };
-        let reference = bits(run::<Portable>(&a, &b));
+        // SAFETY: the portable path runs everywhere.
+        let reference = bits(unsafe { run::<Portable>(&a, &b) });
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") {
                 #[target_feature(enable = "avx2")]
                 fn avx2(a: &Lane, b: &Lane) -> Vec<Lane> {
-                    run::<Avx2>(a, b)
+                    // SAFETY: compiled with AVX2, called only where the CPU has it.
+                    unsafe { run::<Avx2>(a, b) }
                 }
                 // SAFETY: the CPU has AVX2.
                 assert_eq!(bits(unsafe { avx2(&a, &b) }), reference);
@@ -325,7 +339,8 @@ mod tests {
             if std::is_x86_feature_detected!("avx512f") {
                 #[target_feature(enable = "avx512f")]
                 fn avx512(a: &Lane, b: &Lane) -> Vec<Lane> {
-                    run::<Avx512>(a, b)
+                    // SAFETY: compiled with AVX-512F, called only where the CPU has it.
+                    unsafe { run::<Avx512>(a, b) }
                 }
                 // SAFETY: the CPU has AVX-512F.
                 assert_eq!(bits(unsafe { avx512(&a, &b) }), reference);
