@@ -34,6 +34,7 @@ use super::{
 };
 use crate::isa::Isa;
 use crate::model::Method;
+use crate::simd::{Portable, Simd};
 use std::time::Instant;
 
 /// The native DOP853 integrator (`solver.backend = "native"`).
@@ -48,52 +49,63 @@ const BETA: f64 = 0.0;
 /// A kink closer to the step's start than this fraction is left to the ordinary controller.
 const KINK_THETA_MIN: f64 = 1e-3;
 
-/// Components per chunk. The stage arithmetic runs over `[f64; W]` chunks, which compile to one
-/// AVX-512, two AVX2 or four SSE2 instructions per operation with no remainder loop; states are
+/// Components per chunk. The stage arithmetic runs over `[f64; W]` chunks, with the vector
+/// operations of [`crate::simd`] (one AVX-512, two AVX2 instructions, or a portable loop per
+/// operation) and no remainder loop; states are
 /// padded with zeros to whole chunks (the right-hand side only ever sees the real components, so
 /// the padding stays zero).
-const W: usize = 8;
-type Chunk = [f64; W];
+const W: usize = crate::simd::LANES;
+type Chunk = crate::simd::Lane;
 
 /// `out = y + h * sum(c_j k_j)`, the sum in stage order.
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
-fn combine<const M: usize>(out: &mut [Chunk], y: &[Chunk], h: f64, terms: [(f64, &[Chunk]); M]) {
+unsafe fn combine<V: Simd, const M: usize>(
+    out: &mut [Chunk],
+    y: &[Chunk],
+    h: f64,
+    terms: [(f64, &[Chunk]); M],
+) {
     let c = out.len();
     let y = &y[..c];
     assert!(terms.iter().all(|(_, k)| k.len() >= c));
+    let hv = V::splat(h);
+    let mut a = [V::splat(0.0); M];
+    for j in 0..M {
+        a[j] = V::splat(terms[j].0);
+    }
     for i in 0..c {
-        let mut acc = [0.0; W];
-        for (a, k) in &terms {
+        let mut acc = V::splat(0.0);
+        for j in 0..M {
             // SAFETY: i < c <= k.len() (asserted above); unchecked so that the unrolled sum
             // keeps its pointers in registers.
-            let kc = unsafe { k.get_unchecked(i) };
-            for l in 0..W {
-                acc[l] += a * kc[l];
-            }
+            acc = acc.add(a[j].mul(V::load(terms[j].1.get_unchecked(i))));
         }
-        let (yc, o) = (&y[i], &mut out[i]);
-        for l in 0..W {
-            o[l] = yc[l] + h * acc[l];
-        }
+        V::load(&y[i]).add(hv.mul(acc)).store(&mut out[i]);
     }
 }
 
 /// `out = sum(c_j k_j)`, in stage order.
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
-fn sum<const M: usize>(out: &mut [Chunk], terms: [(f64, &[Chunk]); M]) {
+unsafe fn sum<V: Simd, const M: usize>(out: &mut [Chunk], terms: [(f64, &[Chunk]); M]) {
     let c = out.len();
     assert!(terms.iter().all(|(_, k)| k.len() >= c));
+    let mut a = [V::splat(0.0); M];
+    for j in 0..M {
+        a[j] = V::splat(terms[j].0);
+    }
     for i in 0..c {
-        let mut acc = [0.0; W];
-        for (a, k) in &terms {
-            // SAFETY: i < c <= k.len() (asserted above); unchecked so that the unrolled sum
-            // keeps its pointers in registers.
-            let kc = unsafe { k.get_unchecked(i) };
-            for l in 0..W {
-                acc[l] += a * kc[l];
-            }
+        let mut acc = V::splat(0.0);
+        for j in 0..M {
+            // SAFETY: as in `combine`.
+            acc = acc.add(a[j].mul(V::load(terms[j].1.get_unchecked(i))));
         }
-        out[i] = acc;
+        acc.store(&mut out[i]);
     }
 }
 
@@ -142,22 +154,28 @@ impl Work {
 }
 
 /// The 7th-order dense output at `s = (t - x_old)/h` (Hairer's `contd8`).
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
-fn dense(cont: &[Vec<Chunk>; 8], s: f64, out: &mut [Chunk]) {
-    let s1 = 1.0 - s;
+unsafe fn dense<V: Simd>(cont: &[Vec<Chunk>; 8], s: f64, out: &mut [Chunk]) {
+    let (sv, s1) = (V::splat(s), V::splat(1.0 - s));
     let c = out.len();
     let [c0, c1, c2, c3, c4, c5, c6, c7] = cont;
     let (c0, c1, c2, c3) = (&c0[..c], &c1[..c], &c2[..c], &c3[..c]);
     let (c4, c5, c6, c7) = (&c4[..c], &c5[..c], &c6[..c], &c7[..c]);
     for i in 0..c {
-        let (a0, a1, a2, a3) = (&c0[i], &c1[i], &c2[i], &c3[i]);
-        let (a4, a5, a6, a7) = (&c4[i], &c5[i], &c6[i], &c7[i]);
-        let mut o = [0.0; W];
-        for l in 0..W {
-            let conpar = a4[l] + s * (a5[l] + s1 * (a6[l] + s * a7[l]));
-            o[l] = a0[l] + s * (a1[l] + s1 * (a2[l] + s * (a3[l] + s1 * conpar)));
-        }
-        out[i] = o;
+        let conpar = V::load(&c4[i])
+            .add(sv.mul(V::load(&c5[i]).add(s1.mul(V::load(&c6[i]).add(sv.mul(V::load(&c7[i])))))));
+        V::load(&c0[i])
+            .add(
+                sv.mul(
+                    V::load(&c1[i]).add(
+                        s1.mul(V::load(&c2[i]).add(sv.mul(V::load(&c3[i]).add(s1.mul(conpar))))),
+                    ),
+                ),
+            )
+            .store(&mut out[i]);
     }
 }
 
@@ -263,14 +281,16 @@ pub fn solve_with(
         )));
     }
     match isa {
-        Isa::Baseline => solve_impl(rhs, y0, grid, settings),
+        // SAFETY: the portable path runs on every CPU.
+        Isa::Baseline => unsafe { solve_impl::<Portable>(rhs, y0, grid, settings) },
         // SAFETY: the CPU supports the path's instructions (checked above).
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => unsafe { solve_avx2(rhs, y0, grid, settings) },
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => unsafe { solve_avx512(rhs, y0, grid, settings) },
         #[cfg(not(target_arch = "x86_64"))]
-        _ => solve_impl(rhs, y0, grid, settings),
+        // SAFETY: as above.
+        _ => unsafe { solve_impl::<Portable>(rhs, y0, grid, settings) },
     }
 }
 
@@ -282,7 +302,8 @@ fn solve_avx2(
     grid: &TimeGrid,
     settings: &SolverSettings,
 ) -> Result<Samples, SolveError> {
-    solve_impl(rhs, y0, grid, settings)
+    // SAFETY: only called once the CPU was found to have AVX2.
+    unsafe { solve_impl::<crate::simd::Avx2>(rhs, y0, grid, settings) }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -293,11 +314,15 @@ fn solve_avx512(
     grid: &TimeGrid,
     settings: &SolverSettings,
 ) -> Result<Samples, SolveError> {
-    solve_impl(rhs, y0, grid, settings)
+    // SAFETY: only called once the CPU was found to have AVX-512F.
+    unsafe { solve_impl::<crate::simd::Avx512>(rhs, y0, grid, settings) }
 }
 
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
-fn solve_impl(
+unsafe fn solve_impl<V: Simd>(
     rhs: &dyn OdeRhs,
     y0: &[f64],
     grid: &TimeGrid,
@@ -416,7 +441,7 @@ fn solve_impl(
             let (y, yt, ynew) = (&w.y, &mut w.ytmp, &mut w.ynew);
             macro_rules! stage {
                 ($s:expr, $c:expr, [$( ($a:expr, $j:expr) ),+]) => {{
-                    combine(yt, y, h, [$( ($a, &k[$j][..]) ),+]);
+                    combine::<V, _>(yt, y, h, [$( ($a, &k[$j][..]) ),+]);
                     rhs.rhs(x + $c * h, flat(yt, n), flat_mut(&mut k[$s], n));
                 }};
             }
@@ -489,7 +514,7 @@ fn solve_impl(
             // The 8th-order increment (stored in k[13] until the FSAL evaluation overwrites it).
             {
                 let (lo, hi) = k.split_at_mut(13);
-                sum(
+                sum::<V, 8>(
                     &mut hi[0],
                     [
                         (B1, &lo[1][..]),
@@ -513,36 +538,39 @@ fn solve_impl(
                     (&k[1][..c], &k[6][..c], &k[7][..c], &k[8][..c], &k[9][..c]);
                 let (k10, k11, k12, inc) = (&k[10][..c], &k[11][..c], &k[12][..c], &k[13][..c]);
                 let (pad, ynew) = (&w.pad[..c], &mut ynew[..c]);
-                for i in 0..c {
-                    let (yc, ic, pc) = (&y[i], &inc[i], &pad[i]);
-                    let (c1, c6, c7, c8, c9) = (&k1[i], &k6[i], &k7[i], &k8[i], &k9[i]);
-                    let (c10, c11, c12) = (&k10[i], &k11[i], &k12[i]);
-                    let mut yn = [0.0; W];
-                    let mut r = [0.0; W];
-                    let mut r2 = [0.0; W];
-                    for l in 0..W {
-                        yn[l] = yc[l] + h * ic[l];
-                    }
-                    for l in 0..W {
-                        let sk = atol + rtol * yc[l].abs().max(yn[l].abs()) + pc[l];
-                        let e2 = ic[l] - BHH1 * c1[l] - BHH2 * c9[l] - BHH3 * c12[l];
-                        let e = E1 * c1[l]
-                            + E6 * c6[l]
-                            + E7 * c7[l]
-                            + E8 * c8[l]
-                            + E9 * c9[l]
-                            + E10 * c10[l]
-                            + E11 * c11[l]
-                            + E12 * c12[l];
-                        r[l] = e / sk;
-                        r2[l] = e2 / sk;
-                    }
-                    for l in 0..W {
-                        err_l[l] += r[l] * r[l];
-                        err2_l[l] += r2[l] * r2[l];
-                    }
-                    ynew[i] = yn;
+                let (hv, at, rt) = (V::splat(h), V::splat(atol), V::splat(rtol));
+                let bhh = [V::splat(BHH1), V::splat(BHH2), V::splat(BHH3)];
+                let e = [E1, E6, E7, E8, E9, E10, E11, E12];
+                let mut ev = [V::splat(0.0); 8];
+                for j in 0..8 {
+                    ev[j] = V::splat(e[j]);
                 }
+                let (mut acc, mut acc2) = (V::splat(0.0), V::splat(0.0));
+                for i in 0..c {
+                    let (yc, ic) = (V::load(&y[i]), V::load(&inc[i]));
+                    let (c1, c9, c12) = (V::load(&k1[i]), V::load(&k9[i]), V::load(&k12[i]));
+                    let yn = yc.add(hv.mul(ic));
+                    yn.store(&mut ynew[i]);
+                    let sk = at.add(rt.mul(yc.abs().max(yn.abs()))).add(V::load(&pad[i]));
+                    let e2 = ic
+                        .sub(bhh[0].mul(c1))
+                        .sub(bhh[1].mul(c9))
+                        .sub(bhh[2].mul(c12));
+                    let err = ev[0]
+                        .mul(c1)
+                        .add(ev[1].mul(V::load(&k6[i])))
+                        .add(ev[2].mul(V::load(&k7[i])))
+                        .add(ev[3].mul(V::load(&k8[i])))
+                        .add(ev[4].mul(c9))
+                        .add(ev[5].mul(V::load(&k10[i])))
+                        .add(ev[6].mul(V::load(&k11[i])))
+                        .add(ev[7].mul(c12));
+                    let (r, r2) = (err.div(sk), e2.div(sk));
+                    acc = acc.add(r.mul(r));
+                    acc2 = acc2.add(r2.mul(r2));
+                }
+                acc.store(&mut err_l);
+                acc2.store(&mut err2_l);
             }
             let err: f64 = err_l.iter().sum();
             let err2: f64 = err2_l.iter().sum();
@@ -583,18 +611,16 @@ fn solve_impl(
                         let (k1, k13) = (&k[1][..c], &k[13][..c]);
                         let (c0, c1, c2, c3) =
                             (&mut c0[..c], &mut c1[..c], &mut c2[..c], &mut c3[..c]);
+                        let hv = V::splat(h);
                         for i in 0..c {
-                            let (yc, ync, a, b) = (&y[i], &ynew[i], &k1[i], &k13[i]);
-                            let (mut ydiff, mut bspl, mut o3) = ([0.0; W], [0.0; W], [0.0; W]);
-                            for l in 0..W {
-                                ydiff[l] = ync[l] - yc[l];
-                                bspl[l] = h * a[l] - ydiff[l];
-                                o3[l] = ydiff[l] - h * b[l] - bspl[l];
-                            }
-                            c0[i] = *yc;
-                            c1[i] = ydiff;
-                            c2[i] = bspl;
-                            c3[i] = o3;
+                            let (yc, ync) = (V::load(&y[i]), V::load(&ynew[i]));
+                            let (a, b) = (V::load(&k1[i]), V::load(&k13[i]));
+                            let ydiff = ync.sub(yc);
+                            let bspl = hv.mul(a).sub(ydiff);
+                            yc.store(&mut c0[i]);
+                            ydiff.store(&mut c1[i]);
+                            bspl.store(&mut c2[i]);
+                            ydiff.sub(hv.mul(b)).sub(bspl).store(&mut c3[i]);
                         }
                         for (ci, d) in [
                             (c4, [D4_1, D4_6, D4_7, D4_8, D4_9, D4_10, D4_11, D4_12]),
@@ -602,7 +628,7 @@ fn solve_impl(
                             (c6, [D6_1, D6_6, D6_7, D6_8, D6_9, D6_10, D6_11, D6_12]),
                             (c7, [D7_1, D7_6, D7_7, D7_8, D7_9, D7_10, D7_11, D7_12]),
                         ] {
-                            sum(
+                            sum::<V, 8>(
                                 ci,
                                 [
                                     (d[0], &k[1][..]),
@@ -671,18 +697,20 @@ fn solve_impl(
                         (c7, [D7_13, D7_14, D7_15, D7_16]),
                     ] {
                         let cr = &mut cr[..c];
+                        let hv = V::splat(h);
+                        let dv = [
+                            V::splat(d[0]),
+                            V::splat(d[1]),
+                            V::splat(d[2]),
+                            V::splat(d[3]),
+                        ];
                         for i in 0..c {
-                            let (a, b1, b2, b3, b4) = (cr[i], &k13[i], &k14[i], &k15[i], &k16[i]);
-                            let mut o = [0.0; W];
-                            for l in 0..W {
-                                o[l] = h
-                                    * (a[l]
-                                        + d[0] * b1[l]
-                                        + d[1] * b2[l]
-                                        + d[2] * b3[l]
-                                        + d[3] * b4[l]);
-                            }
-                            cr[i] = o;
+                            let sum = V::load(&cr[i])
+                                .add(dv[0].mul(V::load(&k13[i])))
+                                .add(dv[1].mul(V::load(&k14[i])))
+                                .add(dv[2].mul(V::load(&k15[i])))
+                                .add(dv[3].mul(V::load(&k16[i])));
+                            hv.mul(sum).store(&mut cr[i]);
                         }
                     }
                 }
@@ -695,7 +723,7 @@ fn solve_impl(
                     if t == xph {
                         out.extend_from_slice(flat(ynew, n));
                     } else {
-                        dense(&w.cont, (t - x) / h, &mut w.sample);
+                        dense::<V>(&w.cont, (t - x) / h, &mut w.sample);
                         out.extend_from_slice(flat(&w.sample, n));
                     }
                     next += 1;
