@@ -572,7 +572,9 @@ impl EnsembleSolver {
                     }
                     let mut out = std::mem::take(&mut outputs[l]);
                     out.clear();
-                    out.reserve(dim * grid.samples);
+                    if out.capacity() < dim * grid.samples {
+                        out = undulate_core::solver::output_buffer(dim * grid.samples);
+                    }
                     out.extend_from_slice(&m.y0);
                     outputs[l] = out;
                     lane[l] = LaneState {
