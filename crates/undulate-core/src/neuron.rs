@@ -31,8 +31,9 @@ use std::fmt;
 
 /// The fast ("sodium") nonlinearity `f(v)` of a FitzHugh-Nagumo-type neuron.
 ///
-/// Implementations must be cheap and pure. [`NeuronModel::f_slice`] lets the right-hand side evaluate a
-/// whole run of neurons with one dynamic call, so the per-neuron work can vectorise.
+/// Implementations must be cheap and pure. The network's right-hand side calls the built-in models
+/// statically, so that `f` inlines into its vector loop; [`NeuronModel::f_slice`] evaluates a whole
+/// run of neurons with one call where only a `dyn NeuronModel` is at hand.
 ///
 /// ```
 /// use undulate_core::neuron::{Cubic, NeuronModel, PiecewiseLinear};

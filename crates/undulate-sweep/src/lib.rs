@@ -8,7 +8,7 @@
 //! * [`lesion`]: edits of a network before it is compiled (remove or scale couplings, cut the
 //!   chain below a pair, silence neurons, change a pair's `alpha`).
 //! * [`noise`]: additive current noise, stochastic Heun, reproducible from a seed.
-//! * [`ensemble`]: the structure-of-arrays DOPRI5 that integrates four runs per SIMD instruction.
+//! * [`ensemble`]: the structure-of-arrays DOPRI5 that integrates eight runs per vector operation.
 //! * [`runner`]: rayon over cores, atomic batches, resume, shards, merge.
 //! * [`table`], [`metrics`], [`plot`]: Parquet/CSV rows, flattened wave metrics, figures.
 //!
