@@ -23,7 +23,7 @@
 //! * **Vectors.** States are padded to whole `[f64; 8]` chunks so every stage loop runs without a
 //!   remainder, and the integrator is compiled for the baseline, AVX2 and AVX-512 and picks the
 //!   widest at run time ([`crate::isa`]); all paths give the same bits.
-
+//!
 //! Otherwise it follows Hairer's `dop853.f`: same stages, the same mixed 5th/3rd-order error norm,
 //! step-size rules and initial-step heuristic, and the same 7th-order dense output, which fills the
 //! uniform output grid.
