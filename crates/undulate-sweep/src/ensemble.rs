@@ -848,6 +848,25 @@ mod tests {
             .unwrap()
     }
 
+    fn members_of(models: &[Model]) -> Vec<Member> {
+        models
+            .iter()
+            .map(|m| {
+                let net = Network::from_model(m).unwrap();
+                Member::new(&net, &net.initial_states(m))
+            })
+            .collect()
+    }
+
+    fn default_solver(members: &[Member], m: &Model) -> EnsembleSolver {
+        EnsembleSolver::new(
+            members[0].structure.clone(),
+            undulate_core::grid_of(m),
+            1e-6,
+            1e-9,
+        )
+    }
+
     fn max_diff(a: &Samples, b: &Samples) -> f64 {
         a.y.iter()
             .zip(&b.y)
@@ -868,13 +887,7 @@ mod tests {
             &["neurons.head.epsilon=0.1"],
         ];
         let models: Vec<Model> = sets.iter().map(|s| model(s)).collect();
-        let members: Vec<Member> = models
-            .iter()
-            .map(|m| {
-                let net = Network::from_model(m).unwrap();
-                Member::new(&net, &net.initial_states(m))
-            })
-            .collect();
+        let members = members_of(&models);
         let grid = undulate_core::grid_of(&models[0]);
         let solver = EnsembleSolver::new(members[0].structure.clone(), grid, 1e-8, 1e-10);
         let out = solver.solve_all(&members);
@@ -921,19 +934,8 @@ mod tests {
                 ])
             })
             .collect();
-        let members: Vec<Member> = models
-            .iter()
-            .map(|m| {
-                let net = Network::from_model(m).unwrap();
-                Member::new(&net, &net.initial_states(m))
-            })
-            .collect();
-        let solver = EnsembleSolver::new(
-            members[0].structure.clone(),
-            undulate_core::grid_of(&models[0]),
-            1e-6,
-            1e-9,
-        );
+        let members = members_of(&models);
+        let solver = default_solver(&members, &models[0]);
         let fast = solver.solve_all(&members);
         let portable = solver.solve_all_portable(&members);
         for (a, b) in fast.iter().zip(&portable) {
@@ -948,19 +950,8 @@ mod tests {
             .iter()
             .map(|g| model(&[&format!("coupling.gap={g}")]))
             .collect();
-        let members: Vec<Member> = models
-            .iter()
-            .map(|m| {
-                let net = Network::from_model(m).unwrap();
-                Member::new(&net, &net.initial_states(m))
-            })
-            .collect();
-        let solver = EnsembleSolver::new(
-            members[0].structure.clone(),
-            undulate_core::grid_of(&models[0]),
-            1e-6,
-            1e-9,
-        );
+        let members = members_of(&models);
+        let solver = default_solver(&members, &models[0]);
         let all = solver.solve_all(&members);
         let alone = solver.solve_all(&members[3..4]);
         assert_eq!(all[3].as_ref().unwrap().y, alone[0].as_ref().unwrap().y);

@@ -57,6 +57,37 @@ const KINK_THETA_MIN: f64 = 1e-3;
 const W: usize = crate::simd::LANES;
 type Chunk = crate::simd::Lane;
 
+/// The stage weights as vectors.
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+#[inline(always)]
+unsafe fn weights<V: Simd, const M: usize>(terms: &[(f64, &[Chunk]); M]) -> [V; M] {
+    let mut a = [V::splat(0.0); M];
+    for j in 0..M {
+        a[j] = V::splat(terms[j].0);
+    }
+    a
+}
+
+/// `sum_j a_j k_j[i]`, in stage order.
+/// # Safety
+/// As [`weights`], and `i` must index every `k_j`.
+#[allow(unsafe_op_in_unsafe_fn)]
+#[inline(always)]
+unsafe fn weighted<V: Simd, const M: usize>(
+    a: &[V; M],
+    terms: &[(f64, &[Chunk]); M],
+    i: usize,
+) -> V {
+    let mut acc = V::splat(0.0);
+    for j in 0..M {
+        // Unchecked so that the unrolled sum keeps its pointers in registers.
+        acc = acc.add(a[j].mul(V::load(terms[j].1.get_unchecked(i))));
+    }
+    acc
+}
+
 /// `out = y + h * sum(c_j k_j)`, the sum in stage order.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
@@ -71,19 +102,12 @@ unsafe fn combine<V: Simd, const M: usize>(
     let c = out.len();
     let y = &y[..c];
     assert!(terms.iter().all(|(_, k)| k.len() >= c));
-    let hv = V::splat(h);
-    let mut a = [V::splat(0.0); M];
-    for j in 0..M {
-        a[j] = V::splat(terms[j].0);
-    }
+    let (hv, a) = (V::splat(h), weights::<V, M>(&terms));
     for i in 0..c {
-        let mut acc = V::splat(0.0);
-        for j in 0..M {
-            // SAFETY: i < c <= k.len() (asserted above); unchecked so that the unrolled sum
-            // keeps its pointers in registers.
-            acc = acc.add(a[j].mul(V::load(terms[j].1.get_unchecked(i))));
-        }
-        V::load(&y[i]).add(hv.mul(acc)).store(&mut out[i]);
+        // SAFETY (of `weighted`): i < c <= every k's length (asserted above).
+        V::load(&y[i])
+            .add(hv.mul(weighted(&a, &terms, i)))
+            .store(&mut out[i]);
     }
 }
 
@@ -95,17 +119,10 @@ unsafe fn combine<V: Simd, const M: usize>(
 unsafe fn sum<V: Simd, const M: usize>(out: &mut [Chunk], terms: [(f64, &[Chunk]); M]) {
     let c = out.len();
     assert!(terms.iter().all(|(_, k)| k.len() >= c));
-    let mut a = [V::splat(0.0); M];
-    for j in 0..M {
-        a[j] = V::splat(terms[j].0);
-    }
+    let a = weights::<V, M>(&terms);
     for i in 0..c {
-        let mut acc = V::splat(0.0);
-        for j in 0..M {
-            // SAFETY: as in `combine`.
-            acc = acc.add(a[j].mul(V::load(terms[j].1.get_unchecked(i))));
-        }
-        acc.store(&mut out[i]);
+        // SAFETY (of `weighted`): as in `combine`.
+        weighted(&a, &terms, i).store(&mut out[i]);
     }
 }
 
