@@ -16,6 +16,43 @@ pub const LANES: usize = 8;
 /// One value per lane.
 pub type Lane = [f64; LANES];
 
+/// A [`Lane`] on its own 64-byte cache line: the storage element of the integrators' buffers.
+/// `Vec<[f64; 8]>` is only 8- or 16-byte aligned, so most of its eight-wide loads and stores would
+/// straddle two cache lines. Dereferences to the `Lane`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C, align(64))]
+pub struct Aligned(pub Lane);
+
+impl std::ops::Deref for Aligned {
+    type Target = Lane;
+    #[inline(always)]
+    fn deref(&self) -> &Lane {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Aligned {
+    #[inline(always)]
+    fn deref_mut(&mut self) -> &mut Lane {
+        &mut self.0
+    }
+}
+
+/// The values of `x` in order, as one slice.
+#[inline(always)]
+pub fn flatten(x: &[Aligned]) -> &[f64] {
+    // SAFETY: `Aligned` is `repr(C)` around `[f64; LANES]`, whose size (64 bytes) is a multiple of
+    // its alignment, so a slice of them is `x.len() * LANES` contiguous, initialised f64s.
+    unsafe { std::slice::from_raw_parts(x.as_ptr().cast::<f64>(), x.len() * LANES) }
+}
+
+/// [`flatten`], mutably.
+#[inline(always)]
+pub fn flatten_mut(x: &mut [Aligned]) -> &mut [f64] {
+    // SAFETY: as in `flatten`; the borrow of `x` is exclusive.
+    unsafe { std::slice::from_raw_parts_mut(x.as_mut_ptr().cast::<f64>(), x.len() * LANES) }
+}
+
 /// An eight-lane vector of `f64`.
 ///
 /// # Safety
@@ -280,6 +317,20 @@ pub use x86::{Avx2, Avx512};
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn aligned_lanes_flatten_in_order() {
+        let mut v = vec![Aligned::default(); 3];
+        v[1][2] = 5.0;
+        v[2].0[7] = 7.0;
+        assert_eq!(std::mem::align_of::<Aligned>(), 64);
+        assert_eq!(v.as_ptr() as usize % 64, 0);
+        let f = flatten(&v);
+        assert_eq!(f.len(), 24);
+        assert_eq!((f[10], f[23]), (5.0, 7.0));
+        flatten_mut(&mut v)[0] = 1.0;
+        assert_eq!(v[0][0], 1.0);
+    }
 
     /// Each path against the portable one, on values that include ties, signed zeros and
     /// numbers of very different size.

@@ -43,7 +43,7 @@ use undulate_core::neuron::ModelKind;
 use undulate_core::solver::{Samples, SolveError, SolveStats, TimeGrid};
 
 pub use undulate_core::simd::LANES;
-use undulate_core::simd::{Lane, Portable, Simd};
+use undulate_core::simd::{Aligned, Lane, Portable, Simd};
 
 /// What runs must share to go into the same ensemble: neurons, nonlinearities and the couplings
 /// that exist (non-zero strength), in order.
@@ -180,21 +180,21 @@ const FACC2: f64 = 1.0 / 10.0;
 
 /// Per-lane parameters in SoA form.
 struct Params {
-    eps: Vec<Lane>,
-    gamma: Vec<Lane>,
-    alpha: Vec<Lane>,
-    drive: Vec<Lane>,
-    d_rect: Vec<Lane>,
-    d_plain: Vec<Lane>,
+    eps: Vec<Aligned>,
+    gamma: Vec<Aligned>,
+    alpha: Vec<Aligned>,
+    drive: Vec<Aligned>,
+    d_rect: Vec<Aligned>,
+    d_plain: Vec<Aligned>,
 }
 
 /// The stage vectors, one `[f64; LANES]` per state component.
 struct Work {
-    y: Vec<Lane>,
-    y1: Vec<Lane>,
-    yt: Vec<Lane>,
-    k: [Vec<Lane>; 7],
-    rc: [Vec<Lane>; 5],
+    y: Vec<Aligned>,
+    y1: Vec<Aligned>,
+    yt: Vec<Aligned>,
+    k: [Vec<Aligned>; 7],
+    rc: [Vec<Aligned>; 5],
 }
 
 /// The state of one lane.
@@ -214,7 +214,7 @@ struct LaneState {
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[allow(unsafe_op_in_unsafe_fn)]
-unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
+unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Aligned], dy: &mut [Aligned]) {
     let n = s.neurons;
     let (v, w) = y.split_at(n);
     let (dv, dw) = dy.split_at_mut(n);
@@ -261,11 +261,11 @@ unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Lane], dy: &mut [Lane]) {
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[allow(unsafe_op_in_unsafe_fn)]
 unsafe fn combine<V: Simd, const S: usize>(
-    out: &mut [Lane],
-    y: &[Lane],
+    out: &mut [Aligned],
+    y: &[Aligned],
     h: &Lane,
     a: [f64; S],
-    k: [&[Lane]; S],
+    k: [&[Aligned]; S],
 ) {
     let n = out.len();
     let y = &y[..n];
@@ -297,10 +297,10 @@ unsafe fn stages<V: Simd>(
     s: &Structure,
     p: &Params,
     h: &Lane,
-    y: &[Lane],
-    k: &mut [Vec<Lane>; 7],
-    yt: &mut [Lane],
-    y1: &mut [Lane],
+    y: &[Aligned],
+    k: &mut [Vec<Aligned>; 7],
+    yt: &mut [Aligned],
+    y1: &mut [Aligned],
     rtol: f64,
     atol: f64,
 ) -> Lane {
@@ -365,10 +365,10 @@ unsafe fn stages<V: Simd>(
 #[allow(unsafe_op_in_unsafe_fn)]
 unsafe fn dense<V: Simd>(
     h: &Lane,
-    y: &[Lane],
-    y1: &[Lane],
-    k: &[Vec<Lane>; 7],
-    rc: &mut [Vec<Lane>; 5],
+    y: &[Aligned],
+    y1: &[Aligned],
+    k: &[Vec<Aligned>; 7],
+    rc: &mut [Vec<Aligned>; 5],
 ) {
     let n = y.len();
     let (y1, k1, k3, k4, k5, k6, k7) = (
@@ -422,7 +422,7 @@ unsafe fn dense<V: Simd>(
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[allow(unsafe_op_in_unsafe_fn)]
-unsafe fn interpolate<V: Simd>(rc: &[Vec<Lane>; 5], theta: &Lane, out: &mut [Lane]) {
+unsafe fn interpolate<V: Simd>(rc: &[Vec<Aligned>; 5], theta: &Lane, out: &mut [Aligned]) {
     let n = out.len();
     let [r1, r2, r3, r4, r5] = rc;
     let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
@@ -518,7 +518,7 @@ impl EnsembleSolver {
         let dim = 2 * n;
         let grid = self.grid;
         let zero = [0.0; LANES];
-        let lanes_of = |len: usize| vec![zero; len];
+        let lanes_of = |len: usize| vec![Aligned::default(); len];
         let mut p = Params {
             eps: lanes_of(n),
             gamma: lanes_of(n),

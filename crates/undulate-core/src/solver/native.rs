@@ -55,7 +55,7 @@ const KINK_THETA_MIN: f64 = 1e-3;
 /// padded with zeros to whole chunks (the right-hand side only ever sees the real components, so
 /// the padding stays zero).
 const W: usize = crate::simd::LANES;
-type Chunk = crate::simd::Lane;
+type Chunk = crate::simd::Aligned;
 
 /// The stage weights as vectors.
 /// # Safety
@@ -128,12 +128,12 @@ unsafe fn sum<V: Simd, const M: usize>(out: &mut [Chunk], terms: [(f64, &[Chunk]
 
 #[inline(always)]
 fn flat(c: &[Chunk], n: usize) -> &[f64] {
-    &c.as_flattened()[..n]
+    &crate::simd::flatten(c)[..n]
 }
 
 #[inline(always)]
 fn flat_mut(c: &mut [Chunk], n: usize) -> &mut [f64] {
-    &mut c.as_flattened_mut()[..n]
+    &mut crate::simd::flatten_mut(c)[..n]
 }
 
 /// Buffers of one solve: stages `k[1..=16]`, the state, the trial state, the dense-output
@@ -153,7 +153,7 @@ struct Work {
 impl Work {
     fn new(n: usize) -> Self {
         let c = n.div_ceil(W);
-        let zeros = || vec![[0.0; W]; c];
+        let zeros = || vec![Chunk::default(); c];
         let mut pad = zeros();
         for i in n..c * W {
             pad[i / W][i % W] = 1.0;
