@@ -460,59 +460,96 @@ impl EnsembleSolver {
     /// # Panics
     /// If a member has another structure (group members by [`Member::structure`] first).
     pub fn solve_all(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
-        for m in members {
-            assert_eq!(
-                m.structure, self.structure,
-                "ensemble members must share one structure"
-            );
-        }
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F (checked just above).
-                return unsafe { self.solve_avx512(members) };
-            }
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                return unsafe { self.solve_avx2(members) };
-            }
-        }
-        // SAFETY: the portable path runs on every CPU.
-        unsafe { self.solve_inner::<Portable>(members) }
+        self.check(members);
+        let mut results: Vec<Option<Result<Samples, SolveError>>> =
+            (0..members.len()).map(|_| None).collect();
+        self.dispatch(members, &mut |i, r| {
+            results[i] = Some(r);
+            None
+        });
+        collect(results)
+    }
+
+    /// Integrates every member and hands each result to `f` (member index, result) as soon as its
+    /// run ends, in completion order. The samples are only lent: their buffer is reused for a later
+    /// run, so a sweep that reduces each run to a few numbers allocates eight output buffers in
+    /// all instead of one per run.
+    ///
+    /// # Panics
+    /// As [`EnsembleSolver::solve_all`].
+    pub fn solve_each(
+        &self,
+        members: &[Member],
+        mut f: impl FnMut(usize, &Result<Samples, SolveError>),
+    ) {
+        self.check(members);
+        self.dispatch(members, &mut |i, r| {
+            f(i, &r);
+            r.ok().map(|s| s.y)
+        });
     }
 
     /// [`EnsembleSolver::solve_all`] on the portable path, whatever the CPU: the reference the
     /// vector paths are tested against (they give the same bits).
     pub fn solve_all_portable(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+        self.check(members);
+        let mut results: Vec<Option<Result<Samples, SolveError>>> =
+            (0..members.len()).map(|_| None).collect();
+        // SAFETY: the portable path runs on every CPU.
+        unsafe {
+            self.solve_inner::<Portable>(members, &mut |i, r| {
+                results[i] = Some(r);
+                None
+            })
+        };
+        collect(results)
+    }
+
+    fn check(&self, members: &[Member]) {
         for m in members {
             assert_eq!(
                 m.structure, self.structure,
                 "ensemble members must share one structure"
             );
         }
+    }
+
+    /// Runs the widest path this CPU has.
+    fn dispatch(&self, members: &[Member], sink: &mut Sink) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F (checked just above).
+                return unsafe { self.solve_avx512(members, sink) };
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { self.solve_avx2(members, sink) };
+            }
+        }
         // SAFETY: the portable path runs on every CPU.
-        unsafe { self.solve_inner::<Portable>(members) }
+        unsafe { self.solve_inner::<Portable>(members, sink) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn solve_avx2(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+    unsafe fn solve_avx2(&self, members: &[Member], sink: &mut Sink) {
         // SAFETY: the caller checked the CPU for AVX2.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(members) }
+        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(members, sink) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn solve_avx512(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+    unsafe fn solve_avx512(&self, members: &[Member], sink: &mut Sink) {
         // SAFETY: the caller checked the CPU for AVX-512F.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(members) }
+        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(members, sink) }
     }
 
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
     #[allow(unsafe_op_in_unsafe_fn)]
-    unsafe fn solve_inner<V: Simd>(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
+    unsafe fn solve_inner<V: Simd>(&self, members: &[Member], sink: &mut Sink) {
         let s = &self.structure;
         let n = s.neurons;
         let dim = 2 * n;
@@ -534,8 +571,6 @@ impl EnsembleSolver {
             k: std::array::from_fn(|_| lanes_of(dim)),
             rc: std::array::from_fn(|_| lanes_of(dim)),
         };
-        let mut results: Vec<Option<Result<Samples, SolveError>>> =
-            (0..members.len()).map(|_| None).collect();
         let mut outputs: [Vec<f64>; LANES] = std::array::from_fn(|_| Vec::new());
         let mut lane = [LaneState {
             member: usize::MAX,
@@ -587,10 +622,13 @@ impl EnsembleSolver {
                         stats: SolveStats::default(),
                     };
                     if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
-                        results[next_member] = Some(Err(SolveError::NonFinite {
-                            t: grid.t_start,
-                            component: format!("y[{i}]"),
-                        }));
+                        sink(
+                            next_member,
+                            Err(SolveError::NonFinite {
+                                t: grid.t_start,
+                                component: format!("y[{i}]"),
+                            }),
+                        );
                         lane[l].member = usize::MAX;
                         next_member += 1;
                         continue;
@@ -643,10 +681,13 @@ impl EnsembleSolver {
                     ls.rejected_last = true;
                     if ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
                         let i = (0..dim).find(|&i| !y1[i][l].is_finite()).unwrap_or(0);
-                        results[ls.member] = Some(Err(SolveError::NonFinite {
-                            t: ls.t + h[l],
-                            component: component_name(n, i),
-                        }));
+                        sink(
+                            ls.member,
+                            Err(SolveError::NonFinite {
+                                t: ls.t + h[l],
+                                component: component_name(n, i),
+                            }),
+                        );
                         ls.member = usize::MAX;
                     }
                     continue;
@@ -677,14 +718,17 @@ impl EnsembleSolver {
                     ls.h = h[l] / (fac11 / SAFE).min(FACC1);
                 }
                 if ls.stats.steps + ls.stats.rejected_steps >= self.max_steps {
-                    results[ls.member] = Some(Err(SolveError::MaxSteps {
-                        t: ls.t,
-                        steps: self.max_steps,
-                    }));
+                    sink(
+                        ls.member,
+                        Err(SolveError::MaxSteps {
+                            t: ls.t,
+                            steps: self.max_steps,
+                        }),
+                    );
                     ls.member = usize::MAX;
                     accepted[l] = false;
                 } else if !accepted[l] && ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
-                    results[ls.member] = Some(Err(SolveError::StepSize { t: ls.t }));
+                    sink(ls.member, Err(SolveError::StepSize { t: ls.t }));
                     ls.member = usize::MAX;
                 }
             }
@@ -743,12 +787,16 @@ impl EnsembleSolver {
                 ls.t = t_new;
                 if ls.t >= grid.t_end {
                     let y_out = std::mem::take(out);
-                    results[ls.member] = Some(Ok(Samples {
+                    let done = Samples {
                         grid,
                         dim,
                         y: y_out,
                         stats: ls.stats,
-                    }));
+                    };
+                    // The sink may hand the buffer back for the lane's next run.
+                    if let Some(buffer) = sink(ls.member, Ok(done)) {
+                        *out = buffer;
+                    }
                     ls.member = usize::MAX;
                 }
             }
@@ -765,10 +813,6 @@ impl EnsembleSolver {
                 }
             }
         }
-        results
-            .into_iter()
-            .map(|r| r.expect("every member finishes"))
-            .collect()
     }
 
     /// Hairer's starting step for lane `l` (`k[0]` holds `f(y0)`); uses `yt` and `k[1]` as scratch.
@@ -818,6 +862,16 @@ impl EnsembleSolver {
         };
         (100.0 * h).min(h1).min(h_max)
     }
+}
+
+/// Where finished runs go: (member index, result) -> a buffer to reuse for the next run, if any.
+type Sink<'a> = dyn FnMut(usize, Result<Samples, SolveError>) -> Option<Vec<f64>> + 'a;
+
+fn collect(results: Vec<Option<Result<Samples, SolveError>>>) -> Vec<Result<Samples, SolveError>> {
+    results
+        .into_iter()
+        .map(|r| r.expect("every member finishes"))
+        .collect()
 }
 
 fn component_name(n: usize, i: usize) -> String {
@@ -941,6 +995,27 @@ mod tests {
         for (a, b) in fast.iter().zip(&portable) {
             assert_eq!(a.as_ref().unwrap().y, b.as_ref().unwrap().y);
         }
+    }
+
+    /// Lent results (buffers reused across runs) are those of `solve_all`, each member once.
+    #[test]
+    fn solve_each_lends_the_same_results() {
+        let models: Vec<Model> = (0..11)
+            .map(|k| model(&[&format!("coupling.gap={}", 0.03 + 0.005 * k as f64)]))
+            .collect();
+        let members = members_of(&models);
+        let solver = default_solver(&members, &models[0]);
+        let owned = solver.solve_all(&members);
+        let mut seen = vec![0; members.len()];
+        solver.solve_each(&members, |i, r| {
+            seen[i] += 1;
+            assert_eq!(
+                r.as_ref().unwrap().y,
+                owned[i].as_ref().unwrap().y,
+                "member {i}"
+            );
+        });
+        assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
     }
 
     /// A run gives the same bits alone or in any company and lane.

@@ -249,8 +249,13 @@ fn solver_key(m: &Model) -> [u64; 7] {
 
 /// Integrates prepared runs: noisy ones with the stochastic scheme, the others with the ensemble
 /// (grouped by structure and solver settings) or one at a time with the model's integrator.
-fn integrate(spec: &Spec, runs: &[Prepared]) -> Vec<Result<Samples, SolveError>> {
-    let mut out: Vec<Option<Result<Samples, SolveError>>> = (0..runs.len()).map(|_| None).collect();
+/// Integrates every run and hands each result to `on_run` (index into `runs`) as soon as it is
+/// done; ensemble samples are lent, their buffers reused for later runs.
+fn integrate(
+    spec: &Spec,
+    runs: &[Prepared],
+    on_run: &mut dyn FnMut(usize, &Result<Samples, SolveError>),
+) {
     let mut groups: Vec<(Member, [u64; 7], Vec<usize>)> = Vec::new();
     for (i, r) in runs.iter().enumerate() {
         let grid = undulate_core::grid_of(&r.model);
@@ -267,21 +272,19 @@ fn integrate(spec: &Spec, runs: &[Prepared]) -> Vec<Result<Samples, SolveError>>
                 dt: spec.noise.dt,
                 neurons,
             };
-            out[i] = Some(crate::noise::solve_noisy(
-                &sys,
-                &r.y0,
-                &grid,
-                &settings,
-                r.point.seed,
-            ));
+            on_run(
+                i,
+                &crate::noise::solve_noisy(&sys, &r.y0, &grid, &settings, r.point.seed),
+            );
             continue;
         }
         match spec.engine {
             Engine::Single => {
                 let sys = NetworkSystem::new(&r.lesioned.network);
                 let settings = SolverSettings::from(&r.model.solver);
-                out[i] = Some(
-                    undulate_core::integrator_of(&r.model).solve(&sys, &r.y0, &grid, &settings),
+                on_run(
+                    i,
+                    &undulate_core::integrator_of(&r.model).solve(&sys, &r.y0, &grid, &settings),
                 );
             }
             Engine::Ensemble => {
@@ -322,13 +325,8 @@ fn integrate(spec: &Spec, runs: &[Prepared]) -> Vec<Result<Samples, SolveError>>
                 )
             })
             .collect();
-        for (i, res) in idx.into_iter().zip(solver.solve_all(&members)) {
-            out[i] = Some(res);
-        }
+        solver.solve_each(&members, |j, res| on_run(idx[j], res));
     }
-    out.into_iter()
-        .map(|r| r.expect("every run integrated"))
-        .collect()
 }
 
 fn value_cell(v: &Value) -> Cell {
@@ -355,6 +353,45 @@ fn identity_cells(spec: &Spec, p: &RunPoint) -> Vec<(String, Cell)> {
     cells
 }
 
+/// The row of one integrated run: its identity, its solver statistics and its metrics.
+fn row_of(spec: &Spec, p: &Prepared, res: &Result<Samples, SolveError>) -> Vec<(String, Cell)> {
+    let mut cells = identity_cells(spec, &p.point);
+    match res {
+        Err(e) => cells.push(("error".into(), Cell::Str(e.to_string()))),
+        Ok(samples) => {
+            cells.push(("error".into(), Cell::Null));
+            cells.push(("steps".into(), Cell::U64(samples.stats.steps as u64)));
+            cells.push((
+                "rejected_steps".into(),
+                Cell::U64(samples.stats.rejected_steps as u64),
+            ));
+            let traj = Trajectory::from_samples(&p.lesioned.network, samples);
+            let mut m = WaveMetrics::from_run(&traj, &p.lesioned.network, &spec.metrics.wave);
+            if spec.metrics.lyapunov {
+                let sys = NetworkSystem::new(&p.lesioned.network);
+                let opts = undulate_analysis::lyapunov::BenettinOptions::default();
+                match undulate_analysis::lyapunov::benettin(
+                    &sys,
+                    &p.y0,
+                    &opts,
+                    undulate_core::integrator_of(&p.model),
+                ) {
+                    Ok(s) => {
+                        m.lyapunov_max = s.exponents.first().copied();
+                        cells.push((
+                            "lyapunov_std_error".into(),
+                            s.std_error.first().map_or(Cell::Null, |x| Cell::F64(*x)),
+                        ));
+                    }
+                    Err(e) => cells.push(("lyapunov_error".into(), Cell::Str(e.to_string()))),
+                }
+            }
+            cells.extend(crate::metrics::cells(&m));
+        }
+    }
+    cells
+}
+
 /// The rows of runs `indices` (global indices), in order.
 pub fn compute_rows(spec: &Spec, indices: &[u64]) -> Vec<Vec<(String, Cell)>> {
     let mut cache = Cache::new();
@@ -374,44 +411,9 @@ pub fn compute_rows(spec: &Spec, indices: &[u64]) -> Vec<Vec<(String, Cell)>> {
             }
         }
     }
-    let solved = integrate(spec, &prepared);
-    for ((p, res), j) in prepared.iter().zip(solved).zip(slot) {
-        let mut cells = identity_cells(spec, &p.point);
-        match res {
-            Err(e) => cells.push(("error".into(), Cell::Str(e.to_string()))),
-            Ok(samples) => {
-                cells.push(("error".into(), Cell::Null));
-                cells.push(("steps".into(), Cell::U64(samples.stats.steps as u64)));
-                cells.push((
-                    "rejected_steps".into(),
-                    Cell::U64(samples.stats.rejected_steps as u64),
-                ));
-                let traj = Trajectory::from_samples(&p.lesioned.network, &samples);
-                let mut m = WaveMetrics::from_run(&traj, &p.lesioned.network, &spec.metrics.wave);
-                if spec.metrics.lyapunov {
-                    let sys = NetworkSystem::new(&p.lesioned.network);
-                    let opts = undulate_analysis::lyapunov::BenettinOptions::default();
-                    match undulate_analysis::lyapunov::benettin(
-                        &sys,
-                        &p.y0,
-                        &opts,
-                        undulate_core::integrator_of(&p.model),
-                    ) {
-                        Ok(s) => {
-                            m.lyapunov_max = s.exponents.first().copied();
-                            cells.push((
-                                "lyapunov_std_error".into(),
-                                s.std_error.first().map_or(Cell::Null, |x| Cell::F64(*x)),
-                            ));
-                        }
-                        Err(e) => cells.push(("lyapunov_error".into(), Cell::Str(e.to_string()))),
-                    }
-                }
-                cells.extend(crate::metrics::cells(&m));
-            }
-        }
-        rows[j] = Some(cells);
-    }
+    integrate(spec, &prepared, &mut |i, res| {
+        rows[slot[i]] = Some(row_of(spec, &prepared[i], res));
+    });
     rows.into_iter()
         .map(|r| r.expect("every run has a row"))
         .collect()
@@ -1012,13 +1014,16 @@ mod tests {
         let p = prepare(&spec, spec.run(1), &mut Cache::new()).ok().unwrap();
         let q = prepare(&spec, spec.run(1), &mut Cache::new()).ok().unwrap();
         let r = prepare(&spec, spec.run(2), &mut Cache::new()).ok().unwrap();
-        let (a, b, c) = (
-            integrate(&spec, &[p]),
-            integrate(&spec, &[q]),
-            integrate(&spec, &[r]),
-        );
-        assert_eq!(a[0].as_ref().unwrap().y, b[0].as_ref().unwrap().y);
-        assert_ne!(a[0].as_ref().unwrap().y, c[0].as_ref().unwrap().y);
+        let samples = |x: Prepared| {
+            let mut y = Vec::new();
+            integrate(&spec, &[x], &mut |_, res| {
+                y = res.as_ref().unwrap().y.clone()
+            });
+            y
+        };
+        let (a, b, c) = (samples(p), samples(q), samples(r));
+        assert_eq!(a, b);
+        assert_ne!(a, c);
         assert_eq!(get(&all[1], "replicate"), Cell::U64(1));
     }
 
