@@ -204,7 +204,8 @@ struct LaneState {
     member: usize,
     t: f64,
     h: f64,
-    facold: f64,
+    /// `facold^BETA` of Hairer's PI controller, kept rather than recomputed for every attempt.
+    facold_beta: f64,
     rejected_last: bool,
     next_sample: usize,
     stats: SolveStats,
@@ -616,7 +617,7 @@ impl EnsembleSolver {
                         member: next_member,
                         t: grid.t_start,
                         h: 0.0,
-                        facold: 1e-4,
+                        facold_beta: 1e-4f64.powf(BETA),
                         rejected_last: false,
                         next_sample: 1,
                         stats: SolveStats::default(),
@@ -693,10 +694,10 @@ impl EnsembleSolver {
                     continue;
                 }
                 let fac11 = err.powf(EXPO1);
-                let fac = (fac11 / ls.facold.powf(BETA) / SAFE).clamp(FACC2, FACC1);
+                let fac = (fac11 / ls.facold_beta / SAFE).clamp(FACC2, FACC1);
                 let mut hnew = h[l] / fac;
                 if err <= 1.0 {
-                    ls.facold = err.max(1e-4);
+                    ls.facold_beta = err.max(1e-4).powf(BETA);
                     if ls.rejected_last {
                         hnew = hnew.min(h[l]);
                     }
