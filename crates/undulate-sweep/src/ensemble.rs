@@ -8,7 +8,8 @@
 //! the compiler cannot vectorise the wrong way; no FMA, so every path gives the same bits).
 //!
 //! * **Method**: the Dormand-Prince 5(4) pair with FSAL and Hairer's 4th-order dense output
-//!   (`dopri5.f`), the grid values come from the dense output as in the crate path.
+//!   (`dopri5.f`, written as weights of the stages so that it needs no coefficient arrays); the
+//!   grid values come from the dense output as in the crate path.
 //! * **Error control**: per lane, exactly Hairer's: the mixed norm
 //!   `err = sqrt(mean_i (e_i / (atol + rtol max(|y0_i|, |y1_i|)))^2)`, a step is accepted when
 //!   `err <= 1`; the step size follows Hairer's PI controller (`beta = 0.04`, safety 0.9, factor
@@ -17,9 +18,10 @@
 //!   wait for each other: a lane that finishes its run is refilled with the next run of the queue.
 //!   Because nothing crosses lanes, a run's result does not depend on which lane or which
 //!   neighbours it had: it is bit-identical however the runs are grouped or sharded.
-//! * **No allocation in the step**: the workspace (stages, dense-output coefficients) is allocated
-//!   once per [`EnsembleSolver::solve_all`] call, sized by the structure, and reused for every step
-//!   and every run; only each run's output samples are a fresh buffer.
+//! * **No allocation in the step**: the workspace (the stages) is allocated once per
+//!   [`EnsembleSolver::solve_all`] call, sized by the structure, and reused for every step and
+//!   every run; only each run's output samples are a fresh buffer ([`EnsembleSolver::solve_each`]
+//!   reuses those too).
 //!
 //! ```
 //! use undulate_core::{model::Model, network::Network, simulate};
@@ -194,7 +196,6 @@ struct Work {
     y1: Vec<Aligned>,
     yt: Vec<Aligned>,
     k: [Vec<Aligned>; 7],
-    rc: [Vec<Aligned>; 5],
 }
 
 /// The state of one lane.
@@ -358,21 +359,25 @@ unsafe fn stages<V: Simd>(
     out
 }
 
-/// Hairer's dense-output coefficients of the step just taken, for all lanes at once (lanes
-/// that do not need them this step just compute unused values: cheaper than picking lanes).
-#[inline(always)]
+/// The dense output of every lane at its own `theta` (fraction of its step) into `out`: Hairer's
+/// 4th-order interpolant of `dopri5.f`, expanded into weights of the stages so that it needs no
+/// coefficient arrays of its own:
+/// `y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i w_i(theta) k_i`.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[allow(unsafe_op_in_unsafe_fn)]
-unsafe fn dense<V: Simd>(
+#[inline(always)]
+unsafe fn interpolate<V: Simd>(
+    theta: &Lane,
     h: &Lane,
     y: &[Aligned],
     y1: &[Aligned],
     k: &[Vec<Aligned>; 7],
-    rc: &mut [Vec<Aligned>; 5],
+    out: &mut [Aligned],
 ) {
-    let n = y.len();
-    let (y1, k1, k3, k4, k5, k6, k7) = (
+    let n = out.len();
+    let (y, y1, k1, k3, k4, k5, k6, k7) = (
+        &y[..n],
         &y1[..n],
         &k[0][..n],
         &k[2][..n],
@@ -381,58 +386,43 @@ unsafe fn dense<V: Simd>(
         &k[5][..n],
         &k[6][..n],
     );
-    let [rc1, rc2, rc3, rc4, rc5] = rc;
-    let (rc1, rc2, rc3, rc4, rc5) = (
-        &mut rc1[..n],
-        &mut rc2[..n],
-        &mut rc3[..n],
-        &mut rc4[..n],
-        &mut rc5[..n],
-    );
-    let h = V::load(h);
-    let d = [
-        V::splat(D1),
-        V::splat(D3),
-        V::splat(D4),
-        V::splat(D5),
-        V::splat(D6),
-        V::splat(D7),
+    // Per lane: the weight of y1 - y0 and of each stage (times h).
+    let mut cy = [0.0; LANES];
+    let mut w = [[0.0; LANES]; 6];
+    for l in 0..LANES {
+        let (t, t1) = (theta[l], 1.0 - theta[l]);
+        cy[l] = t * t * (3.0 - 2.0 * t);
+        let cd = t * t * t1 * t1;
+        let c1 = t * t1 * t1;
+        let c7 = -t * t * t1;
+        let hl = h[l];
+        w[0][l] = hl * (c1 + cd * D1);
+        w[1][l] = hl * (cd * D3);
+        w[2][l] = hl * (cd * D4);
+        w[3][l] = hl * (cd * D5);
+        w[4][l] = hl * (cd * D6);
+        w[5][l] = hl * (c7 + cd * D7);
+    }
+    let cy = V::load(&cy);
+    let w = [
+        V::load(&w[0]),
+        V::load(&w[1]),
+        V::load(&w[2]),
+        V::load(&w[3]),
+        V::load(&w[4]),
+        V::load(&w[5]),
     ];
     for i in 0..n {
-        let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
-        let (c1, c7) = (V::load(&k1[i]), V::load(&k7[i]));
-        let ydiff = b.sub(a);
-        let bspl = h.mul(c1).sub(ydiff);
-        a.store(&mut rc1[i]);
-        ydiff.store(&mut rc2[i]);
-        bspl.store(&mut rc3[i]);
-        ydiff.sub(h.mul(c7)).sub(bspl).store(&mut rc4[i]);
-        let sum = d[0]
-            .mul(c1)
-            .add(d[1].mul(V::load(&k3[i])))
-            .add(d[2].mul(V::load(&k4[i])))
-            .add(d[3].mul(V::load(&k5[i])))
-            .add(d[4].mul(V::load(&k6[i])))
-            .add(d[5].mul(c7));
-        h.mul(sum).store(&mut rc5[i]);
-    }
-}
-
-/// The dense output of every lane at its own `theta` (fraction of its step) into `out`.
-#[inline(always)]
-/// # Safety
-/// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
-unsafe fn interpolate<V: Simd>(rc: &[Vec<Aligned>; 5], theta: &Lane, out: &mut [Aligned]) {
-    let n = out.len();
-    let [r1, r2, r3, r4, r5] = rc;
-    let (r1, r2, r3, r4, r5) = (&r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n]);
-    let th = V::load(theta);
-    let th1 = V::splat(1.0).sub(th);
-    for i in 0..n {
-        let (a1, a2, a3) = (V::load(&r1[i]), V::load(&r2[i]), V::load(&r3[i]));
-        let (a4, a5) = (V::load(&r4[i]), V::load(&r5[i]));
-        a1.add(th.mul(a2.add(th1.mul(a3.add(th.mul(a4.add(th1.mul(a5))))))))
+        let a = V::load(&y[i]);
+        let stages = w[0]
+            .mul(V::load(&k1[i]))
+            .add(w[1].mul(V::load(&k3[i])))
+            .add(w[2].mul(V::load(&k4[i])))
+            .add(w[3].mul(V::load(&k5[i])))
+            .add(w[4].mul(V::load(&k6[i])))
+            .add(w[5].mul(V::load(&k7[i])));
+        a.add(cy.mul(V::load(&y1[i]).sub(a)))
+            .add(stages)
             .store(&mut out[i]);
     }
 }
@@ -570,7 +560,6 @@ impl EnsembleSolver {
             y1: lanes_of(dim),
             yt: lanes_of(dim),
             k: std::array::from_fn(|_| lanes_of(dim)),
-            rc: std::array::from_fn(|_| lanes_of(dim)),
         };
         let mut outputs: [Vec<f64>; LANES] = std::array::from_fn(|_| Vec::new());
         let mut lane = [LaneState {
@@ -666,7 +655,6 @@ impl EnsembleSolver {
             );
             let (y, y1) = (&wk.y, &wk.y1);
             let mut accepted = [false; LANES];
-            let mut needs = [false; LANES];
             for l in 0..LANES {
                 let ls = &mut lane[l];
                 if ls.member == usize::MAX {
@@ -704,14 +692,6 @@ impl EnsembleSolver {
                     ls.rejected_last = false;
                     ls.stats.steps += 1;
                     accepted[l] = true;
-                    let t_new = if h[l] == grid.t_end - ls.t {
-                        grid.t_end
-                    } else {
-                        ls.t + h[l]
-                    };
-                    if ls.next_sample < grid.samples && grid.time(ls.next_sample) < t_new {
-                        needs[l] = true;
-                    }
                     ls.h = hnew;
                 } else {
                     ls.stats.rejected_steps += 1;
@@ -732,9 +712,6 @@ impl EnsembleSolver {
                     sink(ls.member, Err(SolveError::StepSize { t: ls.t }));
                     ls.member = usize::MAX;
                 }
-            }
-            if (0..LANES).any(|l| needs[l] && accepted[l]) {
-                dense::<V>(&h, y, y1, &wk.k, &mut wk.rc);
             }
             // Grid samples inside the accepted steps, in rounds: each round interpolates the next
             // sample of every lane that has one, all lanes in one vector pass.
@@ -768,7 +745,7 @@ impl EnsembleSolver {
                 if !take.iter().any(|&x| x) {
                     break;
                 }
-                interpolate::<V>(&wk.rc, &theta, &mut wk.yt);
+                interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt);
                 for l in 0..LANES {
                     if take[l] {
                         outputs[l].extend(wk.yt.iter().map(|x| x[l]));
