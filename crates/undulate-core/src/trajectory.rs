@@ -25,11 +25,20 @@ impl Trajectory {
         let n = net.neurons.len();
         let m = samples.grid.samples;
         debug_assert_eq!(samples.dim, 2 * n);
-        let mut columns = vec![0.0; 2 * n * m];
-        for i in 0..m {
-            let row = samples.state(i);
-            for (c, &x) in row.iter().enumerate() {
-                columns[c * m + i] = x;
+        let dim = 2 * n;
+        let mut columns = vec![0.0; dim * m];
+        // Transposed in blocks of samples, so that the rows being read and the stretch of each
+        // column being written both stay in cache (a plain row-by-row scatter misses on every
+        // write once a column is longer than a few pages).
+        const BLOCK: usize = 64;
+        let rows = &samples.y[..dim * m];
+        for i0 in (0..m).step_by(BLOCK) {
+            let i1 = (i0 + BLOCK).min(m);
+            for c in 0..dim {
+                let col = &mut columns[c * m + i0..c * m + i1];
+                for (k, x) in col.iter_mut().enumerate() {
+                    *x = rows[(i0 + k) * dim + c];
+                }
             }
         }
         Trajectory {

@@ -1,6 +1,6 @@
 //! Solves `RUNS` default-network runs (gap 0.04..0.06) with the ensemble integrator on one thread
 //! and prints runs/s, for profilers:
-//! `cargo run --release -p undulate-sweep --example profile_ensemble -- 64 20001`.
+//! `cargo run --release -p undulate-sweep --example profile_ensemble -- 64 20001 [KEY=VALUE...]`.
 
 use std::time::Instant;
 use undulate_core::{Model, Network, grid_of};
@@ -17,9 +17,13 @@ fn main() {
                 "",
                 "profile",
                 &[
-                    format!("coupling.gap={gap}"),
-                    format!("simulation.samples={samples}"),
-                ],
+                    vec![
+                        format!("coupling.gap={gap}"),
+                        format!("simulation.samples={samples}"),
+                    ],
+                    args.iter().skip(3).cloned().collect(),
+                ]
+                .concat(),
             )
             .expect("valid overrides")
         })
@@ -50,10 +54,15 @@ fn main() {
         .iter()
         .map(|r| r.as_ref().expect("solves").stats.steps)
         .sum();
+    let rejected: usize = out
+        .iter()
+        .map(|r| r.as_ref().expect("solves").stats.rejected_steps)
+        .sum();
     println!(
-        "{runs} runs, {samples} samples: {:.1} runs/s ({:.2} ms/run), {:.0} steps/run",
+        "{runs} runs, {samples} samples: {:.1} runs/s ({:.2} ms/run), {:.0} steps/run, {:.0} rejected/run",
         runs as f64 / wall,
         wall * 1e3 / runs as f64,
-        steps as f64 / runs as f64
+        steps as f64 / runs as f64,
+        rejected as f64 / runs as f64
     );
 }

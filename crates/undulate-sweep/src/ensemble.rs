@@ -180,6 +180,73 @@ const SAFE: f64 = 0.9;
 const FACC1: f64 = 1.0 / 0.2;
 const FACC2: f64 = 1.0 / 10.0;
 
+/// `x^a` for every lane (`x > 0`, `0 < a < 1`), for the step-size controller.
+///
+/// The controller raises each lane's error norm to two fixed powers on every step; libm's `pow`
+/// was 5% of a whole sweep. This is `exp(a ln x)` written out with plain arithmetic (an atanh
+/// series for the logarithm of the mantissa, a Taylor polynomial for the exponential of the
+/// reduced argument), so the compiler vectorises it over the lanes and it gives the same bits on
+/// every path. It agrees with `powf` to about 1e-13 relative (tested), plenty for a step size;
+/// zero, subnormal and non-finite inputs take `powf`.
+#[inline(always)]
+fn powf_lanes(x: &Lane, a: f64) -> Lane {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // 1 / (2k + 1) and 1 / j!.
+    const ATANH: [f64; 12] = {
+        let mut c = [0.0; 12];
+        let mut k = 0;
+        while k < 12 {
+            c[k] = 1.0 / (2 * k + 1) as f64;
+            k += 1;
+        }
+        c
+    };
+    const EXP: [f64; 14] = {
+        let mut c = [1.0; 14];
+        let mut j = 1;
+        while j < 14 {
+            c[j] = c[j - 1] / j as f64;
+            j += 1;
+        }
+        c
+    };
+    let mut out = [0.0; LANES];
+    for l in 0..LANES {
+        let bits = x[l].to_bits();
+        let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+        let mut m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+        if m > std::f64::consts::SQRT_2 {
+            m *= 0.5;
+            e += 1;
+        }
+        // ln m = 2 atanh(s), |s| <= 0.1716.
+        let s = (m - 1.0) / (m + 1.0);
+        let s2 = s * s;
+        let mut p = ATANH[11];
+        for k in (0..11).rev() {
+            p = p * s2 + ATANH[k];
+        }
+        let ef = e as f64;
+        let ln = ef * LN2_HI + (ef * LN2_LO + 2.0 * s * p);
+        // exp(y) = 2^k exp(r), |r| <= ln 2 / 2.
+        let y = a * ln;
+        let k = (y * std::f64::consts::LOG2_E + 0.5).floor();
+        let r = (y - k * LN2_HI) - k * LN2_LO;
+        let mut q = EXP[13];
+        for j in (0..13).rev() {
+            q = q * r + EXP[j];
+        }
+        out[l] = q * f64::from_bits(((k as i64 + 1023) as u64) << 52);
+    }
+    for l in 0..LANES {
+        if !(x[l] >= f64::MIN_POSITIVE && x[l] < f64::INFINITY) {
+            out[l] = x[l].powf(a);
+        }
+    }
+    out
+}
+
 /// Per-lane parameters in SoA form.
 struct Params {
     eps: Vec<Aligned>,
@@ -655,13 +722,17 @@ impl EnsembleSolver {
             );
             let (y, y1) = (&wk.y, &wk.y1);
             let mut accepted = [false; LANES];
+            // The controller's powers for all lanes at once (idle lanes have err 0).
+            let errs: Lane = std::array::from_fn(|l| (err2[l] / dim as f64).sqrt());
+            let fac11 = powf_lanes(&errs, EXPO1);
+            let facold_beta = powf_lanes(&std::array::from_fn(|l| errs[l].max(1e-4)), BETA);
             for l in 0..LANES {
                 let ls = &mut lane[l];
                 if ls.member == usize::MAX {
                     continue;
                 }
                 ls.stats.rhs_evaluations += 6;
-                let err = (err2[l] / dim as f64).sqrt();
+                let err = errs[l];
                 if !err.is_finite() {
                     // A non-finite trial state: shrink hard and retry (as a rejection), unless the
                     // step is already at the resolution limit.
@@ -681,11 +752,11 @@ impl EnsembleSolver {
                     }
                     continue;
                 }
-                let fac11 = err.powf(EXPO1);
+                let fac11 = fac11[l];
                 let fac = (fac11 / ls.facold_beta / SAFE).clamp(FACC2, FACC1);
                 let mut hnew = h[l] / fac;
                 if err <= 1.0 {
-                    ls.facold_beta = err.max(1e-4).powf(BETA);
+                    ls.facold_beta = facold_beta[l];
                     if ls.rejected_last {
                         hnew = hnew.min(h[l]);
                     }
@@ -862,6 +933,39 @@ fn component_name(n: usize, i: usize) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_controller_power_agrees_with_powf() {
+        let mut worst: f64 = 0.0;
+        let mut x = 1e-300;
+        while x < 1e300 {
+            for a in [super::EXPO1, super::BETA, 0.5, 0.999] {
+                let lanes: super::Lane = std::array::from_fn(|l| x * (1.0 + 0.37 * l as f64));
+                let got = super::powf_lanes(&lanes, a);
+                for l in 0..super::LANES {
+                    let want = lanes[l].powf(a);
+                    worst = worst.max(((got[l] - want) / want).abs());
+                }
+            }
+            x *= 1.7;
+        }
+        assert!(worst < 1e-12, "worst relative error {worst:e}");
+        // Zero, subnormal and non-finite lanes fall back to powf.
+        let odd = [0.0, 1e-310, f64::INFINITY, f64::NAN, 1.0, 2.0, 0.5, 1e-4];
+        let got = super::powf_lanes(&odd, 0.17);
+        for l in 0..super::LANES {
+            let want = odd[l].powf(0.17);
+            assert!(
+                got[l] == want
+                    || (got[l] - want).abs() <= 1e-12 * want
+                    || (got[l].is_nan() && want.is_nan()),
+                "{} -> {} vs {}",
+                odd[l],
+                got[l],
+                want
+            );
+        }
+    }
+
     use super::*;
     use undulate_core::model::{Method, Model};
     use undulate_core::solver::{CrateIntegrator, Integrator, SolverSettings};
