@@ -190,8 +190,9 @@ const FACC2: f64 = 1.0 / 10.0;
 /// zero, subnormal and non-finite inputs take `powf`.
 #[inline(always)]
 fn powf_lanes(x: &Lane, a: f64) -> Lane {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // ln 2 split as in fdlibm: the high part has trailing zero bits, so `k * LN2_HI` is exact.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     // 1 / (2k + 1) and 1 / j!.
     const ATANH: [f64; 12] = {
         let mut c = [0.0; 12];

@@ -11,7 +11,10 @@
 //!   they are joined (streaming, one batch in memory) into `OUT`, atomically, and `OUT.parts`
 //!   is removed. `OUT.parts/manifest.json` records the spec's fingerprint: resuming with a
 //!   changed spec is refused.
-//! * **Parallelism**: rayon over chunks of `8 * LANES` = 64 runs (enough that no lane idles for long); each chunk groups its runs by network
+//! * **Parallelism**: rayon over chunks of up to `8 * LANES` = 64 runs (enough that no lane idles
+//!   for long), as many chunks as a whole number of rounds of the thread pool needs, so that no
+//!   thread waits out a batch's last chunk alone (a batch of 256 runs on 2 threads: 4 chunks of
+//!   64; the 33 runs left at the end of a sweep: 2 chunks of 17); each chunk groups its runs by network
 //!   structure and integrates them with the [`EnsembleSolver`] ([`LANES`] at a time), then
 //!   measures each run with `undulate_analysis`'s wave metrics.
 
@@ -540,7 +543,7 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
         let lo = b * spec.batch;
         let hi = (lo + spec.batch).min(count);
         let indices: Vec<u64> = (lo..hi).map(|j| shard.global(j)).collect();
-        let chunk = 8 * LANES;
+        let chunk = chunk_len(indices.len(), rayon::current_num_threads());
         let rows: Vec<Vec<(String, Cell)>> = indices
             .par_chunks(chunk)
             .map(|c| {
@@ -585,6 +588,14 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
         wall_s: start.elapsed().as_secs_f64(),
         complete: true,
     })
+}
+
+/// Runs per parallel chunk for `len` runs on `threads` threads: at most `8 * LANES`, in a whole
+/// number of rounds of the pool.
+fn chunk_len(len: usize, threads: usize) -> usize {
+    let threads = threads.max(1);
+    let chunks = len.div_ceil(8 * LANES).div_ceil(threads) * threads;
+    len.div_ceil(chunks.max(1)).max(1)
 }
 
 /// The sidecar JSON beside an output (`OUT.json`): the same metadata as inside the Parquet file.
@@ -897,6 +908,25 @@ mod tests {
             progress: false,
             provenance: serde_json::json!({}),
             max_batches: None,
+        }
+    }
+
+    #[test]
+    fn chunks_fill_whole_rounds_of_the_pool() {
+        assert_eq!(chunk_len(256, 2), 64);
+        assert_eq!(chunk_len(33, 2), 17);
+        assert_eq!(chunk_len(100, 2), 50);
+        assert_eq!(chunk_len(1000, 1), 63);
+        assert_eq!(chunk_len(1, 8), 1);
+        assert_eq!(chunk_len(0, 2), 1);
+        for len in 1..600 {
+            for threads in 1..5 {
+                let c = chunk_len(len, threads);
+                assert!(c <= 8 * LANES);
+                let chunks = len.div_ceil(c);
+                // Never more rounds than the 64-run chunks would take.
+                assert!(chunks.div_ceil(threads) <= len.div_ceil(8 * LANES).div_ceil(threads));
+            }
         }
     }
 
