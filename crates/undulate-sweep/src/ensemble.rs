@@ -9,7 +9,10 @@
 //!
 //! * **Method**: the Dormand-Prince 5(4) pair with FSAL and Hairer's 4th-order dense output
 //!   (`dopri5.f`, written as weights of the stages so that it needs no coefficient arrays); the
-//!   grid values come from the dense output as in the crate path.
+//!   grid values come from the dense output as in the crate path. It is the method for this
+//!   tolerance: at rtol 1e-6 the rectifiers' kinks cost it nothing (9.1k steps per run, 9.3k for
+//!   the same network with plain coupling), while on the crate path DOP853 takes 117k and
+//!   Verner 6(5) 165k right-hand-side evaluations against DOPRI5's 69k.
 //! * **Error control**: per lane, exactly Hairer's: the mixed norm
 //!   `err = sqrt(mean_i (e_i / (atol + rtol max(|y0_i|, |y1_i|)))^2)`, a step is accepted when
 //!   `err <= 1`; the step size follows Hairer's PI controller (`beta = 0.04`, safety 0.9, factor

@@ -18,6 +18,19 @@
 //!   the accuracy of the paper's odeint pipeline (worst grid deviation 3.5e-5): 167k right-hand-side
 //!   evaluations, against 346k for plain DOP853 and 199k for this integrator's first, linear
 //!   prediction. No general-purpose crate offers step control on switching surfaces.
+//! * **What the landings cost, and why they stay.** About half of all accepted steps are landings
+//!   (5.3k of 10.4k at rtol 1e-6; with plain coupling the network needs 3.7k steps): a far
+//!   prediction often falls short, a second, short landing follows, and the step size regrows
+//!   from that short step. Every way measured to spend fewer steps there lost accuracy faster than
+//!   it saved evaluations, over rtol 1e-6..1e-8 (worst grid deviation from the SciPy reference;
+//!   this integrator at rtol 3.2e-8: 167k evaluations, 3.5e-5): resuming the step size from before
+//!   the cut (161k, 2.5e-4 at rtol 3.2e-8), resuming it only after a short second landing (138k,
+//!   2.0e-4), ignoring crossings in the first 5% of a step (183k, 8.9e-4), aiming 2% past the
+//!   prediction (161k, 8.4e-5), refusing every step that crosses a switching surface (185k,
+//!   4.7e-5), and retrying a landing that fell short, extended by a Newton step on its switching
+//!   function (159k, 1.4e-4). The worst deviation is spike timing (the head's phase and the
+//!   pairs near their firing threshold), and spike timing is most sensitive right at the kinks:
+//!   the short steps after a landing are what buys the accuracy.
 //! * **No allocation in the step.** The crate clones its `Vec` state for every stage; this works
 //!   over preallocated buffers.
 //! * **Vectors.** States are padded to whole `[f64; 8]` chunks so every stage loop runs without a
