@@ -441,14 +441,20 @@ unsafe fn solve_impl<V: Simd>(
                 rhs.switching(flat(&w.k[1], n), &mut rate);
                 let dt = x_rate.map_or(0.0, |xr| x - xr);
                 let mut tau = f64::INFINITY;
+                let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
                 for j in 0..nsw {
                     let r = rate[j] - g_zero[j];
-                    let half_accel = if dt > 0.0 {
-                        0.5 * (r - rate_prev[j]) / dt
-                    } else {
-                        0.0
-                    };
+                    let dr = r - rate_prev[j];
                     rate_prev[j] = r;
+                    // Most switching functions are far from zero: when |g| exceeds what the
+                    // quadratic can change over the whole step (with a margin for rounding), it
+                    // has no root before h and the exact root finding below (a square root and
+                    // divisions, once a fifth of the solve) is skipped. The landing is the same.
+                    let reach = r.abs() * h + 0.5 * dr.abs() * inv_dt * h * h;
+                    if g0[j].abs() > 1.001 * reach {
+                        continue;
+                    }
+                    let half_accel = if dt > 0.0 { 0.5 * dr / dt } else { 0.0 };
                     // A kink right at the start (a landing that stopped a hair short) is harmless
                     // and must not hide the next one.
                     let t = first_crossing(g0[j], r, half_accel);
