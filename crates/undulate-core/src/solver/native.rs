@@ -624,7 +624,9 @@ unsafe fn solve_impl<V: Simd>(
                 }
             }
             let fac11 = err.powf(expo1);
-            let fac = (fac11 / facold.powf(BETA) / SAFE).clamp(facc2, facc1);
+            // dop853.f's default beta is 0, and x^0 = 1 for every x: skip the call.
+            let facold_beta = if BETA == 0.0 { 1.0 } else { facold.powf(BETA) };
+            let fac = (fac11 / facold_beta / SAFE).clamp(facc2, facc1);
             let mut hnew = h / fac;
             if err <= 1.0 {
                 // Accepted.
