@@ -137,17 +137,26 @@ pub struct SolveStats {
     pub wall_s: f64,
 }
 
-/// An empty buffer with room for `len` output values. A full default run's samples take 7.7 MB,
-/// and touching that many fresh 4 KiB pages costs about as much as a quarter of the solve; on
-/// Linux the buffer's interior is therefore offered to the kernel for transparent huge pages
-/// (`madvise(MADV_HUGEPAGE)`; a hint only, without effect where huge pages are off).
+/// An empty buffer with room for `len` output values.
+///
+/// A full default run's samples take 7.7 MB, and on this project's (virtualised) machines the
+/// kernel takes about 5 ms to provide that much fresh memory page by page as the solve first
+/// writes it: a third of the solve. On Linux, therefore:
+/// * the buffer's interior is offered for transparent huge pages (`madvise(MADV_HUGEPAGE)`; a
+///   hint, without effect where huge pages are off), which roughly halves that cost;
+/// * a buffer of at least [`PREFAULT_BYTES`] is populated by a short-lived helper thread
+///   (`madvise(MADV_POPULATE_WRITE)`, Linux 5.14+; a no-op error elsewhere), which runs ahead of
+///   the solve as it fills the buffer front to back, so that the solve finds its pages ready on a
+///   machine with a second core. Populating never changes the contents, so the helper cannot
+///   race with the solve's writes. Sweeps' smaller, reused buffers are left alone.
 pub fn output_buffer(len: usize) -> Vec<f64> {
     let v: Vec<f64> = Vec::with_capacity(len);
     #[cfg(target_os = "linux")]
     {
         const HUGE: usize = 2 << 20;
         let start = v.as_ptr() as usize;
-        let end = start + v.capacity() * std::mem::size_of::<f64>();
+        let bytes = v.capacity() * std::mem::size_of::<f64>();
+        let end = start + bytes;
         let (a, b) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
         if b > a {
             // SAFETY: [a, b) lies inside this vector's own allocation, and MADV_HUGEPAGE changes
@@ -156,9 +165,33 @@ pub fn output_buffer(len: usize) -> Vec<f64> {
                 libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
             }
         }
+        if bytes >= PREFAULT_BYTES {
+            let (lo, hi) = (start.next_multiple_of(4096), end / 4096 * 4096);
+            if hi > lo {
+                let _ = std::thread::Builder::new()
+                    .name("undulate-prefault".into())
+                    .spawn(move || {
+                        // SAFETY: MADV_POPULATE_WRITE only makes the kernel back the range now
+                        // instead of on first write; it never changes memory contents. Should
+                        // the buffer be freed first, the call fails harmlessly (ENOMEM) or
+                        // populates memory that a later allocation will use.
+                        unsafe {
+                            libc::madvise(
+                                lo as *mut libc::c_void,
+                                hi - lo,
+                                libc::MADV_POPULATE_WRITE,
+                            );
+                        }
+                    });
+            }
+        }
     }
     v
 }
+
+/// Output buffers at least this large (bytes) are populated ahead of the solve by a helper
+/// thread (see [`output_buffer`]).
+pub const PREFAULT_BYTES: usize = 4 << 20;
 
 /// States on the grid, row-major: sample `i` is `y[i*dim .. (i+1)*dim]`.
 #[derive(Debug, Clone, PartialEq)]
