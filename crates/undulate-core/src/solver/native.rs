@@ -623,7 +623,13 @@ unsafe fn solve_impl<V: Simd>(
                     });
                 }
             }
-            let fac11 = err.powf(expo1);
+            // With beta = 0 the exponent is 1/8: three square roots (correctly rounded on every
+            // machine, so still reproducible) instead of a pow call, 2% of a solve.
+            let fac11 = if BETA == 0.0 {
+                err.sqrt().sqrt().sqrt()
+            } else {
+                err.powf(expo1)
+            };
             // dop853.f's default beta is 0, and x^0 = 1 for every x: skip the call.
             let facold_beta = if BETA == 0.0 { 1.0 } else { facold.powf(BETA) };
             let fac = (fac11 / facold_beta / SAFE).clamp(facc2, facc1);
