@@ -93,9 +93,10 @@ unsafe fn weighted<V: Simd, const M: usize>(
     terms: &[(f64, &[Chunk]); M],
     i: usize,
 ) -> V {
-    let mut acc = V::splat(0.0);
-    for j in 0..M {
-        // Unchecked so that the unrolled sum keeps its pointers in registers.
+    // Unchecked so that the unrolled sum keeps its pointers in registers. The sum starts from
+    // the first term, not from zero: one addition fewer per chunk and stage.
+    let mut acc = a[0].mul(V::load(terms[0].1.get_unchecked(i)));
+    for j in 1..M {
         acc = acc.add(a[j].mul(V::load(terms[j].1.get_unchecked(i))));
     }
     acc
