@@ -669,7 +669,7 @@ impl EnsembleSolver {
                     let mut out = std::mem::take(&mut outputs[l]);
                     out.clear();
                     if out.capacity() < dim * grid.samples {
-                        out = undulate_core::solver::output_buffer(dim * grid.samples);
+                        out = undulate_core::solver::output_buffer_busy(dim * grid.samples);
                     }
                     out.extend_from_slice(&m.y0);
                     outputs[l] = out;

@@ -148,8 +148,19 @@ pub struct SolveStats {
 ///   (`madvise(MADV_POPULATE_WRITE)`, Linux 5.14+; a no-op error elsewhere), which runs ahead of
 ///   the solve as it fills the buffer front to back, so that the solve finds its pages ready on a
 ///   machine with a second core. Populating never changes the contents, so the helper cannot
-///   race with the solve's writes. Sweeps' smaller, reused buffers are left alone.
+///   race with the solve's writes. Sweeps' smaller, reused buffers are left alone, and so are
+///   the buffers of [`output_buffer_busy`].
 pub fn output_buffer(len: usize) -> Vec<f64> {
+    output_buffer_with(len, true)
+}
+
+/// [`output_buffer`] without the helper thread, for code that already keeps every core busy (the
+/// sweep's parallel ensembles), where a helper would only take turns with the solves.
+pub fn output_buffer_busy(len: usize) -> Vec<f64> {
+    output_buffer_with(len, false)
+}
+
+fn output_buffer_with(len: usize, prefault: bool) -> Vec<f64> {
     let v: Vec<f64> = Vec::with_capacity(len);
     #[cfg(target_os = "linux")]
     {
@@ -165,7 +176,7 @@ pub fn output_buffer(len: usize) -> Vec<f64> {
                 libc::madvise(a as *mut libc::c_void, b - a, libc::MADV_HUGEPAGE);
             }
         }
-        if bytes >= PREFAULT_BYTES {
+        if prefault && bytes >= PREFAULT_BYTES {
             let (lo, hi) = (start.next_multiple_of(4096), end / 4096 * 4096);
             if hi > lo {
                 let _ = std::thread::Builder::new()
@@ -186,6 +197,8 @@ pub fn output_buffer(len: usize) -> Vec<f64> {
             }
         }
     }
+    #[cfg(not(target_os = "linux"))]
+    let _ = prefault;
     v
 }
 
