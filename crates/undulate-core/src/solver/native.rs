@@ -30,7 +30,10 @@
 //!   4.7e-5), and retrying a landing that fell short, extended by a Newton step on its switching
 //!   function (159k, 1.4e-4). The worst deviation is spike timing (the head's phase and the
 //!   pairs near their firing threshold), and spike timing is most sensitive right at the kinks:
-//!   the short steps after a landing are what buys the accuracy.
+//!   the short steps after a landing are what buys the accuracy. (For the same reason a
+//!   rounding-level change to the step sizes, such as computing the controller's 1/8 power with
+//!   square roots, moves these worst deviations by up to 2x: compare variants over several
+//!   tolerances, never at one.)
 //! * **No allocation in the step.** The crate clones its `Vec` state for every stage; this works
 //!   over preallocated buffers.
 //! * **Vectors.** States are padded to whole `[f64; 8]` chunks so every stage loop runs without a
