@@ -239,6 +239,15 @@ fn first_crossing(g: f64, r: f64, q: f64) -> f64 {
     best
 }
 
+/// Whether `g + r tau + q tau^2` certainly keeps its sign over `0 < tau <= h`, given only a bound
+/// `q_bound >= |q|`: `|g|` exceeds everything the other terms can add (with a margin for rounding).
+/// Cheap (no square root, no division), so the kink prediction runs it first and leaves the exact
+/// root to the few switching functions it cannot rule out.
+#[inline(always)]
+fn cannot_cross(g: f64, r: f64, q_bound: f64, h: f64) -> bool {
+    g.abs() > 1.001 * (r.abs() * h + q_bound * h * h)
+}
+
 /// Hairer's initial step heuristic (`hinit` with order 8).
 #[allow(clippy::too_many_arguments)]
 fn initial_step(
@@ -450,12 +459,10 @@ unsafe fn solve_impl<V: Simd>(
                     let r = rate[j] - g_zero[j];
                     let dr = r - rate_prev[j];
                     rate_prev[j] = r;
-                    // Most switching functions are far from zero: when |g| exceeds what the
-                    // quadratic can change over the whole step (with a margin for rounding), it
-                    // has no root before h and the exact root finding below (a square root and
-                    // divisions, once a fifth of the solve) is skipped. The landing is the same.
-                    let reach = r.abs() * h + 0.5 * dr.abs() * inv_dt * h * h;
-                    if g0[j].abs() > 1.001 * reach {
+                    // Most switching functions are far from zero: those that cannot reach it
+                    // within the step skip the exact root finding below (a square root and
+                    // divisions, once a fifth of the solve). The landing is the same.
+                    if cannot_cross(g0[j], r, 0.5 * dr.abs() * inv_dt, h) {
                         continue;
                     }
                     let half_accel = if dt > 0.0 { 0.5 * dr / dt } else { 0.0 };
@@ -850,6 +857,38 @@ mod tests {
             dy[0] = y[1];
             dy[1] = -y[0];
         }
+    }
+
+    /// What the cheap test rules out, the exact root finding would never have landed on.
+    #[test]
+    fn a_ruled_out_switching_function_has_no_root_within_the_step() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut ruled_out, mut kept) = (0, 0);
+        for _ in 0..200_000 {
+            let g = uniform(-1.0, 1.0) * 10f64.powf(uniform(-8.0, 0.0));
+            let r = uniform(-3.0, 3.0);
+            let dr = uniform(-1.0, 1.0) * 10f64.powf(uniform(-6.0, 0.0));
+            let dt = 10f64.powf(uniform(-4.0, 0.0));
+            let h = 10f64.powf(uniform(-4.0, 0.0));
+            if cannot_cross(g, r, 0.5 * dr.abs() * (1.0 / dt), h) {
+                ruled_out += 1;
+                let t = first_crossing(g, r, 0.5 * dr / dt);
+                assert!(t > h, "g {g} r {r} dr {dr} dt {dt} h {h}: root at {t}");
+            } else {
+                kept += 1;
+            }
+        }
+        // Both branches are exercised.
+        assert!(
+            ruled_out > 10_000 && kept > 10_000,
+            "{ruled_out} ruled out, {kept} kept"
+        );
     }
 
     #[test]
