@@ -734,25 +734,44 @@ fn harmonic_bending(
     let grid: Vec<(f64, f64)> = (0..m)
         .map(|j| (std::f64::consts::TAU * j as f64 / m as f64).sin_cos())
         .collect();
+    // cos and sin of every harmonic h w t at every sample, by the angle-addition recurrence: the
+    // same for every pair, so tabulated once. The recurrence is a serial chain per sample; with
+    // the table, each pair's projection is a plain multiply-add over the harmonics (the same
+    // operations in the same order as running the recurrence per pair, so the same bits).
+    let harmonic_table = |fundamental: &mut dyn Iterator<Item = (f64, f64)>| -> Vec<f64> {
+        let mut table = Vec::new();
+        for (s1, c1) in fundamental {
+            let (mut c, mut s) = (c1, s1);
+            for _ in 0..harmonics {
+                table.push(c);
+                table.push(s);
+                let cn = c * c1 - s * s1;
+                s = s * c1 + c * s1;
+                c = cn;
+            }
+        }
+        table
+    };
+    let sample_cs = harmonic_table(&mut basis.iter().map(|&(_, s1, c1)| (s1, c1)));
+    let grid_cs = harmonic_table(&mut grid.iter().copied());
     for (k, &(iv, id)) in pairs.iter().enumerate() {
         re.iter_mut().for_each(|x| *x = 0.0);
         im.iter_mut().for_each(|x| *x = 0.0);
         let mut w_sum = 0.0;
         let mut finite = true;
-        for (i, &(w, s1, c1)) in (lo..hi).zip(&basis) {
+        for ((i, &(w, _, _)), cs) in (lo..hi)
+            .zip(&basis)
+            .zip(sample_cs.chunks_exact(2 * harmonics))
+        {
             let x = relu_difference(traj, iv, id, i);
             if !x.is_finite() {
                 finite = false;
                 break;
             }
             w_sum += w;
-            let (mut c, mut s) = (c1, s1);
             for h in 0..harmonics {
-                re[h] += w * x * c;
-                im[h] += w * x * s;
-                let cn = c * c1 - s * s1;
-                s = s * c1 + c * s1;
-                c = cn;
+                re[h] += w * x * cs[2 * h];
+                im[h] += w * x * cs[2 * h + 1];
             }
         }
         if !finite || !(w_sum > 0.0) {
@@ -767,15 +786,10 @@ fn harmonic_bending(
             .collect();
         let power: f64 = a.iter().zip(&b).map(|(a, b)| (a * a + b * b) / 2.0).sum();
         let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
-        for &(s1, c1) in &grid {
-            // cos/sin of (h+1) th by the angle-addition recurrence.
-            let (mut c, mut s) = (c1, s1);
+        for cs in grid_cs.chunks_exact(2 * harmonics) {
             let mut y = 0.0;
             for h in 0..harmonics {
-                y += a[h] * c + b[h] * s;
-                let cn = c * c1 - s * s1;
-                s = s * c1 + c * s1;
-                c = cn;
+                y += a[h] * cs[2 * h] + b[h] * cs[2 * h + 1];
             }
             mn = mn.min(y);
             mx = mx.max(y);
