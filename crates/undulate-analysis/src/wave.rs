@@ -719,26 +719,11 @@ fn harmonic_bending(
     }
     let mut re = vec![0.0; harmonics];
     let mut im = vec![0.0; harmonics];
-    // The fundamental's phase at every sample and the trapezoid weights are the same for every
-    // pair: compute them once.
-    let basis: Vec<(f64, f64, f64)> = (lo..hi)
-        .map(|i| {
-            let left = if i > lo { t[i] - t[i - 1] } else { 0.0 };
-            let right = if i + 1 < hi { t[i + 1] - t[i] } else { 0.0 };
-            let (s1, c1) = (omega * t[i]).sin_cos();
-            (0.5 * (left + right), s1, c1)
-        })
-        .collect();
-    // The reconstruction grid's fundamental, likewise.
-    let m = 720;
-    let grid: Vec<(f64, f64)> = (0..m)
-        .map(|j| (std::f64::consts::TAU * j as f64 / m as f64).sin_cos())
-        .collect();
-    // cos and sin of every harmonic h w t at every sample, by the angle-addition recurrence: the
-    // same for every pair, so tabulated once. The recurrence is a serial chain per sample; with
-    // the table, each pair's projection is a plain multiply-add over the harmonics (the same
-    // operations in the same order as running the recurrence per pair, so the same bits).
-    let harmonic_table = |fundamental: &mut dyn Iterator<Item = (f64, f64)>| -> Vec<f64> {
+    // cos and sin of every harmonic h w t, by the angle-addition recurrence from the
+    // fundamental's (sin, cos). They are the same for every pair, so they are tabulated once; each
+    // pair's projection is then a plain multiply-add over the harmonics (the same operations in
+    // the same order as running the recurrence per pair, so the same bits).
+    fn harmonic_table(fundamental: impl Iterator<Item = (f64, f64)>, harmonics: usize) -> Vec<f64> {
         let mut table = Vec::new();
         for (s1, c1) in fundamental {
             let (mut c, mut s) = (c1, s1);
@@ -751,16 +736,29 @@ fn harmonic_bending(
             }
         }
         table
-    };
-    let sample_cs = harmonic_table(&mut basis.iter().map(|&(_, s1, c1)| (s1, c1)));
-    let grid_cs = harmonic_table(&mut grid.iter().copied());
+    }
+    // Trapezoid weights and harmonics at every sample of the window, and on the reconstruction
+    // grid of one period.
+    let weights: Vec<f64> = (lo..hi)
+        .map(|i| {
+            let left = if i > lo { t[i] - t[i - 1] } else { 0.0 };
+            let right = if i + 1 < hi { t[i + 1] - t[i] } else { 0.0 };
+            0.5 * (left + right)
+        })
+        .collect();
+    let sample_cs = harmonic_table((lo..hi).map(|i| (omega * t[i]).sin_cos()), harmonics);
+    let m = 720;
+    let grid_cs = harmonic_table(
+        (0..m).map(|j| (std::f64::consts::TAU * j as f64 / m as f64).sin_cos()),
+        harmonics,
+    );
     for (k, &(iv, id)) in pairs.iter().enumerate() {
         re.iter_mut().for_each(|x| *x = 0.0);
         im.iter_mut().for_each(|x| *x = 0.0);
         let mut w_sum = 0.0;
         let mut finite = true;
-        for ((i, &(w, _, _)), cs) in (lo..hi)
-            .zip(&basis)
+        for ((i, &w), cs) in (lo..hi)
+            .zip(&weights)
             .zip(sample_cs.chunks_exact(2 * harmonics))
         {
             let x = relu_difference(traj, iv, id, i);
