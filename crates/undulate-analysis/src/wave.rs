@@ -182,17 +182,18 @@ pub fn crossings(
     let mut out = Vec::new();
     let mut armed = false;
     let low = threshold - hysteresis.abs();
-    for i in 0..n {
+    // The detector, one sample at a time.
+    let mut step = |i: usize, armed: &mut bool| {
         let xi = x[i];
         if !xi.is_finite() {
-            armed = false;
-            continue;
+            *armed = false;
+            return;
         }
         if xi < low {
-            armed = true;
+            *armed = true;
         }
-        if armed && i + 1 < n && xi < threshold && x[i + 1] >= threshold && x[i + 1].is_finite() {
-            armed = false;
+        if *armed && i + 1 < n && xi < threshold && x[i + 1] >= threshold && x[i + 1].is_finite() {
+            *armed = false;
             // A crossing inside [t_i, t_(i+1)] cannot reach t_min when t_(i+1) is before it.
             if t[i + 1] >= t_min {
                 let tc = refine(t, x, i, slope, threshold);
@@ -201,6 +202,31 @@ pub fn crossings(
                 }
             }
         }
+    };
+    // Most stretches of a series hold no crossing: a block of samples with no upward step
+    // through the threshold and no non-finite value can only arm the detector, which a
+    // branch-free test over the block decides; only the few other blocks run the detector sample
+    // by sample. (Comparisons with NaN are false, so a NaN must be looked for on its own.)
+    const BLOCK: usize = 16;
+    let mut i = 0;
+    while i + BLOCK < n {
+        let (mut quiet, mut below) = (true, false);
+        for j in i..i + BLOCK {
+            let (a, b) = (x[j], x[j + 1]);
+            quiet &= !((a < threshold) & (b >= threshold)) & (a - a == 0.0);
+            below |= a < low;
+        }
+        if quiet {
+            armed |= below;
+        } else {
+            for j in i..i + BLOCK {
+                step(j, &mut armed);
+            }
+        }
+        i += BLOCK;
+    }
+    for j in i..n {
+        step(j, &mut armed);
     }
     out
 }
@@ -675,12 +701,6 @@ impl WaveMetrics {
     }
 }
 
-fn relu_difference(traj: &Trajectory, iv: Option<usize>, id: Option<usize>, i: usize) -> f64 {
-    let v = iv.map_or(0.0, |k| traj.v(k)[i].max(0.0));
-    let d = id.map_or(0.0, |k| traj.v(k)[i].max(0.0));
-    v - d
-}
-
 /// Fourier coefficients of `relu(v_V) - relu(v_D)` at the head's harmonics over whole cycles,
 /// times the Gaussian's transfer function: the periodic bending drive without filtering series.
 fn harmonic_bending(
@@ -724,7 +744,8 @@ fn harmonic_bending(
     // pair's projection is then a plain multiply-add over the harmonics (the same operations in
     // the same order as running the recurrence per pair, so the same bits).
     fn harmonic_table(fundamental: impl Iterator<Item = (f64, f64)>, harmonics: usize) -> Vec<f64> {
-        let mut table = Vec::new();
+        let (lower, _) = fundamental.size_hint();
+        let mut table = Vec::with_capacity(lower * 2 * harmonics);
         for (s1, c1) in fundamental {
             let (mut c, mut s) = (c1, s1);
             for _ in 0..harmonics {
@@ -752,28 +773,59 @@ fn harmonic_bending(
         (0..m).map(|j| (std::f64::consts::TAU * j as f64 / m as f64).sin_cos()),
         harmonics,
     );
-    for (k, &(iv, id)) in pairs.iter().enumerate() {
-        re.iter_mut().for_each(|x| *x = 0.0);
-        im.iter_mut().for_each(|x| *x = 0.0);
-        let mut w_sum = 0.0;
-        let mut finite = true;
-        for ((i, &w), cs) in (lo..hi)
-            .zip(&weights)
-            .zip(sample_cs.chunks_exact(2 * harmonics))
-        {
-            let x = relu_difference(traj, iv, id, i);
-            if !x.is_finite() {
-                finite = false;
-                break;
-            }
-            w_sum += w;
-            for h in 0..harmonics {
-                re[h] += w * x * cs[2 * h];
-                im[h] += w * x * cs[2 * h + 1];
+    // The weighted drive `w_i x_i` of every pair over the window (none for a pair with a
+    // non-finite sample), then all pairs' projections on the harmonics: `sum_i w_i x_i cs_ij`
+    // for each column `j` of the table (cos and sin of each harmonic), summed in sample order.
+    // Running over the samples once for a few pairs at a time keeps their sums side by side in
+    // cache and vectorises over the table's columns.
+    // The drive is relu(v_V) - relu(v_D); a missing neuron contributes 0.
+    let none = vec![0.0; hi - lo];
+    let drive: Vec<Option<Vec<f64>>> = pairs
+        .iter()
+        .map(|&(iv, id)| {
+            let series = |k: Option<usize>| k.map_or(&none[..], |k| &traj.v(k)[lo..hi]);
+            let (vs, ds) = (series(iv), series(id));
+            let mut finite = true;
+            let d: Vec<f64> = vs
+                .iter()
+                .zip(ds)
+                .zip(&weights)
+                .map(|((a, b), w)| {
+                    let x = a.max(0.0) - b.max(0.0);
+                    finite &= x.is_finite();
+                    w * x
+                })
+                .collect();
+            finite.then_some(d)
+        })
+        .collect();
+    let mut w_sum = 0.0;
+    for &w in &weights {
+        w_sum += w;
+    }
+    let width = 2 * harmonics;
+    let mut projection = vec![0.0; pairs.len() * width];
+    for first in (0..pairs.len()).step_by(4) {
+        let block: Vec<(usize, &[f64])> = (first..(first + 4).min(pairs.len()))
+            .filter_map(|k| drive[k].as_deref().map(|d| (k, d)))
+            .collect();
+        for (ii, cs) in sample_cs.chunks_exact(width).enumerate() {
+            for &(k, d) in &block {
+                let a = d[ii];
+                let acc = &mut projection[k * width..(k + 1) * width];
+                for (s, c) in acc.iter_mut().zip(cs) {
+                    *s += a * c;
+                }
             }
         }
-        if !finite || !(w_sum > 0.0) {
+    }
+    for (k, acc) in projection.chunks_exact(width).enumerate() {
+        if drive[k].is_none() || !(w_sum > 0.0) {
             continue;
+        }
+        for h in 0..harmonics {
+            re[h] = acc[2 * h];
+            im[h] = acc[2 * h + 1];
         }
         // x ~ sum_h a_h cos(h w t) + b_h sin(h w t), then filtered: times gain_h.
         let a: Vec<f64> = (0..harmonics)
@@ -856,10 +908,13 @@ fn direct_bending(
     }
     let filter = GaussianKernel::new(sigma / dt, 4.0);
     let mut x = vec![0.0; n];
+    let none = vec![0.0; n];
     for (k, &(iv, id)) in pairs.iter().enumerate() {
-        x.iter_mut()
-            .enumerate()
-            .for_each(|(i, v)| *v = relu_difference(traj, iv, id, i));
+        // relu(v_V) - relu(v_D); a missing neuron contributes 0.
+        let series = |k: Option<usize>| k.map_or(&none[..], |k| traj.v(k));
+        for ((x, a), b) in x.iter_mut().zip(series(iv)).zip(series(id)) {
+            *x = a.max(0.0) - b.max(0.0);
+        }
         if x.iter().any(|v| !v.is_finite()) {
             continue;
         }
@@ -868,13 +923,31 @@ fn direct_bending(
         let stride = ((filter.sigma / 8.0).floor() as usize).max(1);
         let (mut imin, mut imax) = (lo, lo);
         let (mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in (lo..n).step_by(stride).chain(std::iter::once(n - 1)) {
-            let v = filter.at(&x, i);
+        let mut visit = |i: usize, v: f64| {
             if v < vmin {
                 (vmin, imin) = (v, i);
             }
             if v > vmax {
                 (vmax, imax) = (v, i);
+            }
+        };
+        if stride == 1 {
+            // Every sample: the interior eight at a time (the same values as `at`, faster).
+            let mut i = lo;
+            while i < n {
+                if i >= filter.r && i + 7 + filter.r < n {
+                    for (q, v) in filter.at8(&x, i).into_iter().enumerate() {
+                        visit(i + q, v);
+                    }
+                    i += 8;
+                } else {
+                    visit(i, filter.at(&x, i));
+                    i += 1;
+                }
+            }
+        } else {
+            for i in (lo..n).step_by(stride).chain(std::iter::once(n - 1)) {
+                visit(i, filter.at(&x, i));
             }
         }
         for i in imin.saturating_sub(stride).max(lo)..(imin + stride + 1).min(n) {
@@ -912,6 +985,36 @@ impl GaussianKernel {
         let norm: f64 = w.iter().sum();
         w.iter_mut().for_each(|v| *v /= norm);
         GaussianKernel { sigma, r, w }
+    }
+
+    /// `at(x, i + q)` for `q` in `0..8`, bit for bit, for interior samples (`i >= r` and
+    /// `i + 7 + r < x.len()`): the same four partial sums per sample, but with the eight samples
+    /// side by side, so each kernel weight is loaded once and multiplies eight neighbours in one
+    /// vector operation instead of a dot product per sample.
+    fn at8(&self, x: &[f64], i: usize) -> [f64; 8] {
+        let r = self.r;
+        debug_assert!(i >= r && i + 7 + r < x.len());
+        let taps = self.w.len();
+        let whole = taps / 4 * 4;
+        let base = &x[i - r..i + 8 + r];
+        let mut acc = [[0.0f64; 8]; 4];
+        for c in (0..whole).step_by(4) {
+            for (l, a) in acc.iter_mut().enumerate() {
+                let w = self.w[c + l];
+                let xs = &base[c + l..c + l + 8];
+                for q in 0..8 {
+                    a[q] += xs[q] * w;
+                }
+            }
+        }
+        std::array::from_fn(|q| {
+            let tail: f64 = base[q + whole..q + taps]
+                .iter()
+                .zip(&self.w[whole..])
+                .map(|(a, b)| a * b)
+                .sum();
+            (acc[0][q] + acc[1][q]) + (acc[2][q] + acc[3][q]) + tail
+        })
     }
 
     fn at(&self, x: &[f64], i: usize) -> f64 {
@@ -983,6 +1086,94 @@ mod tests {
         let (l, d) = wavelength_from_phases(&pos, &ph).unwrap();
         assert!((l - 0.8).abs() < 1e-12);
         assert_eq!(d, WaveDirection::HeadToTail);
+    }
+
+    /// The block-skipping detector finds exactly what a sample-by-sample one finds, NaNs,
+    /// infinities, ripples and series of every length included.
+    #[test]
+    fn block_skipping_finds_the_same_crossings_as_the_plain_scan() {
+        fn plain(t: &[f64], x: &[f64], thr: f64, hyst: f64, t_min: f64) -> Vec<f64> {
+            let n = t.len().min(x.len());
+            let (mut out, mut armed, low) = (Vec::new(), false, thr - hyst.abs());
+            for i in 0..n {
+                let xi = x[i];
+                if !xi.is_finite() {
+                    armed = false;
+                    continue;
+                }
+                if xi < low {
+                    armed = true;
+                }
+                if armed && i + 1 < n && xi < thr && x[i + 1] >= thr && x[i + 1].is_finite() {
+                    armed = false;
+                    if t[i + 1] >= t_min {
+                        let tc = refine(t, x, i, None, thr);
+                        if tc >= t_min {
+                            out.push(tc);
+                        }
+                    }
+                }
+            }
+            out
+        }
+        let mut seed = 12345u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut found = 0;
+        for len in [0, 1, 2, 15, 16, 17, 33, 100, 1000] {
+            for trial in 0..20 {
+                let t: Vec<f64> = (0..len).map(|i| i as f64 * 0.1).collect();
+                let x: Vec<f64> = (0..len)
+                    .map(|i| {
+                        let u = rand();
+                        if trial % 4 == 1 && u < 0.01 {
+                            f64::NAN
+                        } else if trial % 4 == 2 && u < 0.01 {
+                            f64::INFINITY
+                        } else {
+                            (i as f64 * 0.05 * (1.0 + trial as f64)).sin() + 0.3 * (rand() - 0.5)
+                        }
+                    })
+                    .collect();
+                let t_min = if trial % 2 == 0 {
+                    0.0
+                } else {
+                    len as f64 * 0.03
+                };
+                let want = plain(&t, &x, 0.1, 0.4, t_min);
+                let got = crossings(&t, &x, None, 0.1, 0.4, t_min);
+                assert_eq!(got.len(), want.len(), "len {len} trial {trial}");
+                for (a, b) in got.iter().zip(&want) {
+                    assert_eq!(a.to_bits(), b.to_bits());
+                }
+                found += want.len();
+            }
+        }
+        assert!(found > 100, "{found}");
+    }
+
+    #[test]
+    fn eight_samples_at_once_match_one_at_a_time_bit_for_bit() {
+        let x: Vec<f64> = (0..300)
+            .map(|i| (i as f64 * 0.37).sin().max(0.0) - (i as f64 * 0.11).cos().max(0.0))
+            .collect();
+        for sigma in [0.7, 1.0, 3.3, 8.0, 10.0] {
+            let k = GaussianKernel::new(sigma, 4.0);
+            for i in k.r..x.len() - 7 - k.r {
+                let eight = k.at8(&x, i);
+                for q in 0..8 {
+                    assert_eq!(
+                        eight[q].to_bits(),
+                        k.at(&x, i + q).to_bits(),
+                        "{sigma} {i} {q}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -64,6 +64,52 @@ impl Trajectory {
         }
     }
 
+    /// Builds a trajectory from states already in columns: `columns[i * t.len() + j]` is component
+    /// `i` (`v` of neurons `0..n`, then `w`) at sample `j`. Takes the buffer as it is, without a
+    /// copy (the sweep's ensemble integrator writes this layout); [`Trajectory::into_parts`] gives
+    /// it back for reuse.
+    ///
+    /// # Panics
+    /// If `columns` does not hold `2 * names.len() * t.len()` values.
+    ///
+    /// ```
+    /// use undulate_core::trajectory::Trajectory;
+    /// let traj = Trajectory::from_columns(
+    ///     vec![0.0, 1.0],
+    ///     vec!["V0".into()],
+    ///     vec![0.5, 0.6, -0.1, -0.2],
+    ///     Default::default(),
+    /// );
+    /// assert_eq!(traj.v(0), &[0.5, 0.6]);
+    /// assert_eq!(traj.w(0), &[-0.1, -0.2]);
+    /// let (t, columns) = traj.into_parts();
+    /// assert_eq!((t.len(), columns.len()), (2, 4));
+    /// ```
+    pub fn from_columns(
+        t: Vec<f64>,
+        names: Vec<String>,
+        columns: Vec<f64>,
+        stats: SolveStats,
+    ) -> Self {
+        assert_eq!(
+            columns.len(),
+            2 * names.len() * t.len(),
+            "two columns per neuron, one value per sample"
+        );
+        Trajectory {
+            t,
+            names,
+            columns,
+            stats,
+        }
+    }
+
+    /// The sample times and the column buffer (as [`Trajectory::from_columns`] takes them), for
+    /// reuse.
+    pub fn into_parts(self) -> (Vec<f64>, Vec<f64>) {
+        (self.t, self.columns)
+    }
+
     /// Number of neurons.
     pub fn neurons(&self) -> usize {
         self.names.len()

@@ -1,5 +1,5 @@
 //! Solves `RUNS` default-network runs (gap 0.04..0.06) with the ensemble integrator on one thread
-//! and prints runs/s, for profilers:
+//! and prints runs/s and a checksum of every output bit, for profilers:
 //! `cargo run --release -p undulate-sweep --example profile_ensemble -- 64 20001 [KEY=VALUE...]`.
 
 use std::time::Instant;
@@ -42,24 +42,37 @@ fn main() {
         m0.solver.rtol,
         m0.solver.atol,
     );
-    // Best of three: the machine is shared.
+    // Best of three: the machine is shared. `solve_each` lends each run's samples from reused
+    // buffers, as a sweep does, so page faults of fresh buffers stay out of the timing.
     let mut wall = f64::INFINITY;
-    let mut out = Vec::new();
-    for _ in 0..3 {
+    // Per member: steps, rejected steps, FNV-1a over every output bit (a change meant to keep the
+    // results shows the same checksum).
+    let mut seen = vec![(0usize, 0usize, 0u64); runs];
+    for pass in 0..4 {
+        // Three timed passes, then one that checksums (hashing is not the solver's cost).
+        let check = pass == 3;
         let start = Instant::now();
-        out = solver.solve_all(&members);
-        wall = wall.min(start.elapsed().as_secs_f64());
+        solver.solve_each(&members, |i, r| {
+            let r = r.as_ref().expect("solves");
+            let mut h = 0xcbf2_9ce4_8422_2325u64;
+            if check {
+                for x in &r.y {
+                    h = (h ^ x.to_bits()).wrapping_mul(0x100_0000_01b3);
+                }
+            }
+            seen[i] = (r.stats.steps, r.stats.rejected_steps, h);
+        });
+        if !check {
+            wall = wall.min(start.elapsed().as_secs_f64());
+        }
     }
-    let steps: usize = out
+    let steps: usize = seen.iter().map(|s| s.0).sum();
+    let rejected: usize = seen.iter().map(|s| s.1).sum();
+    let checksum = seen
         .iter()
-        .map(|r| r.as_ref().expect("solves").stats.steps)
-        .sum();
-    let rejected: usize = out
-        .iter()
-        .map(|r| r.as_ref().expect("solves").stats.rejected_steps)
-        .sum();
+        .fold(0u64, |acc, s| (acc ^ s.2).wrapping_mul(0x100_0000_01b3));
     println!(
-        "{runs} runs, {samples} samples: {:.1} runs/s ({:.2} ms/run), {:.0} steps/run, {:.0} rejected/run",
+        "{runs} runs, {samples} samples: {:.1} runs/s ({:.2} ms/run), {:.0} steps/run, {:.0} rejected/run, checksum {checksum:016x}",
         runs as f64 / wall,
         wall * 1e3 / runs as f64,
         steps as f64 / runs as f64,

@@ -130,6 +130,20 @@ impl Member {
     }
 }
 
+/// One run's states on the grid in columns: component `i` (`v` of neurons `0..n`, then `w`) at
+/// sample `j` is `y[i * grid.samples + j]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    /// The grid.
+    pub grid: TimeGrid,
+    /// State dimension.
+    pub dim: usize,
+    /// Column-major states.
+    pub y: Vec<f64>,
+    /// Cost.
+    pub stats: SolveStats,
+}
+
 /// Integrates many runs of one [`Structure`] on a uniform grid with DOPRI5 across [`LANES`] lanes.
 #[derive(Debug, Clone)]
 pub struct EnsembleSolver {
@@ -525,7 +539,7 @@ impl EnsembleSolver {
         self.check(members);
         let mut results: Vec<Option<Result<Samples, SolveError>>> =
             (0..members.len()).map(|_| None).collect();
-        self.dispatch(members, &mut |i, r| {
+        self.dispatch(members, false, &mut |i, r| {
             results[i] = Some(r);
             None
         });
@@ -545,9 +559,37 @@ impl EnsembleSolver {
         mut f: impl FnMut(usize, &Result<Samples, SolveError>),
     ) {
         self.check(members);
-        self.dispatch(members, &mut |i, r| {
+        self.dispatch(members, false, &mut |i, r| {
             f(i, &r);
             r.ok().map(|s| s.y)
+        });
+    }
+
+    /// Integrates every member and hands each result to `f` (member index, result) as soon as its
+    /// run ends, in completion order, with the samples in columns (as a
+    /// [`undulate_core::trajectory::Trajectory`] keeps them, so that it can take them without a
+    /// copy). The columns are handed over; `f` may give a buffer back for a later run to fill
+    /// (any length: it is resized), so a sweep that analyses each run and returns its buffer
+    /// allocates eight in all. Bit for bit the values of [`EnsembleSolver::solve_all`].
+    ///
+    /// # Panics
+    /// As [`EnsembleSolver::solve_all`].
+    pub fn solve_each_columns(
+        &self,
+        members: &[Member],
+        mut f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
+    ) {
+        self.check(members);
+        self.dispatch(members, true, &mut |i, r| {
+            f(
+                i,
+                r.map(|s| Columns {
+                    grid: s.grid,
+                    dim: s.dim,
+                    y: s.y,
+                    stats: s.stats,
+                }),
+            )
         });
     }
 
@@ -559,7 +601,7 @@ impl EnsembleSolver {
             (0..members.len()).map(|_| None).collect();
         // SAFETY: the portable path runs on every CPU.
         unsafe {
-            self.solve_inner::<Portable>(members, &mut |i, r| {
+            self.solve_inner::<Portable>(members, false, &mut |i, r| {
                 results[i] = Some(r);
                 None
             })
@@ -577,41 +619,43 @@ impl EnsembleSolver {
     }
 
     /// Runs the widest path this CPU has.
-    fn dispatch(&self, members: &[Member], sink: &mut Sink) {
+    fn dispatch(&self, members: &[Member], columns: bool, sink: &mut Sink) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU supports AVX-512F (checked just above).
-                return unsafe { self.solve_avx512(members, sink) };
+                return unsafe { self.solve_avx512(members, columns, sink) };
             }
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above).
-                return unsafe { self.solve_avx2(members, sink) };
+                return unsafe { self.solve_avx2(members, columns, sink) };
             }
         }
         // SAFETY: the portable path runs on every CPU.
-        unsafe { self.solve_inner::<Portable>(members, sink) }
+        unsafe { self.solve_inner::<Portable>(members, columns, sink) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn solve_avx2(&self, members: &[Member], sink: &mut Sink) {
+    unsafe fn solve_avx2(&self, members: &[Member], columns: bool, sink: &mut Sink) {
         // SAFETY: the caller checked the CPU for AVX2.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(members, sink) }
+        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(members, columns, sink) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn solve_avx512(&self, members: &[Member], sink: &mut Sink) {
+    unsafe fn solve_avx512(&self, members: &[Member], columns: bool, sink: &mut Sink) {
         // SAFETY: the caller checked the CPU for AVX-512F.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(members, sink) }
+        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(members, columns, sink) }
     }
 
+    /// With `columns`, each run's samples are written column-major (component `i` at sample `j`
+    /// is `y[i * samples + j]`) rather than in rows.
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
     #[allow(unsafe_op_in_unsafe_fn)]
-    unsafe fn solve_inner<V: Simd>(&self, members: &[Member], sink: &mut Sink) {
+    unsafe fn solve_inner<V: Simd>(&self, members: &[Member], columns: bool, sink: &mut Sink) {
         let s = &self.structure;
         let n = s.neurons;
         let dim = 2 * n;
@@ -667,11 +711,23 @@ impl EnsembleSolver {
                         wk.y[i][l] = m.y0[i];
                     }
                     let mut out = std::mem::take(&mut outputs[l]);
-                    out.clear();
-                    if out.capacity() < dim * grid.samples {
-                        out = undulate_core::solver::output_buffer_busy(dim * grid.samples);
+                    if columns {
+                        // Every element is written before the run is handed out: a lent buffer
+                        // of the right length is not cleared.
+                        if out.len() != dim * grid.samples {
+                            out.clear();
+                            out.resize(dim * grid.samples, 0.0);
+                        }
+                        for (i, &y) in m.y0.iter().enumerate() {
+                            out[i * grid.samples] = y;
+                        }
+                    } else {
+                        out.clear();
+                        if out.capacity() < dim * grid.samples {
+                            out = undulate_core::solver::output_buffer_busy(dim * grid.samples);
+                        }
+                        out.extend_from_slice(&m.y0);
                     }
-                    out.extend_from_slice(&m.y0);
                     outputs[l] = out;
                     lane[l] = LaneState {
                         member: next_member,
@@ -808,7 +864,14 @@ impl EnsembleSolver {
                             break;
                         }
                         if ts == t_new[l] {
-                            outputs[l].extend((0..dim).map(|i| y1[i][l]));
+                            write_sample(
+                                &mut outputs[l],
+                                columns,
+                                grid.samples,
+                                ls.next_sample,
+                                y1,
+                                l,
+                            );
                             ls.next_sample += 1;
                             continue;
                         }
@@ -823,7 +886,14 @@ impl EnsembleSolver {
                 interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt);
                 for l in 0..LANES {
                     if take[l] {
-                        outputs[l].extend(wk.yt.iter().map(|x| x[l]));
+                        write_sample(
+                            &mut outputs[l],
+                            columns,
+                            grid.samples,
+                            lane[l].next_sample,
+                            &wk.yt,
+                            l,
+                        );
                         lane[l].next_sample += 1;
                     }
                 }
@@ -914,6 +984,26 @@ impl EnsembleSolver {
             (0.01 / der12).powf(0.2)
         };
         (100.0 * h).min(h1).min(h_max)
+    }
+}
+
+/// Lane `l` of `state` as sample `j` of `out`: appended as a row, or into its place in each
+/// column of `samples` values.
+#[inline(always)]
+fn write_sample(
+    out: &mut Vec<f64>,
+    columns: bool,
+    samples: usize,
+    j: usize,
+    state: &[Aligned],
+    l: usize,
+) {
+    if columns {
+        for (i, x) in state.iter().enumerate() {
+            out[i * samples + j] = x[l];
+        }
+    } else {
+        out.extend(state.iter().map(|x| x[l]));
     }
 }
 
@@ -1100,6 +1190,38 @@ mod tests {
                 owned[i].as_ref().unwrap().y,
                 "member {i}"
             );
+        });
+        assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
+    }
+
+    /// The column layout holds the same bits as the rows, also in reused buffers.
+    #[test]
+    fn columns_hold_the_rows_bit_for_bit() {
+        let models: Vec<Model> = (0..11)
+            .map(|k| model(&[&format!("coupling.gap={}", 0.03 + 0.005 * k as f64)]))
+            .collect();
+        let members = members_of(&models);
+        let solver = default_solver(&members, &models[0]);
+        let rows = solver.solve_all(&members);
+        let mut seen = vec![0; members.len()];
+        solver.solve_each_columns(&members, |i, r| {
+            seen[i] += 1;
+            let c = r.unwrap();
+            let s = rows[i].as_ref().unwrap();
+            let m = c.grid.samples;
+            assert_eq!(c.y.len(), s.y.len());
+            assert_eq!(c.stats, s.stats);
+            for j in 0..m {
+                for d in 0..c.dim {
+                    assert_eq!(
+                        c.y[d * m + j].to_bits(),
+                        s.state(j)[d].to_bits(),
+                        "member {i}"
+                    );
+                }
+            }
+            // Hand back a buffer of another length every other run: it must be resized.
+            Some(if i % 2 == 0 { c.y } else { vec![f64::NAN; 5] })
         });
         assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
     }

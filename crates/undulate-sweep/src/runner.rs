@@ -252,16 +252,28 @@ fn solver_key(m: &Model) -> [u64; 7] {
 
 /// Integrates prepared runs: noisy ones with the stochastic scheme, the others with the ensemble
 /// (grouped by structure and solver settings) or one at a time with the model's integrator.
-/// Integrates every run and hands each result to `on_run` (index into `runs`) as soon as it is
-/// done; ensemble samples are lent, their buffers reused for later runs.
+/// Hands each run's trajectory to `on_run` (index into `runs`) as soon as it is done. Ensemble
+/// runs arrive in columns, as a [`Trajectory`] keeps them: no transposition, and their buffers
+/// go back to the ensemble for later runs.
 fn integrate(
     spec: &Spec,
     runs: &[Prepared],
-    on_run: &mut dyn FnMut(usize, &Result<Samples, SolveError>),
+    on_run: &mut dyn FnMut(usize, &Result<Trajectory, SolveError>),
 ) {
+    let names = |r: &Prepared| -> Vec<String> {
+        r.lesioned
+            .network
+            .neurons
+            .iter()
+            .map(|x| x.name.clone())
+            .collect()
+    };
     let mut groups: Vec<(Member, [u64; 7], Vec<usize>)> = Vec::new();
     for (i, r) in runs.iter().enumerate() {
         let grid = undulate_core::grid_of(&r.model);
+        let of_samples = |res: Result<Samples, SolveError>| {
+            res.map(|s| Trajectory::from_samples(&r.lesioned.network, &s))
+        };
         if r.noise > 0.0 {
             let sys = NetworkSystem::new(&r.lesioned.network);
             let neurons = spec
@@ -277,7 +289,13 @@ fn integrate(
             };
             on_run(
                 i,
-                &crate::noise::solve_noisy(&sys, &r.y0, &grid, &settings, r.point.seed),
+                &of_samples(crate::noise::solve_noisy(
+                    &sys,
+                    &r.y0,
+                    &grid,
+                    &settings,
+                    r.point.seed,
+                )),
             );
             continue;
         }
@@ -287,7 +305,9 @@ fn integrate(
                 let settings = SolverSettings::from(&r.model.solver);
                 on_run(
                     i,
-                    &undulate_core::integrator_of(&r.model).solve(&sys, &r.y0, &grid, &settings),
+                    &of_samples(
+                        undulate_core::integrator_of(&r.model).solve(&sys, &r.y0, &grid, &settings),
+                    ),
                 );
             }
             Engine::Ensemble => {
@@ -309,12 +329,9 @@ fn integrate(
     }
     for (first, _, idx) in groups {
         let m = &runs[idx[0]].model;
-        let mut solver = EnsembleSolver::new(
-            first.structure.clone(),
-            undulate_core::grid_of(m),
-            m.solver.rtol,
-            m.solver.atol,
-        );
+        let grid = undulate_core::grid_of(m);
+        let mut solver =
+            EnsembleSolver::new(first.structure.clone(), grid, m.solver.rtol, m.solver.atol);
         solver.max_step = m.solver.max_step;
         solver.max_steps = m.solver.max_steps;
         let members: Vec<Member> = idx
@@ -328,7 +345,25 @@ fn integrate(
                 )
             })
             .collect();
-        solver.solve_each(&members, |j, res| on_run(idx[j], res));
+        // One run's sample times, passed from trajectory to trajectory (the group shares a grid).
+        let mut times = grid.times();
+        solver.solve_each_columns(&members, |j, res| {
+            let i = idx[j];
+            match res {
+                Ok(c) => {
+                    let t = std::mem::take(&mut times);
+                    let traj = Ok(Trajectory::from_columns(t, names(&runs[i]), c.y, c.stats));
+                    on_run(i, &traj);
+                    let (t, columns) = traj.expect("ok").into_parts();
+                    times = t;
+                    Some(columns)
+                }
+                Err(e) => {
+                    on_run(i, &Err(e));
+                    None
+                }
+            }
+        });
     }
 }
 
@@ -357,19 +392,18 @@ fn identity_cells(spec: &Spec, p: &RunPoint) -> Vec<(String, Cell)> {
 }
 
 /// The row of one integrated run: its identity, its solver statistics and its metrics.
-fn row_of(spec: &Spec, p: &Prepared, res: &Result<Samples, SolveError>) -> Vec<(String, Cell)> {
+fn row_of(spec: &Spec, p: &Prepared, res: &Result<Trajectory, SolveError>) -> Vec<(String, Cell)> {
     let mut cells = identity_cells(spec, &p.point);
     match res {
         Err(e) => cells.push(("error".into(), Cell::Str(e.to_string()))),
-        Ok(samples) => {
+        Ok(traj) => {
             cells.push(("error".into(), Cell::Null));
-            cells.push(("steps".into(), Cell::U64(samples.stats.steps as u64)));
+            cells.push(("steps".into(), Cell::U64(traj.stats.steps as u64)));
             cells.push((
                 "rejected_steps".into(),
-                Cell::U64(samples.stats.rejected_steps as u64),
+                Cell::U64(traj.stats.rejected_steps as u64),
             ));
-            let traj = Trajectory::from_samples(&p.lesioned.network, samples);
-            let mut m = WaveMetrics::from_run(&traj, &p.lesioned.network, &spec.metrics.wave);
+            let mut m = WaveMetrics::from_run(traj, &p.lesioned.network, &spec.metrics.wave);
             if spec.metrics.lyapunov {
                 let sys = NetworkSystem::new(&p.lesioned.network);
                 let opts = undulate_analysis::lyapunov::BenettinOptions::default();
@@ -1047,7 +1081,11 @@ mod tests {
         let samples = |x: Prepared| {
             let mut y = Vec::new();
             integrate(&spec, &[x], &mut |_, res| {
-                y = res.as_ref().unwrap().y.clone()
+                let traj = res.as_ref().unwrap();
+                y = (0..traj.neurons())
+                    .flat_map(|k| traj.v(k).iter().chain(traj.w(k)))
+                    .copied()
+                    .collect();
             });
             y
         };
