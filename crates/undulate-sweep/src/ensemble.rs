@@ -539,7 +539,7 @@ impl EnsembleSolver {
         self.check(members);
         let mut results: Vec<Option<Result<Samples, SolveError>>> =
             (0..members.len()).map(|_| None).collect();
-        self.dispatch(members, false, &mut |i, r| {
+        self.dispatch(&mut slice_source(members), false, &mut |i, r| {
             results[i] = Some(r);
             None
         });
@@ -559,7 +559,7 @@ impl EnsembleSolver {
         mut f: impl FnMut(usize, &Result<Samples, SolveError>),
     ) {
         self.check(members);
-        self.dispatch(members, false, &mut |i, r| {
+        self.dispatch(&mut slice_source(members), false, &mut |i, r| {
             f(i, &r);
             r.ok().map(|s| s.y)
         });
@@ -577,10 +577,26 @@ impl EnsembleSolver {
     pub fn solve_each_columns(
         &self,
         members: &[Member],
-        mut f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
+        f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
     ) {
         self.check(members);
-        self.dispatch(members, true, &mut |i, r| {
+        self.solve_stream_columns(&mut slice_source(members), f);
+    }
+
+    /// [`EnsembleSolver::solve_each_columns`] over members that `source` hands out one at a time,
+    /// each with the index that identifies its result, until it returns `None`. A lane that
+    /// finishes a run takes the next member at once, so a caller that feeds one solver per thread
+    /// from a shared queue keeps every lane busy until the queue runs dry (no lanes idle at the
+    /// end of each chunk of runs).
+    ///
+    /// # Panics
+    /// If a member has another structure.
+    pub fn solve_stream_columns(
+        &self,
+        source: &mut dyn FnMut() -> Option<(usize, Member)>,
+        mut f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
+    ) {
+        self.dispatch(source, true, &mut |i, r| {
             f(
                 i,
                 r.map(|s| Columns {
@@ -601,7 +617,7 @@ impl EnsembleSolver {
             (0..members.len()).map(|_| None).collect();
         // SAFETY: the portable path runs on every CPU.
         unsafe {
-            self.solve_inner::<Portable>(members, false, &mut |i, r| {
+            self.solve_inner::<Portable>(&mut slice_source(members), false, &mut |i, r| {
                 results[i] = Some(r);
                 None
             })
@@ -619,34 +635,34 @@ impl EnsembleSolver {
     }
 
     /// Runs the widest path this CPU has.
-    fn dispatch(&self, members: &[Member], columns: bool, sink: &mut Sink) {
+    fn dispatch(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU supports AVX-512F (checked just above).
-                return unsafe { self.solve_avx512(members, columns, sink) };
+                return unsafe { self.solve_avx512(source, columns, sink) };
             }
             if std::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above).
-                return unsafe { self.solve_avx2(members, columns, sink) };
+                return unsafe { self.solve_avx2(source, columns, sink) };
             }
         }
         // SAFETY: the portable path runs on every CPU.
-        unsafe { self.solve_inner::<Portable>(members, columns, sink) }
+        unsafe { self.solve_inner::<Portable>(source, columns, sink) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn solve_avx2(&self, members: &[Member], columns: bool, sink: &mut Sink) {
+    unsafe fn solve_avx2(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
         // SAFETY: the caller checked the CPU for AVX2.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(members, columns, sink) }
+        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(source, columns, sink) }
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f")]
-    unsafe fn solve_avx512(&self, members: &[Member], columns: bool, sink: &mut Sink) {
+    unsafe fn solve_avx512(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
         // SAFETY: the caller checked the CPU for AVX-512F.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(members, columns, sink) }
+        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(source, columns, sink) }
     }
 
     /// With `columns`, each run's samples are written column-major (component `i` at sample `j`
@@ -655,7 +671,7 @@ impl EnsembleSolver {
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
     #[allow(unsafe_op_in_unsafe_fn)]
-    unsafe fn solve_inner<V: Simd>(&self, members: &[Member], columns: bool, sink: &mut Sink) {
+    unsafe fn solve_inner<V: Simd>(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
         let s = &self.structure;
         let n = s.neurons;
         let dim = 2 * n;
@@ -681,7 +697,7 @@ impl EnsembleSolver {
             member: usize::MAX,
             ..Default::default()
         }; LANES];
-        let mut next_member = 0usize;
+        let mut exhausted = false;
         let span = grid.t_end - grid.t_start;
         let h_max = if self.max_step.is_finite() {
             self.max_step.min(span)
@@ -693,8 +709,15 @@ impl EnsembleSolver {
             // Refill idle lanes.
             let mut active = 0;
             for l in 0..LANES {
-                if lane[l].member == usize::MAX && next_member < members.len() {
-                    let m = &members[next_member];
+                if lane[l].member == usize::MAX && !exhausted {
+                    let Some((id, m)) = source() else {
+                        exhausted = true;
+                        continue;
+                    };
+                    assert_eq!(
+                        m.structure, self.structure,
+                        "ensemble members must share one structure"
+                    );
                     for i in 0..n {
                         p.eps[i][l] = m.eps[i];
                         p.gamma[i][l] = m.gamma[i];
@@ -730,7 +753,7 @@ impl EnsembleSolver {
                     }
                     outputs[l] = out;
                     lane[l] = LaneState {
-                        member: next_member,
+                        member: id,
                         t: grid.t_start,
                         h: 0.0,
                         facold_beta: 1e-4f64.powf(BETA),
@@ -740,21 +763,19 @@ impl EnsembleSolver {
                     };
                     if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
                         sink(
-                            next_member,
+                            id,
                             Err(SolveError::NonFinite {
                                 t: grid.t_start,
                                 component: format!("y[{i}]"),
                             }),
                         );
                         lane[l].member = usize::MAX;
-                        next_member += 1;
                         continue;
                     }
                     // k1 = f(y0) for the new lane (the other lanes' k1 are recomputed identically).
                     rhs::<V>(s, &p, &wk.y, &mut wk.k[0]);
                     lane[l].h = self.initial_step::<V>(s, &p, &mut wk, l, h_max);
                     lane[l].stats.rhs_evaluations += 2;
-                    next_member += 1;
                 }
                 if lane[l].member != usize::MAX {
                     active += 1;
@@ -1005,6 +1026,15 @@ fn write_sample(
     } else {
         out.extend(state.iter().map(|x| x[l]));
     }
+}
+
+/// Where the members come from: (index, member), `None` when there are no more.
+type Source<'a> = dyn FnMut() -> Option<(usize, Member)> + 'a;
+
+/// The members of a slice in order, each with its position.
+fn slice_source(members: &[Member]) -> impl FnMut() -> Option<(usize, Member)> + '_ {
+    let mut it = members.iter().cloned().enumerate();
+    move || it.next()
 }
 
 /// Where finished runs go: (member index, result) -> a buffer to reuse for the next run, if any.

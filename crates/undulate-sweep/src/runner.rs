@@ -11,25 +11,27 @@
 //!   they are joined (streaming, one batch in memory) into `OUT`, atomically, and `OUT.parts`
 //!   is removed. `OUT.parts/manifest.json` records the spec's fingerprint: resuming with a
 //!   changed spec is refused.
-//! * **Parallelism**: rayon over chunks of up to `8 * LANES` = 64 runs (enough that no lane idles
-//!   for long), as many chunks as a whole number of rounds of the thread pool needs, so that no
-//!   thread waits out a batch's last chunk alone (a batch of 256 runs on 2 threads: 4 chunks of
-//!   64; the 33 runs left at the end of a sweep: 2 chunks of 17); each chunk groups its runs by network
-//!   structure and integrates them with the [`EnsembleSolver`] ([`LANES`] at a time), then
-//!   measures each run with `undulate_analysis`'s wave metrics.
+//! * **Parallelism**: one worker per thread of rayon's pool (`RAYON_NUM_THREADS`), all pulling
+//!   runs from one shared queue of every batch still to do. Each worker keeps an
+//!   [`EnsembleSolver`] running ([`LANES`] runs at a time): a lane that finishes a run takes the
+//!   next from the queue at once, so no lane waits for the end of a chunk or a batch, and the
+//!   main thread writes each batch the moment its last row arrives while the workers go on.
+//!   Runs of another network structure or solver settings are put aside and integrated by their
+//!   own ensemble next; noisy runs and `engine = "single"` go one at a time. Each finished run is
+//!   measured with `undulate_analysis`'s wave metrics, straight from the ensemble's column
+//!   buffer (no copy), which then goes back to the lane.
 
 use crate::ensemble::{EnsembleSolver, LANES, Member};
 use crate::lesion::Lesioned;
 use crate::spec::{Engine, RunPoint, Spec, Value};
 use crate::table::{Cell, Kind, ParquetChunks, ParquetSink, Table, union_schema, write_csv_rows};
-use rayon::prelude::*;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use undulate_analysis::wave::WaveMetrics;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
-use undulate_core::solver::{Samples, SolveError, SolverSettings};
+use undulate_core::solver::{SolveError, SolverSettings};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
 
@@ -250,121 +252,30 @@ fn solver_key(m: &Model) -> [u64; 7] {
     ]
 }
 
-/// Integrates prepared runs: noisy ones with the stochastic scheme, the others with the ensemble
-/// (grouped by structure and solver settings) or one at a time with the model's integrator.
-/// Hands each run's trajectory to `on_run` (index into `runs`) as soon as it is done. Ensemble
-/// runs arrive in columns, as a [`Trajectory`] keeps them: no transposition, and their buffers
-/// go back to the ensemble for later runs.
-fn integrate(
-    spec: &Spec,
-    runs: &[Prepared],
-    on_run: &mut dyn FnMut(usize, &Result<Trajectory, SolveError>),
-) {
-    let names = |r: &Prepared| -> Vec<String> {
-        r.lesioned
-            .network
+/// Integrates one prepared run that does not go into an ensemble: a noisy run with the
+/// stochastic scheme, or any run with the model's own integrator (`engine = "single"`). Ensemble
+/// runs are integrated by [`stream_rows`]'s workers.
+fn integrate_one(spec: &Spec, r: &Prepared) -> Result<Trajectory, SolveError> {
+    let grid = undulate_core::grid_of(&r.model);
+    let sys = NetworkSystem::new(&r.lesioned.network);
+    let samples = if r.noise > 0.0 {
+        let neurons = spec
+            .noise
             .neurons
             .iter()
-            .map(|x| x.name.clone())
-            .collect()
-    };
-    let mut groups: Vec<(Member, [u64; 7], Vec<usize>)> = Vec::new();
-    for (i, r) in runs.iter().enumerate() {
-        let grid = undulate_core::grid_of(&r.model);
-        let of_samples = |res: Result<Samples, SolveError>| {
-            res.map(|s| Trajectory::from_samples(&r.lesioned.network, &s))
-        };
-        if r.noise > 0.0 {
-            let sys = NetworkSystem::new(&r.lesioned.network);
-            let neurons = spec
-                .noise
-                .neurons
-                .iter()
-                .filter_map(|n| r.lesioned.network.index_of(n))
-                .collect();
-            let settings = crate::noise::NoiseSettings {
-                strength: r.noise,
-                dt: spec.noise.dt,
-                neurons,
-            };
-            on_run(
-                i,
-                &of_samples(crate::noise::solve_noisy(
-                    &sys,
-                    &r.y0,
-                    &grid,
-                    &settings,
-                    r.point.seed,
-                )),
-            );
-            continue;
-        }
-        match spec.engine {
-            Engine::Single => {
-                let sys = NetworkSystem::new(&r.lesioned.network);
-                let settings = SolverSettings::from(&r.model.solver);
-                on_run(
-                    i,
-                    &of_samples(
-                        undulate_core::integrator_of(&r.model).solve(&sys, &r.y0, &grid, &settings),
-                    ),
-                );
-            }
-            Engine::Ensemble => {
-                let n = r.y0.len() / 2;
-                let member = Member::new(
-                    &r.lesioned.network,
-                    &(0..n).map(|k| (r.y0[k], r.y0[n + k])).collect::<Vec<_>>(),
-                );
-                let key = solver_key(&r.model);
-                match groups
-                    .iter_mut()
-                    .find(|g| g.0.structure == member.structure && g.1 == key)
-                {
-                    Some(g) => g.2.push(i),
-                    None => groups.push((member, key, vec![i])),
-                }
-            }
-        }
-    }
-    for (first, _, idx) in groups {
-        let m = &runs[idx[0]].model;
-        let grid = undulate_core::grid_of(m);
-        let mut solver =
-            EnsembleSolver::new(first.structure.clone(), grid, m.solver.rtol, m.solver.atol);
-        solver.max_step = m.solver.max_step;
-        solver.max_steps = m.solver.max_steps;
-        let members: Vec<Member> = idx
-            .iter()
-            .map(|&i| {
-                let r = &runs[i];
-                let n = r.y0.len() / 2;
-                Member::new(
-                    &r.lesioned.network,
-                    &(0..n).map(|k| (r.y0[k], r.y0[n + k])).collect::<Vec<_>>(),
-                )
-            })
+            .filter_map(|n| r.lesioned.network.index_of(n))
             .collect();
-        // One run's sample times, passed from trajectory to trajectory (the group shares a grid).
-        let mut times = grid.times();
-        solver.solve_each_columns(&members, |j, res| {
-            let i = idx[j];
-            match res {
-                Ok(c) => {
-                    let t = std::mem::take(&mut times);
-                    let traj = Ok(Trajectory::from_columns(t, names(&runs[i]), c.y, c.stats));
-                    on_run(i, &traj);
-                    let (t, columns) = traj.expect("ok").into_parts();
-                    times = t;
-                    Some(columns)
-                }
-                Err(e) => {
-                    on_run(i, &Err(e));
-                    None
-                }
-            }
-        });
-    }
+        let settings = crate::noise::NoiseSettings {
+            strength: r.noise,
+            dt: spec.noise.dt,
+            neurons,
+        };
+        crate::noise::solve_noisy(&sys, &r.y0, &grid, &settings, r.point.seed)
+    } else {
+        let settings = SolverSettings::from(&r.model.solver);
+        undulate_core::integrator_of(&r.model).solve(&sys, &r.y0, &grid, &settings)
+    };
+    samples.map(|s| Trajectory::from_samples(&r.lesioned.network, &s))
 }
 
 fn value_cell(v: &Value) -> Cell {
@@ -431,29 +342,184 @@ fn row_of(spec: &Spec, p: &Prepared, res: &Result<Trajectory, SolveError>) -> Ve
 
 /// The rows of runs `indices` (global indices), in order.
 pub fn compute_rows(spec: &Spec, indices: &[u64]) -> Vec<Vec<(String, Cell)>> {
-    let mut cache = Cache::new();
     let mut rows: Vec<Option<Vec<(String, Cell)>>> = vec![None; indices.len()];
-    let mut prepared = Vec::new();
-    let mut slot = Vec::new();
-    for (j, &i) in indices.iter().enumerate() {
-        match prepare(spec, spec.run(i), &mut cache) {
-            Ok(p) => {
-                prepared.push(p);
-                slot.push(j);
-            }
-            Err((point, e)) => {
-                let mut cells = identity_cells(spec, &point);
-                cells.push(("error".into(), Cell::Str(e)));
-                rows[j] = Some(cells);
-            }
-        }
-    }
-    integrate(spec, &prepared, &mut |i, res| {
-        rows[slot[i]] = Some(row_of(spec, &prepared[i], res));
-    });
+    stream_rows(
+        spec,
+        indices,
+        rayon::current_num_threads(),
+        &mut |j, row| {
+            rows[j] = Some(row);
+            Ok(true)
+        },
+    )
+    .expect("the row sink never fails");
     rows.into_iter()
         .map(|r| r.expect("every run has a row"))
         .collect()
+}
+
+/// Whether a prepared run goes into an ensemble, and which: its member and solver settings.
+fn ensemble_kind(spec: &Spec, p: &Prepared) -> Option<(Member, [u64; 7])> {
+    if p.noise > 0.0 || spec.engine != Engine::Ensemble {
+        return None;
+    }
+    let n = p.y0.len() / 2;
+    let member = Member::new(
+        &p.lesioned.network,
+        &(0..n).map(|k| (p.y0[k], p.y0[n + k])).collect::<Vec<_>>(),
+    );
+    Some((member, solver_key(&p.model)))
+}
+
+/// Computes the rows of the runs `indices` (global indices) on `threads` workers that share one
+/// queue, and hands each to `on_row` (position in `indices`, row) on the calling thread as soon
+/// as it is done, in completion order. `on_row` answers whether to go on: `Ok(false)` or an error
+/// stops the workers (the runs in flight finish, nothing more starts) and is returned.
+///
+/// Each worker keeps one ensemble integrator fed from the queue: a lane that finishes a run
+/// takes the next at once, so lanes idle only when the queue runs dry, not at the end of every
+/// chunk of runs, and the caller writes finished batches while the workers go on. A run of
+/// another kind (another network structure, other solver settings, noise) is put aside; once
+/// `8 * LANES` are, the ensemble takes no more runs from the queue, and the worker goes on with
+/// those put aside. Every run's row depends on that run alone (the ensemble's results do not
+/// depend on lanes or neighbours), so the rows are the same however the runs are spread.
+fn stream_rows(
+    spec: &Spec,
+    indices: &[u64],
+    threads: usize,
+    on_row: &mut dyn FnMut(usize, Vec<(String, Cell)>) -> Result<bool, SweepError>,
+) -> Result<(), SweepError> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Vec<(String, Cell)>)>();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.clamp(1, indices.len().max(1)) {
+            let tx = tx.clone();
+            let (next, stop) = (&next, &stop);
+            scope.spawn(move || {
+                let send = |j: usize, row: Vec<(String, Cell)>| {
+                    // A closed channel means the caller stopped: just drop the row.
+                    let _ = tx.send((j, row));
+                };
+                let mut cache = Cache::new();
+                // The next run from the queue, prepared; runs that cannot be prepared become
+                // error rows on the way.
+                let pull = |cache: &mut Cache| -> Option<(usize, Prepared)> {
+                    loop {
+                        if stop.load(Ordering::Relaxed) {
+                            return None;
+                        }
+                        let j = next.fetch_add(1, Ordering::Relaxed);
+                        let &i = indices.get(j)?;
+                        match prepare(spec, spec.run(i), cache) {
+                            Ok(p) => return Some((j, p)),
+                            Err((point, e)) => {
+                                let mut cells = identity_cells(spec, &point);
+                                cells.push(("error".into(), Cell::Str(e)));
+                                send(j, cells);
+                            }
+                        }
+                    }
+                };
+                let mut aside: std::collections::VecDeque<(usize, Prepared)> = Default::default();
+                loop {
+                    let Some((j, p)) = aside.pop_front().or_else(|| pull(&mut cache)) else {
+                        break;
+                    };
+                    let Some((member, key)) = ensemble_kind(spec, &p) else {
+                        send(j, row_of(spec, &p, &integrate_one(spec, &p)));
+                        continue;
+                    };
+                    let m = &p.model;
+                    let grid = undulate_core::grid_of(m);
+                    let mut solver = EnsembleSolver::new(
+                        member.structure.clone(),
+                        grid,
+                        m.solver.rtol,
+                        m.solver.atol,
+                    );
+                    solver.max_step = m.solver.max_step;
+                    solver.max_steps = m.solver.max_steps;
+                    let same = |q: &Prepared| {
+                        ensemble_kind(spec, q)
+                            .is_some_and(|(mq, kq)| mq.structure == member.structure && kq == key)
+                    };
+                    // The runs in flight, by position, for their rows.
+                    let live = std::cell::RefCell::new(HashMap::new());
+                    let mut first = Some((j, member.clone()));
+                    live.borrow_mut().insert(j, p);
+                    let mut source = || -> Option<(usize, Member)> {
+                        if let Some(f) = first.take() {
+                            return Some(f);
+                        }
+                        let found = if let Some(k) = aside.iter().position(|(_, q)| same(q)) {
+                            aside.remove(k)
+                        } else {
+                            loop {
+                                if aside.len() >= 8 * LANES {
+                                    break None;
+                                }
+                                let (j, q) = pull(&mut cache)?;
+                                if same(&q) {
+                                    break Some((j, q));
+                                }
+                                aside.push_back((j, q));
+                            }
+                        };
+                        let (j, q) = found?;
+                        let (mq, _) = ensemble_kind(spec, &q).expect("an ensemble run");
+                        live.borrow_mut().insert(j, q);
+                        Some((j, mq))
+                    };
+                    let mut times = grid.times();
+                    solver.solve_stream_columns(&mut source, |j, res| {
+                        let p = live.borrow_mut().remove(&j).expect("a run in flight");
+                        let names = p
+                            .lesioned
+                            .network
+                            .neurons
+                            .iter()
+                            .map(|x| x.name.clone())
+                            .collect();
+                        match res {
+                            Ok(c) => {
+                                let t = std::mem::take(&mut times);
+                                let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
+                                send(j, row_of(spec, &p, &traj));
+                                let (t, columns) = traj.expect("ok").into_parts();
+                                times = t;
+                                Some(columns)
+                            }
+                            Err(e) => {
+                                send(j, row_of(spec, &p, &Err(e)));
+                                None
+                            }
+                        }
+                    });
+                }
+            });
+        }
+        drop(tx);
+        let mut result = Ok(());
+        for (j, row) in rx.iter() {
+            match on_row(j, row) {
+                Ok(true) => {}
+                Ok(false) => {
+                    stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+                Err(e) => {
+                    stop.store(true, Ordering::Relaxed);
+                    result = Err(e);
+                    break;
+                }
+            }
+        }
+        // Dropping the receiver lets the workers' last sends fail quietly while they finish.
+        drop(rx);
+        result
+    })
 }
 
 fn manifest(spec: &Spec, shard: Shard) -> serde_json::Value {
@@ -559,47 +625,67 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
     let mut computed = 0;
     let mut failed = 0;
     let mut written = 0;
-    for b in 0..batches {
-        if done[b as usize] {
-            continue;
-        }
-        if opts.max_batches.is_some_and(|m| written >= m) {
-            bar.abandon();
-            return Ok(Summary {
-                runs: count,
-                resumed,
-                computed,
-                failed,
-                wall_s: start.elapsed().as_secs_f64(),
-                complete: false,
-            });
-        }
+    // Every run of the batches still to do, in order, streamed through one pool of workers;
+    // each batch is written as soon as its last row arrives, while the workers go on.
+    let todo: Vec<u64> = (0..batches).filter(|&b| !done[b as usize]).collect();
+    let mut positions: Vec<(u64, u64)> = Vec::new(); // (batch, shard-local run)
+    for &b in &todo {
         let lo = b * spec.batch;
         let hi = (lo + spec.batch).min(count);
-        let indices: Vec<u64> = (lo..hi).map(|j| shard.global(j)).collect();
-        let chunk = chunk_len(indices.len(), rayon::current_num_threads());
-        let rows: Vec<Vec<(String, Cell)>> = indices
-            .par_chunks(chunk)
-            .map(|c| {
-                let r = compute_rows(spec, c);
-                bar.inc(c.len() as u64);
-                r
-            })
-            .flatten_iter()
-            .collect();
-        let mut table = Table::default();
-        for r in rows {
-            if r.iter().any(|(k, c)| k == "error" && *c != Cell::Null) {
-                failed += 1;
-            }
-            table.push_row(r);
-        }
-        table.sort_columns(&spec.parameter_keys());
-        computed += hi - lo;
-        table
-            .write_parquet(&batch_path(&parts, b), &[])
-            .map_err(|e| err(e.to_string()))?;
-        written += 1;
+        positions.extend((lo..hi).map(|j| (b, j)));
+    }
+    let indices: Vec<u64> = positions.iter().map(|&(_, j)| shard.global(j)).collect();
+    let mut pending: HashMap<u64, Vec<Option<Vec<(String, Cell)>>>> = HashMap::new();
+    let mut stopped = false;
+    if opts.max_batches.is_some_and(|m| m == 0) && !todo.is_empty() {
+        stopped = true;
+    } else {
+        stream_rows(
+            spec,
+            &indices,
+            rayon::current_num_threads(),
+            &mut |k, row| {
+                let (b, j) = positions[k];
+                let lo = b * spec.batch;
+                let size = ((lo + spec.batch).min(count) - lo) as usize;
+                let slots = pending.entry(b).or_insert_with(|| vec![None; size]);
+                slots[(j - lo) as usize] = Some(row);
+                bar.inc(1);
+                if slots.iter().any(|r| r.is_none()) {
+                    return Ok(true);
+                }
+                let rows = pending.remove(&b).expect("a complete batch");
+                let mut table = Table::default();
+                for r in rows.into_iter().flatten() {
+                    if r.iter().any(|(k, c)| k == "error" && *c != Cell::Null) {
+                        failed += 1;
+                    }
+                    table.push_row(r);
+                }
+                table.sort_columns(&spec.parameter_keys());
+                computed += size as u64;
+                table
+                    .write_parquet(&batch_path(&parts, b), &[])
+                    .map_err(|e| err(e.to_string()))?;
+                written += 1;
+                if opts.max_batches.is_some_and(|m| written >= m) && written < todo.len() as u64 {
+                    stopped = true;
+                    return Ok(false);
+                }
+                Ok(true)
+            },
+        )?;
+    }
+    if stopped {
+        bar.abandon();
+        return Ok(Summary {
+            runs: count,
+            resumed,
+            computed,
+            failed,
+            wall_s: start.elapsed().as_secs_f64(),
+            complete: false,
+        });
     }
     bar.finish_and_clear();
     // Every batch is there: join them into the output.
@@ -622,14 +708,6 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
         wall_s: start.elapsed().as_secs_f64(),
         complete: true,
     })
-}
-
-/// Runs per parallel chunk for `len` runs on `threads` threads: at most `8 * LANES`, in a whole
-/// number of rounds of the pool.
-fn chunk_len(len: usize, threads: usize) -> usize {
-    let threads = threads.max(1);
-    let chunks = len.div_ceil(8 * LANES).div_ceil(threads) * threads;
-    len.div_ceil(chunks.max(1)).max(1)
 }
 
 /// The sidecar JSON beside an output (`OUT.json`): the same metadata as inside the Parquet file.
@@ -945,23 +1023,47 @@ mod tests {
         }
     }
 
+    /// The shared-queue workers give the same rows with any number of threads, with runs of
+    /// several network structures and solver settings interleaved (lesions, max_steps) and runs
+    /// that fail, and a row sink that stops early stops the workers.
     #[test]
-    fn chunks_fill_whole_rounds_of_the_pool() {
-        assert_eq!(chunk_len(256, 2), 64);
-        assert_eq!(chunk_len(33, 2), 17);
-        assert_eq!(chunk_len(100, 2), 50);
-        assert_eq!(chunk_len(1000, 1), 63);
-        assert_eq!(chunk_len(1, 8), 1);
-        assert_eq!(chunk_len(0, 2), 1);
-        for len in 1..600 {
-            for threads in 1..5 {
-                let c = chunk_len(len, threads);
-                assert!(c <= 8 * LANES);
-                let chunks = len.div_ceil(c);
-                // Never more rounds than the 64-run chunks would take.
-                assert!(chunks.div_ceil(threads) <= len.div_ceil(8 * LANES).div_ceil(threads));
-            }
+    fn every_worker_count_gives_the_same_rows() {
+        let text = "set = [\"simulation.t_end=200\", \"simulation.samples=401\"]\n\
+            [parameters]\n\"coupling.gap\" = [0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.15]\n\
+            \"solver.max_steps\" = [100000, 30]\n\
+            \"neurons.body.epsilon\" = [0.08, 0.1]\n\
+            [[lesions]]\nname = \"cut\"\nremove_gap_below = 4\n\
+            [[lesions]]\nname = \"old\"\nscale_gap_below = { pair = 8, factor = 0.5 }\n";
+        let spec = Spec::parse(text, "s.toml", None).unwrap();
+        let n = spec.total_runs();
+        assert_eq!(n, 3 * 7 * 2 * 2);
+        let indices: Vec<u64> = (0..n).rev().collect();
+        let rows_with = |threads: usize| {
+            let mut rows = vec![None; indices.len()];
+            stream_rows(&spec, &indices, threads, &mut |j, row| {
+                assert!(rows[j].is_none(), "row {j} twice");
+                rows[j] = Some(row);
+                Ok(true)
+            })
+            .unwrap();
+            rows.into_iter().map(|r| r.unwrap()).collect::<Vec<_>>()
+        };
+        let one = rows_with(1);
+        let error = |r: &[(String, Cell)]| r.iter().find(|c| c.0 == "error").unwrap().1.clone();
+        let errors = one.iter().filter(|r| error(r) != Cell::Null).count();
+        // max_steps = 30 gives up: half of the runs.
+        assert_eq!(errors, one.len() / 2);
+        for threads in [2, 3, 8] {
+            assert_eq!(rows_with(threads), one, "{threads} threads");
         }
+        // Stopping after the first row: it is the only one handed out.
+        let mut seen = 0;
+        stream_rows(&spec, &indices, 2, &mut |_, _| {
+            seen += 1;
+            Ok(false)
+        })
+        .unwrap();
+        assert_eq!(seen, 1);
     }
 
     #[test]
@@ -1079,15 +1181,11 @@ mod tests {
         let q = prepare(&spec, spec.run(1), &mut Cache::new()).ok().unwrap();
         let r = prepare(&spec, spec.run(2), &mut Cache::new()).ok().unwrap();
         let samples = |x: Prepared| {
-            let mut y = Vec::new();
-            integrate(&spec, &[x], &mut |_, res| {
-                let traj = res.as_ref().unwrap();
-                y = (0..traj.neurons())
-                    .flat_map(|k| traj.v(k).iter().chain(traj.w(k)))
-                    .copied()
-                    .collect();
-            });
-            y
+            let traj = integrate_one(&spec, &x).unwrap();
+            (0..traj.neurons())
+                .flat_map(|k| traj.v(k).iter().chain(traj.w(k)))
+                .copied()
+                .collect::<Vec<f64>>()
         };
         let (a, b, c) = (samples(p), samples(q), samples(r));
         assert_eq!(a, b);
