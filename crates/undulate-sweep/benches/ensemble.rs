@@ -76,34 +76,35 @@ fn ensemble_runs(models: &[Model], parallel: bool) -> f64 {
         m0.solver.rtol,
         m0.solver.atol,
     );
-    let chunk = 4 * LANES;
     // Integration only: the members (networks, resting states) are built before the clock starts.
-    let start = Instant::now();
-    let steps: usize = if parallel {
-        members
-            .par_chunks(chunk)
-            .map(|c| {
-                solver
-                    .solve_all(c)
-                    .iter()
-                    .map(|r| r.as_ref().unwrap().stats.steps)
-                    .sum::<usize>()
-            })
-            .sum()
+    // As a sweep runs it: one streaming solver per thread, all pulling runs from one queue, each
+    // run's column buffer handed back for a later run.
+    let threads = if parallel {
+        rayon::current_num_threads()
     } else {
-        members
-            .chunks(chunk)
-            .map(|c| {
-                solver
-                    .solve_all(c)
-                    .iter()
-                    .map(|r| r.as_ref().unwrap().stats.steps)
-                    .sum::<usize>()
-            })
-            .sum()
+        1
     };
-    assert!(steps > 0);
-    start.elapsed().as_secs_f64()
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let steps = std::sync::atomic::AtomicUsize::new(0);
+    let start = Instant::now();
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| {
+                let mut source = || {
+                    let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    members.get(j).map(|m| (j, m.clone()))
+                };
+                solver.solve_stream_columns(&mut source, |_, r| {
+                    let c = r.unwrap();
+                    steps.fetch_add(c.stats.steps, std::sync::atomic::Ordering::Relaxed);
+                    Some(c.y)
+                });
+            });
+        }
+    });
+    let elapsed = start.elapsed().as_secs_f64();
+    assert!(steps.into_inner() > 0);
+    elapsed
 }
 
 fn main() {
