@@ -1203,14 +1203,20 @@ mod tests {
         }
     }
 
-    /// Lent results (buffers reused across runs) are those of `solve_all`, each member once.
-    #[test]
-    fn solve_each_lends_the_same_results() {
+    /// Eleven runs over `coupling.gap` 0.03..0.08 and their solver.
+    fn eleven_gaps() -> (Vec<Member>, EnsembleSolver) {
         let models: Vec<Model> = (0..11)
             .map(|k| model(&[&format!("coupling.gap={}", 0.03 + 0.005 * k as f64)]))
             .collect();
         let members = members_of(&models);
         let solver = default_solver(&members, &models[0]);
+        (members, solver)
+    }
+
+    /// Lent results (buffers reused across runs) are those of `solve_all`, each member once.
+    #[test]
+    fn solve_each_lends_the_same_results() {
+        let (members, solver) = eleven_gaps();
         let owned = solver.solve_all(&members);
         let mut seen = vec![0; members.len()];
         solver.solve_each(&members, |i, r| {
@@ -1227,11 +1233,7 @@ mod tests {
     /// The column layout holds the same bits as the rows, also in reused buffers.
     #[test]
     fn columns_hold_the_rows_bit_for_bit() {
-        let models: Vec<Model> = (0..11)
-            .map(|k| model(&[&format!("coupling.gap={}", 0.03 + 0.005 * k as f64)]))
-            .collect();
-        let members = members_of(&models);
-        let solver = default_solver(&members, &models[0]);
+        let (members, solver) = eleven_gaps();
         let rows = solver.solve_all(&members);
         let mut seen = vec![0; members.len()];
         solver.solve_each_columns(&members, |i, r| {
