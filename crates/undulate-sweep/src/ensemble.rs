@@ -427,14 +427,7 @@ unsafe fn stages<V: Simd>(
     let mut err2 = V::splat(0.0);
     for i in 0..n {
         let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
-        let sum = e[0]
-            .mul(V::load(&k1[i]))
-            .add(e[1].mul(V::load(&k3[i])))
-            .add(e[2].mul(V::load(&k4[i])))
-            .add(e[3].mul(V::load(&k5[i])))
-            .add(e[4].mul(V::load(&k6[i])))
-            .add(e[5].mul(V::load(&k7[i])));
-        let err = hv.mul(sum);
+        let err = hv.mul(stage_sum(&e, [k1, k3, k4, k5, k6, k7], i));
         let sk = at.add(rt.mul(a.abs().max(b.abs())));
         let r = err.div(sk);
         err2 = err2.add(r.mul(r));
@@ -442,6 +435,19 @@ unsafe fn stages<V: Simd>(
     let mut out = [0.0; LANES];
     err2.store(&mut out);
     out
+}
+
+/// `sum_j w_j k_j[i]` over the six stages that DOPRI5's error estimate and dense output weigh
+/// (k1, k3..k7), in that order from the first term, so both give the same bits on every path.
+#[inline(always)]
+fn stage_sum<V: Simd>(w: &[V; 6], k: [&[Aligned]; 6], i: usize) -> V {
+    // SAFETY: a value of `V` exists (`w`), so the CPU runs `V`'s instructions.
+    let load = |x: &Aligned| unsafe { V::load(x) };
+    let mut acc = w[0].mul(load(&k[0][i]));
+    for j in 1..6 {
+        acc = acc.add(w[j].mul(load(&k[j][i])));
+    }
+    acc
 }
 
 /// The dense output of every lane at its own `theta` (fraction of its step) into `out`: Hairer's
@@ -499,13 +505,7 @@ unsafe fn interpolate<V: Simd>(
     ];
     for i in 0..n {
         let a = V::load(&y[i]);
-        let stages = w[0]
-            .mul(V::load(&k1[i]))
-            .add(w[1].mul(V::load(&k3[i])))
-            .add(w[2].mul(V::load(&k4[i])))
-            .add(w[3].mul(V::load(&k5[i])))
-            .add(w[4].mul(V::load(&k6[i])))
-            .add(w[5].mul(V::load(&k7[i])));
+        let stages = stage_sum(&w, [k1, k3, k4, k5, k6, k7], i);
         a.add(cy.mul(V::load(&y1[i]).sub(a)))
             .add(stages)
             .store(&mut out[i]);
