@@ -783,9 +783,10 @@ unsafe fn solve_impl<V: Simd>(
                     }
                     next += 1;
                 }
-                let (lo, hi) = k.split_at_mut(13);
-                lo[1].copy_from_slice(&hi[0]);
-                w.y.copy_from_slice(ynew);
+                // FSAL: f(x + h, y_new) is the next step's k1, and y_new its start. Both move by
+                // swapping buffers (what is left in k13 and ynew is overwritten before it is read).
+                k.swap(1, 13);
+                std::mem::swap(&mut w.y, &mut w.ynew);
                 x = xph;
                 if hnew.abs() > hmax {
                     hnew = hmax;
