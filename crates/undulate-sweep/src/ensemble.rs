@@ -273,6 +273,41 @@ struct Params {
     drive: Vec<Aligned>,
     d_rect: Vec<Aligned>,
     d_plain: Vec<Aligned>,
+    /// `eps`, `gamma`, `alpha`, `drive`: the value, where one value holds for every neuron and
+    /// every lane (as in most sweeps, which vary couplings): the right-hand side then keeps it
+    /// in a register instead of loading it for every neuron and stage.
+    uniform: [Option<f64>; 4],
+    /// Maximal runs `start..end` of rectified edges with the same strength in every lane.
+    rect_runs: Vec<(usize, usize)>,
+}
+
+impl Params {
+    fn find_shared(&mut self) {
+        let one = |x: &[Aligned]| -> Option<f64> {
+            let first = x.first()?[0];
+            x.iter()
+                .all(|l| l.iter().all(|v| v.to_bits() == first.to_bits()))
+                .then_some(first)
+        };
+        self.uniform = [
+            one(&self.eps),
+            one(&self.gamma),
+            one(&self.alpha),
+            one(&self.drive),
+        ];
+        self.rect_runs.clear();
+        for e in 0..self.d_rect.len() {
+            match self.rect_runs.last_mut() {
+                Some((start, end))
+                    if self.d_rect[*start].map(f64::to_bits)
+                        == self.d_rect[e].map(f64::to_bits) =>
+                {
+                    *end = e + 1
+                }
+                _ => self.rect_runs.push((e, e + 1)),
+            }
+        }
+    }
 }
 
 /// The stage vectors, one `[f64; LANES]` per state component.
@@ -307,9 +342,15 @@ unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Aligned], dy: &mut [Align
     let (dv, dw) = dy.split_at_mut(n);
     let (v, w, dv, dw) = (&v[..n], &w[..n], &mut dv[..n], &mut dw[..n]);
     let (eps, gamma, alpha, drive) = (&p.eps[..n], &p.gamma[..n], &p.alpha[..n], &p.drive[..n]);
+    // A parameter with one value over every neuron and lane stays in a register.
+    let param = |u: Option<f64>, x: &Aligned| match u {
+        Some(c) => V::splat(c),
+        None => V::load(x),
+    };
+    let [ue, ug, ua, ud] = p.uniform;
     for &(a, b, kind) in &s.kinds {
         for i in a..b.min(n) {
-            let x = V::load(&v[i]);
+            let (x, g) = (V::load(&v[i]), V::load(&w[i]));
             // The same operations, in the same order, as `Cubic` and `PiecewiseLinear`.
             let f = match kind {
                 ModelKind::Fhn => x.sub(x.mul(x).mul(x).mul(V::splat(1.0 / 3.0))),
@@ -318,21 +359,21 @@ unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Aligned], dy: &mut [Align
                     V::splat(2.0 / 3.0).mul(V::splat(2.0).mul(c).sub(x))
                 }
             };
-            f.store(&mut dv[i]);
+            let (e, ga) = (param(ue, &eps[i]), param(ug, &gamma[i]));
+            let (al, dr) = (param(ua, &alpha[i]), param(ud, &drive[i]));
+            f.add(dr.sub(g)).store(&mut dv[i]);
+            e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
         }
     }
-    for i in 0..n {
-        let (x, g, f) = (V::load(&v[i]), V::load(&w[i]), V::load(&dv[i]));
-        let (e, ga) = (V::load(&eps[i]), V::load(&gamma[i]));
-        let (al, dr) = (V::load(&alpha[i]), V::load(&drive[i]));
-        f.add(dr.sub(g)).store(&mut dv[i]);
-        e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
-    }
     let zero = V::splat(0.0);
-    for (e, &(from, to)) in s.rectified.iter().enumerate() {
-        let (a, b, d) = (V::load(&v[from]), V::load(&v[to]), V::load(&p.d_rect[e]));
-        let o = V::load(&dv[to]);
-        o.add(d.mul(a.sub(b).max(zero))).store(&mut dv[to]);
+    // Consecutive edges of one strength in every lane (a chain's gap junctions) load it once.
+    for &(start, end) in &p.rect_runs {
+        let d = V::load(&p.d_rect[start]);
+        for &(from, to) in &s.rectified[start..end] {
+            let (a, b) = (V::load(&v[from]), V::load(&v[to]));
+            let o = V::load(&dv[to]);
+            o.add(d.mul(a.sub(b).max(zero))).store(&mut dv[to]);
+        }
     }
     for (e, &(from, to)) in s.plain.iter().enumerate() {
         let (a, b, d) = (V::load(&v[from]), V::load(&v[to]), V::load(&p.d_plain[e]));
@@ -685,6 +726,8 @@ impl EnsembleSolver {
             drive: lanes_of(n),
             d_rect: lanes_of(s.rectified.len()),
             d_plain: lanes_of(s.plain.len()),
+            uniform: [None; 4],
+            rect_runs: (0..s.rectified.len()).map(|e| (e, e + 1)).collect(),
         };
         let mut wk = Work {
             y: lanes_of(dim),
@@ -730,6 +773,7 @@ impl EnsembleSolver {
                     for e in 0..m.d_plain.len() {
                         p.d_plain[e][l] = m.d_plain[e];
                     }
+                    p.find_shared();
                     for i in 0..dim {
                         wk.y[i][l] = m.y0[i];
                     }
@@ -1276,6 +1320,37 @@ mod tests {
             assert_eq!(
                 all[i].as_ref().unwrap().y,
                 rev[members.len() - 1 - i].as_ref().unwrap().y
+            );
+        }
+    }
+
+    /// Parameters shared by every neuron and lane are held in registers (`Params::uniform`),
+    /// others loaded per lane: a run gives the same bits either way. Alone, a run's idle
+    /// neighbour lanes hold zeros, so nothing is uniform; among runs that vary only the gap, all
+    /// four neuron parameters are; runs that vary alpha share all but alpha.
+    #[test]
+    fn parameters_held_in_registers_give_the_same_bits() {
+        let (gaps, solver) = eleven_gaps();
+        let together = solver.solve_all(&gaps);
+        for i in [0, 5, 10] {
+            let alone = solver.solve_all(&gaps[i..i + 1]);
+            assert_eq!(
+                together[i].as_ref().unwrap().y,
+                alone[0].as_ref().unwrap().y,
+                "gap run {i}"
+            );
+        }
+        let models: Vec<Model> = (0..9)
+            .map(|k| model(&[&format!("neurons.body.alpha={}", 0.465 + 0.002 * k as f64)]))
+            .collect();
+        let alphas = members_of(&models);
+        let together = solver.solve_all(&alphas);
+        for i in [0, 8] {
+            let alone = solver.solve_all(&alphas[i..i + 1]);
+            assert_eq!(
+                together[i].as_ref().unwrap().y,
+                alone[0].as_ref().unwrap().y,
+                "alpha run {i}"
             );
         }
     }
