@@ -329,6 +329,8 @@ struct LaneState {
     facold_beta: f64,
     rejected_last: bool,
     next_sample: usize,
+    /// The time of `next_sample` (infinite past the last), kept rather than recomputed.
+    next_time: f64,
     stats: SolveStats,
 }
 
@@ -803,6 +805,7 @@ impl EnsembleSolver {
                         facold_beta: 1e-4f64.powf(BETA),
                         rejected_last: false,
                         next_sample: 1,
+                        next_time: sample_time(&grid, 1),
                         stats: SolveStats::default(),
                     };
                     if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
@@ -918,48 +921,40 @@ impl EnsembleSolver {
                     lane[l].t + h[l]
                 }
             });
+            // Round r takes the r-th sample inside the step of every lane that has one; the test
+            // is branch-free per lane (which lanes sample is close to random, and mispredicted
+            // branches cost more than the arithmetic). A sample at the step's end is y1 itself.
             loop {
                 let mut theta = [0.0; LANES];
                 let mut take = [false; LANES];
+                let mut at_end = [false; LANES];
                 for l in 0..LANES {
-                    let ls = &mut lane[l];
-                    while accepted[l] && ls.next_sample < grid.samples {
-                        let ts = grid.time(ls.next_sample);
-                        if ts > t_new[l] {
-                            break;
-                        }
-                        if ts == t_new[l] {
-                            write_sample(
-                                &mut outputs[l],
-                                columns,
-                                grid.samples,
-                                ls.next_sample,
-                                y1,
-                                l,
-                            );
-                            ls.next_sample += 1;
-                            continue;
-                        }
-                        theta[l] = (ts - ls.t) / h[l];
-                        take[l] = true;
-                        break;
-                    }
+                    let ts = lane[l].next_time;
+                    let tk = accepted[l] & (ts <= t_new[l]);
+                    take[l] = tk;
+                    at_end[l] = ts == t_new[l];
+                    theta[l] = if tk { (ts - lane[l].t) / h[l] } else { 0.0 };
                 }
                 if !take.iter().any(|&x| x) {
                     break;
                 }
-                interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt);
+                if (0..LANES).any(|l| take[l] & !at_end[l]) {
+                    interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt);
+                }
                 for l in 0..LANES {
                     if take[l] {
+                        let ls = &mut lane[l];
+                        let state: &[Aligned] = if at_end[l] { y1 } else { &wk.yt };
                         write_sample(
                             &mut outputs[l],
                             columns,
                             grid.samples,
-                            lane[l].next_sample,
-                            &wk.yt,
+                            ls.next_sample,
+                            state,
                             l,
                         );
-                        lane[l].next_sample += 1;
+                        ls.next_sample += 1;
+                        ls.next_time = sample_time(&grid, ls.next_sample);
                     }
                 }
             }
@@ -1052,6 +1047,16 @@ impl EnsembleSolver {
     }
 }
 
+/// The time of sample `j` of `grid`, infinite past the last.
+#[inline(always)]
+fn sample_time(grid: &TimeGrid, j: usize) -> f64 {
+    if j < grid.samples {
+        grid.time(j)
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Lane `l` of `state` as sample `j` of `out`: appended as a row, or into its place in each
 /// column of `samples` values.
 #[inline(always)]
@@ -1064,8 +1069,8 @@ fn write_sample(
     l: usize,
 ) {
     if columns {
-        for (i, x) in state.iter().enumerate() {
-            out[i * samples + j] = x[l];
+        for (column, x) in out.chunks_exact_mut(samples).zip(state) {
+            column[j] = x[l];
         }
     } else {
         out.extend(state.iter().map(|x| x[l]));
