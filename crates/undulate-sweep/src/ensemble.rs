@@ -407,10 +407,12 @@ unsafe fn combine<V: Simd, const S: usize>(
     }
     let a = av;
     for i in 0..n {
-        let mut acc = V::splat(0.0);
-        for s in 0..S {
-            // SAFETY: i < n <= k[s].len() (asserted above).
-            acc = acc.add(a[s].mul(V::load(unsafe { k[s].get_unchecked(i) })));
+        // SAFETY: i < n <= k[s].len() (asserted above).
+        let term = |s: usize| a[s].mul(V::load(unsafe { k[s].get_unchecked(i) }));
+        // From the first term, not from zero: one addition fewer per component and stage.
+        let mut acc = term(0);
+        for s in 1..S {
+            acc = acc.add(term(s));
         }
         V::load(&y[i]).add(h.mul(acc)).store(&mut out[i]);
     }
