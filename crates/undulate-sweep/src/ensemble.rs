@@ -197,20 +197,14 @@ const SAFE: f64 = 0.9;
 const FACC1: f64 = 1.0 / 0.2;
 const FACC2: f64 = 1.0 / 10.0;
 
-/// `x^a` for every lane (`x > 0`, `0 < a < 1`), for the step-size controller.
-///
-/// The controller raises each lane's error norm to two fixed powers on every step; libm's `pow`
-/// was 5% of a whole sweep. This is `exp(a ln x)` written out with plain arithmetic (an atanh
-/// series for the logarithm of the mantissa, a Taylor polynomial for the exponential of the
-/// reduced argument), so the compiler vectorises it over the lanes and it gives the same bits on
-/// every path. It agrees with `powf` to about 1e-13 relative (tested), plenty for a step size;
-/// zero, subnormal and non-finite inputs take `powf`.
+// ln 2 split as in fdlibm: the high part has trailing zero bits, so `k * LN2_HI` is exact.
+const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+
+/// `ln x` for a positive, normal, finite `x`: an atanh series for the logarithm of the mantissa.
 #[inline(always)]
-fn powf_lanes(x: &Lane, a: f64) -> Lane {
-    // ln 2 split as in fdlibm: the high part has trailing zero bits, so `k * LN2_HI` is exact.
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-    // 1 / (2k + 1) and 1 / j!.
+fn ln_series(x: f64) -> f64 {
+    // 1 / (2k + 1).
     const ATANH: [f64; 12] = {
         let mut c = [0.0; 12];
         let mut k = 0;
@@ -220,6 +214,28 @@ fn powf_lanes(x: &Lane, a: f64) -> Lane {
         }
         c
     };
+    let bits = x.to_bits();
+    let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
+    if m > std::f64::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    // ln m = 2 atanh(s), |s| <= 0.1716.
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let mut p = ATANH[11];
+    for k in (0..11).rev() {
+        p = p * s2 + ATANH[k];
+    }
+    let ef = e as f64;
+    ef * LN2_HI + (ef * LN2_LO + 2.0 * s * p)
+}
+
+/// `exp y` for a moderate `y`: `2^k exp(r)`, `|r| <= ln 2 / 2`, with a Taylor polynomial.
+#[inline(always)]
+fn exp_series(y: f64) -> f64 {
+    // 1 / j!.
     const EXP: [f64; 14] = {
         let mut c = [1.0; 14];
         let mut j = 1;
@@ -229,40 +245,60 @@ fn powf_lanes(x: &Lane, a: f64) -> Lane {
         }
         c
     };
-    let mut out = [0.0; LANES];
+    let k = (y * std::f64::consts::LOG2_E + 0.5).floor();
+    let r = (y - k * LN2_HI) - k * LN2_LO;
+    let mut q = EXP[13];
+    for j in (0..13).rev() {
+        q = q * r + EXP[j];
+    }
+    q * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+}
+
+/// Whether the series apply to `x`: positive, normal and finite.
+#[inline(always)]
+fn series_apply(x: f64) -> bool {
+    x >= f64::MIN_POSITIVE && x < f64::INFINITY
+}
+
+/// `x^a` for every lane (`x > 0`, `0 < a < 1`), for the step-size controller.
+///
+/// The controller raises each lane's error norm to two fixed powers on every step; libm's `pow`
+/// was 5% of a whole sweep. This is `exp(a ln x)` written out with plain arithmetic
+/// ([`ln_series`], [`exp_series`]), so the compiler vectorises it over the lanes and it gives the
+/// same bits on every path. It agrees with `powf` to about 1e-13 relative (tested), plenty for a
+/// step size; zero, subnormal and non-finite inputs take `powf`.
+#[cfg(test)]
+fn powf_lanes(x: &Lane, a: f64) -> Lane {
+    powf2_lanes(x, a, a, 0.0).0
+}
+
+/// `x^a` and `max(x, floor)^b` for every lane, as [`powf_lanes`] would give them, from one
+/// logarithm (`floor` positive and normal, or 0 for none).
+#[inline(always)]
+fn powf2_lanes(x: &Lane, a: f64, b: f64, floor: f64) -> (Lane, Lane) {
+    let ln_floor = if series_apply(floor) {
+        ln_series(floor)
+    } else {
+        0.0
+    };
+    let (mut pa, mut pb) = ([0.0; LANES], [0.0; LANES]);
     for l in 0..LANES {
-        let bits = x[l].to_bits();
-        let mut e = ((bits >> 52) & 0x7ff) as i64 - 1023;
-        let mut m = f64::from_bits((bits & ((1u64 << 52) - 1)) | (1023u64 << 52));
-        if m > std::f64::consts::SQRT_2 {
-            m *= 0.5;
-            e += 1;
-        }
-        // ln m = 2 atanh(s), |s| <= 0.1716.
-        let s = (m - 1.0) / (m + 1.0);
-        let s2 = s * s;
-        let mut p = ATANH[11];
-        for k in (0..11).rev() {
-            p = p * s2 + ATANH[k];
-        }
-        let ef = e as f64;
-        let ln = ef * LN2_HI + (ef * LN2_LO + 2.0 * s * p);
-        // exp(y) = 2^k exp(r), |r| <= ln 2 / 2.
-        let y = a * ln;
-        let k = (y * std::f64::consts::LOG2_E + 0.5).floor();
-        let r = (y - k * LN2_HI) - k * LN2_LO;
-        let mut q = EXP[13];
-        for j in (0..13).rev() {
-            q = q * r + EXP[j];
-        }
-        out[l] = q * f64::from_bits(((k as i64 + 1023) as u64) << 52);
+        let ln = ln_series(x[l]);
+        pa[l] = exp_series(a * ln);
+        // max(x, floor), as f64::max: NaN gives floor.
+        let lnb = if x[l] >= floor { ln } else { ln_floor };
+        pb[l] = exp_series(b * lnb);
     }
     for l in 0..LANES {
-        if !(x[l] >= f64::MIN_POSITIVE && x[l] < f64::INFINITY) {
-            out[l] = x[l].powf(a);
+        if !series_apply(x[l]) {
+            pa[l] = x[l].powf(a);
+        }
+        let m = x[l].max(floor);
+        if !series_apply(m) {
+            pb[l] = m.powf(b);
         }
     }
-    out
+    (pa, pb)
 }
 
 /// Per-lane parameters in SoA form.
@@ -854,8 +890,7 @@ impl EnsembleSolver {
             let mut accepted = [false; LANES];
             // The controller's powers for all lanes at once (idle lanes have err 0).
             let errs: Lane = std::array::from_fn(|l| (err2[l] / dim as f64).sqrt());
-            let fac11 = powf_lanes(&errs, EXPO1);
-            let facold_beta = powf_lanes(&std::array::from_fn(|l| errs[l].max(1e-4)), BETA);
+            let (fac11, facold_beta) = powf2_lanes(&errs, EXPO1, BETA, 1e-4);
             for l in 0..LANES {
                 let ls = &mut lane[l];
                 if ls.member == usize::MAX {
