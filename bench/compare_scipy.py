@@ -6,8 +6,9 @@ equations of the paper's code listing (`FHND`, written out here for all 12 pairs
 listing's pattern), at odeint's default tolerances, on t = linspace(0, 2000, 20001). Its accuracy is
 measured against the independent reference in ../shared/reference/trajectory_reference.csv (worst
 absolute deviation over the grid). undulate is then timed at the loosest tolerance at which it is at
-least as close to the reference (found by scanning rtol), with the solver's own wall time as recorded
-in run.json (`wall_s`, the solve only), best of N runs each. Prints one table and the speed ratio.
+least as close to the reference (found by scanning rtol from 1e-6 in steps of 10^0.5, atol = rtol/100),
+for each native method (dop853, dopri5), with the solver's own wall time as recorded in run.json
+(`wall_s`, the solve only), best of N runs each. Prints one table and the speed ratios.
 
 Usage: python3 bench/compare_scipy.py [--undulate target/release/undulate] [--repeat 5]
 """
@@ -119,33 +120,40 @@ def main():
     base_err = worst_deviation(sol, ref)
     base_nfe = int(info["nfe"][-1])
 
-    # undulate at the loosest tolerance that is at least as accurate.
-    rows = []
-    chosen = None
-    for exp in [6, 6.5, 7, 7.5, 8, 8.5, 9, 9.5, 10]:
-        rtol = 10.0 ** -exp
-        atol = rtol / 100.0
-        wall, states, solver = run_undulate(args.undulate, [f"solver.rtol={rtol:.3e}", f"solver.atol={atol:.3e}"], 1)
-        err = worst_deviation(states, ref)
-        rows.append((rtol, atol, err))
-        if err <= base_err:
-            chosen = (rtol, atol)
-            break
-    if chosen is None:
-        print("undulate did not reach the baseline's accuracy in the scanned range", file=sys.stderr)
-        return 1
-    rtol, atol = chosen
-    wall, states, solver = run_undulate(args.undulate, [f"solver.rtol={rtol:.3e}", f"solver.atol={atol:.3e}"], args.repeat)
-    err = worst_deviation(states, ref)
+    # undulate at the loosest tolerance that is at least as accurate, for each native method.
+    results = []
+    for method in ["dop853", "dopri5"]:
+        rows = []
+        chosen = None
+        for exp in [6, 6.5, 7, 7.5, 8, 8.5, 9, 9.5, 10]:
+            rtol = 10.0 ** -exp
+            atol = rtol / 100.0
+            sets = [f"solver.method={method}", f"solver.rtol={rtol:.3e}", f"solver.atol={atol:.3e}"]
+            wall, states, solver = run_undulate(args.undulate, sets, 1)
+            err = worst_deviation(states, ref)
+            rows.append((rtol, atol, err))
+            if err <= base_err:
+                chosen = sets
+                break
+        if chosen is None:
+            print(f"undulate {method} did not reach the baseline's accuracy in the scanned range", file=sys.stderr)
+            return 1
+        wall, states, solver = run_undulate(args.undulate, chosen, args.repeat)
+        results.append((method, rows[-1][0], rows[-1][1], worst_deviation(states, ref), wall, solver, rows))
     default_wall, default_states, default_solver = run_undulate(args.undulate, [], args.repeat)
 
     print("Paper's default network, t 0..2000, 20001 samples; worst |deviation| from the SciPy DOP853 reference over the grid")
-    print(f"{'pipeline':46} {'worst dev':>10} {'time':>11} {'rhs evals':>10}")
-    print(f"{'SciPy odeint (LSODA), default tolerances':46} {base_err:10.2e} {base_s * 1e3:9.1f} ms {base_nfe:10d}")
-    print(f"{'undulate ' + solver['integrator'] + f' rtol {rtol:.1e} atol {atol:.1e}':46} {err:10.2e} {wall * 1e3:9.2f} ms {solver['rhs_evaluations']:10d}")
-    print(f"{'undulate default (rtol 1e-6, atol 1e-9)':46} {worst_deviation(default_states, ref):10.2e} {default_wall * 1e3:9.2f} ms {default_solver['rhs_evaluations']:10d}")
-    print(f"speed ratio at equal accuracy: {base_s / wall:.0f}x  (target: 500x)")
-    print("tolerance scan:", ", ".join(f"rtol {r:.1e}: {e:.2e}" for r, _, e in rows))
+    print(f"{'pipeline':52} {'worst dev':>10} {'time':>11} {'rhs evals':>10}")
+    print(f"{'SciPy odeint (LSODA), default tolerances':52} {base_err:10.2e} {base_s * 1e3:9.1f} ms {base_nfe:10d}")
+    for method, rtol, atol, err, wall, solver, _ in results:
+        label = f"{solver['integrator']} rtol {rtol:.1e} atol {atol:.1e}"
+        print(f"{label:52} {err:10.2e} {wall * 1e3:9.2f} ms {solver['rhs_evaluations']:10d}")
+    print(f"{'undulate default (dop853, rtol 1e-6, atol 1e-9)':52} {worst_deviation(default_states, ref):10.2e} {default_wall * 1e3:9.2f} ms {default_solver['rhs_evaluations']:10d}")
+    for method, _, _, _, wall, _, rows in results:
+        print(f"{method}: speed ratio at equal accuracy {base_s / wall:.0f}x; tolerance scan:",
+              ", ".join(f"rtol {r:.1e}: {e:.2e}" for r, _, e in rows))
+    best = min(results, key=lambda r: r[4])
+    print(f"speed ratio at equal accuracy, fastest method ({best[0]}): {base_s / best[4]:.0f}x  (target: 500x)")
     return 0
 
 

@@ -1,6 +1,7 @@
 //! Solves the default model N times with the native integrator and nothing else, for profilers
 //! (`valgrind --tool=callgrind target/release/examples/profile_solve 3 3e-9 3e-11`). A fourth
-//! argument picks the integrator's instruction-set path: `baseline`, `avx2` or `avx512`.
+//! argument picks the integrator's instruction-set path: `baseline`, `avx2` or `avx512`, a fifth
+//! the method: `dop853` (default) or `dopri5`.
 
 use undulate_core::isa::Isa;
 use undulate_core::solver::{SolverSettings, native};
@@ -18,6 +19,11 @@ fn main() {
         Some("avx512") => Isa::Avx512,
         Some(other) => panic!("unknown instruction set {other}"),
     };
+    let method = match args.get(5).map(String::as_str) {
+        None | Some("dop853") => undulate_core::model::Method::Dop853,
+        Some("dopri5") => undulate_core::model::Method::Dopri5,
+        Some(other) => panic!("unknown native method {other}"),
+    };
     let model = Model::paper();
     let net = Network::from_model(&model).expect("default model");
     let sys = NetworkSystem::new(&net);
@@ -25,6 +31,7 @@ fn main() {
     let settings = SolverSettings {
         rtol,
         atol,
+        method,
         ..SolverSettings::tight()
     };
     let mut best = f64::INFINITY;

@@ -35,15 +35,29 @@ fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
 
 #[test]
 fn default_model_matches_scipy_reference() {
+    matches_reference(&["solver.rtol=1e-10", "solver.atol=1e-12"]);
+}
+
+/// The native DOPRI5 (5th order) needs a tenth of the tolerance for the same final-state
+/// agreement: at rtol 1e-10 it is 7.6e-6 over the grid but 2.7e-6 at t = 2000.
+#[test]
+fn native_dopri5_matches_scipy_reference() {
+    matches_reference(&[
+        "solver.method=dopri5",
+        "solver.rtol=1e-11",
+        "solver.atol=1e-13",
+    ]);
+}
+
+/// The default model with `sets` (and any in `REF_SET`, split at whitespace) against the
+/// reference: within 1e-4 over the grid and 1e-6 at t = 2000.
+fn matches_reference(sets: &[&str]) {
     let (header, rows) = read_csv(&shared().join("reference/trajectory_reference.csv"));
     assert_eq!(rows.len(), 2001);
     let extra: Vec<String> = std::env::var("REF_SET")
         .map(|s| s.split_whitespace().map(String::from).collect())
         .unwrap_or_default();
-    let mut sets = vec![
-        "solver.rtol=1e-10".to_string(),
-        "solver.atol=1e-12".to_string(),
-    ];
+    let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     sets.extend(extra);
     let model = Model::load(None, &sets).unwrap();
     eprintln!("{:?}", model.solver);

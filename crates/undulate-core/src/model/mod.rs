@@ -375,11 +375,11 @@ impl Model {
                 "below 1e-14 the error control cannot be met in double precision",
             ));
         }
-        if v.backend == Backend::Native && v.method != Method::Dop853 {
+        if v.backend == Backend::Native && !matches!(v.method, Method::Dop853 | Method::Dopri5) {
             return Err(violation(
                 "solver.method",
                 format!("{:?}", v.method.name()),
-                "the native backend implements dop853; set solver.backend = \"crate\" for other methods",
+                "the native backend implements dop853 and dopri5; set solver.backend = \"crate\" for other methods",
             ));
         }
         if !(v.max_step > 0.0) {

@@ -259,8 +259,8 @@ fn syntax_errors_and_bad_sets() {
         "--set coupling.gap.x=1: `coupling.gap` is a float, not a section"
     );
     assert_eq!(
-        err("", &["solver.method=dopri5"]),
-        "--set solver.method=dopri5: solver.method = \"dopri5\": the native backend implements dop853; set solver.backend = \"crate\" for other methods"
+        err("", &["solver.method=verner65"]),
+        "--set solver.method=verner65: solver.method = \"verner65\": the native backend implements dop853 and dopri5; set solver.backend = \"crate\" for other methods"
     );
 }
 

@@ -20,6 +20,7 @@
 
 mod dop853_tableau;
 pub mod native;
+mod native_dopri5;
 
 pub use native::NativeIntegrator;
 

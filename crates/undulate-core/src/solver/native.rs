@@ -53,7 +53,8 @@ use crate::model::Method;
 use crate::simd::{Portable, Simd};
 use std::time::Instant;
 
-/// The native DOP853 integrator (`solver.backend = "native"`).
+/// The native integrators (`solver.backend = "native"`): DOP853, and DOPRI5
+/// ([`super::native_dopri5`]) for `solver.method = "dopri5"`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NativeIntegrator;
 
@@ -70,8 +71,8 @@ const KINK_THETA_MIN: f64 = 1e-3;
 /// operation) and no remainder loop; states are
 /// padded with zeros to whole chunks (the right-hand side only ever sees the real components, so
 /// the padding stays zero).
-const W: usize = crate::simd::LANES;
-type Chunk = crate::simd::Aligned;
+pub(super) const W: usize = crate::simd::LANES;
+pub(super) type Chunk = crate::simd::Aligned;
 
 /// The stage weights as vectors.
 /// # Safety
@@ -110,7 +111,7 @@ unsafe fn weighted<V: Simd, const M: usize>(
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
-unsafe fn combine<V: Simd, const M: usize>(
+pub(super) unsafe fn combine<V: Simd, const M: usize>(
     out: &mut [Chunk],
     y: &[Chunk],
     h: f64,
@@ -144,12 +145,12 @@ unsafe fn sum<V: Simd, const M: usize>(out: &mut [Chunk], terms: [(f64, &[Chunk]
 }
 
 #[inline(always)]
-fn flat(c: &[Chunk], n: usize) -> &[f64] {
+pub(super) fn flat(c: &[Chunk], n: usize) -> &[f64] {
     &crate::simd::flatten(c)[..n]
 }
 
 #[inline(always)]
-fn flat_mut(c: &mut [Chunk], n: usize) -> &mut [f64] {
+pub(super) fn flat_mut(c: &mut [Chunk], n: usize) -> &mut [f64] {
     &mut crate::simd::flatten_mut(c)[..n]
 }
 
@@ -248,9 +249,122 @@ fn cannot_cross(g: f64, r: f64, q_bound: f64, h: f64) -> bool {
     g.abs() > 1.001 * (r.abs() * h + q_bound * h * h)
 }
 
-/// Hairer's initial step heuristic (`hinit` with order 8).
+/// The kink landings' state, shared by the native DOP853 and DOPRI5: the switching functions at
+/// the step's start, their rates at the last prediction, and whether the step being tried was
+/// cut short to end on a kink.
+pub(super) struct Kinks {
+    g0: Vec<f64>,
+    g1: Vec<f64>,
+    g_zero: Vec<f64>,
+    rate: Vec<f64>,
+    rate_prev: Vec<f64>,
+    x_rate: Option<f64>,
+    predicted: bool,
+    /// Whether the step being tried ends on a predicted or bracketed kink.
+    pub(super) landing: bool,
+}
+
+impl Kinks {
+    /// The switching functions of `rhs` at the start state `y`.
+    pub(super) fn new(rhs: &dyn OdeRhs, y: &[f64]) -> Self {
+        let nsw = rhs.switching_count();
+        let mut k = Kinks {
+            g0: vec![0.0; nsw],
+            g1: vec![0.0; nsw],
+            g_zero: vec![0.0; nsw],
+            rate: vec![0.0; nsw],
+            rate_prev: vec![0.0; nsw],
+            x_rate: None,
+            predicted: true,
+            landing: false,
+        };
+        rhs.switching(y, &mut k.g0);
+        // Switching functions are affine, so their rates are g(k1) - g(0).
+        if nsw > 0 {
+            rhs.switching(&vec![0.0; y.len()], &mut k.g_zero);
+        }
+        k
+    }
+
+    /// The step `h` from `x`, cut to end on the next kink predicted from the switching functions'
+    /// rates `g(k1) - g(0)` and their change since the last prediction (a quadratic in time: a
+    /// kink that comes from a curving approach, a neuron turning towards its neighbour, is missed
+    /// by a straight line). Predicts once per accepted step, and not for a landing's retry.
+    pub(super) fn predict(&mut self, rhs: &dyn OdeRhs, k1: &[f64], x: f64, h: f64) -> f64 {
+        let nsw = self.g0.len();
+        if nsw == 0 || self.predicted || self.landing {
+            return h;
+        }
+        self.predicted = true;
+        rhs.switching(k1, &mut self.rate);
+        let dt = self.x_rate.map_or(0.0, |xr| x - xr);
+        let mut tau = f64::INFINITY;
+        let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
+        for j in 0..nsw {
+            let r = self.rate[j] - self.g_zero[j];
+            let dr = r - self.rate_prev[j];
+            self.rate_prev[j] = r;
+            // Most switching functions are far from zero: those that cannot reach it within
+            // the step skip the exact root finding below (a square root and divisions, once a
+            // fifth of the solve). The landing is the same.
+            if cannot_cross(self.g0[j], r, 0.5 * dr.abs() * inv_dt, h) {
+                continue;
+            }
+            let half_accel = if dt > 0.0 { 0.5 * dr / dt } else { 0.0 };
+            // A kink right at the start (a landing that stopped a hair short) is harmless and
+            // must not hide the next one.
+            let t = first_crossing(self.g0[j], r, half_accel);
+            if t > KINK_THETA_MIN * h {
+                tau = tau.min(t);
+            }
+        }
+        self.x_rate = Some(x);
+        if tau < h {
+            self.landing = true;
+            tau * (1.0 + 1e-9)
+        } else {
+            h
+        }
+    }
+
+    /// An accepted step ended at `y`: its switching functions start the next.
+    pub(super) fn accepted(&mut self, rhs: &dyn OdeRhs, y: &[f64]) {
+        if !self.g0.is_empty() {
+            rhs.switching(y, &mut self.g0);
+            self.predicted = false;
+        }
+    }
+
+    /// A step `h` was rejected with trial end `ynew`: if it crossed a kink of the right-hand side
+    /// (a rectifier switching), the retry ends on the kink, where both sides are smooth, instead
+    /// of being shrunk until the kink's O(h^3) error fits the tolerance. `None` to let the
+    /// controller decide.
+    pub(super) fn rejected(&mut self, rhs: &dyn OdeRhs, ynew: &[f64], h: f64) -> Option<f64> {
+        if self.g0.is_empty() || self.landing {
+            return None;
+        }
+        rhs.switching(ynew, &mut self.g1);
+        let mut theta = 1.0;
+        for (&a, &b) in self.g0.iter().zip(&self.g1) {
+            if (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0) {
+                // As in the prediction, a crossing at the very start is harmless.
+                let th = a / (a - b);
+                if th > KINK_THETA_MIN {
+                    theta = f64::min(theta, th);
+                }
+            }
+        }
+        (theta < 1.0).then(|| {
+            self.landing = true;
+            theta * h * (1.0 + 1e-9)
+        })
+    }
+}
+
+/// Hairer's initial step heuristic (`hinit`) for a method of order `order`.
 #[allow(clippy::too_many_arguments)]
-fn initial_step(
+pub(super) fn initial_step(
+    order: f64,
     rhs: &dyn OdeRhs,
     x: f64,
     y: &[f64],
@@ -287,14 +401,14 @@ fn initial_step(
     let h1 = if der12 <= 1e-15 {
         (1e-6f64).max(h.abs() * 1e-3)
     } else {
-        (0.01 / der12).powf(1.0 / 8.0)
+        (0.01 / der12).powf(1.0 / order)
     };
     (100.0 * h.abs()).min(h1).min(hmax)
 }
 
 impl Integrator for NativeIntegrator {
-    fn name(&self, _settings: &SolverSettings) -> String {
-        "undulate native dop853".to_string()
+    fn name(&self, settings: &SolverSettings) -> String {
+        format!("undulate native {}", settings.method.name())
     }
 
     fn solve(
@@ -373,9 +487,12 @@ unsafe fn solve_impl<V: Simd>(
 ) -> Result<Samples, SolveError> {
     {
         check_input(rhs, y0, grid)?;
+        if settings.method == Method::Dopri5 {
+            return super::native_dopri5::solve_impl::<V>(rhs, y0, grid, settings);
+        }
         if settings.method != Method::Dop853 {
             return Err(SolveError::BadInput(format!(
-                "the native backend implements dop853, not {} (use solver.backend = \"crate\")",
+                "the native backend implements dop853 and dopri5, not {} (use solver.backend = \"crate\")",
                 settings.method.name()
             )));
         }
@@ -402,6 +519,7 @@ unsafe fn solve_impl<V: Simd>(
         let mut h = {
             let (k1, rest) = w.k.split_at_mut(2);
             let h = initial_step(
+                8.0,
                 rhs,
                 x,
                 flat(&w.y, n),
@@ -421,22 +539,8 @@ unsafe fn solve_impl<V: Simd>(
         let mut reject = false;
         let mut last = false;
         let mut nstep = 0usize;
-        // Kink landing: switching functions at the step's start and at its trial end.
-        let nsw = rhs.switching_count();
-        let mut g0 = vec![0.0; nsw];
-        let mut g1 = vec![0.0; nsw];
-        rhs.switching(flat(&w.y, n), &mut g0);
-        // Whether the step being tried was cut short to end on a kink.
-        let mut landing = false;
-        // Switching functions are affine, so their rates are g(k1) - g(0).
-        let mut g_zero = vec![0.0; nsw];
-        let mut rate = vec![0.0; nsw];
-        let mut rate_prev = vec![0.0; nsw];
-        let mut x_rate: Option<f64> = None;
-        if nsw > 0 {
-            rhs.switching(&vec![0.0; n], &mut g_zero);
-        }
-        let mut predicted = true;
+        // Kink landings.
+        let mut kinks = Kinks::new(rhs, flat(&w.y, n));
 
         loop {
             if nstep >= settings.max_steps {
@@ -445,40 +549,8 @@ unsafe fn solve_impl<V: Simd>(
             if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
                 return Err(SolveError::StepSize { t: x });
             }
-            // Predict the next kink from the switching functions' rates and their change since
-            // the last prediction (a quadratic in time: a kink that comes from a curving approach,
-            // a neuron turning towards its neighbour, is missed by a straight line), and end the
-            // step on it.
-            if nsw > 0 && !predicted && !landing {
-                predicted = true;
-                rhs.switching(flat(&w.k[1], n), &mut rate);
-                let dt = x_rate.map_or(0.0, |xr| x - xr);
-                let mut tau = f64::INFINITY;
-                let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
-                for j in 0..nsw {
-                    let r = rate[j] - g_zero[j];
-                    let dr = r - rate_prev[j];
-                    rate_prev[j] = r;
-                    // Most switching functions are far from zero: those that cannot reach it
-                    // within the step skip the exact root finding below (a square root and
-                    // divisions, once a fifth of the solve). The landing is the same.
-                    if cannot_cross(g0[j], r, 0.5 * dr.abs() * inv_dt, h) {
-                        continue;
-                    }
-                    let half_accel = if dt > 0.0 { 0.5 * dr / dt } else { 0.0 };
-                    // A kink right at the start (a landing that stopped a hair short) is harmless
-                    // and must not hide the next one.
-                    let t = first_crossing(g0[j], r, half_accel);
-                    if t > KINK_THETA_MIN * h {
-                        tau = tau.min(t);
-                    }
-                }
-                x_rate = Some(x);
-                if tau < h {
-                    landing = true;
-                    h = tau * (1.0 + 1e-9);
-                }
-            }
+            // End the step on the next kink, if one is predicted within it.
+            h = kinks.predict(rhs, flat(&w.k[1], n), x, h);
             if (x + 1.01 * h - x_end) > 0.0 {
                 h = x_end - x;
                 last = true;
@@ -795,41 +867,21 @@ unsafe fn solve_impl<V: Simd>(
                 // resuming the step size from before the kink was measured to cost accuracy (the
                 // dynamics change at a kink: a neuron starts to receive current) for few saved
                 // evaluations.
-                if landing {
-                    landing = false;
+                if kinks.landing {
+                    kinks.landing = false;
                 } else if reject {
                     hnew = hnew.abs().min(h.abs());
                 }
                 reject = false;
-                if nsw > 0 {
-                    rhs.switching(flat(&w.y, n), &mut g0);
-                    predicted = false;
-                }
+                kinks.accepted(rhs, flat(&w.y, n));
                 if last {
                     break;
                 }
             } else {
                 hnew = h / facc1.min(fac11 / SAFE);
-                // A step rejected because it crossed a kink of the right-hand side (a rectifier
-                // switching) is retried ending on the kink, where both sides are smooth, instead of
-                // being shrunk until the kink's O(h^3) error fits the tolerance.
-                if nsw > 0 && !landing {
-                    rhs.switching(flat(ynew, n), &mut g1);
-                    let mut theta = 1.0;
-                    for j in 0..nsw {
-                        let (a, b) = (g0[j], g1[j]);
-                        if (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0) {
-                            // As in the prediction, a crossing at the very start is harmless.
-                            let th = a / (a - b);
-                            if th > KINK_THETA_MIN {
-                                theta = f64::min(theta, th);
-                            }
-                        }
-                    }
-                    if theta < 1.0 {
-                        hnew = theta * h * (1.0 + 1e-9);
-                        landing = true;
-                    }
+                // A step rejected across a kink is retried ending on it.
+                if let Some(landing) = kinks.rejected(rhs, flat(ynew, n), h) {
+                    hnew = landing;
                 }
                 reject = true;
                 if stats.steps >= 1 {

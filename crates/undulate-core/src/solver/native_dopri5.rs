@@ -1,0 +1,485 @@
+//! The native DOPRI5: Dormand-Prince 5(4) with the native DOP853's kink landings.
+//!
+//! `solver.backend = "native"` with `solver.method = "dopri5"`. The same machinery as
+//! [`super::native`] (zero-padded chunks, every instruction-set path with the same bits, no
+//! allocation in the step, steps ended on the rectifiers' kinks through [`Kinks`]) around Hairer's
+//! `dopri5.f`: its stages, error norm, PI step-size controller (`beta = 0.04`) and 4th-order
+//! dense output, which needs no extra evaluations.
+//!
+//! Why a second method: a 5th-order step costs 6 evaluations against DOP853's 12 (and 3 more for
+//! its dense output), and once the kinks are landed on, the kinks' error no longer favours the
+//! higher order. Measured on the default network at the accuracy of the paper's odeint pipeline
+//! (rtol 1e-7, atol 1e-9; worst grid deviation from the SciPy reference 4.8e-5 against DOP853's
+//! 4.6e-5): 118k right-hand-side evaluations and 19.4k steps, against DOP853's 161k and 11k, and
+//! about 15% less time. Without the landings the same method needs 256k evaluations at rtol 1e-9
+//! for that accuracy (the crate's DOPRI5: 284k). At the default rtol 1e-6 it is less accurate than
+//! DOP853 (1.6e-4 against 7.9e-5), which is why DOP853 stays the default.
+
+use super::native::{Chunk, Kinks, W, combine, flat, flat_mut, initial_step};
+use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid};
+use crate::simd::Simd;
+use std::time::Instant;
+
+const A21: f64 = 0.2;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+const C2: f64 = 0.2;
+const C3: f64 = 0.3;
+const C4: f64 = 0.8;
+const C5: f64 = 8.0 / 9.0;
+const BETA: f64 = 0.04;
+const SAFE: f64 = 0.9;
+
+/// Solves with DOPRI5 (called by [`super::native::solve_with`] for `Method::Dopri5`, after its
+/// input checks).
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+#[inline(always)]
+pub(super) unsafe fn solve_impl<V: Simd>(
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+) -> Result<Samples, SolveError> {
+    let start = Instant::now();
+    let n = rhs.dim();
+    let c = n.div_ceil(W);
+    let zeros = || vec![Chunk::default(); c];
+    let mut out = super::output_buffer(n * grid.samples);
+    out.extend_from_slice(y0);
+    let mut next = 1usize;
+    let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
+    let (mut y, mut yt, mut ynew, mut sample) = (zeros(), zeros(), zeros(), zeros());
+    let mut rc: [Vec<Chunk>; 5] = std::array::from_fn(|_| zeros());
+    let mut pad = zeros();
+    for i in n..c * W {
+        pad[i / W][i % W] = 1.0;
+    }
+    flat_mut(&mut y, n).copy_from_slice(y0);
+    let mut x = grid.t_start;
+    let x_end = grid.t_end;
+    let hmax = if settings.max_step.is_finite() {
+        settings.max_step
+    } else {
+        x_end - x
+    };
+    let (rtol, atol) = (settings.rtol, settings.atol);
+    let mut stats = SolveStats::default();
+    rhs.rhs(x, flat(&y, n), flat_mut(&mut k[1], n));
+    stats.rhs_evaluations += 1;
+    let mut h = {
+        let [_, k1, k2, ..] = &mut k;
+        let h = initial_step(
+            5.0,
+            rhs,
+            x,
+            flat(&y, n),
+            flat(k1, n),
+            settings,
+            hmax,
+            flat_mut(&mut yt, n),
+            flat_mut(k2, n),
+        );
+        stats.rhs_evaluations += 1;
+        h
+    };
+    // Step-size control of dopri5.f (its defaults).
+    let expo1 = 0.2 - BETA * 0.75;
+    let (facc1, facc2) = (1.0 / 0.2, 1.0 / 10.0);
+    // `facold^beta`, computed once per accepted step rather than for every attempt.
+    let mut facold_beta: f64 = 1e-4f64.powf(BETA);
+    let mut reject = false;
+    let mut last = false;
+    let mut nstep = 0usize;
+    let mut kinks = Kinks::new(rhs, flat(&y, n));
+    loop {
+        if nstep >= settings.max_steps {
+            return Err(SolveError::MaxSteps { t: x, steps: nstep });
+        }
+        if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
+            return Err(SolveError::StepSize { t: x });
+        }
+        h = kinks.predict(rhs, flat(&k[1], n), x, h);
+        if (x + 1.01 * h - x_end) > 0.0 {
+            h = x_end - x;
+            last = true;
+        }
+        nstep += 1;
+        {
+            let [_, k1, k2, k3, k4, k5, k6, _] = &mut k;
+            combine::<V, 1>(&mut yt, &y, h, [(A21, &k1[..])]);
+            rhs.rhs(x + C2 * h, flat(&yt, n), flat_mut(k2, n));
+            combine::<V, 2>(&mut yt, &y, h, [(A31, &k1[..]), (A32, &k2[..])]);
+            rhs.rhs(x + C3 * h, flat(&yt, n), flat_mut(k3, n));
+            combine::<V, 3>(
+                &mut yt,
+                &y,
+                h,
+                [(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])],
+            );
+            rhs.rhs(x + C4 * h, flat(&yt, n), flat_mut(k4, n));
+            combine::<V, 4>(
+                &mut yt,
+                &y,
+                h,
+                [
+                    (A51, &k1[..]),
+                    (A52, &k2[..]),
+                    (A53, &k3[..]),
+                    (A54, &k4[..]),
+                ],
+            );
+            rhs.rhs(x + C5 * h, flat(&yt, n), flat_mut(k5, n));
+            combine::<V, 5>(
+                &mut yt,
+                &y,
+                h,
+                [
+                    (A61, &k1[..]),
+                    (A62, &k2[..]),
+                    (A63, &k3[..]),
+                    (A64, &k4[..]),
+                    (A65, &k5[..]),
+                ],
+            );
+            rhs.rhs(x + h, flat(&yt, n), flat_mut(k6, n));
+            combine::<V, 5>(
+                &mut ynew,
+                &y,
+                h,
+                [
+                    (A71, &k1[..]),
+                    (A73, &k3[..]),
+                    (A74, &k4[..]),
+                    (A75, &k5[..]),
+                    (A76, &k6[..]),
+                ],
+            );
+        }
+        {
+            let [_, _, _, _, _, _, _, k7] = &mut k;
+            rhs.rhs(x + h, flat(&ynew, n), flat_mut(k7, n));
+        }
+        stats.rhs_evaluations += 6;
+        let mut err_l = [0.0; W];
+        {
+            let hv = V::splat(h);
+            let (at, rt) = (V::splat(atol), V::splat(rtol));
+            let e = [
+                V::splat(E1),
+                V::splat(E3),
+                V::splat(E4),
+                V::splat(E5),
+                V::splat(E6),
+                V::splat(E7),
+            ];
+            let mut acc = V::splat(0.0);
+            for i in 0..c {
+                let (a, b) = (V::load(&y[i]), V::load(&ynew[i]));
+                let mut s = e[0].mul(V::load(&k[1][i]));
+                for (j, kk) in [3usize, 4, 5, 6, 7].iter().enumerate() {
+                    s = s.add(e[j + 1].mul(V::load(&k[*kk][i])));
+                }
+                let err = hv.mul(s);
+                let sk = at.add(rt.mul(a.abs().max(b.abs()))).add(V::load(&pad[i]));
+                let r = err.div(sk);
+                acc = acc.add(r.mul(r));
+            }
+            acc.store(&mut err_l);
+        }
+        let err = (err_l.iter().sum::<f64>() / n as f64).sqrt();
+        // A non-finite trial state stops the run with its time and component; a non-finite norm
+        // from finite states (an overflow) is rejected by the controller like any large error.
+        if !err.is_finite()
+            && let Some(i) = flat(&ynew, n).iter().position(|v| !v.is_finite())
+        {
+            return Err(SolveError::NonFinite {
+                t: x + h,
+                component: rhs.component_name(i),
+            });
+        }
+        let fac11 = err.powf(expo1);
+        let fac = (fac11 / facold_beta / SAFE).clamp(facc2, facc1);
+        let mut hnew = h / fac;
+        if err <= 1.0 {
+            facold_beta = err.max(1e-4).powf(BETA);
+            stats.steps += 1;
+            let xph = x + h;
+            if next < grid.samples && grid.time(next) < xph {
+                let hv = V::splat(h);
+                let d = [
+                    V::splat(D1),
+                    V::splat(D3),
+                    V::splat(D4),
+                    V::splat(D5),
+                    V::splat(D6),
+                    V::splat(D7),
+                ];
+                for i in 0..c {
+                    let (yc, yn) = (V::load(&y[i]), V::load(&ynew[i]));
+                    let ydiff = yn.sub(yc);
+                    let bspl = hv.mul(V::load(&k[1][i])).sub(ydiff);
+                    yc.store(&mut rc[0][i]);
+                    ydiff.store(&mut rc[1][i]);
+                    bspl.store(&mut rc[2][i]);
+                    ydiff
+                        .sub(hv.mul(V::load(&k[7][i])))
+                        .sub(bspl)
+                        .store(&mut rc[3][i]);
+                    let mut s = d[0].mul(V::load(&k[1][i]));
+                    for (j, kk) in [3usize, 4, 5, 6, 7].iter().enumerate() {
+                        s = s.add(d[j + 1].mul(V::load(&k[*kk][i])));
+                    }
+                    hv.mul(s).store(&mut rc[4][i]);
+                }
+            }
+            while next < grid.samples {
+                let t = grid.time(next);
+                if t > xph {
+                    break;
+                }
+                if t == xph {
+                    out.extend_from_slice(flat(&ynew, n));
+                } else {
+                    let th = (t - x) / h;
+                    let (tv, t1) = (V::splat(th), V::splat(1.0 - th));
+                    for i in 0..c {
+                        let r = [
+                            V::load(&rc[0][i]),
+                            V::load(&rc[1][i]),
+                            V::load(&rc[2][i]),
+                            V::load(&rc[3][i]),
+                            V::load(&rc[4][i]),
+                        ];
+                        r[0].add(
+                            tv.mul(r[1].add(t1.mul(r[2].add(tv.mul(r[3].add(t1.mul(r[4]))))))),
+                        )
+                        .store(&mut sample[i]);
+                    }
+                    out.extend_from_slice(flat(&sample, n));
+                }
+                next += 1;
+            }
+            k.swap(1, 7);
+            std::mem::swap(&mut y, &mut ynew);
+            x = xph;
+            if hnew.abs() > hmax {
+                hnew = hmax;
+            }
+            if kinks.landing {
+                kinks.landing = false;
+            } else if reject {
+                hnew = hnew.abs().min(h.abs());
+            }
+            reject = false;
+            kinks.accepted(rhs, flat(&y, n));
+            if last {
+                break;
+            }
+        } else {
+            hnew = h / facc1.min(fac11 / SAFE);
+            if let Some(landing) = kinks.rejected(rhs, flat(&ynew, n), h) {
+                hnew = landing;
+            }
+            reject = true;
+            if stats.steps >= 1 {
+                stats.rejected_steps += 1;
+            }
+            last = false;
+        }
+        h = hnew;
+    }
+    stats.wall_s = start.elapsed().as_secs_f64();
+    Samples::complete(grid, n, out, stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::native::{NativeIntegrator, solve_with};
+    use super::super::{CrateIntegrator, Integrator};
+    use super::*;
+    use crate::isa::Isa;
+    use crate::model::Method;
+
+    fn dopri5(rtol: f64, atol: f64) -> SolverSettings {
+        SolverSettings {
+            method: Method::Dopri5,
+            rtol,
+            atol,
+            ..SolverSettings::tight()
+        }
+    }
+
+    struct Oscillator;
+    impl OdeRhs for Oscillator {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[1];
+            dy[1] = -y[0];
+        }
+    }
+
+    /// The dense output between steps is about as accurate as the steps.
+    #[test]
+    fn harmonic_oscillator_on_the_grid() {
+        let grid = TimeGrid::new(0.0, 50.0, 5001);
+        let s = NativeIntegrator
+            .solve(&Oscillator, &[1.0, 0.0], &grid, &dopri5(1e-10, 1e-12))
+            .unwrap();
+        let mut worst: f64 = 0.0;
+        for i in 0..grid.samples {
+            let t = grid.time(i);
+            worst = worst
+                .max((s.state(i)[0] - t.cos()).abs())
+                .max((s.state(i)[1] + t.sin()).abs());
+        }
+        assert!(worst < 1e-8, "worst {worst:e}");
+        assert!(s.stats.steps > 100, "{:?}", s.stats);
+    }
+
+    struct Blowup;
+    impl OdeRhs for Blowup {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = y[0] * y[0];
+        }
+        fn component_name(&self, _i: usize) -> String {
+            "x".into()
+        }
+    }
+
+    #[test]
+    fn finite_time_blowup_is_reported() {
+        // y' = y^2, y(0) = 1 blows up at t = 1.
+        let grid = TimeGrid::new(0.0, 2.0, 3);
+        match NativeIntegrator.solve(&Blowup, &[1.0], &grid, &dopri5(1e-8, 1e-10)) {
+            Err(SolveError::NonFinite { t, component }) => {
+                assert!((0.99..=1.01).contains(&t), "t = {t}");
+                assert_eq!(component, "x");
+            }
+            Err(SolveError::StepSize { t }) => assert!((0.99..=1.01).contains(&t), "t = {t}"),
+            other => panic!("expected a blow-up error, got {other:?}"),
+        }
+    }
+
+    fn network(toml: &str) -> (crate::system::NetworkSystem, Vec<f64>, TimeGrid) {
+        let model = crate::Model::from_toml_str(toml, "t", &[] as &[&str]).unwrap();
+        let net = crate::Network::from_model(&model).unwrap();
+        let sys = crate::system::NetworkSystem::new(&net);
+        let y0 = sys.pack(&net.initial_states(&model));
+        (sys, y0, crate::grid_of(&model))
+    }
+
+    /// Every instruction-set path gives the same bits, also with padding (5 pairs: 20 states).
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let (sys, y0, grid) = network(
+            "[simulation]\nt_end = 200.0\nsamples = 2001\n[network]\npairs = 5\n[coupling]\nbody_inhibition = -0.05\n",
+        );
+        assert_ne!(sys.dim() % W, 0);
+        let settings = dopri5(1e-6, 1e-9);
+        let runs: Vec<Samples> = Isa::available()
+            .into_iter()
+            .map(|isa| {
+                let sys = sys.clone().with_isa(isa).unwrap();
+                solve_with(isa, &sys, &y0, &grid, &settings).unwrap()
+            })
+            .collect();
+        for r in &runs[1..] {
+            assert_eq!(r.y, runs[0].y);
+            assert_eq!(
+                r.stats,
+                SolveStats {
+                    wall_s: r.stats.wall_s,
+                    ..runs[0].stats
+                }
+            );
+        }
+    }
+
+    /// Against the crate's DOPRI5 and the native DOP853 at tight tolerances, and the landings at
+    /// work: far fewer rejected steps than the crate's DOPRI5 at the same tolerance.
+    #[test]
+    fn agrees_with_the_crate_path_and_lands_on_kinks() {
+        let (sys, y0, grid) = network("[simulation]\nt_end = 300.0\nsamples = 3001\n");
+        let worst = |a: &Samples, b: &Samples| {
+            a.y.iter()
+                .zip(&b.y)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max)
+        };
+        let tight = dopri5(1e-11, 1e-13);
+        let native = NativeIntegrator.solve(&sys, &y0, &grid, &tight).unwrap();
+        let crate_path = CrateIntegrator.solve(&sys, &y0, &grid, &tight).unwrap();
+        let dop853 = NativeIntegrator
+            .solve(
+                &sys,
+                &y0,
+                &grid,
+                &SolverSettings {
+                    rtol: 1e-12,
+                    atol: 1e-13,
+                    ..SolverSettings::tight()
+                },
+            )
+            .unwrap();
+        assert!(
+            worst(&native, &crate_path) < 1e-6,
+            "native vs crate: {:e}",
+            worst(&native, &crate_path)
+        );
+        assert!(
+            worst(&native, &dop853) < 1e-6,
+            "dopri5 vs dop853: {:e}",
+            worst(&native, &dop853)
+        );
+        let loose = dopri5(1e-8, 1e-10);
+        let native = NativeIntegrator.solve(&sys, &y0, &grid, &loose).unwrap();
+        let crate_path = CrateIntegrator.solve(&sys, &y0, &grid, &loose).unwrap();
+        assert!(
+            5 * native.stats.rejected_steps < crate_path.stats.rejected_steps,
+            "native {:?}, crate {:?}",
+            native.stats,
+            crate_path.stats
+        );
+        assert!(
+            worst(&native, &dop853) < 1e-4,
+            "{:e}",
+            worst(&native, &dop853)
+        );
+    }
+}
