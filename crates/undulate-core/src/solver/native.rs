@@ -290,6 +290,8 @@ impl Kinks {
     /// rates `g(k1) - g(0)` and their change since the last prediction (a quadratic in time: a
     /// kink that comes from a curving approach, a neuron turning towards its neighbour, is missed
     /// by a straight line). Predicts once per accepted step, and not for a landing's retry.
+    // Inlined, so that it is compiled for the caller's instruction set (10% of DOP853's solve).
+    #[inline(always)]
     pub(super) fn predict(&mut self, rhs: &dyn OdeRhs, k1: &[f64], x: f64, h: f64) -> f64 {
         let nsw = self.g0.len();
         if nsw == 0 || self.predicted || self.landing {

@@ -59,6 +59,13 @@ const C5: f64 = 8.0 / 9.0;
 const BETA: f64 = 0.04;
 const SAFE: f64 = 0.9;
 
+/// [`Kinks::predict`] out of line: inlined into this loop it made the whole solve 3-4% slower
+/// (DOP853's loop, with twice the work per step, gains 10% from inlining it).
+#[inline(never)]
+fn predict(kinks: &mut Kinks, rhs: &dyn OdeRhs, k1: &[f64], x: f64, h: f64) -> f64 {
+    kinks.predict(rhs, k1, x, h)
+}
+
 /// Solves with DOPRI5 (called by [`super::native::solve_with`] for `Method::Dopri5`, after its
 /// input checks).
 /// # Safety
@@ -129,7 +136,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
             return Err(SolveError::StepSize { t: x });
         }
-        h = kinks.predict(rhs, flat(&k[1], n), x, h);
+        h = predict(&mut kinks, rhs, flat(&k[1], n), x, h);
         if (x + 1.01 * h - x_end) > 0.0 {
             h = x_end - x;
             last = true;
