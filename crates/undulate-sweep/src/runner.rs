@@ -371,6 +371,9 @@ fn ensemble_kind(spec: &Spec, p: &Prepared) -> Option<(Member, [u64; 7])> {
     Some((member, solver_key(&p.model)))
 }
 
+/// Rows finished but not yet taken by the writer, at most.
+const ROWS_IN_FLIGHT: usize = 256;
+
 /// Computes the rows of the runs `indices` (global indices) on `threads` workers that share one
 /// queue, and hands each to `on_row` (position in `indices`, row) on the calling thread as soon
 /// as it is done, in completion order. `on_row` answers whether to go on: `Ok(false)` or an error
@@ -392,7 +395,9 @@ fn stream_rows(
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
-    let (tx, rx) = std::sync::mpsc::channel::<(usize, Vec<(String, Cell)>)>();
+    // Bounded: when the writer falls behind (a busy machine), the workers wait instead of queueing
+    // rows without limit, so memory stays flat however many runs there are.
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<(String, Cell)>)>(ROWS_IN_FLIGHT);
     std::thread::scope(|scope| {
         for _ in 0..threads.clamp(1, indices.len().max(1)) {
             let tx = tx.clone();

@@ -43,6 +43,10 @@
 //! Otherwise it follows Hairer's `dop853.f`: same stages, the same mixed 5th/3rd-order error norm,
 //! step-size rules and initial-step heuristic, and the same 7th-order dense output, which fills the
 //! uniform output grid.
+//!
+//! The landings (`Kinks`) serve a second method as well: `solver::native_dopri5`, DOPRI5 for
+//! `solver.method = "dopri5"`, which at the paper's odeint accuracy needs 102k evaluations where
+//! this DOP853 needs 161k.
 
 use super::dop853_tableau::*;
 use super::{
@@ -54,7 +58,7 @@ use crate::simd::{Portable, Simd};
 use std::time::Instant;
 
 /// The native integrators (`solver.backend = "native"`): DOP853, and DOPRI5
-/// ([`super::native_dopri5`]) for `solver.method = "dopri5"`.
+/// (`solver::native_dopri5`) for `solver.method = "dopri5"`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NativeIntegrator;
 
