@@ -19,6 +19,7 @@
 //! ```
 
 mod dop853_tableau;
+pub mod dopri5_tableau;
 pub mod native;
 mod native_dopri5;
 

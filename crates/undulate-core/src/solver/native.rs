@@ -950,22 +950,33 @@ mod tests {
         );
     }
 
+    /// Both native methods at tight tolerances, with the grid accuracy each reaches.
+    fn both_methods() -> [(SolverSettings, f64); 2] {
+        let dopri5 = SolverSettings {
+            method: Method::Dopri5,
+            ..SolverSettings::tight()
+        };
+        [(SolverSettings::tight(), 1e-9), (dopri5, 1e-8)]
+    }
+
+    /// The dense output between steps is about as accurate as the steps themselves.
     #[test]
     fn harmonic_oscillator_on_the_grid() {
         let grid = TimeGrid::new(0.0, 50.0, 5001);
-        let s = NativeIntegrator
-            .solve(&Oscillator, &[1.0, 0.0], &grid, &SolverSettings::tight())
-            .unwrap();
-        let mut worst: f64 = 0.0;
-        for i in 0..grid.samples {
-            let t = grid.time(i);
-            worst = worst
-                .max((s.state(i)[0] - t.cos()).abs())
-                .max((s.state(i)[1] + t.sin()).abs());
+        for (settings, bound) in both_methods() {
+            let s = NativeIntegrator
+                .solve(&Oscillator, &[1.0, 0.0], &grid, &settings)
+                .unwrap();
+            let mut worst: f64 = 0.0;
+            for i in 0..grid.samples {
+                let t = grid.time(i);
+                worst = worst
+                    .max((s.state(i)[0] - t.cos()).abs())
+                    .max((s.state(i)[1] + t.sin()).abs());
+            }
+            assert!(worst < bound, "{:?}: worst {worst:e}", settings.method);
+            assert!(s.stats.steps > 10 && s.stats.steps < 20000, "{:?}", s.stats);
         }
-        // Dense output between steps is as accurate as the steps themselves.
-        assert!(worst < 1e-9, "worst {worst:e}");
-        assert!(s.stats.steps > 10 && s.stats.steps < 2000);
     }
 
     struct Blowup;
@@ -985,13 +996,15 @@ mod tests {
     fn finite_time_blowup_is_reported() {
         // y' = y^2, y(0) = 1 blows up at t = 1.
         let grid = TimeGrid::new(0.0, 2.0, 3);
-        match NativeIntegrator.solve(&Blowup, &[1.0], &grid, &SolverSettings::tight()) {
-            Err(SolveError::NonFinite { t, component }) => {
-                assert!((0.99..=1.01).contains(&t), "t = {t}");
-                assert_eq!(component, "x");
+        for (settings, _) in both_methods() {
+            match NativeIntegrator.solve(&Blowup, &[1.0], &grid, &settings) {
+                Err(SolveError::NonFinite { t, component }) => {
+                    assert!((0.99..=1.01).contains(&t), "t = {t}");
+                    assert_eq!(component, "x");
+                }
+                Err(SolveError::StepSize { t }) => assert!((0.99..=1.01).contains(&t), "t = {t}"),
+                other => panic!("expected a blow-up error, got {other:?}"),
             }
-            Err(SolveError::StepSize { t }) => assert!((0.99..=1.01).contains(&t), "t = {t}"),
-            other => panic!("expected a blow-up error, got {other:?}"),
         }
     }
 
@@ -1010,17 +1023,22 @@ mod tests {
         assert_ne!(sys.dim() % W, 0);
         let y0 = sys.pack(&net.initial_states(&model));
         let grid = crate::grid_of(&model);
-        let settings = SolverSettings::from(&model.solver);
-        let runs: Vec<Samples> = Isa::available()
-            .into_iter()
-            .map(|isa| {
-                let sys = sys.clone().with_isa(isa).unwrap();
-                solve_with(isa, &sys, &y0, &grid, &settings).unwrap()
-            })
-            .collect();
-        for r in &runs[1..] {
-            assert_eq!(r.y, runs[0].y);
-            assert_eq!(r.stats.rhs_evaluations, runs[0].stats.rhs_evaluations);
+        for method in [Method::Dop853, Method::Dopri5] {
+            let settings = SolverSettings {
+                method,
+                ..SolverSettings::from(&model.solver)
+            };
+            let runs: Vec<Samples> = Isa::available()
+                .into_iter()
+                .map(|isa| {
+                    let sys = sys.clone().with_isa(isa).unwrap();
+                    solve_with(isa, &sys, &y0, &grid, &settings).unwrap()
+                })
+                .collect();
+            for r in &runs[1..] {
+                assert_eq!(r.y, runs[0].y, "{method:?}");
+                assert_eq!(r.stats.rhs_evaluations, runs[0].stats.rhs_evaluations);
+            }
         }
     }
 

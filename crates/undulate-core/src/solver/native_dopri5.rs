@@ -15,49 +15,11 @@
 //! for that accuracy (the crate's DOPRI5: 284k). At the default rtol 1e-6 it is less accurate than
 //! DOP853 (1.6e-4 against 7.9e-5), which is why DOP853 stays the default.
 
+use super::dopri5_tableau::*;
 use super::native::{Chunk, Kinks, W, combine, flat, flat_mut, initial_step};
 use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid};
 use crate::simd::Simd;
 use std::time::Instant;
-
-const A21: f64 = 0.2;
-const A31: f64 = 3.0 / 40.0;
-const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const A71: f64 = 35.0 / 384.0;
-const A73: f64 = 500.0 / 1113.0;
-const A74: f64 = 125.0 / 192.0;
-const A75: f64 = -2187.0 / 6784.0;
-const A76: f64 = 11.0 / 84.0;
-const E1: f64 = 71.0 / 57600.0;
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
-const D1: f64 = -12715105075.0 / 11282082432.0;
-const D3: f64 = 87487479700.0 / 32700410799.0;
-const D4: f64 = -10690763975.0 / 1880347072.0;
-const D5: f64 = 701980252875.0 / 199316789632.0;
-const D6: f64 = -1453857185.0 / 822651844.0;
-const D7: f64 = 69997945.0 / 29380423.0;
-const C2: f64 = 0.2;
-const C3: f64 = 0.3;
-const C4: f64 = 0.8;
-const C5: f64 = 8.0 / 9.0;
-const BETA: f64 = 0.04;
-const SAFE: f64 = 0.9;
 
 /// [`Kinks::predict`] out of line: inlined into this loop it made the whole solve 3-4% slower
 /// (DOP853's loop, with twice the work per step, gains 10% from inlining it).
@@ -120,9 +82,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         stats.rhs_evaluations += 1;
         h
     };
-    // Step-size control of dopri5.f (its defaults).
-    let expo1 = 0.2 - BETA * 0.75;
-    let (facc1, facc2) = (1.0 / 0.2, 1.0 / 10.0);
+    let (expo1, facc1, facc2) = (EXPO1, FACC1, FACC2);
     // `facold^beta`, computed once per accepted step rather than for every attempt.
     let mut facold_beta: f64 = 1e-4f64.powf(BETA);
     let mut reject = false;
@@ -332,10 +292,9 @@ pub(super) unsafe fn solve_impl<V: Simd>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::native::{NativeIntegrator, solve_with};
+    use super::super::native::NativeIntegrator;
     use super::super::{CrateIntegrator, Integrator};
     use super::*;
-    use crate::isa::Isa;
     use crate::model::Method;
 
     fn dopri5(rtol: f64, atol: f64) -> SolverSettings {
@@ -347,95 +306,12 @@ mod tests {
         }
     }
 
-    struct Oscillator;
-    impl OdeRhs for Oscillator {
-        fn dim(&self) -> usize {
-            2
-        }
-        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
-            dy[0] = y[1];
-            dy[1] = -y[0];
-        }
-    }
-
-    /// The dense output between steps is about as accurate as the steps.
-    #[test]
-    fn harmonic_oscillator_on_the_grid() {
-        let grid = TimeGrid::new(0.0, 50.0, 5001);
-        let s = NativeIntegrator
-            .solve(&Oscillator, &[1.0, 0.0], &grid, &dopri5(1e-10, 1e-12))
-            .unwrap();
-        let mut worst: f64 = 0.0;
-        for i in 0..grid.samples {
-            let t = grid.time(i);
-            worst = worst
-                .max((s.state(i)[0] - t.cos()).abs())
-                .max((s.state(i)[1] + t.sin()).abs());
-        }
-        assert!(worst < 1e-8, "worst {worst:e}");
-        assert!(s.stats.steps > 100, "{:?}", s.stats);
-    }
-
-    struct Blowup;
-    impl OdeRhs for Blowup {
-        fn dim(&self) -> usize {
-            1
-        }
-        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
-            dy[0] = y[0] * y[0];
-        }
-        fn component_name(&self, _i: usize) -> String {
-            "x".into()
-        }
-    }
-
-    #[test]
-    fn finite_time_blowup_is_reported() {
-        // y' = y^2, y(0) = 1 blows up at t = 1.
-        let grid = TimeGrid::new(0.0, 2.0, 3);
-        match NativeIntegrator.solve(&Blowup, &[1.0], &grid, &dopri5(1e-8, 1e-10)) {
-            Err(SolveError::NonFinite { t, component }) => {
-                assert!((0.99..=1.01).contains(&t), "t = {t}");
-                assert_eq!(component, "x");
-            }
-            Err(SolveError::StepSize { t }) => assert!((0.99..=1.01).contains(&t), "t = {t}"),
-            other => panic!("expected a blow-up error, got {other:?}"),
-        }
-    }
-
     fn network(toml: &str) -> (crate::system::NetworkSystem, Vec<f64>, TimeGrid) {
         let model = crate::Model::from_toml_str(toml, "t", &[] as &[&str]).unwrap();
         let net = crate::Network::from_model(&model).unwrap();
         let sys = crate::system::NetworkSystem::new(&net);
         let y0 = sys.pack(&net.initial_states(&model));
         (sys, y0, crate::grid_of(&model))
-    }
-
-    /// Every instruction-set path gives the same bits, also with padding (5 pairs: 20 states).
-    #[test]
-    fn every_instruction_set_gives_the_same_bits() {
-        let (sys, y0, grid) = network(
-            "[simulation]\nt_end = 200.0\nsamples = 2001\n[network]\npairs = 5\n[coupling]\nbody_inhibition = -0.05\n",
-        );
-        assert_ne!(sys.dim() % W, 0);
-        let settings = dopri5(1e-6, 1e-9);
-        let runs: Vec<Samples> = Isa::available()
-            .into_iter()
-            .map(|isa| {
-                let sys = sys.clone().with_isa(isa).unwrap();
-                solve_with(isa, &sys, &y0, &grid, &settings).unwrap()
-            })
-            .collect();
-        for r in &runs[1..] {
-            assert_eq!(r.y, runs[0].y);
-            assert_eq!(
-                r.stats,
-                SolveStats {
-                    wall_s: r.stats.wall_s,
-                    ..runs[0].stats
-                }
-            );
-        }
     }
 
     /// Against the crate's DOPRI5 and the native DOP853 at tight tolerances, and the landings at
