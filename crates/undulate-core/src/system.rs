@@ -436,6 +436,38 @@ mod tests {
         }
     }
 
+    /// The switching functions are `v_from - v_to` of every rectified edge in
+    /// the edge list's order, then `v -+ 1` of every piecewise-linear neuron.
+    #[test]
+    fn switching_functions_follow_the_edge_list() {
+        for toml in [
+            "[network]\npairs = 6\n",
+            "[coupling]\nbody_inhibition = -0.05\n[network]\npairs = 6\n[neurons.body]\nmodel = \"keener\"\n",
+        ] {
+            let model = Model::from_toml_str(toml, "t", &[] as &[&str]).unwrap();
+            let net = Network::from_model(&model).unwrap();
+            let sys = NetworkSystem::new(&net);
+            let n = sys.neurons();
+            let y: Vec<f64> = (0..2 * n)
+                .map(|i| ((i * 29 % 13) as f64 - 6.0) * 0.17)
+                .collect();
+            let mut expected: Vec<f64> = net
+                .edges
+                .iter()
+                .filter(|e| e.rectification == Rectification::Rectified && e.strength != 0.0)
+                .map(|e| y[e.from] - y[e.to])
+                .collect();
+            for (i, neuron) in net.neurons.iter().enumerate() {
+                if neuron.params.model == ModelKind::Keener {
+                    expected.extend([y[i] - 1.0, y[i] + 1.0]);
+                }
+            }
+            let mut g = vec![f64::NAN; sys.switching_count()];
+            sys.switching(&y, &mut g);
+            assert_eq!(g, expected, "{toml}");
+        }
+    }
+
     #[test]
     fn jacobian_matches_finite_differences_and_jvp() {
         let model = Model::from_toml_str(
