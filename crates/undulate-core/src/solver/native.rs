@@ -704,13 +704,13 @@ unsafe fn solve_impl<V: Simd>(
                 deno = 1.0;
             }
             let err = h.abs() * err * (1.0 / (deno * n as f64)).sqrt();
-            if !err.is_finite() {
-                if let Some(i) = flat(ynew, n).iter().position(|v| !v.is_finite()) {
-                    return Err(SolveError::NonFinite {
-                        t: x + h,
-                        component: rhs.component_name(i),
-                    });
-                }
+            if !err.is_finite()
+                && let Some(i) = flat(ynew, n).iter().position(|v| !v.is_finite())
+            {
+                return Err(SolveError::NonFinite {
+                    t: x + h,
+                    component: rhs.component_name(i),
+                });
             }
             // With beta = 0 the exponent is 1/8: three square roots (correctly rounded on every
             // machine, so still reproducible) instead of a pow call, 2% of a solve.
