@@ -9,11 +9,12 @@
 //! Why a second method: a 5th-order step costs 6 evaluations against DOP853's 12 (and 3 more for
 //! its dense output), and once the kinks are landed on, the kinks' error no longer favours the
 //! higher order. Measured on the default network at the accuracy of the paper's odeint pipeline
-//! (rtol 1e-7, atol 1e-9; worst grid deviation from the SciPy reference 4.8e-5 against DOP853's
-//! 4.6e-5): 118k right-hand-side evaluations and 19.4k steps, against DOP853's 161k and 11k, and
-//! about 15% less time. Without the landings the same method needs 256k evaluations at rtol 1e-9
-//! for that accuracy (the crate's DOPRI5: 284k). At the default rtol 1e-6 it is less accurate than
-//! DOP853 (1.6e-4 against 7.9e-5), which is why DOP853 stays the default.
+//! (6.4e-5 worst grid deviation from the SciPy reference): at rtol 3.2e-7, atol 3.2e-9 it is
+//! 4.8e-5 off with 102k right-hand-side evaluations and 16.9k steps, 7.9-8.5 ms per solve, where
+//! DOP853 needs rtol 1e-7 (4.6e-5), 161k evaluations and 11.0-11.8 ms. Without the landings the
+//! same method needs rtol 1e-9 and 256k evaluations for that accuracy (the crate's DOPRI5: 284k).
+//! At the default rtol 1e-6 it is less accurate than DOP853 (1.6e-4 against 7.9e-5), which is why
+//! DOP853 stays the default.
 
 use super::dopri5_tableau::*;
 use super::native::{Chunk, Kinks, W, combine, flat, flat_mut, initial_step};
@@ -47,9 +48,13 @@ pub(super) unsafe fn solve_impl<V: Simd>(
     let mut out = super::output_buffer(n * grid.samples);
     out.extend_from_slice(y0);
     let mut next = 1usize;
+    // The stages k[1..=7], 1-based as in the literature (k[0] is unused); k[7] = f(y_new) is the
+    // next step's k[1] (FSAL).
     let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
     let (mut y, mut yt, mut ynew, mut sample) = (zeros(), zeros(), zeros(), zeros());
+    // The dense output's coefficients (dopri5.f's `rcont`), formed on steps that hold a sample.
     let mut rc: [Vec<Chunk>; 5] = std::array::from_fn(|_| zeros());
+    // 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
     let mut pad = zeros();
     for i in n..c * W {
         pad[i / W][i % W] = 1.0;
