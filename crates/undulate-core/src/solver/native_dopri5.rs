@@ -52,8 +52,6 @@ pub(super) unsafe fn solve_impl<V: Simd>(
     // next step's k[1] (FSAL).
     let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
     let (mut y, mut yt, mut ynew, mut sample) = (zeros(), zeros(), zeros(), zeros());
-    // The dense output's coefficients (dopri5.f's `rcont`), formed on steps that hold a sample.
-    let mut rc: [Vec<Chunk>; 5] = std::array::from_fn(|_| zeros());
     // 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
     let mut pad = zeros();
     for i in n..c * W {
@@ -207,34 +205,10 @@ pub(super) unsafe fn solve_impl<V: Simd>(
             facold_beta = err.max(1e-4).powf(BETA);
             stats.steps += 1;
             let xph = x + h;
-            if next < grid.samples && grid.time(next) < xph {
-                let hv = V::splat(h);
-                let d = [
-                    V::splat(D1),
-                    V::splat(D3),
-                    V::splat(D4),
-                    V::splat(D5),
-                    V::splat(D6),
-                    V::splat(D7),
-                ];
-                for i in 0..c {
-                    let (yc, yn) = (V::load(&y[i]), V::load(&ynew[i]));
-                    let ydiff = yn.sub(yc);
-                    let bspl = hv.mul(V::load(&k[1][i])).sub(ydiff);
-                    yc.store(&mut rc[0][i]);
-                    ydiff.store(&mut rc[1][i]);
-                    bspl.store(&mut rc[2][i]);
-                    ydiff
-                        .sub(hv.mul(V::load(&k[7][i])))
-                        .sub(bspl)
-                        .store(&mut rc[3][i]);
-                    let mut s = d[0].mul(V::load(&k[1][i]));
-                    for (j, kk) in [3usize, 4, 5, 6, 7].iter().enumerate() {
-                        s = s.add(d[j + 1].mul(V::load(&k[*kk][i])));
-                    }
-                    hv.mul(s).store(&mut rc[4][i]);
-                }
-            }
+            // Grid samples inside (x, xph], from Hairer's 4th-order interpolant written as
+            // weights of the stages: y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i w_i k_i. At
+            // about one sample per step this reads less than forming dopri5.f's five
+            // coefficient vectors first.
             while next < grid.samples {
                 let t = grid.time(next);
                 if t > xph {
@@ -244,19 +218,27 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                     out.extend_from_slice(flat(&ynew, n));
                 } else {
                     let th = (t - x) / h;
-                    let (tv, t1) = (V::splat(th), V::splat(1.0 - th));
+                    let t1 = 1.0 - th;
+                    let cd = th * th * t1 * t1;
+                    let (c1, c7) = (th * t1 * t1, -th * th * t1);
+                    let cy = V::splat(th * th * (3.0 - 2.0 * th));
+                    let w = [
+                        V::splat(h * (c1 + cd * D1)),
+                        V::splat(h * (cd * D3)),
+                        V::splat(h * (cd * D4)),
+                        V::splat(h * (cd * D5)),
+                        V::splat(h * (cd * D6)),
+                        V::splat(h * (c7 + cd * D7)),
+                    ];
                     for i in 0..c {
-                        let r = [
-                            V::load(&rc[0][i]),
-                            V::load(&rc[1][i]),
-                            V::load(&rc[2][i]),
-                            V::load(&rc[3][i]),
-                            V::load(&rc[4][i]),
-                        ];
-                        r[0].add(
-                            tv.mul(r[1].add(t1.mul(r[2].add(tv.mul(r[3].add(t1.mul(r[4]))))))),
-                        )
-                        .store(&mut sample[i]);
+                        let a = V::load(&y[i]);
+                        let mut s = w[0].mul(V::load(&k[1][i]));
+                        for (j, kk) in [3usize, 4, 5, 6, 7].iter().enumerate() {
+                            s = s.add(w[j + 1].mul(V::load(&k[*kk][i])));
+                        }
+                        a.add(cy.mul(V::load(&ynew[i]).sub(a)))
+                            .add(s)
+                            .store(&mut sample[i]);
                     }
                     out.extend_from_slice(flat(&sample, n));
                 }
