@@ -10,7 +10,7 @@
 //! its dense output), and once the kinks are landed on, the kinks' error no longer favours the
 //! higher order. Measured on the default network at the accuracy of the paper's odeint pipeline
 //! (6.4e-5 worst grid deviation from the SciPy reference): at rtol 3.2e-7, atol 3.2e-9 it is
-//! 4.8e-5 off with 102k right-hand-side evaluations and 16.9k steps, 7.9-8.5 ms per solve, where
+//! 4.8e-5 off with 102k right-hand-side evaluations and 16.9k steps, 7.5-7.9 ms per solve, where
 //! DOP853 needs rtol 1e-7 (4.6e-5), 161k evaluations and 11.0-11.8 ms. Without the landings the
 //! same method needs rtol 1e-9 and 256k evaluations for that accuracy (the crate's DOPRI5: 284k).
 //! At the default rtol 1e-6 it is less accurate than DOP853 (1.6e-4 against 7.9e-5), which is why
