@@ -1093,7 +1093,14 @@ mod tests {
         o.max_batches = Some(1);
         let s = run(&spec, &o).unwrap();
         assert_eq!((s.computed, s.complete), (5, false));
-        assert!(!cut.exists() && parts_dir(&cut).join("batch-00000000.parquet").exists());
+        // Batches are written in the order they finish, so either may be the one on disk.
+        let written: Vec<bool> = (0..2)
+            .map(|b| batch_path(&parts_dir(&cut), b).exists())
+            .collect();
+        assert!(
+            !cut.exists() && written.iter().filter(|&&w| w).count() == 1,
+            "{written:?}"
+        );
         // A half-written temporary file of the interrupted batch is cleaned up.
         std::fs::write(
             parts_dir(&cut).join(".batch-00000001.parquet.x.tmp"),
