@@ -523,18 +523,11 @@ unsafe fn interpolate<V: Simd>(
     let mut cy = [0.0; LANES];
     let mut w = [[0.0; LANES]; 6];
     for l in 0..LANES {
-        let (t, t1) = (theta[l], 1.0 - theta[l]);
-        cy[l] = t * t * (3.0 - 2.0 * t);
-        let cd = t * t * t1 * t1;
-        let c1 = t * t1 * t1;
-        let c7 = -t * t * t1;
-        let hl = h[l];
-        w[0][l] = hl * (c1 + cd * D1);
-        w[1][l] = hl * (cd * D3);
-        w[2][l] = hl * (cd * D4);
-        w[3][l] = hl * (cd * D5);
-        w[4][l] = hl * (cd * D6);
-        w[5][l] = hl * (c7 + cd * D7);
+        let (c, wl) = dense_weights(theta[l], h[l]);
+        cy[l] = c;
+        for j in 0..6 {
+            w[j][l] = wl[j];
+        }
     }
     let cy = V::load(&cy);
     let w = [

@@ -47,3 +47,27 @@ pub const SAFE: f64 = 0.9;
 pub const EXPO1: f64 = 0.2 - BETA * 0.75;
 pub const FACC1: f64 = 1.0 / 0.2;
 pub const FACC2: f64 = 1.0 / 10.0;
+
+/// Hairer's 4th-order dense output at `theta` (fraction of a step of size `h`), written as weights
+/// of the stages so that it needs no coefficient vectors of its own:
+/// `y(x + theta h) = y0 + cy (y1 - y0) + sum_i w_i k_i` over the stages k1, k3, k4, k5, k6, k7.
+/// Returns `(cy, [w_1, w_3, w_4, w_5, w_6, w_7])`.
+#[inline(always)]
+pub fn dense_weights(theta: f64, h: f64) -> (f64, [f64; 6]) {
+    let (t, t1) = (theta, 1.0 - theta);
+    let cy = t * t * (3.0 - 2.0 * t);
+    let cd = t * t * t1 * t1;
+    let c1 = t * t1 * t1;
+    let c7 = -t * t * t1;
+    (
+        cy,
+        [
+            h * (c1 + cd * D1),
+            h * (cd * D3),
+            h * (cd * D4),
+            h * (cd * D5),
+            h * (cd * D6),
+            h * (c7 + cd * D7),
+        ],
+    )
+}

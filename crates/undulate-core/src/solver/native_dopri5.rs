@@ -217,18 +217,15 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                 if t == xph {
                     out.extend_from_slice(flat(&ynew, n));
                 } else {
-                    let th = (t - x) / h;
-                    let t1 = 1.0 - th;
-                    let cd = th * th * t1 * t1;
-                    let (c1, c7) = (th * t1 * t1, -th * th * t1);
-                    let cy = V::splat(th * th * (3.0 - 2.0 * th));
+                    let (cy, wl) = dense_weights((t - x) / h, h);
+                    let cy = V::splat(cy);
                     let w = [
-                        V::splat(h * (c1 + cd * D1)),
-                        V::splat(h * (cd * D3)),
-                        V::splat(h * (cd * D4)),
-                        V::splat(h * (cd * D5)),
-                        V::splat(h * (cd * D6)),
-                        V::splat(h * (c7 + cd * D7)),
+                        V::splat(wl[0]),
+                        V::splat(wl[1]),
+                        V::splat(wl[2]),
+                        V::splat(wl[3]),
+                        V::splat(wl[4]),
+                        V::splat(wl[5]),
                     ];
                     for i in 0..c {
                         let a = V::load(&y[i]);
