@@ -89,6 +89,8 @@ pub unsafe trait Simd: Copy {
     fn abs(self) -> Self;
     /// Per lane, `a` where `mask` is non-zero, else `b`.
     fn select(mask: Self, a: Self, b: Self) -> Self;
+    /// A bit mask with bit `l` set where `!(self > o)` in lane `l` (so also where either is NaN).
+    fn not_greater(self, o: Self) -> u8;
 }
 
 /// Plain arrays: the portable path and the reference for the others.
@@ -153,6 +155,16 @@ unsafe impl Simd for Portable {
         Portable(std::array::from_fn(|l| {
             if mask.0[l] != 0.0 { a.0[l] } else { b.0[l] }
         }))
+    }
+    #[inline(always)]
+    fn not_greater(self, o: Self) -> u8 {
+        let mut m = 0u8;
+        for l in 0..LANES {
+            if !(self.0[l] > o.0[l]) {
+                m |= 1 << l;
+            }
+        }
+        m
     }
 }
 
@@ -240,6 +252,15 @@ mod x86 {
                 )
             }
         }
+        #[inline(always)]
+        fn not_greater(self, o: Self) -> u8 {
+            // SAFETY: as above.
+            unsafe {
+                let lo = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGT_UQ>(self.0, o.0));
+                let hi = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NGT_UQ>(self.1, o.1));
+                (lo | (hi << 4)) as u8
+            }
+        }
     }
 
     /// One AVX-512 register.
@@ -308,6 +329,11 @@ mod x86 {
                 Avx512(_mm512_mask_blend_pd(k, b.0, a.0))
             }
         }
+        #[inline(always)]
+        fn not_greater(self, o: Self) -> u8 {
+            // SAFETY: as above.
+            unsafe { _mm512_cmp_pd_mask::<_CMP_NGT_UQ>(self.0, o.0) }
+        }
     }
 }
 
@@ -358,13 +384,24 @@ mod tests {
                     y,
                 ),
             ];
-            ops.iter()
+            let mut out: Vec<Lane> = ops
+                .iter()
                 .map(|v| {
                     let mut o = [0.0; LANES];
                     v.store(&mut o);
                     o
                 })
-                .collect()
+                .collect();
+            let nan = V::load(&[f64::NAN, 0.0, 1.0, 0.0, f64::NAN, -1.0, 0.0, 0.0]);
+            for m in [
+                x.not_greater(y),
+                y.not_greater(x),
+                x.not_greater(nan),
+                nan.not_greater(y),
+            ] {
+                out.push(std::array::from_fn(|l| ((m >> l) & 1) as f64));
+            }
+            out
         }
         // Bit for bit, except that NaN payloads (which the hardware and constant folding choose
         // differently, and which nothing reads) count as one value.
@@ -375,7 +412,12 @@ mod tests {
                 .collect()
         };
         // SAFETY: the portable path runs everywhere.
-        let reference = bits(unsafe { run::<Portable>(&a, &b) });
+        let portable = unsafe { run::<Portable>(&a, &b) };
+        // `a > b` only in lanes 4, 5 and 7 (ties and signed zeros are not greater).
+        let expected: Lane =
+            std::array::from_fn(|l| if [4, 5, 7].contains(&l) { 0.0 } else { 1.0 });
+        assert_eq!(portable[portable.len() - 4], expected);
+        let reference = bits(portable);
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") {

@@ -244,24 +244,39 @@ fn first_crossing(g: f64, r: f64, q: f64) -> f64 {
     best
 }
 
-/// Whether `g + r tau + q tau^2` certainly keeps its sign over `0 < tau <= h`, given only a bound
-/// `q_bound >= |q|`: `|g|` exceeds everything the other terms can add (with a margin for rounding).
-/// Cheap (no square root, no division), so the kink prediction runs it first and leaves the exact
-/// root to the few switching functions it cannot rule out.
+/// Per lane, whether `g + r tau + q tau^2` may vanish within `0 < tau <= h`, given only the bound
+/// `|q| <= 0.5 |dr| inv_dt` (the rate's change `dr` over the time `1 / inv_dt` since the last
+/// prediction). A lane is ruled out where `|g|` exceeds everything the other terms can add, with
+/// a margin for rounding. Cheap (no square root, no division, eight functions at once), so the
+/// kink prediction runs it first and leaves the exact root to the few lanes it cannot rule out.
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
-fn cannot_cross(g: f64, r: f64, q_bound: f64, h: f64) -> bool {
-    g.abs() > 1.001 * (r.abs() * h + q_bound * h * h)
+unsafe fn may_cross<V: Simd>(g: V, r: V, dr: V, inv_dt: V, h: V) -> u8 {
+    let q_bound = V::splat(0.5).mul(dr.abs()).mul(inv_dt);
+    let reach = r.abs().mul(h).add(q_bound.mul(h).mul(h));
+    g.abs()
+        .not_greater(V::splat(CANNOT_CROSS_MARGIN).mul(reach))
 }
+
+/// [`may_cross`]'s allowance for rounding.
+const CANNOT_CROSS_MARGIN: f64 = 1.001;
 
 /// The kink landings' state, shared by the native DOP853 and DOPRI5: the switching functions at
 /// the step's start, their rates at the last prediction, and whether the step being tried was
 /// cut short to end on a kink.
+///
+/// The per-function buffers are padded to whole chunks so that the prediction's filter runs in
+/// vectors; the padding (`g0 = +inf`, rates 0) can never be a candidate.
 pub(super) struct Kinks {
-    g0: Vec<f64>,
+    nsw: usize,
+    g0: Vec<Chunk>,
     g1: Vec<f64>,
-    g_zero: Vec<f64>,
-    rate: Vec<f64>,
-    rate_prev: Vec<f64>,
+    g_zero: Vec<Chunk>,
+    rate: Vec<Chunk>,
+    rate_prev: Vec<Chunk>,
+    rate_change: Vec<Chunk>,
     x_rate: Option<f64>,
     predicted: bool,
     /// Whether the step being tried ends on a predicted or bracketed kink.
@@ -272,20 +287,26 @@ impl Kinks {
     /// The switching functions of `rhs` at the start state `y`.
     pub(super) fn new(rhs: &dyn OdeRhs, y: &[f64]) -> Self {
         let nsw = rhs.switching_count();
+        let chunks = || vec![Chunk::default(); nsw.div_ceil(W)];
         let mut k = Kinks {
-            g0: vec![0.0; nsw],
+            nsw,
+            g0: chunks(),
             g1: vec![0.0; nsw],
-            g_zero: vec![0.0; nsw],
-            rate: vec![0.0; nsw],
-            rate_prev: vec![0.0; nsw],
+            g_zero: chunks(),
+            rate: chunks(),
+            rate_prev: chunks(),
+            rate_change: chunks(),
             x_rate: None,
             predicted: true,
             landing: false,
         };
-        rhs.switching(y, &mut k.g0);
+        for i in nsw..k.g0.len() * W {
+            k.g0[i / W][i % W] = f64::INFINITY;
+        }
+        rhs.switching(y, flat_mut(&mut k.g0, nsw));
         // Switching functions are affine, so their rates are g(k1) - g(0).
         if nsw > 0 {
-            rhs.switching(&vec![0.0; y.len()], &mut k.g_zero);
+            rhs.switching(&vec![0.0; y.len()], flat_mut(&mut k.g_zero, nsw));
         }
         k
     }
@@ -294,34 +315,47 @@ impl Kinks {
     /// rates `g(k1) - g(0)` and their change since the last prediction (a quadratic in time: a
     /// kink that comes from a curving approach, a neuron turning towards its neighbour, is missed
     /// by a straight line). Predicts once per accepted step, and not for a landing's retry.
-    // Inlined, so that it is compiled for the caller's instruction set (10% of DOP853's solve).
+    ///
+    /// Most switching functions are far from zero: a vector filter ([`may_cross`]) rules out
+    /// those that cannot reach it within the step, and only the rest (0.7 per prediction on the
+    /// default network, of 24) get the exact root. As a scalar loop over all functions the filter
+    /// was an eighth of a DOPRI5 solve; the vector form does the same arithmetic, lane by lane.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[allow(unsafe_op_in_unsafe_fn)]
     #[inline(always)]
-    pub(super) fn predict(&mut self, rhs: &dyn OdeRhs, k1: &[f64], x: f64, h: f64) -> f64 {
-        let nsw = self.g0.len();
+    pub(super) unsafe fn predict<V: Simd>(
+        &mut self,
+        rhs: &dyn OdeRhs,
+        k1: &[f64],
+        x: f64,
+        h: f64,
+    ) -> f64 {
+        let nsw = self.nsw;
         if nsw == 0 || self.predicted || self.landing {
             return h;
         }
         self.predicted = true;
-        rhs.switching(k1, &mut self.rate);
+        rhs.switching(k1, flat_mut(&mut self.rate, nsw));
         let dt = self.x_rate.map_or(0.0, |xr| x - xr);
-        let mut tau = f64::INFINITY;
         let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
-        for j in 0..nsw {
-            let r = self.rate[j] - self.g_zero[j];
-            let dr = r - self.rate_prev[j];
-            self.rate_prev[j] = r;
-            // Most switching functions are far from zero: those that cannot reach it within
-            // the step skip the exact root finding below (a square root and divisions, once a
-            // fifth of the solve). The landing is the same.
-            if cannot_cross(self.g0[j], r, 0.5 * dr.abs() * inv_dt, h) {
-                continue;
-            }
-            let half_accel = if dt > 0.0 { 0.5 * dr / dt } else { 0.0 };
-            // A kink right at the start (a landing that stopped a hair short) is harmless and
-            // must not hide the next one.
-            let t = first_crossing(self.g0[j], r, half_accel);
-            if t > KINK_THETA_MIN * h {
-                tau = tau.min(t);
+        let (hv, inv) = (V::splat(h), V::splat(inv_dt));
+        let mut tau = f64::INFINITY;
+        for i in 0..self.g0.len() {
+            let r = V::load(&self.rate[i]).sub(V::load(&self.g_zero[i]));
+            let dr = r.sub(V::load(&self.rate_prev[i]));
+            r.store(&mut self.rate_prev[i]);
+            dr.store(&mut self.rate_change[i]);
+            let mut candidates = may_cross(V::load(&self.g0[i]), r, dr, inv, hv);
+            while candidates != 0 {
+                let j = i * W + candidates.trailing_zeros() as usize;
+                candidates &= candidates - 1;
+                let t = self.crossing(j, dt);
+                // A kink right at the start (a landing that stopped a hair short) is harmless
+                // and must not hide the next one.
+                if t > KINK_THETA_MIN * h {
+                    tau = tau.min(t);
+                }
             }
         }
         self.x_rate = Some(x);
@@ -333,10 +367,19 @@ impl Kinks {
         }
     }
 
+    /// The first crossing of switching function `j` after the step's start, from the quadratic
+    /// of its last prediction (`dt` since the one before).
+    #[inline(never)]
+    fn crossing(&self, j: usize, dt: f64) -> f64 {
+        let (r, dr) = (self.rate_prev[j / W][j % W], self.rate_change[j / W][j % W]);
+        let half_accel = if dt > 0.0 { 0.5 * dr / dt } else { 0.0 };
+        first_crossing(self.g0[j / W][j % W], r, half_accel)
+    }
+
     /// An accepted step ended at `y`: its switching functions start the next.
     pub(super) fn accepted(&mut self, rhs: &dyn OdeRhs, y: &[f64]) {
-        if !self.g0.is_empty() {
-            rhs.switching(y, &mut self.g0);
+        if self.nsw > 0 {
+            rhs.switching(y, flat_mut(&mut self.g0, self.nsw));
             self.predicted = false;
         }
     }
@@ -346,12 +389,12 @@ impl Kinks {
     /// of being shrunk until the kink's O(h^3) error fits the tolerance. `None` to let the
     /// controller decide.
     pub(super) fn rejected(&mut self, rhs: &dyn OdeRhs, ynew: &[f64], h: f64) -> Option<f64> {
-        if self.g0.is_empty() || self.landing {
+        if self.nsw == 0 || self.landing {
             return None;
         }
         rhs.switching(ynew, &mut self.g1);
         let mut theta = 1.0;
-        for (&a, &b) in self.g0.iter().zip(&self.g1) {
+        for (&a, &b) in flat(&self.g0, self.nsw).iter().zip(&self.g1) {
             if (a > 0.0 && b < 0.0) || (a < 0.0 && b > 0.0) {
                 // As in the prediction, a crossing at the very start is harmless.
                 let th = a / (a - b);
@@ -556,7 +599,7 @@ unsafe fn solve_impl<V: Simd>(
                 return Err(SolveError::StepSize { t: x });
             }
             // End the step on the next kink, if one is predicted within it.
-            h = kinks.predict(rhs, flat(&w.k[1], n), x, h);
+            h = kinks.predict::<V>(rhs, flat(&w.k[1], n), x, h);
             if (x + 1.01 * h - x_end) > 0.0 {
                 h = x_end - x;
                 last = true;
@@ -905,6 +948,7 @@ unsafe fn solve_impl<V: Simd>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simd::Lane;
     use crate::solver::CrateIntegrator;
 
     struct Oscillator;
@@ -928,19 +972,49 @@ mod tests {
             state ^= state << 17;
             lo + (hi - lo) * (state >> 11) as f64 / (1u64 << 53) as f64
         };
+        /// # Safety
+        /// The CPU must run `V`.
+        #[allow(unsafe_op_in_unsafe_fn)]
+        unsafe fn mask<V: Simd>(g: &Lane, r: &Lane, dr: &Lane, inv_dt: &Lane, h: &Lane) -> u8 {
+            may_cross(
+                V::load(g),
+                V::load(r),
+                V::load(dr),
+                V::load(inv_dt),
+                V::load(h),
+            )
+        }
         let (mut ruled_out, mut kept) = (0, 0);
-        for _ in 0..200_000 {
-            let g = uniform(-1.0, 1.0) * 10f64.powf(uniform(-8.0, 0.0));
-            let r = uniform(-3.0, 3.0);
-            let dr = uniform(-1.0, 1.0) * 10f64.powf(uniform(-6.0, 0.0));
-            let dt = 10f64.powf(uniform(-4.0, 0.0));
-            let h = 10f64.powf(uniform(-4.0, 0.0));
-            if cannot_cross(g, r, 0.5 * dr.abs() * (1.0 / dt), h) {
-                ruled_out += 1;
-                let t = first_crossing(g, r, 0.5 * dr / dt);
-                assert!(t > h, "g {g} r {r} dr {dr} dt {dt} h {h}: root at {t}");
-            } else {
-                kept += 1;
+        for _ in 0..25_000 {
+            let mut lanes = [[0.0; W]; 5];
+            for l in 0..W {
+                lanes[0][l] = uniform(-1.0, 1.0) * 10f64.powf(uniform(-8.0, 0.0));
+                lanes[1][l] = uniform(-3.0, 3.0);
+                lanes[2][l] = uniform(-1.0, 1.0) * 10f64.powf(uniform(-6.0, 0.0));
+                lanes[3][l] = 1.0 / 10f64.powf(uniform(-4.0, 0.0));
+                lanes[4][l] = 10f64.powf(uniform(-4.0, 0.0));
+            }
+            let [g, r, dr, inv_dt, h] = &lanes;
+            // SAFETY: the portable path runs everywhere.
+            let m = unsafe { mask::<Portable>(g, r, dr, inv_dt, h) };
+            #[cfg(target_arch = "x86_64")]
+            if Isa::available().contains(&Isa::Avx512) {
+                #[target_feature(enable = "avx512f")]
+                fn avx512(l: &[Lane; 5]) -> u8 {
+                    // SAFETY: compiled with AVX-512F, called only where the CPU has it.
+                    unsafe { mask::<crate::simd::Avx512>(&l[0], &l[1], &l[2], &l[3], &l[4]) }
+                }
+                // SAFETY: the CPU has AVX-512F.
+                assert_eq!(unsafe { avx512(&lanes) }, m);
+            }
+            for l in 0..W {
+                if m & (1 << l) == 0 {
+                    ruled_out += 1;
+                    let t = first_crossing(g[l], r[l], 0.5 * dr[l] * inv_dt[l]);
+                    assert!(t > h[l], "lane {l} of {lanes:?}: root at {t}");
+                } else {
+                    kept += 1;
+                }
             }
         }
         // Both branches are exercised.

@@ -19,15 +19,8 @@
 use super::dopri5_tableau::*;
 use super::native::{Chunk, Kinks, W, combine, flat, flat_mut, initial_step};
 use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid};
-use crate::simd::Simd;
+use crate::simd::{Lane, Simd};
 use std::time::Instant;
-
-/// [`Kinks::predict`] out of line: inlined into this loop it made the whole solve 3-4% slower
-/// (DOP853's loop, with twice the work per step, gains 10% from inlining it).
-#[inline(never)]
-fn predict(kinks: &mut Kinks, rhs: &dyn OdeRhs, k1: &[f64], x: f64, h: f64) -> f64 {
-    kinks.predict(rhs, k1, x, h)
-}
 
 /// Solves with DOPRI5 (called by [`super::native::solve_with`] for `Method::Dopri5`, after its
 /// input checks).
@@ -51,7 +44,8 @@ pub(super) unsafe fn solve_impl<V: Simd>(
     // The stages k[1..=7], 1-based as in the literature (k[0] is unused); k[7] = f(y_new) is the
     // next step's k[1] (FSAL).
     let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
-    let (mut y, mut yt, mut ynew, mut sample) = (zeros(), zeros(), zeros(), zeros());
+    let (mut y, mut yt, mut ynew) = (zeros(), zeros(), zeros());
+    let mut tail: Lane = [0.0; W];
     // 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
     let mut pad = zeros();
     for i in n..c * W {
@@ -99,7 +93,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
             return Err(SolveError::StepSize { t: x });
         }
-        h = predict(&mut kinks, rhs, flat(&k[1], n), x, h);
+        h = kinks.predict::<V>(rhs, flat(&k[1], n), x, h);
         if (x + 1.01 * h - x_end) > 0.0 {
             h = x_end - x;
             last = true;
@@ -227,17 +221,31 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                         V::splat(wl[4]),
                         V::splat(wl[5]),
                     ];
+                    // Stored straight into the output's next row (no staging copy): whole
+                    // chunks directly, a partial last chunk through `tail`.
+                    out.reserve(n);
+                    let row = out.len();
+                    let dst = out.spare_capacity_mut().as_mut_ptr().cast::<f64>();
                     for i in 0..c {
                         let a = V::load(&y[i]);
                         let mut s = w[0].mul(V::load(&k[1][i]));
                         for (j, kk) in [3usize, 4, 5, 6, 7].iter().enumerate() {
                             s = s.add(w[j + 1].mul(V::load(&k[*kk][i])));
                         }
-                        a.add(cy.mul(V::load(&ynew[i]).sub(a)))
-                            .add(s)
-                            .store(&mut sample[i]);
+                        let v = a.add(cy.mul(V::load(&ynew[i]).sub(a))).add(s);
+                        if (i + 1) * W <= n {
+                            // SAFETY: lanes i*W..(i+1)*W of the row lie within the reserved
+                            // spare capacity, and `[f64; W]` has `f64`'s alignment.
+                            v.store(&mut *dst.add(i * W).cast::<Lane>());
+                        } else {
+                            v.store(&mut tail);
+                            let rest = n - i * W;
+                            // SAFETY: as above, for the row's last `rest` values.
+                            std::ptr::copy_nonoverlapping(tail.as_ptr(), dst.add(i * W), rest);
+                        }
                     }
-                    out.extend_from_slice(flat(&sample, n));
+                    // SAFETY: all n values of the row were written above.
+                    out.set_len(row + n);
                 }
                 next += 1;
             }
