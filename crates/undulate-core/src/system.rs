@@ -32,30 +32,48 @@ struct Band {
     d: Vec<f64>,
 }
 
-/// Splits edges into bands (at least 4 edges filling at least half of their run) and the rest.
-fn bands_of(edges: &[CompiledEdge]) -> (Vec<Band>, Vec<CompiledEdge>) {
-    let mut by_offset: BTreeMap<isize, Vec<CompiledEdge>> = BTreeMap::new();
-    let mut rest = Vec::new();
-    for e in edges {
+/// Where `bands_of` put an edge: slot `i` of band `b`, or entry `r` of the rest.
+#[derive(Debug, Clone, Copy)]
+enum Slot {
+    Band(usize, usize),
+    Rest(usize),
+}
+
+/// Splits edges into bands (at least 4 edges filling at least half of their run) and the rest,
+/// with where each edge went.
+fn bands_of(edges: &[CompiledEdge]) -> (Vec<Band>, Vec<CompiledEdge>, Vec<Slot>) {
+    let mut by_offset: BTreeMap<isize, Vec<usize>> = BTreeMap::new();
+    let mut rest_first = Vec::new();
+    for (j, e) in edges.iter().enumerate() {
         let group = by_offset
             .entry(e.from as isize - e.to as isize)
             .or_default();
         // A second edge onto the same neuron with the same offset cannot share the band slot.
-        if group.iter().any(|g| g.to == e.to) {
-            rest.push(*e);
+        if group.iter().any(|&g| edges[g].to == e.to) {
+            rest_first.push(j);
         } else {
-            group.push(*e);
+            group.push(j);
         }
     }
     let mut bands = Vec::new();
+    let mut rest = Vec::new();
+    let mut slots = vec![Slot::Rest(0); edges.len()];
+    let to_rest = |j: usize, rest: &mut Vec<CompiledEdge>, slots: &mut Vec<Slot>| {
+        slots[j] = Slot::Rest(rest.len());
+        rest.push(edges[j]);
+    };
+    for &j in &rest_first {
+        to_rest(j, &mut rest, &mut slots);
+    }
     for (offset, group) in by_offset {
-        let lo = group.iter().map(|e| e.to).min().unwrap_or(0);
-        let hi = group.iter().map(|e| e.to).max().unwrap_or(0);
+        let lo = group.iter().map(|&j| edges[j].to).min().unwrap_or(0);
+        let hi = group.iter().map(|&j| edges[j].to).max().unwrap_or(0);
         let len = hi + 1 - lo;
         if group.len() >= 4 && 2 * group.len() >= len {
             let mut d = vec![0.0; len];
-            for e in &group {
-                d[e.to - lo] = e.d;
+            for &j in &group {
+                d[edges[j].to - lo] = edges[j].d;
+                slots[j] = Slot::Band(bands.len(), edges[j].to - lo);
             }
             bands.push(Band {
                 offset,
@@ -63,10 +81,12 @@ fn bands_of(edges: &[CompiledEdge]) -> (Vec<Band>, Vec<CompiledEdge>) {
                 d,
             });
         } else {
-            rest.extend(group);
+            for &j in &group {
+                to_rest(j, &mut rest, &mut slots);
+            }
         }
     }
-    (bands, rest)
+    (bands, rest, slots)
 }
 
 /// A network compiled for fast evaluation of `dy/dt`.
@@ -102,6 +122,12 @@ pub struct NetworkSystem {
     isa: Isa,
     /// Neurons whose nonlinearity has corners at v = +-1 (the piecewise-linear Keener f).
     corners: Vec<usize>,
+    /// Each rectified edge's strength in a mode's coefficients ([`OdeRhs::mode_coefficients`]).
+    mode_slots: Vec<usize>,
+    /// Where each rectified band's strengths start in a mode's coefficients.
+    band_base: Vec<usize>,
+    /// Where the piecewise-linear neurons' clamps start in a mode's coefficients.
+    corner_base: usize,
     names: Vec<String>,
 }
 
@@ -133,8 +159,26 @@ impl NetworkSystem {
                 Rectification::Plain => plain.push(ce),
             }
         }
-        let (rect_bands, rect_rest) = bands_of(&rectified);
-        let (plain_bands, plain_rest) = bands_of(&plain);
+        let (rect_bands, rect_rest, rect_slots) = bands_of(&rectified);
+        let (plain_bands, plain_rest, _) = bands_of(&plain);
+        // A mode's coefficients: the rectified bands' strengths, band after band, then the
+        // scattered rectified edges' strengths (each 0 where its rectifier is off), then a
+        // (lo, hi) clamp per piecewise-linear neuron that fixes its segment.
+        let mut band_base = Vec::new();
+        let mut len = 0;
+        for b in &rect_bands {
+            band_base.push(len);
+            len += b.d.len();
+        }
+        let rest_base = len;
+        let mode_slots = rect_slots
+            .iter()
+            .map(|s| match *s {
+                Slot::Band(b, i) => band_base[b] + i,
+                Slot::Rest(r) => rest_base + r,
+            })
+            .collect();
+        let corner_base = rest_base + rect_rest.len();
         NetworkSystem {
             n,
             runs,
@@ -156,6 +200,9 @@ impl NetworkSystem {
                 .filter(|(_, x)| x.params.model == crate::neuron::ModelKind::Keener)
                 .map(|(i, _)| i)
                 .collect(),
+            mode_slots,
+            band_base,
+            corner_base,
             names: net.neurons.iter().map(|x| x.name.clone()).collect(),
         }
     }
@@ -266,16 +313,17 @@ fn nonlinearity<M: NeuronModel>(m: &M, v: &[f64], out: &mut [f64]) {
     }
 }
 
-/// `dv[i] += d[i - start] * g(v[i + offset] - v[i])` over a band.
+/// `dv[i] += d[i - start] * g(v[i + offset] - v[i])` over a band, with the band's strengths `d`
+/// (its own, or a mode's).
 #[inline(always)]
-fn band(b: &Band, v: &[f64], dv: &mut [f64], rectified: bool) {
+fn band(b: &Band, d: &[f64], v: &[f64], dv: &mut [f64], rectified: bool) {
     let len = b.d.len();
     // In range by construction: every slot of the band is an edge's `to`, or lies between two,
     // and `to + offset` is that edge's `from`; both are neurons of the network.
     let pre_start = (b.start as isize + b.offset) as usize;
     let (post, pre) = (&v[b.start..b.start + len], &v[pre_start..pre_start + len]);
     let out = &mut dv[b.start..b.start + len];
-    let d = &b.d[..len];
+    let d = &d[..len];
     for i in 0..len {
         let diff = pre[i] - post[i];
         out[i] += d[i] * if rectified { diff.max(0.0) } else { diff };
@@ -319,18 +367,93 @@ impl NetworkSystem {
             dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
         }
         for b in &self.rect_bands {
-            band(b, v, dv, true);
+            band(b, &b.d, v, dv, true);
         }
         for e in &self.rect_rest {
             // from, to < n by construction (indices of the network's neurons).
             dv[e.to] += e.d * (v[e.from] - v[e.to]).max(0.0);
         }
         for b in &self.plain_bands {
-            band(b, v, dv, false);
+            band(b, &b.d, v, dv, false);
         }
         for e in &self.plain_rest {
             dv[e.to] += e.d * (v[e.from] - v[e.to]);
         }
+    }
+}
+
+impl NetworkSystem {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn rhs_mode_avx2(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+        self.rhs_mode_impl(y, coef, dy)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn rhs_mode_avx512(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+        self.rhs_mode_impl(y, coef, dy)
+    }
+
+    /// [`Self::rhs_impl`] in a mode: each rectifier is a plain coupling of strength `d` or 0 and
+    /// each piecewise-linear neuron is clamped to its segment, so that where the mode's signs
+    /// hold this computes the same bits as the right-hand side itself.
+    #[inline(always)]
+    fn rhs_mode_impl(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+        let n = self.n;
+        let (v, w) = y.split_at(n);
+        let (dv, dw) = dy.split_at_mut(n);
+        let (w, dw) = (&w[..n], &mut dw[..n]);
+        for (r, m) in &self.runs {
+            let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
+            match m {
+                ModelKind::Fhn => nonlinearity(&Cubic, vr, o),
+                ModelKind::Keener => self.keener_mode(r.start, vr, coef, o),
+            }
+        }
+        let (eps, gamma, alpha, drive) = (
+            &self.eps[..n],
+            &self.gamma[..n],
+            &self.alpha[..n],
+            &self.drive[..n],
+        );
+        for i in 0..n {
+            dv[i] += drive[i] - w[i];
+            dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+        }
+        for (b, &base) in self.rect_bands.iter().zip(&self.band_base) {
+            band(b, &coef[base..base + b.d.len()], v, dv, false);
+        }
+        let rest = &coef[self.rect_rest_base()..];
+        for (e, &d) in self.rect_rest.iter().zip(rest) {
+            dv[e.to] += d * (v[e.from] - v[e.to]);
+        }
+        for b in &self.plain_bands {
+            band(b, &b.d, v, dv, false);
+        }
+        for e in &self.plain_rest {
+            dv[e.to] += e.d * (v[e.from] - v[e.to]);
+        }
+    }
+
+    /// The piecewise-linear `f` of the consecutive neurons from `first` (values `v`) on their
+    /// mode's segments. Out of line: inlined, it slowed the cubic neurons' loop beside it.
+    #[inline(never)]
+    fn keener_mode(&self, first: usize, v: &[f64], coef: &[f64], out: &mut [f64]) {
+        // The run's neurons are consecutive piecewise-linear neurons, so their clamps are
+        // consecutive too.
+        let base = self.corner_base + 2 * self.corners.partition_point(|&c| c < first);
+        let clamps = &coef[base..base + 2 * v.len()];
+        for (i, (o, &x)) in out.iter_mut().zip(v).enumerate() {
+            // PiecewiseLinear::f with its clamp to [-1, 1] replaced by the segment's: [-inf,
+            // inf] on the middle one, a point on the outer ones.
+            let c = x.max(clamps[2 * i]).min(clamps[2 * i + 1]);
+            *o = (2.0 / 3.0) * (2.0 * c - x);
+        }
+    }
+
+    fn rect_rest_base(&self) -> usize {
+        self.corner_base - self.rect_rest.len()
     }
 }
 
@@ -365,6 +488,57 @@ impl OdeRhs for NetworkSystem {
         for (j, &i) in self.corners.iter().enumerate() {
             g[r + 2 * j] = v[i] - 1.0;
             g[r + 2 * j + 1] = v[i] + 1.0;
+        }
+    }
+
+    fn mode_len(&self) -> usize {
+        self.corner_base + 2 * self.corners.len()
+    }
+
+    fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
+        // Band slots without an edge stay 0.
+        coef.fill(0.0);
+        for ((e, &slot), &on) in self.rectified.iter().zip(&self.mode_slots).zip(positive) {
+            coef[slot] = if on { e.d } else { 0.0 };
+        }
+        let r = self.rectified.len();
+        for j in 0..self.corners.len() {
+            // Switching functions v - 1 and v + 1: above the upper corner, between, below.
+            let (lo, hi) = match (positive[r + 2 * j], positive[r + 2 * j + 1]) {
+                (true, _) => (1.0, 1.0),
+                (false, true) => (f64::NEG_INFINITY, f64::INFINITY),
+                (false, false) => (-1.0, -1.0),
+            };
+            coef[self.corner_base + 2 * j] = lo;
+            coef[self.corner_base + 2 * j + 1] = hi;
+        }
+    }
+
+    fn rhs_mode(&self, _t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+        match self.isa {
+            Isa::Baseline => self.rhs_mode_impl(y, coef, dy),
+            // SAFETY: `isa` comes from `Isa::detect`, so the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.rhs_mode_avx2(y, coef, dy) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.rhs_mode_avx512(y, coef, dy) },
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => self.rhs_mode_impl(y, coef, dy),
+        }
+    }
+
+    fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
+        let r = self.rectified.len();
+        for (j, e) in self.rectified.iter().enumerate() {
+            size[j] = e.d.abs();
+            component[j] = e.to;
+        }
+        for (j, &i) in self.corners.iter().enumerate() {
+            // The slope of the piecewise-linear f jumps from 2/3 to -2/3.
+            for s in [r + 2 * j, r + 2 * j + 1] {
+                size[s] = 4.0 / 3.0;
+                component[s] = i;
+            }
         }
     }
 
@@ -465,6 +639,69 @@ mod tests {
             let mut g = vec![f64::NAN; sys.switching_count()];
             sys.switching(&y, &mut g);
             assert_eq!(g, expected, "{toml}");
+        }
+    }
+
+    /// In the mode given by the switching functions' own signs, the mode's field is the
+    /// right-hand side itself (on every instruction-set path); flipping one rectifier's mode
+    /// changes exactly its target's rate. Kink sizes name each function's strength and target.
+    #[test]
+    fn a_mode_is_the_right_hand_side_where_its_signs_hold() {
+        for toml in [
+            "[network]\npairs = 6\n",
+            "[coupling]\nbody_inhibition = -0.05\ndrive = 0.01\n[network]\npairs = 7\n\
+             [neurons.body]\nmodel = \"keener\"\n",
+            "[neurons.head]\nmodel = \"keener\"\n[network]\npairs = 3\n\
+             [[network.edges]]\nfrom = \"V2\"\nto = \"V0\"\nD = 0.03\n",
+        ] {
+            let model = Model::from_toml_str(toml, "t", &[] as &[&str]).unwrap();
+            let net = Network::from_model(&model).unwrap();
+            let n = net.neurons.len();
+            let mut state = 0x2545_f491_4f6c_dd1du64;
+            for _ in 0..50 {
+                let y: Vec<f64> = (0..2 * n)
+                    .map(|_| {
+                        state ^= state << 13;
+                        state ^= state >> 7;
+                        state ^= state << 17;
+                        -2.5 + 5.0 * (state >> 11) as f64 / (1u64 << 53) as f64
+                    })
+                    .collect();
+                for isa in Isa::available() {
+                    let sys = NetworkSystem::new(&net).with_isa(isa).unwrap();
+                    let nsw = sys.switching_count();
+                    let mut g = vec![0.0; nsw];
+                    sys.switching(&y, &mut g);
+                    let positive: Vec<bool> = g.iter().map(|&x| x > 0.0).collect();
+                    let mut coef = vec![f64::NAN; sys.mode_len()];
+                    sys.mode_coefficients(&positive, &mut coef);
+                    let (mut f, mut fm) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
+                    sys.rhs(0.0, &y, &mut f);
+                    sys.rhs_mode(0.0, &y, &coef, &mut fm);
+                    assert_eq!(f, fm, "{toml} on {}", isa.name());
+                    // The first rectifier flipped: only its target's rate moves, by D * g.
+                    let (mut size, mut comp) = (vec![0.0; nsw], vec![0; nsw]);
+                    sys.kink_sizes(&mut size, &mut comp);
+                    let e = &sys.rectified[0];
+                    assert_eq!((size[0], comp[0]), (e.d.abs(), e.to));
+                    let mut flipped = positive.clone();
+                    flipped[0] = !flipped[0];
+                    sys.mode_coefficients(&flipped, &mut coef);
+                    sys.rhs_mode(0.0, &y, &coef, &mut fm);
+                    for i in 0..2 * n {
+                        let expected = if i == e.to {
+                            f[i] + if flipped[0] { e.d * g[0] } else { -e.d * g[0] }
+                        } else {
+                            f[i]
+                        };
+                        assert!(
+                            (fm[i] - expected).abs() <= 1e-14 * (1.0 + expected.abs()),
+                            "{toml}: component {i}: {} vs {expected}",
+                            fm[i]
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -23,11 +23,11 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ),
     (
         "solver.backend",
-        "\"native\": undulate's allocation-free integrators, which end steps on the rectifiers' kinks (fast; dop853 and dopri5); \"crate\": the differential-equations crate (every method; the reference path).",
+        "\"native\": undulate's allocation-free integrators (fast; dop853 and dopri5): dop853 ends its steps on the rectifiers' kinks, dopri5 integrates each mode's smooth field (every rectifier held on or off, every Keener neuron on one segment) and switches mode on the kinks; \"crate\": the differential-equations crate (every method; the reference path).",
     ),
     (
         "solver.method",
-        "\"dop853\" (8th order, the default), \"dopri5\" (5th order; with the native backend the fastest at the paper's odeint accuracy, about rtol 3e-7) or \"verner65\" (6th order).",
+        "\"dop853\" (8th order, the default), \"dopri5\" (5th order; with the native backend the fastest at the paper's odeint accuracy, about rtol 3e-7, and the most accurate per evaluation at tighter tolerances) or \"verner65\" (6th order).",
     ),
     (
         "solver.rtol",

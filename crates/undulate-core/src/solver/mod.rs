@@ -48,6 +48,27 @@ pub trait OdeRhs {
     }
     /// Writes the `switching_count()` switching functions at `y` into `g`.
     fn switching(&self, _y: &[f64], _g: &mut [f64]) {}
+    /// Number of coefficients that describe one *mode*: the smooth vector field the system has
+    /// wherever every switching function keeps a given sign (a rectifier fixed on or off, a
+    /// piecewise-linear neuron fixed on one segment). 0 (the default) if the system offers no
+    /// modes. With modes, the native DOPRI5 integrates each mode's smooth field and switches
+    /// mode on the kinks themselves (`solver.method = "dopri5"` on the native backend).
+    fn mode_len(&self) -> usize {
+        0
+    }
+    /// Writes into `coef` (`mode_len()` values) the mode in which switching function `j` is
+    /// positive exactly where `positive[j]`.
+    fn mode_coefficients(&self, _positive: &[bool], _coef: &mut [f64]) {}
+    /// `f(t, y)` of the mode `coef`. Equal to [`OdeRhs::rhs`] wherever the switching functions
+    /// have the mode's signs, and smooth across them.
+    fn rhs_mode(&self, t: f64, y: &[f64], _coef: &[f64], dy: &mut [f64]) {
+        self.rhs(t, y, dy)
+    }
+    /// For each switching function, the size of its kink: how much the derivative of the
+    /// right-hand side jumps per unit of the switching function, and the component whose rate
+    /// has the kink. The integrator uses them to bound the error of switching mode a hair early
+    /// or late.
+    fn kink_sizes(&self, _size: &mut [f64], _component: &mut [usize]) {}
 }
 
 /// `samples` equally spaced times from `t_start` to `t_end`, both included.

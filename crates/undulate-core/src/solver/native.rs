@@ -68,7 +68,7 @@ const FAC1: f64 = 0.333;
 const FAC2: f64 = 6.0;
 const BETA: f64 = 0.0;
 /// A kink closer to the step's start than this fraction is left to the ordinary controller.
-const KINK_THETA_MIN: f64 = 1e-3;
+pub(super) const KINK_THETA_MIN: f64 = 1e-3;
 
 /// Components per chunk. The stage arithmetic runs over `[f64; W]` chunks, with the vector
 /// operations of [`crate::simd`] (one AVX-512, two AVX2 instructions, or a portable loop per
@@ -279,6 +279,10 @@ pub(super) struct Kinks {
     rate_change: Vec<Chunk>,
     x_rate: Option<f64>,
     predicted: bool,
+    /// How far past a predicted kink a landing aims, as a fraction of the step.
+    overshoot: f64,
+    /// Whether `rate` already holds `g(k1)` for the next prediction ([`Kinks::given_rates`]).
+    rates_given: bool,
     /// Whether the step being tried ends on a predicted or bracketed kink.
     pub(super) landing: bool,
 }
@@ -298,6 +302,8 @@ impl Kinks {
             rate_change: chunks(),
             x_rate: None,
             predicted: true,
+            overshoot: 1e-9,
+            rates_given: false,
             landing: false,
         };
         for i in nsw..k.g0.len() * W {
@@ -336,7 +342,11 @@ impl Kinks {
             return h;
         }
         self.predicted = true;
-        rhs.switching(k1, flat_mut(&mut self.rate, nsw));
+        if self.rates_given {
+            self.rates_given = false;
+        } else {
+            rhs.switching(k1, flat_mut(&mut self.rate, nsw));
+        }
         let dt = self.x_rate.map_or(0.0, |xr| x - xr);
         let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
         let (hv, inv) = (V::splat(h), V::splat(inv_dt));
@@ -361,10 +371,17 @@ impl Kinks {
         self.x_rate = Some(x);
         if tau < h {
             self.landing = true;
-            tau * (1.0 + 1e-9)
+            tau * (1.0 + self.overshoot)
         } else {
             h
         }
+    }
+
+    /// Landings aim `overshoot` (a fraction of the step) past the predicted kink rather than a
+    /// hair (1e-9) past it.
+    pub(super) fn aiming_past(mut self, overshoot: f64) -> Self {
+        self.overshoot = overshoot;
+        self
     }
 
     /// The first crossing of switching function `j` after the step's start, from the quadratic
@@ -374,6 +391,18 @@ impl Kinks {
         let (r, dr) = (self.rate_prev[j / W][j % W], self.rate_change[j / W][j % W]);
         let half_accel = if dt > 0.0 { 0.5 * dr / dt } else { 0.0 };
         first_crossing(self.g0[j / W][j % W], r, half_accel)
+    }
+
+    /// The next prediction's `g(k1)`, already computed by the caller.
+    pub(super) fn given_rates(&mut self, g_k1: &[f64]) {
+        flat_mut(&mut self.rate, self.nsw).copy_from_slice(g_k1);
+        self.rates_given = true;
+    }
+
+    /// An accepted step ended where the switching functions are `g`: they start the next.
+    pub(super) fn accepted_at(&mut self, g: &[f64]) {
+        flat_mut(&mut self.g0, self.nsw).copy_from_slice(g);
+        self.predicted = false;
     }
 
     /// An accepted step ended at `y`: its switching functions start the next.

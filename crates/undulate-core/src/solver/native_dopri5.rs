@@ -1,26 +1,350 @@
-//! The native DOPRI5: Dormand-Prince 5(4) with the native DOP853's kink landings.
+//! The native DOPRI5: Dormand-Prince 5(4) that integrates a piecewise-smooth system one smooth
+//! mode at a time and switches mode on the kinks.
 //!
 //! `solver.backend = "native"` with `solver.method = "dopri5"`. The same machinery as
 //! [`super::native`] (zero-padded chunks, every instruction-set path with the same bits, no
-//! allocation in the step, steps ended on the rectifiers' kinks through [`Kinks`]) around Hairer's
-//! `dopri5.f`: its stages, error norm, PI step-size controller (`beta = 0.04`) and 4th-order
-//! dense output, which needs no extra evaluations.
+//! allocation in the step) around Hairer's `dopri5.f`: its stages, error norm, PI step-size
+//! controller (`beta = 0.04`) and 4th-order dense output, which needs no extra evaluations.
 //!
-//! Why a second method: a 5th-order step costs 6 evaluations against DOP853's 12 (and 3 more for
-//! its dense output), and once the kinks are landed on, the kinks' error no longer favours the
-//! higher order. Measured on the default network at the accuracy of the paper's odeint pipeline
-//! (6.4e-5 worst grid deviation from the SciPy reference): at rtol 3.2e-7, atol 3.2e-9 it is
-//! 4.8e-5 off with 102k right-hand-side evaluations and 16.9k steps, 7.5-7.9 ms per solve, where
-//! DOP853 needs rtol 1e-7 (4.6e-5), 161k evaluations and 11.0-11.8 ms. Without the landings the
-//! same method needs rtol 1e-9 and 256k evaluations for that accuracy (the crate's DOPRI5: 284k).
-//! At the default rtol 1e-6 it is less accurate than DOP853 (1.6e-4 against 7.9e-5), which is why
-//! DOP853 stays the default.
+//! **Modes.** The rectifiers (and the Keener neurons' corners) make the right-hand side only
+//! continuous: a step across a kink has an `O(h^2)` local error whatever the method's order, and
+//! an error estimate that no longer tells the truth. Where the system offers them
+//! ([`OdeRhs::mode_len`]), every stage of a step here uses one *mode*, the smooth field with each
+//! rectifier held on or off, so the step and its error estimate see a smooth problem even when
+//! the step runs past a kink. After each accepted step the switching functions along the dense
+//! output show whether one changed sign inside it:
+//! * a crossing at most `delta` before the step's end (or, at the step's start, due within
+//!   `delta`) switches the mode right there. `delta` bounds the error of that early or late switch,
+//!   `size * rate * delta^2 / 2`, to a tenth of the kinked component's error tolerance
+//!   ([`SNAP_FRACTION`]);
+//! * a crossing further inside discards the step and redoes it ending on the crossing (found on
+//!   the dense output), after which the mode switches.
+//!
+//! Most crossings are switched at a step's end: steps are cut to end just past the next predicted
+//! crossing by the native DOP853's kink prediction ([`Kinks`]), aimed 1% past it
+//! ([`LANDING_OVERSHOOT`]). After a cut step the step size resumes where it was before the cut:
+//! the field is smooth on both sides, so the short step is no reason to shrink.
+//!
+//! Measured on the default network (worst grid deviation from the SciPy reference; the paper's
+//! odeint pipeline: 6.4e-5), against this integrator's earlier kink landings without modes (steps
+//! ended on the kinks with the rectifiers active inside the stages):
+//!
+//! | rtol (atol = rtol/100) | modes: deviation, evaluations | landings only |
+//! | --- | --- | --- |
+//! | 1e-6 | 2.0e-4, 77k | 1.6e-4, 90k |
+//! | 3.2e-7 | 4.7e-5, 88k | 4.8e-5, 102k |
+//! | 1e-7 | 1.5e-5, 105k | 2.8e-5, 118k |
+//! | 1e-8 | 1.3e-6, 159k | 2.3e-5, 164k |
+//!
+//! With the landings alone the deviation moved by up to 2x between neighbouring tolerances
+//! (7.1e-5 at rtol 4e-7, 4.8e-5 at 3.2e-7, 5.9e-5 at 2e-7: the kinks' error was all the error
+//! there); with modes it falls steadily with the tolerance (6.6e-5, 4.7e-5, 3.2e-5). Other
+//! networks gain as much or more at rtol 1e-8 against the crate's DOP853 at rtol 1e-12: body
+//! inhibition 1.1e-6 (landings 4.0e-6), Keener body neurons 1.7e-6 (3.3e-5), 7 pairs with drive
+//! 9.7e-6 (1.8e-4). The cost is the bookkeeping at every step (two switching-function
+//! evaluations and two vector passes) and a redone step or an extra evaluation at each switch:
+//! the default network's solve takes about as long as with the landings (7.9-8.1 against
+//! 7.5-7.7 ms repeated; within noise in a fresh process), for 13% fewer evaluations.
+//!
+//! Why a second native method beside DOP853: a 5th-order step costs 6 evaluations against
+//! DOP853's 12 (and 3 more for its dense output). At the default rtol 1e-6 DOP853 is the more
+//! accurate of the two (7.9e-5), which is why it stays the default.
+//!
+//! **Left out:** a switching function that crosses zero and comes back within one step is not
+//! seen; the kink prediction makes that rare, and its error is bounded by the step's tolerance
+//! only through the prediction.
 
 use super::dopri5_tableau::*;
-use super::native::{Chunk, Kinks, W, combine, flat, flat_mut, initial_step};
+use super::native::{Chunk, KINK_THETA_MIN, Kinks, W, combine, flat, flat_mut, initial_step};
 use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid};
 use crate::simd::{Lane, Simd};
 use std::time::Instant;
+
+/// The largest error allowed for switching a mode early or late, as a fraction of the kinked
+/// component's error scale `atol + rtol |y|`.
+pub(super) const SNAP_FRACTION: f64 = 0.1;
+
+/// How far past a predicted kink a cut step aims, as a fraction of the step. Aiming 1% past
+/// lets most predictions that fall a little short still end just past the kink, where the mode
+/// switches at once (measured: 1e-9, 1e-3, 1e-2, 3e-2 and 1e-1; 1e-2 needed the fewest
+/// evaluations for the same accuracy).
+pub(super) const LANDING_OVERSHOOT: f64 = 1e-2;
+
+/// What the switching functions say about a step accepted by the error test.
+enum Crossings {
+    /// Keep it (and switch the modes marked in [`Modes::switch`] at its end).
+    Keep,
+    /// Redo it with this step, ending on the first crossing inside it.
+    Redo(f64),
+    /// A crossing right at the step's start: switch those modes there and retry the step.
+    AtStart,
+}
+
+/// The frozen-mode state of a piecewise-smooth system. The per-function values are padded to
+/// whole chunks, so that the checks run on every step go eight functions at a time; padding
+/// (all 0, sign +1) never crosses or switches.
+struct Modes {
+    nsw: usize,
+    /// Per switching function: positive in the current mode, and the same as a sign (+-1).
+    positive: Vec<bool>,
+    sign: Vec<Chunk>,
+    /// The current mode's coefficients ([`OdeRhs::mode_coefficients`]).
+    coef: Vec<f64>,
+    /// The switching functions at the step's start, at its trial end, and at `y = 0` (their
+    /// constant part: rates are `g(k) - g(0)`, since they are affine).
+    g0: Vec<Chunk>,
+    g1: Vec<Chunk>,
+    g_zero: Vec<Chunk>,
+    /// `g(k1)` at the step's start (raw, without `g(0)` taken off); scratch later.
+    scratch: Vec<Chunk>,
+    /// `g(k7)`, the rates at a step's end (raw).
+    end_rates: Vec<Chunk>,
+    /// The kinked components' error scales `atol + rtol |y|`.
+    scale: Vec<Chunk>,
+    /// The rates of the switching functions at the six stages the dense output uses.
+    stage_rates: Vec<[f64; 6]>,
+    /// [`OdeRhs::kink_sizes`].
+    size: Vec<Chunk>,
+    component: Vec<usize>,
+    /// Functions whose mode switches at the end of the step being kept (or, for
+    /// [`Crossings::AtStart`], at its start).
+    switch: Vec<bool>,
+    /// Where in the step each function crossed (1 if it did not).
+    theta: Vec<f64>,
+}
+
+impl Modes {
+    /// The modes of `rhs` at `y`, or `None` if it has no switching functions or offers no modes.
+    fn new(rhs: &dyn OdeRhs, y: &[f64]) -> Option<Self> {
+        let nsw = rhs.switching_count();
+        if nsw == 0 || rhs.mode_len() == 0 {
+            return None;
+        }
+        let chunks = || vec![Chunk::default(); nsw.div_ceil(W)];
+        let mut m = Modes {
+            nsw,
+            positive: vec![false; nsw],
+            sign: chunks(),
+            coef: vec![0.0; rhs.mode_len()],
+            g0: chunks(),
+            g1: chunks(),
+            g_zero: chunks(),
+            scratch: chunks(),
+            end_rates: chunks(),
+            scale: chunks(),
+            stage_rates: vec![[0.0; 6]; nsw],
+            size: chunks(),
+            component: vec![0; nsw],
+            switch: vec![false; nsw],
+            theta: vec![1.0; nsw],
+        };
+        rhs.switching(y, flat_mut(&mut m.g0, nsw));
+        rhs.switching(&vec![0.0; y.len()], flat_mut(&mut m.g_zero, nsw));
+        rhs.kink_sizes(flat_mut(&mut m.size, nsw), &mut m.component);
+        let lanes = m.sign.len() * W;
+        for s in flat_mut(&mut m.sign, lanes) {
+            *s = 1.0;
+        }
+        for j in 0..nsw {
+            m.set(j, flat(&m.g0, nsw)[j] > 0.0);
+        }
+        rhs.mode_coefficients(&m.positive, &mut m.coef);
+        Some(m)
+    }
+
+    fn set(&mut self, j: usize, positive: bool) {
+        self.positive[j] = positive;
+        self.sign[j / W][j % W] = if positive { 1.0 } else { -1.0 };
+    }
+
+    /// At a step's start (`y`, `k1 = f(y)` in the current mode): switches every function that is
+    /// already past zero for its mode and still moving away, or that reaches zero on its tangent
+    /// so soon that switching now errs by at most [`SNAP_FRACTION`] of the kinked component's
+    /// error scale (`size * rate * dist^2 / 2` for a switch `dist` early). Whether any switched
+    /// (then `k1` must be evaluated again). Leaves `g(k1)` in `self.scratch`.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[allow(unsafe_op_in_unsafe_fn)]
+    #[inline(always)]
+    unsafe fn switch_at_start<V: Simd>(
+        &mut self,
+        rhs: &dyn OdeRhs,
+        y: &[f64],
+        k1: &[f64],
+        atol: f64,
+        rtol: f64,
+    ) -> bool {
+        let nsw = self.nsw;
+        rhs.switching(k1, flat_mut(&mut self.scratch, nsw));
+        for (s, &i) in flat_mut(&mut self.scale, nsw)
+            .iter_mut()
+            .zip(&self.component)
+        {
+            *s = atol + rtol * y[i].abs();
+        }
+        let (zero, twice) = (V::splat(0.0), V::splat(2.0 * SNAP_FRACTION));
+        let mut any = false;
+        for i in 0..self.sign.len() {
+            // With the mode's sign s: s r < 0 is moving towards (or further past) zero, which it
+            // reaches after s g / |r|: near if size (s g)^2 <= 2 SNAP_FRACTION scale |r|.
+            let r = V::load(&self.scratch[i]).sub(V::load(&self.g_zero[i]));
+            let s = V::load(&self.sign[i]);
+            let (sg, sr) = (s.mul(V::load(&self.g0[i])), s.mul(r));
+            let not_moving = zero.not_greater(sr);
+            let past = sg.not_greater(zero);
+            let near = V::load(&self.size[i])
+                .mul(sg)
+                .mul(sg)
+                .not_greater(twice.mul(V::load(&self.scale[i])).mul(r.abs()));
+            let mut switch = !not_moving & (past | near);
+            while switch != 0 {
+                let j = i * W + switch.trailing_zeros() as usize;
+                switch &= switch - 1;
+                self.set(j, !self.positive[j]);
+                any = true;
+            }
+        }
+        if any {
+            rhs.mode_coefficients(&self.positive, &mut self.coef);
+        }
+        any
+    }
+
+    /// After a step from `y` to `ynew` with stages `k` passed the error test: where the
+    /// switching functions crossed zero inside it, and what to do.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[allow(unsafe_op_in_unsafe_fn, clippy::too_many_arguments)]
+    #[inline(always)]
+    unsafe fn crossings<V: Simd>(
+        &mut self,
+        rhs: &dyn OdeRhs,
+        n: usize,
+        ynew: &[f64],
+        k: &[Vec<Chunk>; 8],
+        h: f64,
+        atol: f64,
+        rtol: f64,
+    ) -> Crossings {
+        let nsw = self.nsw;
+        rhs.switching(ynew, flat_mut(&mut self.g1, nsw));
+        self.switch.fill(false);
+        self.theta.fill(1.0);
+        let mut first = 1.0f64;
+        let (mut end_rates_known, mut rates_known) = (false, false);
+        let zero = V::splat(0.0);
+        for i in 0..self.sign.len() {
+            // Crossed: the end is on the far side of zero for the mode (s g1 < 0).
+            let far = V::load(&self.sign[i]).mul(V::load(&self.g1[i]));
+            let mut crossed = !zero.not_greater(far);
+            while crossed != 0 {
+                let j = i * W + crossed.trailing_zeros() as usize;
+                crossed &= crossed - 1;
+                let (g0, g1) = (flat(&self.g0, nsw)[j], flat(&self.g1, nsw)[j]);
+                let positive = self.positive[j];
+                let start_side = |g: f64| if positive { g >= 0.0 } else { g <= 0.0 };
+                // Crossed just before the end (on the tangent at the end, `|g1| / |rate|` back):
+                // the mode switches there if that errs by at most SNAP_FRACTION of the scale.
+                if !end_rates_known {
+                    end_rates_known = true;
+                    rhs.switching(flat(&k[7], n), flat_mut(&mut self.end_rates, nsw));
+                }
+                let r = flat(&self.end_rates, nsw)[j] - flat(&self.g_zero, nsw)[j];
+                let towards = if positive { r < 0.0 } else { r > 0.0 };
+                let scale = atol + rtol * ynew[self.component[j]].abs();
+                if towards
+                    && start_side(g0)
+                    && g1.abs() <= r.abs() * h
+                    && flat(&self.size, nsw)[j] * g1 * g1 <= 2.0 * SNAP_FRACTION * scale * r.abs()
+                {
+                    self.switch[j] = true;
+                    continue;
+                }
+                // Otherwise the step is redone to end on the first crossing, found on the dense
+                // output. A function already on the far side at the start (a switch due there
+                // was missed) is wrong all along.
+                let theta = if !start_side(g0) {
+                    0.0
+                } else {
+                    if !rates_known {
+                        rates_known = true;
+                        for (q, s) in [1usize, 3, 4, 5, 6, 7].into_iter().enumerate() {
+                            rhs.switching(flat(&k[s], n), flat_mut(&mut self.scratch, nsw));
+                            let (g, z) = (flat(&self.scratch, nsw), flat(&self.g_zero, nsw));
+                            for jj in 0..nsw {
+                                self.stage_rates[jj][q] = g[jj] - z[jj];
+                            }
+                        }
+                    }
+                    let rates = self.stage_rates[j];
+                    // g is affine, so g(y(theta)) is the interpolant's weights applied to g's
+                    // values and rates.
+                    let at = |theta: f64| {
+                        let (cy, w) = dense_weights(theta, h);
+                        let mut g = g0 + cy * (g1 - g0);
+                        for q in 0..6 {
+                            g += w[q] * rates[q];
+                        }
+                        g
+                    };
+                    // Bisection to a millionth of the step: the redone step ends on the
+                    // bracket's far end, just past the crossing.
+                    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+                    while hi - lo > 1e-6 {
+                        let mid = 0.5 * (lo + hi);
+                        if start_side(at(mid)) {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    hi
+                };
+                self.theta[j] = theta;
+                first = first.min(theta);
+            }
+        }
+        if first >= 1.0 {
+            return Crossings::Keep;
+        }
+        if first < KINK_THETA_MIN {
+            // The step is retried from its start: switch there only the functions that cross
+            // right at it.
+            for j in 0..nsw {
+                self.switch[j] = self.theta[j] < KINK_THETA_MIN;
+            }
+            return Crossings::AtStart;
+        }
+        // Just past the crossing, so that the redone step ends on the far side and switches
+        // there.
+        Crossings::Redo(first * h)
+    }
+
+    /// Switches the modes marked in `switch`. Whether any switched.
+    fn apply_switch(&mut self, rhs: &dyn OdeRhs) -> bool {
+        let mut any = false;
+        for j in 0..self.nsw {
+            if self.switch[j] {
+                self.switch[j] = false;
+                self.set(j, !self.positive[j]);
+                any = true;
+            }
+        }
+        if any {
+            rhs.mode_coefficients(&self.positive, &mut self.coef);
+        }
+        any
+    }
+}
+
+/// `f` in the current mode, or the plain right-hand side for a system without modes.
+#[inline(always)]
+fn eval(rhs: &dyn OdeRhs, modes: &Option<Modes>, t: f64, y: &[f64], dy: &mut [f64]) {
+    match modes {
+        Some(m) => rhs.rhs_mode(t, y, &m.coef, dy),
+        None => rhs.rhs(t, y, dy),
+    }
+}
 
 /// Solves with DOPRI5 (called by [`super::native::solve_with`] for `Method::Dopri5`, after its
 /// input checks).
@@ -61,7 +385,8 @@ pub(super) unsafe fn solve_impl<V: Simd>(
     };
     let (rtol, atol) = (settings.rtol, settings.atol);
     let mut stats = SolveStats::default();
-    rhs.rhs(x, flat(&y, n), flat_mut(&mut k[1], n));
+    let mut modes = Modes::new(rhs, y0);
+    eval(rhs, &modes, x, flat(&y, n), flat_mut(&mut k[1], n));
     stats.rhs_evaluations += 1;
     let mut h = {
         let [_, k1, k2, ..] = &mut k;
@@ -85,7 +410,13 @@ pub(super) unsafe fn solve_impl<V: Simd>(
     let mut reject = false;
     let mut last = false;
     let mut nstep = 0usize;
-    let mut kinks = Kinks::new(rhs, flat(&y, n));
+    let mut kinks = Kinks::new(rhs, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
+    // Whether this step's start has been looked at (modes switched there, kink predicted).
+    let mut started = false;
+    // A step cut to end on a predicted kink: the step size it was cut from.
+    let mut uncut: Option<f64> = None;
+    // A step redone to end on a crossing: the step size the discarded attempt proposed.
+    let mut redo_next: Option<f64> = None;
     loop {
         if nstep >= settings.max_steps {
             return Err(SolveError::MaxSteps { t: x, steps: nstep });
@@ -93,7 +424,22 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
             return Err(SolveError::StepSize { t: x });
         }
-        h = kinks.predict::<V>(rhs, flat(&k[1], n), x, h);
+        if !started {
+            started = true;
+            if let Some(m) = modes.as_mut() {
+                if m.switch_at_start::<V>(rhs, flat(&y, n), flat(&k[1], n), atol, rtol) {
+                    rhs.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                    stats.rhs_evaluations += 1;
+                } else {
+                    kinks.given_rates(flat(&m.scratch, m.nsw));
+                }
+            }
+            if modes.is_some() {
+                let h_pre = h;
+                h = kinks.predict::<V>(rhs, flat(&k[1], n), x, h).min(h_pre);
+                uncut = (h < h_pre).then_some(h_pre);
+            }
+        }
         if (x + 1.01 * h - x_end) > 0.0 {
             h = x_end - x;
             last = true;
@@ -101,17 +447,18 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         nstep += 1;
         {
             let [_, k1, k2, k3, k4, k5, k6, _] = &mut k;
+            let m = &modes;
             combine::<V, 1>(&mut yt, &y, h, [(A21, &k1[..])]);
-            rhs.rhs(x + C2 * h, flat(&yt, n), flat_mut(k2, n));
+            eval(rhs, m, x + C2 * h, flat(&yt, n), flat_mut(k2, n));
             combine::<V, 2>(&mut yt, &y, h, [(A31, &k1[..]), (A32, &k2[..])]);
-            rhs.rhs(x + C3 * h, flat(&yt, n), flat_mut(k3, n));
+            eval(rhs, m, x + C3 * h, flat(&yt, n), flat_mut(k3, n));
             combine::<V, 3>(
                 &mut yt,
                 &y,
                 h,
                 [(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])],
             );
-            rhs.rhs(x + C4 * h, flat(&yt, n), flat_mut(k4, n));
+            eval(rhs, m, x + C4 * h, flat(&yt, n), flat_mut(k4, n));
             combine::<V, 4>(
                 &mut yt,
                 &y,
@@ -123,7 +470,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                     (A54, &k4[..]),
                 ],
             );
-            rhs.rhs(x + C5 * h, flat(&yt, n), flat_mut(k5, n));
+            eval(rhs, m, x + C5 * h, flat(&yt, n), flat_mut(k5, n));
             combine::<V, 5>(
                 &mut yt,
                 &y,
@@ -136,7 +483,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                     (A65, &k5[..]),
                 ],
             );
-            rhs.rhs(x + h, flat(&yt, n), flat_mut(k6, n));
+            eval(rhs, m, x + h, flat(&yt, n), flat_mut(k6, n));
             combine::<V, 5>(
                 &mut ynew,
                 &y,
@@ -152,7 +499,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         }
         {
             let [_, _, _, _, _, _, _, k7] = &mut k;
-            rhs.rhs(x + h, flat(&ynew, n), flat_mut(k7, n));
+            eval(rhs, &modes, x + h, flat(&ynew, n), flat_mut(k7, n));
         }
         stats.rhs_evaluations += 6;
         let mut err_l = [0.0; W];
@@ -196,6 +543,28 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         let fac = (fac11 / facold_beta / SAFE).clamp(facc2, facc1);
         let mut hnew = h / fac;
         if err <= 1.0 {
+            // Kinks inside the step: keep it, redo it ending on the first, or switch at its start.
+            if let Some(m) = modes.as_mut() {
+                match m.crossings::<V>(rhs, n, flat(&ynew, n), &k, h, atol, rtol) {
+                    Crossings::Keep => {}
+                    Crossings::Redo(h_kink) => {
+                        // The discarded attempt counts as rejected: it was tried and not kept.
+                        stats.rejected_steps += 1;
+                        redo_next = Some(redo_next.unwrap_or(hnew.min(hmax)));
+                        h = h_kink;
+                        last = false;
+                        continue;
+                    }
+                    Crossings::AtStart => {
+                        stats.rejected_steps += 1;
+                        m.apply_switch(rhs);
+                        rhs.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                        stats.rhs_evaluations += 1;
+                        last = false;
+                        continue;
+                    }
+                }
+            }
             facold_beta = err.max(1e-4).powf(BETA);
             stats.steps += 1;
             let xph = x + h;
@@ -255,22 +624,37 @@ pub(super) unsafe fn solve_impl<V: Simd>(
             if hnew.abs() > hmax {
                 hnew = hmax;
             }
-            if kinks.landing {
+            if let Some(m) = modes.as_mut() {
+                std::mem::swap(&mut m.g0, &mut m.g1);
+                if m.apply_switch(rhs) {
+                    // The mode changed: the FSAL stage belongs to the old one.
+                    rhs.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                    stats.rhs_evaluations += 1;
+                }
+                if let Some(h_next) = redo_next.take() {
+                    hnew = h_next;
+                } else if let Some(h_pre) = uncut {
+                    // The field is smooth on both sides of the kink: resume the step size it
+                    // was cut from.
+                    hnew = hnew.max(h_pre).min(hmax);
+                } else if reject {
+                    hnew = hnew.abs().min(h.abs());
+                }
                 kinks.landing = false;
+                kinks.accepted_at(flat(&m.g0, m.nsw));
             } else if reject {
                 hnew = hnew.abs().min(h.abs());
             }
+            uncut = None;
+            started = false;
             reject = false;
-            kinks.accepted(rhs, flat(&y, n));
             if last {
                 break;
             }
         } else {
             hnew = h / facc1.min(fac11 / SAFE);
-            if let Some(landing) = kinks.rejected(rhs, flat(&ynew, n), h) {
-                hnew = landing;
-            }
             reject = true;
+            redo_next = None;
             if stats.steps >= 1 {
                 stats.rejected_steps += 1;
             }
@@ -306,10 +690,11 @@ mod tests {
         (sys, y0, crate::grid_of(&model))
     }
 
-    /// Against the crate's DOPRI5 and the native DOP853 at tight tolerances, and the landings at
-    /// work: far fewer rejected steps than the crate's DOPRI5 at the same tolerance.
+    /// Against the crate's DOPRI5 and the native DOP853 at tight tolerances, and the modes at
+    /// work: at the same tolerance, far more accurate than the crate's DOPRI5 (which steps across
+    /// the kinks) for fewer evaluations.
     #[test]
-    fn agrees_with_the_crate_path_and_lands_on_kinks() {
+    fn agrees_with_the_crate_path_and_switches_modes_on_kinks() {
         let (sys, y0, grid) = network("[simulation]\nt_end = 300.0\nsamples = 3001\n");
         let worst = |a: &Samples, b: &Samples| {
             a.y.iter()
@@ -345,9 +730,11 @@ mod tests {
         let loose = dopri5(1e-8, 1e-10);
         let native = NativeIntegrator.solve(&sys, &y0, &grid, &loose).unwrap();
         let crate_path = CrateIntegrator.solve(&sys, &y0, &grid, &loose).unwrap();
+        let (e_native, e_crate) = (worst(&native, &dop853), worst(&crate_path, &dop853));
         assert!(
-            5 * native.stats.rejected_steps < crate_path.stats.rejected_steps,
-            "native {:?}, crate {:?}",
+            native.stats.rhs_evaluations < crate_path.stats.rhs_evaluations
+                && 10.0 * e_native < e_crate,
+            "native {e_native:e} {:?}, crate {e_crate:e} {:?}",
             native.stats,
             crate_path.stats
         );
@@ -355,6 +742,107 @@ mod tests {
             worst(&native, &dop853) < 1e-4,
             "{:e}",
             worst(&native, &dop853)
+        );
+    }
+
+    /// The Keener neurons' corners and body inhibition switch modes too: the same solution as the
+    /// crate's DOP853 at tight tolerances.
+    #[test]
+    fn keener_corners_and_inhibition_agree_with_the_crate_path() {
+        let (sys, y0, grid) = network(
+            "[simulation]\nt_end = 200.0\nsamples = 2001\n[coupling]\nbody_inhibition = -0.05\n\
+             [neurons.body]\nmodel = \"keener\"\n[network]\npairs = 6\n",
+        );
+        let native = NativeIntegrator
+            .solve(&sys, &y0, &grid, &dopri5(1e-11, 1e-13))
+            .unwrap();
+        let reference = CrateIntegrator
+            .solve(
+                &sys,
+                &y0,
+                &grid,
+                &SolverSettings {
+                    rtol: 1e-12,
+                    atol: 1e-14,
+                    ..SolverSettings::tight()
+                },
+            )
+            .unwrap();
+        let worst = native
+            .y
+            .iter()
+            .zip(&reference.y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "{worst:e}");
+    }
+
+    /// `y' = (1, max(y0 - 1, 0))` from 0: `y1 = (t - 1)^2 / 2` after the kink at t = 1. Each
+    /// mode's field is a polynomial that DOPRI5 integrates exactly, so with modes the only error
+    /// is where the mode switches, bounded by the tolerance; stepping across the kink (the same
+    /// system without modes) is off by far more for more evaluations.
+    #[test]
+    fn a_rectified_ramp_switches_mode_on_its_kink() {
+        struct Ramp {
+            modes: bool,
+        }
+        impl OdeRhs for Ramp {
+            fn dim(&self) -> usize {
+                2
+            }
+            fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+                dy[0] = 1.0;
+                dy[1] = (y[0] - 1.0).max(0.0);
+            }
+            fn switching_count(&self) -> usize {
+                1
+            }
+            fn switching(&self, y: &[f64], g: &mut [f64]) {
+                g[0] = y[0] - 1.0;
+            }
+            fn mode_len(&self) -> usize {
+                if self.modes { 1 } else { 0 }
+            }
+            fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
+                coef[0] = if positive[0] { 1.0 } else { 0.0 };
+            }
+            fn rhs_mode(&self, _t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+                dy[0] = 1.0;
+                dy[1] = coef[0] * (y[0] - 1.0);
+            }
+            fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
+                size[0] = 1.0;
+                component[0] = 1;
+            }
+        }
+        let grid = TimeGrid::new(0.0, 3.0, 31);
+        let settings = dopri5(1e-6, 1e-9);
+        let solve = |modes| {
+            NativeIntegrator
+                .solve(&Ramp { modes }, &[0.0, 0.0], &grid, &settings)
+                .unwrap()
+        };
+        let error = |s: &Samples| {
+            (0..grid.samples)
+                .map(|i| {
+                    let t = grid.time(i);
+                    let exact = 0.5 * (t - 1.0).max(0.0).powi(2);
+                    (s.state(i)[1] - exact).abs()
+                })
+                .fold(0.0, f64::max)
+        };
+        let (with, without) = (solve(true), solve(false));
+        // The tolerance at y1 = 2 is about 2e-6; a switch a hair off the kink errs by a tenth of
+        // the scale there.
+        assert!(error(&with) < 1e-7, "with modes {:e}", error(&with));
+        assert!(
+            error(&without) > 10.0 * error(&with)
+                && without.stats.rhs_evaluations > with.stats.rhs_evaluations,
+            "with modes {:e} {:?}, without {:e} {:?}",
+            error(&with),
+            with.stats,
+            error(&without),
+            without.stats
         );
     }
 }
