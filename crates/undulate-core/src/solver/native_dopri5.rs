@@ -99,8 +99,6 @@ struct Modes {
     scratch: Vec<Chunk>,
     /// `g(k7)`, the rates at a step's end (raw).
     end_rates: Vec<Chunk>,
-    /// The kinked components' error scales `atol + rtol |y|`.
-    scale: Vec<Chunk>,
     /// The rates of the switching functions at the six stages the dense output uses.
     stage_rates: Vec<[f64; 6]>,
     /// [`OdeRhs::kink_sizes`].
@@ -131,7 +129,6 @@ impl Modes {
             g_zero: chunks(),
             scratch: chunks(),
             end_rates: chunks(),
-            scale: chunks(),
             stage_rates: vec![[0.0; 6]; nsw],
             size: chunks(),
             component: vec![0; nsw],
@@ -169,20 +166,26 @@ impl Modes {
     unsafe fn switch_at_start<V: Simd>(
         &mut self,
         rhs: &dyn OdeRhs,
-        y: &[f64],
+        y: &[Chunk],
         k1: &[f64],
         atol: f64,
         rtol: f64,
     ) -> bool {
         let nsw = self.nsw;
         rhs.switching(k1, flat_mut(&mut self.scratch, nsw));
-        for (s, &i) in flat_mut(&mut self.scale, nsw)
-            .iter_mut()
-            .zip(&self.component)
-        {
-            *s = atol + rtol * y[i].abs();
+        // A bound on every kinked component's error scale, from the largest |y|: the vector test
+        // below uses it, and only the functions it cannot rule out get their own scale (a
+        // gather of the components at every step was 4% of a solve).
+        let mut y_max = V::splat(0.0);
+        for c in y {
+            y_max = y_max.max(V::load(c).abs());
         }
+        let mut lanes = [0.0; W];
+        y_max.store(&mut lanes);
+        let bound = atol + rtol * lanes.iter().fold(0.0f64, |a, &b| a.max(b));
+        let y = flat(y, y.len() * W);
         let (zero, twice) = (V::splat(0.0), V::splat(2.0 * SNAP_FRACTION));
+        let twice_bound = twice.mul(V::splat(bound));
         let mut any = false;
         for i in 0..self.sign.len() {
             // With the mode's sign s: s r < 0 is moving towards (or further past) zero, which it
@@ -192,16 +195,24 @@ impl Modes {
             let (sg, sr) = (s.mul(V::load(&self.g0[i])), s.mul(r));
             let not_moving = zero.not_greater(sr);
             let past = sg.not_greater(zero);
-            let near = V::load(&self.size[i])
+            let may_be_near = V::load(&self.size[i])
                 .mul(sg)
                 .mul(sg)
-                .not_greater(twice.mul(V::load(&self.scale[i])).mul(r.abs()));
-            let mut switch = !not_moving & (past | near);
-            while switch != 0 {
-                let j = i * W + switch.trailing_zeros() as usize;
-                switch &= switch - 1;
-                self.set(j, !self.positive[j]);
-                any = true;
+                .not_greater(twice_bound.mul(r.abs()));
+            let mut candidates = !not_moving & (past | may_be_near);
+            while candidates != 0 {
+                let l = candidates.trailing_zeros() as usize;
+                candidates &= candidates - 1;
+                let j = i * W + l;
+                let g = flat(&self.g0, nsw)[j];
+                let r = flat(&self.scratch, nsw)[j] - flat(&self.g_zero, nsw)[j];
+                let sg = if self.positive[j] { g } else { -g };
+                let scale = atol + rtol * y[self.component[j]].abs();
+                let size = flat(&self.size, nsw)[j];
+                if !(sg > 0.0) || size * sg * sg <= 2.0 * SNAP_FRACTION * scale * r.abs() {
+                    self.set(j, !self.positive[j]);
+                    any = true;
+                }
             }
         }
         if any {
@@ -427,7 +438,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         if !started {
             started = true;
             if let Some(m) = modes.as_mut() {
-                if m.switch_at_start::<V>(rhs, flat(&y, n), flat(&k[1], n), atol, rtol) {
+                if m.switch_at_start::<V>(rhs, &y, flat(&k[1], n), atol, rtol) {
                     rhs.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
                     stats.rhs_evaluations += 1;
                 } else {
