@@ -44,9 +44,10 @@
 //! step-size rules and initial-step heuristic, and the same 7th-order dense output, which fills the
 //! uniform output grid.
 //!
-//! The landings (`Kinks`) serve a second method as well: `solver::native_dopri5`, DOPRI5 for
-//! `solver.method = "dopri5"`, which at the paper's odeint accuracy needs 102k evaluations where
-//! this DOP853 needs 161k.
+//! The kink prediction (`Kinks`) serves a second method as well: `solver::native_dopri5`, DOPRI5
+//! for `solver.method = "dopri5"`, which goes further: it integrates each rectifier mode's smooth
+//! field, cuts steps to end just past the predicted kinks and switches mode there. At the paper's
+//! odeint accuracy it needs 88k evaluations where this DOP853 needs 161k.
 
 use super::dop853_tableau::*;
 use super::{
@@ -263,7 +264,8 @@ unsafe fn may_cross<V: Simd>(g: V, r: V, dr: V, inv_dt: V, h: V) -> u8 {
 /// [`may_cross`]'s allowance for rounding.
 const CANNOT_CROSS_MARGIN: f64 = 1.001;
 
-/// The kink landings' state, shared by the native DOP853 and DOPRI5: the switching functions at
+/// The kink landings' state, shared by the native DOP853 and DOPRI5 (which uses only the
+/// prediction, aimed 1% past the kink): the switching functions at
 /// the step's start, their rates at the last prediction, and whether the step being tried was
 /// cut short to end on a kink.
 ///
