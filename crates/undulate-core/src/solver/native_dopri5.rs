@@ -50,6 +50,9 @@
 //! DOP853's 12 (and 3 more for its dense output). At the default rtol 1e-6 DOP853 is the more
 //! accurate of the two (7.9e-5), which is why it stays the default.
 //!
+//! A system with switching functions but no modes (none in undulate) is integrated as if it were
+//! smooth, by plain DOPRI5 step control.
+//!
 //! **Left out:** a switching function that crosses zero and comes back within one step is not
 //! seen; the kink prediction makes that rare, and its error is bounded by the step's tolerance
 //! only through the prediction.
