@@ -345,15 +345,25 @@ impl NetworkSystem {
 
     #[inline(always)]
     fn rhs_impl(&self, y: &[f64], dy: &mut [f64]) {
+        self.rhs_with(y, None, dy)
+    }
+
+    /// The right-hand side, or with `mode` its field in that mode ([`OdeRhs::rhs_mode`]): each
+    /// rectifier a plain coupling of strength `d` or 0, each piecewise-linear neuron clamped to
+    /// its segment, so that where the mode's signs hold both give the same bits. Inlined into
+    /// each caller, which passes a constant `None` or `Some`, so each gets its own loops.
+    #[inline(always)]
+    fn rhs_with(&self, y: &[f64], mode: Option<&[f64]>, dy: &mut [f64]) {
         let n = self.n;
         let (v, w) = y.split_at(n);
         let (dv, dw) = dy.split_at_mut(n);
         let (w, dw) = (&w[..n], &mut dw[..n]);
         for (r, m) in &self.runs {
-            let (v, o) = (&v[r.clone()], &mut dv[r.clone()]);
-            match m {
-                ModelKind::Fhn => nonlinearity(&Cubic, v, o),
-                ModelKind::Keener => nonlinearity(&PiecewiseLinear, v, o),
+            let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
+            match (m, mode) {
+                (ModelKind::Fhn, _) => nonlinearity(&Cubic, vr, o),
+                (ModelKind::Keener, None) => nonlinearity(&PiecewiseLinear, vr, o),
+                (ModelKind::Keener, Some(coef)) => self.keener_mode(r.start, vr, coef, o),
             }
         }
         let (eps, gamma, alpha, drive) = (
@@ -366,12 +376,25 @@ impl NetworkSystem {
             dv[i] += drive[i] - w[i];
             dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
         }
-        for b in &self.rect_bands {
-            band(b, &b.d, v, dv, true);
-        }
-        for e in &self.rect_rest {
-            // from, to < n by construction (indices of the network's neurons).
-            dv[e.to] += e.d * (v[e.from] - v[e.to]).max(0.0);
+        match mode {
+            None => {
+                for b in &self.rect_bands {
+                    band(b, &b.d, v, dv, true);
+                }
+                for e in &self.rect_rest {
+                    // from, to < n by construction (indices of the network's neurons).
+                    dv[e.to] += e.d * (v[e.from] - v[e.to]).max(0.0);
+                }
+            }
+            Some(coef) => {
+                for (b, &base) in self.rect_bands.iter().zip(&self.band_base) {
+                    band(b, &coef[base..base + b.d.len()], v, dv, false);
+                }
+                let rest = &coef[self.corner_base - self.rect_rest.len()..];
+                for (e, &d) in self.rect_rest.iter().zip(rest) {
+                    dv[e.to] += d * (v[e.from] - v[e.to]);
+                }
+            }
         }
         for b in &self.plain_bands {
             band(b, &b.d, v, dv, false);
@@ -395,45 +418,9 @@ impl NetworkSystem {
         self.rhs_mode_impl(y, coef, dy)
     }
 
-    /// [`Self::rhs_impl`] in a mode: each rectifier is a plain coupling of strength `d` or 0 and
-    /// each piecewise-linear neuron is clamped to its segment, so that where the mode's signs
-    /// hold this computes the same bits as the right-hand side itself.
     #[inline(always)]
     fn rhs_mode_impl(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
-        let n = self.n;
-        let (v, w) = y.split_at(n);
-        let (dv, dw) = dy.split_at_mut(n);
-        let (w, dw) = (&w[..n], &mut dw[..n]);
-        for (r, m) in &self.runs {
-            let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
-            match m {
-                ModelKind::Fhn => nonlinearity(&Cubic, vr, o),
-                ModelKind::Keener => self.keener_mode(r.start, vr, coef, o),
-            }
-        }
-        let (eps, gamma, alpha, drive) = (
-            &self.eps[..n],
-            &self.gamma[..n],
-            &self.alpha[..n],
-            &self.drive[..n],
-        );
-        for i in 0..n {
-            dv[i] += drive[i] - w[i];
-            dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
-        }
-        for (b, &base) in self.rect_bands.iter().zip(&self.band_base) {
-            band(b, &coef[base..base + b.d.len()], v, dv, false);
-        }
-        let rest = &coef[self.rect_rest_base()..];
-        for (e, &d) in self.rect_rest.iter().zip(rest) {
-            dv[e.to] += d * (v[e.from] - v[e.to]);
-        }
-        for b in &self.plain_bands {
-            band(b, &b.d, v, dv, false);
-        }
-        for e in &self.plain_rest {
-            dv[e.to] += e.d * (v[e.from] - v[e.to]);
-        }
+        self.rhs_with(y, Some(coef), dy)
     }
 
     /// The piecewise-linear `f` of the consecutive neurons from `first` (values `v`) on their
@@ -450,10 +437,6 @@ impl NetworkSystem {
             let c = x.max(clamps[2 * i]).min(clamps[2 * i + 1]);
             *o = (2.0 / 3.0) * (2.0 * c - x);
         }
-    }
-
-    fn rect_rest_base(&self) -> usize {
-        self.corner_base - self.rect_rest.len()
     }
 }
 
