@@ -49,9 +49,37 @@ fn native_dopri5_matches_scipy_reference() {
     ]);
 }
 
+/// At the tolerance the speed benchmark (`bench/compare_scipy.py`) picks for it, the native DOPRI5
+/// is at least as close to the reference as the paper's odeint pipeline, whose worst deviation is
+/// 6.35e-5 (measured by the benchmark). Its modes keep its accuracy falling steadily with the
+/// tolerance, so this holds with a margin (4.7e-5; 6.6e-5 at rtol 4e-7).
+#[test]
+fn native_dopri5_at_the_benchmark_tolerance_is_as_close_as_odeint() {
+    let (worst, _) = deviation(&[
+        "solver.method=dopri5",
+        "solver.rtol=3.162e-7",
+        "solver.atol=3.162e-9",
+    ]);
+    assert!(worst.0 < 6.35e-5, "worst deviation {worst:?}");
+}
+
 /// The default model with `sets` (and any in `REF_SET`, split at whitespace) against the
 /// reference: within 1e-4 over the grid and 1e-6 at t = 2000.
 fn matches_reference(sets: &[&str]) {
+    let (worst, worst_end) = deviation(sets);
+    assert!(
+        worst.0 < 1e-4,
+        "worst deviation {:.3e} at t = {} in {}",
+        worst.0,
+        worst.1,
+        worst.2
+    );
+    assert!(worst_end < 1e-6, "deviation at t = 2000: {worst_end:.3e}");
+}
+
+/// The worst deviation from the reference over the grid (with its time and column) and at
+/// t = 2000, for the default model with `sets` and any in `REF_SET`.
+fn deviation(sets: &[&str]) -> ((f64, f64, String), f64) {
     let (header, rows) = read_csv(&shared().join("reference/trajectory_reference.csv"));
     assert_eq!(rows.len(), 2001);
     let extra: Vec<String> = std::env::var("REF_SET")
@@ -85,12 +113,5 @@ fn matches_reference(sets: &[&str]) {
         "worst deviation {:.3e} at t = {} in {}; at t = 2000: {:.3e}",
         worst.0, worst.1, worst.2, worst_end
     );
-    assert!(
-        worst.0 < 1e-4,
-        "worst deviation {:.3e} at t = {} in {}",
-        worst.0,
-        worst.1,
-        worst.2
-    );
-    assert!(worst_end < 1e-6, "deviation at t = 2000: {worst_end:.3e}");
+    (worst, worst_end)
 }
