@@ -405,6 +405,7 @@ impl Kinks {
     pub(super) fn accepted_at(&mut self, g: &[f64]) {
         flat_mut(&mut self.g0, self.nsw).copy_from_slice(g);
         self.predicted = false;
+        self.rates_given = false;
     }
 
     /// An accepted step ended at `y`: its switching functions start the next.
