@@ -73,6 +73,11 @@ pub unsafe trait Simd: Copy {
     unsafe fn splat(x: f64) -> Self;
     /// Stores it.
     fn store(self, x: &mut Lane);
+    /// Stores it through a raw pointer, which may point at uninitialised memory.
+    ///
+    /// # Safety
+    /// `p` must be valid for writes of `LANES` values of `f64` (any alignment of `f64`).
+    unsafe fn store_raw(self, p: *mut f64);
     /// `self + o`.
     fn add(self, o: Self) -> Self;
     /// `self - o`.
@@ -117,6 +122,11 @@ unsafe impl Simd for Portable {
     #[inline(always)]
     fn store(self, x: &mut Lane) {
         *x = self.0;
+    }
+    #[inline(always)]
+    unsafe fn store_raw(self, p: *mut f64) {
+        // SAFETY: the caller's contract.
+        unsafe { std::ptr::copy_nonoverlapping(self.0.as_ptr(), p, LANES) }
     }
     #[inline(always)]
     unsafe fn splat(x: f64) -> Self {
@@ -187,8 +197,12 @@ mod x86 {
         }
         #[inline(always)]
         fn store(self, x: &mut Lane) {
-            let p = x.as_mut_ptr();
-            // SAFETY: as in `load`.
+            // SAFETY: `x` holds LANES values.
+            unsafe { self.store_raw(x.as_mut_ptr()) }
+        }
+        #[inline(always)]
+        unsafe fn store_raw(self, p: *mut f64) {
+            // SAFETY: the caller's contract, and AVX2 is enabled by the trait's.
             unsafe {
                 _mm256_storeu_pd(p, self.0);
                 _mm256_storeu_pd(p.add(4), self.1);
@@ -278,8 +292,13 @@ mod x86 {
         }
         #[inline(always)]
         fn store(self, x: &mut Lane) {
-            // SAFETY: as in `load`.
-            unsafe { _mm512_storeu_pd(x.as_mut_ptr(), self.0) }
+            // SAFETY: `x` holds LANES values.
+            unsafe { self.store_raw(x.as_mut_ptr()) }
+        }
+        #[inline(always)]
+        unsafe fn store_raw(self, p: *mut f64) {
+            // SAFETY: the caller's contract, and AVX-512F is enabled by the trait's.
+            unsafe { _mm512_storeu_pd(p, self.0) }
         }
         #[inline(always)]
         unsafe fn splat(x: f64) -> Self {

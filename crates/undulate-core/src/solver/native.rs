@@ -1030,6 +1030,16 @@ mod tests {
             // SAFETY: the portable path runs everywhere.
             let m = unsafe { mask::<Portable>(g, r, dr, inv_dt, h) };
             #[cfg(target_arch = "x86_64")]
+            if Isa::available().contains(&Isa::Avx2) {
+                #[target_feature(enable = "avx2")]
+                fn avx2(l: &[Lane; 5]) -> u8 {
+                    // SAFETY: compiled with AVX2, called only where the CPU has it.
+                    unsafe { mask::<crate::simd::Avx2>(&l[0], &l[1], &l[2], &l[3], &l[4]) }
+                }
+                // SAFETY: the CPU has AVX2.
+                assert_eq!(unsafe { avx2(&lanes) }, m);
+            }
+            #[cfg(target_arch = "x86_64")]
             if Isa::available().contains(&Isa::Avx512) {
                 #[target_feature(enable = "avx512f")]
                 fn avx512(l: &[Lane; 5]) -> u8 {

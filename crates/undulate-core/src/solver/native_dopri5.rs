@@ -11,8 +11,9 @@
 //! an error estimate that no longer tells the truth. Where the system offers them
 //! ([`OdeRhs::mode_len`]), every stage of a step here uses one *mode*, the smooth field with each
 //! rectifier held on or off, so the step and its error estimate see a smooth problem even when
-//! the step runs past a kink. After each accepted step the switching functions along the dense
-//! output show whether one changed sign inside it:
+//! the step runs past a kink. After each step that passes the error test, the switching functions'
+//! signs at its end show whether one crossed zero inside it (the dense output then locates the
+//! crossing):
 //! * a crossing at most `delta` before the step's end (or, at the step's start, due within
 //!   `delta`) switches the mode right there. `delta` bounds the error of that early or late switch,
 //!   `size * rate * delta^2 / 2`, to a tenth of the kinked component's error tolerance
@@ -454,7 +455,9 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                 uncut = (h < h_pre).then_some(h_pre);
             }
         }
-        if (x + 1.01 * h - x_end) > 0.0 {
+        // A step redone to end on a kink keeps its end, even close to `t_end`: stretched to
+        // `t_end` it would cross the kink again and be redone forever.
+        if redo_next.is_none() && (x + 1.01 * h - x_end) > 0.0 {
             h = x_end - x;
             last = true;
         }
@@ -618,8 +621,8 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                         let v = a.add(cy.mul(V::load(&ynew[i]).sub(a))).add(s);
                         if (i + 1) * W <= n {
                             // SAFETY: lanes i*W..(i+1)*W of the row lie within the reserved
-                            // spare capacity, and `[f64; W]` has `f64`'s alignment.
-                            v.store(&mut *dst.add(i * W).cast::<Lane>());
+                            // spare capacity.
+                            v.store_raw(dst.add(i * W));
                         } else {
                             v.store(&mut tail);
                             let rest = n - i * W;
@@ -669,6 +672,9 @@ pub(super) unsafe fn solve_impl<V: Simd>(
             hnew = h / facc1.min(fac11 / SAFE);
             reject = true;
             redo_next = None;
+            // A cut step that failed the error test is no reason to resume the size it was cut
+            // from.
+            uncut = None;
             if stats.steps >= 1 {
                 stats.rejected_steps += 1;
             }
@@ -791,44 +797,46 @@ mod tests {
         assert!(worst < 1e-6, "{worst:e}");
     }
 
+    /// `y' = (1, max(y0 - 1, 0))`: a kink at y0 = 1, with or without modes.
+    struct Ramp {
+        modes: bool,
+    }
+    impl OdeRhs for Ramp {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
+            dy[0] = 1.0;
+            dy[1] = (y[0] - 1.0).max(0.0);
+        }
+        fn switching_count(&self) -> usize {
+            1
+        }
+        fn switching(&self, y: &[f64], g: &mut [f64]) {
+            g[0] = y[0] - 1.0;
+        }
+        fn mode_len(&self) -> usize {
+            if self.modes { 1 } else { 0 }
+        }
+        fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
+            coef[0] = if positive[0] { 1.0 } else { 0.0 };
+        }
+        fn rhs_mode(&self, _t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+            dy[0] = 1.0;
+            dy[1] = coef[0] * (y[0] - 1.0);
+        }
+        fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
+            size[0] = 1.0;
+            component[0] = 1;
+        }
+    }
+
     /// `y' = (1, max(y0 - 1, 0))` from 0: `y1 = (t - 1)^2 / 2` after the kink at t = 1. Each
     /// mode's field is a polynomial that DOPRI5 integrates exactly, so with modes the only error
     /// is where the mode switches, bounded by the tolerance; stepping across the kink (the same
     /// system without modes) is off by far more for more evaluations.
     #[test]
     fn a_rectified_ramp_switches_mode_on_its_kink() {
-        struct Ramp {
-            modes: bool,
-        }
-        impl OdeRhs for Ramp {
-            fn dim(&self) -> usize {
-                2
-            }
-            fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
-                dy[0] = 1.0;
-                dy[1] = (y[0] - 1.0).max(0.0);
-            }
-            fn switching_count(&self) -> usize {
-                1
-            }
-            fn switching(&self, y: &[f64], g: &mut [f64]) {
-                g[0] = y[0] - 1.0;
-            }
-            fn mode_len(&self) -> usize {
-                if self.modes { 1 } else { 0 }
-            }
-            fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
-                coef[0] = if positive[0] { 1.0 } else { 0.0 };
-            }
-            fn rhs_mode(&self, _t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
-                dy[0] = 1.0;
-                dy[1] = coef[0] * (y[0] - 1.0);
-            }
-            fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
-                size[0] = 1.0;
-                component[0] = 1;
-            }
-        }
         let grid = TimeGrid::new(0.0, 3.0, 31);
         let settings = dopri5(1e-6, 1e-9);
         let solve = |modes| {
@@ -858,5 +866,24 @@ mod tests {
             error(&without),
             without.stats
         );
+    }
+
+    /// A kink in the last 1% of the run: the step redone to end on it must keep that end rather
+    /// than be stretched to `t_end` again (which redid it until the step budget ran out).
+    #[test]
+    fn a_kink_just_before_the_end_is_redone_once() {
+        let settings = SolverSettings {
+            max_steps: 10_000,
+            ..dopri5(1e-6, 1e-9)
+        };
+        for k in 1..400 {
+            let t_end = 1.0 + k as f64 * 2.5e-5;
+            let grid = TimeGrid::new(0.0, t_end, 11);
+            let s = NativeIntegrator
+                .solve(&Ramp { modes: true }, &[0.0, 0.0], &grid, &settings)
+                .unwrap_or_else(|e| panic!("t_end {t_end}: {e}"));
+            let exact = 0.5 * (t_end - 1.0).powi(2);
+            assert!((s.state(10)[1] - exact).abs() < 1e-9, "t_end {t_end}");
+        }
     }
 }
