@@ -1,7 +1,8 @@
 //! Solves the default model N times with the native integrator and nothing else, for profilers
 //! (`valgrind --tool=callgrind target/release/examples/profile_solve 3 3e-9 3e-11`). A fourth
-//! argument picks the integrator's instruction-set path: `baseline`, `avx2` or `avx512`, a fifth
-//! the method: `dop853` (default) or `dopri5`.
+//! argument picks the integrator's instruction-set path: `baseline`, `avx2`, `avx512` or `detect`
+//! (the default: what the integrator itself picks), a fifth the method: `dop853` (default) or
+//! `dopri5`. `bench/compare_scipy.py` uses it for its in-process timings.
 
 use undulate_core::isa::Isa;
 use undulate_core::solver::{SolverSettings, native};
@@ -13,7 +14,7 @@ fn main() {
     let rtol: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(3e-9);
     let atol: f64 = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(3e-11);
     let isa = match args.get(4).map(String::as_str) {
-        None => Isa::detect(),
+        None | Some("detect") => Isa::detect(),
         Some("baseline") => Isa::Baseline,
         Some("avx2") => Isa::Avx2,
         Some("avx512") => Isa::Avx512,

@@ -52,7 +52,7 @@ fn native_dopri5_matches_scipy_reference() {
 /// At the tolerance the speed benchmark (`bench/compare_scipy.py`) picks for it, the native DOPRI5
 /// is at least as close to the reference as the paper's odeint pipeline, whose worst deviation is
 /// 6.35e-5 (measured by the benchmark). Its modes keep its accuracy falling steadily with the
-/// tolerance, so this holds with a margin (4.7e-5; 6.6e-5 at rtol 4e-7).
+/// tolerance, so this holds with a margin (4.5e-5; 6.3e-5 at rtol 4e-7).
 #[test]
 fn native_dopri5_at_the_benchmark_tolerance_is_as_close_as_odeint() {
     let (worst, _) = deviation(&[

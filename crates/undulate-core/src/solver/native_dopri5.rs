@@ -33,19 +33,19 @@
 //! | rtol (atol = rtol/100) | modes: deviation, evaluations | landings only |
 //! | --- | --- | --- |
 //! | 1e-6 | 2.0e-4, 77k | 1.6e-4, 90k |
-//! | 3.2e-7 | 4.7e-5, 88k | 4.8e-5, 102k |
+//! | 3.2e-7 | 4.5e-5, 88k | 4.8e-5, 102k |
 //! | 1e-7 | 1.5e-5, 105k | 2.8e-5, 118k |
 //! | 1e-8 | 1.3e-6, 159k | 2.3e-5, 164k |
 //!
 //! With the landings alone the deviation moved by up to 2x between neighbouring tolerances
 //! (7.1e-5 at rtol 4e-7, 4.8e-5 at 3.2e-7, 5.9e-5 at 2e-7: the kinks' error was all the error
-//! there); with modes it falls steadily with the tolerance (6.6e-5, 4.7e-5, 3.2e-5). Other
+//! there); with modes it falls steadily with the tolerance (6.3e-5, 4.5e-5, 3.1e-5). Other
 //! networks gain as much or more at rtol 1e-8 against the crate's DOP853 at rtol 1e-12: body
 //! inhibition 1.1e-6 (landings 4.0e-6), Keener body neurons 1.7e-6 (3.3e-5), 7 pairs with drive
 //! 9.7e-6 (1.8e-4). The cost is the bookkeeping at every step (two switching-function
 //! evaluations and two vector passes) and a redone step or an extra evaluation at each switch:
-//! the default network's solve takes about as long as with the landings (7.9-8.1 against
-//! 7.5-7.7 ms repeated; within noise in a fresh process), for 13% fewer evaluations.
+//! the default network's solve takes as long as with the landings (7.5-7.8 ms repeated), for 13%
+//! fewer evaluations, and is faster in a fresh process.
 //!
 //! Why a second native method beside DOP853: a 5th-order step costs 6 evaluations against
 //! DOP853's 12 (and 3 more for its dense output). At the default rtol 1e-6 DOP853 is the more
