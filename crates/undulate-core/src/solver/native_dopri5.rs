@@ -7,7 +7,7 @@
 //! controller (`beta = 0.04`) and 4th-order dense output, which needs no extra evaluations.
 //!
 //! **Modes.** The rectifiers (and the Keener neurons' corners) make the right-hand side only
-//! continuous: a step across a kink has an `O(h^2)` local error whatever the method's order, and
+//! continuous: a step across a kink has a low-order local error whatever the method's order, and
 //! an error estimate that no longer tells the truth. Where the system offers them
 //! ([`OdeRhs::mode_len`]), every stage of a step here uses one *mode*, the smooth field with each
 //! rectifier held on or off, so the step and its error estimate see a smooth problem even when
