@@ -129,6 +129,11 @@ pub struct NetworkSystem {
     /// Where the piecewise-linear neurons' clamps start in a mode's coefficients.
     corner_base: usize,
     names: Vec<String>,
+    /// Each neuron's incoming couplings for [`NetworkSystem::membrane_rate`]: those into neuron
+    /// `k` are `incoming[incoming_start[k]..incoming_start[k + 1]]`, rectified ones first, each
+    /// kind in edge order (the order of the sum).
+    incoming: Vec<(CompiledEdge, Rectification)>,
+    incoming_start: Vec<usize>,
 }
 
 impl NetworkSystem {
@@ -179,6 +184,21 @@ impl NetworkSystem {
             })
             .collect();
         let corner_base = rest_base + rect_rest.len();
+        let mut incoming = Vec::with_capacity(rectified.len() + plain.len());
+        let mut incoming_start = Vec::with_capacity(n + 1);
+        for k in 0..n {
+            incoming_start.push(incoming.len());
+            let into = |edges: &[CompiledEdge], r: Rectification| {
+                edges
+                    .iter()
+                    .filter(move |e| e.to == k)
+                    .map(move |e| (*e, r))
+                    .collect::<Vec<_>>()
+            };
+            incoming.extend(into(&rectified, Rectification::Rectified));
+            incoming.extend(into(&plain, Rectification::Plain));
+        }
+        incoming_start.push(incoming.len());
         NetworkSystem {
             n,
             runs,
@@ -204,6 +224,8 @@ impl NetworkSystem {
             band_base,
             corner_base,
             names: net.neurons.iter().map(|x| x.name.clone()).collect(),
+            incoming,
+            incoming_start,
         }
     }
 
@@ -227,11 +249,13 @@ impl NetworkSystem {
             None => return f64::NAN,
         };
         let mut dv = f + (self.drive[k] - w_k);
-        for e in self.rectified.iter().filter(|e| e.to == k) {
-            dv += e.d * (v(e.from) - vk).max(0.0);
-        }
-        for e in self.plain.iter().filter(|e| e.to == k) {
-            dv += e.d * (v(e.from) - vk);
+        // Each neuron's couplings are indexed by target: a crossing search calls this twice per
+        // firing, and scanning every edge for the few into `k` was most of its cost.
+        for (e, r) in &self.incoming[self.incoming_start[k]..self.incoming_start[k + 1]] {
+            dv += match r {
+                Rectification::Rectified => e.d * (v(e.from) - vk).max(0.0),
+                Rectification::Plain => e.d * (v(e.from) - vk),
+            };
         }
         dv
     }

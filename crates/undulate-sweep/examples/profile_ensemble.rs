@@ -1,6 +1,7 @@
 //! Solves `RUNS` default-network runs (gap 0.04..0.06) with the ensemble integrator on one thread
 //! and prints runs/s and a checksum of every output bit, for profilers:
-//! `cargo run --release -p undulate-sweep --example profile_ensemble -- 64 20001 [KEY=VALUE...]`.
+//! `cargo run --release -p undulate-sweep --example profile_ensemble -- 64 20001 [KEY=VALUE...]`
+//! (`PROFILE_COLUMNS=1`: the samples in columns, as a sweep takes them).
 
 use std::time::Instant;
 use undulate_core::{Model, Network, grid_of};
@@ -45,6 +46,7 @@ fn main() {
     // Best of three: the machine is shared. `solve_each` lends each run's samples from reused
     // buffers, as a sweep does, so page faults of fresh buffers stay out of the timing.
     let mut wall = f64::INFINITY;
+    let columns = std::env::var_os("PROFILE_COLUMNS").is_some();
     // Per member: steps, rejected steps, FNV-1a over every output bit (a change meant to keep the
     // results shows the same checksum).
     let mut seen = vec![(0usize, 0usize, 0u64); runs];
@@ -52,16 +54,37 @@ fn main() {
         // Three timed passes, then one that checksums (hashing is not the solver's cost).
         let check = pass == 3;
         let start = Instant::now();
-        solver.solve_each(&members, |i, r| {
-            let r = r.as_ref().expect("solves");
+        // One checksum for both layouts: rows (`solve_each`), or columns as a sweep takes them
+        // (`solve_each_columns`, with `PROFILE_COLUMNS` set), hashed in row order.
+        let mut record = |i: usize, y: &[f64], stats: undulate_core::solver::SolveStats| {
             let mut h = 0xcbf2_9ce4_8422_2325u64;
             if check {
-                for x in &r.y {
-                    h = (h ^ x.to_bits()).wrapping_mul(0x100_0000_01b3);
+                let dim = y.len() / samples;
+                for j in 0..samples {
+                    for c in 0..dim {
+                        let x = if columns {
+                            y[c * samples + j]
+                        } else {
+                            y[j * dim + c]
+                        };
+                        h = (h ^ x.to_bits()).wrapping_mul(0x100_0000_01b3);
+                    }
                 }
             }
-            seen[i] = (r.stats.steps, r.stats.rejected_steps, h);
-        });
+            seen[i] = (stats.steps, stats.rejected_steps, h);
+        };
+        if columns {
+            solver.solve_each_columns(&members, |i, r| {
+                let c = r.expect("solves");
+                record(i, &c.y, c.stats);
+                Some(c.y)
+            });
+        } else {
+            solver.solve_each(&members, |i, r| {
+                let r = r.as_ref().expect("solves");
+                record(i, &r.y, r.stats);
+            });
+        }
         if !check {
             wall = wall.min(start.elapsed().as_secs_f64());
         }
