@@ -26,6 +26,7 @@
 //!   bending along the body without filtering whole series.
 
 use serde::Serialize;
+use undulate_core::isa::Isa;
 use undulate_core::network::{Network, Side};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
@@ -516,6 +517,37 @@ impl WaveMetrics {
     /// assert!((m.head_antiphase.unwrap() - 0.5).abs() < 0.01);
     /// ```
     pub fn from_run(traj: &Trajectory, net: &Network, opts: &WaveOptions) -> WaveMetrics {
+        Self::from_run_on(Isa::detect(), traj, net, opts)
+    }
+
+    /// [`WaveMetrics::from_run`] with the muscle filter and the harmonic projections (its two
+    /// wide loops) on instruction-set path `isa`, or on the baseline where this CPU lacks it.
+    /// Every path gives the same bits (the same operations in the same order); `from_run` takes
+    /// the fastest. For tests and benchmarks.
+    ///
+    /// ```
+    /// use undulate_analysis::wave::{WaveMetrics, WaveOptions};
+    /// use undulate_core::isa::Isa;
+    /// let mut model = undulate_core::Model::paper();
+    /// model.simulation.t_end = 400.0;
+    /// model.simulation.samples = 801;
+    /// let run = undulate_core::simulate(&model).unwrap();
+    /// let opts = WaveOptions::default();
+    /// let fast = WaveMetrics::from_run(&run.trajectory, &run.network, &opts);
+    /// let base = WaveMetrics::from_run_on(Isa::Baseline, &run.trajectory, &run.network, &opts);
+    /// assert_eq!(format!("{fast:?}"), format!("{base:?}"));
+    /// ```
+    pub fn from_run_on(
+        isa: Isa,
+        traj: &Trajectory,
+        net: &Network,
+        opts: &WaveOptions,
+    ) -> WaveMetrics {
+        let isa = if Isa::available().contains(&isa) {
+            isa
+        } else {
+            Isa::Baseline
+        };
         let n_samples = traj.len();
         let (t_first, t_last) = if n_samples > 0 {
             (traj.t[0], traj.t[n_samples - 1])
@@ -675,6 +707,7 @@ impl WaveMetrics {
                 }
             }
             harmonic_bending(
+                isa,
                 traj,
                 &pairs_idx,
                 p,
@@ -691,7 +724,14 @@ impl WaveMetrics {
                 .map(|(l, _)| l)
                 .filter(|l| l.is_finite());
         } else {
-            direct_bending(traj, &pairs_idx, t_min, opts.muscle_sigma, &mut out.pairs);
+            direct_bending(
+                isa,
+                traj,
+                &pairs_idx,
+                t_min,
+                opts.muscle_sigma,
+                &mut out.pairs,
+            );
         }
         out.amplitude_profile = out.pairs.iter().map(|p| p.bending_amplitude).collect();
         let sins: Vec<f64> = out.pairs.iter().filter_map(|p| p.sinusoidality).collect();
@@ -704,6 +744,7 @@ impl WaveMetrics {
 /// Fourier coefficients of `relu(v_V) - relu(v_D)` at the head's harmonics over whole cycles,
 /// times the Gaussian's transfer function: the periodic bending drive without filtering series.
 fn harmonic_bending(
+    isa: Isa,
     traj: &Trajectory,
     pairs: &[(Option<usize>, Option<usize>)],
     period: f64,
@@ -809,15 +850,7 @@ fn harmonic_bending(
         let block: Vec<(usize, &[f64])> = (first..(first + 4).min(pairs.len()))
             .filter_map(|k| drive[k].as_deref().map(|d| (k, d)))
             .collect();
-        for (ii, cs) in sample_cs.chunks_exact(width).enumerate() {
-            for &(k, d) in &block {
-                let a = d[ii];
-                let acc = &mut projection[k * width..(k + 1) * width];
-                for (s, c) in acc.iter_mut().zip(cs) {
-                    *s += a * c;
-                }
-            }
-        }
+        kernels::project(isa, &sample_cs, width, &block, &mut projection);
     }
     for (k, acc) in projection.chunks_exact(width).enumerate() {
         if drive[k].is_none() || !(w_sum > 0.0) {
@@ -888,6 +921,7 @@ pub fn gaussian_filter(x: &[f64], sigma_samples: f64, truncate: f64) -> Vec<f64>
 /// sinusoidality or phase: a pair that skips beats has no single fundamental (projected on its
 /// mean firing rate, a 37.7/75 alternation shows almost no power), so they stay undefined.
 fn direct_bending(
+    isa: Isa,
     traj: &Trajectory,
     pairs: &[(Option<usize>, Option<usize>)],
     t_min: f64,
@@ -908,6 +942,7 @@ fn direct_bending(
     }
     let filter = GaussianKernel::new(sigma / dt, 4.0);
     let mut x = vec![0.0; n];
+    let mut filtered = Vec::with_capacity(n);
     let none = vec![0.0; n];
     for (k, &(iv, id)) in pairs.iter().enumerate() {
         // relu(v_V) - relu(v_D); a missing neuron contributes 0.
@@ -932,18 +967,23 @@ fn direct_bending(
             }
         };
         if stride == 1 {
-            // Every sample: the interior eight at a time (the same values as `at`, faster).
+            // Every sample: the interior eight at a time (the same values as `at`, faster), in
+            // one pass on the vector path, then visited in order.
+            let first = lo.max(filter.r);
+            let blocks = if first + 7 + filter.r < n {
+                (n - filter.r - first) / 8
+            } else {
+                0
+            };
+            kernels::filter_blocks(isa, &filter, &x, first, blocks, &mut filtered);
             let mut i = lo;
             while i < n {
-                if i >= filter.r && i + 7 + filter.r < n {
-                    for (q, v) in filter.at8(&x, i).into_iter().enumerate() {
-                        visit(i + q, v);
-                    }
-                    i += 8;
+                if i >= first && i < first + 8 * blocks {
+                    visit(i, filtered[i - first]);
                 } else {
                     visit(i, filter.at(&x, i));
-                    i += 1;
                 }
+                i += 1;
             }
         } else {
             for i in (lo..n).step_by(stride).chain(std::iter::once(n - 1)) {
@@ -987,34 +1027,13 @@ impl GaussianKernel {
         GaussianKernel { sigma, r, w }
     }
 
-    /// `at(x, i + q)` for `q` in `0..8`, bit for bit, for interior samples (`i >= r` and
-    /// `i + 7 + r < x.len()`): the same four partial sums per sample, but with the eight samples
-    /// side by side, so each kernel weight is loaded once and multiplies eight neighbours in one
-    /// vector operation instead of a dot product per sample.
+    /// `at(x, i + q)` for `q` in `0..8` (interior samples: `i >= r`, `i + 7 + r < x.len()`), on
+    /// the portable path: see [`kernels::filter_blocks`].
+    #[cfg(test)]
     fn at8(&self, x: &[f64], i: usize) -> [f64; 8] {
-        let r = self.r;
-        debug_assert!(i >= r && i + 7 + r < x.len());
-        let taps = self.w.len();
-        let whole = taps / 4 * 4;
-        let base = &x[i - r..i + 8 + r];
-        let mut acc = [[0.0f64; 8]; 4];
-        for c in (0..whole).step_by(4) {
-            for (l, a) in acc.iter_mut().enumerate() {
-                let w = self.w[c + l];
-                let xs = &base[c + l..c + l + 8];
-                for q in 0..8 {
-                    a[q] += xs[q] * w;
-                }
-            }
-        }
-        std::array::from_fn(|q| {
-            let tail: f64 = base[q + whole..q + taps]
-                .iter()
-                .zip(&self.w[whole..])
-                .map(|(a, b)| a * b)
-                .sum();
-            (acc[0][q] + acc[1][q]) + (acc[2][q] + acc[3][q]) + tail
-        })
+        let mut out = Vec::new();
+        kernels::filter_blocks(Isa::Baseline, self, x, i, 1, &mut out);
+        std::array::from_fn(|q| out[q])
     }
 
     fn at(&self, x: &[f64], i: usize) -> f64 {
@@ -1048,6 +1067,169 @@ impl GaussianKernel {
                 w * x[idx]
             })
             .sum()
+    }
+}
+
+/// The wave analysis's two wide loops, written with [`undulate_core::simd`]'s explicit vectors
+/// and compiled for each instruction-set path (the crate is built for the baseline, so left to
+/// the compiler they would run two lanes wide). Each does the same IEEE operations in the same
+/// order on every path, so all give the same bits.
+mod kernels {
+    use super::GaussianKernel;
+    use undulate_core::isa::Isa;
+    use undulate_core::simd::{Lane, Portable, Simd};
+
+    /// Eight values of `s` from `k` as one vector.
+    /// # Safety
+    /// The CPU runs `V`'s instructions; `k + 8 <= s.len()` is checked.
+    #[inline(always)]
+    unsafe fn load8<V: Simd>(s: &[f64], k: usize) -> V {
+        let eight: &Lane = s[k..k + 8].try_into().expect("eight values");
+        // SAFETY: the caller's promise about the CPU.
+        unsafe { V::load(eight) }
+    }
+
+    /// The filtered value at samples `first + 8 b + q` (`b < blocks`, `q < 8`, all interior) into
+    /// `out` (resized to `8 blocks`): per sample, four partial sums over every fourth tap, then
+    /// the remaining taps, added as `(s0 + s1) + (s2 + s3) + tail`, as [`GaussianKernel::at`]
+    /// adds them; eight neighbouring samples side by side, so each weight is loaded once and
+    /// multiplies eight of them in one vector operation.
+    pub(super) fn filter_blocks(
+        isa: Isa,
+        k: &GaussianKernel,
+        x: &[f64],
+        first: usize,
+        blocks: usize,
+        out: &mut Vec<f64>,
+    ) {
+        out.clear();
+        out.resize(8 * blocks, 0.0);
+        if blocks == 0 {
+            return;
+        }
+        assert!(first >= k.r && first + 8 * blocks + k.r <= x.len());
+        #[cfg(target_arch = "x86_64")]
+        {
+            use undulate_core::simd::{Avx2, Avx512};
+            #[target_feature(enable = "avx512f")]
+            fn avx512(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]) {
+                // SAFETY: compiled for AVX-512F, and only called where the CPU has it.
+                unsafe { filter_with::<Avx512>(k, x, first, out) }
+            }
+            #[target_feature(enable = "avx2")]
+            fn avx2(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]) {
+                // SAFETY: compiled for AVX2, and only called where the CPU has it.
+                unsafe { filter_with::<Avx2>(k, x, first, out) }
+            }
+            // SAFETY: `isa` is a path this CPU has (`from_run_on` checks).
+            match isa {
+                Isa::Avx512 => return unsafe { avx512(k, x, first, out) },
+                Isa::Avx2 => return unsafe { avx2(k, x, first, out) },
+                Isa::Baseline => {}
+            }
+        }
+        // SAFETY: the portable path runs everywhere.
+        unsafe { filter_with::<Portable>(k, x, first, out) }
+    }
+
+    /// # Safety
+    /// The CPU runs `V`'s instructions.
+    #[inline(always)]
+    unsafe fn filter_with<V: Simd>(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]) {
+        let (r, w) = (k.r, &k.w[..]);
+        let taps = w.len();
+        let whole = taps / 4 * 4;
+        for (b, o) in out.chunks_exact_mut(8).enumerate() {
+            let i = first + 8 * b;
+            let base = &x[i - r..i + 8 + r];
+            // SAFETY (all vector operations): the caller's promise about the CPU.
+            unsafe {
+                let mut acc = [V::splat(0.0); 4];
+                let mut c = 0;
+                while c < whole {
+                    for (l, a) in acc.iter_mut().enumerate() {
+                        *a = a.add(load8::<V>(base, c + l).mul(V::splat(w[c + l])));
+                    }
+                    c += 4;
+                }
+                let mut sum = acc[0].add(acc[1]).add(acc[2].add(acc[3]));
+                // The tail's sum, from its first product (a sum from -0.0, as `Iterator::sum`
+                // starts, gives the same bits); an empty tail adds nothing.
+                if whole < taps {
+                    let mut tail = load8::<V>(base, whole).mul(V::splat(w[whole]));
+                    for (t, &wt) in w.iter().enumerate().skip(whole + 1) {
+                        tail = tail.add(load8::<V>(base, t).mul(V::splat(wt)));
+                    }
+                    sum = sum.add(tail);
+                }
+                let lane: &mut Lane = o.try_into().expect("eight values");
+                sum.store(lane);
+            }
+        }
+    }
+
+    /// For each `(k, d)` of `block` and each column `j` of the table `cs` (rows of `width`, one
+    /// per sample): `projection[k width + j] += d[i] cs[i][j]` over the samples `i` in order.
+    pub(super) fn project(
+        isa: Isa,
+        cs: &[f64],
+        width: usize,
+        block: &[(usize, &[f64])],
+        projection: &mut [f64],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use undulate_core::simd::{Avx2, Avx512};
+            #[target_feature(enable = "avx512f")]
+            fn avx512(cs: &[f64], width: usize, block: &[(usize, &[f64])], p: &mut [f64]) {
+                // SAFETY: compiled for AVX-512F, and only called where the CPU has it.
+                unsafe { project_with::<Avx512>(cs, width, block, p) }
+            }
+            #[target_feature(enable = "avx2")]
+            fn avx2(cs: &[f64], width: usize, block: &[(usize, &[f64])], p: &mut [f64]) {
+                // SAFETY: compiled for AVX2, and only called where the CPU has it.
+                unsafe { project_with::<Avx2>(cs, width, block, p) }
+            }
+            // SAFETY: `isa` is a path this CPU has (`from_run_on` checks).
+            match isa {
+                Isa::Avx512 => return unsafe { avx512(cs, width, block, projection) },
+                Isa::Avx2 => return unsafe { avx2(cs, width, block, projection) },
+                Isa::Baseline => {}
+            }
+        }
+        // SAFETY: the portable path runs everywhere.
+        unsafe { project_with::<Portable>(cs, width, block, projection) }
+    }
+
+    /// # Safety
+    /// The CPU runs `V`'s instructions.
+    #[inline(always)]
+    unsafe fn project_with<V: Simd>(
+        cs: &[f64],
+        width: usize,
+        block: &[(usize, &[f64])],
+        projection: &mut [f64],
+    ) {
+        let vector = width / 8 * 8;
+        for (ii, row) in cs.chunks_exact(width).enumerate() {
+            for &(k, d) in block {
+                let a = d[ii];
+                let acc = &mut projection[k * width..(k + 1) * width];
+                // SAFETY (all vector operations): the caller's promise about the CPU.
+                unsafe {
+                    let av = V::splat(a);
+                    let mut j = 0;
+                    while j < vector {
+                        let s: &mut Lane = (&mut acc[j..j + 8]).try_into().expect("eight");
+                        V::load(s).add(av.mul(load8::<V>(row, j))).store(s);
+                        j += 8;
+                    }
+                }
+                for j in vector..width {
+                    acc[j] += a * row[j];
+                }
+            }
+        }
     }
 }
 
@@ -1172,6 +1354,75 @@ mod tests {
                         "{sigma} {i} {q}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn every_instruction_set_path_gives_the_same_bits() {
+        let x: Vec<f64> = (0..300)
+            .map(|i| (i as f64 * 0.37).sin().max(0.0) - (i as f64 * 0.11).cos().max(0.0))
+            .collect();
+        let table: Vec<f64> = (0..40 * 21).map(|i| (i as f64 * 0.71).cos()).collect();
+        let drives: Vec<Vec<f64>> = (0..3)
+            .map(|k| {
+                (0..40)
+                    .map(|i| ((i * (k + 3)) % 17) as f64 * 0.1 - 0.8)
+                    .collect()
+            })
+            .collect();
+        let block: Vec<(usize, &[f64])> = drives.iter().map(|d| &d[..]).enumerate().collect();
+        let mut reference: Option<(Vec<Vec<f64>>, Vec<f64>)> = None;
+        for isa in Isa::available() {
+            let mut filtered = Vec::new();
+            for sigma in [0.7, 1.0, 3.3, 8.0] {
+                let k = GaussianKernel::new(sigma, 4.0);
+                let mut out = Vec::new();
+                let blocks = (x.len() - 2 * k.r) / 8;
+                kernels::filter_blocks(isa, &k, &x, k.r, blocks, &mut out);
+                assert_eq!(out.len(), 8 * blocks);
+                filtered.push(out);
+            }
+            // Width 21: two whole vectors and a remainder.
+            let mut projection = vec![0.5; 3 * 21];
+            kernels::project(isa, &table, 21, &block, &mut projection);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            match &reference {
+                None => reference = Some((filtered, projection)),
+                Some((f, p)) => {
+                    for (a, b) in f.iter().zip(&filtered) {
+                        assert_eq!(bits(a), bits(b), "{isa:?} filter");
+                    }
+                    assert_eq!(bits(p), bits(&projection), "{isa:?} projection");
+                }
+            }
+        }
+        // The projection is the plain sum in sample order.
+        let (_, p) = reference.unwrap();
+        for (k, d) in drives.iter().enumerate() {
+            for j in 0..21 {
+                let mut s = 0.5;
+                for i in 0..40 {
+                    s += d[i] * table[i * 21 + j];
+                }
+                assert_eq!(s.to_bits(), p[k * 21 + j].to_bits());
+            }
+        }
+        // Whole runs, an unlocked chain (the filter) and a locked one (the projections).
+        for gap in ["coupling.gap=0.05", "coupling.gap=0.07"] {
+            let model = undulate_core::Model::load(
+                None,
+                &[gap, "simulation.t_end=1000", "simulation.samples=2001"],
+            )
+            .unwrap();
+            let run = undulate_core::simulate(&model).unwrap();
+            let opts = WaveOptions::default();
+            let base =
+                WaveMetrics::from_run_on(Isa::Baseline, &run.trajectory, &run.network, &opts);
+            assert_eq!(base.all_locked, gap.ends_with("0.07"), "{gap}");
+            for isa in Isa::available() {
+                let m = WaveMetrics::from_run_on(isa, &run.trajectory, &run.network, &opts);
+                assert_eq!(format!("{m:?}"), format!("{base:?}"), "{gap} {isa:?}");
             }
         }
     }
