@@ -1079,6 +1079,36 @@ mod kernels {
     use undulate_core::isa::Isa;
     use undulate_core::simd::{Lane, Portable, Simd};
 
+    /// Calls `body::<V>(args)` on the vector type of path `isa` (one the CPU has: `from_run_on`
+    /// checks), through a wrapper compiled for that path's instructions so that `body` (inlined
+    /// into it) is too.
+    macro_rules! on_path {
+        ($isa:expr, $body:ident($($arg:ident: $ty:ty),*)) => {{
+            #[cfg(target_arch = "x86_64")]
+            {
+                use undulate_core::simd::{Avx2, Avx512};
+                #[target_feature(enable = "avx512f")]
+                fn avx512($($arg: $ty),*) {
+                    // SAFETY: compiled for AVX-512F, and only called where the CPU has it.
+                    unsafe { $body::<Avx512>($($arg),*) }
+                }
+                #[target_feature(enable = "avx2")]
+                fn avx2($($arg: $ty),*) {
+                    // SAFETY: compiled for AVX2, and only called where the CPU has it.
+                    unsafe { $body::<Avx2>($($arg),*) }
+                }
+                // SAFETY: `isa` is a path this CPU has.
+                match $isa {
+                    Isa::Avx512 => return unsafe { avx512($($arg),*) },
+                    Isa::Avx2 => return unsafe { avx2($($arg),*) },
+                    Isa::Baseline => {}
+                }
+            }
+            // SAFETY: the portable path runs everywhere.
+            unsafe { $body::<Portable>($($arg),*) }
+        }};
+    }
+
     /// Eight values of `s` from `k` as one vector.
     /// # Safety
     /// The CPU runs `V`'s instructions; `k + 8 <= s.len()` is checked.
@@ -1108,28 +1138,7 @@ mod kernels {
             return;
         }
         assert!(first >= k.r && first + 8 * blocks + k.r <= x.len());
-        #[cfg(target_arch = "x86_64")]
-        {
-            use undulate_core::simd::{Avx2, Avx512};
-            #[target_feature(enable = "avx512f")]
-            fn avx512(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]) {
-                // SAFETY: compiled for AVX-512F, and only called where the CPU has it.
-                unsafe { filter_with::<Avx512>(k, x, first, out) }
-            }
-            #[target_feature(enable = "avx2")]
-            fn avx2(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]) {
-                // SAFETY: compiled for AVX2, and only called where the CPU has it.
-                unsafe { filter_with::<Avx2>(k, x, first, out) }
-            }
-            // SAFETY: `isa` is a path this CPU has (`from_run_on` checks).
-            match isa {
-                Isa::Avx512 => return unsafe { avx512(k, x, first, out) },
-                Isa::Avx2 => return unsafe { avx2(k, x, first, out) },
-                Isa::Baseline => {}
-            }
-        }
-        // SAFETY: the portable path runs everywhere.
-        unsafe { filter_with::<Portable>(k, x, first, out) }
+        on_path!(isa, filter_with(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]))
     }
 
     /// # Safety
@@ -1177,28 +1186,10 @@ mod kernels {
         block: &[(usize, &[f64])],
         projection: &mut [f64],
     ) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use undulate_core::simd::{Avx2, Avx512};
-            #[target_feature(enable = "avx512f")]
-            fn avx512(cs: &[f64], width: usize, block: &[(usize, &[f64])], p: &mut [f64]) {
-                // SAFETY: compiled for AVX-512F, and only called where the CPU has it.
-                unsafe { project_with::<Avx512>(cs, width, block, p) }
-            }
-            #[target_feature(enable = "avx2")]
-            fn avx2(cs: &[f64], width: usize, block: &[(usize, &[f64])], p: &mut [f64]) {
-                // SAFETY: compiled for AVX2, and only called where the CPU has it.
-                unsafe { project_with::<Avx2>(cs, width, block, p) }
-            }
-            // SAFETY: `isa` is a path this CPU has (`from_run_on` checks).
-            match isa {
-                Isa::Avx512 => return unsafe { avx512(cs, width, block, projection) },
-                Isa::Avx2 => return unsafe { avx2(cs, width, block, projection) },
-                Isa::Baseline => {}
-            }
-        }
-        // SAFETY: the portable path runs everywhere.
-        unsafe { project_with::<Portable>(cs, width, block, projection) }
+        on_path!(
+            isa,
+            project_with(cs: &[f64], width: usize, block: &[(usize, &[f64])], projection: &mut [f64])
+        )
     }
 
     /// # Safety

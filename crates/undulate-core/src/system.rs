@@ -184,21 +184,25 @@ impl NetworkSystem {
             })
             .collect();
         let corner_base = rest_base + rect_rest.len();
-        let mut incoming = Vec::with_capacity(rectified.len() + plain.len());
-        let mut incoming_start = Vec::with_capacity(n + 1);
-        for k in 0..n {
-            incoming_start.push(incoming.len());
-            let into = |edges: &[CompiledEdge], r: Rectification| {
-                edges
-                    .iter()
-                    .filter(move |e| e.to == k)
-                    .map(move |e| (*e, r))
-                    .collect::<Vec<_>>()
-            };
-            incoming.extend(into(&rectified, Rectification::Rectified));
-            incoming.extend(into(&plain, Rectification::Plain));
+        // Incoming couplings by target (a counting sort, stable: rectified before plain, each in
+        // edge order).
+        let by_kind = || {
+            let rect = rectified.iter().map(|e| (*e, Rectification::Rectified));
+            rect.chain(plain.iter().map(|e| (*e, Rectification::Plain)))
+        };
+        let mut incoming_start = vec![0; n + 1];
+        for (e, _) in by_kind() {
+            incoming_start[e.to + 1] += 1;
         }
-        incoming_start.push(incoming.len());
+        for k in 0..n {
+            incoming_start[k + 1] += incoming_start[k];
+        }
+        let mut next = incoming_start.clone();
+        let mut incoming = by_kind().collect::<Vec<_>>();
+        for (e, r) in by_kind() {
+            incoming[next[e.to]] = (e, r);
+            next[e.to] += 1;
+        }
         NetworkSystem {
             n,
             runs,
@@ -596,6 +600,50 @@ mod tests {
         for k in 0..n {
             let rate = sys.membrane_rate(k, &|j| y[j], y[n + k]);
             assert!((rate - expected[k]).abs() < 1e-14, "rate of {k}");
+        }
+        // Rectified and plain couplings into the same neurons, in mixed edge order: the rates
+        // add rectified ones first, as the right-hand side does.
+        let mixed = Model::from_toml_str(
+            r#"
+[network]
+pairs = 3
+[[network.edges]]
+from = "V2"
+to = "V1"
+D = 0.0312345
+rectified = false
+[[network.edges]]
+from = "D0"
+to = "V1"
+D = 0.0234567
+[[network.edges]]
+from = "V1"
+to = "D2"
+D = -0.04
+rectified = false
+"#,
+            "t",
+            &[] as &[&str],
+        )
+        .unwrap();
+        let net_m = Network::from_model(&mixed).unwrap();
+        let sys_m = NetworkSystem::new(&net_m);
+        let m = sys_m.neurons();
+        // Many states, V1 (index 2) lowest so that every coupling into it is on: a sum in another
+        // order rounds differently in some of them.
+        for trial in 0..200 {
+            let ym: Vec<f64> = (0..2 * m)
+                .map(|i| {
+                    let x = ((i * 31 + trial * 17) as f64 * 0.7071).sin();
+                    if i == 2 { -1.5 + 0.1 * x } else { x }
+                })
+                .collect();
+            let mut dy = vec![0.0; 2 * m];
+            sys_m.rhs(0.0, &ym, &mut dy);
+            for k in 0..m {
+                let rate = sys_m.membrane_rate(k, &|j| ym[j], ym[m + k]);
+                assert_eq!(rate.to_bits(), dy[k].to_bits(), "mixed rate of {k}");
+            }
         }
         let mut first: Option<Vec<f64>> = None;
         for isa in Isa::available() {

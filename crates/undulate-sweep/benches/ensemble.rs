@@ -163,8 +163,8 @@ fn speed(runs: usize, threads: usize) {
     // A sweep's steady state: each thread's last runs share their step with idle lanes, which
     // costs a few runs' time per thread, so a long queue shows the rate of a long sweep.
     let long = 8 * runs;
-    let coarse = gap_models(long, &["simulation.samples=4001".into()]);
-    let tlong = ensemble_runs(&coarse, true);
+    let queue = gap_models(long, &["simulation.samples=4001".into()]);
+    let tlong = ensemble_runs(&queue, true);
     println!(
         "parallel, 4001 samples, {long} runs (a long sweep's rate): ensemble {:.1} runs/s",
         long as f64 / tlong
