@@ -24,7 +24,7 @@ fn main() {
         let mut locked = false;
         for _ in 0..repeat {
             let start = Instant::now();
-            let m = WaveMetrics::from_run(&run.trajectory, &run.network, &opts);
+            let m = WaveMetrics::from_run(&run.trajectory, &run.network, &model.muscles, &opts);
             best = best.min(start.elapsed().as_secs_f64());
             locked = m.all_locked;
         }

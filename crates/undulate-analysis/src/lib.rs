@@ -4,7 +4,8 @@
 //!
 //! * [`wave`]: periods, 1:1 locking, phase lags, antiphase, wave direction and speed, wavelength,
 //!   bending-amplitude profile, sinusoidality. **The sweep's entry point is
-//!   [`wave::WaveMetrics::from_run`]** `(&Trajectory, &Network, &WaveOptions) -> WaveMetrics`:
+//!   [`wave::WaveMetrics::from_run`]** `(&Trajectory, &Network, &MuscleConfig, &WaveOptions) -> WaveMetrics`
+//!   (the muscle filter is always the model's own `[muscles]`):
 //!   cheap, never panics, `None` where a metric is undefined; its field names are the JSON contract
 //!   of `undulate analyze --json`. `lyapunov_max` and `eigenworm_variance_4` are left `None` (they
 //!   cost a variational solve and the postures); callers that want them fill them in.
@@ -25,7 +26,7 @@
 //! model.simulation.t_end = 600.0;
 //! model.simulation.samples = 6001;
 //! let run = undulate_core::simulate(&model).unwrap();
-//! let m = WaveMetrics::from_run(&run.trajectory, &run.network, &WaveOptions::default());
+//! let m = WaveMetrics::from_run(&run.trajectory, &run.network, &model.muscles, &WaveOptions::default());
 //! assert!((m.period.unwrap() - 37.685).abs() < 0.02);
 //! assert!(m.pairs[0].locked);
 //! ```

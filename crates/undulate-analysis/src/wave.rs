@@ -19,14 +19,18 @@
 //!   circular mean of `k`'s firings relative to `k-1`'s, in `(-1/2, 1/2]` of a cycle).
 //! * Pair `k` sits at body position `s_k = (k + 1/2) / pairs` (segment centres, body lengths).
 //! * The bending drive of pair `k` is `b_k = G_sigma * (relu(v_Vk) - relu(v_Dk))`, as the muscles
-//!   compute it. For a locked chain it is periodic with the head period, and its Fourier
-//!   coefficients are those of `relu(v_Vk) - relu(v_Dk)` times the Gaussian's transfer function
-//!   `exp(-(n omega sigma)^2 / 2)`; that is how [`WaveMetrics::from_run`] gets the amplitude,
+//!   compute it, with the model's own `[muscles]` filter (`sigma`, `truncate`:
+//!   [`undulate_body::filter::GaussianFilter`], the one owner of that filter). For a locked chain
+//!   it is periodic with the head period, and its Fourier coefficients are those of
+//!   `relu(v_Vk) - relu(v_Dk)` times the filter's gain at each harmonic
+//!   ([`GaussianFilter::gain`]); that is how [`WaveMetrics::from_run`] gets the amplitude,
 //!   the sinusoidality (share of the oscillatory power in the fundamental) and the phase of the
 //!   bending along the body without filtering whole series.
 
 use serde::Serialize;
+use undulate_body::filter::GaussianFilter;
 use undulate_core::isa::Isa;
+use undulate_core::model::MuscleConfig;
 use undulate_core::network::{Network, Side};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
@@ -44,8 +48,6 @@ pub struct WaveOptions {
     pub lock_tolerance: f64,
     /// ... and the circular spread of its segment lag is below this many cycles.
     pub jitter_tolerance: f64,
-    /// Width of the muscles' Gaussian filter (model time units), for the bending drive.
-    pub muscle_sigma: f64,
 }
 
 impl Default for WaveOptions {
@@ -56,7 +58,6 @@ impl Default for WaveOptions {
             t_min: None,
             lock_tolerance: 0.01,
             jitter_tolerance: 0.05,
-            muscle_sigma: 4.0,
         }
     }
 }
@@ -512,12 +513,17 @@ impl WaveMetrics {
     /// model.simulation.t_end = 800.0;
     /// model.simulation.samples = 8001;
     /// let run = undulate_core::simulate(&model).unwrap();
-    /// let m = WaveMetrics::from_run(&run.trajectory, &run.network, &WaveOptions::default());
+    /// let m = WaveMetrics::from_run(&run.trajectory, &run.network, &model.muscles, &WaveOptions::default());
     /// assert!((m.period.unwrap() - 37.685).abs() < 0.01);
     /// assert!((m.head_antiphase.unwrap() - 0.5).abs() < 0.01);
     /// ```
-    pub fn from_run(traj: &Trajectory, net: &Network, opts: &WaveOptions) -> WaveMetrics {
-        Self::from_run_on(Isa::detect(), traj, net, opts)
+    pub fn from_run(
+        traj: &Trajectory,
+        net: &Network,
+        muscles: &MuscleConfig,
+        opts: &WaveOptions,
+    ) -> WaveMetrics {
+        Self::from_run_on(Isa::detect(), traj, net, muscles, opts)
     }
 
     /// [`WaveMetrics::from_run`] with the muscle filter and the harmonic projections (its two
@@ -533,21 +539,19 @@ impl WaveMetrics {
     /// model.simulation.samples = 801;
     /// let run = undulate_core::simulate(&model).unwrap();
     /// let opts = WaveOptions::default();
-    /// let fast = WaveMetrics::from_run(&run.trajectory, &run.network, &opts);
-    /// let base = WaveMetrics::from_run_on(Isa::Baseline, &run.trajectory, &run.network, &opts);
+    /// let (net, m) = (&run.network, &model.muscles);
+    /// let fast = WaveMetrics::from_run(&run.trajectory, net, m, &opts);
+    /// let base = WaveMetrics::from_run_on(Isa::Baseline, &run.trajectory, net, m, &opts);
     /// assert_eq!(format!("{fast:?}"), format!("{base:?}"));
     /// ```
     pub fn from_run_on(
         isa: Isa,
         traj: &Trajectory,
         net: &Network,
+        muscles: &MuscleConfig,
         opts: &WaveOptions,
     ) -> WaveMetrics {
-        let isa = if Isa::available().contains(&isa) {
-            isa
-        } else {
-            Isa::Baseline
-        };
+        let isa = undulate_core::isa::usable(isa);
         let n_samples = traj.len();
         let (t_first, t_last) = if n_samples > 0 {
             (traj.t[0], traj.t[n_samples - 1])
@@ -706,15 +710,7 @@ impl WaveMetrics {
                     }
                 }
             }
-            harmonic_bending(
-                isa,
-                traj,
-                &pairs_idx,
-                p,
-                t_min,
-                opts.muscle_sigma,
-                &mut out.pairs,
-            );
+            harmonic_bending(isa, traj, &pairs_idx, p, t_min, muscles, &mut out.pairs);
             let phases: Vec<f64> = out
                 .pairs
                 .iter()
@@ -724,14 +720,7 @@ impl WaveMetrics {
                 .map(|(l, _)| l)
                 .filter(|l| l.is_finite());
         } else {
-            direct_bending(
-                isa,
-                traj,
-                &pairs_idx,
-                t_min,
-                opts.muscle_sigma,
-                &mut out.pairs,
-            );
+            direct_bending(isa, traj, &pairs_idx, t_min, muscles, &mut out.pairs);
         }
         out.amplitude_profile = out.pairs.iter().map(|p| p.bending_amplitude).collect();
         let sins: Vec<f64> = out.pairs.iter().filter_map(|p| p.sinusoidality).collect();
@@ -741,15 +730,18 @@ impl WaveMetrics {
     }
 }
 
+/// Samples per sigma at which the harmonic path evaluates the muscle filter's gain, at least.
+const MIN_TAPS_PER_SIGMA: f64 = 40.0;
+
 /// Fourier coefficients of `relu(v_V) - relu(v_D)` at the head's harmonics over whole cycles,
-/// times the Gaussian's transfer function: the periodic bending drive without filtering series.
+/// times the muscle filter's gain: the periodic bending drive without filtering series.
 fn harmonic_bending(
     isa: Isa,
     traj: &Trajectory,
     pairs: &[(Option<usize>, Option<usize>)],
     period: f64,
     t_min: f64,
-    sigma: f64,
+    muscles: &MuscleConfig,
     out: &mut [PairMetrics],
 ) {
     let n = traj.len();
@@ -757,6 +749,18 @@ fn harmonic_bending(
         return;
     }
     let t = &traj.t;
+    let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+    if !(dt > 0.0) {
+        return;
+    }
+    // The muscle filter's gain, sampled at the trajectory's spacing or at 40 samples per sigma
+    // where that is finer (the default model's own grid): on the model's grid exactly what the
+    // muscle stage applies, and on a coarser metrics grid (sweeps) still the fine-grid gain, not
+    // the aliased gain of a kernel with few taps.
+    let sigma = muscles.sigma;
+    let per_sigma = (sigma / dt).max(MIN_TAPS_PER_SIGMA);
+    let filter = GaussianFilter::new(per_sigma, muscles.truncate);
+    let tap = sigma / per_sigma;
     let cycles = ((t[n - 1] - t_min) / period).floor();
     if !(cycles >= 1.0) {
         return;
@@ -771,7 +775,7 @@ fn harmonic_bending(
     };
     let harmonics = max_h.clamp(4, 64);
     let gain: Vec<f64> = (1..=harmonics)
-        .map(|h| (-0.5 * (h as f64 * omega * sigma).powi(2)).exp())
+        .map(|h| filter.gain(h as f64 * omega * tap))
         .collect();
     let lo = t.partition_point(|&x| x < t_min);
     let hi = t.partition_point(|&x| x <= t_stop + 1e-9 * period);
@@ -888,35 +892,6 @@ fn harmonic_bending(
     }
 }
 
-/// Gaussian filter with reflecting ends (as `scipy.ndimage.gaussian_filter1d`, mode `reflect`).
-pub fn gaussian_filter(x: &[f64], sigma_samples: f64, truncate: f64) -> Vec<f64> {
-    let n = x.len();
-    if n == 0 || !(sigma_samples > 0.0) {
-        return x.to_vec();
-    }
-    let r = (truncate * sigma_samples + 0.5).floor() as isize;
-    let kernel: Vec<f64> = (-r..=r)
-        .map(|j| (-0.5 * (j as f64 / sigma_samples).powi(2)).exp())
-        .collect();
-    let norm: f64 = kernel.iter().sum();
-    let reflect = |mut i: isize| -> usize {
-        let n = n as isize;
-        // 'reflect' (d c b a | a b c d | d c b a), period 2n.
-        i = i.rem_euclid(2 * n);
-        (if i >= n { 2 * n - 1 - i } else { i }) as usize
-    };
-    (0..n as isize)
-        .map(|i| {
-            kernel
-                .iter()
-                .enumerate()
-                .map(|(j, k)| k * x[reflect(i + j as isize - r)])
-                .sum::<f64>()
-                / norm
-        })
-        .collect()
-}
-
 /// For an unlocked chain: the bending amplitude of the filtered drive in the window, directly. No
 /// sinusoidality or phase: a pair that skips beats has no single fundamental (projected on its
 /// mean firing rate, a 37.7/75 alternation shows almost no power), so they stay undefined.
@@ -925,7 +900,7 @@ fn direct_bending(
     traj: &Trajectory,
     pairs: &[(Option<usize>, Option<usize>)],
     t_min: f64,
-    sigma: f64,
+    muscles: &MuscleConfig,
     out: &mut [PairMetrics],
 ) {
     let n = traj.len();
@@ -940,7 +915,7 @@ fn direct_bending(
     if lo >= n {
         return;
     }
-    let filter = GaussianKernel::new(sigma / dt, 4.0);
+    let filter = GaussianFilter::new(muscles.sigma / dt, muscles.truncate);
     let mut x = vec![0.0; n];
     let mut filtered = Vec::with_capacity(n);
     let none = vec![0.0; n];
@@ -955,7 +930,7 @@ fn direct_bending(
         }
         // The filtered drive is smooth on the scale of sigma: look for its extremes every few
         // samples, then refine each at full resolution around the best coarse sample.
-        let stride = ((filter.sigma / 8.0).floor() as usize).max(1);
+        let stride = ((filter.sigma() / 8.0).floor() as usize).max(1);
         let (mut imin, mut imax) = (lo, lo);
         let (mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY);
         let mut visit = |i: usize, v: f64| {
@@ -969,13 +944,14 @@ fn direct_bending(
         if stride == 1 {
             // Every sample: the interior eight at a time (the same values as `at`, faster), in
             // one pass on the vector path, then visited in order.
-            let first = lo.max(filter.r);
-            let blocks = if first + 7 + filter.r < n {
-                (n - filter.r - first) / 8
+            let r = filter.radius();
+            let first = lo.max(r);
+            let blocks = if first + 7 + r < n {
+                (n - r - first) / 8
             } else {
                 0
             };
-            kernels::filter_blocks(isa, &filter, &x, first, blocks, &mut filtered);
+            filter.interior_blocks_on(isa, &x, first, blocks, &mut filtered);
             let mut i = lo;
             while i < n {
                 if i >= first && i < first + 8 * blocks {
@@ -1002,112 +978,14 @@ fn direct_bending(
     }
 }
 
-/// A normalised Gaussian kernel evaluated at single samples, with reflecting ends.
-struct GaussianKernel {
-    sigma: f64,
-    r: usize,
-    w: Vec<f64>,
-}
-
-impl GaussianKernel {
-    fn new(sigma: f64, truncate: f64) -> Self {
-        if !(sigma > 0.0) {
-            return GaussianKernel {
-                sigma: 0.0,
-                r: 0,
-                w: vec![1.0],
-            };
-        }
-        let r = (truncate * sigma + 0.5).floor() as usize;
-        let mut w: Vec<f64> = (0..=2 * r)
-            .map(|j| (-0.5 * ((j as f64 - r as f64) / sigma).powi(2)).exp())
-            .collect();
-        let norm: f64 = w.iter().sum();
-        w.iter_mut().for_each(|v| *v /= norm);
-        GaussianKernel { sigma, r, w }
-    }
-
-    /// `at(x, i + q)` for `q` in `0..8` (interior samples: `i >= r`, `i + 7 + r < x.len()`), on
-    /// the portable path: see [`kernels::filter_blocks`].
-    #[cfg(test)]
-    fn at8(&self, x: &[f64], i: usize) -> [f64; 8] {
-        let mut out = Vec::new();
-        kernels::filter_blocks(Isa::Baseline, self, x, i, 1, &mut out);
-        std::array::from_fn(|q| out[q])
-    }
-
-    fn at(&self, x: &[f64], i: usize) -> f64 {
-        let n = x.len();
-        if i >= self.r && i + self.r < n {
-            // Four partial sums: a single running sum is a serial dependency chain the compiler
-            // may not reorder, four independent ones vectorise.
-            let seg = &x[i - self.r..=i + self.r];
-            let mut acc = [0.0f64; 4];
-            let (xs, ws) = (seg.chunks_exact(4), self.w.chunks_exact(4));
-            let tail: f64 = xs
-                .remainder()
-                .iter()
-                .zip(ws.remainder())
-                .map(|(a, b)| a * b)
-                .sum();
-            for (a, b) in xs.zip(ws) {
-                for l in 0..4 {
-                    acc[l] += a[l] * b[l];
-                }
-            }
-            return (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail;
-        }
-        let n2 = 2 * n as isize;
-        self.w
-            .iter()
-            .enumerate()
-            .map(|(j, w)| {
-                let m = (i as isize + j as isize - self.r as isize).rem_euclid(n2);
-                let idx = if m >= n as isize { n2 - 1 - m } else { m } as usize;
-                w * x[idx]
-            })
-            .sum()
-    }
-}
-
-/// The wave analysis's two wide loops, written with [`undulate_core::simd`]'s explicit vectors
-/// and compiled for each instruction-set path (the crate is built for the baseline, so left to
-/// the compiler they would run two lanes wide). Each does the same IEEE operations in the same
-/// order on every path, so all give the same bits.
+/// The harmonic projection, the wave analysis's own wide loop, written with
+/// [`undulate_core::simd`]'s explicit vectors and compiled for each instruction-set path (the
+/// crate is built for the baseline, so left to the compiler it would run two lanes wide). It does
+/// the same IEEE operations in the same order on every path, so all give the same bits. (The
+/// muscle filter's wide loop belongs to [`undulate_body::filter`].)
 mod kernels {
-    use super::GaussianKernel;
     use undulate_core::isa::Isa;
-    use undulate_core::simd::{Lane, Portable, Simd};
-
-    /// Calls `body::<V>(args)` on the vector type of path `isa` (one the CPU has: `from_run_on`
-    /// checks), through a wrapper compiled for that path's instructions so that `body` (inlined
-    /// into it) is too.
-    macro_rules! on_path {
-        ($isa:expr, $body:ident($($arg:ident: $ty:ty),*)) => {{
-            #[cfg(target_arch = "x86_64")]
-            {
-                use undulate_core::simd::{Avx2, Avx512};
-                #[target_feature(enable = "avx512f")]
-                fn avx512($($arg: $ty),*) {
-                    // SAFETY: compiled for AVX-512F, and only called where the CPU has it.
-                    unsafe { $body::<Avx512>($($arg),*) }
-                }
-                #[target_feature(enable = "avx2")]
-                fn avx2($($arg: $ty),*) {
-                    // SAFETY: compiled for AVX2, and only called where the CPU has it.
-                    unsafe { $body::<Avx2>($($arg),*) }
-                }
-                // SAFETY: `isa` is a path this CPU has.
-                match $isa {
-                    Isa::Avx512 => return unsafe { avx512($($arg),*) },
-                    Isa::Avx2 => return unsafe { avx2($($arg),*) },
-                    Isa::Baseline => {}
-                }
-            }
-            // SAFETY: the portable path runs everywhere.
-            unsafe { $body::<Portable>($($arg),*) }
-        }};
-    }
+    use undulate_core::simd::{Lane, Simd};
 
     /// Eight values of `s` from `k` as one vector.
     /// # Safety
@@ -1119,64 +997,6 @@ mod kernels {
         unsafe { V::load(eight) }
     }
 
-    /// The filtered value at samples `first + 8 b + q` (`b < blocks`, `q < 8`, all interior) into
-    /// `out` (resized to `8 blocks`): per sample, four partial sums over every fourth tap, then
-    /// the remaining taps, added as `(s0 + s1) + (s2 + s3) + tail`, as [`GaussianKernel::at`]
-    /// adds them; eight neighbouring samples side by side, so each weight is loaded once and
-    /// multiplies eight of them in one vector operation.
-    pub(super) fn filter_blocks(
-        isa: Isa,
-        k: &GaussianKernel,
-        x: &[f64],
-        first: usize,
-        blocks: usize,
-        out: &mut Vec<f64>,
-    ) {
-        out.clear();
-        out.resize(8 * blocks, 0.0);
-        if blocks == 0 {
-            return;
-        }
-        assert!(first >= k.r && first + 8 * blocks + k.r <= x.len());
-        on_path!(isa, filter_with(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]))
-    }
-
-    /// # Safety
-    /// The CPU runs `V`'s instructions.
-    #[inline(always)]
-    unsafe fn filter_with<V: Simd>(k: &GaussianKernel, x: &[f64], first: usize, out: &mut [f64]) {
-        let (r, w) = (k.r, &k.w[..]);
-        let taps = w.len();
-        let whole = taps / 4 * 4;
-        for (b, o) in out.chunks_exact_mut(8).enumerate() {
-            let i = first + 8 * b;
-            let base = &x[i - r..i + 8 + r];
-            // SAFETY (all vector operations): the caller's promise about the CPU.
-            unsafe {
-                let mut acc = [V::splat(0.0); 4];
-                let mut c = 0;
-                while c < whole {
-                    for (l, a) in acc.iter_mut().enumerate() {
-                        *a = a.add(load8::<V>(base, c + l).mul(V::splat(w[c + l])));
-                    }
-                    c += 4;
-                }
-                let mut sum = acc[0].add(acc[1]).add(acc[2].add(acc[3]));
-                // The tail's sum, from its first product (a sum from -0.0, as `Iterator::sum`
-                // starts, gives the same bits); an empty tail adds nothing.
-                if whole < taps {
-                    let mut tail = load8::<V>(base, whole).mul(V::splat(w[whole]));
-                    for (t, &wt) in w.iter().enumerate().skip(whole + 1) {
-                        tail = tail.add(load8::<V>(base, t).mul(V::splat(wt)));
-                    }
-                    sum = sum.add(tail);
-                }
-                let lane: &mut Lane = o.try_into().expect("eight values");
-                sum.store(lane);
-            }
-        }
-    }
-
     /// For each `(k, d)` of `block` and each column `j` of the table `cs` (rows of `width`, one
     /// per sample): `projection[k width + j] += d[i] cs[i][j]` over the samples `i` in order.
     pub(super) fn project(
@@ -1186,7 +1006,7 @@ mod kernels {
         block: &[(usize, &[f64])],
         projection: &mut [f64],
     ) {
-        on_path!(
+        undulate_core::dispatch!(
             isa,
             project_with(cs: &[f64], width: usize, block: &[(usize, &[f64])], projection: &mut [f64])
         )
@@ -1330,30 +1150,8 @@ mod tests {
     }
 
     #[test]
-    fn eight_samples_at_once_match_one_at_a_time_bit_for_bit() {
-        let x: Vec<f64> = (0..300)
-            .map(|i| (i as f64 * 0.37).sin().max(0.0) - (i as f64 * 0.11).cos().max(0.0))
-            .collect();
-        for sigma in [0.7, 1.0, 3.3, 8.0, 10.0] {
-            let k = GaussianKernel::new(sigma, 4.0);
-            for i in k.r..x.len() - 7 - k.r {
-                let eight = k.at8(&x, i);
-                for q in 0..8 {
-                    assert_eq!(
-                        eight[q].to_bits(),
-                        k.at(&x, i + q).to_bits(),
-                        "{sigma} {i} {q}"
-                    );
-                }
-            }
-        }
-    }
-
-    #[test]
     fn every_instruction_set_path_gives_the_same_bits() {
-        let x: Vec<f64> = (0..300)
-            .map(|i| (i as f64 * 0.37).sin().max(0.0) - (i as f64 * 0.11).cos().max(0.0))
-            .collect();
+        // (The muscle filter's paths are tested in `undulate_body::filter`.)
         let table: Vec<f64> = (0..40 * 21).map(|i| (i as f64 * 0.71).cos()).collect();
         let drives: Vec<Vec<f64>> = (0..3)
             .map(|k| {
@@ -1363,33 +1161,19 @@ mod tests {
             })
             .collect();
         let block: Vec<(usize, &[f64])> = drives.iter().map(|d| &d[..]).enumerate().collect();
-        let mut reference: Option<(Vec<Vec<f64>>, Vec<f64>)> = None;
+        let mut reference: Option<Vec<f64>> = None;
         for isa in Isa::available() {
-            let mut filtered = Vec::new();
-            for sigma in [0.7, 1.0, 3.3, 8.0] {
-                let k = GaussianKernel::new(sigma, 4.0);
-                let mut out = Vec::new();
-                let blocks = (x.len() - 2 * k.r) / 8;
-                kernels::filter_blocks(isa, &k, &x, k.r, blocks, &mut out);
-                assert_eq!(out.len(), 8 * blocks);
-                filtered.push(out);
-            }
             // Width 21: two whole vectors and a remainder.
             let mut projection = vec![0.5; 3 * 21];
             kernels::project(isa, &table, 21, &block, &mut projection);
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             match &reference {
-                None => reference = Some((filtered, projection)),
-                Some((f, p)) => {
-                    for (a, b) in f.iter().zip(&filtered) {
-                        assert_eq!(bits(a), bits(b), "{isa:?} filter");
-                    }
-                    assert_eq!(bits(p), bits(&projection), "{isa:?} projection");
-                }
+                None => reference = Some(projection),
+                Some(p) => assert_eq!(bits(p), bits(&projection), "{isa:?} projection"),
             }
         }
         // The projection is the plain sum in sample order.
-        let (_, p) = reference.unwrap();
+        let p = reference.unwrap();
         for (k, d) in drives.iter().enumerate() {
             for j in 0..21 {
                 let mut s = 0.5;
@@ -1408,35 +1192,13 @@ mod tests {
             .unwrap();
             let run = undulate_core::simulate(&model).unwrap();
             let opts = WaveOptions::default();
-            let base =
-                WaveMetrics::from_run_on(Isa::Baseline, &run.trajectory, &run.network, &opts);
+            let (net, mus) = (&run.network, &model.muscles);
+            let base = WaveMetrics::from_run_on(Isa::Baseline, &run.trajectory, net, mus, &opts);
             assert_eq!(base.all_locked, gap.ends_with("0.07"), "{gap}");
             for isa in Isa::available() {
-                let m = WaveMetrics::from_run_on(isa, &run.trajectory, &run.network, &opts);
+                let m = WaveMetrics::from_run_on(isa, &run.trajectory, net, mus, &opts);
                 assert_eq!(format!("{m:?}"), format!("{base:?}"), "{gap} {isa:?}");
             }
         }
-    }
-
-    #[test]
-    fn single_sample_kernel_matches_the_filter() {
-        let x: Vec<f64> = (0..300)
-            .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0)
-            .collect();
-        let full = gaussian_filter(&x, 6.5, 4.0);
-        let k = GaussianKernel::new(6.5, 4.0);
-        for i in 0..x.len() {
-            assert!((k.at(&x, i) - full[i]).abs() < 1e-12, "{i}");
-        }
-    }
-
-    #[test]
-    fn gaussian_filter_keeps_constants_and_smooths() {
-        let x = vec![2.0; 50];
-        assert!(
-            gaussian_filter(&x, 3.0, 4.0)
-                .iter()
-                .all(|v| (v - 2.0).abs() < 1e-12)
-        );
     }
 }

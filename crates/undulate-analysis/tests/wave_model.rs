@@ -1,9 +1,7 @@
 //! Wave metrics of the paper's model against ../shared/reference/README.md and an independent
 //! SciPy trajectory.
 
-use undulate_analysis::wave::{
-    WaveDirection, WaveMetrics, WaveOptions, bending_of, crossings, gaussian_filter,
-};
+use undulate_analysis::wave::{WaveDirection, WaveMetrics, WaveOptions, bending_of, crossings};
 use undulate_core::model::Model;
 
 fn run_of(sets: &[&str]) -> undulate_core::Run {
@@ -29,7 +27,7 @@ fn default_model_matches_reference() {
         t_min: Some(500.0),
         ..WaveOptions::default()
     };
-    let m = WaveMetrics::from_run(&run.trajectory, &run.network, &opts);
+    let m = WaveMetrics::from_run(&run.trajectory, &run.network, &Default::default(), &opts);
     // README: head period 37.68544 (exact crossings on the dense solution), antiphase 0.5000.
     let p = m.period.unwrap();
     assert!((p - 37.68544).abs() < 5e-5, "period {p}");
@@ -94,7 +92,7 @@ fn locked_chain_bending_harmonics_match_the_filtered_drive() {
     // With stronger gap junctions the chain locks 1:1 and a single wave travels head to tail.
     let run = run_of(&["coupling.gap=0.07"]);
     let opts = WaveOptions::default();
-    let m = WaveMetrics::from_run(&run.trajectory, &run.network, &opts);
+    let m = WaveMetrics::from_run(&run.trajectory, &run.network, &Default::default(), &opts);
     println!("{}", serde_json::to_string(&m).unwrap());
     assert!(m.all_locked);
     assert_eq!(m.wave_direction, WaveDirection::HeadToTail);
@@ -117,7 +115,7 @@ fn locked_chain_bending_harmonics_match_the_filtered_drive() {
             .zip(d)
             .map(|(a, b)| a.max(0.0) - b.max(0.0))
             .collect();
-        let b = gaussian_filter(&x, 4.0 / dt, 4.0);
+        let b = undulate_body::filter::gaussian_filter1d(&x, 4.0 / dt, 4.0);
         let direct = bending_of(t, &b, p, t_min).unwrap();
         let amp = pm.bending_amplitude.unwrap();
         assert!(

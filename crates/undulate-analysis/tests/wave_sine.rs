@@ -32,7 +32,7 @@ fn pure_sine_wave() {
     // Not a solution of the network: the network's slopes are only a guide for the Hermite
     // refinement, which stays bracketed by the samples, so the crossings are still exact to 1e-6.
     let traj = Trajectory::from_series(t.clone(), names, &v, &w);
-    let m = WaveMetrics::from_run(&traj, &net, &WaveOptions::default());
+    let m = WaveMetrics::from_run(&traj, &net, &Default::default(), &WaveOptions::default());
     assert!((m.period.unwrap() - period).abs() < 1e-6, "{:?}", m.period);
     assert!((m.head_antiphase.unwrap() - 0.5).abs() < 1e-6);
     assert!(m.all_locked);
@@ -88,7 +88,7 @@ fn pure_sine_wave() {
         v2[i] = t.iter().map(|t| 2.0 * (omega * 1.3 * t).sin()).collect();
     }
     let traj2 = Trajectory::from_series(t.clone(), traj.names.clone(), &v2, &w);
-    let m2 = WaveMetrics::from_run(&traj2, &net, &WaveOptions::default());
+    let m2 = WaveMetrics::from_run(&traj2, &net, &Default::default(), &WaveOptions::default());
     assert!(!m2.all_locked && !m2.pairs[5].locked && m2.wavelength_body_lengths.is_none());
     assert!((m2.pairs[5].firing_ratio.unwrap() - 1.3).abs() < 1e-3);
     // Degenerate inputs never panic.
@@ -98,6 +98,6 @@ fn pure_sine_wave() {
         &vec![vec![]; 24],
         &vec![vec![]; 24],
     );
-    let m3 = WaveMetrics::from_run(&empty, &net, &WaveOptions::default());
+    let m3 = WaveMetrics::from_run(&empty, &net, &Default::default(), &WaveOptions::default());
     assert!(m3.period.is_none() && !m3.all_locked);
 }

@@ -1,19 +1,261 @@
 //! The Gaussian smoothing filter of the muscle stage, with exactly the semantics of
-//! `scipy.ndimage.gaussian_filter1d(x, sigma, mode="reflect", truncate=4.0)`.
+//! `scipy.ndimage.gaussian_filter1d(x, sigma, mode="reflect", truncate=truncate)`. It is the one
+//! owner of that filter: the muscles ([`crate::muscles`]), the posture and the wave metrics
+//! (`undulate-analysis`) all filter through [`GaussianFilter`].
 //!
 //! * The kernel has radius `r = int(truncate * sigma + 0.5)` samples and weights
 //!   `exp(-x^2 / (2 sigma^2))` for `x = -r..=r`, normalised to sum 1.
 //! * Outside the series the input is mirrored about the edge *between* samples ("reflect", also
 //!   called half-sample symmetric): `d c b a | a b c d | d c b a`. A series shorter than the
 //!   kernel is mirrored again and again, as SciPy does.
+//! * Each output is summed in SciPy's symmetric form, `w0 x_i + sum_j w_j (x_{i+j} + x_{i-j})`,
+//!   eight outputs at a time on the widest instruction-set path the CPU has (every path gives the
+//!   same bits). Kernels wider than [`FFT_RADIUS`] samples are applied by FFT convolution of the
+//!   reflected series instead, so that the cost does not grow with the kernel's width (the same
+//!   values to rounding, not the same bits).
 //!
 //! ```
-//! use undulate_body::filter::gaussian_filter1d;
+//! use undulate_body::filter::{GaussianFilter, gaussian_filter1d};
 //! let x = [0.0, 0.0, 1.0, 0.0, 0.0];
 //! let y = gaussian_filter1d(&x, 1.0, 4.0);
 //! assert!((y.iter().sum::<f64>() - 1.0).abs() < 1e-15); // reflection conserves the total here
 //! assert!(y[2] > y[1] && y[1] > y[0]);
+//! let f = GaussianFilter::new(1.0, 4.0);
+//! assert_eq!(f.at(&x, 1), y[1]);
 //! ```
+
+use crate::BodyError;
+use undulate_core::isa::{Isa, usable};
+use undulate_core::model::MuscleConfig;
+use undulate_core::simd::{Lane, Simd};
+
+/// Kernels of a larger radius (in samples) are applied by FFT convolution.
+pub const FFT_RADIUS: usize = 512;
+
+/// A normalised, truncated Gaussian kernel and its application with reflecting ends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaussianFilter {
+    sigma: f64,
+    /// The weights `w_0 ..= w_r` of the symmetric kernel (normalised over all `2r + 1`).
+    half: Vec<f64>,
+}
+
+impl GaussianFilter {
+    /// The filter of width `sigma` samples reaching `truncate` widths. A `sigma` that is not
+    /// positive and finite gives the identity (radius 0), as does a kernel whose weights do not
+    /// sum to a positive finite number.
+    pub fn new(sigma: f64, truncate: f64) -> Self {
+        let identity = GaussianFilter {
+            sigma: 0.0,
+            half: vec![1.0],
+        };
+        if !(sigma.is_finite() && sigma > 0.0 && truncate.is_finite() && truncate >= 0.0) {
+            return identity;
+        }
+        let full = gaussian_kernel(sigma, truncate);
+        if !full.iter().all(|w| w.is_finite()) {
+            return identity;
+        }
+        let r = full.len() / 2;
+        GaussianFilter {
+            sigma,
+            half: full[r..].to_vec(),
+        }
+    }
+
+    /// The muscles' filter (`[muscles]`: `sigma` in time units, `truncate`) on a grid of spacing
+    /// `dt`, after checking both keys.
+    pub fn of_muscles(cfg: &MuscleConfig, dt: f64) -> Result<Self, BodyError> {
+        check_muscles(cfg)?;
+        Ok(GaussianFilter::new(cfg.sigma / dt, cfg.truncate))
+    }
+
+    /// Width in samples (0 for the identity).
+    pub fn sigma(&self) -> f64 {
+        self.sigma
+    }
+
+    /// Radius in samples.
+    pub fn radius(&self) -> usize {
+        self.half.len() - 1
+    }
+
+    /// All `2r + 1` weights, `x = -r..=r`.
+    pub fn kernel(&self) -> Vec<f64> {
+        self.half[1..]
+            .iter()
+            .rev()
+            .chain(&self.half[..])
+            .copied()
+            .collect()
+    }
+
+    /// The filtered value at sample `i` of `x` (`i < x.len()`).
+    pub fn at(&self, x: &[f64], i: usize) -> f64 {
+        let (n, r, w) = (x.len(), self.radius(), &self.half[..]);
+        let mut acc = x[i] * w[0];
+        if i >= r && i + r < n {
+            for j in 1..=r {
+                acc += (x[i + j] + x[i - j]) * w[j];
+            }
+        } else {
+            let (ii, ni) = (i as i64, n as i64);
+            for j in 1..=r {
+                let j64 = j as i64;
+                acc += (x[reflect(ii + j64, ni)] + x[reflect(ii - j64, ni)]) * w[j];
+            }
+        }
+        acc
+    }
+
+    /// The whole filtered series (empty for an empty input).
+    pub fn apply(&self, x: &[f64]) -> Vec<f64> {
+        if self.radius() > FFT_RADIUS {
+            self.apply_fft(x)
+        } else {
+            self.apply_direct_on(Isa::detect(), x)
+        }
+    }
+
+    /// [`GaussianFilter::apply`] summed directly in the symmetric form, the interior eight
+    /// outputs at a time on path `isa` (the baseline where this CPU lacks it). Every path gives
+    /// the same bits as [`GaussianFilter::at`] at every sample.
+    pub fn apply_direct_on(&self, isa: Isa, x: &[f64]) -> Vec<f64> {
+        let (n, r) = (x.len(), self.radius());
+        let mut out = Vec::with_capacity(n);
+        let blocks = if n > 2 * r { (n - 2 * r) / 8 } else { 0 };
+        let first = r.min(n);
+        out.extend((0..first).map(|i| self.at(x, i)));
+        let mut interior = Vec::new();
+        self.interior_blocks_on(isa, x, first, blocks, &mut interior);
+        out.extend_from_slice(&interior);
+        out.extend((first + 8 * blocks..n).map(|i| self.at(x, i)));
+        out
+    }
+
+    /// The filtered values at samples `first + 8 b + q` (`b < blocks`, `q < 8`) into `out`
+    /// (resized to `8 blocks`), the same bits as [`GaussianFilter::at`]. All of them must be
+    /// interior: `first >= radius` and `first + 8 blocks + radius <= x.len()` (checked).
+    pub fn interior_blocks_on(
+        &self,
+        isa: Isa,
+        x: &[f64],
+        first: usize,
+        blocks: usize,
+        out: &mut Vec<f64>,
+    ) {
+        out.clear();
+        out.resize(8 * blocks, 0.0);
+        if blocks == 0 {
+            return;
+        }
+        let r = self.radius();
+        assert!(first >= r && first + 8 * blocks + r <= x.len());
+        symmetric_blocks_on(usable(isa), &self.half, x, first, out);
+    }
+
+    /// The whole filtered series by FFT convolution of the reflected series: the values of
+    /// [`GaussianFilter::apply_direct_on`] to rounding, at `O(n log n)` whatever the radius.
+    pub fn apply_fft(&self, x: &[f64]) -> Vec<f64> {
+        use rustfft::{FftPlanner, num_complex::Complex};
+        let (n, r) = (x.len(), self.radius());
+        if n == 0 || r == 0 {
+            return x.iter().map(|v| v * self.half[0]).collect();
+        }
+        // The reflected series e[k] = x[reflect(k - r)], k < n + 2r; y[i] = sum_j w_j e[i + r + j].
+        let len = n + 2 * r;
+        let size = (len + 2 * r).next_power_of_two();
+        let (ni, ri) = (n as i64, r as i64);
+        let mut e: Vec<Complex<f64>> = (0..size)
+            .map(|k| {
+                let v = if k < len {
+                    x[reflect(k as i64 - ri, ni)]
+                } else {
+                    0.0
+                };
+                Complex::new(v, 0.0)
+            })
+            .collect();
+        let mut k: Vec<Complex<f64>> = vec![Complex::new(0.0, 0.0); size];
+        for (j, w) in self.kernel().into_iter().enumerate() {
+            k[j] = Complex::new(w, 0.0);
+        }
+        let mut planner = FftPlanner::new();
+        let forward = planner.plan_fft_forward(size);
+        forward.process(&mut e);
+        forward.process(&mut k);
+        for (a, b) in e.iter_mut().zip(&k) {
+            *a *= b;
+        }
+        planner.plan_fft_inverse(size).process(&mut e);
+        let scale = 1.0 / size as f64;
+        // The full convolution's sample i + 2r is output i.
+        (0..n).map(|i| e[i + 2 * r].re * scale).collect()
+    }
+
+    /// The filter's gain on a sinusoid of `theta` radians per sample, away from the ends:
+    /// `w0 + 2 sum_j w_j cos(j theta)` (1 at `theta = 0`).
+    pub fn gain(&self, theta: f64) -> f64 {
+        let mut acc = 0.0;
+        for (j, w) in self.half.iter().enumerate().skip(1).rev() {
+            acc += w * (j as f64 * theta).cos();
+        }
+        self.half[0] + 2.0 * acc
+    }
+}
+
+/// Checks `[muscles]`: `sigma` and `truncate` positive and finite.
+pub fn check_muscles(cfg: &MuscleConfig) -> Result<(), BodyError> {
+    if !(cfg.sigma.is_finite() && cfg.sigma > 0.0) {
+        return Err(BodyError::Config {
+            key: "muscles.sigma",
+            value: cfg.sigma.to_string(),
+            reason: "must be positive and finite".into(),
+        });
+    }
+    if !(cfg.truncate.is_finite() && cfg.truncate > 0.0) {
+        return Err(BodyError::Config {
+            key: "muscles.truncate",
+            value: cfg.truncate.to_string(),
+            reason: "must be positive and finite".into(),
+        });
+    }
+    Ok(())
+}
+
+fn symmetric_blocks_on(isa: Isa, half: &[f64], x: &[f64], first: usize, out: &mut [f64]) {
+    undulate_core::dispatch!(
+        isa,
+        symmetric_blocks(half: &[f64], x: &[f64], first: usize, out: &mut [f64])
+    )
+}
+
+/// Eight neighbouring outputs side by side, each summed as [`GaussianFilter::at`] sums it.
+///
+/// # Safety
+/// The CPU runs `V`'s instructions.
+#[inline(always)]
+unsafe fn symmetric_blocks<V: Simd>(half: &[f64], x: &[f64], first: usize, out: &mut [f64]) {
+    #[inline(always)]
+    unsafe fn load8<V: Simd>(s: &[f64], k: usize) -> V {
+        let eight: &Lane = s[k..k + 8].try_into().expect("eight values");
+        // SAFETY: the caller's promise about the CPU.
+        unsafe { V::load(eight) }
+    }
+    for (b, o) in out.chunks_exact_mut(8).enumerate() {
+        let i = first + 8 * b;
+        // SAFETY (all vector operations): the caller's promise about the CPU.
+        unsafe {
+            let mut acc = load8::<V>(x, i).mul(V::splat(half[0]));
+            for (j, &w) in half.iter().enumerate().skip(1) {
+                let pair = load8::<V>(x, i + j).add(load8::<V>(x, i - j));
+                acc = acc.add(pair.mul(V::splat(w)));
+            }
+            let lane: &mut Lane = o.try_into().expect("eight values");
+            acc.store(lane);
+        }
+    }
+}
 
 /// The normalised Gaussian weights for `x = -r..=r`, `r = int(truncate * sigma + 0.5)`.
 ///
@@ -52,35 +294,18 @@ fn reflect(i: i64, n: i64) -> usize {
 ///
 /// An empty input gives an empty output.
 pub fn gaussian_filter1d(x: &[f64], sigma: f64, truncate: f64) -> Vec<f64> {
-    let kernel = gaussian_kernel(sigma, truncate);
-    correlate_reflect(x, &kernel)
+    GaussianFilter::new(sigma, truncate).apply(x)
 }
 
 /// Correlates `x` with a symmetric odd-length kernel, reflecting at both ends.
 pub fn correlate_reflect(x: &[f64], kernel: &[f64]) -> Vec<f64> {
-    let n = x.len();
-    if n == 0 {
-        return Vec::new();
-    }
     debug_assert!(kernel.len() % 2 == 1, "the kernel has a centre");
     let r = kernel.len() / 2;
-    // Extend once with the reflected borders, so the inner loop needs no index arithmetic.
-    let ni = n as i64;
-    let ext: Vec<f64> = (-(r as i64)..ni + r as i64)
-        .map(|i| x[reflect(i, ni)])
-        .collect();
-    let centre = &kernel[r..];
-    let mut out = Vec::with_capacity(n);
-    for i in 0..n {
-        let c = i + r;
-        // The symmetric form SciPy's C loop uses: w0 x_i + sum_j w_j (x_{i+j} + x_{i-j}).
-        let mut acc = ext[c] * centre[0];
-        for (j, w) in centre.iter().enumerate().skip(1) {
-            acc += (ext[c + j] + ext[c - j]) * w;
-        }
-        out.push(acc);
+    GaussianFilter {
+        sigma: 0.0,
+        half: kernel[r..].to_vec(),
     }
-    out
+    .apply_direct_on(Isa::detect(), x)
 }
 
 #[cfg(test)]
@@ -158,5 +383,90 @@ mod tests {
     #[test]
     fn empty_input() {
         assert!(gaussian_filter1d(&[], 2.0, 4.0).is_empty());
+    }
+
+    fn noise(n: usize, seed: u64) -> Vec<f64> {
+        // A small LCG: reproducible inputs without a dependency.
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_instruction_set_path_gives_the_bits_of_the_single_sample_sum() {
+        for (n, sigma) in [(1000, 40.0), (300, 3.3), (90, 8.0), (17, 6.0), (5, 0.7)] {
+            let x = noise(n, n as u64);
+            let f = GaussianFilter::new(sigma, 4.0);
+            let single: Vec<u64> = (0..n).map(|i| f.at(&x, i).to_bits()).collect();
+            for isa in Isa::available() {
+                let y: Vec<u64> = f
+                    .apply_direct_on(isa, &x)
+                    .iter()
+                    .map(|v| v.to_bits())
+                    .collect();
+                assert_eq!(y, single, "{isa:?} n {n} sigma {sigma}");
+            }
+        }
+    }
+
+    #[test]
+    fn fft_convolution_agrees_with_the_direct_sum() {
+        // Kernels narrower and far wider than the series (reflected many times).
+        for (n, sigma) in [(4000, 200.0), (300, 150.0), (50, 300.0), (1, 200.0)] {
+            let x = noise(n, 7);
+            let f = GaussianFilter::new(sigma, 4.0);
+            assert!(f.radius() > FFT_RADIUS);
+            let direct = f.apply_direct_on(Isa::Baseline, &x);
+            let fft = f.apply_fft(&x);
+            let worst = direct
+                .iter()
+                .zip(&fft)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-13, "n {n} sigma {sigma}: {worst}");
+            assert_eq!(f.apply(&x), fft);
+        }
+    }
+
+    #[test]
+    fn wide_kernels_cost_what_narrow_ones_cost() {
+        // 20001 samples with a radius of 32000: the direct sum would take 1.3e9 multiply-adds
+        // per series; the FFT path is what `apply` picks.
+        let x = noise(20001, 3);
+        let f = GaussianFilter::new(8000.0, 4.0);
+        let y = f.apply(&x);
+        assert_eq!(y.len(), x.len());
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        assert!(y.iter().all(|v| (v - mean).abs() < 0.05));
+    }
+
+    #[test]
+    fn gain_is_the_response_to_a_sinusoid() {
+        let f = GaussianFilter::new(12.0, 4.0);
+        assert!((f.gain(0.0) - 1.0).abs() < 1e-15);
+        for theta in [0.01, 0.05, 0.2] {
+            let x: Vec<f64> = (0..2000).map(|i| (theta * i as f64).cos()).collect();
+            let y = f.apply(&x);
+            // Away from the ends the output is the input times the gain.
+            let i = 1000;
+            assert!((y[i] - f.gain(theta) * x[i]).abs() < 1e-12, "{theta}");
+            // And the sampled Gaussian's gain is the continuous one's (truncation at 4 sigma).
+            let continuous = (-0.5 * (theta * 12.0f64).powi(2)).exp();
+            assert!((f.gain(theta) - continuous).abs() < 1e-3, "{theta}");
+        }
+    }
+
+    #[test]
+    fn degenerate_widths_are_the_identity() {
+        let x = noise(10, 1);
+        for sigma in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert_eq!(GaussianFilter::new(sigma, 4.0).apply(&x), x);
+        }
     }
 }

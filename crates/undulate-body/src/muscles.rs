@@ -17,7 +17,7 @@
 //! sides, `G(relu(V)) - G(relu(D))`, up to rounding.
 
 use crate::BodyError;
-use crate::filter::{correlate_reflect, gaussian_kernel};
+use crate::filter::GaussianFilter;
 use undulate_core::Trajectory;
 use undulate_core::model::MuscleConfig;
 use undulate_core::network::{Network, Side};
@@ -108,21 +108,7 @@ impl Muscles {
             return Err(BodyError::NoPairs);
         }
         let dt = uniform_dt(t)?;
-        if !(cfg.sigma.is_finite() && cfg.sigma > 0.0) {
-            return Err(BodyError::Config {
-                key: "muscles.sigma",
-                value: cfg.sigma.to_string(),
-                reason: "must be positive and finite".into(),
-            });
-        }
-        if !(cfg.truncate.is_finite() && cfg.truncate > 0.0) {
-            return Err(BodyError::Config {
-                key: "muscles.truncate",
-                value: cfg.truncate.to_string(),
-                reason: "must be positive and finite".into(),
-            });
-        }
-        let kernel = gaussian_kernel(cfg.sigma / dt, cfg.truncate);
+        let filter = GaussianFilter::of_muscles(cfg, dt)?;
         let mut drive = Vec::with_capacity(ventral.len());
         for (k, (v, d)) in ventral.iter().zip(dorsal).enumerate() {
             if v.len() != t.len() || d.len() != t.len() {
@@ -138,7 +124,7 @@ impl Muscles {
                 .zip(d.iter())
                 .map(|(&v, &d)| relu(v) - relu(d))
                 .collect();
-            drive.push(correlate_reflect(&signal, &kernel));
+            drive.push(filter.apply(&signal));
         }
         Ok(Muscles {
             t: t.to_vec(),

@@ -57,3 +57,63 @@ impl Isa {
         }
     }
 }
+
+/// Calls `body::<V>(args)` with the [`crate::simd::Simd`] vector type of path `isa`, through a
+/// wrapper compiled with that path's instructions, so that `body` (`#[inline(always)]`) is
+/// compiled with them too. The one place where a generic vector kernel meets the instruction
+/// sets; `isa` must be one that [`Isa::available`] lists (callers fall back to
+/// [`Isa::Baseline`] otherwise). `body` is an `unsafe fn` generic over `V: Simd`.
+///
+/// ```
+/// use undulate_core::isa::Isa;
+/// use undulate_core::simd::{Lane, Simd};
+/// #[inline(always)]
+/// unsafe fn double<V: Simd>(x: &Lane, out: &mut Lane) {
+///     // SAFETY: `dispatch!` only runs `V` on a CPU that has it.
+///     unsafe { V::load(x).add(V::load(x)).store(out) }
+/// }
+/// fn run(isa: Isa, x: &Lane, out: &mut Lane) {
+///     undulate_core::dispatch!(isa, double(x: &Lane, out: &mut Lane))
+/// }
+/// let mut out = [0.0; 8];
+/// for isa in Isa::available() {
+///     run(isa, &[1.5; 8], &mut out);
+///     assert_eq!(out, [3.0; 8]);
+/// }
+/// ```
+#[macro_export]
+macro_rules! dispatch {
+    ($isa:expr, $body:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            fn avx512($($arg: $ty),*) $(-> $ret)? {
+                // SAFETY: compiled for AVX-512F, and only called where the CPU has it.
+                unsafe { $body::<$crate::simd::Avx512>($($arg),*) }
+            }
+            #[target_feature(enable = "avx2")]
+            fn avx2($($arg: $ty),*) $(-> $ret)? {
+                // SAFETY: compiled for AVX2, and only called where the CPU has it.
+                unsafe { $body::<$crate::simd::Avx2>($($arg),*) }
+            }
+            match $isa {
+                // SAFETY: `isa` is a path this CPU has (the caller's promise).
+                $crate::isa::Isa::Avx512 => return unsafe { avx512($($arg),*) },
+                // SAFETY: as above.
+                $crate::isa::Isa::Avx2 => return unsafe { avx2($($arg),*) },
+                $crate::isa::Isa::Baseline => {}
+            }
+        }
+        // SAFETY: the portable path runs everywhere.
+        unsafe { $body::<$crate::simd::Portable>($($arg),*) }
+    }};
+}
+
+/// `isa` if this CPU runs it, else [`Isa::Baseline`]: the guard before [`dispatch!`].
+pub fn usable(isa: Isa) -> Isa {
+    if Isa::available().contains(&isa) {
+        isa
+    } else {
+        Isa::Baseline
+    }
+}

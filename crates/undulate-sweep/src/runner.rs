@@ -314,7 +314,12 @@ fn row_of(spec: &Spec, p: &Prepared, res: &Result<Trajectory, SolveError>) -> Ve
                 "rejected_steps".into(),
                 Cell::U64(traj.stats.rejected_steps as u64),
             ));
-            let mut m = WaveMetrics::from_run(traj, &p.lesioned.network, &spec.metrics.wave);
+            let mut m = WaveMetrics::from_run(
+                traj,
+                &p.lesioned.network,
+                &p.model.muscles,
+                &spec.metrics.wave,
+            );
             if spec.metrics.lyapunov {
                 let sys = NetworkSystem::new(&p.lesioned.network);
                 let opts = undulate_analysis::lyapunov::BenettinOptions::default();

@@ -507,7 +507,7 @@ impl Spec {
             Some(toml::Value::String(s)) if s == "single" => Engine::Single,
             Some(v) => return Err(cx.bad("engine", v, "expected \"ensemble\" or \"single\"")),
         };
-        let fixed = match root.get("set") {
+        let mut fixed: Vec<String> = match root.get("set") {
             None => Vec::new(),
             Some(toml::Value::Array(a)) => a
                 .iter()
@@ -711,7 +711,10 @@ impl Spec {
                     "t_min" => metrics.wave.t_min = Some(cx.float(&key, x)?),
                     "lock_tolerance" => metrics.wave.lock_tolerance = cx.float(&key, x)?,
                     "jitter_tolerance" => metrics.wave.jitter_tolerance = cx.float(&key, x)?,
-                    _ => metrics.wave.muscle_sigma = cx.float(&key, x)?,
+                    // The metrics filter with each run's own `[muscles]`; this older key is
+                    // kept as a fixed `muscles.sigma` override of every run (swept values of
+                    // `muscles.sigma` still apply after it).
+                    _ => fixed.push(format!("muscles.sigma={:?}", cx.float(&key, x)?)),
                 }
             }
         }

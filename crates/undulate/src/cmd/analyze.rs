@@ -109,10 +109,9 @@ pub fn run(args: Args) -> Result<()> {
     let traj = &run.trajectory;
     let opts = WaveOptions {
         t_min: args.t_min,
-        muscle_sigma: model.muscles.sigma,
         ..WaveOptions::default()
     };
-    let mut metrics = WaveMetrics::from_run(traj, &run.network, &opts);
+    let mut metrics = WaveMetrics::from_run(traj, &run.network, &model.muscles, &opts);
     let t_min = metrics.window[0];
     let start = traj
         .t
