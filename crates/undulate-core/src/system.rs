@@ -9,7 +9,7 @@ use crate::coupling::Rectification;
 use crate::isa::Isa;
 use crate::network::Network;
 use crate::neuron::{Cubic, ModelKind, NeuronModel, PiecewiseLinear};
-use crate::solver::OdeRhs;
+use crate::solver::{OdeRhs, PiecewiseSmooth};
 use std::collections::BTreeMap;
 use std::ops::Range;
 
@@ -122,7 +122,7 @@ pub struct NetworkSystem {
     isa: Isa,
     /// Neurons whose nonlinearity has corners at v = +-1 (the piecewise-linear Keener f).
     corners: Vec<usize>,
-    /// Each rectified edge's strength in a mode's coefficients ([`OdeRhs::mode_coefficients`]).
+    /// Each rectified edge's strength in a mode's coefficients ([`PiecewiseSmooth::mode_coefficients`]).
     mode_slots: Vec<usize>,
     /// Where each rectified band's strengths start in a mode's coefficients.
     band_base: Vec<usize>,
@@ -376,7 +376,7 @@ impl NetworkSystem {
         self.rhs_with(y, None, dy)
     }
 
-    /// The right-hand side, or with `mode` its field in that mode ([`OdeRhs::rhs_mode`]): each
+    /// The right-hand side, or with `mode` its field in that mode ([`PiecewiseSmooth::rhs_mode`]): each
     /// rectifier a plain coupling of strength `d` or 0, each piecewise-linear neuron clamped to
     /// its segment, so that where the mode's signs hold both give the same bits. Inlined into
     /// each caller, which passes a constant `None` or `Some`, so each gets its own loops.
@@ -486,6 +486,20 @@ impl OdeRhs for NetworkSystem {
         }
     }
 
+    fn piecewise(&self) -> Option<&dyn PiecewiseSmooth> {
+        Some(self)
+    }
+
+    fn component_name(&self, i: usize) -> String {
+        if i < self.n {
+            format!("{} (v)", self.names[i])
+        } else {
+            format!("{} (w)", self.names[i - self.n])
+        }
+    }
+}
+
+impl PiecewiseSmooth for NetworkSystem {
     fn switching_count(&self) -> usize {
         self.rectified.len() + 2 * self.corners.len()
     }
@@ -550,14 +564,6 @@ impl OdeRhs for NetworkSystem {
                 size[s] = 4.0 / 3.0;
                 component[s] = i;
             }
-        }
-    }
-
-    fn component_name(&self, i: usize) -> String {
-        if i < self.n {
-            format!("{} (v)", self.names[i])
-        } else {
-            format!("{} (w)", self.names[i - self.n])
         }
     }
 }

@@ -18,10 +18,14 @@
 //! assert!((s.state(10)[0] - (-1.0f64).exp()).abs() < 1e-10);
 //! ```
 
+mod control;
+mod dop853;
 mod dop853_tableau;
+mod dopri5;
 pub mod dopri5_tableau;
+mod kernels;
+mod kinks;
 pub mod native;
-mod native_dopri5;
 
 pub use native::NativeIntegrator;
 
@@ -40,19 +44,27 @@ pub trait OdeRhs {
     fn component_name(&self, i: usize) -> String {
         format!("y[{i}]")
     }
-    /// Number of switching functions: smooth functions `g_j(y)` whose sign changes mark where the
-    /// right-hand side has a kink (a rectifier switching on or off, a corner of a piecewise-linear
-    /// nonlinearity). Integrators may use them to end a step on a kink instead of stepping across it.
-    fn switching_count(&self) -> usize {
-        0
+    /// The system's kinks, for integrators that step on them ([`PiecewiseSmooth`]); `None` (the
+    /// default) for a smooth system.
+    fn piecewise(&self) -> Option<&dyn PiecewiseSmooth> {
+        None
     }
+}
+
+/// A system whose right-hand side is only piecewise smooth, with the kinks described by affine
+/// *switching functions* `g_j(y)`: a rectifier switching on or off, a corner of a
+/// piecewise-linear nonlinearity. The native integrators use them to end a step on a kink (DOP853)
+/// or to integrate one smooth *mode* at a time and switch mode on the kinks (DOPRI5); other
+/// integrators ignore them. A system offers it through [`OdeRhs::piecewise`].
+pub trait PiecewiseSmooth: OdeRhs {
+    /// Number of switching functions.
+    fn switching_count(&self) -> usize;
     /// Writes the `switching_count()` switching functions at `y` into `g`.
-    fn switching(&self, _y: &[f64], _g: &mut [f64]) {}
-    /// Number of coefficients that describe one *mode*: the smooth vector field the system has
+    fn switching(&self, y: &[f64], g: &mut [f64]);
+    /// Number of coefficients that describe one mode: the smooth vector field the system has
     /// wherever every switching function keeps a given sign (a rectifier fixed on or off, a
     /// piecewise-linear neuron fixed on one segment). 0 (the default) if the system offers no
-    /// modes. With modes, the native DOPRI5 integrates each mode's smooth field and switches
-    /// mode on the kinks themselves (`solver.method = "dopri5"` on the native backend).
+    /// modes; the native DOPRI5 then steps it as a smooth system.
     fn mode_len(&self) -> usize {
         0
     }
@@ -69,6 +81,39 @@ pub trait OdeRhs {
     /// has the kink. The integrator uses them to bound the error of switching mode a hair early
     /// or late.
     fn kink_sizes(&self, _size: &mut [f64], _component: &mut [usize]) {}
+}
+
+/// The switching functions of a system, or none: what the native integrators hold while they
+/// step. Calls on a smooth system's (count 0) are never made.
+#[derive(Clone, Copy)]
+pub(crate) struct Switching<'a>(Option<&'a dyn PiecewiseSmooth>);
+
+impl<'a> Switching<'a> {
+    pub(crate) fn of(rhs: &'a dyn OdeRhs) -> Self {
+        Switching(rhs.piecewise())
+    }
+    pub(crate) fn count(&self) -> usize {
+        self.0.map_or(0, |p| p.switching_count())
+    }
+    pub(crate) fn mode_len(&self) -> usize {
+        self.0.map_or(0, |p| p.mode_len())
+    }
+    fn get(&self) -> &'a dyn PiecewiseSmooth {
+        self.0
+            .expect("switching functions are only evaluated where a system has them")
+    }
+    pub(crate) fn switching(&self, y: &[f64], g: &mut [f64]) {
+        self.get().switching(y, g)
+    }
+    pub(crate) fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
+        self.get().mode_coefficients(positive, coef)
+    }
+    pub(crate) fn rhs_mode(&self, t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+        self.get().rhs_mode(t, y, coef, dy)
+    }
+    pub(crate) fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
+        self.get().kink_sizes(size, component)
+    }
 }
 
 /// `samples` equally spaced times from `t_start` to `t_end`, both included.

@@ -2,14 +2,14 @@
 //! mode at a time and switches mode on the kinks.
 //!
 //! `solver.backend = "native"` with `solver.method = "dopri5"`. The same machinery as
-//! [`super::native`] (zero-padded chunks, every instruction-set path with the same bits, no
+//! [`super::dop853`] (zero-padded chunks, every instruction-set path with the same bits, no
 //! allocation in the step) around Hairer's `dopri5.f`: its stages, error norm, PI step-size
 //! controller (`beta = 0.04`) and 4th-order dense output, which needs no extra evaluations.
 //!
 //! **Modes.** The rectifiers (and the Keener neurons' corners) make the right-hand side only
 //! continuous: a step across a kink has a low-order local error whatever the method's order, and
 //! an error estimate that no longer tells the truth. Where the system offers them
-//! ([`OdeRhs::mode_len`]), every stage of a step here uses one *mode*, the smooth field with each
+//! ([`super::PiecewiseSmooth::mode_len`]), every stage of a step here uses one *mode*, the smooth field with each
 //! rectifier held on or off, so the step and its error estimate see a smooth problem even when
 //! the step runs past a kink. After each step that passes the error test, the switching functions'
 //! signs at its end show whether one crossed zero inside it (the dense output then locates the
@@ -26,30 +26,16 @@
 //! ([`LANDING_OVERSHOOT`]). After a cut step the step size resumes where it was before the cut:
 //! the field is smooth on both sides, so the short step is no reason to shrink.
 //!
-//! Measured on the default network (worst grid deviation from the SciPy reference; the paper's
-//! odeint pipeline: 6.4e-5), against this integrator's earlier kink landings without modes (steps
-//! ended on the kinks with the rectifiers active inside the stages):
-//!
-//! | rtol (atol = rtol/100) | modes: deviation, evaluations | landings only |
-//! | --- | --- | --- |
-//! | 1e-6 | 2.0e-4, 77k | 1.6e-4, 90k |
-//! | 3.2e-7 | 4.5e-5, 88k | 4.8e-5, 102k |
-//! | 1e-7 | 1.5e-5, 105k | 2.8e-5, 118k |
-//! | 1e-8 | 1.3e-6, 159k | 2.3e-5, 164k |
-//!
-//! With the landings alone the deviation moved by up to 2x between neighbouring tolerances
-//! (7.1e-5 at rtol 4e-7, 4.8e-5 at 3.2e-7, 5.9e-5 at 2e-7: the kinks' error was all the error
-//! there); with modes it falls steadily with the tolerance (6.3e-5, 4.5e-5, 3.1e-5). Other
-//! networks gain as much or more at rtol 1e-8 against the crate's DOP853 at rtol 1e-12: body
-//! inhibition 1.1e-6 (landings 4.0e-6), Keener body neurons 1.7e-6 (3.3e-5), 7 pairs with drive
-//! 9.7e-6 (1.8e-4). The cost is the bookkeeping at every step (two switching-function
-//! evaluations and two vector passes) and a redone step or an extra evaluation at each switch:
-//! the default network's solve takes as long as with the landings (7.5-7.8 ms repeated), for 13%
-//! fewer evaluations, and is faster in a fresh process.
+//! Why modes: with the landings alone (steps ended on the kinks, the rectifiers active inside
+//! the stages, as the native DOP853 does) the kinks' error is all the error at tight tolerances,
+//! and the deviation from a reference moves erratically between neighbouring tolerances; with
+//! modes it falls steadily with the tolerance. The cost is the bookkeeping at every step (two
+//! switching-function evaluations and two vector passes) and a redone step or an extra
+//! evaluation at each switch. (The measurements: `docs/perf/2026-12-14-avx512.md`.)
 //!
 //! Why a second native method beside DOP853: a 5th-order step costs 6 evaluations against
 //! DOP853's 12 (and 3 more for its dense output). At the default rtol 1e-6 DOP853 is the more
-//! accurate of the two (7.9e-5), which is why it stays the default.
+//! accurate of the two, which is why it stays the default.
 //!
 //! A system with switching functions but no modes (none in undulate) is integrated as if it were
 //! smooth, by plain DOPRI5 step control.
@@ -58,9 +44,11 @@
 //! seen; the kink prediction makes that rare, and its error is bounded by the step's tolerance
 //! only through the prediction.
 
+use super::control::initial_step;
 use super::dopri5_tableau::*;
-use super::native::{Chunk, KINK_THETA_MIN, Kinks, W, combine, flat, flat_mut, initial_step};
-use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid};
+use super::kernels::{Chunk, W, combine, flat, flat_mut};
+use super::kinks::{KINK_THETA_MIN, Kinks};
+use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, Switching, TimeGrid};
 use crate::simd::{Lane, Simd};
 use std::time::Instant;
 
@@ -92,7 +80,7 @@ struct Modes {
     /// Per switching function: positive in the current mode, and the same as a sign (+-1).
     positive: Vec<bool>,
     sign: Vec<Chunk>,
-    /// The current mode's coefficients ([`OdeRhs::mode_coefficients`]).
+    /// The current mode's coefficients ([`super::PiecewiseSmooth::mode_coefficients`]).
     coef: Vec<f64>,
     /// The switching functions at the step's start, at its trial end, and at `y = 0` (their
     /// constant part: rates are `g(k) - g(0)`, since they are affine).
@@ -105,7 +93,7 @@ struct Modes {
     end_rates: Vec<Chunk>,
     /// The rates of the switching functions at the six stages the dense output uses.
     stage_rates: Vec<[f64; 6]>,
-    /// [`OdeRhs::kink_sizes`].
+    /// [`super::PiecewiseSmooth::kink_sizes`].
     size: Vec<Chunk>,
     component: Vec<usize>,
     /// Functions whose mode switches at the end of the step being kept (or, for
@@ -117,9 +105,9 @@ struct Modes {
 
 impl Modes {
     /// The modes of `rhs` at `y`, or `None` if it has no switching functions or offers no modes.
-    fn new(rhs: &dyn OdeRhs, y: &[f64]) -> Option<Self> {
-        let nsw = rhs.switching_count();
-        if nsw == 0 || rhs.mode_len() == 0 {
+    fn new(sw: Switching<'_>, y: &[f64]) -> Option<Self> {
+        let nsw = sw.count();
+        if nsw == 0 || sw.mode_len() == 0 {
             return None;
         }
         let chunks = || vec![Chunk::default(); nsw.div_ceil(W)];
@@ -127,7 +115,7 @@ impl Modes {
             nsw,
             positive: vec![false; nsw],
             sign: chunks(),
-            coef: vec![0.0; rhs.mode_len()],
+            coef: vec![0.0; sw.mode_len()],
             g0: chunks(),
             g1: chunks(),
             g_zero: chunks(),
@@ -139,9 +127,9 @@ impl Modes {
             switch: vec![false; nsw],
             theta: vec![1.0; nsw],
         };
-        rhs.switching(y, flat_mut(&mut m.g0, nsw));
-        rhs.switching(&vec![0.0; y.len()], flat_mut(&mut m.g_zero, nsw));
-        rhs.kink_sizes(flat_mut(&mut m.size, nsw), &mut m.component);
+        sw.switching(y, flat_mut(&mut m.g0, nsw));
+        sw.switching(&vec![0.0; y.len()], flat_mut(&mut m.g_zero, nsw));
+        sw.kink_sizes(flat_mut(&mut m.size, nsw), &mut m.component);
         let lanes = m.sign.len() * W;
         for s in flat_mut(&mut m.sign, lanes) {
             *s = 1.0;
@@ -149,7 +137,7 @@ impl Modes {
         for j in 0..nsw {
             m.set(j, flat(&m.g0, nsw)[j] > 0.0);
         }
-        rhs.mode_coefficients(&m.positive, &mut m.coef);
+        sw.mode_coefficients(&m.positive, &mut m.coef);
         Some(m)
     }
 
@@ -169,14 +157,14 @@ impl Modes {
     #[inline(always)]
     unsafe fn switch_at_start<V: Simd>(
         &mut self,
-        rhs: &dyn OdeRhs,
+        sw: Switching<'_>,
         y: &[Chunk],
         k1: &[f64],
         atol: f64,
         rtol: f64,
     ) -> bool {
         let nsw = self.nsw;
-        rhs.switching(k1, flat_mut(&mut self.scratch, nsw));
+        sw.switching(k1, flat_mut(&mut self.scratch, nsw));
         // A bound on every kinked component's error scale, from the largest |y|: the vector test
         // below uses it, and only the functions it cannot rule out get their own scale (a
         // gather of the components at every step was 4% of a solve).
@@ -220,7 +208,7 @@ impl Modes {
             }
         }
         if any {
-            rhs.mode_coefficients(&self.positive, &mut self.coef);
+            sw.mode_coefficients(&self.positive, &mut self.coef);
         }
         any
     }
@@ -233,7 +221,7 @@ impl Modes {
     #[inline(always)]
     unsafe fn crossings<V: Simd>(
         &mut self,
-        rhs: &dyn OdeRhs,
+        sw: Switching<'_>,
         n: usize,
         ynew: &[f64],
         k: &[Vec<Chunk>; 8],
@@ -242,7 +230,7 @@ impl Modes {
         rtol: f64,
     ) -> Crossings {
         let nsw = self.nsw;
-        rhs.switching(ynew, flat_mut(&mut self.g1, nsw));
+        sw.switching(ynew, flat_mut(&mut self.g1, nsw));
         self.switch.fill(false);
         self.theta.fill(1.0);
         let mut first = 1.0f64;
@@ -262,7 +250,7 @@ impl Modes {
                 // the mode switches there if that errs by at most SNAP_FRACTION of the scale.
                 if !end_rates_known {
                     end_rates_known = true;
-                    rhs.switching(flat(&k[7], n), flat_mut(&mut self.end_rates, nsw));
+                    sw.switching(flat(&k[7], n), flat_mut(&mut self.end_rates, nsw));
                 }
                 let r = flat(&self.end_rates, nsw)[j] - flat(&self.g_zero, nsw)[j];
                 let towards = if positive { r < 0.0 } else { r > 0.0 };
@@ -284,7 +272,7 @@ impl Modes {
                     if !rates_known {
                         rates_known = true;
                         for (q, s) in [1usize, 3, 4, 5, 6, 7].into_iter().enumerate() {
-                            rhs.switching(flat(&k[s], n), flat_mut(&mut self.scratch, nsw));
+                            sw.switching(flat(&k[s], n), flat_mut(&mut self.scratch, nsw));
                             let (g, z) = (flat(&self.scratch, nsw), flat(&self.g_zero, nsw));
                             for jj in 0..nsw {
                                 self.stage_rates[jj][q] = g[jj] - z[jj];
@@ -336,7 +324,7 @@ impl Modes {
     }
 
     /// Switches the modes marked in `switch`. Whether any switched.
-    fn apply_switch(&mut self, rhs: &dyn OdeRhs) -> bool {
+    fn apply_switch(&mut self, sw: Switching<'_>) -> bool {
         let mut any = false;
         for j in 0..self.nsw {
             if self.switch[j] {
@@ -346,7 +334,7 @@ impl Modes {
             }
         }
         if any {
-            rhs.mode_coefficients(&self.positive, &mut self.coef);
+            sw.mode_coefficients(&self.positive, &mut self.coef);
         }
         any
     }
@@ -354,9 +342,16 @@ impl Modes {
 
 /// `f` in the current mode, or the plain right-hand side for a system without modes.
 #[inline(always)]
-fn eval(rhs: &dyn OdeRhs, modes: &Option<Modes>, t: f64, y: &[f64], dy: &mut [f64]) {
+fn eval(
+    rhs: &dyn OdeRhs,
+    sw: Switching<'_>,
+    modes: &Option<Modes>,
+    t: f64,
+    y: &[f64],
+    dy: &mut [f64],
+) {
     match modes {
-        Some(m) => rhs.rhs_mode(t, y, &m.coef, dy),
+        Some(m) => sw.rhs_mode(t, y, &m.coef, dy),
         None => rhs.rhs(t, y, dy),
     }
 }
@@ -367,7 +362,7 @@ fn eval(rhs: &dyn OdeRhs, modes: &Option<Modes>, t: f64, y: &[f64], dy: &mut [f6
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
-pub(super) unsafe fn solve_impl<V: Simd>(
+pub(super) unsafe fn solve<V: Simd>(
     rhs: &dyn OdeRhs,
     y0: &[f64],
     grid: &TimeGrid,
@@ -400,8 +395,9 @@ pub(super) unsafe fn solve_impl<V: Simd>(
     };
     let (rtol, atol) = (settings.rtol, settings.atol);
     let mut stats = SolveStats::default();
-    let mut modes = Modes::new(rhs, y0);
-    eval(rhs, &modes, x, flat(&y, n), flat_mut(&mut k[1], n));
+    let sw = Switching::of(rhs);
+    let mut modes = Modes::new(sw, y0);
+    eval(rhs, sw, &modes, x, flat(&y, n), flat_mut(&mut k[1], n));
     stats.rhs_evaluations += 1;
     let mut h = {
         let [_, k1, k2, ..] = &mut k;
@@ -425,7 +421,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
     let mut reject = false;
     let mut last = false;
     let mut nstep = 0usize;
-    let mut kinks = Kinks::new(rhs, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
+    let mut kinks = Kinks::new(sw, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
     // Whether this step's start has been looked at (modes switched there, kink predicted).
     let mut started = false;
     // A step cut to end on a predicted kink: the step size it was cut from.
@@ -442,8 +438,8 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         if !started {
             started = true;
             if let Some(m) = modes.as_mut() {
-                if m.switch_at_start::<V>(rhs, &y, flat(&k[1], n), atol, rtol) {
-                    rhs.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                if m.switch_at_start::<V>(sw, &y, flat(&k[1], n), atol, rtol) {
+                    sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
                     stats.rhs_evaluations += 1;
                 } else {
                     kinks.given_rates(flat(&m.scratch, m.nsw));
@@ -451,7 +447,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
             }
             if modes.is_some() {
                 let h_pre = h;
-                h = kinks.predict::<V>(rhs, flat(&k[1], n), x, h).min(h_pre);
+                h = kinks.predict::<V>(sw, flat(&k[1], n), x, h).min(h_pre);
                 uncut = (h < h_pre).then_some(h_pre);
             }
         }
@@ -466,16 +462,16 @@ pub(super) unsafe fn solve_impl<V: Simd>(
             let [_, k1, k2, k3, k4, k5, k6, _] = &mut k;
             let m = &modes;
             combine::<V, 1>(&mut yt, &y, h, [(A21, &k1[..])]);
-            eval(rhs, m, x + C2 * h, flat(&yt, n), flat_mut(k2, n));
+            eval(rhs, sw, m, x + C2 * h, flat(&yt, n), flat_mut(k2, n));
             combine::<V, 2>(&mut yt, &y, h, [(A31, &k1[..]), (A32, &k2[..])]);
-            eval(rhs, m, x + C3 * h, flat(&yt, n), flat_mut(k3, n));
+            eval(rhs, sw, m, x + C3 * h, flat(&yt, n), flat_mut(k3, n));
             combine::<V, 3>(
                 &mut yt,
                 &y,
                 h,
                 [(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])],
             );
-            eval(rhs, m, x + C4 * h, flat(&yt, n), flat_mut(k4, n));
+            eval(rhs, sw, m, x + C4 * h, flat(&yt, n), flat_mut(k4, n));
             combine::<V, 4>(
                 &mut yt,
                 &y,
@@ -487,7 +483,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                     (A54, &k4[..]),
                 ],
             );
-            eval(rhs, m, x + C5 * h, flat(&yt, n), flat_mut(k5, n));
+            eval(rhs, sw, m, x + C5 * h, flat(&yt, n), flat_mut(k5, n));
             combine::<V, 5>(
                 &mut yt,
                 &y,
@@ -500,7 +496,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                     (A65, &k5[..]),
                 ],
             );
-            eval(rhs, m, x + h, flat(&yt, n), flat_mut(k6, n));
+            eval(rhs, sw, m, x + h, flat(&yt, n), flat_mut(k6, n));
             combine::<V, 5>(
                 &mut ynew,
                 &y,
@@ -516,7 +512,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         }
         {
             let [_, _, _, _, _, _, _, k7] = &mut k;
-            eval(rhs, &modes, x + h, flat(&ynew, n), flat_mut(k7, n));
+            eval(rhs, sw, &modes, x + h, flat(&ynew, n), flat_mut(k7, n));
         }
         stats.rhs_evaluations += 6;
         let mut err_l = [0.0; W];
@@ -562,7 +558,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
         if err <= 1.0 {
             // Kinks inside the step: keep it, redo it ending on the first, or switch at its start.
             if let Some(m) = modes.as_mut() {
-                match m.crossings::<V>(rhs, n, flat(&ynew, n), &k, h, atol, rtol) {
+                match m.crossings::<V>(sw, n, flat(&ynew, n), &k, h, atol, rtol) {
                     Crossings::Keep => {}
                     Crossings::Redo(h_kink) => {
                         // The discarded attempt counts as rejected: it was tried and not kept.
@@ -574,8 +570,8 @@ pub(super) unsafe fn solve_impl<V: Simd>(
                     }
                     Crossings::AtStart => {
                         stats.rejected_steps += 1;
-                        m.apply_switch(rhs);
-                        rhs.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                        m.apply_switch(sw);
+                        sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
                         stats.rhs_evaluations += 1;
                         last = false;
                         continue;
@@ -643,9 +639,9 @@ pub(super) unsafe fn solve_impl<V: Simd>(
             }
             if let Some(m) = modes.as_mut() {
                 std::mem::swap(&mut m.g0, &mut m.g1);
-                if m.apply_switch(rhs) {
+                if m.apply_switch(sw) {
                     // The mode changed: the FSAL stage belongs to the old one.
-                    rhs.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                    sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
                     stats.rhs_evaluations += 1;
                 }
                 if let Some(h_next) = redo_next.take() {
@@ -689,7 +685,7 @@ pub(super) unsafe fn solve_impl<V: Simd>(
 #[cfg(test)]
 mod tests {
     use super::super::native::NativeIntegrator;
-    use super::super::{CrateIntegrator, Integrator};
+    use super::super::{CrateIntegrator, Integrator, PiecewiseSmooth};
     use super::*;
     use crate::model::Method;
 
@@ -809,6 +805,11 @@ mod tests {
             dy[0] = 1.0;
             dy[1] = (y[0] - 1.0).max(0.0);
         }
+        fn piecewise(&self) -> Option<&dyn PiecewiseSmooth> {
+            Some(self)
+        }
+    }
+    impl PiecewiseSmooth for Ramp {
         fn switching_count(&self) -> usize {
             1
         }
