@@ -62,6 +62,56 @@ impl Default for WaveOptions {
     }
 }
 
+/// A [`WaveOptions`] value that cannot give meaningful metrics.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key} = {value}: {reason}")]
+pub struct OptionError {
+    /// The option (`threshold`, `hysteresis`, `t_min`, `lock_tolerance`, `jitter_tolerance`).
+    pub key: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl WaveOptions {
+    /// Checks the options for a run from `t_start` to `t_end`: every value finite, the
+    /// hysteresis and the tolerances not negative, and `t_min` (when given) inside the run, so
+    /// that the analysis window is not empty.
+    pub fn check(&self, t_start: f64, t_end: f64) -> Result<(), OptionError> {
+        let bad = |key, value, reason: &str| {
+            Err(OptionError {
+                key,
+                value,
+                reason: reason.to_string(),
+            })
+        };
+        for (key, value) in [
+            ("threshold", self.threshold),
+            ("hysteresis", self.hysteresis),
+            ("lock_tolerance", self.lock_tolerance),
+            ("jitter_tolerance", self.jitter_tolerance),
+        ] {
+            if !value.is_finite() {
+                return bad(key, value, "must be finite");
+            }
+            if key != "threshold" && value < 0.0 {
+                return bad(key, value, "must not be negative");
+            }
+        }
+        if let Some(t) = self.t_min {
+            if !(t.is_finite() && t >= t_start && t < t_end) {
+                return bad(
+                    "t_min",
+                    t,
+                    &format!("must lie in the run, {t_start} <= t_min < {t_end}"),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Firing statistics of one neuron.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct NeuronPeriod {

@@ -175,6 +175,10 @@ pub struct MetricsSpec {
     pub dt: f64,
 }
 
+/// The fewest samples of a run the metrics may be computed from (`[metrics] dt` at most a hundredth
+/// of the run): a firing must span several samples for its crossing to be found and refined.
+pub const MIN_METRIC_SAMPLES: f64 = 100.0;
+
 /// A parsed, checked sweep specification.
 #[derive(Debug, Clone)]
 pub struct Spec {
@@ -693,7 +697,7 @@ impl Spec {
                 match k.as_str() {
                     "dt" => {
                         metrics.dt = cx.float(&key, x)?;
-                        if metrics.dt < 0.0 {
+                        if !(metrics.dt >= 0.0 && metrics.dt.is_finite()) {
                             return Err(cx.bad(
                                 &key,
                                 x,
@@ -714,7 +718,17 @@ impl Spec {
                     // The metrics filter with each run's own `[muscles]`; this older key is
                     // kept as a fixed `muscles.sigma` override of every run (swept values of
                     // `muscles.sigma` still apply after it).
-                    _ => fixed.push(format!("muscles.sigma={:?}", cx.float(&key, x)?)),
+                    _ => {
+                        let sigma = cx.float(&key, x)?;
+                        if !(sigma > 0.0) {
+                            return Err(cx.bad(
+                                &key,
+                                x,
+                                "must be a positive number of time units (it sets muscles.sigma)",
+                            ));
+                        }
+                        fixed.push(format!("muscles.sigma={sigma:?}"));
+                    }
                 }
             }
         }
@@ -768,6 +782,18 @@ impl Spec {
             origin: &self.origin,
         };
         let base = self.model_with(&[]).map_err(|e| cx.err(e))?;
+        let (t0, t1) = (base.simulation.t_start, base.simulation.t_end);
+        self.metrics
+            .wave
+            .check(t0, t1)
+            .map_err(|e| cx.err(format!("metrics.{e}")))?;
+        if self.metrics.dt > 0.0 && (t1 - t0) / self.metrics.dt < MIN_METRIC_SAMPLES {
+            return Err(cx.err(format!(
+                "metrics.dt = {}: the metrics need at least {MIN_METRIC_SAMPLES} samples of the run ({t0} .. {t1}), so at most {}",
+                fmt_num(self.metrics.dt),
+                fmt_num((t1 - t0) / MIN_METRIC_SAMPLES)
+            )));
+        }
         if self.total_runs_checked().is_none() {
             return Err(cx.err("parameters: the product of all axes overflows"));
         }
@@ -1031,6 +1057,26 @@ mod tests {
             (
                 "[noise]\nstrenght = 0.1\n",
                 "s.toml: unknown key `noise.strenght` (did you mean `strength`?)",
+            ),
+            (
+                "[metrics]\nt_min = 5000.0\n",
+                "s.toml: metrics.t_min = 5000: must lie in the run, 0 <= t_min < 2000",
+            ),
+            (
+                "[metrics]\ndt = 1000.0\n",
+                "s.toml: metrics.dt = 1000: the metrics need at least 100 samples of the run (0 .. 2000), so at most 20",
+            ),
+            (
+                "[metrics]\nlock_tolerance = -1.0\n",
+                "s.toml: metrics.lock_tolerance = -1: must not be negative",
+            ),
+            (
+                "[metrics]\nhysteresis = nan\n",
+                "s.toml: metrics.hysteresis = nan: expected a finite number",
+            ),
+            (
+                "[metrics]\nmuscle_sigma = 0.0\n",
+                "s.toml: metrics.muscle_sigma = 0.0: must be a positive number of time units (it sets muscles.sigma)",
             ),
         ];
         for (text, want) in cases {

@@ -84,35 +84,47 @@ pub trait PiecewiseSmooth: OdeRhs {
 }
 
 /// The switching functions of a system, or none: what the native integrators hold while they
-/// step. Calls on a smooth system's (count 0) are never made.
+/// step. A smooth system has no switching functions, no modes and no kinks, and its mode's field
+/// is its right-hand side, as if it implemented [`PiecewiseSmooth`] with none.
 #[derive(Clone, Copy)]
-pub(crate) struct Switching<'a>(Option<&'a dyn PiecewiseSmooth>);
+pub(crate) struct Switching<'a> {
+    rhs: &'a dyn OdeRhs,
+    piecewise: Option<&'a dyn PiecewiseSmooth>,
+}
 
 impl<'a> Switching<'a> {
     pub(crate) fn of(rhs: &'a dyn OdeRhs) -> Self {
-        Switching(rhs.piecewise())
+        Switching {
+            rhs,
+            piecewise: rhs.piecewise(),
+        }
     }
     pub(crate) fn count(&self) -> usize {
-        self.0.map_or(0, |p| p.switching_count())
+        self.piecewise.map_or(0, |p| p.switching_count())
     }
     pub(crate) fn mode_len(&self) -> usize {
-        self.0.map_or(0, |p| p.mode_len())
-    }
-    fn get(&self) -> &'a dyn PiecewiseSmooth {
-        self.0
-            .expect("switching functions are only evaluated where a system has them")
+        self.piecewise.map_or(0, |p| p.mode_len())
     }
     pub(crate) fn switching(&self, y: &[f64], g: &mut [f64]) {
-        self.get().switching(y, g)
+        if let Some(p) = self.piecewise {
+            p.switching(y, g)
+        }
     }
     pub(crate) fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
-        self.get().mode_coefficients(positive, coef)
+        if let Some(p) = self.piecewise {
+            p.mode_coefficients(positive, coef)
+        }
     }
     pub(crate) fn rhs_mode(&self, t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
-        self.get().rhs_mode(t, y, coef, dy)
+        match self.piecewise {
+            Some(p) => p.rhs_mode(t, y, coef, dy),
+            None => self.rhs.rhs(t, y, dy),
+        }
     }
     pub(crate) fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
-        self.get().kink_sizes(size, component)
+        if let Some(p) = self.piecewise {
+            p.kink_sizes(size, component)
+        }
     }
 }
 
