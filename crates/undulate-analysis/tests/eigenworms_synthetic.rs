@@ -15,17 +15,13 @@ fn skeleton(angles: &[f64; ANGLES]) -> Vec<[f64; 2]> {
 }
 
 #[test]
-fn embedded_basis_is_the_shared_file() {
-    let shared = std::env::var_os("UNDULATE_SHARED")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
-        });
-    let path = shared.join("data/master_eigen_worms_N2.csv");
-    match std::fs::read_to_string(&path) {
-        Ok(text) => assert_eq!(text, N2_BASIS_CSV),
-        Err(_) => println!("skipped: {} not found", path.display()),
-    }
+fn embedded_basis_is_the_repository_file() {
+    // data/eigenworms/ keeps the basis with its provenance and licence (data/README.md).
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/eigenworms/master_eigen_worms_N2.csv");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    assert_eq!(text, N2_BASIS_CSV);
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! Wave metrics of the paper's model against ../shared/reference/README.md and an independent
+//! Wave metrics of the paper's model against data/reference/README.md and an independent
 //! SciPy trajectory.
 
 use undulate_analysis::wave::{
@@ -13,12 +13,9 @@ fn run_of(sets: &[&str]) -> undulate_core::Run {
     undulate_core::simulate(&model).unwrap()
 }
 
-fn shared() -> std::path::PathBuf {
-    std::env::var_os("UNDULATE_SHARED")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
-        })
+/// The repository's test data (data/README.md).
+fn data() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }
 
 #[test]
@@ -57,14 +54,9 @@ fn default_model_matches_reference() {
     );
 
     // The same firings in the independent SciPy trajectory (sampled every 1.0).
-    let path = shared().join("reference/trajectory_reference.csv");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        println!(
-            "skipped the reference comparison: {} not found",
-            path.display()
-        );
-        return;
-    };
+    let path = data().join("reference/trajectory_reference.csv");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let rows: Vec<Vec<f64>> = lines

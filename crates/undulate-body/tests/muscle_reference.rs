@@ -1,4 +1,4 @@
-//! The muscle stage against the independent SciPy reference (`shared/reference/muscle_*.csv`).
+//! The muscle stage against the independent SciPy reference (`data/reference/muscle_*.csv`).
 
 mod common;
 
@@ -7,7 +7,7 @@ use undulate_core::model::MuscleConfig;
 
 #[test]
 fn matches_scipy_gaussian_filter1d_reference() {
-    let dir = common::shared().join("reference");
+    let dir = common::data().join("reference");
     let (hin, rows) = common::read_csv(&dir.join("muscle_input_reference.csv"));
     let (hout, want) = common::read_csv(&dir.join("muscle_reference.csv"));
     let col = |h: &[String], name: &str| {

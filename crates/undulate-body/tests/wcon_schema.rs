@@ -35,7 +35,7 @@ fn document() -> (Wcon, Vec<undulate_body::posture::Skeleton>, Vec<f64>) {
 
 /// Validates `path` against the official schema with Python's jsonschema. Ok(false) = skipped.
 fn validate_with_jsonschema(path: &std::path::Path) -> Result<bool, String> {
-    let schema = common::shared().join("data/wcon_schema.json");
+    let schema = common::data().join("wcon/wcon_schema.json");
     let script = r#"
 import json, sys
 try:

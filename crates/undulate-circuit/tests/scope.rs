@@ -6,23 +6,39 @@ use undulate_circuit::experiments::compare;
 use undulate_circuit::scope::{CLIP_VOLTS, parse_tektronix, read_tektronix};
 use undulate_core::model::CircuitConfig;
 
-fn shared() -> PathBuf {
-    std::env::var_os("UNDULATE_SHARED")
+/// The authors' oscilloscope recordings, which carry no licence and so are not in the repository:
+/// `$UNDULATE_SHARED/data/oscilloscope/`, else `../shared/data/oscilloscope/` beside the checkout.
+/// None (the caller skips) where they are absent, a failure when `UNDULATE_REQUIRE_EXTERNAL=1`.
+fn oscilloscope() -> Option<(PathBuf, PathBuf)> {
+    let shared = std::env::var_os("UNDULATE_SHARED")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-}
-
-fn files() -> (PathBuf, PathBuf) {
-    let d = shared().join("data/oscilloscope");
-    (
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
+    let d = shared.join("data/oscilloscope");
+    let files = (
         d.join("one_way_coupling_CH1.CSV"),
         d.join("one_way_coupling_CH2.CSV"),
-    )
+    );
+    if files.0.is_file() && files.1.is_file() {
+        return Some(files);
+    }
+    let required = std::env::var("UNDULATE_REQUIRE_EXTERNAL").is_ok_and(|v| v == "1");
+    assert!(
+        !required,
+        "UNDULATE_REQUIRE_EXTERNAL=1 but the oscilloscope recordings are not in {}",
+        d.display()
+    );
+    eprintln!(
+        "SKIPPED: the oscilloscope recordings are not in {} (they are not redistributed; see data/README.md)",
+        d.display()
+    );
+    None
 }
 
 #[test]
 fn reads_the_shared_recordings() {
-    let (a, b) = files();
+    let Some((a, b)) = oscilloscope() else {
+        return;
+    };
     for (p, ch) in [(a, "CH1"), (b, "CH2")] {
         let tr = read_tektronix(&p).unwrap();
         assert_eq!(tr.rows, 2500, "{}", p.display());
@@ -75,7 +91,9 @@ fn malformed_rows_are_one_line_errors_with_the_line() {
 
 #[test]
 fn measured_period_matches_the_simulated_breadboard() {
-    let (a, b) = files();
+    let Some((a, b)) = oscilloscope() else {
+        return;
+    };
     let (ch1, ch2) = (read_tektronix(&a).unwrap(), read_tektronix(&b).unwrap());
     let r = compare(&CircuitConfig::default(), &ch1, Some(&ch2), 10e6, None).unwrap();
     eprintln!(

@@ -1,14 +1,12 @@
-//! The default model against the independent SciPy reference in `../shared/reference/`
+//! The default model against the independent SciPy reference in `data/reference/`
 //! (DOP853 at rtol = atol = 1e-12, its own error below 1e-6 over the grid).
 
 use std::path::PathBuf;
 use undulate_core::{Model, simulate};
 
-fn shared() -> PathBuf {
-    match std::env::var_os("UNDULATE_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    }
+/// The repository's test data (data/README.md).
+fn data() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }
 
 /// Reads a numeric CSV with a header row.
@@ -80,7 +78,7 @@ fn matches_reference(sets: &[&str]) {
 /// The worst deviation from the reference over the grid (with its time and column) and at
 /// t = 2000, for the default model with `sets` and any in `REF_SET`.
 fn deviation(sets: &[&str]) -> ((f64, f64, String), f64) {
-    let (header, rows) = read_csv(&shared().join("reference/trajectory_reference.csv"));
+    let (header, rows) = read_csv(&data().join("reference/trajectory_reference.csv"));
     assert_eq!(rows.len(), 2001);
     let extra: Vec<String> = std::env::var("REF_SET")
         .map(|s| s.split_whitespace().map(String::from).collect())

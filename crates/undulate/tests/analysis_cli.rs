@@ -18,7 +18,7 @@ fn json(args: &[&str]) -> Value {
 
 #[test]
 fn analyze_default_model_against_reference() {
-    // ../shared/reference/README.md: head period 37.68544, antiphase 0.5000 (crossings for t >= 500,
+    // data/reference/README.md: head period 37.68544, antiphase 0.5000 (crossings for t >= 500,
     // which is the default window of the default 0..2000 run).
     let d = json(&[
         "analyze",

@@ -3,11 +3,9 @@
 use std::process::Command;
 use undulate_body::wcon::Wcon;
 
-fn shared() -> std::path::PathBuf {
-    match std::env::var_os("UNDULATE_SHARED") {
-        Some(p) => p.into(),
-        None => std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    }
+/// The repository's test data (data/README.md).
+fn data() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }
 
 fn require_external() -> bool {
@@ -47,7 +45,7 @@ fn export_wcon_validates_and_reads_back() {
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.starts_with("{\"units\":{"), "units come first");
     // the official schema, through Python's jsonschema
-    let schema = shared().join("data/wcon_schema.json");
+    let schema = data().join("wcon/wcon_schema.json");
     let script = "import json,sys\ntry:\n import jsonschema\nexcept ImportError:\n sys.exit(3)\nv=jsonschema.Draft4Validator(json.load(open(sys.argv[1])))\nerrs=list(v.iter_errors(json.load(open(sys.argv[2]))))\nfor e in errs[:5]: print(list(e.path), e.message[:200])\nsys.exit(1 if errs else 0)\n";
     match Command::new("python3")
         .arg("-c")

@@ -7,10 +7,32 @@ fn undulate() -> Command {
     Command::new(env!("CARGO_BIN_EXE_undulate"))
 }
 
-fn shared() -> PathBuf {
-    std::env::var_os("UNDULATE_SHARED")
+/// The authors' oscilloscope recordings, which carry no licence and so are not in the repository:
+/// `$UNDULATE_SHARED/data/oscilloscope/`, else `../shared/data/oscilloscope/` beside the checkout.
+/// None (the caller skips) where they are absent, a failure when `UNDULATE_REQUIRE_EXTERNAL=1`.
+fn oscilloscope() -> Option<(PathBuf, PathBuf)> {
+    let shared = std::env::var_os("UNDULATE_SHARED")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
+    let d = shared.join("data/oscilloscope");
+    let files = (
+        d.join("one_way_coupling_CH1.CSV"),
+        d.join("one_way_coupling_CH2.CSV"),
+    );
+    if files.0.is_file() && files.1.is_file() {
+        return Some(files);
+    }
+    let required = std::env::var("UNDULATE_REQUIRE_EXTERNAL").is_ok_and(|v| v == "1");
+    assert!(
+        !required,
+        "UNDULATE_REQUIRE_EXTERNAL=1 but the oscilloscope recordings are not in {}",
+        d.display()
+    );
+    eprintln!(
+        "SKIPPED: the oscilloscope recordings are not in {} (they are not redistributed; see data/README.md)",
+        d.display()
+    );
+    None
 }
 
 fn json_of(out: &std::process::Output) -> serde_json::Value {
@@ -87,13 +109,15 @@ fn head_experiment_reports_antiphase_in_seconds() {
 
 #[test]
 fn compare_reports_measured_and_simulated_period_and_lag() {
-    let d = shared().join("data/oscilloscope");
+    let Some((ch1, ch2)) = oscilloscope() else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let out = undulate()
         .args(["circuit", "compare", "--json", "--out"])
         .arg(dir.path())
-        .arg(d.join("one_way_coupling_CH1.CSV"))
-        .arg(d.join("one_way_coupling_CH2.CSV"))
+        .arg(&ch1)
+        .arg(&ch2)
         .output()
         .unwrap();
     let j = json_of(&out);

@@ -3,12 +3,9 @@
 
 use std::path::PathBuf;
 
-/// The shared data folder (`UNDULATE_SHARED`, else `../shared` beside the checkout).
-pub fn shared() -> PathBuf {
-    match std::env::var_os("UNDULATE_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    }
+/// The repository's test data (data/README.md: each file's licence and origin).
+pub fn data() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }
 
 /// True when tests needing external tools must fail rather than skip.
