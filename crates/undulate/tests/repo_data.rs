@@ -59,7 +59,10 @@ fn the_data_folder_has_every_file_the_tests_read_and_says_where_each_is_from() {
     let readme = std::fs::read_to_string(data.join("README.md")).expect("data/README.md");
     for (file, licence) in [
         ("wcon/wcon_schema.json", "wcon/LICENSE.md"),
-        ("wcon/conformance/minimal.wcon", "wcon/conformance/LICENSE.md"),
+        (
+            "wcon/conformance/minimal.wcon",
+            "wcon/conformance/LICENSE.md",
+        ),
         (
             "eigenworms/master_eigen_worms_N2.csv",
             "eigenworms/master_eigen_worms_N2.LICENSE.txt",
@@ -69,13 +72,19 @@ fn the_data_folder_has_every_file_the_tests_read_and_says_where_each_is_from() {
             "eigenworms/master_eigen_worms_N2.LICENSE.txt",
         ),
         ("reference/trajectory_reference.csv", "reference/README.md"),
-        ("reference/muscle_input_reference.csv", "reference/README.md"),
+        (
+            "reference/muscle_input_reference.csv",
+            "reference/README.md",
+        ),
         ("reference/muscle_reference.csv", "reference/README.md"),
         ("reference/generate.py", "reference/README.md"),
     ] {
         assert!(data.join(file).is_file(), "data/{file} is missing");
         assert!(data.join(licence).is_file(), "data/{licence} is missing");
-        assert!(readme.contains(licence), "data/README.md does not cite {licence}");
+        assert!(
+            readme.contains(licence),
+            "data/README.md does not cite {licence}"
+        );
     }
     assert!(
         !data.join("oscilloscope").exists(),
