@@ -81,7 +81,7 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ),
     (
         "network.neurons.*.name",
-        "Unique neuron name (used by edges, [initial] and output columns).",
+        "Neuron name: an identifier (ASCII letters, digits, _; not starting with a digit), unique ignoring case (used by edges, [initial], output columns, netlists).",
     ),
     (
         "network.neurons.*.class",
@@ -106,7 +106,7 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ("network.edges.*.from", "Pre-synaptic (driving) neuron."),
     (
         "network.edges.*.to",
-        "Post-synaptic (driven) neuron, whose equation receives the current.",
+        "Post-synaptic (driven) neuron, whose equation receives the current; not `from` itself.",
     ),
     (
         "network.edges.*.D",

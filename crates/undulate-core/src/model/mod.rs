@@ -26,11 +26,13 @@
 mod body;
 mod circuit;
 mod docs;
+mod memory;
 mod sections;
 
 pub use body::{BodyConfig, MuscleConfig};
 pub use circuit::{BiasMode, CircuitConfig, CircuitScale, CouplingMode, InhibitoryDiode};
 pub use docs::{KEY_DOCS, all_docs};
+pub use memory::{MachineMemory, MemoryEstimate, TooLarge, bytes};
 pub use sections::*;
 
 use serde::{Deserialize, Serialize};
@@ -95,7 +97,7 @@ impl fmt::Display for Location {
         match self {
             Location::Line { origin, line } => write!(f, "{origin}:{line}"),
             Location::File { origin } => write!(f, "{origin}"),
-            Location::Set { arg } => write!(f, "--set {arg}"),
+            Location::Set { arg } => write!(f, "--set {}", clip(arg)),
         }
     }
 }
@@ -120,7 +122,7 @@ pub enum ModelError {
         message: String,
     },
     /// A `--set` argument without `key=value` shape, or one that conflicts with the model's shape.
-    #[error("--set {arg}: {reason}")]
+    #[error("--set {}: {}", clip(arg), clip_reason(reason))]
     BadSet {
         /// The argument as given.
         arg: String,
@@ -128,7 +130,7 @@ pub enum ModelError {
         reason: String,
     },
     /// A key that no section has.
-    #[error("{at}: unknown key `{key}`{}", suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
+    #[error("{at}: unknown key `{}`{}", clip(key), suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default())]
     UnknownKey {
         /// Where.
         at: Location,
@@ -138,7 +140,7 @@ pub enum ModelError {
         suggestion: Option<String>,
     },
     /// A key whose value has the wrong type or is out of range.
-    #[error("{at}: {key} = {value}: {reason}")]
+    #[error("{at}: {} = {}: {}", clip(key), clip(value), clip_reason(reason))]
     Invalid {
         /// Where.
         at: Location,
@@ -149,6 +151,31 @@ pub enum ModelError {
         /// What is wrong.
         reason: String,
     },
+}
+
+/// Characters of a value that an error message shows; a longer one is cut (see [`clip`]).
+pub const CLIP_CHARS: usize = 80;
+
+/// A value as an error message shows it: whole if at most [`CLIP_CHARS`] characters, else its
+/// first [`CLIP_CHARS`] characters and its length, so that a huge value (a 50 MB `--set`) gives
+/// a short error.
+pub fn clip(text: &str) -> std::borrow::Cow<'_, str> {
+    clip_to(text, CLIP_CHARS)
+}
+
+/// A reason, which may quote the value (the TOML parser's messages do): cut at four times
+/// [`CLIP_CHARS`].
+fn clip_reason(text: &str) -> std::borrow::Cow<'_, str> {
+    clip_to(text, 4 * CLIP_CHARS)
+}
+
+fn clip_to(text: &str, keep: usize) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(keep) {
+        None => text.into(),
+        Some((cut, _)) => {
+            format!("{}... ({} characters)", &text[..cut], text.chars().count()).into()
+        }
+    }
 }
 
 /// A range or reference problem found by [`Model::validate`], before it is given a [`Location`].
@@ -467,12 +494,29 @@ impl Model {
                     if spec.name.is_empty() {
                         return Err(violation(key, "\"\"", "a neuron needs a name"));
                     }
-                    if names.contains(&spec.name) {
+                    if !is_identifier(&spec.name) {
                         return Err(violation(
                             key,
                             format!("{:?}", spec.name),
-                            "names must be unique",
+                            "a neuron name must be an identifier: ASCII letters, digits and `_`, \
+                             not starting with a digit (it names CSV columns, netlist nodes and \
+                             XPPAUT variables)",
                         ));
+                    }
+                    if let Some(j) = names
+                        .iter()
+                        .position(|o| o.eq_ignore_ascii_case(&spec.name))
+                    {
+                        let why = if names[j] == spec.name {
+                            format!("names must be unique (neuron {j} has it too)")
+                        } else {
+                            format!(
+                                "names must be unique ignoring case (neuron {j} is {:?}; the \
+                                 netlist and XPPAUT do not tell case apart)",
+                                names[j]
+                            )
+                        };
+                        return Err(violation(key, format!("{:?}", spec.name), why));
                     }
                     if !self.neurons.contains_key(&spec.class) {
                         return Err(violation(
@@ -495,6 +539,16 @@ impl Model {
                         unknown_of("neuron", name, names.iter()),
                     ));
                 }
+            }
+            if e.from == e.to {
+                return Err(violation(
+                    format!("network.edges.{i}.to"),
+                    format!("{:?}", e.to),
+                    format!(
+                        "an edge from {:?} to itself couples nothing (max(v - v, 0) = 0)",
+                        e.from
+                    ),
+                ));
             }
             finite(&format!("network.edges.{i}.D"), e.d)?;
         }
@@ -567,6 +621,16 @@ impl Model {
         self.circuit.validate()?;
         Ok(())
     }
+}
+
+/// A neuron name that every output can carry unquoted: ASCII letters, digits and `_`, not
+/// starting with a digit.
+pub fn is_identifier(name: &str) -> bool {
+    let mut chars = name.chars();
+    chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 fn fmt_f(x: f64) -> String {
@@ -762,14 +826,38 @@ fn parse_set(arg: &str) -> Result<(String, toml::Value), ModelError> {
         });
     }
     let raw = raw.trim();
-    // A TOML value if it parses as one, else a bare string (so `--set solver.method=dopri5` works).
+    // A TOML value if it parses as one, else a bare string (so `--set solver.method=dopri5` works),
+    // except a number TOML cannot hold, which is out of range rather than a string.
     let value = match toml::from_str::<toml::Table>(&format!("x = {raw}")) {
         Ok(mut t) => t
             .remove("x")
             .unwrap_or(toml::Value::String(raw.to_string())),
-        Err(_) => toml::Value::String(raw.to_string()),
+        Err(_) => {
+            if let Some(why) = number_out_of_range(raw) {
+                return Err(ModelError::BadSet {
+                    arg: arg.to_string(),
+                    reason: format!("{key} = {}: {why}", clip(raw)),
+                });
+            }
+            toml::Value::String(raw.to_string())
+        }
     };
     Ok((key.to_string(), value))
+}
+
+/// Why `raw`, which TOML rejected, is a number out of range; `None` if it is no number.
+fn number_out_of_range(raw: &str) -> Option<&'static str> {
+    let digits = raw.strip_prefix(['+', '-']).unwrap_or(raw).replace('_', "");
+    if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+        return Some("out of range: integers go up to 9223372036854775807");
+    }
+    let lower = raw.to_ascii_lowercase();
+    match raw.parse::<f64>() {
+        Ok(x) if x.is_infinite() && !lower.contains("inf") => {
+            Some("out of range: floats go up to about 1.8e308 (write inf for infinity)")
+        }
+        _ => None,
+    }
 }
 
 fn apply_set(

@@ -247,6 +247,97 @@ fn references_to_unknown_neurons_are_rejected() {
     );
 }
 
+fn custom(names: &[&str], edges: &[(&str, &str)]) -> String {
+    let mut t = String::from("[network]\ntopology = \"custom\"\n");
+    for n in names {
+        t += &format!("[[network.neurons]]\nname = {n:?}\n");
+    }
+    for (a, b) in edges {
+        t += &format!("[[network.edges]]\nfrom = {a:?}\nto = {b:?}\nD = 0.1\n");
+    }
+    t
+}
+
+#[test]
+fn neuron_names_are_identifiers_unique_ignoring_case() {
+    assert!(load(&custom(&["A", "b_2", "_x9"], &[("A", "b_2")]), &[]).is_ok());
+    for bad in ["a,b", "x\ny", "2A", "A B", "A-B", "Ä", "v.1", "a\"b"] {
+        let e = err(&custom(&["A", bad], &[]), &[]);
+        assert!(
+            e.starts_with(&format!(
+                "m.toml:6: network.neurons.1.name = {bad:?}: a neuron name must be an identifier"
+            )),
+            "{e}"
+        );
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+    assert_eq!(
+        err(&custom(&["A", "a"], &[]), &[]),
+        "m.toml:6: network.neurons.1.name = \"a\": names must be unique ignoring case (neuron 0 is \"A\"; the netlist and XPPAUT do not tell case apart)"
+    );
+    assert_eq!(
+        err(&custom(&["A", "A"], &[]), &[]),
+        "m.toml:6: network.neurons.1.name = \"A\": names must be unique (neuron 0 has it too)"
+    );
+    assert!(super::is_identifier("V0") && !super::is_identifier(""));
+}
+
+#[test]
+fn self_loop_edges_are_rejected() {
+    assert_eq!(
+        err(&custom(&["A", "B"], &[("B", "B")]), &[]),
+        "m.toml:9: network.edges.0.to = \"B\": an edge from \"B\" to itself couples nothing (max(v - v, 0) = 0)"
+    );
+    let e = err(
+        "[[network.edges]]\nfrom = \"V3\"\nto = \"V3\"\nD = 0.1\n",
+        &[],
+    );
+    assert!(
+        e.starts_with("m.toml:3: network.edges.0.to = \"V3\""),
+        "{e}"
+    );
+}
+
+#[test]
+fn numbers_beyond_toml_are_out_of_range_not_strings() {
+    assert_eq!(
+        err("", &["coupling.gap=1e999"]),
+        "--set coupling.gap=1e999: coupling.gap = 1e999: out of range: floats go up to about 1.8e308 (write inf for infinity)"
+    );
+    assert_eq!(
+        err("", &["coupling.gap=-1E+400"]),
+        "--set coupling.gap=-1E+400: coupling.gap = -1E+400: out of range: floats go up to about 1.8e308 (write inf for infinity)"
+    );
+    assert_eq!(
+        err("", &["network.pairs=99999999999999999999"]),
+        "--set network.pairs=99999999999999999999: network.pairs = 99999999999999999999: out of range: integers go up to 9223372036854775807"
+    );
+    // inf is TOML, and still rejected by the range check; a word is still a string.
+    assert!(err("", &["coupling.gap=inf"]).contains("coupling.gap = inf: must be finite"));
+    assert!(err("", &["coupling.gap=strong"]).contains("invalid type: string"));
+}
+
+#[test]
+fn huge_values_are_shortened_in_errors() {
+    let huge = "7".repeat(5_000_000) + "x";
+    let e = err("", &[&format!("coupling.gap={huge}")]);
+    assert!(e.len() < 1000, "{} bytes", e.len());
+    assert!(
+        e.starts_with(&format!("--set coupling.gap={}... (5000014 characters): coupling.gap = \"{}... (5000003 characters)", "7".repeat(67), "7".repeat(79))),
+        "{}",
+        &e[..300]
+    );
+    let text = format!("[coupling]\ngap = \"{}\"\n", "a".repeat(100_000));
+    let e = err(&text, &[]);
+    assert!(
+        e.len() < 1000 && e.starts_with("m.toml:2: coupling.gap = \"aaa"),
+        "{}",
+        &e[..200]
+    );
+    assert!(e.contains("... (100002 characters)"), "{e}");
+    assert_eq!(clip("short"), "short");
+}
+
 #[test]
 fn syntax_errors_and_bad_sets() {
     assert!(err("[coupling\n", &[]).starts_with("m.toml:1: invalid TOML"));
