@@ -401,6 +401,158 @@ fn dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64 {
     s.sqrt()
 }
 
+/// A k-d tree over the delay vectors `(x[j], x[j + lag], ..., x[j + (emb - 1) lag])` of the first
+/// `m` points of a series, for exact nearest-neighbour queries outside a temporal window.
+///
+/// A query gives exactly what a linear scan over `j` in `0..m` gives (the smallest [`dist`], ties
+/// to the smaller index, `j` with `|i - j| <= min_tsep` skipped), in about `log m` steps instead
+/// of `m`: distances are computed by the same [`dist`], and a subtree is skipped only when its
+/// splitting plane is farther than the best distance so far.
+struct DelayTree<'a> {
+    x: &'a [f64],
+    emb: usize,
+    lag: usize,
+    /// Point indices in tree order: the median of each range is its node.
+    order: Vec<usize>,
+    /// The splitting axis of the node at each position of `order`.
+    axis: Vec<u8>,
+}
+
+impl<'a> DelayTree<'a> {
+    fn new(x: &'a [f64], emb: usize, lag: usize, m: usize) -> Self {
+        let mut t = DelayTree {
+            x,
+            emb,
+            lag,
+            order: (0..m).collect(),
+            axis: vec![0; m],
+        };
+        t.build(0, m);
+        t
+    }
+
+    #[inline]
+    fn coord(&self, j: usize, d: usize) -> f64 {
+        self.x[j + d * self.lag]
+    }
+
+    /// Splits `order[lo..hi]` at its median along the axis of widest spread.
+    fn build(&mut self, lo: usize, hi: usize) {
+        if hi - lo <= 1 {
+            return;
+        }
+        let mut best = (f64::NEG_INFINITY, 0usize);
+        for d in 0..self.emb {
+            let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
+            for &j in &self.order[lo..hi] {
+                let v = self.coord(j, d);
+                mn = mn.min(v);
+                mx = mx.max(v);
+            }
+            if mx - mn > best.0 {
+                best = (mx - mn, d);
+            }
+        }
+        let d = best.1;
+        let mid = lo + (hi - lo) / 2;
+        let (x, lag) = (self.x, self.lag);
+        self.order[lo..hi]
+            .select_nth_unstable_by(mid - lo, |&a, &b| x[a + d * lag].total_cmp(&x[b + d * lag]));
+        // d < emb <= TREE_MAX_DIM, so it fits.
+        self.axis[mid] = d as u8;
+        self.build(lo, mid);
+        self.build(mid + 1, hi);
+    }
+
+    /// The nearest point to point `i` with `|i - j| > min_tsep`, as `(distance, j)`;
+    /// `(inf, none)` when there is none.
+    fn nearest_outside(&self, i: usize, min_tsep: usize, none: usize) -> (f64, usize) {
+        let mut best = (f64::INFINITY, none);
+        self.search(0, self.order.len(), i, min_tsep, &mut best);
+        best
+    }
+
+    fn search(&self, lo: usize, hi: usize, i: usize, min_tsep: usize, best: &mut (f64, usize)) {
+        if lo >= hi {
+            return;
+        }
+        let mid = lo + (hi - lo) / 2;
+        let j = self.order[mid];
+        if i.abs_diff(j) > min_tsep {
+            let dd = dist(self.x, i, j, self.emb, self.lag);
+            if dd < best.0 || (dd == best.0 && j < best.1) {
+                *best = (dd, j);
+            }
+        }
+        if hi - lo == 1 {
+            return;
+        }
+        let d = self.axis[mid] as usize;
+        let diff = self.coord(i, d) - self.coord(j, d);
+        let (near, far) = if diff < 0.0 {
+            ((lo, mid), (mid + 1, hi))
+        } else {
+            ((mid + 1, hi), (lo, mid))
+        };
+        self.search(near.0, near.1, i, min_tsep, best);
+        // Every point across the plane is at least |diff| away (up to rounding, hence the
+        // margin); on a tie it may still have the smaller index, so only a farther plane prunes.
+        if diff.abs() <= best.0 * (1.0 + 1e-12) {
+            self.search(far.0, far.1, i, min_tsep, best);
+        }
+    }
+}
+
+/// Embedding dimensions up to this use [`DelayTree`]; wider ones (where a k-d tree prunes little)
+/// scan linearly.
+const TREE_MAX_DIM: usize = 64;
+
+/// The nearest neighbour of each point `i` in `queries` among the points `0..m`, outside
+/// `|i - j| <= min_tsep`: `(distance, j)`, `(inf, none)` where there is none.
+fn nearest_neighbours(
+    x: &[f64],
+    emb: usize,
+    lag: usize,
+    m: usize,
+    min_tsep: usize,
+    queries: impl Iterator<Item = usize>,
+    none: usize,
+) -> Vec<(f64, usize)> {
+    if emb <= TREE_MAX_DIM {
+        let tree = DelayTree::new(x, emb, lag, m);
+        queries
+            .map(|i| tree.nearest_outside(i, min_tsep, none))
+            .collect()
+    } else {
+        queries
+            .map(|i| nearest_by_scan(x, emb, lag, m, min_tsep, i, none))
+            .collect()
+    }
+}
+
+/// The linear scan [`DelayTree`] answers like.
+fn nearest_by_scan(
+    x: &[f64],
+    emb: usize,
+    lag: usize,
+    m: usize,
+    min_tsep: usize,
+    i: usize,
+    none: usize,
+) -> (f64, usize) {
+    let mut best = (f64::INFINITY, none);
+    for j in 0..m {
+        if i.abs_diff(j) <= min_tsep {
+            continue;
+        }
+        let dd = dist(x, i, j, emb, lag);
+        if dd < best.0 {
+            best = (dd, j);
+        }
+    }
+    best
+}
+
 /// `min_tsep` as `nolds` chooses it: the mean period `ceil(1 / f_mean)`, `f_mean` the power-weighted
 /// mean frequency of the series zero-padded to `2n - 1`, capped at `n / 4`.
 pub fn mean_period_samples(x: &[f64]) -> usize {
@@ -466,17 +618,17 @@ pub fn false_neighbour_fraction(
     let ra = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
     let step = (m / max_points.max(1)).max(1);
     let (mut false_nn, mut total) = (0usize, 0usize);
-    for i in (0..m).step_by(step) {
-        let mut best = (f64::INFINITY, usize::MAX);
-        for j in 0..m {
-            if i.abs_diff(j) <= min_tsep {
-                continue;
-            }
-            let dd = dist(x, i, j, emb, lag);
-            if dd < best.0 {
-                best = (dd, j);
-            }
-        }
+    let queries: Vec<usize> = (0..m).step_by(step).collect();
+    let found = nearest_neighbours(
+        x,
+        emb,
+        lag,
+        m,
+        min_tsep,
+        queries.iter().copied(),
+        usize::MAX,
+    );
+    for (&i, &best) in queries.iter().zip(&found) {
         if best.1 == usize::MAX {
             continue;
         }
@@ -523,7 +675,24 @@ pub fn rosenstein(
     if n < 10 {
         return Err(LyapunovError::Input(format!("{n} samples are too few")));
     }
-    let traj_len = opts.trajectory_len.max(2);
+    if opts.trajectory_len < 2 {
+        return Err(LyapunovError::Input(format!(
+            "trajectory_len = {} must be at least 2 (the exponent is the slope of a line through \
+             that many steps)",
+            opts.trajectory_len
+        )));
+    }
+    let traj_len = opts.trajectory_len;
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if lo == hi {
+        return Err(LyapunovError::Input(format!(
+            "the series is constant (every sample is {lo}): it has no divergence to measure"
+        )));
+    }
     let min_tsep = opts.min_tsep.unwrap_or_else(|| mean_period_samples(x));
     let (lag, lag_from) = match opts.lag {
         Some(l) if l >= 1 => (l, "given"),
@@ -571,20 +740,9 @@ pub fn rosenstein(
         )));
     }
     // Nearest neighbour of each point among the first ntraj, outside the temporal window.
-    let nb: Vec<usize> = (0..ntraj)
-        .map(|i| {
-            let mut best = (f64::INFINITY, 0usize);
-            for j in 0..ntraj {
-                if i.abs_diff(j) <= min_tsep {
-                    continue;
-                }
-                let dd = dist(x, i, j, emb, lag);
-                if dd < best.0 {
-                    best = (dd, j);
-                }
-            }
-            best.1
-        })
+    let nb: Vec<usize> = nearest_neighbours(x, emb, lag, ntraj, min_tsep, 0..ntraj, 0)
+        .into_iter()
+        .map(|(_, j)| j)
         .collect();
     let mut divergence = Vec::with_capacity(traj_len);
     for k in 0..traj_len {
@@ -609,9 +767,15 @@ pub fn rosenstein(
         .map(|(k, &d)| (k as f64, d))
         .skip(opts.fit_offset)
         .collect();
-    let per_sample = if pts.len() < 2 {
-        f64::NEG_INFINITY
-    } else {
+    if pts.len() < 2 {
+        let finite = divergence.iter().filter(|d| d.is_finite()).count();
+        return Err(LyapunovError::Input(format!(
+            "every neighbour coincides with its point at {} of the {traj_len} steps: no \
+             divergence to fit (a series of repeated values?)",
+            traj_len - finite
+        )));
+    }
+    let per_sample = {
         let nf = pts.len() as f64;
         let mx = pts.iter().map(|p| p.0).sum::<f64>() / nf;
         let my = pts.iter().map(|p| p.1).sum::<f64>() / nf;
@@ -643,6 +807,113 @@ mod tests {
         let r = orthonormalise(&mut u, 3, 2);
         assert!((r[0] - 3.0).abs() < 1e-15 && (r[1] - 2.0).abs() < 1e-15);
         assert_eq!(u, vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+    }
+
+    /// The neighbour search as it was, a scan over every pair, for the tree to agree with.
+    fn brute_force_neighbours(
+        x: &[f64],
+        emb: usize,
+        lag: usize,
+        m: usize,
+        tsep: usize,
+    ) -> Vec<usize> {
+        (0..m)
+            .map(|i| {
+                let mut best = (f64::INFINITY, 0usize);
+                for j in 0..m {
+                    if i.abs_diff(j) <= tsep {
+                        continue;
+                    }
+                    let dd = dist(x, i, j, emb, lag);
+                    if dd < best.0 {
+                        best = (dd, j);
+                    }
+                }
+                best.1
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_tree_finds_the_neighbours_the_scan_finds() {
+        // A noisy oscillation, a chaotic map, and a coarsely quantised series full of ties.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let sine: Vec<f64> = (0..3000)
+            .map(|i| (i as f64 * 0.07).sin() + 0.05 * noise())
+            .collect();
+        let mut logistic = vec![0.1234];
+        for _ in 0..2500 {
+            let v = *logistic.last().unwrap();
+            logistic.push(4.0 * v * (1.0 - v));
+        }
+        let quantised: Vec<f64> = sine.iter().map(|v| (v * 8.0).round() / 8.0).collect();
+        for x in [&sine, &logistic, &quantised] {
+            for (emb, lag, tsep) in [(1, 1, 0), (2, 1, 10), (3, 5, 90), (7, 2, 40)] {
+                let m = embed_len(x.len(), emb, lag).unwrap();
+                let tree: Vec<usize> = nearest_neighbours(x, emb, lag, m, tsep, 0..m, 0)
+                    .into_iter()
+                    .map(|(_, j)| j)
+                    .collect();
+                assert_eq!(
+                    tree,
+                    brute_force_neighbours(x, emb, lag, m, tsep),
+                    "emb {emb} lag {lag} tsep {tsep}"
+                );
+            }
+        }
+        // Wider embeddings scan; the same answers either way.
+        let m = embed_len(sine.len(), TREE_MAX_DIM + 1, 1).unwrap();
+        let wide: Vec<usize> = nearest_neighbours(&sine, TREE_MAX_DIM + 1, 1, m, 5, 0..m, 0)
+            .into_iter()
+            .map(|(_, j)| j)
+            .collect();
+        assert_eq!(
+            wide,
+            brute_force_neighbours(&sine, TREE_MAX_DIM + 1, 1, m, 5)
+        );
+    }
+
+    #[test]
+    fn constant_series_and_short_fits_are_errors() {
+        let e = rosenstein(&[0.25; 500], 1.0, &RosensteinOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "the series is constant (every sample is 0.25): it has no divergence to measure"
+        );
+        let x: Vec<f64> = (0..500).map(|i| (i as f64 * 0.3).sin()).collect();
+        for len in [0, 1] {
+            let opts = RosensteinOptions {
+                trajectory_len: len,
+                ..Default::default()
+            };
+            let e = rosenstein(&x, 1.0, &opts).unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("trajectory_len = {len} must be at least 2")),
+                "{e}"
+            );
+        }
+        // A series that repeats exactly: every neighbour sits on its point.
+        let periodic: Vec<f64> = (0..600).map(|i| [0.0, 1.0, 3.0, 2.0][i % 4]).collect();
+        let opts = RosensteinOptions {
+            emb_dim: Some(2),
+            lag: Some(1),
+            min_tsep: Some(4),
+            trajectory_len: 5,
+            ..Default::default()
+        };
+        let e = rosenstein(&periodic, 1.0, &opts).unwrap_err().to_string();
+        assert!(
+            e.starts_with("every neighbour coincides with its point"),
+            "{e}"
+        );
     }
 
     #[test]

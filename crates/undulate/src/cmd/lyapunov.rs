@@ -1,6 +1,7 @@
 //! `undulate lyapunov`: the largest Lyapunov exponent of a measured time series (Rosenstein).
 
 use super::analyze::outln;
+use super::common::shorten;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -29,8 +30,10 @@ pub struct Args {
     /// Smallest separation in samples of a point and its neighbour (default: the mean period).
     #[arg(long, value_name = "N")]
     pub min_tsep: Option<usize>,
-    /// Steps the neighbours are followed.
-    #[arg(long, value_name = "N", default_value_t = 20)]
+    /// Steps the neighbours are followed (at least 2: the exponent is a slope).
+    #[arg(long, value_name = "N", default_value_t = 20,
+          value_parser = clap::builder::TypedValueParser::map(
+              clap::value_parser!(u64).range(2..=1_000_000), |v| v as usize))]
     pub trajectory_len: usize,
     /// Print JSON instead of text.
     #[arg(long)]
@@ -60,40 +63,53 @@ pub struct Series {
     pub t: Option<Vec<f64>>,
 }
 
-/// Reads column `name` (and `t`, if present) of a CSV file with a header line.
+/// Reads column `name` (and `t`, if present) of a CSV file with a header line (a UTF-8 byte
+/// order mark, blank lines and `#` comment lines are allowed).
 pub fn read_csv(path: &Path, name: &str) -> Result<Series> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let Some((_, header)) = lines.next() else {
-        bail!("{}: empty file", path.display())
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(std::io::BufReader::new(file));
+    let csv_error = |e: csv::Error| {
+        let at = e
+            .position()
+            .map(|p| format!(":{}", p.line()))
+            .unwrap_or_default();
+        anyhow::anyhow!("{}{at}: {e}", path.display())
     };
-    let cols: Vec<&str> = header
-        .split(',')
-        .map(|s| s.trim().trim_matches('"'))
+    let cols: Vec<String> = reader
+        .headers()
+        .map_err(csv_error)?
+        .iter()
+        .map(|h| h.trim_start_matches('\u{feff}').to_string())
         .collect();
+    if cols.iter().all(|c| c.is_empty()) {
+        bail!("{}: empty file", path.display())
+    }
     let Some(c) = cols.iter().position(|h| *h == name) else {
         bail!(
-            "{}: no column {name:?} (columns: {})",
+            "{}: no column {} (columns: {})",
             path.display(),
-            cols.join(", ")
+            shorten(name),
+            shorten(&cols.join(", "))
         )
     };
     let tc = cols.iter().position(|h| *h == "t" || *h == "time");
     let (mut x, mut t) = (Vec::new(), Vec::new());
-    for (ln, line) in lines {
-        let fields: Vec<&str> = line.split(',').collect();
+    let mut record = csv::StringRecord::new();
+    while reader.read_record(&mut record).map_err(csv_error)? {
+        let line = record.position().map(|p| p.line()).unwrap_or(0);
         let get = |i: usize| -> Result<f64> {
-            let s = fields.get(i).map(|s| s.trim()).unwrap_or("");
+            let s = record.get(i).unwrap_or("");
             s.parse::<f64>().map_err(|_| {
                 anyhow::anyhow!(
-                    "{}:{}: column {:?}: {s:?} is not a number",
+                    "{}:{line}: column {:?}: {} is not a number",
                     path.display(),
-                    ln + 1,
-                    cols[i]
+                    cols[i],
+                    shorten(s)
                 )
             })
         };
