@@ -43,8 +43,29 @@ enum Command {
     Sweep(cmd::sweep::Args),
 }
 
+/// On SIGINT, SIGTERM or SIGHUP: removes the staging folders of outputs not yet committed, then
+/// ends the process as the signal would have.
+#[cfg(unix)]
+fn clean_up_on_signals() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            undulate_core::output::remove_pending_outputs();
+            let _ = signal_hook::low_level::emulate_default_handler(sig);
+            std::process::exit(128 + sig);
+        }
+    });
+}
+
+#[cfg(not(unix))]
+fn clean_up_on_signals() {}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    clean_up_on_signals();
     let result = match cli.command {
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Model(c) => cmd::model::run(c),

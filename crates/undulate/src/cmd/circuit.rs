@@ -78,7 +78,9 @@ pub struct CompareArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Coupling resistor of the recorded setup (ohm).
-    #[arg(long = "r-c", value_name = "OHM", default_value_t = 10e6)]
+    /// From 1 kOhm (below, the diode's conductance makes the circuit stiff) to 1 GOhm.
+    #[arg(long = "r-c", value_name = "OHM", default_value_t = 10e6,
+          value_parser = super::common::float_in(1e3, 1e9))]
     pub r_c: f64,
     /// Print the results as JSON on stdout.
     #[arg(long)]
@@ -132,7 +134,7 @@ fn ms(x: f64) -> String {
 pub fn run(cmd: CircuitCommand) -> Result<()> {
     match cmd {
         CircuitCommand::Netlist(a) => {
-            let loaded = a.model.load()?;
+            let loaded = a.model.load_unchecked()?;
             let net = CircuitNetwork::from_model(&loaded.model)
                 .map_err(|v| anyhow::anyhow!("{}: {}: {}", v.key, v.value, v.reason))?;
             let tr = model_transient(&net, &loaded.model, &a.data);
@@ -150,7 +152,7 @@ pub fn run(cmd: CircuitCommand) -> Result<()> {
             Ok(())
         }
         CircuitCommand::Experiment(a) => {
-            let loaded = a.model.load()?;
+            let loaded = a.model.load_unchecked()?;
             let cfg = &loaded.model.circuit;
             ensure_dir(&a.out)?;
             let name = match a.which {
@@ -230,8 +232,9 @@ pub fn run(cmd: CircuitCommand) -> Result<()> {
             let margs = ModelArgs {
                 model: a.model.clone(),
                 set: a.set.clone(),
+                allow_large: false,
             };
-            let loaded = margs.load()?;
+            let loaded = margs.load_unchecked()?;
             if !(a.r_c.is_finite() && a.r_c > 0.0) {
                 anyhow::bail!("--r-c {}: must be a positive number of ohms", a.r_c);
             }

@@ -3,6 +3,7 @@
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use undulate_core::Model;
+use undulate_core::model::{MachineMemory, MemoryEstimate};
 use undulate_core::output::Provenance;
 
 /// Which model to run: a file or the embedded default, plus overrides.
@@ -14,6 +15,10 @@ pub struct ModelArgs {
     /// Override a model key, e.g. --set coupling.gap=0.1 (repeatable; any key of any section).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Run even when the run's estimated memory (samples x states x 8 bytes, twice, plus the
+    /// workspace) exceeds the memory this machine has available (MemAvailable in /proc/meminfo).
+    #[arg(long)]
+    pub allow_large: bool,
 }
 
 /// A loaded model and where it came from.
@@ -25,8 +30,19 @@ pub struct Loaded {
 }
 
 impl ModelArgs {
-    /// Loads and validates the model.
+    /// Loads and validates the model for a run: a model whose run needs more memory than the
+    /// machine has available is refused (unless `--allow-large`).
     pub fn load(&self) -> Result<Loaded> {
+        let loaded = self.load_unchecked()?;
+        if !self.allow_large {
+            check_memory(&loaded)?;
+        }
+        Ok(loaded)
+    }
+
+    /// Loads and validates the model without the memory check, for commands that do not solve
+    /// it on its time grid (`model show`, netlists, `.ode` export, single-neuron dynamics).
+    pub fn load_unchecked(&self) -> Result<Loaded> {
         let model = Model::load(self.model.as_deref(), &self.set)?;
         let source = self
             .model
@@ -38,10 +54,55 @@ impl ModelArgs {
     }
 }
 
+/// Refuses a model whose run needs more memory than the machine has available (skipped where
+/// `/proc/meminfo` does not exist); the error names the source, the estimate and the machine.
+pub fn check_memory(loaded: &Loaded) -> Result<MemoryEstimate> {
+    loaded
+        .model
+        .check_memory(MachineMemory::read())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", loaded.provenance.model_source))
+}
+
 /// Creates an output folder (and its parents).
 pub fn ensure_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create output folder {}", dir.display()))
+}
+
+/// A value for an error message, quoted, and cut to its first characters and its length if long
+/// (`undulate_core::model::clip`), so that a 50 MB argument does not become a 50 MB error.
+pub fn shorten(value: &str) -> String {
+    undulate_core::model::clip(&format!("{value:?}")).into_owned()
+}
+
+/// A clap value parser for a float in `[lo, hi]`, with the bounds in its error.
+pub fn float_in(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync {
+    move |s: &str| {
+        let x: f64 = s
+            .trim()
+            .parse()
+            .map_err(|_| format!("{} is not a number", shorten(s)))?;
+        if (lo..=hi).contains(&x) {
+            Ok(x)
+        } else {
+            Err(format!("{x} is out of range: must be in [{lo:e}, {hi:e}]"))
+        }
+    }
+}
+
+/// Checks a `--frame-step`: positive, finite and at least the sampling interval `dt` (a smaller
+/// step only repeats samples, and a tiny one asks for trillions of frames).
+pub fn check_frame_step(step: f64, dt: f64) -> Result<()> {
+    anyhow::ensure!(
+        step.is_finite() && step > 0.0,
+        "--frame-step {step}: must be a positive number of time units"
+    );
+    anyhow::ensure!(
+        step >= dt * (1.0 - 1e-9),
+        "--frame-step {step}: below the model's sampling interval {dt} (frames would repeat \
+         samples); use at least {dt} or raise simulation.samples"
+    );
+    Ok(())
 }
 
 /// An error chain on one line: `outer: inner: root`.

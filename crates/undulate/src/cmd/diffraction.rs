@@ -140,6 +140,7 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     let loaded = args.model.load()?;
+    super::common::check_frame_step(args.frame_step, loaded.model.simulation.dt())?;
     let model = &loaded.model;
     let p = &loaded.provenance;
     let worm = simulate_worm(&loaded)?;

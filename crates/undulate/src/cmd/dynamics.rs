@@ -55,7 +55,7 @@ pub fn run(args: Args) -> Result<()> {
         "--tol {}: must be in (0, 0.1)",
         args.tol
     );
-    let loaded = args.model.load()?;
+    let loaded = args.model.load_unchecked()?;
     let Some(class) = loaded.model.neurons.get(&args.class) else {
         let known: Vec<&String> = loaded.model.neurons.keys().collect();
         anyhow::bail!(

@@ -1,6 +1,6 @@
 //! `undulate model show|check`.
 
-use super::common::ModelArgs;
+use super::common::{ModelArgs, check_memory};
 use anyhow::Result;
 
 /// Model-file tools.
@@ -23,13 +23,16 @@ pub struct CheckArgs {
     /// Overrides to check along with it.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Accept a model whose run needs more memory than this machine has available.
+    #[arg(long)]
+    pub allow_large: bool,
 }
 
 /// Runs a model subcommand.
 pub fn run(cmd: ModelCommand) -> Result<()> {
     match cmd {
         ModelCommand::Show(args) => {
-            let loaded = args.load()?;
+            let loaded = args.load_unchecked()?;
             print!("{}", loaded.model.to_commented_toml());
             Ok(())
         }
@@ -37,12 +40,19 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
             let loaded = ModelArgs {
                 model: Some(args.file.clone()),
                 set: args.set,
+                allow_large: args.allow_large,
             }
-            .load()?;
+            .load_unchecked()?;
+            // Before the network is built: a model too large to run may be too large to build.
+            let estimate = if args.allow_large {
+                loaded.model.memory_estimate()
+            } else {
+                check_memory(&loaded)?
+            };
             let net = undulate_core::Network::from_model(&loaded.model)
                 .map_err(|v| anyhow::anyhow!("{}: {}: {}", v.key, v.value, v.reason))?;
             println!(
-                "{}: ok ({} neurons, {} couplings, t {}..{}, {} samples, {} at rtol {:e})",
+                "{}: ok ({} neurons, {} couplings, t {}..{}, {} samples, {} at rtol {:e}; a run needs {})",
                 args.file.display(),
                 net.neurons.len(),
                 net.edges.len(),
@@ -50,7 +60,8 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
                 loaded.model.simulation.t_end,
                 loaded.model.simulation.samples,
                 loaded.model.solver.method.name(),
-                loaded.model.solver.rtol
+                loaded.model.solver.rtol,
+                estimate
             );
             Ok(())
         }

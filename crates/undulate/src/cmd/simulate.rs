@@ -1,10 +1,10 @@
 //! `undulate simulate`: solve a model, write the trajectory and run.json.
 
-use super::common::{ModelArgs, ensure_dir};
+use super::common::ModelArgs;
 use anyhow::{Context, Result};
 use serde::Serialize;
 use std::path::PathBuf;
-use undulate_core::output::{Provenance, write_csv, write_json, write_npz};
+use undulate_core::output::{OutputSet, Provenance, write_csv, write_json, write_npz};
 use undulate_core::solver::SolveStats;
 
 /// Trajectory file format.
@@ -62,15 +62,16 @@ pub fn run(args: Args) -> Result<()> {
     let model = &loaded.model;
     let run = undulate_core::simulate(model)
         .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
-    ensure_dir(&args.out)?;
+    // The trajectory and run.json are committed together: run.json, when there is one, always
+    // describes the trajectory beside it (output::OutputSet).
+    let outputs = OutputSet::begin(&args.out)?;
     let file = match args.format {
         Format::Csv => "trajectory.csv",
         Format::Npz => "trajectory.npz",
     };
-    let path = args.out.join(file);
     match args.format {
-        Format::Csv => write_csv(&path, &run.trajectory)?,
-        Format::Npz => write_npz(&path, &run.trajectory)?,
+        Format::Csv => write_csv(&outputs.path(file), &run.trajectory)?,
+        Format::Npz => write_npz(&outputs.path(file), &run.trajectory)?,
     }
     let stats = run.trajectory.stats;
     let record = RunRecord {
@@ -89,7 +90,9 @@ pub fn run(args: Args) -> Result<()> {
         wall_s: stats.wall_s,
         outputs: vec![file.to_string()],
     };
-    write_json(&args.out.join("run.json"), &record)?;
+    write_json(&outputs.path("run.json"), &record)?;
+    let path = outputs.destination(file);
+    outputs.commit(&[file], "run.json")?;
     eprintln!(
         "simulated {} neurons, t {}..{}, {} samples in {:.1} ms ({} steps, {} rejected, {} rhs evaluations) -> {}",
         run.network.neurons.len(),

@@ -47,6 +47,7 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     let loaded = args.model.load()?;
+    super::common::check_frame_step(args.frame_step, loaded.model.simulation.dt())?;
     let model = &loaded.model;
     let worm = simulate_worm(&loaded)?;
     let t = &worm.run.trajectory.t;

@@ -35,7 +35,7 @@ pub fn run(args: Args) -> Result<()> {
         "--method {:?}: must be an XPPAUT method name such as cvode, dp83, stiff or rungekutta",
         args.method
     );
-    let loaded = args.model.load()?;
+    let loaded = args.model.load_unchecked()?;
     let model = &loaded.model;
     let net = Network::from_model(model)
         .map_err(|v| anyhow::anyhow!("{}: {}: {}", v.key, v.value, v.reason))?;
