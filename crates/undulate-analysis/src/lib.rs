@@ -15,6 +15,8 @@
 //!   boundary of sustained oscillation from a return map, for the cubic and piecewise-linear `f`.
 //! * [`eigenworms`]: projection of 49-point skeletons onto the embedded N2 eigenworm basis.
 //! * [`compare`]: the model's numbers beside published ones for crawling and swimming worms.
+//! * [`report`]: the whole analysis of one run (wave metrics, Lyapunov exponents, eigenworms, the
+//!   comparison), the JSON of `undulate analyze --json`; the CLI and the Python package call it.
 //! * [`xpp`]: any network as an XPPAUT `.ode` file.
 //!
 //! The formulas, JSON fields and validation numbers are in `docs/analysis.md`.
@@ -34,5 +36,6 @@ pub mod compare;
 pub mod dynamics;
 pub mod eigenworms;
 pub mod lyapunov;
+pub mod report;
 pub mod wave;
 pub mod xpp;

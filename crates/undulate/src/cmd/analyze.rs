@@ -4,14 +4,10 @@
 
 use super::common::ModelArgs;
 use anyhow::{Context, Result};
-use serde::Serialize;
 use std::path::PathBuf;
-use undulate_analysis::compare::{ComparisonRow, DEFAULT_SECONDS_PER_TIME_UNIT, compare, table};
-use undulate_analysis::eigenworms::{Basis, EigenwormSummary};
-use undulate_analysis::lyapunov::{BenettinOptions, Spectrum, benettin};
-use undulate_analysis::wave::{WaveMetrics, WaveOptions};
-use undulate_core::output::{Provenance, write_json};
-use undulate_core::system::NetworkSystem;
+use undulate_analysis::compare::{DEFAULT_SECONDS_PER_TIME_UNIT, table};
+use undulate_analysis::report::{Report, ReportOptions, analyze};
+use undulate_core::output::write_json;
 
 /// `println!` that stops quietly when stdout is closed (e.g. piped into `head`).
 macro_rules! outln {
@@ -42,163 +38,52 @@ pub struct Args {
     #[arg(long, value_name = "T")]
     pub t_min: Option<f64>,
     /// Model time over which the Lyapunov exponents are measured (0 skips them).
-    #[arg(long, value_name = "T", default_value_t = 1000.0)]
+    #[arg(long, value_name = "T", default_value_t = 1000.0, value_parser = non_negative)]
     pub lyapunov_time: f64,
     /// Number of Lyapunov exponents (the leading spectrum).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub exponents: usize,
     /// Seconds per model time unit, for the comparison with real worms.
-    #[arg(long, value_name = "S", default_value_t = DEFAULT_SECONDS_PER_TIME_UNIT)]
+    #[arg(long, value_name = "S", default_value_t = DEFAULT_SECONDS_PER_TIME_UNIT, value_parser = positive)]
     pub seconds_per_unit: f64,
     /// Model time between the postures projected onto eigenworms.
-    #[arg(long, value_name = "DT", default_value_t = 0.5)]
+    #[arg(long, value_name = "DT", default_value_t = 0.5, value_parser = positive)]
     pub frame_step: f64,
 }
 
-/// Eigenworm statistics without the per-frame series.
-#[derive(Serialize)]
-struct EigenwormRecord {
-    frames: usize,
-    cumulative_variance: Vec<f64>,
-    amplitude_std: Vec<f64>,
-    /// Cycles per time unit of the phase atan2(a3, a2) of modes 2-3, the travelling-wave pair.
-    phase_frequency: Option<f64>,
+/// A finite number > 0 (clap value parser).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("{s}: must be a positive number")),
+    }
 }
 
-#[derive(Serialize)]
-struct LyapunovRecord {
-    method: &'static str,
-    interval: f64,
-    transient: f64,
-    #[serde(flatten)]
-    spectrum: Spectrum,
-}
-
-#[derive(Serialize)]
-struct Record<'a> {
-    #[serde(flatten)]
-    provenance: &'a Provenance,
-    #[serde(flatten)]
-    metrics: &'a WaveMetrics,
-    lyapunov: Option<LyapunovRecord>,
-    eigenworms: Option<EigenwormRecord>,
-    seconds_per_time_unit: f64,
-    comparison: Vec<ComparisonRow>,
+/// A finite number >= 0 (clap value parser).
+fn non_negative(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!("{s}: must be >= 0")),
+    }
 }
 
 /// Runs `analyze`.
 pub fn run(args: Args) -> Result<()> {
-    for (flag, v) in [
-        ("--seconds-per-unit", args.seconds_per_unit),
-        ("--frame-step", args.frame_step),
-    ] {
-        anyhow::ensure!(
-            v.is_finite() && v > 0.0,
-            "{flag} {v}: must be a positive number"
-        );
-    }
-    anyhow::ensure!(
-        args.lyapunov_time.is_finite() && args.lyapunov_time >= 0.0,
-        "--lyapunov-time {}: must be >= 0",
-        args.lyapunov_time
-    );
+    let opts = ReportOptions {
+        t_min: args.t_min,
+        lyapunov_time: args.lyapunov_time,
+        exponents: args.exponents,
+        seconds_per_unit: args.seconds_per_unit,
+        frame_step: args.frame_step,
+    };
     let loaded = args.model.load()?;
     let model = &loaded.model;
     let run = undulate_core::simulate(model)
         .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
-    let traj = &run.trajectory;
-    let opts = WaveOptions {
-        t_min: args.t_min,
-        muscle_sigma: model.muscles.sigma,
-        ..WaveOptions::default()
-    };
-    let mut metrics = WaveMetrics::from_run(traj, &run.network, &opts);
-    let t_min = metrics.window[0];
-    let start = traj
-        .t
-        .partition_point(|&t| t < t_min)
-        .min(traj.len().saturating_sub(1));
-
-    // Lyapunov exponents from the state at the start of the window (past the transient).
-    let lyapunov = if args.lyapunov_time > 0.0 {
-        let sys = NetworkSystem::new(&run.network);
-        let n = traj.neurons();
-        let x0: Vec<f64> = (0..n)
-            .map(|k| traj.v(k)[start])
-            .chain((0..n).map(|k| traj.w(k)[start]))
-            .collect();
-        let interval = 1.0;
-        let bo = BenettinOptions {
-            exponents: args.exponents,
-            interval,
-            transient: 50.0,
-            time: args.lyapunov_time,
-            settings: undulate_core::solver::SolverSettings {
-                rtol: 1e-9,
-                atol: 1e-11,
-                ..undulate_core::solver::SolverSettings::tight()
-            },
-            ..BenettinOptions::default()
-        };
-        let s = benettin(&sys, &x0, &bo, undulate_core::integrator_of(model))
-            .context("Lyapunov exponents (Benettin)")?;
-        metrics.lyapunov_max = s.exponents.first().copied();
-        Some(LyapunovRecord {
-            method: "benettin",
-            interval,
-            transient: bo.transient,
-            spectrum: s,
-        })
-    } else {
-        None
-    };
-
-    // Eigenworms of the postures in the window.
-    let frames = undulate_body::posture::frame_indices(
-        &traj.t,
-        t_min,
-        traj.t[traj.len() - 1],
-        args.frame_step,
-    );
-    let eigenworms = if frames.len() >= 3 {
-        match undulate_body::skeletons_of_run(model, &run.network, traj, &frames) {
-            Ok((_, _, sk)) => {
-                let points: Vec<Vec<[f64; 2]>> = sk.into_iter().map(|s| s.points).collect();
-                let times: Vec<f64> = frames.iter().map(|&i| traj.t[i]).collect();
-                // undulate's ventral side is counter-clockwise (undulate_body::posture).
-                let e = EigenwormSummary::from_skeletons(&Basis::n2(), &points, &times, true)?;
-                metrics.eigenworm_variance_4 =
-                    Some(e.eigenworm_variance_4).filter(|v| v.is_finite());
-                Some(EigenwormRecord {
-                    frames: e.frames,
-                    cumulative_variance: e.cumulative_variance,
-                    amplitude_std: e.amplitude_std,
-                    phase_frequency: e.phase_frequency,
-                })
-            }
-            // A network without muscles (no dorsal/ventral pairs) has no posture: say so, go on.
-            Err(e) => {
-                eprintln!("note: no eigenworm analysis: {e}");
-                None
-            }
-        }
-    } else {
-        None
-    };
-
-    let comparison = compare(
-        &metrics,
-        args.seconds_per_unit,
-        metrics.eigenworm_variance_4,
-    );
-    let record = Record {
-        provenance: &loaded.provenance,
-        metrics: &metrics,
-        lyapunov,
-        eigenworms,
-        seconds_per_time_unit: args.seconds_per_unit,
-        comparison,
-    };
+    let record = analyze(model, loaded.provenance, &run, &opts)?;
+    for note in &record.notes {
+        eprintln!("note: {note}");
+    }
     if let Some(path) = &args.out {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             super::common::ensure_dir(dir)?;
@@ -217,8 +102,8 @@ fn opt(x: Option<f64>, digits: usize) -> String {
     x.map_or("-".to_string(), |v| format!("{v:.digits$}"))
 }
 
-fn print_table(r: &Record) {
-    let m = r.metrics;
+fn print_table(r: &Report) {
+    let m = &r.metrics;
     outln!(
         "model {} (fingerprint {}), window t = {} .. {}",
         r.provenance.model_source,

@@ -1,0 +1,287 @@
+//! The whole analysis of one run, as `undulate analyze --json` prints it: the wave metrics, the
+//! largest Lyapunov exponents (Benettin, from the state at the start of the analysis window),
+//! eigenworm statistics of the postures in the window, and the comparison with real worms.
+//!
+//! One function, [`analyze`], shared by the command line, the Python package and any other front
+//! end, so that they all report the same numbers under the same JSON field names.
+//!
+//! ```
+//! use undulate_analysis::report::{ReportOptions, analyze};
+//! use undulate_core::output::Provenance;
+//! let mut model = undulate_core::Model::paper();
+//! model.simulation.t_end = 400.0;
+//! model.simulation.samples = 4001;
+//! let run = undulate_core::simulate(&model).unwrap();
+//! let provenance = Provenance::new(&model, "<default model>", &[]);
+//! let opts = ReportOptions { lyapunov_time: 0.0, ..ReportOptions::default() };
+//! let report = analyze(&model, provenance, &run, &opts).unwrap();
+//! assert!((report.metrics.period.unwrap() - 37.685).abs() < 0.05);
+//! assert!(report.lyapunov.is_none());
+//! ```
+
+use crate::compare::{ComparisonRow, DEFAULT_SECONDS_PER_TIME_UNIT, compare};
+use crate::eigenworms::{Basis, EigenwormSummary};
+use crate::lyapunov::{BenettinOptions, Spectrum, benettin};
+use crate::wave::{WaveMetrics, WaveOptions};
+use serde::Serialize;
+use undulate_core::model::Model;
+use undulate_core::output::Provenance;
+use undulate_core::system::NetworkSystem;
+
+/// What to measure besides the wave metrics. `Default` gives the command line's defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReportOptions {
+    /// Start of the analysis window (`None`: a quarter into the run).
+    pub t_min: Option<f64>,
+    /// Model time over which the Lyapunov exponents are measured (0 skips them).
+    pub lyapunov_time: f64,
+    /// Number of Lyapunov exponents (the leading spectrum).
+    pub exponents: usize,
+    /// Seconds per model time unit, for the comparison with real worms.
+    pub seconds_per_unit: f64,
+    /// Model time between the postures projected onto eigenworms.
+    pub frame_step: f64,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions {
+            t_min: None,
+            lyapunov_time: 1000.0,
+            exponents: 1,
+            seconds_per_unit: DEFAULT_SECONDS_PER_TIME_UNIT,
+            frame_step: 0.5,
+        }
+    }
+}
+
+impl ReportOptions {
+    /// Checks the ranges; the message names the option as this struct does.
+    pub fn check(&self) -> Result<(), ReportError> {
+        for (name, v) in [
+            ("seconds_per_unit", self.seconds_per_unit),
+            ("frame_step", self.frame_step),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ReportError::Options(format!(
+                    "{name} {v}: must be a positive number"
+                )));
+            }
+        }
+        if !(self.lyapunov_time.is_finite() && self.lyapunov_time >= 0.0) {
+            return Err(ReportError::Options(format!(
+                "lyapunov_time {}: must be >= 0",
+                self.lyapunov_time
+            )));
+        }
+        if let Some(t) = self.t_min.filter(|t| !t.is_finite()) {
+            return Err(ReportError::Options(format!(
+                "t_min {t}: must be a finite time"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Why the analysis failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// An option is out of range.
+    #[error("{0}")]
+    Options(String),
+    /// The variational solve failed.
+    #[error("Lyapunov exponents (Benettin): {0}")]
+    Lyapunov(#[from] crate::lyapunov::LyapunovError),
+    /// The postures could not be projected onto the eigenworm basis.
+    #[error("{0}")]
+    Eigenworms(#[from] crate::eigenworms::EigenwormError),
+}
+
+/// Eigenworm statistics without the per-frame series.
+#[derive(Debug, Clone, Serialize)]
+pub struct EigenwormRecord {
+    /// Postures projected.
+    pub frames: usize,
+    /// Cumulative fraction of the posture variance explained by modes 1..k.
+    pub cumulative_variance: Vec<f64>,
+    /// Standard deviation of each mode's amplitude.
+    pub amplitude_std: Vec<f64>,
+    /// Cycles per time unit of the phase atan2(a3, a2) of modes 2-3, the travelling-wave pair.
+    pub phase_frequency: Option<f64>,
+}
+
+/// The Lyapunov spectrum and how it was measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct LyapunovRecord {
+    /// Always `"benettin"`.
+    pub method: &'static str,
+    /// Model time between re-orthonormalisations.
+    pub interval: f64,
+    /// Model time discarded before averaging.
+    pub transient: f64,
+    /// The exponents, their standard errors and the time they were averaged over.
+    #[serde(flatten)]
+    pub spectrum: Spectrum,
+}
+
+/// The report: the JSON object of `undulate analyze --json`, field for field.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Program, version, model source, overrides and fingerprint.
+    #[serde(flatten)]
+    pub provenance: Provenance,
+    /// The wave metrics, with `lyapunov_max` and `eigenworm_variance_4` filled in where measured.
+    #[serde(flatten)]
+    pub metrics: WaveMetrics,
+    /// The Lyapunov spectrum (`None` when `lyapunov_time` is 0).
+    pub lyapunov: Option<LyapunovRecord>,
+    /// Eigenworm statistics (`None` with fewer than 3 frames or without a body).
+    pub eigenworms: Option<EigenwormRecord>,
+    /// The time scale used for the comparison.
+    pub seconds_per_time_unit: f64,
+    /// The model's numbers beside published ones.
+    pub comparison: Vec<ComparisonRow>,
+    /// Remarks for the reader (e.g. why a part was skipped); not part of the JSON.
+    #[serde(skip)]
+    pub notes: Vec<String>,
+}
+
+/// Analyses a finished run of `model`. `provenance` is recorded in the report as given.
+pub fn analyze(
+    model: &Model,
+    provenance: Provenance,
+    run: &undulate_core::Run,
+    opts: &ReportOptions,
+) -> Result<Report, ReportError> {
+    opts.check()?;
+    let traj = &run.trajectory;
+    let wave = WaveOptions {
+        t_min: opts.t_min,
+        muscle_sigma: model.muscles.sigma,
+        ..WaveOptions::default()
+    };
+    let mut metrics = WaveMetrics::from_run(traj, &run.network, &wave);
+    let t_min = metrics.window[0];
+    let start = traj
+        .t
+        .partition_point(|&t| t < t_min)
+        .min(traj.len().saturating_sub(1));
+    let mut notes = Vec::new();
+
+    // Lyapunov exponents from the state at the start of the window (past the transient).
+    let lyapunov = if opts.lyapunov_time > 0.0 {
+        let sys = NetworkSystem::new(&run.network);
+        let n = traj.neurons();
+        let x0: Vec<f64> = (0..n)
+            .map(|k| traj.v(k)[start])
+            .chain((0..n).map(|k| traj.w(k)[start]))
+            .collect();
+        let interval = 1.0;
+        let bo = BenettinOptions {
+            exponents: opts.exponents,
+            interval,
+            transient: 50.0,
+            time: opts.lyapunov_time,
+            settings: undulate_core::solver::SolverSettings {
+                rtol: 1e-9,
+                atol: 1e-11,
+                ..undulate_core::solver::SolverSettings::tight()
+            },
+            ..BenettinOptions::default()
+        };
+        let s = benettin(&sys, &x0, &bo, undulate_core::integrator_of(model))?;
+        metrics.lyapunov_max = s.exponents.first().copied();
+        Some(LyapunovRecord {
+            method: "benettin",
+            interval,
+            transient: bo.transient,
+            spectrum: s,
+        })
+    } else {
+        None
+    };
+
+    // Eigenworms of the postures in the window.
+    let frames = undulate_body::posture::frame_indices(
+        &traj.t,
+        t_min,
+        traj.t[traj.len() - 1],
+        opts.frame_step,
+    );
+    let eigenworms = if frames.len() >= 3 {
+        match undulate_body::skeletons_of_run(model, &run.network, traj, &frames) {
+            Ok((_, _, sk)) => {
+                let points: Vec<Vec<[f64; 2]>> = sk.into_iter().map(|s| s.points).collect();
+                let times: Vec<f64> = frames.iter().map(|&i| traj.t[i]).collect();
+                // undulate's ventral side is counter-clockwise (undulate_body::posture).
+                let e = EigenwormSummary::from_skeletons(&Basis::n2(), &points, &times, true)?;
+                metrics.eigenworm_variance_4 =
+                    Some(e.eigenworm_variance_4).filter(|v| v.is_finite());
+                Some(EigenwormRecord {
+                    frames: e.frames,
+                    cumulative_variance: e.cumulative_variance,
+                    amplitude_std: e.amplitude_std,
+                    phase_frequency: e.phase_frequency,
+                })
+            }
+            // A network without muscles (no dorsal/ventral pairs) has no posture: say so, go on.
+            Err(e) => {
+                notes.push(format!("no eigenworm analysis: {e}"));
+                None
+            }
+        }
+    } else {
+        None
+    };
+
+    let comparison = compare(
+        &metrics,
+        opts.seconds_per_unit,
+        metrics.eigenworm_variance_4,
+    );
+    Ok(Report {
+        provenance,
+        metrics,
+        lyapunov,
+        eigenworms,
+        seconds_per_time_unit: opts.seconds_per_unit,
+        comparison,
+        notes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_options_are_refused_with_their_name() {
+        let bad = [
+            (
+                ReportOptions {
+                    seconds_per_unit: 0.0,
+                    ..ReportOptions::default()
+                },
+                "seconds_per_unit 0: must be a positive number",
+            ),
+            (
+                ReportOptions {
+                    frame_step: f64::NAN,
+                    ..ReportOptions::default()
+                },
+                "frame_step NaN: must be a positive number",
+            ),
+            (
+                ReportOptions {
+                    lyapunov_time: -1.0,
+                    ..ReportOptions::default()
+                },
+                "lyapunov_time -1: must be >= 0",
+            ),
+        ];
+        for (o, msg) in bad {
+            assert_eq!(o.check().unwrap_err().to_string(), msg);
+        }
+        assert!(ReportOptions::default().check().is_ok());
+    }
+}
