@@ -124,6 +124,9 @@ pub struct Options {
     pub provenance: serde_json::Value,
     /// Stop after this many batches (for tests of interruption); `None` runs to the end.
     pub max_batches: Option<u64>,
+    /// Set from another thread to stop soon, keeping the finished batches (as `max_batches`
+    /// does); checked as each run's row arrives. `None`: not cancellable.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// What a sweep did.
@@ -656,6 +659,14 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
                 let slots = pending.entry(b).or_insert_with(|| vec![None; size]);
                 slots[(j - lo) as usize] = Some(row);
                 bar.inc(1);
+                if opts
+                    .cancel
+                    .as_ref()
+                    .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+                {
+                    stopped = true;
+                    return Ok(false);
+                }
                 if slots.iter().any(|r| r.is_none()) {
                     return Ok(true);
                 }
@@ -1025,6 +1036,7 @@ mod tests {
             progress: false,
             provenance: serde_json::json!({}),
             max_batches: None,
+            cancel: None,
         }
     }
 

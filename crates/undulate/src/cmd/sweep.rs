@@ -164,6 +164,7 @@ fn run_spec(a: RunArgs) -> Result<()> {
         progress: !a.quiet,
         provenance,
         max_batches: None,
+        cancel: None,
     };
     let s = runner::run(&spec, &opts).with_context(|| format!("sweep {}", path.display()))?;
     eprintln!(
