@@ -49,12 +49,12 @@ batch = 2
 "coupling.head_inhibition" = [-0.15, -0.25]
 """
 
-# Enough runs that a Dask worker can be killed while the sweep is under way.
+# Enough runs (1404, about 2.5 s on two idle cores) that a Dask worker can be killed while the
+# sweep is under way.
 DASK_SPEC = """\
-set = ["simulation.t_end=600", "simulation.samples=1201"]
-batch = 16
+batch = 64
 [parameters]
-"coupling.gap" = { from = 0.03, to = 0.1, step = 0.0025 }
+"coupling.gap" = { from = 0.03, to = 0.1, step = 0.0002 }
 "coupling.head_inhibition" = [-0.1, -0.15, -0.2, -0.25]
 """
 

@@ -64,6 +64,7 @@ def test_a_killed_worker_costs_only_its_task(client, dask_spec, cli_dask_parquet
         if done >= 1:
             break
         time.sleep(0.05)
+    assert t.is_alive(), "the sweep finished before a worker could be killed"
     pids = client.run(os.getpid)
     victim = sorted(pids.values())[0]
     os.kill(victim, signal.SIGKILL)

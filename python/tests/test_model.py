@@ -235,6 +235,19 @@ def test_muscles_and_posture(cli, tmp_path):
     assert np.allclose(run.t[idx] * 0.05, np.array(rec["t"]), rtol=1e-7)  # 0.05 s per time unit
 
 
+def test_to_wcon_equals_cli(cli, tmp_path):
+    sets = ("simulation.t_end", 300, "simulation.samples", 3001, "coupling.gap", 0.07)
+    run = undulate.Model().set(*sets).simulate()
+    assert run.to_wcon(tmp_path / "py.wcon", frame_step=2.0, t_from=100) == 101
+    r = cli("export", "wcon", "--set", "simulation.t_end=300", "--set", "simulation.samples=3001",
+            "--set", "coupling.gap=0.07", "--frame-step", "2", "--from", "100", "--out", tmp_path / "cli.wcon")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "py.wcon").read_bytes() == (tmp_path / "cli.wcon").read_bytes()
+    with pytest.raises(ValueError, match="frame_step = 0: must be a positive number"):
+        run.to_wcon(tmp_path / "never.wcon", frame_step=0)
+    assert not (tmp_path / "never.wcon").exists()
+
+
 def test_dynamics_and_lyapunov(cli):
     d = undulate.dynamics()
     r = cli("dynamics", "--json")

@@ -65,11 +65,11 @@ def test_missing_spec_file(cli, tmp_path):
     assert str(e.value) == cli_error(cli, "sweep", spec, "--out", tmp_path / "x.parquet")
 
 
-# Long enough (a few seconds on two cores) that the interrupt lands mid-sweep.
+# Long enough (2802 runs, about 4.5 s on two idle cores) that the interrupt lands mid-sweep.
 LONG_SPEC = """\
 batch = 64
 [parameters]
-"coupling.gap" = { from = 0.03, to = 0.1, step = 0.0001 }
+"coupling.gap" = { from = 0.03, to = 0.1, step = 0.00005 }
 "coupling.head_inhibition" = [-0.15, -0.25]
 """
 

@@ -169,7 +169,7 @@ class Run:
     ``t`` (samples), ``states`` (samples x 2n, columns in trajectory.csv's order after ``t``),
     ``columns``, ``v(name)`` / ``w(name)``, ``to_pandas()``, ``to_xarray()``, ``info`` (the dict
     of run.json), ``analyze()`` (the dict of ``undulate analyze --json``), ``muscles()``,
-    ``posture()``, ``render(dir)`` and ``to_wcon(path)``. ``t``, ``v`` and ``w`` are read-only
+    ``posture()`` and ``to_wcon(path)``. ``t``, ``v`` and ``w`` are read-only
     views of the solver's memory (no copy); ``states`` is transposed once from it.
     """
 
@@ -281,6 +281,20 @@ class Run:
         """The body's 49-point skeleton, head first, at the frames of ``frame_indices``:
         frames x 49 x 2 (x, y in body lengths)."""
         return self._r.posture(step, t_min, t_max)
+
+    def to_wcon(
+        self,
+        path: PathLike,
+        seconds_per_unit: float = 0.05,
+        mm_per_length: float = 1.0,
+        frame_step: float = 1.0,
+        t_from: Optional[float] = None,
+        t_to: Optional[float] = None,
+    ) -> int:
+        """Writes the moving worm as WCON (the file of ``undulate export wcon`` with the same
+        options: ``--seconds-per-unit``, ``--mm-per-length``, ``--frame-step``, ``--from``,
+        ``--to``), atomically; returns the number of frames."""
+        return self._r.to_wcon(os.fspath(path), seconds_per_unit, mm_per_length, frame_step, t_from, t_to)
 
     def __repr__(self) -> str:
         return f"<undulate.Run of {self.model!r}: {len(self.names)} neurons, {len(self.t)} samples>"

@@ -425,3 +425,95 @@ mod tests {
         assert!(e.to_string().contains("single-valued"), "{e}");
     }
 }
+
+/// What [`export_run`] takes of a run. `Default` gives `undulate export wcon`'s defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WconExport {
+    /// Time and length scales.
+    pub scale: WconScale,
+    /// Model time between exported frames.
+    pub frame_step: f64,
+    /// First exported time (model units; `None`: the run's start).
+    pub from: Option<f64>,
+    /// Last exported time (`None`: the run's end).
+    pub to: Option<f64>,
+}
+
+impl Default for WconExport {
+    fn default() -> Self {
+        WconExport {
+            scale: WconScale::default(),
+            frame_step: 1.0,
+            from: None,
+            to: None,
+        }
+    }
+}
+
+/// The WCON document of a run of `model`: the 49-point skeletons every `frame_step` from `from`
+/// to `to`, with undulate's `metadata` (software, protocol) and `@undulate` provenance (the model's
+/// source, overrides, fingerprint and TOML, the scales). The document of `undulate export wcon`.
+pub fn export_run(
+    model: &undulate_core::Model,
+    provenance: &undulate_core::output::Provenance,
+    network: &undulate_core::Network,
+    traj: &undulate_core::Trajectory,
+    opts: &WconExport,
+) -> Result<Wcon, BodyError> {
+    for (key, v) in [
+        ("seconds_per_time_unit", opts.scale.seconds_per_time_unit),
+        ("mm_per_body_length", opts.scale.mm_per_body_length),
+        ("frame_step", opts.frame_step),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(BodyError::Config {
+                key,
+                value: v.to_string(),
+                reason: "must be a positive number".into(),
+            });
+        }
+    }
+    let t = &traj.t;
+    if t.is_empty() {
+        return Err(BodyError::Shape("the run has no samples".into()));
+    }
+    let from = opts.from.unwrap_or(t[0]);
+    let to = opts.to.unwrap_or(t[t.len() - 1]);
+    let frames = crate::posture::frame_indices(t, from, to, opts.frame_step);
+    if frames.is_empty() {
+        return Err(BodyError::Shape(format!(
+            "from {from} to {to}: no samples of the run (t = {} .. {}) in that span",
+            t[0],
+            t[t.len() - 1]
+        )));
+    }
+    let (_, body, sk) = crate::skeletons_of_run(model, network, traj, &frames)?;
+    let times: Vec<f64> = frames.iter().map(|&i| t[i]).collect();
+    let scale = &opts.scale;
+    let p = provenance;
+    let metadata = json!({
+        "software": {
+            "name": "undulate",
+            "version": p.version,
+            "featureID": "@undulate",
+            "settings": {"model_source": p.model_source, "overrides": p.overrides, "model_fingerprint": p.model_fingerprint},
+        },
+        "protocol": [
+            format!("simulated by undulate {}: the minimal reaction-diffusion CPG model of C. elegans undulation (Singhvi, Hastings, Magnes, Zhang)", p.version),
+            format!("model {} with overrides [{}]; head fixed at the origin; 49 skeleton points equally spaced in arc length, head first", p.model_source, p.overrides.join(" ")),
+        ],
+    });
+    let custom = json!({
+        "program": p.program,
+        "version": p.version,
+        "model_source": p.model_source,
+        "overrides": p.overrides,
+        "model_fingerprint": p.model_fingerprint,
+        "model_toml": model.to_toml(),
+        "seconds_per_time_unit": scale.seconds_per_time_unit,
+        "mm_per_body_length": scale.mm_per_body_length,
+        "frame_step_time_units": opts.frame_step,
+        "skeleton_points": crate::posture::SKELETON_POINTS,
+    });
+    Wcon::from_skeletons(&times, &sk, body.length, scale, metadata, custom)
+}

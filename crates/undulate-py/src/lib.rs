@@ -394,13 +394,13 @@ impl PyModel {
         let text = py.detach(|| -> Result<String, String> {
             let r = match which {
                 "single" => experiments::single(&cfg, None)
-                    .map(|r| serde_json::to_value(r))
+                    .map(serde_json::to_value)
                     .map_err(|e| format!("single-neuron experiment: {e}"))?,
                 "pair" => experiments::pair(&cfg, None)
-                    .map(|r| serde_json::to_value(r))
+                    .map(serde_json::to_value)
                     .map_err(|e| format!("driven-pair experiment: {e}"))?,
                 "head" => experiments::head(&cfg, d_head, None)
-                    .map(|r| serde_json::to_value(r))
+                    .map(serde_json::to_value)
                     .map_err(|e| format!("head-oscillator experiment: {e}"))?,
                 other => {
                     return Err(format!("{other:?}: expected single, pair or head"));
@@ -597,6 +597,51 @@ impl PyRun {
         let a = Array2::from_shape_vec((len, pairs), out)
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
         Ok(a.into_pyarray(py))
+    }
+
+    /// Writes the run as WCON (atomically), as `undulate export wcon` does with the same
+    /// options; returns the number of frames.
+    #[pyo3(signature = (path, seconds_per_unit = 0.05, mm_per_length = 1.0, frame_step = 1.0, t_from = None, t_to = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn to_wcon(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        seconds_per_unit: f64,
+        mm_per_length: f64,
+        frame_step: f64,
+        t_from: Option<f64>,
+        t_to: Option<f64>,
+    ) -> PyResult<usize> {
+        use undulate_body::wcon::{WconExport, WconScale, export_run};
+        let opts = WconExport {
+            scale: WconScale {
+                seconds_per_time_unit: seconds_per_unit,
+                mm_per_body_length: mm_per_length,
+            },
+            frame_step,
+            from: t_from,
+            to: t_to,
+        };
+        let (model, run) = (&self.model.model, &self.run);
+        let provenance = self.model.provenance();
+        py.detach(|| -> Result<usize, String> {
+            let doc = export_run(model, &provenance, &run.network, &run.trajectory, &opts)
+                .map_err(|e| e.to_string())?;
+            let frames = doc.data.first().map_or(0, |r| r.t.len());
+            let text = doc.to_json_string();
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| format!("cannot create output folder {}: {e}", dir.display()))?;
+            }
+            undulate_core::output::write_atomic(&path, |w| {
+                w.write_all(text.as_bytes())?;
+                w.write_all(b"\n")
+            })
+            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+            Ok(frames)
+        })
+        .map_err(PyValueError::new_err)
     }
 
     /// Sample indices of the frames every `step` time units from `t_min` to `t_max` (every
