@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Python package's CI: a fresh virtual environment, `pip install .` (maturin builds the
 # extension into the workspace's target/, so a prior release build is reused), the test
-# requirements, then pytest on python/tests against the `undulate` command line.
+# requirements, then pytest on python/tests against the `undulate` command line, then
+# examples/paper.ipynb executed headless (nbclient), failing on any error.
 #
 #   bash python/ci.sh            # from anywhere; VENV=/path keeps the environment elsewhere
 set -euo pipefail
@@ -22,3 +23,4 @@ export UNDULATE_BIN="$repo/target/release/undulate"
 # Run from outside the source tree so that the installed package, not python/undulate, is tested.
 cd "$venv"
 "$venv/bin/python" -m pytest -q -p no:cacheprovider "$repo/python/tests" "$@"
+"$venv/bin/python" "$repo/python/run_notebook.py" "$repo/examples/paper.ipynb"

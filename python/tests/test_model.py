@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import pathlib
 
 import numpy as np
 import pytest
@@ -266,11 +267,28 @@ def test_dynamics_and_lyapunov(cli):
         undulate.lyapunov([1.0, float("nan"), 2.0], 1.0)
 
 
-def test_circuit(cli):
+def test_circuit(cli, tmp_path):
     text = undulate.circuit.netlist()
     r = cli("circuit", "netlist")
     assert r.returncode == 0, r.stderr
     assert text == r.stdout
+
+
+SCOPE = pathlib.Path(__file__).resolve().parents[2].parent / "shared" / "data" / "oscilloscope"
+
+
+@pytest.mark.skipif(not (SCOPE / "one_way_coupling_CH1.CSV").exists(), reason="no oscilloscope recordings in ../shared")
+def test_circuit_compare_equals_cli(cli, tmp_path):
+    ch1, ch2 = SCOPE / "one_way_coupling_CH1.CSV", SCOPE / "one_way_coupling_CH2.CSV"
+    got = undulate.circuit.compare(ch1, ch2)
+    r = cli("circuit", "compare", ch1, ch2, "--json", "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    want = json.loads(r.stdout)
+    for k in ("program", "version", "model_source", "overrides", "model_fingerprint", "experiment", "outputs"):
+        want.pop(k, None)
+    assert got == want
+    t, v = undulate.circuit.read_scope(ch1)
+    assert len(t) == len(v) > 1000 and np.all(np.diff(t) > 0)
 
 
 def test_docstrings():

@@ -414,6 +414,53 @@ impl PyModel {
         });
         text.map_err(PyValueError::new_err)
     }
+
+    /// The circuit simulated on the model's `[circuit]` beside an oscilloscope recording (CH1,
+    /// optionally CH2), as `undulate circuit compare --json` (JSON text; GIL released). With
+    /// `figure`, also draws the comparison there (PNG).
+    #[pyo3(signature = (ch1, ch2 = None, r_c = 10e6, figure = None))]
+    fn _circuit_compare(
+        &self,
+        py: Python<'_>,
+        ch1: PathBuf,
+        ch2: Option<PathBuf>,
+        r_c: f64,
+        figure: Option<PathBuf>,
+    ) -> PyResult<String> {
+        use undulate_circuit::scope::read_tektronix;
+        if !(r_c.is_finite() && r_c > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "r_c {r_c}: must be a positive number of ohms"
+            )));
+        }
+        let cfg = self.model.circuit.clone();
+        py.detach(|| -> Result<String, String> {
+            let c1 = read_tektronix(&ch1).map_err(|e| e.to_string())?;
+            let c2 = ch2
+                .as_deref()
+                .map(read_tektronix)
+                .transpose()
+                .map_err(|e| e.to_string())?;
+            let r = undulate_circuit::experiments::compare(
+                &cfg,
+                &c1,
+                c2.as_ref(),
+                r_c,
+                figure.as_deref(),
+            )
+            .map_err(|e| format!("comparing with the recording: {e}"))?;
+            serde_json::to_string(&r).map_err(|e| e.to_string())
+        })
+        .map_err(PyValueError::new_err)
+    }
+}
+
+/// An oscilloscope CSV export (Tektronix): `(t, v)` of the samples kept (clipped ones dropped).
+#[pyfunction]
+fn _read_scope(path: PathBuf) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let tr = undulate_circuit::scope::read_tektronix(&path)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok((tr.t, tr.v))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -902,5 +949,6 @@ fn _undulate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_merge, m)?)?;
     m.add_function(wrap_pyfunction!(_lyapunov, m)?)?;
     m.add_function(wrap_pyfunction!(_parts_dir, m)?)?;
+    m.add_function(wrap_pyfunction!(_read_scope, m)?)?;
     Ok(())
 }
