@@ -2,9 +2,10 @@
 
   python python/bench.py [--runs N] [--repeat K]
 
-1. The default solve: `Model().simulate()` from Python (wall time of the call) against the
-   solve's own wall time measured inside Rust (run.json's `wall_s`), best of 20 each, and the
-   extra cost of `run.states` (the one transposition into the CSV's layout).
+1. The default solve: `Model().simulate()` from Python (wall time of the call, best and median
+   of 20) against the same library call, `undulate_core::simulate`, timed from Rust in a process
+   of its own (`cargo build --release -p undulate-py --example simulate_timing`), interleaved K
+   times; and the extra cost of `run.states` (the one transposition into the CSV's layout).
 2. A sweep of N runs: `undulate.sweep(spec)` against `undulate sweep SPEC` (a fresh process),
    interleaved K times, runs/s of each (the CLI's is from its own summary line; the Python one
    is the wall time of the call, reading the Parquet back into pandas included).
@@ -27,6 +28,11 @@ import time
 
 import undulate
 
+try:
+    import undulate.dask as undulate_dask
+except ImportError:  # without distributed
+    undulate_dask = None
+
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
@@ -43,22 +49,26 @@ def main() -> None:
     a = ap.parse_args()
     exe = os.environ.get("UNDULATE_BIN", str(REPO / "target" / "release" / "undulate"))
 
+    # The same library call from Rust, in its own process (crates/undulate-py/examples).
+    timing = os.environ.get("UNDULATE_TIMING", str(REPO / "target" / "release" / "examples" / "simulate_timing"))
     m = undulate.Model()
     m.simulate()
-    calls, inside, states = [], [], []
-    for _ in range(20):
-        t0 = time.perf_counter()
-        run = m.simulate()
-        calls.append(time.perf_counter() - t0)
-        inside.append(run.info["solver"]["wall_s"])
-        t0 = time.perf_counter()
-        run.states
-        states.append(time.perf_counter() - t0)
-    best_call, best_inside = min(calls), min(inside)
-    print(f"default solve: Python call {best_call * 1e3:.2f} ms, solve inside Rust {best_inside * 1e3:.2f} ms "
-          f"(best of 20): overhead {100 * (best_call / best_inside - 1):+.1f}%; "
-          f"medians {statistics.median(calls) * 1e3:.2f} / {statistics.median(inside) * 1e3:.2f} ms; "
-          f"run.states {min(states) * 1e3:.2f} ms more")
+    for rep in range(a.repeat):
+        calls, inside, states = [], [], []
+        for _ in range(20):
+            t0 = time.perf_counter()
+            run = m.simulate()
+            calls.append(time.perf_counter() - t0)
+            inside.append(run.info["solver"]["wall_s"])
+            t0 = time.perf_counter()
+            run.states
+            states.append(time.perf_counter() - t0)
+        rust = subprocess.run([timing, "20"], capture_output=True, text=True, check=True).stdout.split()
+        rust_best, rust_median = float(rust[1]), float(rust[3])
+        print(f"default solve, repeat {rep + 1}: Python m.simulate() best {min(calls) * 1e3:.2f} ms "
+              f"(median {statistics.median(calls) * 1e3:.2f}); undulate_core::simulate from Rust best "
+              f"{rust_best:.2f} ms (median {rust_median:.2f}): {100 * (min(calls) * 1e3 / rust_best - 1):+.1f}% "
+              f"on the best; the integration alone {min(inside) * 1e3:.2f} ms; run.states {min(states) * 1e3:.2f} ms more")
 
     with tempfile.TemporaryDirectory() as tmp:
         spec = pathlib.Path(tmp) / "spec.toml"
@@ -74,7 +84,6 @@ def main() -> None:
                     host="127.0.0.1", dashboard_address=None,
                 )
                 client = distributed.Client(cluster)
-                import undulate.dask
             except ImportError:
                 pass
         for k in range(a.repeat):
@@ -87,7 +96,7 @@ def main() -> None:
             py_rates.append(len(df) / (time.perf_counter() - t0))
             if client is not None:
                 t0 = time.perf_counter()
-                df = undulate.dask.sweep(spec, client=client)
+                df = undulate_dask.sweep(spec, client=client)
                 dask_rates.append(len(df) / (time.perf_counter() - t0))
         print(f"sweep of {a.runs} runs, runs/s over {a.repeat} interleaved repeats:")
         print(f"  undulate sweep (CLI)  {' '.join(f'{x:.0f}' for x in cli_rates)}  median {statistics.median(cli_rates):.0f}")

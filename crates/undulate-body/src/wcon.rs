@@ -385,6 +385,39 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_run_exports_its_frames_with_provenance_and_refuses_bad_options() {
+        let mut model = undulate_core::Model::paper();
+        model.simulation.t_end = 100.0;
+        model.simulation.samples = 1001;
+        let run = undulate_core::simulate(&model).unwrap();
+        let p = undulate_core::output::Provenance::new(&model, "<test>", &[]);
+        let opts = WconExport {
+            frame_step: 2.0,
+            from: Some(50.0),
+            ..WconExport::default()
+        };
+        let doc = export_run(&model, &p, &run.network, &run.trajectory, &opts).unwrap();
+        let rec = &doc.data[0];
+        assert_eq!(rec.t.len(), 26);
+        assert!((rec.t[0] - 2.5).abs() < 1e-12, "{}", rec.t[0]);
+        assert_eq!(rec.x[0].len(), crate::posture::SKELETON_POINTS);
+        let text = doc.to_json_string();
+        assert!(text.contains("\"model_source\":\"<test>\""), "{text:.300}");
+        let bad = WconExport {
+            frame_step: 0.0,
+            ..WconExport::default()
+        };
+        let e = export_run(&model, &p, &run.network, &run.trajectory, &bad).unwrap_err();
+        assert_eq!(e.to_string(), "frame_step = 0: must be a positive number");
+        let none = WconExport {
+            from: Some(500.0),
+            ..WconExport::default()
+        };
+        let e = export_run(&model, &p, &run.network, &run.trajectory, &none).unwrap_err();
+        assert!(e.to_string().contains("no samples of the run"), "{e}");
+    }
+
+    #[test]
     fn reads_the_specs_examples() {
         let w = Wcon::parse(
             r#"{"units":{"t":"seconds","x":"mm","y":"mm"},"metadata":{"strain":"N2"},
