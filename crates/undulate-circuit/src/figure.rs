@@ -81,17 +81,32 @@ fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
 /// Draws panels stacked vertically into a PNG of `width` x `height` pixels at `path`.
 pub fn stacked(path: &Path, width: u32, height: u32, panels: &[Panel]) -> Result<(), String> {
     register_font();
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let tmp = tempfile::Builder::new()
-        .prefix(".undulate-figure.")
-        .suffix(".png")
-        .tempfile_in(&dir)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    let mut rgb = vec![0u8; 3 * width as usize * height as usize];
     {
-        let root = BitMapBackend::new(tmp.path(), (width, height)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
+        draw(&root, panels)?;
+        root.present()
+            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::write_buffer_with_format(
+        &mut png,
+        &rgb,
+        width,
+        height,
+        image::ColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    undulate_core::output::write_atomic(path, |w| w.write_all(png.get_ref()))
+        .map_err(|e| e.to_string())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    panels: &[Panel],
+) -> Result<(), String> {
+    {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let areas = root.split_evenly((panels.len().max(1), 1));
         for (area, panel) in areas.iter().zip(panels) {
@@ -141,10 +156,44 @@ pub fn stacked(path: &Path, width: u32, height: u32, panels: &[Panel]) -> Result
                 .draw()
                 .map_err(|e| e.to_string())?;
         }
-        root.present()
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
-    tmp.persist(path)
-        .map_err(|e| format!("cannot write {}: {}", path.display(), e.error))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_png_has_the_bytes_plotters_writes_itself() {
+        let dir = tempfile::tempdir().unwrap();
+        let panels = [Panel {
+            title: "t".into(),
+            x_label: "x".into(),
+            y_label: "y".into(),
+            series: vec![Series {
+                label: "s".into(),
+                points: vec![(0.0, 0.0), (1.0, 1.0), (2.0, 0.5)],
+                markers: false,
+            }],
+        }];
+        let out = dir.path().join("f.png");
+        stacked(&out, 320, 240, &panels).unwrap();
+        // The same figure drawn by plotters straight into a .png path.
+        let reference = dir.path().join("ref.png");
+        {
+            let root = BitMapBackend::new(&reference, (320, 240)).into_drawing_area();
+            draw(&root, &panels).unwrap();
+            root.present().unwrap();
+        }
+        let new = std::fs::read(&out).unwrap();
+        assert!(new.starts_with(b"\x89PNG"));
+        assert!(new == std::fs::read(&reference).unwrap());
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .collect();
+        assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
+    }
 }

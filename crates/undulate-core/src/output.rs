@@ -17,45 +17,219 @@ pub struct OutputError {
     pub source: std::io::Error,
 }
 
-/// Writes a file atomically: the content goes to a temporary file in the same folder, which is
-/// renamed over `path` only when complete, so a failure (or a kill) never leaves a half-written
-/// output.
+/// A file written atomically: the content goes to a temporary file `.NAME.XXXXXX.tmp` in the
+/// destination's folder, which [`AtomicFile::commit`] flushes, syncs to disk (fsync), makes an
+/// ordinary file (0644) and renames over the destination. Dropped without `commit` (an error, a
+/// panic), it removes its temporary file, so a failure never leaves a half-written output and
+/// never touches the previous one. While it lives its temporary path is registered, so that
+/// [`remove_live_temporaries`] (called on SIGINT/SIGTERM) can remove it.
+///
+/// It is the one atomic writer of the workspace: tables, figures, videos, JSON and trajectories
+/// all go through it (programs that write by path, such as `ffmpeg`, write to
+/// [`AtomicFile::temp_path`]).
+///
+/// ```
+/// use std::io::Write;
+/// let dir = tempfile::tempdir().unwrap();
+/// let dest = dir.path().join("out.txt");
+/// let mut f = undulate_core::output::AtomicFile::create(&dest).unwrap();
+/// f.write_all(b"hello").unwrap();
+/// assert!(!dest.exists());
+/// f.commit().unwrap();
+/// assert_eq!(std::fs::read(&dest).unwrap(), b"hello");
+/// ```
+#[derive(Debug)]
+pub struct AtomicFile {
+    dest: PathBuf,
+    writer: Option<BufWriter<std::fs::File>>,
+    tmp: Option<tempfile::TempPath>,
+}
+
+/// Length of the random part of a temporary file's name.
+const TMP_RANDOM: usize = 6;
+
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    }
+}
+
+/// The temporary paths of every [`AtomicFile`] alive in this process.
+fn live() -> &'static std::sync::Mutex<Vec<PathBuf>> {
+    static LIVE: std::sync::OnceLock<std::sync::Mutex<Vec<PathBuf>>> = std::sync::OnceLock::new();
+    LIVE.get_or_init(Default::default)
+}
+
+fn forget_live(p: &Path) {
+    let mut l = live().lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(i) = l.iter().position(|q| q == p) {
+        l.swap_remove(i);
+    }
+}
+
+/// Removes the temporary files of every [`AtomicFile`] not yet committed (for a signal handler
+/// that is about to end the process); returns how many it removed.
+pub fn remove_live_temporaries() -> usize {
+    let l = live().lock().unwrap_or_else(|e| e.into_inner());
+    l.iter().filter(|p| std::fs::remove_file(p).is_ok()).count()
+}
+
+/// Whether `name` is the name of one of [`AtomicFile`]'s temporary files for a destination
+/// called `dest_name` (`.DEST.XXXXXX.tmp`, six letters or digits).
+pub fn is_temporary_of(name: &str, dest_name: &str) -> bool {
+    name.strip_prefix('.')
+        .and_then(|r| r.strip_prefix(dest_name))
+        .and_then(|r| r.strip_prefix('.'))
+        .and_then(|r| r.strip_suffix(".tmp"))
+        .is_some_and(|mid| {
+            mid.len() == TMP_RANDOM && mid.bytes().all(|b| b.is_ascii_alphanumeric())
+        })
+}
+
+/// Removes the temporary files that an interrupted writer of `dest` left in its folder (names as
+/// [`is_temporary_of`]) last modified before `before`; returns the paths removed. Call it only
+/// while holding whatever lock makes this process the one writer of `dest`.
+pub fn remove_stale_temporaries(dest: &Path, before: std::time::SystemTime) -> Vec<PathBuf> {
+    let Some(name) = dest.file_name().and_then(|s| s.to_str()) else {
+        return Vec::new();
+    };
+    let Ok(entries) = std::fs::read_dir(folder_of(dest)) else {
+        return Vec::new();
+    };
+    let mut removed = Vec::new();
+    for e in entries.flatten() {
+        let file_name = e.file_name();
+        let Some(n) = file_name.to_str() else {
+            continue;
+        };
+        if !is_temporary_of(n, name) {
+            continue;
+        }
+        let old = e
+            .metadata()
+            .ok()
+            .filter(|m| m.is_file())
+            .and_then(|m| m.modified().ok())
+            .is_some_and(|t| t < before);
+        if old && std::fs::remove_file(e.path()).is_ok() {
+            removed.push(e.path());
+        }
+    }
+    removed
+}
+
+impl AtomicFile {
+    /// Starts writing `dest`: creates its temporary file.
+    pub fn create(dest: &Path) -> Result<AtomicFile, OutputError> {
+        let err = |source| OutputError {
+            path: dest.to_path_buf(),
+            source,
+        };
+        let name = dest.file_name().and_then(|s| s.to_str()).unwrap_or("out");
+        let (file, tmp) = tempfile::Builder::new()
+            .prefix(&format!(".{name}."))
+            .suffix(".tmp")
+            .rand_bytes(TMP_RANDOM)
+            .tempfile_in(folder_of(dest))
+            .map_err(err)?
+            .into_parts();
+        live()
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(tmp.to_path_buf());
+        Ok(AtomicFile {
+            dest: dest.to_path_buf(),
+            writer: Some(BufWriter::new(file)),
+            tmp: Some(tmp),
+        })
+    }
+
+    /// The destination.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    /// The temporary file, for a program that writes by path; what it writes there is what
+    /// [`AtomicFile::commit`] puts in place.
+    pub fn temp_path(&self) -> &Path {
+        self.tmp
+            .as_deref()
+            .expect("an uncommitted AtomicFile has its temporary path")
+    }
+
+    fn error(&self, source: std::io::Error) -> OutputError {
+        OutputError {
+            path: self.dest.clone(),
+            source,
+        }
+    }
+
+    /// Flushes, syncs and renames the temporary file over the destination.
+    pub fn commit(mut self) -> Result<(), OutputError> {
+        let writer = self.writer.take().expect("not yet committed");
+        let file = writer
+            .into_inner()
+            .map_err(|e| self.error(e.into_error()))?;
+        // Temporary files are created 0600; an output should have the usual permissions.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            file.set_permissions(std::fs::Permissions::from_mode(0o644))
+                .map_err(|e| self.error(e))?;
+        }
+        file.sync_all().map_err(|e| self.error(e))?;
+        drop(file);
+        let tmp = self.tmp.take().expect("not yet committed");
+        let tmp_path = tmp.to_path_buf();
+        let res = tmp.persist(&self.dest);
+        forget_live(&tmp_path);
+        res.map_err(|e| self.error(e.error))?;
+        // The rename itself is durable once the folder is synced (best effort: not every
+        // file system lets a folder be opened for it).
+        if let Ok(d) = std::fs::File::open(folder_of(&self.dest)) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.writer.as_mut().expect("not yet committed").write(buf)
+    }
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        self.writer
+            .as_mut()
+            .expect("not yet committed")
+            .write_all(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.writer.as_mut().expect("not yet committed").flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        // An uncommitted file: the TempPath's own drop removes the temporary file.
+        drop(self.writer.take());
+        if let Some(tmp) = self.tmp.take() {
+            let p = tmp.to_path_buf();
+            drop(tmp);
+            forget_live(&p);
+        }
+    }
+}
+
+/// Writes a file atomically through an [`AtomicFile`]: `write` fills it, and it is committed
+/// only when `write` succeeds, so a failure (or a kill) never leaves a half-written output.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), OutputError> {
-    let err = |source| OutputError {
-        path: path.to_path_buf(),
-        source,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(&format!(
-            ".{}.",
-            path.file_name().and_then(|s| s.to_str()).unwrap_or("out")
-        ))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(err)?;
-    {
-        let mut w = BufWriter::new(tmp.as_file_mut());
-        write(&mut w).map_err(err)?;
-        w.flush().map_err(err)?;
-    }
-    // Temporary files are created 0600; an output should have the usual permissions.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        tmp.as_file()
-            .set_permissions(std::fs::Permissions::from_mode(0o644))
-            .map_err(err)?;
-    }
-    tmp.as_file().sync_all().map_err(err)?;
-    tmp.persist(path).map_err(|e| err(e.error))?;
-    Ok(())
+    let mut f = AtomicFile::create(path)?;
+    write(&mut f).map_err(|e| f.error(e))?;
+    f.commit()
 }
 
 /// Formats a float so that it reads back to the same bits (shortest round-trip form).
@@ -165,4 +339,109 @@ pub fn write_json(path: &Path, value: &impl Serialize) -> Result<(), OutputError
         serde_json::to_writer_pretty(&mut *w, value).map_err(std::io::Error::other)?;
         writeln!(w)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temporaries(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n.ends_with(".tmp"))
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn an_atomic_file_appears_whole_with_ordinary_permissions_and_leaves_nothing_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("r.parquet");
+        std::fs::write(&dest, b"old").unwrap();
+        let mut f = AtomicFile::create(&dest).unwrap();
+        f.write_all(b"new content").unwrap();
+        let tmp = f.temp_path().to_path_buf();
+        let name = tmp.file_name().unwrap().to_str().unwrap().to_string();
+        assert!(is_temporary_of(&name, "r.parquet"), "{name}");
+        assert_eq!(tmp.parent(), Some(dir.path()));
+        assert_eq!(temporaries(dir.path()), vec![name]);
+        // Until committed the old content stays.
+        assert_eq!(std::fs::read(&dest).unwrap(), b"old");
+        f.commit().unwrap();
+        assert_eq!(std::fs::read(&dest).unwrap(), b"new content");
+        assert!(temporaries(dir.path()).is_empty());
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&dest).unwrap().permissions().mode();
+            assert_eq!(mode & 0o777, 0o644);
+        }
+        assert!(!live().lock().unwrap().contains(&tmp));
+    }
+
+    #[test]
+    fn a_dropped_atomic_file_removes_its_temporary_and_keeps_the_old_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("fig.png");
+        std::fs::write(&dest, b"old").unwrap();
+        {
+            let mut f = AtomicFile::create(&dest).unwrap();
+            f.write_all(b"half").unwrap();
+            assert_eq!(temporaries(dir.path()).len(), 1);
+        }
+        assert!(temporaries(dir.path()).is_empty());
+        assert_eq!(std::fs::read(&dest).unwrap(), b"old");
+        // write_atomic: a failing writer leaves the old output and no temporary file.
+        let e = write_atomic(&dest, |w| {
+            w.write_all(b"partial")?;
+            Err(std::io::Error::other("disk full"))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("fig.png") && e.to_string().contains("disk full"));
+        assert!(temporaries(dir.path()).is_empty());
+        assert_eq!(std::fs::read(&dest).unwrap(), b"old");
+        write_atomic(&dest, |w| w.write_all(b"x")).unwrap();
+        assert_eq!(std::fs::read(&dest).unwrap(), b"x");
+    }
+
+    #[test]
+    fn live_temporaries_can_be_removed_by_a_signal_handler() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = AtomicFile::create(&dir.path().join("a.csv")).unwrap();
+        assert!(f.temp_path().exists());
+        assert!(remove_live_temporaries() >= 1);
+        assert!(!f.temp_path().exists());
+        drop(f);
+    }
+
+    #[test]
+    fn only_our_own_stale_temporaries_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let dest = dir.path().join("r.parquet");
+        for n in [
+            ".r.parquet.AbC123.tmp",
+            ".r.parquet.x.tmp",
+            ".r.parquet.AbC1234.tmp",
+            ".other.AbC123.tmp",
+            "r.parquet.AbC123.tmp",
+            ".r.parquet.AbC12-.tmp",
+        ] {
+            std::fs::write(dir.path().join(n), b"").unwrap();
+        }
+        // Newer than the cut-off: kept.
+        let none = remove_stale_temporaries(&dest, std::time::SystemTime::UNIX_EPOCH);
+        assert!(none.is_empty());
+        let later = std::time::SystemTime::now() + std::time::Duration::from_secs(5);
+        let removed = remove_stale_temporaries(&dest, later);
+        assert_eq!(removed, vec![dir.path().join(".r.parquet.AbC123.tmp")]);
+        assert_eq!(temporaries(dir.path()).len(), 5);
+        assert!(is_temporary_of(
+            ".r.parquet.json.zzzzzz.tmp",
+            "r.parquet.json"
+        ));
+        assert!(!is_temporary_of(".r.parquet.json.zzzzzz.tmp", "r.parquet"));
+    }
 }

@@ -12,6 +12,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use undulate_body::posture::Skeleton;
+use undulate_core::output::AtomicFile;
 
 /// Body colour.
 pub const BODY: RGBColor = RGBColor(168, 120, 72);
@@ -196,12 +197,11 @@ pub fn find_ffmpeg() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-/// A running ffmpeg that encodes piped RGB frames into a temporary file, renamed into place by
-/// [`Mp4Pipe::finish`] only when ffmpeg succeeds.
+/// A running ffmpeg that encodes piped RGB frames into the temporary file of an
+/// [`AtomicFile`], committed by [`Mp4Pipe::finish`] only when ffmpeg succeeds.
 pub struct Mp4Pipe {
     child: Option<Child>,
-    tmp: PathBuf,
-    dest: PathBuf,
+    file: Option<AtomicFile>,
 }
 
 impl Mp4Pipe {
@@ -219,15 +219,7 @@ impl Mp4Pipe {
                 "MP4 frames must have even sizes, not {width}x{height}"
             )));
         }
-        let dir = dest
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let name = dest
-            .file_name()
-            .and_then(|s| s.to_str())
-            .unwrap_or("out.mp4");
-        let tmp = dir.join(format!(".{name}.{}.tmp.mp4", std::process::id()));
+        let file = AtomicFile::create(dest)?;
         let child = Command::new(ffmpeg)
             .args([
                 "-y",
@@ -266,7 +258,9 @@ impl Mp4Pipe {
                 "-map_metadata",
                 "-1",
             ])
-            .arg(&tmp)
+            // The temporary file's name does not end in .mp4: name the muxer.
+            .args(["-f", "mp4"])
+            .arg(file.temp_path())
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -274,8 +268,7 @@ impl Mp4Pipe {
             .map_err(|e| RenderError::Encoder(format!("cannot start {}: {e}", ffmpeg.display())))?;
         Ok(Mp4Pipe {
             child: Some(child),
-            tmp,
-            dest: dest.to_path_buf(),
+            file: Some(file),
         })
     }
 
@@ -301,7 +294,6 @@ impl Mp4Pipe {
             .wait_with_output()
             .map_err(|e| RenderError::Encoder(format!("waiting for ffmpeg: {e}")))?;
         if !out.status.success() {
-            let _ = std::fs::remove_file(&self.tmp);
             let msg = String::from_utf8_lossy(&out.stderr);
             return Err(RenderError::Encoder(format!(
                 "ffmpeg failed ({}): {}",
@@ -309,13 +301,9 @@ impl Mp4Pipe {
                 msg.lines().last().unwrap_or("").trim()
             )));
         }
-        std::fs::rename(&self.tmp, &self.dest).map_err(|e| {
-            RenderError::Encoder(format!(
-                "cannot move {} to {}: {e}",
-                self.tmp.display(),
-                self.dest.display()
-            ))
-        })
+        let file = self.file.take().expect("an unfinished pipe has its file");
+        file.commit()?;
+        Ok(())
     }
 }
 
@@ -326,7 +314,7 @@ impl Drop for Mp4Pipe {
             let _ = c.kill();
             let _ = c.wait();
         }
-        let _ = std::fs::remove_file(&self.tmp);
+        // Dropping the AtomicFile (still in `self.file`) removes the temporary file.
     }
 }
 

@@ -3,7 +3,7 @@
 //! Rows that share the plotted parameter values are averaged (booleans such as `all_locked`
 //! become the fraction of runs where they hold); rows where the metric is null are left out,
 //! and a cell or point without any value is drawn as "no data" (grey). Text uses the embedded
-//! DejaVu Sans, so no system fonts are needed. PNG or SVG by the output's extension.
+//! DejaVu Sans, so no system fonts are needed. PNG, SVG or JPEG by the output's extension.
 
 use crate::table::{Cell, Table};
 use plotters::prelude::*;
@@ -82,39 +82,65 @@ fn draw_err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
     move |e| format!("cannot draw {}: {e:?}", path.display())
 }
 
-/// Draws the figure into `out` (`.png` or `.svg`).
-pub fn plot(t: &Table, spec: &PlotSpec, out: &Path) -> Result<(), String> {
-    register_fonts();
-    let svg = out
+/// The figure formats, by the output's extension (case-insensitive).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Figure {
+    Svg,
+    Bitmap(image::ImageFormat),
+}
+
+fn figure_format(out: &Path) -> Result<Figure, String> {
+    let ext = out
         .extension()
         .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    // Draw into a temporary file beside the output, then rename: never a half-written figure.
-    let dir = match out.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let ext = if svg { ".svg" } else { ".png" };
-    let tmp = tempfile::Builder::new()
-        .prefix(".plot.")
-        .suffix(ext)
-        .tempfile_in(dir)
-        .map_err(|e| format!("{}: {e}", out.display()))?
-        .into_temp_path();
-    let tmp_path = tmp.to_path_buf();
-    if svg {
-        let root = SVGBackend::new(&tmp_path, spec.size).into_drawing_area();
-        draw(t, spec, &root, out)?;
-        root.present().map_err(draw_err(out))?;
-    } else {
-        let root = BitMapBackend::new(&tmp_path, spec.size).into_drawing_area();
-        draw(t, spec, &root, out)?;
-        root.present().map_err(draw_err(out))?;
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("svg") => Ok(Figure::Svg),
+        Some("png") => Ok(Figure::Bitmap(image::ImageFormat::Png)),
+        Some("jpg" | "jpeg") => Ok(Figure::Bitmap(image::ImageFormat::Jpeg)),
+        _ => Err(format!(
+            "--out {}: unknown figure format {}; use .png, .svg, .jpg or .jpeg",
+            out.display(),
+            ext.map_or("(no extension)".to_string(), |e| format!(".{e}"))
+        )),
     }
-    crate::table::readable(&tmp);
-    tmp.persist(out)
-        .map_err(|e| format!("{}: {}", out.display(), e.error))?;
-    Ok(())
+}
+
+/// Checks that `out` names a figure format [`plot`] writes (before any work).
+pub fn check_out(out: &Path) -> Result<(), String> {
+    figure_format(out).map(|_| ())
+}
+
+/// Draws the figure into `out`: PNG, SVG or JPEG by its extension (others are refused). The file
+/// appears whole or not at all ([`undulate_core::output::AtomicFile`]).
+pub fn plot(t: &Table, spec: &PlotSpec, out: &Path) -> Result<(), String> {
+    let format = figure_format(out)?;
+    register_fonts();
+    let (w, h) = spec.size;
+    let bytes = match format {
+        Figure::Svg => {
+            let mut text = String::new();
+            {
+                let root = SVGBackend::with_string(&mut text, spec.size).into_drawing_area();
+                draw(t, spec, &root, out)?;
+                root.present().map_err(draw_err(out))?;
+            }
+            text.into_bytes()
+        }
+        Figure::Bitmap(f) => {
+            let mut rgb = vec![0u8; 3 * w as usize * h as usize];
+            {
+                let root = BitMapBackend::with_buffer(&mut rgb, spec.size).into_drawing_area();
+                draw(t, spec, &root, out)?;
+                root.present().map_err(draw_err(out))?;
+            }
+            let mut buf = std::io::Cursor::new(Vec::new());
+            image::write_buffer_with_format(&mut buf, &rgb, w, h, image::ColorType::Rgb8, f)
+                .map_err(|e| format!("cannot encode {}: {e}", out.display()))?;
+            buf.into_inner()
+        }
+    };
+    undulate_core::output::write_atomic(out, |w| w.write_all(&bytes)).map_err(|e| e.to_string())
 }
 
 fn draw<DB: DrawingBackend>(
@@ -355,4 +381,84 @@ where
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table() -> Table {
+        let mut t = Table::default();
+        for (i, (x, y)) in [(0.1, 1.0), (0.2, 1.0), (0.1, 2.0), (0.2, 2.0)]
+            .iter()
+            .enumerate()
+        {
+            t.push_row(vec![
+                ("run".into(), Cell::U64(i as u64)),
+                ("a".into(), Cell::F64(*x)),
+                ("b".into(), Cell::F64(*y)),
+                ("m".into(), Cell::F64(i as f64 * 0.5)),
+            ]);
+        }
+        t
+    }
+
+    /// The figure plotters itself writes to a path with that extension (the format from the
+    /// extension), to compare bytes with.
+    fn by_path(t: &Table, spec: &PlotSpec, path: &Path) -> Vec<u8> {
+        register_fonts();
+        if path.extension().is_some_and(|e| e == "svg") {
+            let root = SVGBackend::new(path, spec.size).into_drawing_area();
+            draw(t, spec, &root, path).unwrap();
+            root.present().unwrap();
+        } else {
+            let root = BitMapBackend::new(path, spec.size).into_drawing_area();
+            draw(t, spec, &root, path).unwrap();
+            root.present().unwrap();
+        }
+        std::fs::read(path).unwrap()
+    }
+
+    #[test]
+    fn the_format_follows_the_extension_and_unknown_ones_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let t = table();
+        let spec = PlotSpec {
+            metric: "m".into(),
+            x: "a".into(),
+            y: Some("b".into()),
+            by: None,
+            size: (300, 200),
+        };
+        for (name, magic) in [
+            ("map.png", &b"\x89PNG"[..]),
+            ("map.svg", &b"<svg"[..]),
+            ("map.jpg", &b"\xff\xd8\xff"[..]),
+            ("map.JPEG", &b"\xff\xd8\xff"[..]),
+        ] {
+            let out = dir.path().join(name);
+            plot(&t, &spec, &out).unwrap();
+            let bytes = std::fs::read(&out).unwrap();
+            assert!(bytes.starts_with(magic), "{name}");
+            let reference = dir.path().join(format!("ref.{}", name.to_lowercase()));
+            assert!(bytes == by_path(&t, &spec, &reference), "{name}");
+        }
+        for name in ["map.gif", "map", "map.pdf"] {
+            let out = dir.path().join(name);
+            let e = plot(&t, &spec, &out).unwrap_err();
+            assert!(
+                e.contains("unknown figure format") && e.contains(name),
+                "{e}"
+            );
+            assert!(check_out(&out).is_err());
+            assert!(!out.exists());
+        }
+        // Nothing but the figures (no temporary files left).
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
 }

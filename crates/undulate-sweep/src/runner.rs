@@ -31,6 +31,7 @@ use std::time::Instant;
 use undulate_analysis::wave::WaveMetrics;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
+use undulate_core::output::AtomicFile;
 use undulate_core::solver::{SolveError, SolverSettings};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
@@ -759,9 +760,7 @@ fn join(
 enum Sink {
     Parquet(ParquetSink),
     Csv {
-        file: std::io::BufWriter<std::fs::File>,
-        tmp: tempfile::TempPath,
-        path: PathBuf,
+        file: AtomicFile,
         schema: Vec<(String, Kind)>,
     },
 }
@@ -779,18 +778,7 @@ impl Sink {
                     .map_err(|e| err(e.to_string()))?,
             )),
             Format::Csv => {
-                let dir = match out.parent() {
-                    Some(d) if !d.as_os_str().is_empty() => d,
-                    _ => Path::new("."),
-                };
-                let name = out.file_name().and_then(|s| s.to_str()).unwrap_or("out");
-                let tmp = tempfile::Builder::new()
-                    .prefix(&format!(".{name}."))
-                    .suffix(".tmp")
-                    .tempfile_in(dir)
-                    .map_err(|e| err(format!("{}: {e}", out.display())))?;
-                let (file, tmp) = tmp.into_parts();
-                let mut file = std::io::BufWriter::new(file);
+                let mut file = AtomicFile::create(out).map_err(|e| err(e.to_string()))?;
                 let header = Table {
                     columns: schema.to_vec(),
                     rows: vec![],
@@ -799,8 +787,6 @@ impl Sink {
                     .map_err(|e| err(format!("{}: {e}", out.display())))?;
                 Ok(Sink::Csv {
                     file,
-                    tmp,
-                    path: out.to_path_buf(),
                     schema: schema.to_vec(),
                 })
             }
@@ -809,32 +795,18 @@ impl Sink {
     fn write(&mut self, t: &Table) -> Result<(), SweepError> {
         match self {
             Sink::Parquet(p) => p.write(t).map_err(|e| err(e.to_string())),
-            Sink::Csv {
-                file, path, schema, ..
-            } => {
+            Sink::Csv { file, schema } => {
                 let mut t = t.clone();
                 t.conform(schema);
-                write_csv_rows(file, &t, false).map_err(|e| err(format!("{}: {e}", path.display())))
+                write_csv_rows(file, &t, false)
+                    .map_err(|e| err(format!("{}: {e}", file.dest().display())))
             }
         }
     }
     fn finish(self) -> Result<(), SweepError> {
         match self {
             Sink::Parquet(p) => p.finish().map_err(|e| err(e.to_string())),
-            Sink::Csv {
-                file, tmp, path, ..
-            } => {
-                let f = file
-                    .into_inner()
-                    .map_err(|e| err(format!("{}: {e}", path.display())))?;
-                f.sync_all()
-                    .map_err(|e| err(format!("{}: {e}", path.display())))?;
-                drop(f);
-                crate::table::readable(&tmp);
-                tmp.persist(&path)
-                    .map_err(|e| err(format!("{}: {}", path.display(), e.error)))?;
-                Ok(())
-            }
+            Sink::Csv { file, .. } => file.commit().map_err(|e| err(e.to_string())),
         }
     }
 }

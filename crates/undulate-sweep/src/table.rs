@@ -36,6 +36,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
+use undulate_core::output::{AtomicFile, OutputError};
 
 /// One value of a table.
 #[derive(Debug, Clone, PartialEq)]
@@ -248,6 +249,15 @@ pub enum TableError {
     },
 }
 
+impl From<OutputError> for TableError {
+    fn from(e: OutputError) -> TableError {
+        TableError::Io {
+            path: e.path.display().to_string(),
+            source: e.source,
+        }
+    }
+}
+
 /// Rows with named, typed columns.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Table {
@@ -425,10 +435,7 @@ impl Table {
             write_csv_rows(w, self, true)?;
             Ok(())
         })
-        .map_err(|e| TableError::Io {
-            path: path.display().to_string(),
-            source: e.source,
-        })
+        .map_err(TableError::from)
     }
 
     /// Reads a Parquet or CSV table (by extension) and, for Parquet, its key-value metadata.
@@ -628,8 +635,7 @@ pub const ROW_GROUP: usize = 2048;
 /// A Parquet file being written batch by batch (row groups of [`ROW_GROUP`] rows), renamed into place by
 /// [`ParquetSink::finish`]: memory holds one row group, whatever the number of rows.
 pub struct ParquetSink {
-    writer: ArrowWriter<std::fs::File>,
-    tmp: tempfile::TempPath,
+    writer: ArrowWriter<AtomicFile>,
     path: std::path::PathBuf,
     schema: Arc<Schema>,
     columns: Vec<(String, Kind)>,
@@ -642,21 +648,7 @@ impl ParquetSink {
         columns: &[(String, Kind)],
         metadata: &[(String, String)],
     ) -> Result<ParquetSink, TableError> {
-        let io = |e: std::io::Error| TableError::Io {
-            path: path.display().to_string(),
-            source: e,
-        };
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let name = path.file_name().and_then(|s| s.to_str()).unwrap_or("out");
-        let tmp = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(".tmp")
-            .tempfile_in(dir)
-            .map_err(io)?;
-        let (file, tmp) = tmp.into_parts();
+        let file = AtomicFile::create(path).map_err(TableError::from)?;
         let schema = Arc::new(Table::arrow_schema(columns));
         let kv: Vec<KeyValue> = metadata
             .iter()
@@ -679,7 +671,6 @@ impl ParquetSink {
         })?;
         Ok(ParquetSink {
             writer,
-            tmp,
             path: path.to_path_buf(),
             schema,
             columns: columns.to_vec(),
@@ -703,22 +694,11 @@ impl ParquetSink {
 
     /// Closes the file, syncs it and renames it into place.
     pub fn finish(self) -> Result<(), TableError> {
-        let path = self.path.display().to_string();
         let file = self.writer.into_inner().map_err(|e| TableError::Format {
-            path: path.clone(),
+            path: self.path.display().to_string(),
             message: e.to_string(),
         })?;
-        file.sync_all().map_err(|e| TableError::Io {
-            path: path.clone(),
-            source: e,
-        })?;
-        drop(file);
-        readable(&self.tmp);
-        self.tmp.persist(&self.path).map_err(|e| TableError::Io {
-            path,
-            source: e.error,
-        })?;
-        Ok(())
+        file.commit().map_err(TableError::from)
     }
 }
 
@@ -815,17 +795,6 @@ impl Iterator for ParquetChunks {
             rows,
         }))
     }
-}
-
-/// Temporary files are created private (0600); results are ordinary files (0644).
-pub(crate) fn readable(path: &Path) {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let _ = std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644));
-    }
-    #[cfg(not(unix))]
-    let _ = path;
 }
 
 /// The union of several schemas, types widened, in canonical order.
