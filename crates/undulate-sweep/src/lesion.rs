@@ -244,6 +244,23 @@ impl Lesion {
         Ok(Lesion { name, ops })
     }
 
+    /// Checks that the variants of one spec have distinct names (each names its rows in the
+    /// `lesion` column); the error names both tables.
+    pub fn check_names(origin: &str, lesions: &[Lesion]) -> Result<(), SpecError> {
+        for (i, l) in lesions.iter().enumerate() {
+            if let Some(j) = lesions[..i].iter().position(|k| k.name == l.name) {
+                return Err(SpecError {
+                    origin: origin.to_string(),
+                    message: format!(
+                        "lesions[{i}].name = {:?}: the name of lesions[{j}] already (each variant needs its own name in the `lesion` column)",
+                        l.name
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Applies the lesion to a copy of `net`. Errors name the lesion and the missing neuron, pair
     /// or edge.
     pub fn apply(&self, net: &Network) -> Result<Lesioned, String> {
@@ -436,6 +453,21 @@ mod tests {
             );
         }
         assert_eq!(l.network.edges, base.edges);
+    }
+
+    #[test]
+    fn duplicate_names_are_refused() {
+        let a = Lesion::from_toml("name = \"cut\"\nremove_gap_below = 6\n").unwrap();
+        let b = Lesion::from_toml("name = \"old\"\nsilence = [\"D4\"]\n").unwrap();
+        let c = Lesion::from_toml("name = \"cut\"\nsilence = [\"D4\"]\n").unwrap();
+        assert!(Lesion::check_names("s.toml", &[a.clone(), b.clone()]).is_ok());
+        let e = Lesion::check_names("s.toml", &[a, b, c])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "s.toml: lesions[2].name = \"cut\": the name of lesions[0] already (each variant needs its own name in the `lesion` column)"
+        );
     }
 
     #[test]

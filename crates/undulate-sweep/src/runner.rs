@@ -125,7 +125,16 @@ pub struct Options {
     pub provenance: serde_json::Value,
     /// Stop after this many batches (for tests of interruption); `None` runs to the end.
     pub max_batches: Option<u64>,
+    /// Replace an existing output that is not the finished result of this spec and shard (or
+    /// recompute one that is).
+    pub force: bool,
+    /// Refuse a sweep of more runs than this (see [`DEFAULT_MAX_RUNS`]).
+    pub max_runs: u64,
 }
+
+/// The largest sweep (all shards together) run without `--max-runs`: ten million runs, a few
+/// hours of a many-core machine, whose index of runs to do takes a few hundred MB.
+pub const DEFAULT_MAX_RUNS: u64 = 10_000_000;
 
 /// What a sweep did.
 #[derive(Debug, Clone, PartialEq)]
@@ -142,6 +151,9 @@ pub struct Summary {
     pub wall_s: f64,
     /// Whether the output file was written (false when stopped by `max_batches`).
     pub complete: bool,
+    /// Whether the output was already the finished result of this spec and shard, so nothing
+    /// was computed or written.
+    pub already_complete: bool,
 }
 
 /// The folder of finished batches beside `out`.
@@ -565,13 +577,204 @@ fn metadata(
     })
 }
 
+/// The lock file beside an output (`OUT.lock`).
+pub fn lock_path(out: &Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".lock");
+    PathBuf::from(s)
+}
+
+/// The lock file this process holds, for [`remove_held_lock`].
+fn held() -> &'static std::sync::Mutex<Option<PathBuf>> {
+    static HELD: std::sync::OnceLock<std::sync::Mutex<Option<PathBuf>>> =
+        std::sync::OnceLock::new();
+    HELD.get_or_init(Default::default)
+}
+
+/// Removes the lock file this process holds, if any (for a signal handler about to end the
+/// process; the lock itself ends with the process).
+pub fn remove_held_lock() {
+    let h = held().lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(p) = h.as_ref() {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// An advisory lock (`flock`) on `OUT.lock`, held while a sweep writes `OUT`, its batches and
+/// its sidecar: a second sweep on the same output fails at once instead of racing. The kernel
+/// releases it when the process ends, however it ends; the file itself is removed on drop and
+/// the text in it (the holder's process id and command line) is only for the error message.
+struct OutLock {
+    path: PathBuf,
+    _file: std::fs::File,
+    since: std::time::SystemTime,
+}
+
+impl OutLock {
+    fn acquire(out: &Path) -> Result<OutLock, SweepError> {
+        use std::io::Write;
+        let path = lock_path(out);
+        let io = |e: std::io::Error| err(format!("cannot lock {}: {e}", path.display()));
+        loop {
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(io)?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                    let holder = holder.trim();
+                    return Err(err(format!(
+                        "{} is being written by another sweep ({}, holding {}); wait for it to finish or use another --out",
+                        out.display(),
+                        if holder.is_empty() {
+                            "a process that has not yet said who it is"
+                        } else {
+                            holder
+                        },
+                        path.display()
+                    )));
+                }
+                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+            }
+            // The holder before us removes the file as it finishes: if it did so after we opened
+            // it, we hold a lock on a removed file, and must lock the one now at `path`.
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::MetadataExt;
+                let mine = file.metadata().map_err(io)?;
+                match std::fs::metadata(&path) {
+                    Ok(now) if now.ino() == mine.ino() && now.dev() == mine.dev() => {}
+                    _ => continue,
+                }
+            }
+            let since = std::time::SystemTime::now();
+            let who = format!(
+                "process {}: {}",
+                std::process::id(),
+                std::env::args().collect::<Vec<_>>().join(" ")
+            );
+            file.set_len(0).map_err(io)?;
+            file.write_all(who.as_bytes()).map_err(io)?;
+            *held().lock().unwrap_or_else(|e| e.into_inner()) = Some(path.clone());
+            return Ok(OutLock {
+                path,
+                _file: file,
+                since,
+            });
+        }
+    }
+}
+
+impl Drop for OutLock {
+    fn drop(&mut self) {
+        // Removed while still locked; the file is closed (and unlocked) right after.
+        let _ = std::fs::remove_file(&self.path);
+        *held().lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+/// Whether `out` holds the finished result of `spec`'s `shard`: `Ok(true)` when it does,
+/// `Ok(false)` when `out` does not exist, an error naming what it holds otherwise.
+fn finished_here(spec: &Spec, shard: Shard, out: &Path) -> Result<bool, SweepError> {
+    match std::fs::metadata(out) {
+        Err(_) => return Ok(false),
+        Ok(m) if m.is_dir() => {
+            return Err(err(format!(
+                "--out {}: is a folder; name a results file (e.g. {})",
+                out.display(),
+                out.join("results.parquet").display()
+            )));
+        }
+        Ok(_) => {}
+    }
+    let hint = "use --force to replace it, or another --out";
+    let meta = input_meta(out).map_err(|e| {
+        err(format!(
+            "{} exists and is not a sweep's results ({e}); {hint}",
+            out.display()
+        ))
+    })?;
+    let fp = spec.fingerprint();
+    let same_spec = meta["spec_fingerprint"].as_str() == Some(fp.as_str());
+    let same_shard = meta["shard"].as_str() == Some(shard.to_string().as_str());
+    if same_spec && same_shard {
+        return Ok(true);
+    }
+    Err(err(format!(
+        "{} holds the finished results of {} (spec fingerprint {}, shard {}), not of this one (spec fingerprint {fp}, shard {shard}); {hint}",
+        out.display(),
+        if same_spec {
+            "another shard of this sweep"
+        } else {
+            "another sweep"
+        },
+        meta["spec_fingerprint"],
+        meta["shard"],
+    )))
+}
+
+/// Checks what can be checked of a sweep before any work: its size against `max_runs`, and that
+/// `out` names a file. [`run`] checks this too; the CLI calls it before saying what it will do.
+pub fn check(spec: &Spec, opts: &Options) -> Result<(), SweepError> {
+    let total = spec.total_runs();
+    if total > opts.max_runs {
+        return Err(err(format!(
+            "{}: {total} runs is more than the {} runs a sweep may have (--max-runs; the default is {DEFAULT_MAX_RUNS}); shrink the grid or raise --max-runs",
+            spec.origin, opts.max_runs
+        )));
+    }
+    if opts.out.is_dir() || opts.out.as_os_str().to_string_lossy().ends_with('/') {
+        return Err(err(format!(
+            "--out {}: is a folder; name a results file (e.g. {})",
+            opts.out.display(),
+            opts.out.join("results.parquet").display()
+        )));
+    }
+    Ok(())
+}
+
 /// Runs (or resumes) a sweep.
+///
+/// It takes `OUT.lock` first (a second sweep on the same output fails at once), removes the
+/// temporary files that killed writers of `OUT` left, and then: with no batches of an
+/// interrupted run in `OUT.parts`, an `OUT` that is already this spec's and shard's finished
+/// result is reported complete and left alone, and an `OUT` of anything else is refused, both
+/// unless [`Options::force`].
 pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
     let start = Instant::now();
+    check(spec, opts)?;
     let total = spec.total_runs();
     let shard = opts.shard;
     let count = shard.len(total);
     let parts = parts_dir(&opts.out);
+    let lock = OutLock::acquire(&opts.out)?;
+    for dest in [opts.out.clone(), sidecar(&opts.out)] {
+        undulate_core::output::remove_stale_temporaries(&dest, lock.since);
+    }
+    // Batches in OUT.parts mean that this spec's sweep was started (and allowed to replace OUT);
+    // without them, what OUT holds decides.
+    if !parts.exists() {
+        match finished_here(spec, shard, &opts.out) {
+            Ok(true) if !opts.force => {
+                return Ok(Summary {
+                    runs: count,
+                    resumed: count,
+                    computed: 0,
+                    failed: 0,
+                    wall_s: start.elapsed().as_secs_f64(),
+                    complete: true,
+                    already_complete: true,
+                });
+            }
+            Err(e) if !opts.force => return Err(e),
+            _ => {}
+        }
+    }
     let want = manifest(spec, shard);
     let manifest_path = parts.join("manifest.json");
     if parts.exists() {
@@ -628,6 +831,7 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
         .progress_chars("=> "),
     );
     bar.set_position(resumed);
+    bar.tick();
     let mut computed = 0;
     let mut failed = 0;
     let mut written = 0;
@@ -691,6 +895,7 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
             failed,
             wall_s: start.elapsed().as_secs_f64(),
             complete: false,
+            already_complete: false,
         });
     }
     bar.finish_and_clear();
@@ -706,6 +911,7 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
     )?;
     std::fs::remove_dir_all(&parts)
         .map_err(|e| err(format!("cannot remove {}: {e}", parts.display())))?;
+    drop(lock);
     Ok(Summary {
         runs: count,
         resumed,
@@ -713,6 +919,7 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
         failed,
         wall_s: start.elapsed().as_secs_f64(),
         complete: true,
+        already_complete: false,
     })
 }
 
@@ -752,7 +959,8 @@ fn join(
         }
     }
     sink.finish()?;
-    undulate_core::output::write_json(&sidecar(out), meta).map_err(|e| err(e.to_string()))?;
+    undulate_core::output::write_json(&sidecar(out), &with_columns(meta, format, &schema))
+        .map_err(|e| err(e.to_string()))?;
     Ok(failed)
 }
 
@@ -820,10 +1028,18 @@ pub struct MergeSummary {
     pub missing: u64,
 }
 
+/// The sweep metadata of a results file: inside a Parquet file (an unreadable one is an error
+/// about that file), else in its sidecar `OUT.json`.
 fn input_meta(path: &Path) -> Result<serde_json::Value, SweepError> {
-    let text = match Table::read_schema(path) {
-        Ok((_, m)) if m.contains_key(META_KEY) => m[META_KEY].clone(),
-        Ok(_) | Err(_) => std::fs::read_to_string(sidecar(path)).map_err(|e| {
+    let inside = if crate::table::is_csv(path) {
+        None
+    } else {
+        let (_, m) = Table::read_schema(path).map_err(|e| err(e.to_string()))?;
+        m.get(META_KEY).cloned()
+    };
+    let text = match inside {
+        Some(t) => t,
+        None => std::fs::read_to_string(sidecar(path)).map_err(|e| {
             err(format!(
                 "{}: no sweep metadata (and {}: {e})",
                 path.display(),
@@ -839,9 +1055,59 @@ fn input_meta(path: &Path) -> Result<serde_json::Value, SweepError> {
     })
 }
 
+/// The column types a CSV's sidecar records (`columns`), if it does.
+fn recorded_columns(meta: &serde_json::Value) -> Option<Vec<(String, Kind)>> {
+    meta["columns"]
+        .as_array()?
+        .iter()
+        .map(|c| {
+            let name = c.get(0)?.as_str()?;
+            Some((name.to_string(), Kind::from_name(c.get(1)?.as_str()?)?))
+        })
+        .collect()
+}
+
+/// The metadata of an output (sidecar and Parquet alike), with the column types for a CSV
+/// output's sidecar.
+fn with_columns(
+    meta: &serde_json::Value,
+    format: Format,
+    schema: &[(String, Kind)],
+) -> serde_json::Value {
+    let mut m = meta.clone();
+    if format == Format::Csv {
+        m["columns"] = schema
+            .iter()
+            .map(|(n, k)| serde_json::json!([n, k.name()]))
+            .collect();
+    }
+    m
+}
+
 /// Joins the outputs of the shards of one sweep into `out` (rows in run order). Inputs must come
-/// from the same spec; a run found in two inputs is an error.
+/// from the same spec and together hold every run of it; a run found in two inputs, a shard or
+/// run missing, a truncated input and a cell of the wrong type are errors naming the file, and
+/// no output is written.
 pub fn merge(inputs: &[PathBuf], out: &Path, format: Format) -> Result<MergeSummary, SweepError> {
+    merge_inputs(inputs, out, format, false)
+}
+
+/// [`merge`], but runs of the sweep in no input are only counted in [`MergeSummary::missing`]
+/// (`sweep merge --allow-missing`).
+pub fn merge_allowing_missing(
+    inputs: &[PathBuf],
+    out: &Path,
+    format: Format,
+) -> Result<MergeSummary, SweepError> {
+    merge_inputs(inputs, out, format, true)
+}
+
+fn merge_inputs(
+    inputs: &[PathBuf],
+    out: &Path,
+    format: Format,
+    allow_missing: bool,
+) -> Result<MergeSummary, SweepError> {
     if inputs.is_empty() {
         return Err(err("merge: no input files"));
     }
@@ -870,12 +1136,126 @@ pub fn merge(inputs: &[PathBuf], out: &Path, format: Format) -> Result<MergeSumm
         })
         .unwrap_or_default();
     let total = metas[0]["total_runs"].as_u64().unwrap_or(0);
-    let schemas: Vec<Vec<(String, Kind)>> = inputs
+    // Shards of one sweep: every one of them must be there.
+    let shards: Vec<Option<Shard>> = metas
         .iter()
-        .map(|p| Table::read_schema(p).map(|s| s.0))
-        .collect::<Result<_, _>>()
-        .map_err(|e| err(e.to_string()))?;
-    let schema = union_schema(schemas.iter().map(|s| s.as_slice()), &params);
+        .map(|m| m["shard"].as_str().and_then(|s| s.parse().ok()))
+        .collect();
+    for (i, s) in shards.iter().enumerate() {
+        if let Some(s) = s
+            && let Some(j) = shards[..i].iter().position(|t| t == &Some(*s))
+        {
+            return Err(err(format!(
+                "shard {s} is in both {} and {} (duplicated shard?)",
+                inputs[j].display(),
+                inputs[i].display()
+            )));
+        }
+    }
+    if !allow_missing
+        && let Some(Some(first)) = shards.first()
+        && shards.iter().all(|s| s.is_some_and(|s| s.n == first.n))
+    {
+        let missing: Vec<String> = (1..=first.n)
+            .filter(|k| !shards.iter().any(|s| s.is_some_and(|s| s.k == *k)))
+            .take(20)
+            .map(|k| format!("{k}/{}", first.n))
+            .collect();
+        if !missing.is_empty() {
+            return Err(err(format!(
+                "merge: shard{} {} of the sweep {} missing (the inputs are shards {}); add {}, or use --allow-missing to merge what is there",
+                if missing.len() > 1 { "s" } else { "" },
+                missing.join(", "),
+                if missing.len() > 1 { "are" } else { "is" },
+                shards
+                    .iter()
+                    .flatten()
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if missing.len() > 1 { "them" } else { "it" },
+            )));
+        }
+    }
+    // CSV inputs: the whole table (read once, with the types their sidecar records), checked to
+    // end with a newline (every line undulate writes does: a file that does not was cut short).
+    let mut csv_tables: Vec<Option<Table>> = Vec::with_capacity(inputs.len());
+    for (p, m) in inputs.iter().zip(&metas) {
+        if !crate::table::is_csv(p) {
+            csv_tables.push(None);
+            continue;
+        }
+        let cols = recorded_columns(m);
+        let t = Table::read_csv(p, cols.as_deref()).map_err(|e| err(e.to_string()))?;
+        let bytes = std::fs::read(p).map_err(|e| err(format!("{}: {e}", p.display())))?;
+        if bytes.last().is_some_and(|&b| b != b'\n') {
+            return Err(err(format!(
+                "{}: the last line does not end with a newline (a truncated file?)",
+                p.display()
+            )));
+        }
+        csv_tables.push(Some(t));
+    }
+    // Every input's columns, and those whose type it tells: in a CSV without recorded types, a
+    // column without any value says nothing of its type.
+    let mut all_columns: Vec<(String, Kind)> = Vec::new();
+    let mut schemas: Vec<Vec<(String, Kind)>> = Vec::with_capacity(inputs.len());
+    for ((p, t), m) in inputs.iter().zip(&csv_tables).zip(&metas) {
+        let s = match t {
+            Some(t) => {
+                all_columns.extend(t.columns.iter().cloned());
+                let recorded = recorded_columns(m).is_some();
+                t.columns
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, c)| {
+                        recorded
+                            || crate::table::fixed_kind(&c.0).is_some()
+                            || t.rows.iter().any(|r| r[*j] != Cell::Null)
+                    })
+                    .map(|(_, c)| c.clone())
+                    .collect()
+            }
+            None => Table::read_schema(p)
+                .map(|s| s.0)
+                .map_err(|e| err(e.to_string()))?,
+        };
+        schemas.push(s);
+    }
+    // A column's type is the same in every input (integers widen to floats): a column that is
+    // a number in one input and a word in another is an error.
+    for (i, s) in schemas.iter().enumerate() {
+        for (name, kind) in s {
+            for (j, other) in schemas[..i].iter().enumerate() {
+                if let Some((_, k)) = other.iter().find(|c| &c.0 == name)
+                    && k != kind
+                    && (*k == Kind::Str
+                        || *kind == Kind::Str
+                        || *k == Kind::Bool
+                        || *kind == Kind::Bool)
+                {
+                    return Err(err(format!(
+                        "column {name} is {} in {} but {} in {}",
+                        k.name(),
+                        inputs[j].display(),
+                        kind.name(),
+                        inputs[i].display()
+                    )));
+                }
+            }
+        }
+    }
+    let untyped: Vec<(String, Kind)> = all_columns
+        .into_iter()
+        .filter(|c| !schemas.iter().flatten().any(|d| d.0 == c.0))
+        .collect();
+    let schema = union_schema(
+        schemas
+            .iter()
+            .map(|s| s.as_slice())
+            .chain(std::iter::once(untyped.as_slice())),
+        &params,
+    );
     let run_col = schema
         .iter()
         .position(|c| c.0 == "run")
@@ -887,15 +1267,13 @@ pub fn merge(inputs: &[PathBuf], out: &Path, format: Format) -> Result<MergeSumm
         rows: std::collections::VecDeque<Vec<Cell>>,
     }
     let mut cursors: Vec<Cursor> = Vec::new();
-    for p in inputs {
-        let chunks: Box<dyn Iterator<Item = _>> =
-            if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
-                let (t, _) = Table::read(p).map_err(|e| err(e.to_string()))?;
-                Box::new(std::iter::once(Ok(t)))
-            } else {
-                let mut m = BTreeMap::new();
-                Box::new(ParquetChunks::open(p, &mut m).map_err(|e| err(e.to_string()))?)
-            };
+    for (p, t) in inputs.iter().zip(csv_tables) {
+        let chunks: Box<dyn Iterator<Item = _>> = if let Some(t) = t {
+            Box::new(std::iter::once(Ok(t)))
+        } else {
+            let mut m = BTreeMap::new();
+            Box::new(ParquetChunks::open(p, &mut m).map_err(|e| err(e.to_string()))?)
+        };
         cursors.push(Cursor {
             chunks,
             rows: Default::default(),
@@ -922,6 +1300,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, format: Format) -> Result<MergeSumm
         &schema,
         &serde_json::to_string(&meta).unwrap_or_default(),
     )?;
+    let mut per_input = vec![0u64; inputs.len()];
     let mut pending = Table {
         columns: schema.clone(),
         rows: Vec::new(),
@@ -965,6 +1344,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, format: Format) -> Result<MergeSumm
             )));
         }
         last = Some((run, i));
+        per_input[i] += 1;
         pending
             .rows
             .push(cursors[i].rows.pop_front().expect("front exists"));
@@ -975,8 +1355,25 @@ pub fn merge(inputs: &[PathBuf], out: &Path, format: Format) -> Result<MergeSumm
         }
     }
     sink.write(&pending)?;
+    for ((p, m), n) in inputs.iter().zip(&metas).zip(&per_input) {
+        if let Some(want) = m["runs_in_file"].as_u64()
+            && *n != want
+        {
+            return Err(err(format!(
+                "{}: holds {n} rows, but its metadata says {want} (a truncated file?)",
+                p.display()
+            )));
+        }
+    }
+    if !allow_missing && rows < total {
+        return Err(err(format!(
+            "merge: the inputs hold {rows} of the sweep's {total} runs ({} missing: a shard missing or unfinished?); add it, or use --allow-missing to merge what is there",
+            total - rows
+        )));
+    }
     sink.finish()?;
-    undulate_core::output::write_json(&sidecar(out), &meta).map_err(|e| err(e.to_string()))?;
+    undulate_core::output::write_json(&sidecar(out), &with_columns(&meta, format, &schema))
+        .map_err(|e| err(e.to_string()))?;
     Ok(MergeSummary {
         rows,
         missing: total.saturating_sub(rows),
@@ -997,6 +1394,8 @@ mod tests {
             progress: false,
             provenance: serde_json::json!({}),
             max_batches: None,
+            force: false,
+            max_runs: DEFAULT_MAX_RUNS,
         }
     }
 
@@ -1115,17 +1514,251 @@ mod tests {
         assert_eq!(Table::read(&merged).unwrap().0, reference);
         // A missing shard is reported, a duplicated one refused.
         assert_eq!(
-            merge(&files[..2], &merged, Format::Parquet)
+            merge_allowing_missing(&files[..2], &merged, Format::Parquet)
                 .unwrap()
                 .missing,
             3
         );
+        let e = merge(&files[..2], &merged, Format::Parquet)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("shard 3/3 of the sweep is missing"), "{e}");
         let dup = vec![files[0].clone(), files[0].clone()];
         assert!(
             merge(&dup, &merged, Format::Parquet)
                 .unwrap_err()
                 .to_string()
                 .contains("is in both")
+        );
+    }
+
+    /// A finished output is this sweep's (a rerun says so and computes nothing) or another's (a
+    /// rerun is refused unless forced); a second writer of one output fails at once on the
+    /// lock; stale temporary files of a killed writer go; the size and `--out` are checked
+    /// before any work.
+    #[test]
+    fn finished_outputs_locks_and_limits() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = Spec::parse(SPEC, "s.toml", None).unwrap();
+        let out = dir.path().join("r.parquet");
+        // A killed writer's temporary files (old), and a file of another name (kept).
+        let stale = dir.path().join(".r.parquet.Ab12Cd.tmp");
+        let stale_json = dir.path().join(".r.parquet.json.Ab12Cd.tmp");
+        let other = dir.path().join(".notes.Ab12Cd.tmp");
+        for f in [&stale, &stale_json, &other] {
+            std::fs::write(f, b"partial").unwrap();
+        }
+        let s = run(&spec, &opts(&out, Shard::default())).unwrap();
+        assert_eq!((s.computed, s.already_complete), (10, false));
+        assert!(!stale.exists() && !stale_json.exists() && other.exists());
+        assert!(!lock_path(&out).exists());
+        let before = std::fs::read(&out).unwrap();
+        let mtime = std::fs::metadata(&out).unwrap().modified().unwrap();
+
+        // The same spec again: complete, nothing computed or written.
+        let s = run(&spec, &opts(&out, Shard::default())).unwrap();
+        assert_eq!(
+            (s.computed, s.resumed, s.complete, s.already_complete),
+            (0, 10, true, true)
+        );
+        assert_eq!(std::fs::metadata(&out).unwrap().modified().unwrap(), mtime);
+        // Another shard of it, or another spec: refused, the file untouched.
+        let half = Shard { k: 1, n: 2 };
+        let e = run(&spec, &opts(&out, half)).unwrap_err().to_string();
+        assert!(
+            e.contains("another shard of this sweep") && e.contains("--force"),
+            "{e}"
+        );
+        let b = Spec::parse(&SPEC.replace("-0.25", "-0.3"), "b.toml", None).unwrap();
+        let e = run(&b, &opts(&out, Shard::default()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("another sweep") && e.contains("r.parquet") && !e.contains('\n'),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&out).unwrap(), before);
+        // Not a sweep's file at all: refused too.
+        let junk = dir.path().join("junk.parquet");
+        std::fs::write(&junk, b"not parquet").unwrap();
+        let e = run(&spec, &opts(&junk, Shard::default()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("junk.parquet") && e.contains("--force"), "{e}");
+        // Forced: replaced by b's rows.
+        let mut o = opts(&out, Shard::default());
+        o.force = true;
+        let s = run(&b, &o).unwrap();
+        assert_eq!(s.computed, 10);
+        let meta = input_meta(&out).unwrap();
+        assert_eq!(
+            meta["spec_fingerprint"].as_str(),
+            Some(b.fingerprint().as_str())
+        );
+
+        // A second writer while the first holds the lock: refused at once, naming the holder.
+        let held = OutLock::acquire(&out).unwrap();
+        let e = run(&b, &opts(&out, Shard::default()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("being written by another sweep")
+                && e.contains(&format!("process {}", std::process::id()))
+                && e.contains("r.parquet.lock"),
+            "{e}"
+        );
+        drop(held);
+        assert!(
+            run(&b, &opts(&out, Shard::default()))
+                .unwrap()
+                .already_complete
+        );
+
+        // Too many runs, or a folder as --out: refused before any work.
+        let mut o = opts(&dir.path().join("big.parquet"), Shard::default());
+        o.max_runs = 9;
+        let e = run(&spec, &o).unwrap_err().to_string();
+        assert!(
+            e.contains("10 runs is more than the 9") && e.contains("--max-runs"),
+            "{e}"
+        );
+        assert!(!parts_dir(&o.out).exists() && !lock_path(&o.out).exists());
+        let e = run(&spec, &opts(dir.path(), Shard::default()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("is a folder"), "{e}");
+    }
+
+    /// Issue 21, item 10: CSV shards keep their types (floats that print as integers, an
+    /// `error` column without errors); a word in a numeric cell, a truncated shard and a missing
+    /// one are errors naming the file, and no output is written.
+    #[test]
+    fn merges_are_strict_about_types_truncation_and_missing_shards() {
+        let dir = tempfile::tempdir().unwrap();
+        let text = "set = [\"simulation.t_end=100\", \"simulation.samples=201\"]\nbatch = 2\n[parameters]\n\"coupling.drive\" = [0.0, 1.0]\n\"coupling.gap\" = [0.05, 0.06]\n";
+        let spec = Spec::parse(text, "s.toml", None).unwrap();
+        let mut csvs = Vec::new();
+        let mut parquets = Vec::new();
+        for k in 1..=2 {
+            let shard = Shard { k, n: 2 };
+            let c = dir.path().join(format!("s{k}.csv"));
+            let mut o = opts(&c, shard);
+            o.format = Format::Csv;
+            run(&spec, &o).unwrap();
+            csvs.push(c);
+            let p = dir.path().join(format!("s{k}.parquet"));
+            run(&spec, &opts(&p, shard)).unwrap();
+            parquets.push(p);
+        }
+        let whole = dir.path().join("whole.parquet");
+        run(&spec, &opts(&whole, Shard::default())).unwrap();
+        let (reference, _) = Table::read(&whole).unwrap();
+        let kind = |t: &Table, c: &str| t.columns[t.column(c).unwrap()].1;
+        assert_eq!(kind(&reference, "coupling.drive"), Kind::F64);
+        assert_eq!(kind(&reference, "error"), Kind::Str);
+
+        let merged = dir.path().join("m.parquet");
+        merge(&csvs, &merged, Format::Parquet).unwrap();
+        let (t, _) = Table::read(&merged).unwrap();
+        assert_eq!(kind(&t, "coupling.drive"), Kind::F64);
+        assert_eq!(kind(&t, "error"), Kind::Str);
+        assert_eq!(t, reference);
+        // CSV to CSV, read back through its sidecar's types.
+        let merged_csv = dir.path().join("m.csv");
+        merge(&csvs, &merged_csv, Format::Csv).unwrap();
+        let meta = input_meta(&merged_csv).unwrap();
+        let cols = recorded_columns(&meta).unwrap();
+        assert_eq!(
+            Table::read_csv(&merged_csv, Some(&cols)).unwrap(),
+            reference
+        );
+
+        let fails = |inputs: &[PathBuf], out: &Path| -> String {
+            let e = merge(inputs, out, Format::Parquet).unwrap_err().to_string();
+            assert!(!out.exists(), "{e}");
+            assert!(!e.contains('\n'), "{e}");
+            e
+        };
+        let out = dir.path().join("bad.parquet");
+        // A word in a numeric column of a CSV shard.
+        let text1 = std::fs::read_to_string(&csvs[1]).unwrap();
+        let header: Vec<&str> = text1.lines().next().unwrap().split(',').collect();
+        let col = header.iter().position(|h| *h == "period").unwrap();
+        let mut lines: Vec<String> = text1.lines().map(str::to_string).collect();
+        let mut cells: Vec<String> = lines[2].split(',').map(str::to_string).collect();
+        cells[col] = "abc".into();
+        lines[2] = cells.join(",");
+        let bad = dir.path().join("bad1.csv");
+        std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
+        std::fs::copy(sidecar(&csvs[1]), sidecar(&bad)).unwrap();
+        let e = fails(&[csvs[0].clone(), bad.clone()], &out);
+        assert!(
+            e.contains("bad1.csv")
+                && e.contains("line 3")
+                && e.contains("period")
+                && e.contains("abc"),
+            "{e}"
+        );
+        // The same without the sidecar's types.
+        std::fs::write(sidecar(&bad), {
+            let mut m = input_meta(&csvs[1]).unwrap();
+            m.as_object_mut().unwrap().remove("columns");
+            m.to_string()
+        })
+        .unwrap();
+        let e = fails(&[csvs[0].clone(), bad.clone()], &out);
+        assert!(
+            // Its one value is a word: the column reads as strings, which the merge refuses.
+            e.contains("bad1.csv")
+                && e.contains("period")
+                && e.contains("float64 in")
+                && e.contains("but string in"),
+            "{e}"
+        );
+        // Truncated: in the middle of a line, or at a line's end.
+        let cut = dir.path().join("cut1.csv");
+        std::fs::write(&cut, &text1[..text1.len() - 7]).unwrap();
+        std::fs::copy(sidecar(&csvs[1]), sidecar(&cut)).unwrap();
+        let e = fails(&[csvs[0].clone(), cut.clone()], &out);
+        assert!(e.contains("cut1.csv") && e.contains("truncated"), "{e}");
+        let lines: Vec<&str> = text1.lines().collect();
+        std::fs::write(&cut, lines[..lines.len() - 1].join("\n") + "\n").unwrap();
+        let e = fails(&[csvs[0].clone(), cut.clone()], &out);
+        assert!(
+            e.contains("cut1.csv") && e.contains("holds 1 rows, but its metadata says 2"),
+            "{e}"
+        );
+        let pq = dir.path().join("cut1.parquet");
+        let bytes = std::fs::read(&parquets[1]).unwrap();
+        std::fs::write(&pq, &bytes[..bytes.len() / 2]).unwrap();
+        let e = fails(&[parquets[0].clone(), pq.clone()], &out);
+        assert!(e.starts_with(&pq.display().to_string()), "{e}");
+        // A shard missing.
+        let e = fails(&parquets[..1], &out);
+        assert!(
+            e.contains("shard 2/2 of the sweep is missing") && e.contains("--allow-missing"),
+            "{e}"
+        );
+        let m = merge_allowing_missing(&parquets[..1], &out, Format::Parquet).unwrap();
+        assert_eq!((m.rows, m.missing), (2, 2));
+        // A column that is a number in one input and a word in another.
+        let mut t = Table::read(&parquets[1]).unwrap().0;
+        let j = t.column("period").unwrap();
+        t.columns[j].1 = Kind::Str;
+        for r in &mut t.rows {
+            r[j] = Cell::Str("x".into());
+        }
+        let meta = Table::read_schema(&parquets[1]).unwrap().1;
+        let odd = dir.path().join("odd.parquet");
+        t.write_parquet(&odd, &meta.into_iter().collect::<Vec<_>>())
+            .unwrap();
+        let e = fails(
+            &[parquets[0].clone(), odd],
+            &dir.path().join("bad2.parquet"),
+        );
+        assert!(
+            e.contains("column period is float64") && e.contains("odd.parquet"),
+            "{e}"
         );
     }
 

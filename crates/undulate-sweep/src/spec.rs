@@ -367,6 +367,14 @@ impl Ctx<'_> {
     }
 }
 
+/// The most values of one grid axis (as many as the default maximum of runs per sweep).
+pub const MAX_AXIS_VALUES: u64 = 10_000_000;
+
+/// Axis values checked against the model before any run, at most: all of a shorter axis; of a
+/// longer one, its first and last values and evenly spaced ones between (a value not checked
+/// that the model refuses gives its runs a row with an `error`, like any run that fails).
+const CHECKED_VALUES: usize = 2_000;
+
 /// The values of a grid `{ from, to, step }`, both ends included.
 fn grid_values(
     cx: &Ctx,
@@ -404,6 +412,17 @@ fn grid_values(
         ));
     }
     let ratio = (to - from) / step;
+    // Checked before the conversion to an integer, which saturates (and `+ 1` then wraps).
+    if ratio.is_nan() || ratio >= MAX_AXIS_VALUES as f64 {
+        return Err(cx.bad(
+            key,
+            v,
+            format!(
+                "{:.3e} values, more than the {MAX_AXIS_VALUES} a sweep axis can hold (a larger step?)",
+                ratio + 1.0
+            ),
+        ));
+    }
     // Both ends included: the last point is `to` itself when it lies on the grid (up to rounding).
     let near = ratio.round();
     let (count, ends_on_to) = if (ratio - near).abs() <= 1e-9 * near.abs().max(1.0) {
@@ -411,11 +430,11 @@ fn grid_values(
     } else {
         (ratio.floor() as u64 + 1, false)
     };
-    if count > 100_000_000 {
+    if count > MAX_AXIS_VALUES {
         return Err(cx.bad(
             key,
             v,
-            format!("{count} values is more than a sweep axis can hold"),
+            format!("{count} values, more than the {MAX_AXIS_VALUES} a sweep axis can hold (a larger step?)"),
         ));
     }
     Ok((0..count)
@@ -725,6 +744,7 @@ impl Spec {
                 .collect::<Result<Vec<_>, _>>()?,
             Some(v) => return Err(cx.bad("lesions", v, "expected [[lesions]] tables")),
         };
+        Lesion::check_names(&cx_origin(origin), &lesions)?;
         let intact = match root.get("intact") {
             None => true,
             Some(toml::Value::Boolean(b)) => *b,
@@ -787,7 +807,15 @@ impl Spec {
                     suggest(&axis.key, ["noise.strength"])
                 )));
             }
-            for v in &axis.values {
+            let n = axis.values.len();
+            let picks: Vec<usize> = if n <= CHECKED_VALUES {
+                (0..n).collect()
+            } else {
+                (0..CHECKED_VALUES)
+                    .map(|k| k * (n - 1) / (CHECKED_VALUES - 1))
+                    .collect()
+            };
+            for v in picks.into_iter().map(|k| &axis.values[k]) {
                 let set = format!("{}={}", axis.key, v.to_toml());
                 self.model_with(std::slice::from_ref(&set)).map_err(|e| {
                     cx.err(format!("parameters.{:?} = {}: {e}", axis.key, v.to_toml()))

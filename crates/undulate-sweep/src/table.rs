@@ -70,6 +70,35 @@ pub enum Kind {
     Str,
 }
 
+impl Kind {
+    /// The type's name in the sidecar's `columns` (Arrow's names).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::F64 => "float64",
+            Kind::I64 => "int64",
+            Kind::U64 => "uint64",
+            Kind::Bool => "bool",
+            Kind::Str => "string",
+        }
+    }
+    /// The type of a name written by [`Kind::name`].
+    pub fn from_name(name: &str) -> Option<Kind> {
+        [Kind::F64, Kind::I64, Kind::U64, Kind::Bool, Kind::Str]
+            .into_iter()
+            .find(|k| k.name() == name)
+    }
+}
+
+/// The type a column always has, whatever its values (and whether it has any): the identity
+/// columns, the integrator's counts and the messages.
+pub fn fixed_kind(name: &str) -> Option<Kind> {
+    match name {
+        "run" | "seed" | "replicate" | "steps" | "rejected_steps" => Some(Kind::U64),
+        "error" | "lesion" | "lyapunov_error" => Some(Kind::Str),
+        _ => None,
+    }
+}
+
 impl Cell {
     fn kind(&self) -> Option<Kind> {
         Some(match self {
@@ -279,10 +308,12 @@ impl Table {
     pub fn push_row(&mut self, cells: Vec<(String, Cell)>) {
         let mut row = vec![Cell::Null; self.columns.len()];
         for (name, cell) in cells {
+            let fixed = fixed_kind(&name);
             let i = match self.column(&name) {
                 Some(i) => i,
                 None => {
-                    self.columns.push((name, cell.kind().unwrap_or(Kind::F64)));
+                    let kind = fixed.or(cell.kind()).unwrap_or(Kind::F64);
+                    self.columns.push((name, kind));
                     for r in &mut self.rows {
                         r.push(Cell::Null);
                     }
@@ -290,7 +321,7 @@ impl Table {
                     self.columns.len() - 1
                 }
             };
-            if let Some(k) = cell.kind() {
+            if let Some(k) = cell.kind().filter(|_| fixed.is_none()) {
                 let had = self.rows.iter().any(|r| r[i] != Cell::Null) || row[i] != Cell::Null;
                 let kind = if had { unify(self.columns[i].1, k) } else { k };
                 if kind != self.columns[i].1 {
@@ -443,11 +474,7 @@ impl Table {
         let mut out = Table::default();
         let mut meta = BTreeMap::new();
         if is_csv(path) {
-            let text = std::fs::read_to_string(path).map_err(|e| TableError::Io {
-                path: path.display().to_string(),
-                source: e,
-            })?;
-            return Ok((parse_csv(&text), meta));
+            return Ok((Table::read_csv(path, None)?, meta));
         }
         for chunk in ParquetChunks::open(path, &mut meta)? {
             let t = chunk?;
@@ -482,7 +509,8 @@ impl Table {
     }
 }
 
-fn is_csv(path: &Path) -> bool {
+/// Whether a table file is CSV (by its extension; Parquet otherwise).
+pub fn is_csv(path: &Path) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
@@ -549,84 +577,123 @@ pub fn write_csv_rows(w: &mut dyn Write, t: &Table, header: bool) -> std::io::Re
     Ok(())
 }
 
-fn split_csv_line(line: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut cur = String::new();
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
+impl Table {
+    /// Reads a CSV table with the `csv` crate. Column types come from `schema` where it names the
+    /// column (a sidecar's `columns`), else from [`fixed_kind`], else from the values: all
+    /// integers give `int64`, all numbers `float64`, all `true`/`false` `bool`, none of these
+    /// `string`, no values `float64`. A cell that is not of its column's type, a column that
+    /// mixes numbers with words, and a line with another number of cells than the header are
+    /// errors naming the file, the line and the column.
+    pub fn read_csv(path: &Path, schema: Option<&[(String, Kind)]>) -> Result<Table, TableError> {
+        let p = path.display().to_string();
+        let fmt = |m: String| TableError::Format {
+            path: p.clone(),
+            message: m,
+        };
+        let csv_err = |e: csv::Error| match e.kind() {
+            csv::ErrorKind::Io(_) => {
+                let csv::ErrorKind::Io(io) = e.into_kind() else {
+                    unreachable!()
+                };
+                TableError::Io {
+                    path: p.clone(),
+                    source: io,
+                }
             }
-            ('"', _) => quoted = !quoted,
-            (',', false) => out.push(std::mem::take(&mut cur)),
-            (c, _) => cur.push(c),
-        }
-    }
-    out.push(cur);
-    out
-}
-
-fn parse_csv(text: &str) -> Table {
-    let mut lines = text.lines();
-    let header = lines.next().map(split_csv_line).unwrap_or_default();
-    let raw: Vec<Vec<String>> = lines
-        .filter(|l| !l.is_empty())
-        .map(split_csv_line)
-        .collect();
-    let mut columns = Vec::new();
-    for (j, name) in header.iter().enumerate() {
-        let vals = raw
+            csv::ErrorKind::UnequalLengths {
+                pos,
+                expected_len,
+                len,
+            } => fmt(format!(
+                "line {}: {len} cells where the header has {expected_len} (a truncated file?)",
+                pos.as_ref().map_or(0, |p| p.line())
+            )),
+            _ => fmt(e.to_string()),
+        };
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .flexible(false)
+            .from_path(path)
+            .map_err(csv_err)?;
+        let header: Vec<String> = rdr
+            .headers()
+            .map_err(csv_err)?
             .iter()
-            .filter_map(|r| r.get(j))
-            .filter(|s| !s.is_empty());
-        let mut kind: Option<Kind> = None;
-        for v in vals {
-            let k =
-                if name == "run" || name == "seed" || name == "steps" || name == "rejected_steps" {
-                    if v.parse::<u64>().is_ok() {
-                        Kind::U64
+            .map(str::to_string)
+            .collect();
+        let mut lines = Vec::new();
+        let mut raw = Vec::new();
+        for rec in rdr.records() {
+            let rec = rec.map_err(csv_err)?;
+            lines.push(rec.position().map_or(0, |p| p.line()));
+            raw.push(rec);
+        }
+        let is_num = |v: &str| v.parse::<f64>().is_ok();
+        let mut columns = Vec::with_capacity(header.len());
+        for (j, name) in header.iter().enumerate() {
+            let given = schema.and_then(|s| s.iter().find(|c| &c.0 == name).map(|c| c.1));
+            let kind = match given.or_else(|| fixed_kind(name)) {
+                Some(k) => k,
+                None => {
+                    let vals = || raw.iter().map(|r| &r[j]).filter(|v| !v.is_empty());
+                    if vals().next().is_none() {
+                        Kind::F64
+                    } else if vals().all(|v| v.parse::<i64>().is_ok()) {
+                        Kind::I64
+                    } else if vals().all(is_num) {
+                        Kind::F64
+                    } else if vals().all(|v| v == "true" || v == "false") {
+                        Kind::Bool
+                    } else if let Some(k) = vals().position(is_num) {
+                        let word = raw
+                            .iter()
+                            .enumerate()
+                            .find(|(_, r)| !r[j].is_empty() && !is_num(&r[j]))
+                            .map(|(i, _)| i)
+                            .unwrap_or(k);
+                        return Err(fmt(format!(
+                            "line {}, column {name}: {:?} is not a number, but the column's other values are",
+                            lines[word], &raw[word][j]
+                        )));
                     } else {
                         Kind::Str
                     }
-                } else if v.parse::<i64>().is_ok() {
-                    Kind::I64
-                } else if v.parse::<f64>().is_ok() {
-                    Kind::F64
-                } else if v == "true" || v == "false" {
-                    Kind::Bool
-                } else {
-                    Kind::Str
-                };
-            kind = Some(kind.map_or(k, |a| unify(a, k)));
+                }
+            };
+            columns.push((name.clone(), kind));
         }
-        columns.push((name.clone(), kind.unwrap_or(Kind::F64)));
+        let mut rows = Vec::with_capacity(raw.len());
+        for (i, r) in raw.iter().enumerate() {
+            let mut row = Vec::with_capacity(columns.len());
+            for (j, (name, kind)) in columns.iter().enumerate() {
+                let s = &r[j];
+                if s.is_empty() {
+                    row.push(Cell::Null);
+                    continue;
+                }
+                let cell = match kind {
+                    Kind::F64 => s.parse().ok().map(Cell::F64),
+                    Kind::I64 => s.parse().ok().map(Cell::I64),
+                    Kind::U64 => s.parse().ok().map(Cell::U64),
+                    Kind::Bool => match s {
+                        "true" => Some(Cell::Bool(true)),
+                        "false" => Some(Cell::Bool(false)),
+                        _ => None,
+                    },
+                    Kind::Str => Some(Cell::Str(s.to_string())),
+                };
+                row.push(cell.ok_or_else(|| {
+                    fmt(format!(
+                        "line {}, column {name}: {s:?} is not a {} value",
+                        lines[i],
+                        kind.name()
+                    ))
+                })?);
+            }
+            rows.push(row);
+        }
+        Ok(Table { columns, rows })
     }
-    let rows = raw
-        .into_iter()
-        .map(|r| {
-            columns
-                .iter()
-                .enumerate()
-                .map(|(j, (_, k))| {
-                    let s = r.get(j).map(String::as_str).unwrap_or("");
-                    if s.is_empty() {
-                        return Cell::Null;
-                    }
-                    match k {
-                        Kind::F64 => s.parse().map(Cell::F64).unwrap_or(Cell::Null),
-                        Kind::I64 => s.parse().map(Cell::I64).unwrap_or(Cell::Null),
-                        Kind::U64 => s.parse().map(Cell::U64).unwrap_or(Cell::Null),
-                        Kind::Bool => Cell::Bool(s == "true"),
-                        Kind::Str => Cell::Str(s.to_string()),
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    Table { columns, rows }
 }
 
 /// Rows per Parquet row group.
@@ -811,6 +878,11 @@ pub fn union_schema<'a>(
             }
         }
     }
+    for c in &mut all {
+        if let Some(k) = fixed_kind(&c.0) {
+            c.1 = k;
+        }
+    }
     let order = column_order(params);
     all.sort_by(|a, b| order(&a.0, &b.0));
     all
@@ -876,6 +948,47 @@ mod tests {
         t.write_csv(&p).unwrap();
         let (back, _) = Table::read(&p).unwrap();
         assert_eq!(back, t);
+    }
+
+    #[test]
+    fn csv_cells_of_the_wrong_type_are_errors_naming_file_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        std::fs::write(&p, "run,x,error\n0,1.5,\n1,abc,\n2,2,\n").unwrap();
+        let e = Table::read_csv(&p, None).unwrap_err().to_string();
+        assert!(
+            e.contains("t.csv")
+                && e.contains("line 3, column x")
+                && e.contains("\"abc\" is not a number"),
+            "{e}"
+        );
+        // With recorded types: a float column whose values print as integers stays float, an
+        // empty `error` column is a string column, and a word is not a float64.
+        std::fs::write(&p, "run,x,error\n0,1,\n1,2,\n").unwrap();
+        let t = Table::read_csv(&p, None).unwrap();
+        assert_eq!(t.columns[1].1, Kind::I64);
+        assert_eq!(t.columns[2].1, Kind::Str);
+        let schema = vec![("x".to_string(), Kind::F64)];
+        let t = Table::read_csv(&p, Some(&schema)).unwrap();
+        assert_eq!(t.columns[1].1, Kind::F64);
+        assert_eq!(t.rows[1][1], Cell::F64(2.0));
+        std::fs::write(&p, "run,x,error\n0,1,\n1,two,\n").unwrap();
+        let e = Table::read_csv(&p, Some(&schema)).unwrap_err().to_string();
+        assert!(
+            e.contains("line 3, column x: \"two\" is not a float64"),
+            "{e}"
+        );
+        // A line with fewer cells than the header.
+        std::fs::write(&p, "run,x,error\n0,1,\n1,2\n").unwrap();
+        let e = Table::read_csv(&p, None).unwrap_err().to_string();
+        assert!(e.contains("line 3: 2 cells where the header has 3"), "{e}");
+        // `error` is a string column even when no run failed.
+        let mut t = Table::default();
+        t.push_row(vec![
+            ("run".into(), Cell::U64(0)),
+            ("error".into(), Cell::Null),
+        ]);
+        assert_eq!(t.columns[1].1, Kind::Str);
     }
 
     #[test]

@@ -49,6 +49,13 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Replace --out even when it holds another sweep's (or shard's) finished results, and
+    /// recompute it when it holds this one's.
+    #[arg(long)]
+    pub force: bool,
+    /// Refuse sweeps of more runs than this (all shards together).
+    #[arg(long, value_name = "N", default_value_t = runner::DEFAULT_MAX_RUNS)]
+    pub max_runs: u64,
 }
 
 /// `sweep` subcommands.
@@ -72,6 +79,9 @@ pub struct MergeArgs {
     /// Table format (default: from the extension of --out).
     #[arg(long, value_enum)]
     pub format: Option<FormatArg>,
+    /// Merge even when shards or runs of the sweep are missing (they are counted, not an error).
+    #[arg(long)]
+    pub allow_missing: bool,
 }
 
 /// Arguments of `sweep plot`.
@@ -95,7 +105,7 @@ pub struct PlotArgs {
     /// For a line plot, one line per value of this column (e.g. lesion).
     #[arg(long)]
     pub by: Option<String>,
-    /// Figure (.png or .svg).
+    /// Figure: .png, .svg, .jpg or .jpeg (the format follows the extension; others are refused).
     #[arg(long, short, value_name = "FILE", default_value = "sweep.png")]
     pub out: PathBuf,
 }
@@ -135,9 +145,6 @@ fn run_spec(a: RunArgs) -> Result<()> {
         None => Shard::default(),
     };
     let format = format_of(a.format, &a.out);
-    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        super::common::ensure_dir(dir)?;
-    }
     let provenance = serde_json::json!({
         "program": "undulate",
         "version": undulate_core::VERSION,
@@ -145,6 +152,21 @@ fn run_spec(a: RunArgs) -> Result<()> {
         "model_source": spec.model_path.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "<default model>".into()),
         "fixed_overrides": spec.fixed,
     });
+    let opts = Options {
+        out: a.out.clone(),
+        format,
+        shard,
+        progress: !a.quiet,
+        provenance,
+        max_batches: None,
+        force: a.force,
+        max_runs: a.max_runs,
+    };
+    runner::check(&spec, &opts)?;
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        super::common::ensure_dir(dir)?;
+    }
+    remove_temporaries_on_signals();
     let total = spec.total_runs();
     eprintln!(
         "sweep {}: {} runs{} -> {}",
@@ -157,15 +179,15 @@ fn run_spec(a: RunArgs) -> Result<()> {
         },
         a.out.display()
     );
-    let opts = Options {
-        out: a.out.clone(),
-        format,
-        shard,
-        progress: !a.quiet,
-        provenance,
-        max_batches: None,
-    };
     let s = runner::run(&spec, &opts).with_context(|| format!("sweep {}", path.display()))?;
+    if s.already_complete {
+        eprintln!(
+            "{} already holds the finished results of this sweep ({} runs); nothing to do (--force recomputes it)",
+            a.out.display(),
+            s.runs
+        );
+        return Ok(());
+    }
     eprintln!(
         "{} runs ({} resumed, {} computed, {} with an error) in {:.1} s{} -> {}",
         s.runs,
@@ -183,9 +205,30 @@ fn run_spec(a: RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// On SIGINT or SIGTERM: removes the temporary files of outputs being written and the sweep's
+/// lock file, then ends the process with the shell's status for the signal (128 + its number).
+/// Finished batches stay, so rerunning the command resumes.
+fn remove_temporaries_on_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            undulate_core::output::remove_live_temporaries();
+            runner::remove_held_lock();
+            std::process::exit(128 + sig);
+        }
+    });
+}
+
 fn merge(m: MergeArgs) -> Result<()> {
     let format = format_of(m.format, &m.out);
-    let s = runner::merge(&m.inputs, &m.out, format)?;
+    let s = if m.allow_missing {
+        runner::merge_allowing_missing(&m.inputs, &m.out, format)?
+    } else {
+        runner::merge(&m.inputs, &m.out, format)?
+    };
     if s.missing > 0 {
         eprintln!(
             "warning: {} runs of the sweep are in none of the inputs (a shard missing or unfinished?)",
@@ -202,6 +245,7 @@ fn merge(m: MergeArgs) -> Result<()> {
 }
 
 fn plot_cmd(p: PlotArgs) -> Result<()> {
+    undulate_sweep::plot::check_out(&p.out).map_err(anyhow::Error::msg)?;
     let (table, meta) = Table::read(&p.results)?;
     let meta_json = meta
         .get(runner::META_KEY)
