@@ -110,7 +110,7 @@ impl Lesion {
             origin: origin.to_string(),
             message: m,
         };
-        let show = |v: &toml::Value| v.to_string();
+        let show = crate::spec::show;
         let Some(t) = v.as_table() else {
             return Err(err(format!("{at} = {}: expected a table", show(v))));
         };

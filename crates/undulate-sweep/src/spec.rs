@@ -305,8 +305,10 @@ fn suggest<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) -> String {
 }
 
 /// TOML of a value on one line.
-fn show(v: &toml::Value) -> String {
+/// A value as it appears in an error: TOML-like, on one line (strings with their escapes).
+pub(crate) fn show(v: &toml::Value) -> String {
     match v {
+        toml::Value::String(s) => format!("{s:?}"),
         toml::Value::Table(t) => {
             let parts: Vec<String> = t
                 .iter()
@@ -501,9 +503,8 @@ impl Spec {
             None => String::new(),
             Some(p) => std::fs::read_to_string(p).map_err(|e| {
                 cx.err(format!(
-                    "model = {:?}: cannot read {}: {e}",
+                    "model = {:?}: cannot read it: {e}",
                     p.display().to_string(),
-                    p.display()
                 ))
             })?,
         };
@@ -864,7 +865,9 @@ impl Spec {
             .map(|p| p.display().to_string())
             .unwrap_or_else(|| "<default model>".into());
         let all: Vec<&str> = self.fixed.iter().chain(sets).map(String::as_str).collect();
-        Model::from_toml_str(&self.model_text, &origin, &all).map_err(|e| e.to_string())
+        // One line even when the model's message quotes a value with a line break in it.
+        Model::from_toml_str(&self.model_text, &origin, &all)
+            .map_err(|e| e.to_string().replace('\n', "\\n"))
     }
 
     fn total_runs_checked(&self) -> Option<u64> {
