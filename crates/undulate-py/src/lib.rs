@@ -831,6 +831,8 @@ fn _sweep(
         progress,
         provenance,
         max_batches: None,
+        force: false,
+        max_runs: runner::DEFAULT_MAX_RUNS,
         cancel: Some(cancel.clone()),
     };
     let pool = rayon::ThreadPoolBuilder::new()
