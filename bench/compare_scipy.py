@@ -4,7 +4,7 @@
 The baseline is what a user of the paper would run: `scipy.integrate.odeint` (LSODA) on the 48
 equations of the paper's code listing (`FHND`, written out here for all 12 pairs exactly as the
 listing's pattern), at odeint's default tolerances, on t = linspace(0, 2000, 20001). Its accuracy is
-measured against the independent reference in ../shared/reference/trajectory_reference.csv (worst
+measured against the independent reference in data/reference/trajectory_reference.csv (worst
 absolute deviation over the grid). undulate is then timed at the loosest tolerance at which it is at
 least as close to the reference (found by scanning rtol from 1e-6 in steps of 10^0.5, atol = rtol/100),
 for each native method (dop853, dopri5), with the solver's own wall time as recorded in run.json
@@ -35,10 +35,6 @@ from scipy.integrate import odeint
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-
-
-def shared_dir():
-    return os.environ.get("UNDULATE_SHARED", os.path.join(ROOT, "..", "shared"))
 
 
 # The paper's listing, all 12 pairs written out as in its pattern.
@@ -82,7 +78,7 @@ def initial_state():
 
 
 def load_reference():
-    path = os.path.join(shared_dir(), "reference", "trajectory_reference.csv")
+    path = os.path.join(ROOT, "data", "reference", "trajectory_reference.csv")
     return np.loadtxt(path, delimiter=",", skiprows=1)
 
 

@@ -175,9 +175,10 @@ pub struct MetricsSpec {
     pub dt: f64,
 }
 
-/// The fewest samples of a run the metrics may be computed from (`[metrics] dt` at most a hundredth
-/// of the run): a firing must span several samples for its crossing to be found and refined.
-pub const MIN_METRIC_SAMPLES: f64 = 100.0;
+/// The coarsest sample spacing the metrics may be computed from (`[metrics] dt`, time units): a
+/// firing of the model's neurons spans a few time units, and its crossing must be found and refined
+/// from several samples.
+pub const MAX_METRIC_DT: f64 = 1.0;
 
 /// A parsed, checked sweep specification.
 #[derive(Debug, Clone)]
@@ -808,11 +809,10 @@ impl Spec {
             .wave
             .check(t0, t1)
             .map_err(|e| cx.err(format!("metrics.{e}")))?;
-        if self.metrics.dt > 0.0 && (t1 - t0) / self.metrics.dt < MIN_METRIC_SAMPLES {
+        if self.metrics.dt > MAX_METRIC_DT {
             return Err(cx.err(format!(
-                "metrics.dt = {}: the metrics need at least {MIN_METRIC_SAMPLES} samples of the run ({t0} .. {t1}), so at most {}",
-                fmt_num(self.metrics.dt),
-                fmt_num((t1 - t0) / MIN_METRIC_SAMPLES)
+                "metrics.dt = {}: at most {MAX_METRIC_DT} time unit (a firing spans a few time units; coarser samples miss crossings), or 0 for the model's own grid",
+                fmt_num(self.metrics.dt)
             )));
         }
         if self.total_runs_checked().is_none() {
@@ -1095,7 +1095,7 @@ mod tests {
             ),
             (
                 "[metrics]\ndt = 1000.0\n",
-                "s.toml: metrics.dt = 1000: the metrics need at least 100 samples of the run (0 .. 2000), so at most 20",
+                "s.toml: metrics.dt = 1000: at most 1 time unit (a firing spans a few time units; coarser samples miss crossings), or 0 for the model's own grid",
             ),
             (
                 "[metrics]\nlock_tolerance = -1.0\n",
