@@ -9,8 +9,8 @@
 //! use undulate_analysis::report::{ReportOptions, analyze};
 //! use undulate_core::output::Provenance;
 //! let mut model = undulate_core::Model::paper();
-//! model.simulation.t_end = 400.0;
-//! model.simulation.samples = 4001;
+//! model.simulation.t_end = 1000.0;
+//! model.simulation.samples = 5001;
 //! let run = undulate_core::simulate(&model).unwrap();
 //! let provenance = Provenance::new(&model, "<default model>", &[]);
 //! let opts = ReportOptions { lyapunov_time: 0.0, ..ReportOptions::default() };
