@@ -12,7 +12,6 @@ use std::fmt::Write as _;
 use undulate_core::coupling::Rectification;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
-use undulate_core::neuron::ModelKind;
 use undulate_core::output::fmt_float;
 
 /// How XPPAUT should integrate when run (`@` options).
@@ -101,10 +100,7 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
         let _ = writeln!(s, "par {}", chunk.join(", "));
     }
     for (i, n) in net.neurons.iter().enumerate() {
-        let fv = match n.params.model {
-            ModelKind::Fhn => format!("v{i}-v{i}^3/3"),
-            ModelKind::Keener => format!("(2/3)*(2*max(-1,min(1,v{i}))-v{i})"),
-        };
+        let fv = n.params.nonlinearity().xpp(&format!("v{i}"));
         let mut line = format!("v{i}'={fv}-w{i}+drv{i}");
         for (k, e) in net.edges.iter().enumerate().filter(|(_, e)| e.to == i) {
             match e.rectification {

@@ -15,7 +15,7 @@
 
 use crate::coupling::{EdgeRole, Rectification};
 use crate::model::{Model, Topology, Violation};
-use crate::neuron::NeuronParams;
+use crate::neuron::{ModelKind, NeuronParams};
 use serde::{Deserialize, Serialize};
 
 /// Which side of the body a neuron drives.
@@ -220,5 +220,98 @@ impl Network {
             .iter()
             .flat_map(|n| [format!("{}_v", n.name), format!("{}_w", n.name)])
             .collect()
+    }
+}
+
+/// What runs must share to be integrated side by side ([`crate::solver::ensemble`]): the neurons,
+/// their nonlinearities and which couplings exist (non-zero strength), in order. Runs of one
+/// structure differ only in parameters.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Structure {
+    /// Number of neurons.
+    pub neurons: usize,
+    /// Maximal runs `(start, end, kind)` of consecutive neurons with the same nonlinearity.
+    pub kinds: Vec<(usize, usize, ModelKind)>,
+    /// Rectified couplings `(from, to)`, in edge order.
+    pub rectified: Vec<(usize, usize)>,
+    /// Plain diffusive couplings `(from, to)`, in edge order.
+    pub plain: Vec<(usize, usize)>,
+}
+
+/// A network compiled for integration: its [`Structure`] and, per neuron and per coupling, the
+/// numbers the right-hand side reads. The one compiled form behind the single-run system
+/// ([`crate::system::NetworkSystem`], and through it the membrane rates and the noise integrator)
+/// and the ensemble ([`crate::solver::ensemble::Member`]), so that they cannot disagree about
+/// which couplings exist or in which order their terms are summed.
+///
+/// Zero-strength edges are dropped: they add exactly nothing.
+///
+/// ```
+/// use undulate_core::{model::Model, network::Network};
+/// let c = Network::from_model(&Model::paper()).unwrap().compile();
+/// assert_eq!(c.structure.neurons, 24);
+/// assert_eq!(c.structure.rectified.len(), c.d_rectified.len());
+/// assert!(c.d_rectified.iter().chain(&c.d_plain).all(|&d| d != 0.0));
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Compiled {
+    /// Neurons, nonlinearities and couplings.
+    pub structure: Structure,
+    /// Each neuron's `epsilon`.
+    pub epsilon: Vec<f64>,
+    /// Each neuron's `gamma`.
+    pub gamma: Vec<f64>,
+    /// Each neuron's `alpha`.
+    pub alpha: Vec<f64>,
+    /// Each neuron's constant input current.
+    pub drive: Vec<f64>,
+    /// The strength of each rectified coupling of [`Structure::rectified`].
+    pub d_rectified: Vec<f64>,
+    /// The strength of each plain coupling of [`Structure::plain`].
+    pub d_plain: Vec<f64>,
+}
+
+impl Network {
+    /// The compiled form every integrator reads.
+    pub fn compile(&self) -> Compiled {
+        let mut kinds: Vec<(usize, usize, ModelKind)> = Vec::new();
+        for (i, neuron) in self.neurons.iter().enumerate() {
+            match kinds.last_mut() {
+                Some((_, end, k)) if *k == neuron.params.model => *end = i + 1,
+                _ => kinds.push((i, i + 1, neuron.params.model)),
+            }
+        }
+        let (mut rectified, mut plain, mut d_rectified, mut d_plain) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for e in &self.edges {
+            if e.strength == 0.0 {
+                continue;
+            }
+            match e.rectification {
+                Rectification::Rectified => {
+                    rectified.push((e.from, e.to));
+                    d_rectified.push(e.strength);
+                }
+                Rectification::Plain => {
+                    plain.push((e.from, e.to));
+                    d_plain.push(e.strength);
+                }
+            }
+        }
+        let per_neuron = |f: fn(&Neuron) -> f64| self.neurons.iter().map(f).collect();
+        Compiled {
+            structure: Structure {
+                neurons: self.neurons.len(),
+                kinds,
+                rectified,
+                plain,
+            },
+            epsilon: per_neuron(|x| x.params.epsilon),
+            gamma: per_neuron(|x| x.params.gamma),
+            alpha: per_neuron(|x| x.params.alpha),
+            drive: per_neuron(|x| x.drive),
+            d_rectified,
+            d_plain,
+        }
     }
 }

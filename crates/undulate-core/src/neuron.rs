@@ -26,6 +26,7 @@
 //!   this `f` the resting state loses stability exactly when it crosses the knee at `v = -1`, i.e. at
 //!   `alpha = 1 - 2 gamma / 3` (0.4667 for gamma = 0.8, the paper's "alpha_0 ~ 0.467").
 
+use crate::simd::Simd;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -56,6 +57,58 @@ pub trait NeuronModel: Send + Sync + fmt::Debug {
             *o = self.f(x);
         }
     }
+    /// `f` of every lane of a vector of membrane potentials: the same operations in the same
+    /// order as [`NeuronModel::f`], so that each lane gets `f`'s bits on every instruction set
+    /// (the ensemble's right-hand side calls it).
+    fn f_vector<V: Simd>(&self, v: V) -> V
+    where
+        Self: Sized;
+    /// The membrane potentials where `f` has a corner (its slope jumps), highest first; empty
+    /// for a smooth `f` (the default). A model with corners writes `f` as a function of
+    /// `clamp(v, lowest, highest)` ([`NeuronModel::f_clamped`]), so that the integrators can hold
+    /// a neuron on one segment between corners and step on the corners exactly.
+    fn corners(&self) -> &'static [f64] {
+        &[]
+    }
+    /// `f(v)` with the clamp of `v` to the corners replaced by `clamp(v, lo, hi)`: `lo = -inf,
+    /// hi = inf` is the middle segment's line, `lo = hi = c` the outer segment beyond corner `c`.
+    /// Only called for models with [`NeuronModel::corners`].
+    fn f_clamped(&self, v: f64, _lo: f64, _hi: f64) -> f64 {
+        self.f(v)
+    }
+    /// How much the slope of `f` jumps at its corners.
+    fn corner_jump(&self) -> f64 {
+        0.0
+    }
+    /// `f(v)` as an XPPAUT expression of the variable named `v`.
+    fn xpp(&self, v: &str) -> String;
+}
+
+/// Runs `$body` with `$m` bound to the `&'static` [`NeuronModel`] of `$kind` (a [`ModelKind`]),
+/// statically typed, so that `$m.f(..)` and `$m.f_vector(..)` inline into the caller's loop.
+/// This is where a kind meets its type: a new neuron model is its own type and one line here
+/// (plus its variant of [`ModelKind`]).
+///
+/// ```
+/// use undulate_core::neuron::{ModelKind, NeuronModel};
+/// let f = |kind: ModelKind, v: f64| undulate_core::with_neuron_model!(kind, |m| m.f(v));
+/// assert!((f(ModelKind::Fhn, 1.0) - 2.0 / 3.0).abs() < 1e-15);
+/// assert_eq!(f(ModelKind::Keener, 2.0), 0.0);
+/// ```
+#[macro_export]
+macro_rules! with_neuron_model {
+    ($kind:expr, |$m:ident| $body:expr) => {
+        match $kind {
+            $crate::neuron::ModelKind::Fhn => {
+                let $m: &'static $crate::neuron::Cubic = &$crate::neuron::Cubic;
+                $body
+            }
+            $crate::neuron::ModelKind::Keener => {
+                let $m: &'static $crate::neuron::PiecewiseLinear = &$crate::neuron::PiecewiseLinear;
+                $body
+            }
+        }
+    };
 }
 
 /// The FitzHugh-Nagumo cubic `f(v) = v - v^3/3`.
@@ -78,6 +131,15 @@ impl NeuronModel for Cubic {
         for (o, &x) in out.iter_mut().zip(v) {
             *o = x - x * x * x * (1.0 / 3.0);
         }
+    }
+    #[inline(always)]
+    fn f_vector<V: Simd>(&self, x: V) -> V {
+        // SAFETY: a value of `V` exists, so the CPU runs `V`'s instructions.
+        let third = unsafe { V::splat(1.0 / 3.0) };
+        x.sub(x.mul(x).mul(x).mul(third))
+    }
+    fn xpp(&self, v: &str) -> String {
+        format!("{v}-{v}^3/3")
     }
 }
 
@@ -109,6 +171,35 @@ impl NeuronModel for PiecewiseLinear {
             *o = (2.0 / 3.0) * (2.0 * c - x);
         }
     }
+    #[inline(always)]
+    fn f_vector<V: Simd>(&self, x: V) -> V {
+        // SAFETY: a value of `V` exists, so the CPU runs `V`'s instructions.
+        let (lo, hi, two, slope) = unsafe {
+            (
+                V::splat(-1.0),
+                V::splat(1.0),
+                V::splat(2.0),
+                V::splat(2.0 / 3.0),
+            )
+        };
+        let c = x.max(lo).min(hi);
+        slope.mul(two.mul(c).sub(x))
+    }
+    fn corners(&self) -> &'static [f64] {
+        &[1.0, -1.0]
+    }
+    #[inline]
+    fn f_clamped(&self, v: f64, lo: f64, hi: f64) -> f64 {
+        let c = v.max(lo).min(hi);
+        (2.0 / 3.0) * (2.0 * c - v)
+    }
+    fn corner_jump(&self) -> f64 {
+        // The slope jumps from 2/3 to -2/3.
+        4.0 / 3.0
+    }
+    fn xpp(&self, v: &str) -> String {
+        format!("(2/3)*(2*max(-1,min(1,{v}))-{v})")
+    }
 }
 
 /// Which [`NeuronModel`] a neuron uses, as written in a model file (`model = "fhn"` or `"keener"`).
@@ -124,10 +215,7 @@ pub enum ModelKind {
 impl ModelKind {
     /// The nonlinearity this kind stands for.
     pub fn nonlinearity(self) -> &'static dyn NeuronModel {
-        match self {
-            ModelKind::Fhn => &Cubic,
-            ModelKind::Keener => &PiecewiseLinear,
-        }
+        crate::with_neuron_model!(self, |m| m as &'static dyn NeuronModel)
     }
     /// Every kind, for help texts and "did you mean".
     pub const ALL: [ModelKind; 2] = [ModelKind::Fhn, ModelKind::Keener];

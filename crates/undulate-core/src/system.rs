@@ -8,7 +8,8 @@
 use crate::coupling::Rectification;
 use crate::isa::Isa;
 use crate::network::Network;
-use crate::neuron::{Cubic, ModelKind, NeuronModel, PiecewiseLinear};
+use crate::neuron::{ModelKind, NeuronModel};
+use crate::with_neuron_model;
 use crate::solver::{OdeRhs, PiecewiseSmooth};
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -120,8 +121,11 @@ pub struct NetworkSystem {
     plain_bands: Vec<Band>,
     plain_rest: Vec<CompiledEdge>,
     isa: Isa,
-    /// Neurons whose nonlinearity has corners at v = +-1 (the piecewise-linear Keener f).
+    /// Neurons whose nonlinearity has corners ([`NeuronModel::corners`], two each: the
+    /// piecewise-linear Keener f at v = +-1), in neuron order.
     corners: Vec<usize>,
+    /// Each of those neurons' corners, highest first, and how much the slope jumps there.
+    corner_at: Vec<([f64; 2], f64)>,
     /// Each rectified edge's strength in a mode's coefficients ([`PiecewiseSmooth::mode_coefficients`]).
     mode_slots: Vec<usize>,
     /// Where each rectified band's strengths start in a mode's coefficients.
@@ -139,31 +143,32 @@ pub struct NetworkSystem {
 impl NetworkSystem {
     /// Compiles a network. Zero-strength edges are dropped: they add exactly nothing.
     pub fn new(net: &Network) -> Self {
-        let n = net.neurons.len();
-        let mut runs: Vec<(Range<usize>, ModelKind)> = Vec::new();
-        for (i, neuron) in net.neurons.iter().enumerate() {
-            let model = neuron.params.model;
-            match runs.last_mut() {
-                Some((r, m)) if *m == model => r.end = i + 1,
-                _ => runs.push((i..i + 1, model)),
-            }
-        }
-        let mut rectified = Vec::new();
-        let mut plain = Vec::new();
-        for e in &net.edges {
-            if e.strength == 0.0 {
-                continue;
-            }
-            let ce = CompiledEdge {
-                from: e.from,
-                to: e.to,
-                d: e.strength,
-            };
-            match e.rectification {
-                Rectification::Rectified => rectified.push(ce),
-                Rectification::Plain => plain.push(ce),
-            }
-        }
+        let c = net.compile();
+        let n = c.structure.neurons;
+        let runs: Vec<(Range<usize>, ModelKind)> =
+            c.structure.kinds.iter().map(|&(a, b, k)| (a..b, k)).collect();
+        let edges = |list: &[(usize, usize)], d: &[f64]| -> Vec<CompiledEdge> {
+            list.iter()
+                .zip(d)
+                .map(|(&(from, to), &d)| CompiledEdge { from, to, d })
+                .collect()
+        };
+        let rectified = edges(&c.structure.rectified, &c.d_rectified);
+        let plain = edges(&c.structure.plain, &c.d_plain);
+        // Neurons whose f has corners: the models with corners have exactly two (a clamp).
+        let corner_neurons: Vec<(usize, ([f64; 2], f64))> = net
+            .neurons
+            .iter()
+            .enumerate()
+            .filter_map(|(i, x)| {
+                let m = x.params.model.nonlinearity();
+                match *m.corners() {
+                    [] => None,
+                    [hi, lo] => Some((i, ([hi, lo], m.corner_jump()))),
+                    _ => unreachable!("a neuron model with corners has two (NeuronModel::corners)"),
+                }
+            })
+            .collect();
         let (rect_bands, rect_rest, rect_slots) = bands_of(&rectified);
         let (plain_bands, plain_rest, _) = bands_of(&plain);
         // A mode's coefficients: the rectified bands' strengths, band after band, then the
@@ -211,19 +216,14 @@ impl NetworkSystem {
             plain_bands,
             plain_rest,
             isa: Isa::detect(),
-            eps: net.neurons.iter().map(|x| x.params.epsilon).collect(),
-            gamma: net.neurons.iter().map(|x| x.params.gamma).collect(),
-            alpha: net.neurons.iter().map(|x| x.params.alpha).collect(),
-            drive: net.neurons.iter().map(|x| x.drive).collect(),
+            eps: c.epsilon,
+            gamma: c.gamma,
+            alpha: c.alpha,
+            drive: c.drive,
             rectified,
             plain,
-            corners: net
-                .neurons
-                .iter()
-                .enumerate()
-                .filter(|(_, x)| x.params.model == crate::neuron::ModelKind::Keener)
-                .map(|(i, _)| i)
-                .collect(),
+            corners: corner_neurons.iter().map(|&(i, _)| i).collect(),
+            corner_at: corner_neurons.iter().map(|&(_, c)| c).collect(),
             mode_slots,
             band_base,
             corner_base,
@@ -388,10 +388,11 @@ impl NetworkSystem {
         let (w, dw) = (&w[..n], &mut dw[..n]);
         for (r, m) in &self.runs {
             let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
-            match (m, mode) {
-                (ModelKind::Fhn, _) => nonlinearity(&Cubic, vr, o),
-                (ModelKind::Keener, None) => nonlinearity(&PiecewiseLinear, vr, o),
-                (ModelKind::Keener, Some(coef)) => self.keener_mode(r.start, vr, coef, o),
+            match mode {
+                Some(coef) if !m.nonlinearity().corners().is_empty() => {
+                    with_neuron_model!(*m, |nm| self.segment_mode(nm, r.start, vr, coef, o))
+                }
+                _ => with_neuron_model!(*m, |nm| nonlinearity(nm, vr, o)),
             }
         }
         let (eps, gamma, alpha, drive) = (
@@ -454,16 +455,22 @@ impl NetworkSystem {
     /// The piecewise-linear `f` of the consecutive neurons from `first` (values `v`) on their
     /// mode's segments. Out of line: inlined, it slowed the cubic neurons' loop beside it.
     #[inline(never)]
-    fn keener_mode(&self, first: usize, v: &[f64], coef: &[f64], out: &mut [f64]) {
-        // The run's neurons are consecutive piecewise-linear neurons, so their clamps are
+    fn segment_mode<M: NeuronModel>(
+        &self,
+        m: &M,
+        first: usize,
+        v: &[f64],
+        coef: &[f64],
+        out: &mut [f64],
+    ) {
+        // The run's neurons are consecutive neurons with corners, so their clamps are
         // consecutive too.
         let base = self.corner_base + 2 * self.corners.partition_point(|&c| c < first);
         let clamps = &coef[base..base + 2 * v.len()];
         for (i, (o, &x)) in out.iter_mut().zip(v).enumerate() {
-            // PiecewiseLinear::f with its clamp to [-1, 1] replaced by the segment's: [-inf,
-            // inf] on the middle one, a point on the outer ones.
-            let c = x.max(clamps[2 * i]).min(clamps[2 * i + 1]);
-            *o = (2.0 / 3.0) * (2.0 * c - x);
+            // f with its clamp to the corners replaced by the segment's: [-inf, inf] on the
+            // middle one, a point on the outer ones.
+            *o = m.f_clamped(x, clamps[2 * i], clamps[2 * i + 1]);
         }
     }
 }
@@ -510,9 +517,9 @@ impl PiecewiseSmooth for NetworkSystem {
         for (gj, e) in g[..r].iter_mut().zip(&self.rectified) {
             *gj = v[e.from] - v[e.to];
         }
-        for (j, &i) in self.corners.iter().enumerate() {
-            g[r + 2 * j] = v[i] - 1.0;
-            g[r + 2 * j + 1] = v[i] + 1.0;
+        for (j, (&i, ([hi, lo], _))) in self.corners.iter().zip(&self.corner_at).enumerate() {
+            g[r + 2 * j] = v[i] - hi;
+            g[r + 2 * j + 1] = v[i] - lo;
         }
     }
 
@@ -527,12 +534,12 @@ impl PiecewiseSmooth for NetworkSystem {
             coef[slot] = if on { e.d } else { 0.0 };
         }
         let r = self.rectified.len();
-        for j in 0..self.corners.len() {
-            // Switching functions v - 1 and v + 1: above the upper corner, between, below.
+        for (j, &([c_hi, c_lo], _)) in self.corner_at.iter().enumerate() {
+            // Switching functions v - c_hi and v - c_lo: above the upper corner, between, below.
             let (lo, hi) = match (positive[r + 2 * j], positive[r + 2 * j + 1]) {
-                (true, _) => (1.0, 1.0),
+                (true, _) => (c_hi, c_hi),
                 (false, true) => (f64::NEG_INFINITY, f64::INFINITY),
-                (false, false) => (-1.0, -1.0),
+                (false, false) => (c_lo, c_lo),
             };
             coef[self.corner_base + 2 * j] = lo;
             coef[self.corner_base + 2 * j + 1] = hi;
@@ -558,10 +565,9 @@ impl PiecewiseSmooth for NetworkSystem {
             size[j] = e.d.abs();
             component[j] = e.to;
         }
-        for (j, &i) in self.corners.iter().enumerate() {
-            // The slope of the piecewise-linear f jumps from 2/3 to -2/3.
+        for (j, (&i, &(_, jump))) in self.corners.iter().zip(&self.corner_at).enumerate() {
             for s in [r + 2 * j, r + 2 * j + 1] {
-                size[s] = 4.0 / 3.0;
+                size[s] = jump;
                 component[s] = i;
             }
         }

@@ -27,11 +27,16 @@
 //! assert!((p - 37.69).abs() < 0.05, "{p}"); // the head oscillator's period
 //! ```
 
-pub mod ensemble;
 pub mod lesion;
 pub mod metrics;
-pub mod noise;
 pub mod plot;
 pub mod runner;
 pub mod spec;
 pub mod table;
+
+/// The ensemble integrator (eight runs in lanes), which lives with the other Runge-Kutta methods
+/// in [`undulate_core::solver::ensemble`]; re-exported under the sweep's name.
+pub use undulate_core::solver::ensemble;
+/// The stochastic Heun integrator for noisy runs, in [`undulate_core::solver::noise`];
+/// re-exported under the sweep's name.
+pub use undulate_core::solver::noise;

@@ -1,8 +1,181 @@
-//! Step-size control the native methods share.
+//! Step-size control, written once for every Runge-Kutta method and every layout: Hairer's PI
+//! controller, his initial-step heuristic, and the walk over the output grid.
+//!
+//! The methods and layouts differ in how they form their stages and reduce the error over their
+//! components (one run in padded `[f64; 8]` chunks for [`super::dopri5`] and [`super::dop853`],
+//! eight runs in lanes for [`super::ensemble`]); what follows from the error norm, and which grid
+//! times a step covers, is decided here, the same way for all of them.
 
-use super::{OdeRhs, SolverSettings};
+use super::{OdeRhs, SolverSettings, TimeGrid};
+
+/// Hairer's PI step-size controller (`dopri5.f`, `dop853.f`): after a step of size `h` with error
+/// norm `err`, the next step is `h / fac` with
+///
+/// ```text
+/// fac = clamp(err^expo1 / facold^beta / safe, facc2, facc1),   expo1 = 1/q - 0.75 beta
+/// ```
+///
+/// where `facold` is the error norm of the last accepted step (at least 1e-4). A rejected step is
+/// retried with `h / min(facc1, err^expo1 / safe)`. The callers compute the two powers themselves
+/// ([`PiController::powers`], or in the ensemble all lanes at once), since how they are computed
+/// is part of each layout's speed; what is done with them is here.
+///
+/// ```
+/// use undulate_core::solver::control::PiController;
+/// let c = PiController::DOPRI5;
+/// let (fac11, _) = c.powers(1.0);
+/// // An error exactly at the tolerance shrinks the step by the safety factor (and facold).
+/// let h = c.proposal(1.0, fac11, c.initial_facold_beta());
+/// assert!(h > 0.2 && h < 10.0);
+/// // A huge error shrinks by at most facc1 = 5.
+/// assert_eq!(c.after_rejection(1.0, c.powers(1e12).0), 0.2);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PiController {
+    /// The exponent of `facold` (the "I" part): 0.04 in `dopri5.f`, 0 in `dop853.f`.
+    pub beta: f64,
+    /// The exponent of the current error.
+    pub expo1: f64,
+    /// Safety factor.
+    pub safe: f64,
+    /// The largest factor a step may shrink by.
+    pub facc1: f64,
+    /// The inverse of the largest factor a step may grow by.
+    pub facc2: f64,
+}
+
+impl PiController {
+    /// `dopri5.f`'s defaults: beta 0.04, safety 0.9, factors 0.2 .. 10.
+    pub const DOPRI5: PiController = PiController {
+        beta: super::dopri5_tableau::BETA,
+        expo1: super::dopri5_tableau::EXPO1,
+        safe: super::dopri5_tableau::SAFE,
+        facc1: super::dopri5_tableau::FACC1,
+        facc2: super::dopri5_tableau::FACC2,
+    };
+    /// `dop853.f`'s defaults: beta 0, safety 0.9, factors 0.333 .. 6.
+    pub const DOP853: PiController = PiController {
+        beta: 0.0,
+        expo1: 1.0 / 8.0,
+        safe: 0.9,
+        facc1: 1.0 / 0.333,
+        facc2: 1.0 / 6.0,
+    };
+
+    /// `facold^beta` before the first step (`facold = 1e-4`).
+    pub fn initial_facold_beta(&self) -> f64 {
+        if self.beta == 0.0 {
+            1.0
+        } else {
+            1e-4f64.powf(self.beta)
+        }
+    }
+
+    /// `err^expo1`, and `max(err, 1e-4)^beta` (the next `facold^beta` if the step is accepted).
+    ///
+    /// With `beta = 0` the first is `err^(1/8)`, taken as three square roots (correctly rounded on
+    /// every machine, so as reproducible as `powf` and cheaper), and the second is 1.
+    #[inline]
+    pub fn powers(&self, err: f64) -> (f64, f64) {
+        if self.beta == 0.0 && self.expo1 == 0.125 {
+            (err.sqrt().sqrt().sqrt(), 1.0)
+        } else if self.beta == 0.0 {
+            (err.powf(self.expo1), 1.0)
+        } else {
+            (err.powf(self.expo1), err.max(1e-4).powf(self.beta))
+        }
+    }
+
+    /// The step after a step of size `h` whose error gave `fac11 = err^expo1`, with `facold_beta`
+    /// from the last accepted step: what an accepted step proposes next.
+    #[inline]
+    pub fn proposal(&self, h: f64, fac11: f64, facold_beta: f64) -> f64 {
+        h / (fac11 / facold_beta / self.safe).clamp(self.facc2, self.facc1)
+    }
+
+    /// The step to retry with after a rejected step of size `h` (`fac11 = err^expo1`).
+    #[inline]
+    pub fn after_rejection(&self, h: f64, fac11: f64) -> f64 {
+        h / self.facc1.min(fac11 / self.safe)
+    }
+}
+
+/// How the initial-step heuristic normalises its norms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NormKind {
+    /// Root of the sum of squares, as `dopri5.f` and `dop853.f`'s `hinit`.
+    Sum,
+    /// Root of the mean square over the components (as SciPy's `select_initial_step`), used by
+    /// the ensemble.
+    Mean,
+}
 
 /// Hairer's initial step heuristic (`hinit`) for a method of order `order`.
+///
+/// The caller has reduced, over its own layout, `dnf = sum (f0_i / sk_i)^2` and
+/// `dny = sum (y0_i / sk_i)^2` with `sk_i = atol + rtol |y0_i|`, over `dim` components;
+/// `second(h)` takes the explicit Euler step `y1 = y0 + h f0`, evaluates `f1 = f(y1)` and returns
+/// `sum ((f1_i - f0_i) / sk_i)^2`. The result is at most `hmax`.
+pub fn hinit(
+    order: f64,
+    norm: NormKind,
+    dim: usize,
+    dnf: f64,
+    dny: f64,
+    hmax: f64,
+    second: impl FnOnce(f64) -> f64,
+) -> f64 {
+    let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
+        1e-6
+    } else {
+        (dny / dnf).sqrt() * 0.01
+    };
+    h = h.min(hmax);
+    let der2 = second(h);
+    let der12 = match norm {
+        NormKind::Sum => (der2.sqrt() / h).abs().max(dnf.sqrt()),
+        NormKind::Mean => (der2.sqrt() / h / (dim as f64).sqrt()).max((dnf / dim as f64).sqrt()),
+    };
+    let h1 = if der12 <= 1e-15 {
+        (1e-6f64).max(h.abs() * 1e-3)
+    } else {
+        (0.01 / der12).powf(1.0 / order)
+    };
+    (100.0 * h.abs()).min(h1).min(hmax)
+}
+
+/// The output grid as an integrator walks it: the next sample to write and its time (infinite
+/// past the last), so that "does this step cover a sample" is one comparison.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct GridCursor {
+    /// The next sample's index.
+    pub index: usize,
+    /// Its time, infinite past the grid's end.
+    pub time: f64,
+}
+
+impl GridCursor {
+    /// At sample `index` of `grid`.
+    #[inline]
+    pub fn at(grid: &TimeGrid, index: usize) -> Self {
+        GridCursor {
+            index,
+            time: if index < grid.samples {
+                grid.time(index)
+            } else {
+                f64::INFINITY
+            },
+        }
+    }
+    /// On to the next sample.
+    #[inline]
+    pub fn advance(&mut self, grid: &TimeGrid) {
+        *self = GridCursor::at(grid, self.index + 1);
+    }
+}
+
+/// [`hinit`] for one run in plain slices (`dopri5.f`'s sums): `f0 = f(x, y)`; `y1` and `f1` are
+/// scratch.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn initial_step(
     order: f64,
@@ -23,26 +196,15 @@ pub(super) fn initial_step(
         dnf += (f0[i] / sk(i)).powi(2);
         dny += (y[i] / sk(i)).powi(2);
     }
-    let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-        1e-6
-    } else {
-        (dny / dnf).sqrt() * 0.01
-    };
-    h = h.min(hmax);
-    for i in 0..n {
-        y1[i] = y[i] + h * f0[i];
-    }
-    rhs.rhs(x + h, y1, f1);
-    let mut der2 = 0.0;
-    for i in 0..n {
-        der2 += ((f1[i] - f0[i]) / sk(i)).powi(2);
-    }
-    let der2 = der2.sqrt() / h;
-    let der12 = der2.abs().max(dnf.sqrt());
-    let h1 = if der12 <= 1e-15 {
-        (1e-6f64).max(h.abs() * 1e-3)
-    } else {
-        (0.01 / der12).powf(1.0 / order)
-    };
-    (100.0 * h.abs()).min(h1).min(hmax)
+    hinit(order, NormKind::Sum, n, dnf, dny, hmax, |h| {
+        for i in 0..n {
+            y1[i] = y[i] + h * f0[i];
+        }
+        rhs.rhs(x + h, y1, f1);
+        let mut der2 = 0.0;
+        for i in 0..n {
+            der2 += ((f1[i] - f0[i]) / sk(i)).powi(2);
+        }
+        der2
+    })
 }

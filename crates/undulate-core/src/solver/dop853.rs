@@ -15,7 +15,7 @@
 //! moves the worst deviations by up to 2x: compare variants over several tolerances, never at
 //! one. The measurements behind these choices are in `docs/perf/`.)
 
-use super::control::initial_step;
+use super::control::{GridCursor, PiController, initial_step};
 use super::dop853_tableau::*;
 use super::kernels::{Chunk, W, combine, flat, flat_mut, sum};
 use super::kinks::Kinks;
@@ -23,11 +23,6 @@ use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, Switching, 
 use crate::simd::Simd;
 use std::time::Instant;
 
-/// Step-size control constants of dop853.f (its defaults).
-const SAFE: f64 = 0.9;
-const FAC1: f64 = 0.333;
-const FAC2: f64 = 6.0;
-const BETA: f64 = 0.0;
 
 /// Buffers of one solve: stages `k[1..=16]`, the state, the trial state, the dense-output
 /// coefficients, all in zero-padded chunks.
@@ -105,7 +100,7 @@ pub(super) unsafe fn solve<V: Simd>(
         let n = rhs.dim();
         let mut out = super::output_buffer(n * grid.samples);
         out.extend_from_slice(y0);
-        let mut next = 1usize;
+        let mut next = GridCursor::at(grid, 1);
 
         let mut w = Work::new(n);
         flat_mut(&mut w.y, n).copy_from_slice(y0);
@@ -137,10 +132,8 @@ pub(super) unsafe fn solve<V: Simd>(
             stats.rhs_evaluations += 1;
             h
         };
-        let expo1 = 1.0 / 8.0 - BETA * 0.2;
-        let facc1 = 1.0 / FAC1;
-        let facc2 = 1.0 / FAC2;
-        let mut facold: f64 = 1e-4;
+        let control = PiController::DOP853;
+        let mut facold_beta = control.initial_facold_beta();
         let mut reject = false;
         let mut last = false;
         let mut nstep = 0usize;
@@ -312,20 +305,11 @@ pub(super) unsafe fn solve<V: Simd>(
                     component: rhs.component_name(i),
                 });
             }
-            // With beta = 0 the exponent is 1/8: three square roots (correctly rounded on every
-            // machine, so still reproducible) instead of a pow call, 2% of a solve.
-            let fac11 = if BETA == 0.0 {
-                err.sqrt().sqrt().sqrt()
-            } else {
-                err.powf(expo1)
-            };
-            // dop853.f's default beta is 0, and x^0 = 1 for every x: skip the call.
-            let facold_beta = if BETA == 0.0 { 1.0 } else { facold.powf(BETA) };
-            let fac = (fac11 / facold_beta / SAFE).clamp(facc2, facc1);
-            let mut hnew = h / fac;
+            let (fac11, facold_beta_next) = control.powers(err);
+            let mut hnew = control.proposal(h, fac11, facold_beta);
             if err <= 1.0 {
                 // Accepted.
-                facold = err.max(1e-4);
+                facold_beta = facold_beta_next;
                 stats.steps += 1;
                 let xph = x + h;
                 rhs.rhs(xph, flat(ynew, n), flat_mut(&mut k[13], n));
@@ -336,7 +320,7 @@ pub(super) unsafe fn solve<V: Simd>(
                         component: rhs.component_name(i),
                     });
                 }
-                let needs_dense = next < grid.samples && grid.time(next) < xph;
+                let needs_dense = next.time < xph;
                 if needs_dense {
                     {
                         let [c0, c1, c2, c3, c4, c5, c6, c7] = &mut w.cont;
@@ -448,18 +432,15 @@ pub(super) unsafe fn solve<V: Simd>(
                     }
                 }
                 // Grid samples inside (x, xph].
-                while next < grid.samples {
-                    let t = grid.time(next);
-                    if t > xph {
-                        break;
-                    }
+                while next.time <= xph {
+                    let t = next.time;
                     if t == xph {
                         out.extend_from_slice(flat(ynew, n));
                     } else {
                         dense::<V>(&w.cont, (t - x) / h, &mut w.sample);
                         out.extend_from_slice(flat(&w.sample, n));
                     }
-                    next += 1;
+                    next.advance(grid);
                 }
                 // FSAL: f(x + h, y_new) is the next step's k1, and y_new its start. Both move by
                 // swapping buffers (what is left in k13 and ynew is overwritten before it is read).
@@ -484,7 +465,7 @@ pub(super) unsafe fn solve<V: Simd>(
                     break;
                 }
             } else {
-                hnew = h / facc1.min(fac11 / SAFE);
+                hnew = control.after_rejection(h, fac11);
                 // A step rejected across a kink is retried ending on it.
                 if let Some(landing) = kinks.rejected(sw, flat(ynew, n), h) {
                     hnew = landing;

@@ -44,9 +44,9 @@
 //! seen; the kink prediction makes that rare, and its error is bounded by the step's tolerance
 //! only through the prediction.
 
-use super::control::initial_step;
+use super::control::{GridCursor, PiController, initial_step};
 use super::dopri5_tableau::*;
-use super::kernels::{Chunk, W, combine, flat, flat_mut};
+use super::kernels::{Chunk, W, combine, dopri5_dense, dopri5_error_sum, flat, flat_mut};
 use super::kinks::{KINK_THETA_MIN, Kinks};
 use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, Switching, TimeGrid};
 use crate::simd::{Lane, Simd};
@@ -374,7 +374,7 @@ pub(super) unsafe fn solve<V: Simd>(
     let zeros = || vec![Chunk::default(); c];
     let mut out = super::output_buffer(n * grid.samples);
     out.extend_from_slice(y0);
-    let mut next = 1usize;
+    let mut next = GridCursor::at(grid, 1);
     // The stages k[1..=7], 1-based as in the literature (k[0] is unused); k[7] = f(y_new) is the
     // next step's k[1] (FSAL).
     let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
@@ -415,9 +415,9 @@ pub(super) unsafe fn solve<V: Simd>(
         stats.rhs_evaluations += 1;
         h
     };
-    let (expo1, facc1, facc2) = (EXPO1, FACC1, FACC2);
+    let control = PiController::DOPRI5;
     // `facold^beta`, computed once per accepted step rather than for every attempt.
-    let mut facold_beta: f64 = 1e-4f64.powf(BETA);
+    let mut facold_beta = control.initial_facold_beta();
     let mut reject = false;
     let mut last = false;
     let mut nstep = 0usize;
@@ -517,29 +517,9 @@ pub(super) unsafe fn solve<V: Simd>(
         stats.rhs_evaluations += 6;
         let mut err_l = [0.0; W];
         {
-            let hv = V::splat(h);
-            let (at, rt) = (V::splat(atol), V::splat(rtol));
-            let e = [
-                V::splat(E1),
-                V::splat(E3),
-                V::splat(E4),
-                V::splat(E5),
-                V::splat(E6),
-                V::splat(E7),
-            ];
-            let mut acc = V::splat(0.0);
-            for i in 0..c {
-                let (a, b) = (V::load(&y[i]), V::load(&ynew[i]));
-                let mut s = e[0].mul(V::load(&k[1][i]));
-                for (j, kk) in [3usize, 4, 5, 6, 7].iter().enumerate() {
-                    s = s.add(e[j + 1].mul(V::load(&k[*kk][i])));
-                }
-                let err = hv.mul(s);
-                let sk = at.add(rt.mul(a.abs().max(b.abs()))).add(V::load(&pad[i]));
-                let r = err.div(sk);
-                acc = acc.add(r.mul(r));
-            }
-            acc.store(&mut err_l);
+            let [_, k1, _, k3, k4, k5, k6, k7] = &k;
+            let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
+            dopri5_error_sum(V::splat(h), &y, &ynew, ks, Some(&pad), rtol, atol).store(&mut err_l);
         }
         let err = (err_l.iter().sum::<f64>() / n as f64).sqrt();
         // A non-finite trial state stops the run with its time and component; a non-finite norm
@@ -552,9 +532,8 @@ pub(super) unsafe fn solve<V: Simd>(
                 component: rhs.component_name(i),
             });
         }
-        let fac11 = err.powf(expo1);
-        let fac = (fac11 / facold_beta / SAFE).clamp(facc2, facc1);
-        let mut hnew = h / fac;
+        let (fac11, facold_beta_next) = control.powers(err);
+        let mut hnew = control.proposal(h, fac11, facold_beta);
         if err <= 1.0 {
             // Kinks inside the step: keep it, redo it ending on the first, or switch at its start.
             if let Some(m) = modes.as_mut() {
@@ -578,43 +557,29 @@ pub(super) unsafe fn solve<V: Simd>(
                     }
                 }
             }
-            facold_beta = err.max(1e-4).powf(BETA);
+            facold_beta = facold_beta_next;
             stats.steps += 1;
             let xph = x + h;
             // Grid samples inside (x, xph], from Hairer's 4th-order interpolant written as
             // weights of the stages: y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i w_i k_i. At
             // about one sample per step this reads less than forming dopri5.f's five
             // coefficient vectors first.
-            while next < grid.samples {
-                let t = grid.time(next);
-                if t > xph {
-                    break;
-                }
+            while next.time <= xph {
+                let t = next.time;
                 if t == xph {
                     out.extend_from_slice(flat(&ynew, n));
                 } else {
                     let (cy, wl) = dense_weights((t - x) / h, h);
-                    let cy = V::splat(cy);
-                    let w = [
-                        V::splat(wl[0]),
-                        V::splat(wl[1]),
-                        V::splat(wl[2]),
-                        V::splat(wl[3]),
-                        V::splat(wl[4]),
-                        V::splat(wl[5]),
-                    ];
+                    let (cy, w) = (V::splat(cy), wl.map(|x| V::splat(x)));
+                    let [_, k1, _, k3, k4, k5, k6, k7] = &k;
+                    let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
                     // Stored straight into the output's next row (no staging copy): whole
                     // chunks directly, a partial last chunk through `tail`.
                     out.reserve(n);
                     let row = out.len();
                     let dst = out.spare_capacity_mut().as_mut_ptr().cast::<f64>();
                     for i in 0..c {
-                        let a = V::load(&y[i]);
-                        let mut s = w[0].mul(V::load(&k[1][i]));
-                        for (j, kk) in [3usize, 4, 5, 6, 7].iter().enumerate() {
-                            s = s.add(w[j + 1].mul(V::load(&k[*kk][i])));
-                        }
-                        let v = a.add(cy.mul(V::load(&ynew[i]).sub(a))).add(s);
+                        let v = dopri5_dense(cy, &w, &y, &ynew, ks, i);
                         if (i + 1) * W <= n {
                             // SAFETY: lanes i*W..(i+1)*W of the row lie within the reserved
                             // spare capacity.
@@ -629,7 +594,7 @@ pub(super) unsafe fn solve<V: Simd>(
                     // SAFETY: all n values of the row were written above.
                     out.set_len(row + n);
                 }
-                next += 1;
+                next.advance(grid);
             }
             k.swap(1, 7);
             std::mem::swap(&mut y, &mut ynew);
@@ -665,7 +630,7 @@ pub(super) unsafe fn solve<V: Simd>(
                 break;
             }
         } else {
-            hnew = h / facc1.min(fac11 / SAFE);
+            hnew = control.after_rejection(h, fac11);
             reject = true;
             redo_next = None;
             // A cut step that failed the error test is no reason to resume the size it was cut

@@ -90,3 +90,72 @@ pub(super) fn flat(c: &[Chunk], n: usize) -> &[f64] {
 pub(super) fn flat_mut(c: &mut [Chunk], n: usize) -> &mut [f64] {
     &mut crate::simd::flatten_mut(c)[..n]
 }
+
+/// `sum_j w_j k_j[i]` over the six stages that DOPRI5's error estimate and dense output weigh
+/// (k1, k3..k7), in that order from the first term: one sum for both, in one run's chunks or in
+/// the ensemble's lanes, so that every layout and path gives the same bits.
+#[inline(always)]
+pub(super) fn dopri5_stage_sum<V: Simd>(w: &[V; 6], k: [&[Chunk]; 6], i: usize) -> V {
+    // SAFETY: a value of `V` exists (`w`), so the CPU runs `V`'s instructions.
+    let load = |x: &Chunk| unsafe { V::load(x) };
+    let mut acc = w[0].mul(load(&k[0][i]));
+    for j in 1..6 {
+        acc = acc.add(w[j].mul(load(&k[j][i])));
+    }
+    acc
+}
+
+/// DOPRI5's squared, scaled error summed over the components `y.len()` (chunks of one run, or
+/// components of eight runs in lanes), per lane: `sum_i (h sum_j e_j k_j[i] / sk_i)^2` with
+/// `sk_i = atol + rtol max(|y_i|, |y1_i|)` (plus `pad_i`, 1 on a chunk's padding, so that the
+/// padding adds exactly 0). `k` are the stages k1, k3..k7.
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn, clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) unsafe fn dopri5_error_sum<V: Simd>(
+    h: V,
+    y: &[Chunk],
+    y1: &[Chunk],
+    k: [&[Chunk]; 6],
+    pad: Option<&[Chunk]>,
+    rtol: f64,
+    atol: f64,
+) -> V {
+    use super::dopri5_tableau::{E1, E3, E4, E5, E6, E7};
+    let n = y.len();
+    let (y1, k) = (&y1[..n], k.map(|x| &x[..n]));
+    let (rt, at) = (V::splat(rtol), V::splat(atol));
+    let e = [E1, E3, E4, E5, E6, E7].map(|x| V::splat(x));
+    let mut acc = V::splat(0.0);
+    for i in 0..n {
+        let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
+        let err = h.mul(dopri5_stage_sum(&e, k, i));
+        let mut sk = at.add(rt.mul(a.abs().max(b.abs())));
+        if let Some(pad) = pad {
+            sk = sk.add(V::load(&pad[i]));
+        }
+        let r = err.div(sk);
+        acc = acc.add(r.mul(r));
+    }
+    acc
+}
+
+/// DOPRI5's dense output at component `i`: Hairer's 4th-order interpolant of `dopri5.f` written
+/// as weights of the stages, `y_i + cy (y1_i - y_i) + sum_j w_j k_j[i]`, with `cy` and `w` from
+/// [`super::dopri5_tableau::dense_weights`] (`w` already times `h`); `k` are k1, k3..k7.
+#[inline(always)]
+pub(super) fn dopri5_dense<V: Simd>(
+    cy: V,
+    w: &[V; 6],
+    y: &[Chunk],
+    y1: &[Chunk],
+    k: [&[Chunk]; 6],
+    i: usize,
+) -> V {
+    // SAFETY: a value of `V` exists (`cy`), so the CPU runs `V`'s instructions.
+    let load = |x: &Chunk| unsafe { V::load(x) };
+    let a = load(&y[i]);
+    a.add(cy.mul(load(&y1[i]).sub(a)))
+        .add(dopri5_stage_sum(w, k, i))
+}

@@ -18,14 +18,16 @@
 //! assert!((s.state(10)[0] - (-1.0f64).exp()).abs() < 1e-10);
 //! ```
 
-mod control;
+pub mod control;
 mod dop853;
 mod dop853_tableau;
 mod dopri5;
 pub mod dopri5_tableau;
+pub mod ensemble;
 mod kernels;
 mod kinks;
 pub mod native;
+pub mod noise;
 
 pub use native::NativeIntegrator;
 
@@ -219,9 +221,9 @@ pub struct SolveStats {
 
 /// An empty buffer with room for `len` output values.
 ///
-/// A full default run's samples take 7.7 MB, and on this project's (virtualised) machines the
-/// kernel takes about 5 ms to provide that much fresh memory page by page as the solve first
-/// writes it: a third of the solve. On Linux, therefore:
+/// A full default run's samples take 7.7 MB, and on virtualised machines the kernel's first-touch
+/// page faults for that much fresh memory cost a large share of a solve (measured in
+/// `docs/perf/`). On Linux, therefore:
 /// * the buffer's interior is offered for transparent huge pages (`madvise(MADV_HUGEPAGE)`; a
 ///   hint, without effect where huge pages are off), which roughly halves that cost;
 /// * a buffer of at least [`PREFAULT_BYTES`] is populated by a short-lived helper thread

@@ -21,7 +21,7 @@
 //!
 //! ```
 //! use undulate_core::{model::Model, network::Network, system::NetworkSystem};
-//! use undulate_sweep::noise::{solve_noisy, NoiseSettings};
+//! use undulate_core::solver::noise::{solve_noisy, NoiseSettings};
 //! let mut model = Model::paper();
 //! model.simulation.t_end = 50.0;
 //! model.simulation.samples = 51;
@@ -37,7 +37,7 @@
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use std::time::Instant;
-use undulate_core::solver::{OdeRhs, Samples, SolveError, SolveStats, TimeGrid};
+use crate::solver::{OdeRhs, Samples, SolveError, SolveStats, TimeGrid};
 
 /// What noise a run gets.
 #[derive(Debug, Clone, PartialEq)]

@@ -9,14 +9,16 @@
 //!
 //! * **Method**: the Dormand-Prince 5(4) pair with FSAL and Hairer's 4th-order dense output
 //!   (`dopri5.f`, written as weights of the stages so that it needs no coefficient arrays); the
-//!   grid values come from the dense output as in the crate path. It is the method for this
-//!   tolerance: at rtol 1e-6 the rectifiers' kinks cost it nothing (9.1k steps per run, 9.3k for
-//!   the same network with plain coupling), while on the crate path DOP853 takes 117k and
-//!   Verner 6(5) 165k right-hand-side evaluations against DOPRI5's 69k.
+//!   grid values come from the dense output as in the crate path. At the sweeps' tolerance
+//!   (rtol 1e-6) it needs fewer right-hand-side evaluations than DOP853 or Verner 6(5), and the
+//!   rectifiers' kinks cost it almost no extra steps (measurements: `docs/perf/`). Its tableau,
+//!   step-size controller, initial step and grid walk are the single-run DOPRI5's
+//!   ([`super::dopri5_tableau`], [`super::control`]); this module is the eight-lane layout.
 //! * **Error control**: per lane, exactly Hairer's: the mixed norm
 //!   `err = sqrt(mean_i (e_i / (atol + rtol max(|y0_i|, |y1_i|)))^2)`, a step is accepted when
 //!   `err <= 1`; the step size follows Hairer's PI controller (`beta = 0.04`, safety 0.9, factor
-//!   limits 0.2..10, no growth right after a rejection) and his initial-step heuristic.
+//!   limits 0.2..10, no growth right after a rejection, [`PiController::DOPRI5`]) and his
+//!   initial-step heuristic with root-mean-square norms ([`NormKind::Mean`]).
 //! * **Per-lane step sizes**: every lane has its own time, step size and acceptance. Lanes never
 //!   wait for each other: a lane that finishes its run is refilled with the next run of the queue.
 //!   Because nothing crosses lanes, a run's result does not depend on which lane or which
@@ -28,7 +30,7 @@
 //!
 //! ```
 //! use undulate_core::{model::Model, network::Network, simulate};
-//! use undulate_sweep::ensemble::{EnsembleSolver, Member};
+//! use undulate_core::solver::ensemble::{EnsembleSolver, Member};
 //! let mut model = Model::paper();
 //! model.simulation.t_end = 100.0;
 //! model.simulation.samples = 101;
@@ -42,28 +44,19 @@
 //! assert!((samples.state(100)[0] - v0[100]).abs() < 1e-3);
 //! ```
 
-use undulate_core::coupling::Rectification;
-use undulate_core::network::Network;
-use undulate_core::neuron::ModelKind;
-use undulate_core::solver::dopri5_tableau::*;
-use undulate_core::solver::{Samples, SolveError, SolveStats, TimeGrid};
+use crate::isa::Isa;
+use crate::network::Network;
+use crate::neuron::NeuronModel;
+use crate::with_neuron_model;
+use crate::solver::control::{GridCursor, NormKind, PiController, hinit};
+use crate::solver::dopri5_tableau::*;
+use crate::solver::kernels::{dopri5_dense, dopri5_error_sum};
+use crate::solver::{Samples, SolveError, SolveStats, TimeGrid};
 
-pub use undulate_core::simd::LANES;
-use undulate_core::simd::{Aligned, Lane, Portable, Simd};
+pub use crate::simd::LANES;
+use crate::simd::{Aligned, Lane, Portable, Simd};
 
-/// What runs must share to go into the same ensemble: neurons, nonlinearities and the couplings
-/// that exist (non-zero strength), in order.
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct Structure {
-    /// Number of neurons.
-    pub neurons: usize,
-    /// Maximal runs of neurons with the same nonlinearity.
-    pub kinds: Vec<(usize, usize, ModelKind)>,
-    /// Rectified couplings `(from, to)`.
-    pub rectified: Vec<(usize, usize)>,
-    /// Plain diffusive couplings `(from, to)`.
-    pub plain: Vec<(usize, usize)>,
-}
+pub use crate::network::Structure;
 
 /// One run for the ensemble: its structure, parameters and initial state.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,50 +75,21 @@ pub struct Member {
 impl Member {
     /// A run of `net` from the per-neuron initial states `(v, w)` (as [`Network::initial_states`]).
     pub fn new(net: &Network, initial: &[(f64, f64)]) -> Self {
-        let n = net.neurons.len();
-        let mut kinds: Vec<(usize, usize, ModelKind)> = Vec::new();
-        for (i, neuron) in net.neurons.iter().enumerate() {
-            match kinds.last_mut() {
-                Some((_, end, k)) if *k == neuron.params.model => *end = i + 1,
-                _ => kinds.push((i, i + 1, neuron.params.model)),
-            }
-        }
-        let (mut rectified, mut plain, mut d_rect, mut d_plain) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for e in &net.edges {
-            // As NetworkSystem: a zero-strength edge adds exactly nothing.
-            if e.strength == 0.0 {
-                continue;
-            }
-            match e.rectification {
-                Rectification::Rectified => {
-                    rectified.push((e.from, e.to));
-                    d_rect.push(e.strength);
-                }
-                Rectification::Plain => {
-                    plain.push((e.from, e.to));
-                    d_plain.push(e.strength);
-                }
-            }
-        }
+        let c = net.compile();
+        let n = c.structure.neurons;
         let mut y0 = vec![0.0; 2 * n];
         for (i, (v, w)) in initial.iter().enumerate() {
             y0[i] = *v;
             y0[n + i] = *w;
         }
         Member {
-            structure: Structure {
-                neurons: n,
-                kinds,
-                rectified,
-                plain,
-            },
-            eps: net.neurons.iter().map(|x| x.params.epsilon).collect(),
-            gamma: net.neurons.iter().map(|x| x.params.gamma).collect(),
-            alpha: net.neurons.iter().map(|x| x.params.alpha).collect(),
-            drive: net.neurons.iter().map(|x| x.drive).collect(),
-            d_rect,
-            d_plain,
+            structure: c.structure,
+            eps: c.epsilon,
+            gamma: c.gamma,
+            alpha: c.alpha,
+            drive: c.drive,
+            d_rect: c.d_rectified,
+            d_plain: c.d_plain,
             y0,
         }
     }
@@ -262,6 +226,10 @@ fn powf2_lanes(x: &Lane, a: f64, b: f64, floor: f64) -> (Lane, Lane) {
     (pa, pb)
 }
 
+/// The step-size controller, `dopri5.f`'s, as in the single-run DOPRI5 (the powers of the error
+/// come from [`powf2_lanes`], all lanes at once).
+const CONTROL: PiController = PiController::DOPRI5;
+
 /// Per-lane parameters in SoA form.
 struct Params {
     eps: Vec<Aligned>,
@@ -279,6 +247,38 @@ struct Params {
 }
 
 impl Params {
+    /// Room for the parameters of [`LANES`] runs of `s` (all zero).
+    fn new(s: &Structure) -> Self {
+        let lanes_of = |len: usize| vec![Aligned::default(); len];
+        Params {
+            eps: lanes_of(s.neurons),
+            gamma: lanes_of(s.neurons),
+            alpha: lanes_of(s.neurons),
+            drive: lanes_of(s.neurons),
+            d_rect: lanes_of(s.rectified.len()),
+            d_plain: lanes_of(s.plain.len()),
+            uniform: [None; 4],
+            rect_runs: (0..s.rectified.len()).map(|e| (e, e + 1)).collect(),
+        }
+    }
+
+    /// Lane `l` takes the parameters of `m`.
+    fn set_lane(&mut self, l: usize, m: &Member) {
+        for i in 0..m.eps.len() {
+            self.eps[i][l] = m.eps[i];
+            self.gamma[i][l] = m.gamma[i];
+            self.alpha[i][l] = m.alpha[i];
+            self.drive[i][l] = m.drive[i];
+        }
+        for e in 0..m.d_rect.len() {
+            self.d_rect[e][l] = m.d_rect[e];
+        }
+        for e in 0..m.d_plain.len() {
+            self.d_plain[e][l] = m.d_plain[e];
+        }
+        self.find_shared();
+    }
+
     fn find_shared(&mut self) {
         let one = |x: &[Aligned]| -> Option<f64> {
             let first = x.first()?[0];
@@ -325,9 +325,8 @@ struct LaneState {
     /// `facold^BETA` of Hairer's PI controller, kept rather than recomputed for every attempt.
     facold_beta: f64,
     rejected_last: bool,
-    next_sample: usize,
-    /// The time of `next_sample` (infinite past the last), kept rather than recomputed.
-    next_time: f64,
+    /// The next grid sample to write.
+    next: GridCursor,
     stats: SolveStats,
 }
 
@@ -348,21 +347,16 @@ unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Aligned], dy: &mut [Align
     };
     let [ue, ug, ua, ud] = p.uniform;
     for &(a, b, kind) in &s.kinds {
-        for i in a..b.min(n) {
-            let (x, g) = (V::load(&v[i]), V::load(&w[i]));
-            // The same operations, in the same order, as `Cubic` and `PiecewiseLinear`.
-            let f = match kind {
-                ModelKind::Fhn => x.sub(x.mul(x).mul(x).mul(V::splat(1.0 / 3.0))),
-                ModelKind::Keener => {
-                    let c = x.max(V::splat(-1.0)).min(V::splat(1.0));
-                    V::splat(2.0 / 3.0).mul(V::splat(2.0).mul(c).sub(x))
-                }
-            };
-            let (e, ga) = (param(ue, &eps[i]), param(ug, &gamma[i]));
-            let (al, dr) = (param(ua, &alpha[i]), param(ud, &drive[i]));
-            f.add(dr.sub(g)).store(&mut dv[i]);
-            e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
-        }
+        with_neuron_model!(kind, |m| {
+            for i in a..b.min(n) {
+                let (x, g) = (V::load(&v[i]), V::load(&w[i]));
+                let f = m.f_vector(x);
+                let (e, ga) = (param(ue, &eps[i]), param(ug, &gamma[i]));
+                let (al, dr) = (param(ua, &alpha[i]), param(ud, &drive[i]));
+                f.add(dr.sub(g)).store(&mut dv[i]);
+                e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
+            }
+        })
     }
     let zero = V::splat(0.0);
     // Consecutive edges of one strength in every lane (a chain's gap junctions) load it once.
@@ -446,50 +440,11 @@ unsafe fn stages<V: Simd>(
     rhs::<V>(s, p, yt, k6);
     combine::<V, 5>(y1, y, h, [A71, A73, A74, A75, A76], [k1, k3, k4, k5, k6]);
     rhs::<V>(s, p, y1, k7);
-    let n = y.len();
-    let (y1, k1, k3, k4, k5, k6, k7) = (
-        &y1[..n],
-        &k1[..n],
-        &k3[..n],
-        &k4[..n],
-        &k5[..n],
-        &k6[..n],
-        &k7[..n],
-    );
-    let hv = V::load(h);
-    let (rt, at) = (V::splat(rtol), V::splat(atol));
-    let e = [
-        V::splat(E1),
-        V::splat(E3),
-        V::splat(E4),
-        V::splat(E5),
-        V::splat(E6),
-        V::splat(E7),
-    ];
-    let mut err2 = V::splat(0.0);
-    for i in 0..n {
-        let (a, b) = (V::load(&y[i]), V::load(&y1[i]));
-        let err = hv.mul(stage_sum(&e, [k1, k3, k4, k5, k6, k7], i));
-        let sk = at.add(rt.mul(a.abs().max(b.abs())));
-        let r = err.div(sk);
-        err2 = err2.add(r.mul(r));
-    }
+    let [k1, _, k3, k4, k5, k6, k7] = &*k;
+    let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
     let mut out = [0.0; LANES];
-    err2.store(&mut out);
+    dopri5_error_sum(V::load(h), y, y1, ks, None, rtol, atol).store(&mut out);
     out
-}
-
-/// `sum_j w_j k_j[i]` over the six stages that DOPRI5's error estimate and dense output weigh
-/// (k1, k3..k7), in that order from the first term, so both give the same bits on every path.
-#[inline(always)]
-fn stage_sum<V: Simd>(w: &[V; 6], k: [&[Aligned]; 6], i: usize) -> V {
-    // SAFETY: a value of `V` exists (`w`), so the CPU runs `V`'s instructions.
-    let load = |x: &Aligned| unsafe { V::load(x) };
-    let mut acc = w[0].mul(load(&k[0][i]));
-    for j in 1..6 {
-        acc = acc.add(w[j].mul(load(&k[j][i])));
-    }
-    acc
 }
 
 /// The dense output of every lane at its own `theta` (fraction of its step) into `out`: Hairer's
@@ -509,16 +464,8 @@ unsafe fn interpolate<V: Simd>(
     out: &mut [Aligned],
 ) {
     let n = out.len();
-    let (y, y1, k1, k3, k4, k5, k6, k7) = (
-        &y[..n],
-        &y1[..n],
-        &k[0][..n],
-        &k[2][..n],
-        &k[3][..n],
-        &k[4][..n],
-        &k[5][..n],
-        &k[6][..n],
-    );
+    let [k1, _, k3, k4, k5, k6, k7] = k;
+    let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
     // Per lane: the weight of y1 - y0 and of each stage (times h).
     let mut cy = [0.0; LANES];
     let mut w = [[0.0; LANES]; 6];
@@ -539,11 +486,7 @@ unsafe fn interpolate<V: Simd>(
         V::load(&w[5]),
     ];
     for i in 0..n {
-        let a = V::load(&y[i]);
-        let stages = stage_sum(&w, [k1, k3, k4, k5, k6, k7], i);
-        a.add(cy.mul(V::load(&y1[i]).sub(a)))
-            .add(stages)
-            .store(&mut out[i]);
+        dopri5_dense(cy, &w, y, y1, ks, i).store(&mut out[i]);
     }
 }
 
@@ -602,7 +545,7 @@ impl EnsembleSolver {
 
     /// Integrates every member and hands each result to `f` (member index, result) as soon as its
     /// run ends, in completion order, with the samples in columns (as a
-    /// [`undulate_core::trajectory::Trajectory`] keeps them, so that it can take them without a
+    /// [`crate::trajectory::Trajectory`] keeps them, so that it can take them without a
     /// copy). The columns are handed over; `f` may give a buffer back for a later run to fill
     /// (any length: it is resized), so a sweep that analyses each run and returns its buffer
     /// allocates eight in all. Bit for bit the values of [`EnsembleSolver::solve_all`].
@@ -671,33 +614,16 @@ impl EnsembleSolver {
 
     /// Runs the widest path this CPU has.
     fn dispatch(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F (checked just above).
-                return unsafe { self.solve_avx512(source, columns, sink) };
-            }
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2 (checked just above).
-                return unsafe { self.solve_avx2(source, columns, sink) };
-            }
-        }
-        // SAFETY: the portable path runs on every CPU.
-        unsafe { self.solve_inner::<Portable>(source, columns, sink) }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn solve_avx2(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
-        // SAFETY: the caller checked the CPU for AVX2.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx2>(source, columns, sink) }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    unsafe fn solve_avx512(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
-        // SAFETY: the caller checked the CPU for AVX-512F.
-        unsafe { self.solve_inner::<undulate_core::simd::Avx512>(source, columns, sink) }
+        let (isa, solver) = (Isa::detect(), self);
+        crate::dispatch!(
+            isa,
+            solve_lanes(
+                solver: &EnsembleSolver,
+                source: &mut Source<'_>,
+                columns: bool,
+                sink: &mut Sink<'_>
+            )
+        )
     }
 
     /// With `columns`, each run's samples are written column-major (component `i` at sample `j`
@@ -713,16 +639,7 @@ impl EnsembleSolver {
         let grid = self.grid;
         let zero = [0.0; LANES];
         let lanes_of = |len: usize| vec![Aligned::default(); len];
-        let mut p = Params {
-            eps: lanes_of(n),
-            gamma: lanes_of(n),
-            alpha: lanes_of(n),
-            drive: lanes_of(n),
-            d_rect: lanes_of(s.rectified.len()),
-            d_plain: lanes_of(s.plain.len()),
-            uniform: [None; 4],
-            rect_runs: (0..s.rectified.len()).map(|e| (e, e + 1)).collect(),
-        };
+        let mut p = Params::new(s);
         let mut wk = Work {
             y: lanes_of(dim),
             y1: lanes_of(dim),
@@ -755,19 +672,7 @@ impl EnsembleSolver {
                         m.structure, self.structure,
                         "ensemble members must share one structure"
                     );
-                    for i in 0..n {
-                        p.eps[i][l] = m.eps[i];
-                        p.gamma[i][l] = m.gamma[i];
-                        p.alpha[i][l] = m.alpha[i];
-                        p.drive[i][l] = m.drive[i];
-                    }
-                    for e in 0..m.d_rect.len() {
-                        p.d_rect[e][l] = m.d_rect[e];
-                    }
-                    for e in 0..m.d_plain.len() {
-                        p.d_plain[e][l] = m.d_plain[e];
-                    }
-                    p.find_shared();
+                    p.set_lane(l, &m);
                     for i in 0..dim {
                         wk.y[i][l] = m.y0[i];
                     }
@@ -785,7 +690,7 @@ impl EnsembleSolver {
                     } else {
                         out.clear();
                         if out.capacity() < dim * grid.samples {
-                            out = undulate_core::solver::output_buffer_busy(dim * grid.samples);
+                            out = crate::solver::output_buffer_busy(dim * grid.samples);
                         }
                         out.extend_from_slice(&m.y0);
                     }
@@ -794,10 +699,9 @@ impl EnsembleSolver {
                         member: id,
                         t: grid.t_start,
                         h: 0.0,
-                        facold_beta: 1e-4f64.powf(BETA),
+                        facold_beta: CONTROL.initial_facold_beta(),
                         rejected_last: false,
-                        next_sample: 1,
-                        next_time: sample_time(&grid, 1),
+                        next: GridCursor::at(&grid, 1),
                         stats: SolveStats::default(),
                     };
                     if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
@@ -844,7 +748,7 @@ impl EnsembleSolver {
             let mut accepted = [false; LANES];
             // The controller's powers for all lanes at once (idle lanes have err 0).
             let errs: Lane = std::array::from_fn(|l| (err2[l] / dim as f64).sqrt());
-            let (fac11, facold_beta) = powf2_lanes(&errs, EXPO1, BETA, 1e-4);
+            let (fac11, facold_beta) = powf2_lanes(&errs, CONTROL.expo1, CONTROL.beta, 1e-4);
             for l in 0..LANES {
                 let ls = &mut lane[l];
                 if ls.member == usize::MAX {
@@ -872,8 +776,7 @@ impl EnsembleSolver {
                     continue;
                 }
                 let fac11 = fac11[l];
-                let fac = (fac11 / ls.facold_beta / SAFE).clamp(FACC2, FACC1);
-                let mut hnew = h[l] / fac;
+                let mut hnew = CONTROL.proposal(h[l], fac11, ls.facold_beta);
                 if err <= 1.0 {
                     ls.facold_beta = facold_beta[l];
                     if ls.rejected_last {
@@ -886,7 +789,7 @@ impl EnsembleSolver {
                 } else {
                     ls.stats.rejected_steps += 1;
                     ls.rejected_last = true;
-                    ls.h = h[l] / (fac11 / SAFE).min(FACC1);
+                    ls.h = CONTROL.after_rejection(h[l], fac11);
                 }
                 if ls.stats.steps + ls.stats.rejected_steps >= self.max_steps {
                     sink(
@@ -920,7 +823,7 @@ impl EnsembleSolver {
                 let mut take = [false; LANES];
                 let mut at_end = [false; LANES];
                 for l in 0..LANES {
-                    let ts = lane[l].next_time;
+                    let ts = lane[l].next.time;
                     let tk = accepted[l] & (ts <= t_new[l]);
                     take[l] = tk;
                     at_end[l] = ts == t_new[l];
@@ -940,12 +843,11 @@ impl EnsembleSolver {
                             &mut outputs[l],
                             columns,
                             grid.samples,
-                            ls.next_sample,
+                            ls.next.index,
                             state,
                             l,
                         );
-                        ls.next_sample += 1;
-                        ls.next_time = sample_time(&grid, ls.next_sample);
+                        ls.next.advance(&grid);
                     }
                 }
             }
@@ -989,7 +891,8 @@ impl EnsembleSolver {
         }
     }
 
-    /// Hairer's starting step for lane `l` (`k[0]` holds `f(y0)`); uses `yt` and `k[1]` as scratch.
+    /// Hairer's starting step for lane `l` (`k[0]` holds `f(y0)`), with the root-mean-square
+    /// norms of [`NormKind::Mean`]; uses `yt` and `k[1]` as scratch.
     /// # Safety
     /// As [`EnsembleSolver::solve_inner`].
     #[inline(always)]
@@ -1009,42 +912,21 @@ impl EnsembleSolver {
             dnf += (wk.k[0][i][l] / sk).powi(2);
             dny += (wk.y[i][l] / sk).powi(2);
         }
-        let mut h = if dnf <= 1e-10 || dny <= 1e-10 {
-            1e-6
-        } else {
-            (dny / dnf).sqrt() * 0.01
-        };
-        h = h.min(h_max);
-        for i in 0..dim {
-            for ll in 0..LANES {
-                wk.yt[i][ll] = wk.y[i][ll] + if ll == l { h * wk.k[0][i][ll] } else { 0.0 };
+        hinit(5.0, NormKind::Mean, dim, dnf, dny, h_max, |h| {
+            for i in 0..dim {
+                for ll in 0..LANES {
+                    wk.yt[i][ll] = wk.y[i][ll] + if ll == l { h * wk.k[0][i][ll] } else { 0.0 };
+                }
             }
-        }
-        let [k1, k2, ..] = &mut wk.k;
-        rhs::<V>(s, p, &wk.yt, k2);
-        let mut der2 = 0.0;
-        for i in 0..dim {
-            let sk = self.atol + self.rtol * wk.y[i][l].abs();
-            der2 += ((k2[i][l] - k1[i][l]) / sk).powi(2);
-        }
-        let der2 = der2.sqrt() / h / (dim as f64).sqrt();
-        let der12 = der2.max((dnf / dim as f64).sqrt());
-        let h1 = if der12 <= 1e-15 {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(0.2)
-        };
-        (100.0 * h).min(h1).min(h_max)
-    }
-}
-
-/// The time of sample `j` of `grid`, infinite past the last.
-#[inline(always)]
-fn sample_time(grid: &TimeGrid, j: usize) -> f64 {
-    if j < grid.samples {
-        grid.time(j)
-    } else {
-        f64::INFINITY
+            let [k1, k2, ..] = &mut wk.k;
+            rhs::<V>(s, p, &wk.yt, k2);
+            let mut der2 = 0.0;
+            for i in 0..dim {
+                let sk = self.atol + self.rtol * wk.y[i][l].abs();
+                der2 += ((k2[i][l] - k1[i][l]) / sk).powi(2);
+            }
+            der2
+        })
     }
 }
 
@@ -1066,6 +948,20 @@ fn write_sample(
     } else {
         out.extend(state.iter().map(|x| x[l]));
     }
+}
+
+/// [`EnsembleSolver::solve_inner`] as a free function, for [`crate::dispatch!`].
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[inline(always)]
+unsafe fn solve_lanes<V: Simd>(
+    solver: &EnsembleSolver,
+    source: &mut Source<'_>,
+    columns: bool,
+    sink: &mut Sink<'_>,
+) {
+    // SAFETY: the caller's promise.
+    unsafe { solver.solve_inner::<V>(source, columns, sink) }
 }
 
 /// Where the members come from: (index, member), `None` when there are no more.
@@ -1102,7 +998,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         let mut x = 1e-300;
         while x < 1e300 {
-            for a in [super::EXPO1, super::BETA, 0.5, 0.999] {
+            for a in [super::CONTROL.expo1, super::CONTROL.beta, 0.5, 0.999] {
                 let lanes: super::Lane = std::array::from_fn(|l| x * (1.0 + 0.37 * l as f64));
                 let got = super::powf_lanes(&lanes, a);
                 for l in 0..super::LANES {
@@ -1131,9 +1027,91 @@ mod tests {
     }
 
     use super::*;
-    use undulate_core::model::{Method, Model};
-    use undulate_core::solver::{CrateIntegrator, Integrator, SolverSettings};
-    use undulate_core::system::NetworkSystem;
+    use crate::model::{Method, Model};
+    use crate::solver::{CrateIntegrator, Integrator, OdeRhs, SolverSettings};
+    use crate::system::NetworkSystem;
+
+    /// The ensemble's right-hand side, every lane a different run, against the model's equations
+    /// written out by hand for every neuron model and both coupling kinds.
+    #[test]
+    fn the_right_hand_side_is_the_model_written_out() {
+        use crate::coupling::Rectification;
+        use crate::neuron::ModelKind;
+        for kind in ModelKind::ALL {
+            let runs: Vec<Model> = (0..LANES)
+                .map(|l| {
+                    let gap = format!("coupling.gap={}", 0.03 + 0.01 * l as f64);
+                    let alpha = format!("neurons.body.alpha={}", 0.45 + 0.005 * l as f64);
+                    let body = format!("neurons.body.model={kind}");
+                    model(&[&gap, &alpha, &body, "coupling.body_inhibition=-0.04", "network.pairs=5"])
+                })
+                .collect();
+            let members = members_of(&runs);
+            let s = &members[0].structure;
+            assert!(!s.rectified.is_empty() && !s.plain.is_empty(), "both coupling kinds");
+            let mut p = Params::new(s);
+            for (l, m) in members.iter().enumerate() {
+                p.set_lane(l, m);
+            }
+            let n = s.neurons;
+            let state = |l: usize, i: usize| ((i * 37 + l * 11) % 23) as f64 * 0.17 - 1.9;
+            let y: Vec<Aligned> = (0..2 * n)
+                .map(|i| std::array::from_fn(|l| state(l, i)))
+                .collect();
+            let mut dy = vec![Aligned::default(); 2 * n];
+            // SAFETY: the portable path runs everywhere.
+            unsafe { rhs::<Portable>(s, &p, &y, &mut dy) };
+            for (l, m) in runs.iter().enumerate() {
+                let net = Network::from_model(m).unwrap();
+                let mut expected: Vec<f64> = (0..2 * n)
+                    .map(|i| {
+                        let x = net.neurons[i % n].params;
+                        let (v, w) = (state(l, i % n), state(l, n + i % n));
+                        if i < n {
+                            let f = match x.model {
+                                ModelKind::Fhn => v - v * v * v / 3.0,
+                                ModelKind::Keener => {
+                                    (2.0 / 3.0) * if v.abs() <= 1.0 { v } else { 2.0 * v.signum() - v }
+                                }
+                            };
+                            f - w + net.neurons[i].drive
+                        } else {
+                            x.epsilon * (v - x.gamma * w + x.alpha)
+                        }
+                    })
+                    .collect();
+                for e in &net.edges {
+                    let diff = state(l, e.from) - state(l, e.to);
+                    expected[e.to] += e.strength
+                        * match e.rectification {
+                            Rectification::Rectified => diff.max(0.0),
+                            Rectification::Plain => diff,
+                        };
+                }
+                for i in 0..2 * n {
+                    let got = dy[i][l];
+                    assert!((got - expected[i]).abs() < 1e-13, "{kind} lane {l} y[{i}]: {got} vs {}", expected[i]);
+                }
+                // The single-run system, on every instruction-set path, reads the same compiled
+                // network and gives the same equations.
+                let yl: Vec<f64> = (0..2 * n).map(|i| state(l, i)).collect();
+                for isa in crate::isa::Isa::available() {
+                    let sys = NetworkSystem::new(&net).with_isa(isa).unwrap();
+                    let mut d = vec![0.0; 2 * n];
+                    sys.rhs(0.0, &yl, &mut d);
+                    for i in 0..2 * n {
+                        assert!(
+                            (d[i] - expected[i]).abs() < 1e-13,
+                            "{kind} {} y[{i}]: {} vs {}",
+                            isa.name(),
+                            d[i],
+                            expected[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     fn model(sets: &[&str]) -> Model {
         Model::from_toml_str("[simulation]\nt_end = 400.0\nsamples = 4001\n", "t", sets).unwrap()
@@ -1144,7 +1122,7 @@ mod tests {
         let sys = NetworkSystem::new(&net);
         let y0 = sys.pack(&net.initial_states(m));
         CrateIntegrator
-            .solve(&sys, &y0, &undulate_core::grid_of(m), &settings)
+            .solve(&sys, &y0, &crate::grid_of(m), &settings)
             .unwrap()
     }
 
@@ -1161,7 +1139,7 @@ mod tests {
     fn default_solver(members: &[Member], m: &Model) -> EnsembleSolver {
         EnsembleSolver::new(
             members[0].structure.clone(),
-            undulate_core::grid_of(m),
+            crate::grid_of(m),
             1e-6,
             1e-9,
         )
@@ -1188,7 +1166,7 @@ mod tests {
         ];
         let models: Vec<Model> = sets.iter().map(|s| model(s)).collect();
         let members = members_of(&models);
-        let grid = undulate_core::grid_of(&models[0]);
+        let grid = crate::grid_of(&models[0]);
         let solver = EnsembleSolver::new(members[0].structure.clone(), grid, 1e-8, 1e-10);
         let out = solver.solve_all(&members);
         for (m, ens) in models.iter().zip(&out) {
