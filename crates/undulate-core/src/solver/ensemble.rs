@@ -1056,7 +1056,7 @@ mod tests {
             let n = s.neurons;
             let state = |l: usize, i: usize| ((i * 37 + l * 11) % 23) as f64 * 0.17 - 1.9;
             let y: Vec<Aligned> = (0..2 * n)
-                .map(|i| std::array::from_fn(|l| state(l, i)))
+                .map(|i| Aligned(std::array::from_fn(|l| state(l, i))))
                 .collect();
             let mut dy = vec![Aligned::default(); 2 * n];
             // SAFETY: the portable path runs everywhere.
