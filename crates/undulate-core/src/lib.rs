@@ -31,6 +31,7 @@ pub mod neuron;
 pub mod output;
 pub mod simd;
 pub mod solver;
+pub mod suggest;
 pub mod system;
 pub mod trajectory;
 

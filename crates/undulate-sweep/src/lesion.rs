@@ -116,15 +116,9 @@ impl Lesion {
         };
         for k in t.keys() {
             if !KEYS.contains(&k.as_str()) {
-                let best = KEYS
-                    .iter()
-                    .map(|c| (strsim::jaro_winkler(k, c), c))
-                    .filter(|x| x.0 > 0.8)
-                    .max_by(|a, b| a.0.total_cmp(&b.0));
                 return Err(err(format!(
                     "unknown key `{at}.{k}`{}",
-                    best.map(|b| format!(" (did you mean `{}`?)", b.1))
-                        .unwrap_or_default()
+                    undulate_core::suggest::did_you_mean(k, KEYS)
                 )));
             }
         }

@@ -42,16 +42,9 @@ type Acc = BTreeMap<(u64, u64), (f64, f64, f64, usize)>;
 
 fn column<'a>(t: &'a Table, name: &str) -> Result<usize, String> {
     t.column(name).ok_or_else(|| {
-        let names: Vec<&str> = t.columns.iter().map(|c| c.0.as_str()).collect();
-        let best = names
-            .iter()
-            .map(|n| (strsim::jaro_winkler(name, n), *n))
-            .filter(|x| x.0 > 0.8)
-            .max_by(|a, b| a.0.total_cmp(&b.0));
         format!(
             "no column `{name}` in the results{}",
-            best.map(|b| format!(" (did you mean `{}`?)", b.1))
-                .unwrap_or_default()
+            undulate_core::suggest::did_you_mean(name, t.columns.iter().map(|c| c.0.as_str()))
         )
     })
 }

@@ -33,6 +33,7 @@
 use crate::lesion::Lesion;
 use std::path::{Path, PathBuf};
 use undulate_core::model::Model;
+use undulate_core::suggest::did_you_mean;
 
 /// Why a spec was refused. `Display` is one line naming the file, the key and the value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -299,15 +300,6 @@ const TOP_KEYS: [&str; 12] = [
     "description",
 ];
 
-fn suggest<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) -> String {
-    let best = known
-        .into_iter()
-        .map(|k| (strsim::jaro_winkler(word, k), k))
-        .filter(|(s, _)| *s > 0.8)
-        .max_by(|a, b| a.0.total_cmp(&b.0));
-    best.map(|(_, k)| format!(" (did you mean `{k}`?)"))
-        .unwrap_or_default()
-}
 
 /// TOML of a value on one line.
 /// A value as it appears in an error: TOML-like, on one line (strings with their escapes).
@@ -366,7 +358,7 @@ impl Ctx<'_> {
             if !allowed.contains(&k.as_str()) {
                 return Err(self.err(format!(
                     "unknown key `{key}.{k}`{}",
-                    suggest(k, allowed.iter().copied())
+                    did_you_mean(k, allowed.iter().copied())
                 )));
             }
         }
@@ -490,7 +482,7 @@ impl Spec {
         })?;
         for k in root.keys() {
             if !TOP_KEYS.contains(&k.as_str()) {
-                return Err(cx.err(format!("unknown key `{k}`{}", suggest(k, TOP_KEYS))));
+                return Err(cx.err(format!("unknown key `{k}`{}", did_you_mean(k, TOP_KEYS))));
             }
         }
         let model_path = match root.get("model") {
@@ -834,7 +826,7 @@ impl Spec {
                 return Err(cx.err(format!(
                     "parameters.{:?}: only noise.strength can be swept{}",
                     axis.key,
-                    suggest(&axis.key, ["noise.strength"])
+                    did_you_mean(&axis.key, ["noise.strength"])
                 )));
             }
             let n = axis.values.len();

@@ -35,6 +35,7 @@ pub use docs::{KEY_DOCS, all_docs};
 pub use memory::{MachineMemory, MemoryEstimate, TooLarge, bytes};
 pub use sections::*;
 
+use crate::suggest::closest;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -651,18 +652,6 @@ fn unknown_of<'a>(what: &str, name: &str, known: impl Iterator<Item = &'a String
         Some(s) => format!("no {what} is called {name:?} (did you mean {s:?}?)"),
         None => format!("no {what} is called {name:?}"),
     }
-}
-
-/// The closest candidate by normalised Damerau-Levenshtein similarity, if it is close enough.
-pub(crate) fn closest<'a>(
-    word: &str,
-    candidates: impl Iterator<Item = &'a str>,
-) -> Option<&'a str> {
-    candidates
-        .map(|c| (strsim::normalized_damerau_levenshtein(word, c), c))
-        .filter(|(s, _)| *s >= 0.5)
-        .max_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, c)| c)
 }
 
 fn unknown_key(key: &str, at: Location) -> ModelError {
