@@ -45,7 +45,10 @@ mod tests {
 
     #[test]
     fn transpositions_and_single_edits_are_found_far_words_are_not() {
-        assert_eq!(closest("simulaton", ["simulation", "solver"]), Some("simulation"));
+        assert_eq!(
+            closest("simulaton", ["simulation", "solver"]),
+            Some("simulation")
+        );
         assert_eq!(closest("rtool", ["rtol", "atol"]), Some("rtol"));
         assert_eq!(closest("stp", ["from", "to", "step"]), Some("step"));
         assert_eq!(closest("anything", []), None);

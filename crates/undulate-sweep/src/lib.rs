@@ -9,8 +9,23 @@
 //!   chain below a pair, silence neurons, change a pair's `alpha`).
 //! * [`noise`]: additive current noise, stochastic Heun, reproducible from a seed.
 //! * [`ensemble`]: the structure-of-arrays DOPRI5 that integrates eight runs per vector operation.
-//! * [`runner`]: rayon over cores, atomic batches, resume, shards, merge.
-//! * [`table`], [`metrics`], [`plot`]: Parquet/CSV rows, flattened wave metrics, figures.
+//! * [`runner`]: one invocation of a sweep, in this order:
+//!   1. [`schedule`]: which runs of the shard, in which batches, and which batches an
+//!      interrupted invocation already finished;
+//!   2. the runner's pool of workers integrates the runs still to do (ensembles of eight, or one
+//!      at a time);
+//!   3. [`rows`]: each run becomes one row of the spec's [`rows::RowSchema`] (identity,
+//!      outcome, the wave metrics of [`metrics`]);
+//!   4. [`store`]: each finished batch is written atomically into `OUT.parts`, under the
+//!      output's lock; when all are there they are joined into `OUT` and its sidecar.
+//! * [`merge`]: the outputs of the shards of one sweep joined into one file.
+//! * [`table`]: typed tables and the one [`table::RowSink`] through which every row is written
+//!   (Parquet through Arrow's builders, or CSV); [`plot`]: figures of a results table.
+//! * [`error`]: [`error::SweepError`], why a sweep or merge stopped.
+//!
+//! The dependencies run one way: `runner` uses `schedule`, `rows`, `store` and `merge`; `merge`
+//! uses `store`; `store` uses `rows`, `schedule` and `table`; nothing uses `runner` but the
+//! callers.
 //!
 //! ```
 //! use undulate_sweep::{runner, spec::Spec, table::Cell};
@@ -28,10 +43,15 @@
 //! ```
 
 pub mod ensemble;
+pub mod error;
 pub mod lesion;
+pub mod merge;
 pub mod metrics;
 pub mod noise;
 pub mod plot;
+pub mod rows;
 pub mod runner;
+pub mod schedule;
 pub mod spec;
+pub mod store;
 pub mod table;

@@ -1,16 +1,11 @@
 //! The runner: runs a spec's runs in parallel, in batches that survive any interruption.
 //!
-//! * **Order and seeds**: run `i` is [`Spec::run`]`(i)`; its row depends on nothing else (not the
-//!   thread, batch, lane or shard that computed it).
-//! * **Shards**: `--shard K/N` takes the runs `i` with `i % N == K - 1` (interleaved, so every
-//!   shard gets a fair share of cheap and expensive corners of the grid).
-//! * **Batches**: the shard's runs are cut into batches of `batch` runs; each finished batch is
-//!   written atomically (temporary file, fsync, rename) into `OUT.parts/batch-NNNNNNNN.parquet`.
-//!   A rerun of the same command skips the batches whose file exists, so after Ctrl-C or
-//!   `kill -9` nothing finished is lost and nothing is computed twice. When every batch is there
-//!   they are joined (streaming, one batch in memory) into `OUT`, atomically, and `OUT.parts`
-//!   is removed. `OUT.parts/manifest.json` records the spec's fingerprint: resuming with a
-//!   changed spec is refused.
+//! The flow of one invocation ([`run`]): [`crate::schedule`] says which runs of which batches are
+//! still to do (shard, batches, resume state); a pool of workers integrates them (below) and
+//! [`crate::rows`] turns each into a row of the spec's [`RowSchema`]; [`crate::store`] writes
+//! each finished batch, and at the end joins the batches into the output. [`crate::merge`] joins
+//! the outputs of several shards.
+//!
 //! * **Parallelism**: one worker per thread of rayon's pool (`RAYON_NUM_THREADS`), all pulling
 //!   runs from one shared queue of every batch still to do. Each worker keeps an
 //!   [`EnsembleSolver`] running ([`LANES`] runs at a time): a lane that finishes a run takes the
@@ -23,92 +18,28 @@
 
 use crate::ensemble::{EnsembleSolver, LANES, Member};
 use crate::lesion::Lesioned;
-use crate::spec::{Engine, RunPoint, Spec, Value};
-use crate::table::{Cell, Kind, ParquetChunks, ParquetSink, Table, union_schema, write_csv_rows};
-use std::collections::{BTreeMap, HashMap};
-use std::path::{Path, PathBuf};
+use crate::rows::{Measured, Row, RowSchema};
+use crate::schedule::Plan;
+use crate::spec::{Engine, RunPoint, Spec};
+use crate::store::{
+    OutLock, batch_path, finished_here, join, metadata, open_parts, remove_parts, write_batch,
+};
+use std::collections::HashMap;
+use std::path::PathBuf;
 use std::time::Instant;
-use undulate_analysis::wave::WaveMetrics;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
-use undulate_core::output::AtomicFile;
 use undulate_core::solver::{SolveError, SolverSettings};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
 
-/// A runner error: one line.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct SweepError(pub String);
-
-fn err(m: impl Into<String>) -> SweepError {
-    SweepError(m.into())
-}
-
-/// Output format.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Format {
-    /// Apache Parquet (Snappy).
-    Parquet,
-    /// Comma-separated values with a header.
-    Csv,
-}
-
-/// `--shard K/N`: the `K`-th (1-based) of `N` interleaved parts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// 1..=n.
-    pub k: u64,
-    /// Number of shards.
-    pub n: u64,
-}
-
-impl Default for Shard {
-    fn default() -> Self {
-        Shard { k: 1, n: 1 }
-    }
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Shard, String> {
-        let bad = || format!("--shard {s}: expected K/N with 1 <= K <= N, e.g. 3/8");
-        let (k, n) = s.split_once('/').ok_or_else(bad)?;
-        let (k, n): (u64, u64) = (
-            k.trim().parse().map_err(|_| bad())?,
-            n.trim().parse().map_err(|_| bad())?,
-        );
-        if n == 0 || k == 0 || k > n {
-            return Err(bad());
-        }
-        Ok(Shard { k, n })
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.k, self.n)
-    }
-}
-
-impl Shard {
-    /// Runs of a sweep of `total` runs in this shard.
-    pub fn len(&self, total: u64) -> u64 {
-        if total < self.k {
-            0
-        } else {
-            (total - self.k) / self.n + 1
-        }
-    }
-    /// True when the shard has no runs.
-    pub fn is_empty(&self, total: u64) -> bool {
-        self.len(total) == 0
-    }
-    /// The global index of the shard's `j`-th run.
-    pub fn global(&self, j: u64) -> u64 {
-        j * self.n + (self.k - 1)
-    }
-}
+pub use crate::error::SweepError;
+pub use crate::merge::{MergeSummary, merge, merge_allowing_missing};
+pub use crate::schedule::{DEFAULT_MAX_RUNS, Shard};
+pub use crate::store::{
+    META_KEY, integrator_name, lock_path, parts_dir, remove_held_lock, sidecar,
+};
+pub use crate::table::Format;
 
 /// How to run a sweep.
 #[derive(Debug, Clone)]
@@ -135,10 +66,6 @@ pub struct Options {
     pub max_runs: u64,
 }
 
-/// The largest sweep (all shards together) run without `--max-runs`: ten million runs, a few
-/// hours of a many-core machine, whose index of runs to do takes a few hundred MB.
-pub const DEFAULT_MAX_RUNS: u64 = 10_000_000;
-
 /// What a sweep did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
@@ -158,21 +85,6 @@ pub struct Summary {
     /// was computed or written.
     pub already_complete: bool,
 }
-
-/// The folder of finished batches beside `out`.
-pub fn parts_dir(out: &Path) -> PathBuf {
-    let mut s = out.as_os_str().to_owned();
-    s.push(".parts");
-    PathBuf::from(s)
-}
-
-fn batch_path(parts: &Path, b: u64) -> PathBuf {
-    parts.join(format!("batch-{b:08}.parquet"))
-}
-
-/// The metadata key under which undulate stores its JSON in Parquet files (and the sidecar
-/// `OUT.json` holds the same).
-pub const META_KEY: &str = "undulate.sweep";
 
 /// A run ready to integrate.
 struct Prepared {
@@ -294,76 +206,28 @@ fn integrate_one(spec: &Spec, r: &Prepared) -> Result<Trajectory, SolveError> {
     samples.map(|s| Trajectory::from_samples(&r.lesioned.network, &s))
 }
 
-fn value_cell(v: &Value) -> Cell {
-    match v {
-        Value::Float(x) => Cell::F64(*x),
-        Value::Int(i) => Cell::I64(*i),
-        Value::Bool(b) => Cell::Bool(*b),
-        Value::Str(s) => Cell::Str(s.clone()),
-    }
-}
-
-fn identity_cells(spec: &Spec, p: &RunPoint) -> Vec<(String, Cell)> {
-    let mut cells = vec![
-        ("run".to_string(), Cell::U64(p.index)),
-        ("seed".to_string(), Cell::U64(p.seed)),
-    ];
-    cells.extend(p.params.iter().map(|(k, v)| (k.clone(), value_cell(v))));
-    if !spec.lesions.is_empty() {
-        cells.push(("lesion".into(), Cell::Str(spec.lesion_name(p))));
-    }
-    if spec.noise.replicates > 1 {
-        cells.push(("replicate".into(), Cell::U64(p.replicate)));
-    }
-    cells
-}
-
-/// The row of one integrated run: its identity, its solver statistics and its metrics.
-fn row_of(spec: &Spec, p: &Prepared, res: &Result<Trajectory, SolveError>) -> Vec<(String, Cell)> {
-    let mut cells = identity_cells(spec, &p.point);
-    match res {
-        Err(e) => cells.push(("error".into(), Cell::Str(e.to_string()))),
-        Ok(traj) => {
-            cells.push(("error".into(), Cell::Null));
-            cells.push(("steps".into(), Cell::U64(traj.stats.steps as u64)));
-            cells.push((
-                "rejected_steps".into(),
-                Cell::U64(traj.stats.rejected_steps as u64),
-            ));
-            let mut m = WaveMetrics::from_run(
-                traj,
-                &p.lesioned.network,
-                &p.model.muscles,
-                &spec.metrics.wave,
-            );
-            if spec.metrics.lyapunov {
-                let sys = NetworkSystem::new(&p.lesioned.network);
-                let opts = undulate_analysis::lyapunov::BenettinOptions::default();
-                match undulate_analysis::lyapunov::benettin(
-                    &sys,
-                    &p.y0,
-                    &opts,
-                    undulate_core::integrator_of(&p.model),
-                ) {
-                    Ok(s) => {
-                        m.lyapunov_max = s.exponents.first().copied();
-                        cells.push((
-                            "lyapunov_std_error".into(),
-                            s.std_error.first().map_or(Cell::Null, |x| Cell::F64(*x)),
-                        ));
-                    }
-                    Err(e) => cells.push(("lyapunov_error".into(), Cell::Str(e.to_string()))),
-                }
-            }
-            cells.extend(crate::metrics::cells(&m));
-        }
-    }
-    cells
+/// The row of one integrated run.
+fn row_of(
+    spec: &Spec,
+    schema: &RowSchema,
+    p: &Prepared,
+    result: &Result<Trajectory, SolveError>,
+) -> Row {
+    schema.measured(
+        spec,
+        &Measured {
+            point: &p.point,
+            model: &p.model,
+            network: &p.lesioned.network,
+            y0: &p.y0,
+            result,
+        },
+    )
 }
 
 /// The rows of runs `indices` (global indices), in order.
-pub fn compute_rows(spec: &Spec, indices: &[u64]) -> Vec<Vec<(String, Cell)>> {
-    let mut rows: Vec<Option<Vec<(String, Cell)>>> = vec![None; indices.len()];
+pub fn compute_rows(spec: &Spec, indices: &[u64]) -> Vec<Row> {
+    let mut rows: Vec<Option<Row>> = vec![None; indices.len()];
     stream_rows(
         spec,
         indices,
@@ -411,20 +275,22 @@ fn stream_rows(
     spec: &Spec,
     indices: &[u64],
     threads: usize,
-    on_row: &mut dyn FnMut(usize, Vec<(String, Cell)>) -> Result<bool, SweepError>,
+    on_row: &mut dyn FnMut(usize, Row) -> Result<bool, SweepError>,
 ) -> Result<(), SweepError> {
+    let schema = RowSchema::of(spec);
+    let schema = &schema;
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     // Bounded: when the writer falls behind (a busy machine), the workers wait instead of queueing
     // rows without limit, so memory stays flat however many runs there are.
-    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Vec<(String, Cell)>)>(ROWS_IN_FLIGHT);
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Row)>(ROWS_IN_FLIGHT);
     std::thread::scope(|scope| {
         for _ in 0..threads.clamp(1, indices.len().max(1)) {
             let tx = tx.clone();
             let (next, stop) = (&next, &stop);
             scope.spawn(move || {
-                let send = |j: usize, row: Vec<(String, Cell)>| {
+                let send = |j: usize, row: Row| {
                     // A closed channel means the caller stopped: just drop the row.
                     let _ = tx.send((j, row));
                 };
@@ -440,11 +306,7 @@ fn stream_rows(
                         let &i = indices.get(j)?;
                         match prepare(spec, spec.run(i), cache) {
                             Ok(p) => return Some((j, p)),
-                            Err((point, e)) => {
-                                let mut cells = identity_cells(spec, &point);
-                                cells.push(("error".into(), Cell::Str(e)));
-                                send(j, cells);
-                            }
+                            Err((point, e)) => send(j, schema.failed(spec, &point, e)),
                         }
                     }
                 };
@@ -454,7 +316,7 @@ fn stream_rows(
                         break;
                     };
                     let Some((member, key)) = ensemble_kind(spec, &p) else {
-                        send(j, row_of(spec, &p, &integrate_one(spec, &p)));
+                        send(j, row_of(spec, schema, &p, &integrate_one(spec, &p)));
                         continue;
                     };
                     let m = &p.model;
@@ -512,13 +374,13 @@ fn stream_rows(
                             Ok(c) => {
                                 let t = std::mem::take(&mut times);
                                 let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
-                                send(j, row_of(spec, &p, &traj));
+                                send(j, row_of(spec, schema, &p, &traj));
                                 let (t, columns) = traj.expect("ok").into_parts();
                                 times = t;
                                 Some(columns)
                             }
                             Err(e) => {
-                                send(j, row_of(spec, &p, &Err(e)));
+                                send(j, row_of(spec, schema, &p, &Err(e)));
                                 None
                             }
                         }
@@ -548,200 +410,21 @@ fn stream_rows(
     })
 }
 
-fn manifest(spec: &Spec, shard: Shard) -> serde_json::Value {
-    serde_json::json!({
-        "fingerprint": spec.fingerprint(),
-        "shard": shard.to_string(),
-        "runs": shard.len(spec.total_runs()),
-        "batch": spec.batch,
-    })
-}
-
-/// The integrator name recorded in outputs.
-pub fn integrator_name(spec: &Spec) -> String {
-    match spec.engine {
-        Engine::Ensemble => {
-            format!("undulate ensemble dopri5 x{LANES} (stochastic Heun for noisy runs)")
-        }
-        Engine::Single => "the model's [solver] (stochastic Heun for noisy runs)".to_string(),
-    }
-}
-
-fn metadata(
-    spec: &Spec,
-    opts: &Options,
-    shard: Option<Shard>,
-    runs_in_file: u64,
-) -> serde_json::Value {
-    serde_json::json!({
-        "provenance": opts.provenance,
-        "spec_fingerprint": spec.fingerprint(),
-        "spec": spec.text,
-        "total_runs": spec.total_runs(),
-        "shard": shard.map(|s| s.to_string()),
-        "runs_in_file": runs_in_file,
-        "parameters": spec.parameter_keys(),
-        "integrator": integrator_name(spec),
-    })
-}
-
-/// The lock file beside an output (`OUT.lock`).
-pub fn lock_path(out: &Path) -> PathBuf {
-    let mut s = out.as_os_str().to_owned();
-    s.push(".lock");
-    PathBuf::from(s)
-}
-
-/// The lock file this process holds, for [`remove_held_lock`].
-fn held() -> &'static std::sync::Mutex<Option<PathBuf>> {
-    static HELD: std::sync::OnceLock<std::sync::Mutex<Option<PathBuf>>> =
-        std::sync::OnceLock::new();
-    HELD.get_or_init(Default::default)
-}
-
-/// Removes the lock file this process holds, if any (for a signal handler about to end the
-/// process; the lock itself ends with the process).
-pub fn remove_held_lock() {
-    let h = held().lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(p) = h.as_ref() {
-        let _ = std::fs::remove_file(p);
-    }
-}
-
-/// An advisory lock (`flock`) on `OUT.lock`, held while a sweep writes `OUT`, its batches and
-/// its sidecar: a second sweep on the same output fails at once instead of racing. The kernel
-/// releases it when the process ends, however it ends; the file itself is removed on drop and
-/// the text in it (the holder's process id and command line) is only for the error message.
-struct OutLock {
-    path: PathBuf,
-    _file: std::fs::File,
-    since: std::time::SystemTime,
-}
-
-impl OutLock {
-    fn acquire(out: &Path) -> Result<OutLock, SweepError> {
-        use std::io::Write;
-        let path = lock_path(out);
-        let io = |e: std::io::Error| err(format!("cannot lock {}: {e}", path.display()));
-        loop {
-            let mut file = std::fs::OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
-                .open(&path)
-                .map_err(io)?;
-            match file.try_lock() {
-                Ok(()) => {}
-                Err(std::fs::TryLockError::WouldBlock) => {
-                    let holder = std::fs::read_to_string(&path).unwrap_or_default();
-                    let holder = holder.trim();
-                    return Err(err(format!(
-                        "{} is being written by another sweep ({}, holding {}); wait for it to finish or use another --out",
-                        out.display(),
-                        if holder.is_empty() {
-                            "a process that has not yet said who it is"
-                        } else {
-                            holder
-                        },
-                        path.display()
-                    )));
-                }
-                Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
-            }
-            // The holder before us removes the file as it finishes: if it did so after we opened
-            // it, we hold a lock on a removed file, and must lock the one now at `path`.
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::MetadataExt;
-                let mine = file.metadata().map_err(io)?;
-                match std::fs::metadata(&path) {
-                    Ok(now) if now.ino() == mine.ino() && now.dev() == mine.dev() => {}
-                    _ => continue,
-                }
-            }
-            let since = std::time::SystemTime::now();
-            let who = format!(
-                "process {}: {}",
-                std::process::id(),
-                std::env::args().collect::<Vec<_>>().join(" ")
-            );
-            file.set_len(0).map_err(io)?;
-            file.write_all(who.as_bytes()).map_err(io)?;
-            *held().lock().unwrap_or_else(|e| e.into_inner()) = Some(path.clone());
-            return Ok(OutLock {
-                path,
-                _file: file,
-                since,
-            });
-        }
-    }
-}
-
-impl Drop for OutLock {
-    fn drop(&mut self) {
-        // Removed while still locked; the file is closed (and unlocked) right after.
-        let _ = std::fs::remove_file(&self.path);
-        *held().lock().unwrap_or_else(|e| e.into_inner()) = None;
-    }
-}
-
-/// Whether `out` holds the finished result of `spec`'s `shard`: `Ok(true)` when it does,
-/// `Ok(false)` when `out` does not exist, an error naming what it holds otherwise.
-fn finished_here(spec: &Spec, shard: Shard, out: &Path) -> Result<bool, SweepError> {
-    match std::fs::metadata(out) {
-        Err(_) => return Ok(false),
-        Ok(m) if m.is_dir() => {
-            return Err(err(format!(
-                "--out {}: is a folder; name a results file (e.g. {})",
-                out.display(),
-                out.join("results.parquet").display()
-            )));
-        }
-        Ok(_) => {}
-    }
-    let hint = "use --force to replace it, or another --out";
-    let meta = input_meta(out).map_err(|e| {
-        err(format!(
-            "{} exists and is not a sweep's results ({e}); {hint}",
-            out.display()
-        ))
-    })?;
-    let fp = spec.fingerprint();
-    let same_spec = meta["spec_fingerprint"].as_str() == Some(fp.as_str());
-    let same_shard = meta["shard"].as_str() == Some(shard.to_string().as_str());
-    if same_spec && same_shard {
-        return Ok(true);
-    }
-    Err(err(format!(
-        "{} holds the finished results of {} (spec fingerprint {}, shard {}), not of this one (spec fingerprint {fp}, shard {shard}); {hint}",
-        out.display(),
-        if same_spec {
-            "another shard of this sweep"
-        } else {
-            "another sweep"
-        },
-        meta["spec_fingerprint"],
-        meta["shard"],
-    )))
-}
-
 /// Checks what can be checked of a sweep before any work: its size against `max_runs`, and that
 /// `out` names a file. [`run`] checks this too; the CLI calls it before saying what it will do.
 pub fn check(spec: &Spec, opts: &Options) -> Result<(), SweepError> {
     let total = spec.total_runs();
     if total > opts.max_runs {
-        return Err(err(format!(
-            "{}: {total} runs is more than the {} runs a sweep may have (--max-runs; the default is {DEFAULT_MAX_RUNS}); shrink the grid or raise --max-runs",
-            spec.origin, opts.max_runs
-        )));
+        return Err(SweepError::TooManyRuns {
+            origin: spec.origin.clone(),
+            total,
+            max: opts.max_runs,
+        });
     }
     if opts.out.is_dir() || opts.out.as_os_str().to_string_lossy().ends_with('/') {
-        return Err(err(format!(
-            "--out {}: is a folder; name a results file (e.g. {})",
-            opts.out.display(),
-            opts.out.join("results.parquet").display()
-        )));
+        return Err(SweepError::OutIsFolder {
+            out: opts.out.clone(),
+        });
     }
     Ok(())
 }
@@ -783,49 +466,9 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
             _ => {}
         }
     }
-    let want = manifest(spec, shard);
-    let manifest_path = parts.join("manifest.json");
-    if parts.exists() {
-        let have: serde_json::Value = std::fs::read_to_string(&manifest_path)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .ok_or_else(|| {
-                err(format!(
-                    "{} exists but has no readable manifest.json; remove it to start over",
-                    parts.display()
-                ))
-            })?;
-        if have != want {
-            return Err(err(format!(
-                "{} holds batches of another sweep or shard ({}), not of this one ({}); use the same spec and --shard to resume, or remove it to start over",
-                parts.display(),
-                have,
-                want
-            )));
-        }
-        // Leftovers of writes that were interrupted (never renamed into place).
-        for e in std::fs::read_dir(&parts)
-            .map_err(|e| err(format!("{}: {e}", parts.display())))?
-            .flatten()
-        {
-            let name = e.file_name().to_string_lossy().to_string();
-            if name.starts_with('.') && name.ends_with(".tmp") {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    } else {
-        std::fs::create_dir_all(&parts)
-            .map_err(|e| err(format!("cannot create {}: {e}", parts.display())))?;
-        undulate_core::output::write_json(&manifest_path, &want).map_err(|e| err(e.to_string()))?;
-    }
-    let batches = count.div_ceil(spec.batch);
-    let done: Vec<bool> = (0..batches)
-        .map(|b| batch_path(&parts, b).exists())
-        .collect();
-    let resumed: u64 = (0..batches)
-        .filter(|&b| done[b as usize])
-        .map(|b| (count - b * spec.batch).min(spec.batch))
-        .sum();
+    open_parts(spec, shard, &parts)?;
+    let plan = Plan::new(spec, shard, |b| batch_path(&parts, b).exists());
+    let resumed = plan.resumed();
     let bar = if opts.progress {
         indicatif::ProgressBar::new(count)
     } else {
@@ -845,15 +488,11 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
     let mut written = 0;
     // Every run of the batches still to do, in order, streamed through one pool of workers;
     // each batch is written as soon as its last row arrives, while the workers go on.
-    let todo: Vec<u64> = (0..batches).filter(|&b| !done[b as usize]).collect();
-    let mut positions: Vec<(u64, u64)> = Vec::new(); // (batch, shard-local run)
-    for &b in &todo {
-        let lo = b * spec.batch;
-        let hi = (lo + spec.batch).min(count);
-        positions.extend((lo..hi).map(|j| (b, j)));
-    }
+    let todo = plan.todo();
+    let positions = plan.positions(); // (batch, shard-local run)
     let indices: Vec<u64> = positions.iter().map(|&(_, j)| shard.global(j)).collect();
-    let mut pending: HashMap<u64, Vec<Option<Vec<(String, Cell)>>>> = HashMap::new();
+    let schema = RowSchema::of(spec);
+    let mut pending: HashMap<u64, Vec<Option<Row>>> = HashMap::new();
     let mut stopped = false;
     if opts.max_batches.is_some_and(|m| m == 0) && !todo.is_empty() {
         stopped = true;
@@ -864,10 +503,10 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
             rayon::current_num_threads(),
             &mut |k, row| {
                 let (b, j) = positions[k];
-                let lo = b * spec.batch;
-                let size = ((lo + spec.batch).min(count) - lo) as usize;
+                let runs = plan.runs_of(b);
+                let size = (runs.end - runs.start) as usize;
                 let slots = pending.entry(b).or_insert_with(|| vec![None; size]);
-                slots[(j - lo) as usize] = Some(row);
+                slots[(j - runs.start) as usize] = Some(row);
                 bar.inc(1);
                 if opts
                     .cancel
@@ -881,18 +520,8 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
                     return Ok(true);
                 }
                 let rows = pending.remove(&b).expect("a complete batch");
-                let mut table = Table::default();
-                for r in rows.into_iter().flatten() {
-                    if r.iter().any(|(k, c)| k == "error" && *c != Cell::Null) {
-                        failed += 1;
-                    }
-                    table.push_row(r);
-                }
-                table.sort_columns(&spec.parameter_keys());
+                failed += write_batch(&parts, b, &schema, rows.into_iter().flatten().collect())?;
                 computed += size as u64;
-                table
-                    .write_parquet(&batch_path(&parts, b), &[])
-                    .map_err(|e| err(e.to_string()))?;
                 written += 1;
                 if opts.max_batches.is_some_and(|m| written >= m) && written < todo.len() as u64 {
                     stopped = true;
@@ -916,17 +545,10 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
     }
     bar.finish_and_clear();
     // Every batch is there: join them into the output.
-    let files: Vec<PathBuf> = (0..batches).map(|b| batch_path(&parts, b)).collect();
-    let meta = metadata(spec, opts, Some(shard), count);
-    failed = join(
-        &files,
-        &opts.out,
-        opts.format,
-        &spec.parameter_keys(),
-        &meta,
-    )?;
-    std::fs::remove_dir_all(&parts)
-        .map_err(|e| err(format!("cannot remove {}: {e}", parts.display())))?;
+    let files: Vec<PathBuf> = (0..plan.batches()).map(|b| batch_path(&parts, b)).collect();
+    let meta = metadata(spec, &opts.provenance, Some(shard), count);
+    failed = join(&files, &opts.out, opts.format, &schema, &meta)?;
+    remove_parts(&parts)?;
     drop(lock);
     Ok(Summary {
         runs: count,
@@ -939,466 +561,12 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
     })
 }
 
-/// The sidecar JSON beside an output (`OUT.json`): the same metadata as inside the Parquet file.
-pub fn sidecar(out: &Path) -> PathBuf {
-    let mut s = out.as_os_str().to_owned();
-    s.push(".json");
-    PathBuf::from(s)
-}
-
-/// Joins Parquet batch files (already in run order, disjoint) into `out`; returns the number of
-/// rows with an error.
-fn join(
-    files: &[PathBuf],
-    out: &Path,
-    format: Format,
-    params: &[String],
-    meta: &serde_json::Value,
-) -> Result<u64, SweepError> {
-    let schemas: Vec<Vec<(String, Kind)>> = files
-        .iter()
-        .map(|f| Table::read_schema(f).map(|s| s.0))
-        .collect::<Result<_, _>>()
-        .map_err(|e| err(e.to_string()))?;
-    let schema = union_schema(schemas.iter().map(|s| s.as_slice()), params);
-    let meta_text = serde_json::to_string(meta).unwrap_or_default();
-    let mut sink = Sink::create(out, format, &schema, &meta_text)?;
-    let mut failed = 0;
-    for f in files {
-        let mut m = BTreeMap::new();
-        for chunk in ParquetChunks::open(f, &mut m).map_err(|e| err(e.to_string()))? {
-            let chunk = chunk.map_err(|e| err(e.to_string()))?;
-            if let Some(j) = chunk.column("error") {
-                failed += chunk.rows.iter().filter(|r| r[j] != Cell::Null).count() as u64;
-            }
-            sink.write(&chunk)?;
-        }
-    }
-    sink.finish()?;
-    undulate_core::output::write_json(&sidecar(out), &with_columns(meta, format, &schema))
-        .map_err(|e| err(e.to_string()))?;
-    Ok(failed)
-}
-
-/// A Parquet or CSV output being written, renamed into place when finished.
-enum Sink {
-    Parquet(ParquetSink),
-    Csv {
-        file: AtomicFile,
-        schema: Vec<(String, Kind)>,
-    },
-}
-
-impl Sink {
-    fn create(
-        out: &Path,
-        format: Format,
-        schema: &[(String, Kind)],
-        meta: &str,
-    ) -> Result<Sink, SweepError> {
-        match format {
-            Format::Parquet => Ok(Sink::Parquet(
-                ParquetSink::create(out, schema, &[(META_KEY.to_string(), meta.to_string())])
-                    .map_err(|e| err(e.to_string()))?,
-            )),
-            Format::Csv => {
-                let mut file = AtomicFile::create(out).map_err(|e| err(e.to_string()))?;
-                let header = Table {
-                    columns: schema.to_vec(),
-                    rows: vec![],
-                };
-                write_csv_rows(&mut file, &header, true)
-                    .map_err(|e| err(format!("{}: {e}", out.display())))?;
-                Ok(Sink::Csv {
-                    file,
-                    schema: schema.to_vec(),
-                })
-            }
-        }
-    }
-    fn write(&mut self, t: &Table) -> Result<(), SweepError> {
-        match self {
-            Sink::Parquet(p) => p.write(t).map_err(|e| err(e.to_string())),
-            Sink::Csv { file, schema } => {
-                let mut t = t.clone();
-                t.conform(schema);
-                write_csv_rows(file, &t, false)
-                    .map_err(|e| err(format!("{}: {e}", file.dest().display())))
-            }
-        }
-    }
-    fn finish(self) -> Result<(), SweepError> {
-        match self {
-            Sink::Parquet(p) => p.finish().map_err(|e| err(e.to_string())),
-            Sink::Csv { file, .. } => file.commit().map_err(|e| err(e.to_string())),
-        }
-    }
-}
-
-/// What a merge did.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MergeSummary {
-    /// Rows written.
-    pub rows: u64,
-    /// Runs of the sweep that no input holds.
-    pub missing: u64,
-}
-
-/// The sweep metadata of a results file: inside a Parquet file (an unreadable one is an error
-/// about that file), else in its sidecar `OUT.json`.
-fn input_meta(path: &Path) -> Result<serde_json::Value, SweepError> {
-    let inside = if crate::table::is_csv(path) {
-        None
-    } else {
-        let (_, m) = Table::read_schema(path).map_err(|e| err(e.to_string()))?;
-        m.get(META_KEY).cloned()
-    };
-    let text = match inside {
-        Some(t) => t,
-        None => std::fs::read_to_string(sidecar(path)).map_err(|e| {
-            err(format!(
-                "{}: no sweep metadata (and {}: {e})",
-                path.display(),
-                sidecar(path).display()
-            ))
-        })?,
-    };
-    serde_json::from_str(&text).map_err(|e| {
-        err(format!(
-            "{}: unreadable sweep metadata: {e}",
-            path.display()
-        ))
-    })
-}
-
-/// The column types a CSV's sidecar records (`columns`), if it does.
-fn recorded_columns(meta: &serde_json::Value) -> Option<Vec<(String, Kind)>> {
-    meta["columns"]
-        .as_array()?
-        .iter()
-        .map(|c| {
-            let name = c.get(0)?.as_str()?;
-            Some((name.to_string(), Kind::from_name(c.get(1)?.as_str()?)?))
-        })
-        .collect()
-}
-
-/// The metadata of an output (sidecar and Parquet alike), with the column types for a CSV
-/// output's sidecar.
-fn with_columns(
-    meta: &serde_json::Value,
-    format: Format,
-    schema: &[(String, Kind)],
-) -> serde_json::Value {
-    let mut m = meta.clone();
-    if format == Format::Csv {
-        m["columns"] = schema
-            .iter()
-            .map(|(n, k)| serde_json::json!([n, k.name()]))
-            .collect();
-    }
-    m
-}
-
-/// Joins the outputs of the shards of one sweep into `out` (rows in run order). Inputs must come
-/// from the same spec and together hold every run of it; a run found in two inputs, a shard or
-/// run missing, a truncated input and a cell of the wrong type are errors naming the file, and
-/// no output is written.
-pub fn merge(inputs: &[PathBuf], out: &Path, format: Format) -> Result<MergeSummary, SweepError> {
-    merge_inputs(inputs, out, format, false)
-}
-
-/// [`merge`], but runs of the sweep in no input are only counted in [`MergeSummary::missing`]
-/// (`sweep merge --allow-missing`).
-pub fn merge_allowing_missing(
-    inputs: &[PathBuf],
-    out: &Path,
-    format: Format,
-) -> Result<MergeSummary, SweepError> {
-    merge_inputs(inputs, out, format, true)
-}
-
-fn merge_inputs(
-    inputs: &[PathBuf],
-    out: &Path,
-    format: Format,
-    allow_missing: bool,
-) -> Result<MergeSummary, SweepError> {
-    if inputs.is_empty() {
-        return Err(err("merge: no input files"));
-    }
-    let metas: Vec<serde_json::Value> = inputs
-        .iter()
-        .map(|p| input_meta(p))
-        .collect::<Result<_, _>>()?;
-    let fp = &metas[0]["spec_fingerprint"];
-    for (p, m) in inputs.iter().zip(&metas) {
-        if &m["spec_fingerprint"] != fp {
-            return Err(err(format!(
-                "{}: from another sweep (spec fingerprint {} vs {} of {})",
-                p.display(),
-                m["spec_fingerprint"],
-                fp,
-                inputs[0].display()
-            )));
-        }
-    }
-    let params: Vec<String> = metas[0]["parameters"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter_map(|v| v.as_str().map(str::to_string))
-                .collect()
-        })
-        .unwrap_or_default();
-    let total = metas[0]["total_runs"].as_u64().unwrap_or(0);
-    // Shards of one sweep: every one of them must be there.
-    let shards: Vec<Option<Shard>> = metas
-        .iter()
-        .map(|m| m["shard"].as_str().and_then(|s| s.parse().ok()))
-        .collect();
-    for (i, s) in shards.iter().enumerate() {
-        if let Some(s) = s
-            && let Some(j) = shards[..i].iter().position(|t| t == &Some(*s))
-        {
-            return Err(err(format!(
-                "shard {s} is in both {} and {} (duplicated shard?)",
-                inputs[j].display(),
-                inputs[i].display()
-            )));
-        }
-    }
-    if !allow_missing
-        && let Some(Some(first)) = shards.first()
-        && shards.iter().all(|s| s.is_some_and(|s| s.n == first.n))
-    {
-        let missing: Vec<String> = (1..=first.n)
-            .filter(|k| !shards.iter().any(|s| s.is_some_and(|s| s.k == *k)))
-            .take(20)
-            .map(|k| format!("{k}/{}", first.n))
-            .collect();
-        if !missing.is_empty() {
-            return Err(err(format!(
-                "merge: shard{} {} of the sweep {} missing (the inputs are shards {}); add {}, or use --allow-missing to merge what is there",
-                if missing.len() > 1 { "s" } else { "" },
-                missing.join(", "),
-                if missing.len() > 1 { "are" } else { "is" },
-                shards
-                    .iter()
-                    .flatten()
-                    .map(|s| s.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                if missing.len() > 1 { "them" } else { "it" },
-            )));
-        }
-    }
-    // CSV inputs: the whole table (read once, with the types their sidecar records), checked to
-    // end with a newline (every line undulate writes does: a file that does not was cut short).
-    let mut csv_tables: Vec<Option<Table>> = Vec::with_capacity(inputs.len());
-    for (p, m) in inputs.iter().zip(&metas) {
-        if !crate::table::is_csv(p) {
-            csv_tables.push(None);
-            continue;
-        }
-        let cols = recorded_columns(m);
-        let t = Table::read_csv(p, cols.as_deref()).map_err(|e| err(e.to_string()))?;
-        let bytes = std::fs::read(p).map_err(|e| err(format!("{}: {e}", p.display())))?;
-        if bytes.last().is_some_and(|&b| b != b'\n') {
-            return Err(err(format!(
-                "{}: the last line does not end with a newline (a truncated file?)",
-                p.display()
-            )));
-        }
-        csv_tables.push(Some(t));
-    }
-    // Every input's columns, and those whose type it tells: in a CSV without recorded types, a
-    // column without any value says nothing of its type.
-    let mut all_columns: Vec<(String, Kind)> = Vec::new();
-    let mut schemas: Vec<Vec<(String, Kind)>> = Vec::with_capacity(inputs.len());
-    for ((p, t), m) in inputs.iter().zip(&csv_tables).zip(&metas) {
-        let s = match t {
-            Some(t) => {
-                all_columns.extend(t.columns.iter().cloned());
-                let recorded = recorded_columns(m).is_some();
-                t.columns
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, c)| {
-                        recorded
-                            || crate::table::fixed_kind(&c.0).is_some()
-                            || t.rows.iter().any(|r| r[*j] != Cell::Null)
-                    })
-                    .map(|(_, c)| c.clone())
-                    .collect()
-            }
-            None => Table::read_schema(p)
-                .map(|s| s.0)
-                .map_err(|e| err(e.to_string()))?,
-        };
-        schemas.push(s);
-    }
-    // A column's type is the same in every input (integers widen to floats): a column that is
-    // a number in one input and a word in another is an error.
-    for (i, s) in schemas.iter().enumerate() {
-        for (name, kind) in s {
-            for (j, other) in schemas[..i].iter().enumerate() {
-                if let Some((_, k)) = other.iter().find(|c| &c.0 == name)
-                    && k != kind
-                    && (*k == Kind::Str
-                        || *kind == Kind::Str
-                        || *k == Kind::Bool
-                        || *kind == Kind::Bool)
-                {
-                    return Err(err(format!(
-                        "column {name} is {} in {} but {} in {}",
-                        k.name(),
-                        inputs[j].display(),
-                        kind.name(),
-                        inputs[i].display()
-                    )));
-                }
-            }
-        }
-    }
-    let untyped: Vec<(String, Kind)> = all_columns
-        .into_iter()
-        .filter(|c| !schemas.iter().flatten().any(|d| d.0 == c.0))
-        .collect();
-    let schema = union_schema(
-        schemas
-            .iter()
-            .map(|s| s.as_slice())
-            .chain(std::iter::once(untyped.as_slice())),
-        &params,
-    );
-    let run_col = schema
-        .iter()
-        .position(|c| c.0 == "run")
-        .ok_or_else(|| err("merge: the inputs have no `run` column"))?;
-
-    // A k-way merge on `run`: every input is in run order; memory holds one chunk per input.
-    struct Cursor {
-        chunks: Box<dyn Iterator<Item = Result<Table, crate::table::TableError>>>,
-        rows: std::collections::VecDeque<Vec<Cell>>,
-    }
-    let mut cursors: Vec<Cursor> = Vec::new();
-    for (p, t) in inputs.iter().zip(csv_tables) {
-        let chunks: Box<dyn Iterator<Item = _>> = if let Some(t) = t {
-            Box::new(std::iter::once(Ok(t)))
-        } else {
-            let mut m = BTreeMap::new();
-            Box::new(ParquetChunks::open(p, &mut m).map_err(|e| err(e.to_string()))?)
-        };
-        cursors.push(Cursor {
-            chunks,
-            rows: Default::default(),
-        });
-    }
-    let run_of = |r: &Vec<Cell>| match r[run_col] {
-        Cell::U64(x) => Some(x),
-        Cell::I64(x) if x >= 0 => Some(x as u64),
-        _ => None,
-    };
-    let meta = serde_json::json!({
-        "provenance": metas[0]["provenance"],
-        "spec_fingerprint": fp,
-        "spec": metas[0]["spec"],
-        "total_runs": total,
-        "shard": null,
-        "merged_from": inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "parameters": params,
-        "integrator": metas[0]["integrator"],
-    });
-    let mut sink = Sink::create(
-        out,
-        format,
-        &schema,
-        &serde_json::to_string(&meta).unwrap_or_default(),
-    )?;
-    let mut per_input = vec![0u64; inputs.len()];
-    let mut pending = Table {
-        columns: schema.clone(),
-        rows: Vec::new(),
-    };
-    let mut rows = 0u64;
-    let mut last: Option<(u64, usize)> = None;
-    loop {
-        for (ci, c) in cursors.iter_mut().enumerate() {
-            while c.rows.is_empty() {
-                match c.chunks.next() {
-                    None => break,
-                    Some(t) => {
-                        let mut t = t.map_err(|e| err(e.to_string()))?;
-                        t.conform(&schema);
-                        c.rows.extend(t.rows);
-                    }
-                }
-            }
-            if let Some(r) = c.rows.front()
-                && run_of(r).is_none()
-            {
-                return Err(err(format!(
-                    "{}: a row without a run index",
-                    inputs[ci].display()
-                )));
-            }
-        }
-        let best = cursors
-            .iter()
-            .enumerate()
-            .filter_map(|(i, c)| c.rows.front().and_then(run_of).map(|r| (r, i)))
-            .min();
-        let Some((run, i)) = best else { break };
-        if let Some((prev, pi)) = last
-            && prev == run
-        {
-            return Err(err(format!(
-                "run {run} is in both {} and {} (duplicated shard?)",
-                inputs[pi].display(),
-                inputs[i].display()
-            )));
-        }
-        last = Some((run, i));
-        per_input[i] += 1;
-        pending
-            .rows
-            .push(cursors[i].rows.pop_front().expect("front exists"));
-        rows += 1;
-        if pending.rows.len() >= 4096 {
-            sink.write(&pending)?;
-            pending.rows.clear();
-        }
-    }
-    sink.write(&pending)?;
-    for ((p, m), n) in inputs.iter().zip(&metas).zip(&per_input) {
-        if let Some(want) = m["runs_in_file"].as_u64()
-            && *n != want
-        {
-            return Err(err(format!(
-                "{}: holds {n} rows, but its metadata says {want} (a truncated file?)",
-                p.display()
-            )));
-        }
-    }
-    if !allow_missing && rows < total {
-        return Err(err(format!(
-            "merge: the inputs hold {rows} of the sweep's {total} runs ({} missing: a shard missing or unfinished?); add it, or use --allow-missing to merge what is there",
-            total - rows
-        )));
-    }
-    sink.finish()?;
-    undulate_core::output::write_json(&sidecar(out), &with_columns(&meta, format, &schema))
-        .map_err(|e| err(e.to_string()))?;
-    Ok(MergeSummary {
-        rows,
-        missing: total.saturating_sub(rows),
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::store::{input_meta, recorded_columns};
+    use crate::table::{Cell, Kind, Table};
+    use std::path::Path;
 
     const SPEC: &str = "set = [\"simulation.t_end=300\", \"simulation.samples=601\"]\nbatch = 5\n[parameters]\n\"coupling.gap\" = { from = 0.03, to = 0.07, step = 0.01 }\n\"coupling.head_inhibition\" = [-0.15, -0.25]\n";
 

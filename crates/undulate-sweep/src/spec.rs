@@ -300,7 +300,6 @@ const TOP_KEYS: [&str; 12] = [
     "description",
 ];
 
-
 /// TOML of a value on one line.
 /// A value as it appears in an error: TOML-like, on one line (strings with their escapes).
 pub(crate) fn show(v: &toml::Value) -> String {

@@ -276,6 +276,18 @@ pub enum TableError {
         /// What went wrong.
         message: String,
     },
+    /// A CSV output's atomic file could not be started or committed.
+    #[error(transparent)]
+    Output(OutputError),
+}
+
+impl TableError {
+    fn format(path: &Path, message: impl std::fmt::Display) -> TableError {
+        TableError::Format {
+            path: path.display().to_string(),
+            message: message.to_string(),
+        }
+    }
 }
 
 impl From<OutputError> for TableError {
@@ -696,6 +708,79 @@ impl Table {
     }
 }
 
+/// A table file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// Apache Parquet (Snappy).
+    Parquet,
+    /// Comma-separated values with a header.
+    Csv,
+}
+
+/// Where rows go: a table file being written chunk by chunk, with a fixed list of columns, and
+/// renamed into place only by [`RowSink::finish`] (dropped before, it leaves nothing behind). The
+/// one path by which a sweep's batches, its joined output and `sweep merge` write rows, in either
+/// [`Format`].
+pub trait RowSink {
+    /// Appends rows, reordered and widened to the sink's columns (missing columns as nulls).
+    fn write(&mut self, rows: &Table) -> Result<(), TableError>;
+    /// Flushes the file, syncs it and renames it into place.
+    fn finish(self: Box<Self>) -> Result<(), TableError>;
+}
+
+/// Starts a table file of `format` at `path` with the given columns; `metadata` goes into a
+/// Parquet file's key-value metadata (a CSV file has none: its sidecar carries it).
+pub fn create_sink(
+    path: &Path,
+    format: Format,
+    columns: &[(String, Kind)],
+    metadata: &[(String, String)],
+) -> Result<Box<dyn RowSink>, TableError> {
+    Ok(match format {
+        Format::Parquet => Box::new(ParquetSink::create(path, columns, metadata)?),
+        Format::Csv => Box::new(CsvSink::create(path, columns)?),
+    })
+}
+
+/// A CSV file being written (see [`write_csv_rows`] for the cells' text), header first.
+pub struct CsvSink {
+    file: AtomicFile,
+    columns: Vec<(String, Kind)>,
+}
+
+impl CsvSink {
+    /// Starts `path` (a temporary file beside it until finished) and writes the header.
+    pub fn create(path: &Path, columns: &[(String, Kind)]) -> Result<CsvSink, TableError> {
+        let mut file = AtomicFile::create(path).map_err(TableError::Output)?;
+        let header = Table {
+            columns: columns.to_vec(),
+            rows: vec![],
+        };
+        write_csv_rows(&mut file, &header, true).map_err(|e| TableError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        Ok(CsvSink {
+            file,
+            columns: columns.to_vec(),
+        })
+    }
+}
+
+impl RowSink for CsvSink {
+    fn write(&mut self, rows: &Table) -> Result<(), TableError> {
+        let mut t = rows.clone();
+        t.conform(&self.columns);
+        write_csv_rows(&mut self.file, &t, false).map_err(|e| TableError::Io {
+            path: self.file.dest().display().to_string(),
+            source: e,
+        })
+    }
+    fn finish(self: Box<Self>) -> Result<(), TableError> {
+        self.file.commit().map_err(TableError::Output)
+    }
+}
+
 /// Rows per Parquet row group.
 pub const ROW_GROUP: usize = 2048;
 
@@ -744,28 +829,37 @@ impl ParquetSink {
         })
     }
 
-    /// Appends rows (conformed to the sink's schema).
+    /// Appends rows (conformed to the sink's schema) through Arrow's column builders.
     pub fn write(&mut self, t: &Table) -> Result<(), TableError> {
-        let fmt = |m: String| TableError::Format {
-            path: self.path.display().to_string(),
-            message: m,
-        };
         let mut t = t.clone();
         t.conform(&self.columns);
         if t.rows.is_empty() {
             return Ok(());
         }
-        let batch = t.record_batch(self.schema.clone()).map_err(fmt)?;
-        self.writer.write(&batch).map_err(|e| fmt(e.to_string()))
+        let batch = t
+            .record_batch(self.schema.clone())
+            .map_err(|m| TableError::format(&self.path, m))?;
+        self.writer
+            .write(&batch)
+            .map_err(|e| TableError::format(&self.path, e))
     }
 
     /// Closes the file, syncs it and renames it into place.
     pub fn finish(self) -> Result<(), TableError> {
-        let file = self.writer.into_inner().map_err(|e| TableError::Format {
-            path: self.path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let file = self
+            .writer
+            .into_inner()
+            .map_err(|e| TableError::format(&self.path, e))?;
         file.commit().map_err(TableError::from)
+    }
+}
+
+impl RowSink for ParquetSink {
+    fn write(&mut self, rows: &Table) -> Result<(), TableError> {
+        ParquetSink::write(self, rows)
+    }
+    fn finish(self: Box<Self>) -> Result<(), TableError> {
+        ParquetSink::finish(*self)
     }
 }
 
