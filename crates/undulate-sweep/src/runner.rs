@@ -814,6 +814,48 @@ mod tests {
         assert!(e.contains("is a folder"), "{e}");
     }
 
+    /// Errors are typed: each variant carries the file and values at fault, and prints as the
+    /// one line the CLI shows.
+    #[test]
+    fn errors_are_typed_and_carry_what_is_at_fault() {
+        let dir = tempfile::tempdir().unwrap();
+        let spec = Spec::parse(SPEC, "s.toml", None).unwrap();
+        let mut o = opts(&dir.path().join("big.parquet"), Shard::default());
+        o.max_runs = 9;
+        match check(&spec, &o) {
+            Err(SweepError::TooManyRuns { origin, total, max }) => {
+                assert_eq!((origin.as_str(), total, max), ("s.toml", 10, 9))
+            }
+            other => panic!("{other:?}"),
+        }
+        match check(&spec, &opts(dir.path(), Shard::default())) {
+            Err(SweepError::OutIsFolder { out }) => assert_eq!(out, dir.path()),
+            other => panic!("{other:?}"),
+        }
+        let junk = dir.path().join("junk.parquet");
+        std::fs::write(&junk, b"not parquet").unwrap();
+        match run(&spec, &opts(&junk, Shard::default())) {
+            Err(e @ SweepError::NotResults { .. }) => {
+                let SweepError::NotResults { out, reason } = &e else {
+                    unreachable!()
+                };
+                assert_eq!(out, &junk);
+                assert!(matches!(**reason, SweepError::Table(_)), "{reason:?}");
+                assert!(!e.to_string().contains('\n'), "{e}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let m = dir.path().join("m.parquet");
+        assert!(matches!(
+            merge(&[], &m, Format::Parquet),
+            Err(SweepError::NoInputs)
+        ));
+        match merge(std::slice::from_ref(&junk), &m, Format::Parquet) {
+            Err(SweepError::Table(t)) => assert!(t.to_string().contains("junk.parquet"), "{t}"),
+            other => panic!("{other:?}"),
+        }
+    }
+
     /// Issue 21, item 10: CSV shards keep their types (floats that print as integers, an
     /// `error` column without errors); a word in a numeric cell, a truncated shard and a missing
     /// one are errors naming the file, and no output is written.
