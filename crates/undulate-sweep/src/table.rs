@@ -6,6 +6,10 @@
 //! contract, array indices numerically. The same rows give the same file, whatever the batches,
 //! shards or threads that made them.
 //!
+//! Files are written through one trait, [`RowSink`] ([`create_sink`] for a [`Format`]):
+//! [`ParquetSink`] turns each chunk of rows into an Arrow record batch through Arrow's column
+//! builders, [`CsvSink`] into lines; both write a temporary file renamed into place on finish.
+//!
 //! ```
 //! use undulate_sweep::table::{Cell, Table};
 //! let mut t = Table::default();
