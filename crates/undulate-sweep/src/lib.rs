@@ -42,12 +42,10 @@
 //! assert!((p - 37.69).abs() < 0.05, "{p}"); // the head oscillator's period
 //! ```
 
-pub mod ensemble;
 pub mod error;
 pub mod lesion;
 pub mod merge;
 pub mod metrics;
-pub mod noise;
 pub mod plot;
 pub mod rows;
 pub mod runner;
@@ -55,3 +53,10 @@ pub mod schedule;
 pub mod spec;
 pub mod store;
 pub mod table;
+
+/// The ensemble integrator (eight runs in lanes), which lives with the other Runge-Kutta methods
+/// in [`undulate_core::solver::ensemble`]; re-exported under the sweep's name.
+pub use undulate_core::solver::ensemble;
+/// The stochastic Heun integrator for noisy runs, in [`undulate_core::solver::noise`];
+/// re-exported under the sweep's name.
+pub use undulate_core::solver::noise;
