@@ -24,6 +24,7 @@
 //! ```
 
 pub mod coupling;
+pub mod fingerprint;
 pub mod isa;
 pub mod model;
 pub mod network;

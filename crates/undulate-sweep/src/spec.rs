@@ -982,18 +982,13 @@ impl Spec {
     /// A fingerprint of everything that decides the runs and their results (the spec text and
     /// the model text), so a resume with a changed spec is refused.
     pub fn fingerprint(&self) -> String {
-        let mut h: u64 = 0xcbf29ce484222325;
-        for b in self
-            .text
-            .bytes()
-            .chain([0u8])
-            .chain(self.model_text.bytes())
-            .chain(undulate_core::VERSION.bytes())
-        {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100000001b3);
-        }
-        format!("{h:016x}")
+        undulate_core::fingerprint::fnv1a_hex(
+            self.text
+                .bytes()
+                .chain([0u8])
+                .chain(self.model_text.bytes())
+                .chain(undulate_core::VERSION.bytes()),
+        )
     }
 }
 

@@ -363,12 +363,7 @@ impl Model {
 
     /// A short stable fingerprint of the resolved model (FNV-1a of its TOML), recorded in outputs.
     pub fn fingerprint(&self) -> String {
-        let mut h: u64 = 0xcbf29ce484222325;
-        for b in self.to_toml().bytes() {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100000001b3);
-        }
-        format!("{h:016x}")
+        crate::fingerprint::fnv1a_hex(self.to_toml().bytes())
     }
 
     /// Checks ranges and cross-references. Deserialisation already checked types.
