@@ -24,6 +24,7 @@
 //! ```
 
 pub mod coupling;
+pub mod fingerprint;
 pub mod isa;
 pub mod model;
 pub mod network;
@@ -31,6 +32,7 @@ pub mod neuron;
 pub mod output;
 pub mod simd;
 pub mod solver;
+pub mod suggest;
 pub mod system;
 pub mod trajectory;
 

@@ -33,6 +33,7 @@
 use crate::lesion::Lesion;
 use std::path::{Path, PathBuf};
 use undulate_core::model::Model;
+use undulate_core::suggest::did_you_mean;
 
 /// Why a spec was refused. `Display` is one line naming the file, the key and the value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -299,16 +300,6 @@ const TOP_KEYS: [&str; 12] = [
     "description",
 ];
 
-fn suggest<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) -> String {
-    let best = known
-        .into_iter()
-        .map(|k| (strsim::jaro_winkler(word, k), k))
-        .filter(|(s, _)| *s > 0.8)
-        .max_by(|a, b| a.0.total_cmp(&b.0));
-    best.map(|(_, k)| format!(" (did you mean `{k}`?)"))
-        .unwrap_or_default()
-}
-
 /// TOML of a value on one line.
 /// A value as it appears in an error: TOML-like, on one line (strings with their escapes).
 pub(crate) fn show(v: &toml::Value) -> String {
@@ -366,7 +357,7 @@ impl Ctx<'_> {
             if !allowed.contains(&k.as_str()) {
                 return Err(self.err(format!(
                     "unknown key `{key}.{k}`{}",
-                    suggest(k, allowed.iter().copied())
+                    did_you_mean(k, allowed.iter().copied())
                 )));
             }
         }
@@ -490,7 +481,7 @@ impl Spec {
         })?;
         for k in root.keys() {
             if !TOP_KEYS.contains(&k.as_str()) {
-                return Err(cx.err(format!("unknown key `{k}`{}", suggest(k, TOP_KEYS))));
+                return Err(cx.err(format!("unknown key `{k}`{}", did_you_mean(k, TOP_KEYS))));
             }
         }
         let model_path = match root.get("model") {
@@ -834,7 +825,7 @@ impl Spec {
                 return Err(cx.err(format!(
                     "parameters.{:?}: only noise.strength can be swept{}",
                     axis.key,
-                    suggest(&axis.key, ["noise.strength"])
+                    did_you_mean(&axis.key, ["noise.strength"])
                 )));
             }
             let n = axis.values.len();
@@ -991,18 +982,13 @@ impl Spec {
     /// A fingerprint of everything that decides the runs and their results (the spec text and
     /// the model text), so a resume with a changed spec is refused.
     pub fn fingerprint(&self) -> String {
-        let mut h: u64 = 0xcbf29ce484222325;
-        for b in self
-            .text
-            .bytes()
-            .chain([0u8])
-            .chain(self.model_text.bytes())
-            .chain(undulate_core::VERSION.bytes())
-        {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x100000001b3);
-        }
-        format!("{h:016x}")
+        undulate_core::fingerprint::fnv1a_hex(
+            self.text
+                .bytes()
+                .chain([0u8])
+                .chain(self.model_text.bytes())
+                .chain(undulate_core::VERSION.bytes()),
+        )
     }
 }
 
