@@ -1043,7 +1043,22 @@ mod tests {
                     let gap = format!("coupling.gap={}", 0.03 + 0.01 * l as f64);
                     let alpha = format!("neurons.body.alpha={}", 0.45 + 0.005 * l as f64);
                     let body = format!("neurons.body.model={kind}");
-                    model(&[&gap, &alpha, &body, "coupling.body_inhibition=-0.04", "network.pairs=5"])
+                    // The chain's rectified gap junctions, and plain couplings added by hand.
+                    let toml = r#"
+[network]
+pairs = 5
+[[network.edges]]
+from = "V3"
+to = "V1"
+D = 0.0312345
+rectified = false
+[[network.edges]]
+from = "V1"
+to = "D2"
+D = -0.04
+rectified = false
+"#;
+                    Model::from_toml_str(toml, "t", &[gap.as_str(), &alpha, &body]).unwrap()
                 })
                 .collect();
             let members = members_of(&runs);
