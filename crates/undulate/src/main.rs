@@ -63,7 +63,22 @@ fn clean_up_on_signals() {
 #[cfg(not(unix))]
 fn clean_up_on_signals() {}
 
+/// Output into a closed pipe (`undulate analyze | head -3`) ends the program quietly, as for
+/// every Unix tool, instead of with Rust's panic on a failed `println!`: the default action of
+/// SIGPIPE, which the Rust runtime ignores. The one place a broken pipe is handled.
+#[cfg(unix)]
+fn end_quietly_on_broken_pipe() {
+    // SAFETY: resetting a signal's disposition to its default before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn end_quietly_on_broken_pipe() {}
+
 fn main() -> ExitCode {
+    end_quietly_on_broken_pipe();
     let cli = Cli::parse();
     clean_up_on_signals();
     let result = match cli.command {

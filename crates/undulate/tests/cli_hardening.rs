@@ -429,3 +429,30 @@ fn lyapunov_series_edge_cases_are_clear() {
         "bad.csv:3: column \"x\": \"oops\" is not a number",
     );
 }
+
+/// Output into a pipe that the reader closes early ends the program quietly: no panic, no
+/// "failed printing" message.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::io::Read;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_undulate"))
+        // A netlist far longer than a pipe's buffer, so that the reader leaves while it is written.
+        .args(["circuit", "netlist", "--set", "network.pairs=3000"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read one byte, then close the pipe while the netlist is still being printed.
+    let mut first = [0u8; 1];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("failed printing"),
+        "{stderr}"
+    );
+    // Not an error exit either: ended by SIGPIPE (13 on Linux and the BSDs), as a Unix tool is.
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(out.status.signal(), Some(13), "{:?}", out.status);
+}
