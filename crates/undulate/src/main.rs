@@ -41,6 +41,8 @@ enum Command {
     Circuit(cmd::circuit::CircuitCommand),
     /// Parameter sweeps, lesions and ensembles.
     Sweep(cmd::sweep::Args),
+    /// The model live in the browser: a page with sliders, the moving worm and the metrics.
+    Serve(cmd::serve::Args),
 }
 
 /// On SIGINT, SIGTERM or SIGHUP: removes the staging folders of outputs not yet committed, then
@@ -77,6 +79,7 @@ fn main() -> ExitCode {
         Command::Lyapunov(a) => cmd::lyapunov::run(a),
         Command::Circuit(c) => cmd::circuit::run(c),
         Command::Sweep(a) => cmd::sweep::run(a),
+        Command::Serve(a) => cmd::serve::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

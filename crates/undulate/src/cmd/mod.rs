@@ -9,6 +9,7 @@ pub mod export;
 pub mod lyapunov;
 pub mod model;
 pub mod render;
+pub mod serve;
 pub mod simulate;
 pub mod sweep;
 pub mod wcon;

@@ -1,0 +1,455 @@
+//! The JSON API: `GET /api/model`, `POST /api/simulate`, `POST /api/export/{kind}` and
+//! `POST /api/sweep` (in [`crate::sweep`]). Every error answers `{"error": "<one line>"}`.
+
+use crate::draw::{self, View};
+use crate::pool::Ticket;
+use crate::request::{ModelRequest, Resolved};
+use crate::AppState;
+use axum::Router;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::extract::{DefaultBodyLimit, Path, State};
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use serde::Deserialize;
+use serde_json::json;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// An error answer: a status and the one-line message of `{"error": ...}`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ApiError {
+    /// The HTTP status.
+    pub status: StatusCode,
+    /// The message, one line.
+    pub message: String,
+}
+
+impl ApiError {
+    /// 422: the request was understood and refused (bad model, value out of range, a limit).
+    pub fn unprocessable(message: impl Into<String>) -> ApiError {
+        ApiError {
+            status: StatusCode::UNPROCESSABLE_ENTITY,
+            message: one_line(message.into()),
+        }
+    }
+
+    /// 413: the body is over the limit.
+    pub fn too_large(limit: usize) -> ApiError {
+        ApiError {
+            status: StatusCode::PAYLOAD_TOO_LARGE,
+            message: format!(
+                "request body: more than the {limit} bytes this server reads (see docs/serve.md)"
+            ),
+        }
+    }
+
+    /// 409: a newer request of the same page (or a disconnect) cancelled this one.
+    pub fn cancelled() -> ApiError {
+        ApiError {
+            status: StatusCode::CONFLICT,
+            message: crate::pool::SUPERSEDED.into(),
+        }
+    }
+
+    /// Whether this is [`ApiError::cancelled`].
+    pub fn is_cancelled(&self) -> bool {
+        self.status == StatusCode::CONFLICT
+    }
+
+    /// 503: too many requests are waiting.
+    pub fn busy(queued: usize) -> ApiError {
+        ApiError {
+            status: StatusCode::SERVICE_UNAVAILABLE,
+            message: format!("busy: {queued} requests are already waiting; try again shortly"),
+        }
+    }
+
+    /// 500: a fault of the server, not of the request.
+    pub fn internal(message: &str) -> ApiError {
+        ApiError {
+            status: StatusCode::INTERNAL_SERVER_ERROR,
+            message: one_line(message.to_string()),
+        }
+    }
+
+    /// 404.
+    pub fn not_found(what: &str) -> ApiError {
+        ApiError {
+            status: StatusCode::NOT_FOUND,
+            message: format!("{what}: no such route (see docs/serve.md)"),
+        }
+    }
+}
+
+fn one_line(s: String) -> String {
+    if s.contains('\n') { s.replace('\n', " ") } else { s }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let mut r = (self.status, axum::Json(json!({ "error": self.message }))).into_response();
+        r.headers_mut()
+            .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+        r
+    }
+}
+
+/// The body of `simulate` and `export`: the model (see [`ModelRequest`]), the page's session and
+/// what to draw ([`View`]; each field optional).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateRequest {
+    /// Overrides, as `--set`.
+    #[serde(default)]
+    pub set: serde_json::Map<String, serde_json::Value>,
+    /// A whole model file instead of the server's start model.
+    #[serde(default)]
+    pub toml: Option<String>,
+    /// The page's id: a newer request with the same one cancels this one.
+    #[serde(default)]
+    pub session: Option<String>,
+    /// See [`View::frame_step`].
+    #[serde(default)]
+    pub frame_step: Option<f64>,
+    /// See [`View::window`].
+    #[serde(default)]
+    pub window: Option<f64>,
+    /// See [`View::lyapunov_time`].
+    #[serde(default)]
+    pub lyapunov_time: Option<f64>,
+}
+
+impl SimulateRequest {
+    /// The model part.
+    pub fn model(&self) -> ModelRequest {
+        ModelRequest {
+            set: self.set.clone(),
+            toml: self.toml.clone(),
+        }
+    }
+
+    /// The view, defaults filled in.
+    pub fn view(&self) -> View {
+        let d = View::default();
+        View {
+            frame_step: self.frame_step.unwrap_or(d.frame_step),
+            window: self.window.unwrap_or(d.window),
+            lyapunov_time: self.lyapunov_time.unwrap_or(d.lyapunov_time),
+        }
+    }
+}
+
+/// The body of a request as JSON of type `T`: 413 over the size limit, 422 when it is not such
+/// JSON (the message names the field at fault).
+pub fn parse_body<T: serde::de::DeserializeOwned>(
+    state: &AppState,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<T, ApiError> {
+    let bytes = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::too_large(state.limits.max_body_bytes)
+        } else {
+            ApiError::unprocessable(format!("request body: {e}"))
+        }
+    })?;
+    if bytes.len() > state.limits.max_body_bytes {
+        return Err(ApiError::too_large(state.limits.max_body_bytes));
+    }
+    let text = if bytes.iter().all(u8::is_ascii_whitespace) {
+        "{}".as_bytes()
+    } else {
+        &bytes[..]
+    };
+    serde_json::from_slice(text).map_err(|e| {
+        ApiError::unprocessable(format!(
+            "request body: {}",
+            undulate_core::model::clip(&e.to_string())
+        ))
+    })
+}
+
+/// Resolves and bounds-checks a request's model (cheap: no solve), 422 with the command line's
+/// message when it is refused.
+pub fn resolve(state: &AppState, req: &ModelRequest) -> Result<Resolved, ApiError> {
+    let r = req.resolve(&state.base).map_err(ApiError::unprocessable)?;
+    state
+        .limits
+        .check_model(&r.model, &r.source, &r.sets)
+        .map_err(ApiError::unprocessable)?;
+    Ok(r)
+}
+
+/// Solves a resolved model; the errors as `PyModel._simulate` and the command line word them.
+pub fn simulate(r: &Resolved) -> Result<undulate_core::Run, ApiError> {
+    undulate_core::simulate(&r.model).map_err(|e| match e {
+        undulate_core::SimulateError::Model(v) => ApiError::unprocessable(format!(
+            "simulating {}: {}: {}: {}",
+            r.source, v.key, v.value, v.reason
+        )),
+        e => ApiError::unprocessable(format!("simulating {}: {e}", r.source)),
+    })
+}
+
+fn json_response(text: String) -> Response {
+    let mut r = (
+        [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))],
+        text,
+    )
+        .into_response();
+    r.headers_mut()
+        .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+    r
+}
+
+/// The ten keys the page has sliders for (docs/serve.md).
+pub const CONTROLS: [&str; 10] = [
+    "coupling.gap",
+    "coupling.head_inhibition",
+    "coupling.body_inhibition",
+    "coupling.drive",
+    "neurons.head.alpha",
+    "neurons.body.alpha",
+    "network.pairs",
+    "body.kappa",
+    "muscles.sigma",
+    "simulation.t_end",
+];
+
+async fn model(State(state): State<Arc<AppState>>) -> Result<Response, ApiError> {
+    let r = resolve(&state, &ModelRequest::default())?;
+    let keys: Vec<serde_json::Value> = undulate_core::model::all_docs()
+        .into_iter()
+        .map(|(k, d)| json!({ "key": k, "doc": d }))
+        .collect();
+    let body = json!({
+        "program": "undulate",
+        "version": undulate_core::VERSION,
+        "source": r.source,
+        "fingerprint": r.model.fingerprint(),
+        "toml": r.model.to_toml(),
+        "model": r.model,
+        "keys": keys,
+        "controls": CONTROLS,
+        "view": View::default(),
+        "limits": state.limits,
+        "workers": state.pool.workers(),
+    });
+    Ok(json_response(body.to_string()))
+}
+
+/// The connection of a request, when it came through [`crate::serve`].
+pub fn peer_of(ext: &axum::http::Extensions) -> Option<crate::peer::Peer> {
+    ext.get::<axum::extract::ConnectInfo<crate::peer::Peer>>()
+        .map(|c| c.0)
+}
+
+async fn simulate_route(
+    State(state): State<Arc<AppState>>,
+    ext: axum::http::Extensions,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let received = Instant::now();
+    let req: SimulateRequest = parse_body(&state, body)?;
+    let r = resolve(&state, &req.model())?;
+    let view = req.view();
+    state
+        .limits
+        .check_view(&r.model, &view)
+        .map_err(ApiError::unprocessable)?;
+    let ticket = state.pool.ticket(req.session.as_deref());
+    let _guard = ticket.cancel_on_drop();
+    let job = state.pool.run(&ticket, move |t: &Ticket| {
+            let started = Instant::now();
+            let run = simulate(&r)?;
+            let solved = Instant::now();
+            t.check()?;
+            let opts = undulate_analysis::report::ReportOptions {
+                lyapunov_time: view.lyapunov_time,
+                ..Default::default()
+            };
+            let report = undulate_analysis::report::analyze(&r.model, r.provenance(), &run, &opts)
+                .map_err(|e| ApiError::unprocessable(e.to_string()))?;
+            let analysed = Instant::now();
+            t.check()?;
+            let drawing = draw::drawing(&r.model, &run, &view).map_err(ApiError::unprocessable)?;
+            let drawn = Instant::now();
+            let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+            let body = json!({
+                "metrics": report,
+                "notes": report.notes,
+                "source": r.source,
+                "overrides": r.sets,
+                "fingerprint": r.model.fingerprint(),
+                "model_toml": r.model.to_toml(),
+                "model": r.model,
+                "solver": run.trajectory.stats,
+                "view": view,
+                "drawing": drawing,
+                "timing_ms": {
+                    "queued": ms(received, started),
+                    "solve": ms(started, solved),
+                    "analyze": ms(solved, analysed),
+                    "draw": ms(analysed, drawn),
+                },
+            });
+            Ok(body.to_string())
+        });
+    let text = crate::peer::unless_gone(job, peer_of(&ext), &ticket).await?;
+    Ok(json_response(text))
+}
+
+/// A file the library writes (a path), read back from a private temporary folder.
+fn via_file(
+    name: &str,
+    write: impl FnOnce(&std::path::Path) -> Result<(), String>,
+) -> Result<Vec<u8>, ApiError> {
+    let dir = tempfile::tempdir()
+        .map_err(|e| ApiError::internal(&format!("cannot make a temporary folder: {e}")))?;
+    let path = dir.path().join(name);
+    write(&path).map_err(ApiError::unprocessable)?;
+    std::fs::read(&path).map_err(|e| ApiError::internal(&format!("reading back {name}: {e}")))
+}
+
+/// Width and height of the GIF, as `undulate render --size` defaults to.
+pub const GIF_SIZE: (u32, u32) = (640, 400);
+/// Frames per second of the GIF, as `undulate render --fps` defaults to.
+pub const GIF_FPS: u32 = 25;
+
+/// The bytes of an export: the model (`toml`), the trajectory (`csv`), WCON (`wcon`) or the
+/// moving worm over the view's frames (`gif`).
+fn export_bytes(kind: &str, r: &Resolved, view: &View, t: &Ticket) -> Result<Vec<u8>, ApiError> {
+    if kind == "toml" {
+        return Ok(r.model.to_toml().into_bytes());
+    }
+    let run = simulate(r)?;
+    t.check()?;
+    match kind {
+        "csv" => via_file("trajectory.csv", |p| {
+            undulate_core::output::write_csv(p, &run.trajectory).map_err(|e| e.to_string())
+        }),
+        "wcon" => {
+            let doc = undulate_body::wcon::export_run(
+                &r.model,
+                &r.provenance(),
+                &run.network,
+                &run.trajectory,
+                &undulate_body::wcon::WconExport::default(),
+            )
+            .map_err(|e| ApiError::unprocessable(e.to_string()))?;
+            let mut text = doc.to_json_string();
+            text.push('\n');
+            Ok(text.into_bytes())
+        }
+        "gif" => {
+            use undulate_render::video::{WormView, draw_worm_frame, write_video};
+            let traj = &run.trajectory;
+            let frames = draw::frames_of(&traj.t, view);
+            let (_, _, sk) =
+                undulate_body::skeletons_of_run(&r.model, &run.network, traj, &frames)
+                    .map_err(|e| ApiError::unprocessable(e.to_string()))?;
+            let width = draw::body_width(&r.model);
+            let (w, h) = GIF_SIZE;
+            let wv = WormView::fit(&sk, width, w, h);
+            via_file("worm.gif", |p| {
+                write_video(p, w, h, GIF_FPS, sk.len(), None, "worm", |i| {
+                    if t.cancelled() {
+                        return Err(undulate_render::RenderError::Input("cancelled".into()));
+                    }
+                    draw_worm_frame(&wv, &sk[i], width, &format!("t = {:.0}", traj.t[frames[i]]))
+                })
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+            })
+        }
+        _ => unreachable!("checked by the route"),
+    }
+}
+
+async fn export_route(
+    State(state): State<Arc<AppState>>,
+    Path(kind): Path<String>,
+    ext: axum::http::Extensions,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let (file, mime) = match kind.as_str() {
+        "toml" => ("model.toml", "application/toml"),
+        "csv" => ("trajectory.csv", "text/csv"),
+        "wcon" => ("worm.wcon", "application/json"),
+        "gif" => ("worm.gif", "image/gif"),
+        other => {
+            return Err(ApiError::not_found(&format!(
+                "/api/export/{} (use toml, csv, wcon or gif)",
+                undulate_core::model::clip(other)
+            )));
+        }
+    };
+    let req: SimulateRequest = parse_body(&state, body)?;
+    let r = resolve(&state, &req.model())?;
+    let view = req.view();
+    if kind == "gif" {
+        state
+            .limits
+            .check_view(&r.model, &view)
+            .map_err(ApiError::unprocessable)?;
+    }
+    let ticket = state.pool.ticket(None);
+    let _guard = ticket.cancel_on_drop();
+    let kind2 = kind.clone();
+    let job = state
+        .pool
+        .run(&ticket, move |t: &Ticket| export_bytes(&kind2, &r, &view, t));
+    let bytes = crate::peer::unless_gone(job, peer_of(&ext), &ticket).await?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, mime.to_string()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"{file}\""),
+            ),
+            (header::CACHE_CONTROL, "no-store".to_string()),
+        ],
+        bytes,
+    )
+        .into_response())
+}
+
+async fn api_fallback(uri: axum::http::Uri) -> ApiError {
+    ApiError::not_found(&undulate_core::model::clip(uri.path()))
+}
+
+/// Refuses a request whose declared length is over the limit before reading any of it (413);
+/// one without a length is cut at the limit as it is read ([`parse_body`]).
+async fn refuse_declared_too_large(
+    State(limit): State<usize>,
+    req: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    let declared = req
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return ApiError::too_large(limit).into_response();
+    }
+    next.run(req).await
+}
+
+/// The API routes, with the body limit.
+pub fn routes(state: Arc<AppState>) -> Router {
+    let limit = state.limits.max_body_bytes;
+    Router::new()
+        .route("/api/model", get(model))
+        .route("/api/simulate", post(simulate_route))
+        .route("/api/export/{kind}", post(export_route))
+        .route("/api/sweep", post(crate::sweep::sweep_route))
+        .route("/api/{*rest}", get(api_fallback).post(api_fallback))
+        .layer(DefaultBodyLimit::max(limit))
+        .layer(axum::middleware::from_fn_with_state(
+            limit,
+            refuse_declared_too_large,
+        ))
+        .with_state(state)
+}

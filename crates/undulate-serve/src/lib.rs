@@ -1,0 +1,125 @@
+//! `undulate serve`: the model live in the browser.
+//!
+//! An HTTP server (axum on tokio) with a JSON API and a single-page app embedded in the binary
+//! (plain ES modules under `web/`, no build step, nothing fetched at run time). Drag a coupling
+//! and the page re-runs the model and redraws the worm, the kymograph, the ventral traces and the
+//! metrics table.
+//!
+//! The server is a third front end beside the command line and the Python package and calls the
+//! same library functions: [`undulate_core::Model::from_toml_str`] with `--set` arguments,
+//! [`undulate_core::simulate`], [`undulate_analysis::report::analyze`] (the `analyze --json`
+//! dict), [`undulate_body::skeletons_of_run`] (the worm), [`undulate_body::wcon::export_run`]
+//! (WCON), [`undulate_render::video::write_video`] (the GIF), [`undulate_sweep::runner`] and
+//! [`undulate_sweep::plot`] (sweeps). It implements no model key, metric or posture itself.
+//!
+//! Routes (docs/serve.md has the JSON shapes):
+//!
+//! | route | what |
+//! | --- | --- |
+//! | `GET /` and `GET /assets/*` | the page |
+//! | `GET /api/model` | the resolved start model (TOML and table), the key reference, the limits |
+//! | `POST /api/simulate` | `{"set": {...}}` or `{"toml": "..."}`: metrics and the data to draw |
+//! | `POST /api/export/{toml,csv,wcon,gif}` | the same body: the model or the run as a file |
+//! | `POST /api/sweep` | a one- or two-parameter grid, progress as server-sent events |
+//!
+//! Abuse is refused before any work: a body over [`Limits::max_body_bytes`] answers 413, a model
+//! beyond the limits (pairs, samples, time span, frames) or a sweep beyond
+//! [`Limits::max_sweep_runs`] answers 422, always with `{"error": "<one line>"}`, the line the
+//! command line would print. Solves run on a bounded pool ([`pool::Pool`]); a newer request from
+//! the same page (its `session`) cancels the older one, and a client that disconnects cancels its
+//! work. Nothing a request sends names a file on the server: models travel as text, and the
+//! files that the library writes (CSV, GIF, the sweep figure) go to private temporary folders
+//! whose bytes are sent back.
+
+pub mod api;
+pub mod assets;
+pub mod draw;
+pub mod limits;
+pub mod peer;
+pub mod pool;
+pub mod request;
+pub mod sweep;
+
+pub use limits::Limits;
+
+use std::sync::Arc;
+
+/// The model the server starts from: the text of `undulate serve MODEL.toml` (empty for the
+/// embedded default) and the name errors give it.
+#[derive(Debug, Clone)]
+pub struct BaseModel {
+    /// Model-file text (empty: the embedded default).
+    pub text: String,
+    /// Its origin in errors and provenance: the path, or `<default model>`.
+    pub source: String,
+}
+
+impl BaseModel {
+    /// The embedded default (the paper's 12-pair network).
+    pub fn default_model() -> BaseModel {
+        BaseModel {
+            text: String::new(),
+            source: "<default model>".into(),
+        }
+    }
+
+    /// Reads and checks a model file, as `undulate simulate MODEL.toml` does; the error is the
+    /// command line's one line.
+    pub fn load(path: &std::path::Path) -> Result<BaseModel, String> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            undulate_core::model::ModelError::Io {
+                path: source.clone(),
+                source: e,
+            }
+            .to_string()
+        })?;
+        undulate_core::Model::from_toml_str(&text, &source, &[] as &[&str])
+            .map_err(|e| e.to_string())?;
+        Ok(BaseModel { text, source })
+    }
+}
+
+/// What every handler shares.
+pub struct AppState {
+    /// The start model.
+    pub base: BaseModel,
+    /// What requests may ask for.
+    pub limits: Limits,
+    /// The bounded pool solves run on, and the pages' newest requests.
+    pub pool: pool::Pool,
+    /// One sweep at a time (a sweep already uses every core).
+    pub sweeps: Arc<tokio::sync::Semaphore>,
+}
+
+impl AppState {
+    /// A server state with `workers` solves at a time (0: one per core).
+    pub fn new(base: BaseModel, limits: Limits, workers: usize) -> Arc<AppState> {
+        let workers = if workers == 0 {
+            std::thread::available_parallelism().map_or(2, |n| n.get())
+        } else {
+            workers
+        };
+        Arc::new(AppState {
+            base,
+            pool: pool::Pool::new(workers, limits.max_queued),
+            limits,
+            sweeps: Arc::new(tokio::sync::Semaphore::new(1)),
+        })
+    }
+}
+
+/// The whole application: the page, its assets and the API.
+pub fn router(state: Arc<AppState>) -> axum::Router {
+    api::routes(state.clone()).merge(assets::routes())
+}
+
+/// Serves `state` on `listener` until the process ends. Each connection's socket is recorded
+/// ([`peer::Peer`]) so that a request whose client goes away stops its work.
+pub async fn serve(listener: tokio::net::TcpListener, state: Arc<AppState>) -> std::io::Result<()> {
+    axum::serve(
+        listener,
+        router(state).into_make_service_with_connect_info::<peer::Peer>(),
+    )
+    .await
+}

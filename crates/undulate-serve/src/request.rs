@@ -1,0 +1,144 @@
+//! The model part of a request: `{"set": {"coupling.gap": 0.06}}` and/or `{"toml": "..."}`,
+//! resolved exactly as `undulate ... [MODEL.toml] --set KEY=VALUE` resolves them.
+
+use crate::BaseModel;
+use serde::Deserialize;
+use undulate_core::Model;
+
+/// Where the text of a `toml` field comes from, in errors and provenance.
+pub const EDITOR_ORIGIN: &str = "<editor>";
+
+/// The model of a request: the server's start model, or the `toml` text instead, with `set`
+/// overrides on top (applied in key order; each key once).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelRequest {
+    /// `KEY: value` overrides. A string goes in as typed on the command line (`"dopri5"`), any
+    /// other value as its TOML literal.
+    #[serde(default)]
+    pub set: serde_json::Map<String, serde_json::Value>,
+    /// A whole model file, replacing the server's start model.
+    #[serde(default)]
+    pub toml: Option<String>,
+}
+
+/// A resolved request model.
+#[derive(Debug, Clone)]
+pub struct Resolved {
+    /// The model.
+    pub model: Model,
+    /// Its origin (the start model's, or [`EDITOR_ORIGIN`]).
+    pub source: String,
+    /// The overrides as `--set` arguments.
+    pub sets: Vec<String>,
+}
+
+impl Resolved {
+    /// Provenance for outputs, as the command line records it.
+    pub fn provenance(&self) -> undulate_core::output::Provenance {
+        undulate_core::output::Provenance::new(&self.model, &self.source, &self.sets)
+    }
+}
+
+/// A JSON value as a TOML value, for `set` (null has no TOML form).
+fn toml_of(key: &str, v: &serde_json::Value) -> Result<toml::Value, String> {
+    use serde_json::Value as J;
+    Ok(match v {
+        J::Null => return Err(format!("set {key}: null is not a model value")),
+        J::Bool(b) => toml::Value::Boolean(*b),
+        J::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => toml::Value::Integer(i),
+            (None, Some(x)) => toml::Value::Float(x),
+            _ => return Err(format!("set {key}: {n} is not a number TOML can hold")),
+        },
+        J::String(s) => toml::Value::String(s.clone()),
+        J::Array(a) => toml::Value::Array(
+            a.iter()
+                .map(|x| toml_of(key, x))
+                .collect::<Result<_, _>>()?,
+        ),
+        J::Object(o) => {
+            let mut t = toml::Table::new();
+            for (k, x) in o {
+                t.insert(k.clone(), toml_of(key, x)?);
+            }
+            toml::Value::Table(t)
+        }
+    })
+}
+
+/// The `--set` argument for `key` and a JSON value (see [`ModelRequest::set`]).
+pub fn set_arg(key: &str, value: &serde_json::Value) -> Result<String, String> {
+    match value {
+        serde_json::Value::String(s) => Ok(format!("{key}={s}")),
+        v => Ok(format!("{key}={}", toml_of(key, v)?)),
+    }
+}
+
+impl ModelRequest {
+    /// The overrides as `--set` arguments.
+    pub fn set_args(&self) -> Result<Vec<String>, String> {
+        self.set.iter().map(|(k, v)| set_arg(k, v)).collect()
+    }
+
+    /// Resolves the model against the server's start model; the error is the command line's
+    /// one line.
+    pub fn resolve(&self, base: &BaseModel) -> Result<Resolved, String> {
+        let sets = self.set_args()?;
+        let (text, source) = match &self.toml {
+            Some(t) => (t.as_str(), EDITOR_ORIGIN.to_string()),
+            None => (base.text.as_str(), base.source.clone()),
+        };
+        let model = Model::from_toml_str(text, &source, &sets).map_err(|e| e.to_string())?;
+        Ok(Resolved {
+            model,
+            source,
+            sets,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn req(json: &str) -> ModelRequest {
+        serde_json::from_str(json).unwrap()
+    }
+
+    #[test]
+    fn sets_are_the_command_lines() {
+        let r = req(r#"{"set": {"coupling.gap": 0.06, "network.pairs": 6, "solver.method": "dopri5"}}"#);
+        let got = r.resolve(&BaseModel::default_model()).unwrap();
+        assert_eq!(got.model.coupling.gap, 0.06);
+        assert_eq!(got.model.network.pairs, 6);
+        let cli = Model::from_toml_str(
+            "",
+            "<default model>",
+            &["coupling.gap=0.06", "network.pairs=6", "solver.method=dopri5"],
+        )
+        .unwrap();
+        assert_eq!(got.model, cli);
+    }
+
+    #[test]
+    fn a_bad_value_gives_the_clis_message() {
+        let r = req(r#"{"set": {"neurons.body.epsilon": -0.1}}"#);
+        let e = r.resolve(&BaseModel::default_model()).unwrap_err();
+        let cli = Model::from_toml_str("", "<default model>", &["neurons.body.epsilon=-0.1"])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, cli);
+        assert!(e.contains("must be positive"), "{e}");
+    }
+
+    #[test]
+    fn editor_text_replaces_the_start_model() {
+        let r = req(r#"{"toml": "[coupling]\ngpa = 0.1\n"}"#);
+        let e = r.resolve(&BaseModel::default_model()).unwrap_err();
+        assert_eq!(
+            e,
+            "<editor>:2: unknown key `coupling.gpa` (did you mean `coupling.gap`?)"
+        );
+    }
+}
