@@ -1,0 +1,239 @@
+"""`undulate serve` end to end, in a real headless Chromium (Debian's, driven by Playwright).
+
+Starts the real binary on a free port (`--port 0`, reading the `serving http://HOST:PORT/` line),
+opens the page and uses it as a person would: the worm moves, a coupling locks the chain, a bad
+value shows the command line's message, the downloaded model passes `undulate model check`, the
+server survives 200 rapid slider changes, and the page's own timing (performance.now(), from
+the change to the new worm drawn) is printed as the median of 20 changes.
+
+Environment: UNDULATE_BIN (default target/release/undulate), CHROMIUM (default
+/usr/bin/chromium), UNDULATE_SCREENSHOTS (a folder for docs/serve*.png; default: pytest's
+temporary folder).
+"""
+
+import json
+import os
+import statistics
+import subprocess
+import urllib.request
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import sync_playwright
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = os.environ.get("UNDULATE_BIN", str(REPO / "target" / "release" / "undulate"))
+CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+TIMEOUT_MS = 60_000
+
+
+@pytest.fixture(scope="module")
+def server():
+    proc = subprocess.Popen(
+        [BIN, "serve", "--port", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    line = proc.stdout.readline().strip()
+    assert line.startswith("serving http://127.0.0.1:"), (line, proc.stderr.read() if proc.poll() is not None else "")
+    url = line.split(" ", 1)[1]
+    yield {"url": url, "proc": proc}
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        yield b
+        b.close()
+
+
+@pytest.fixture()
+def page(browser, server):
+    # bypass_csp: the page allows no eval; the test's own probes (wait_for_function) need it.
+    ctx = browser.new_context(viewport={"width": 1500, "height": 1250}, accept_downloads=True, bypass_csp=True)
+    pg = ctx.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(server["url"])
+    pg.wait_for_function("document.body.dataset.drawnGeneration !== undefined", timeout=TIMEOUT_MS)
+    yield pg
+    assert errors == [], errors
+    ctx.close()
+
+
+def screenshots(tmp_path):
+    d = Path(os.environ.get("UNDULATE_SCREENSHOTS", tmp_path))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def settle(page):
+    """Waits until the newest request's result is drawn and no request is in flight."""
+    page.wait_for_function(
+        "window.undulate.state.answered === window.undulate.state.gen"
+        " && document.body.dataset.drawnGeneration === String(window.undulate.state.gen)"
+        " && document.body.dataset.metricsGeneration === String(window.undulate.state.gen)",
+        timeout=TIMEOUT_MS,
+    )
+
+
+def set_number(page, key, value):
+    box = page.locator(f'#sliders input[type=number][name="{key}"]')
+    box.fill(str(value))
+    box.dispatch_event("change")
+
+
+def metric(page, key):
+    return page.locator(f'[data-metric="{key}"]').first.text_content()
+
+
+def still_serving(server):
+    with urllib.request.urlopen(server["url"] + "api/model", timeout=30) as r:
+        assert r.status == 200
+        return json.load(r)
+
+
+def test_the_worm_is_drawn_and_moves(page, tmp_path):
+    canvas = page.locator("#worm")
+    assert canvas.is_visible()
+    first = page.evaluate("document.querySelector('#worm').toDataURL()")
+    page.wait_for_timeout(400)
+    second = page.evaluate("document.querySelector('#worm').toDataURL()")
+    assert first != second, "the worm canvas did not change between two frames"
+    # Pause and scrub: the frame stays where it was put.
+    page.click("#play")
+    page.evaluate("""() => {
+      const s = document.querySelector('#scrub');
+      s.value = '10';
+      s.dispatchEvent(new Event('input'));
+    }""")
+    page.wait_for_timeout(200)
+    a = page.evaluate("document.querySelector('#worm').toDataURL()")
+    page.wait_for_timeout(200)
+    assert a == page.evaluate("document.querySelector('#worm').toDataURL()")
+    page.click("#play")
+    # Every control is an input named by its model key.
+    for key in ["coupling.gap", "coupling.head_inhibition", "coupling.body_inhibition", "coupling.drive",
+                "neurons.head.alpha", "neurons.body.alpha", "network.pairs", "body.kappa",
+                "muscles.sigma", "simulation.t_end"]:
+        assert page.locator(f'input[type=range][name="{key}"]').count() == 1
+        assert page.locator(f'input[type=number][name="{key}"]').count() == 1
+    assert float(metric(page, "period")) == pytest.approx(37.7, abs=0.3)
+    page.screenshot(path=str(screenshots(tmp_path) / "serve.png"), full_page=True)
+
+
+def test_a_stronger_gap_locks_every_pair(page):
+    set_number(page, "coupling.gap", 0.05)
+    settle(page)
+    assert metric(page, "all_locked") == "no"
+    set_number(page, "coupling.gap", 0.07)
+    settle(page)
+    assert metric(page, "all_locked") == "yes"
+    assert page.locator('input[type=range][name="coupling.gap"]').input_value() == "0.07"
+
+
+def test_an_invalid_value_shows_the_clis_message_and_keeps_the_last_result(page):
+    alert = page.locator('[role="alert"]')
+    assert alert.is_hidden()
+    period = metric(page, "period")
+    set_number(page, "muscles.sigma", -1)
+    alert.wait_for(state="visible", timeout=TIMEOUT_MS)
+    cli = subprocess.run([BIN, "analyze", "--set", "muscles.sigma=-1"], capture_output=True, text=True)
+    assert cli.returncode != 0
+    assert alert.text_content() in cli.stderr, (alert.text_content(), cli.stderr)
+    assert "muscles.sigma" in alert.text_content()
+    assert metric(page, "period") == period  # the last good result stays
+    # An unknown key in the editor: the same, with the editor's line.
+    page.click("#editor-box summary")
+    page.fill("#toml-editor", "[coupling]\ngap = 0.07\nwhat = 1\n")
+    page.click("#apply-toml")
+    page.wait_for_function(
+        "document.querySelector('[role=alert]').textContent.includes('unknown key `coupling.what`')",
+        timeout=TIMEOUT_MS,
+    )
+    set_number(page, "muscles.sigma", 4)  # the editor's bad text is still the model: still refused
+    page.click("#reset")
+    settle(page)
+    assert alert.is_hidden()
+
+
+def test_the_downloaded_toml_passes_model_check(page, tmp_path):
+    set_number(page, "coupling.gap", 0.065)
+    settle(page)
+    with page.expect_download(timeout=TIMEOUT_MS) as d:
+        page.click('button[data-export="toml"]')
+    path = tmp_path / "model.toml"
+    d.value.save_as(path)
+    text = path.read_text()
+    assert "gap = 0.065" in text
+    r = subprocess.run([BIN, "model", "check", str(path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+def test_200_rapid_slider_changes_and_still_serving(page, server):
+    page.evaluate(
+        """async () => {
+          const r = document.querySelector('#sliders input[type=range][name="coupling.gap"]');
+          for (let i = 0; i < 200; i++) {
+            r.value = String(0.04 + 0.0002 * i);
+            r.dispatchEvent(new Event('input'));
+            await new Promise((ok) => setTimeout(ok, 3));
+          }
+        }"""
+    )
+    settle(page)
+    s = page.evaluate("({gen: window.undulate.state.gen, answered: window.undulate.state.answered})")
+    assert s["answered"] == s["gen"]
+    assert page.locator('[role="alert"]').is_hidden()
+    # The last change is the one drawn.
+    last = page.locator('#sliders input[type=range][name="coupling.gap"]').input_value()
+    assert page.locator('#source').text_content().endswith(f"coupling.gap={last}")
+    assert still_serving(server)["source"] == "<default model>"
+    assert server["proc"].poll() is None
+
+
+def test_median_latency_of_20_changes(page):
+    latencies = []
+    for i in range(20):
+        gap = 0.05 + 0.001 * (i % 10)
+        page.evaluate(
+            """(v) => {
+              const r = document.querySelector('#sliders input[type=range][name="coupling.gap"]');
+              r.value = String(v);
+              r.dispatchEvent(new Event('input'));
+            }""",
+            gap,
+        )
+        settle(page)
+        latencies.append(float(page.evaluate("document.body.dataset.latencyMs")))
+    med = statistics.median(latencies)
+    print(f"\nslider change -> new worm drawn: median {med:.1f} ms over 20 changes "
+          f"(min {min(latencies):.1f}, max {max(latencies):.1f})")
+
+
+def test_a_sweep_runs_with_progress_and_a_cell_loads_its_model(page, tmp_path):
+    page.select_option('#sweep-form [name=x_key]', "coupling.gap")
+    page.fill('#sweep-form [name=x_from]', "0.03")
+    page.fill('#sweep-form [name=x_to]', "0.09")
+    page.fill('#sweep-form [name=x_n]', "4")
+    page.select_option('#sweep-form [name=y_key]', "coupling.head_inhibition")
+    page.fill('#sweep-form [name=y_from]', "-0.1")
+    page.fill('#sweep-form [name=y_to]', "-0.3")
+    page.fill('#sweep-form [name=y_n]', "3")
+    page.click("#sweep-run")
+    page.wait_for_function(
+        "document.querySelector('#sweep-status').textContent.includes('runs in')", timeout=120_000
+    )
+    assert page.locator("#sweep-progress").evaluate("p => p.value === p.max && p.max === 12")
+    page.locator("#sweep-plot").wait_for(state="visible")
+    page.locator("#sweep").screenshot(path=str(screenshots(tmp_path) / "serve-sweep.png"))
+    before = page.evaluate("window.undulate.state.gen")
+    box = page.locator("#heatmap").bounding_box()
+    page.mouse.click(box["x"] + box["width"] - 20, box["y"] + 20)  # top right: largest x and y
+    page.wait_for_function(f"window.undulate.state.gen > {before}")
+    settle(page)
+    assert page.locator('#sliders input[type=number][name="coupling.gap"]').input_value() == "0.09"
