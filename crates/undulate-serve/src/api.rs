@@ -16,6 +16,7 @@ use serde::Deserialize;
 use serde_json::json;
 use std::sync::Arc;
 use std::time::Instant;
+use tokio_stream::StreamExt as _;
 
 /// An error answer: a status and the one-line message of `{"error": ...}`.
 #[derive(Debug, Clone, PartialEq)]
@@ -119,6 +120,10 @@ pub struct SimulateRequest {
     /// See [`View::lyapunov_time`].
     #[serde(default)]
     pub lyapunov_time: Option<f64>,
+    /// Answer in two parts as they are ready (newline-delimited JSON): the drawing right after
+    /// the solve, then the metrics (the page draws the worm without waiting for the analysis).
+    #[serde(default)]
+    pub stream: bool,
 }
 
 impl SimulateRequest {
@@ -245,6 +250,72 @@ pub fn peer_of(ext: &axum::http::Extensions) -> Option<crate::peer::Peer> {
         .map(|c| c.0)
 }
 
+/// The drawing part of a simulate answer: everything but the metrics, serialised straight to
+/// text (the frames are tens of thousands of numbers: no intermediate JSON tree).
+#[derive(serde::Serialize)]
+struct DrawingPart<'a> {
+    source: &'a str,
+    overrides: &'a [String],
+    fingerprint: String,
+    model_toml: String,
+    model: &'a undulate_core::Model,
+    solver: undulate_core::solver::SolveStats,
+    view: &'a View,
+    drawing: draw::Drawing,
+}
+
+fn drawing_part<'a>(
+    r: &'a Resolved,
+    run: &undulate_core::Run,
+    view: &'a View,
+) -> Result<DrawingPart<'a>, ApiError> {
+    Ok(DrawingPart {
+        source: &r.source,
+        overrides: &r.sets,
+        fingerprint: r.model.fingerprint(),
+        model_toml: r.model.to_toml(),
+        model: &r.model,
+        solver: run.trajectory.stats,
+        view,
+        drawing: draw::drawing(&r.model, run, view).map_err(ApiError::unprocessable)?,
+    })
+}
+
+/// `{"a": 1}` and `{"b": 2}` as `{"a": 1, "b": 2}` (two JSON objects' texts joined).
+fn join_objects(a: String, b: &str) -> String {
+    let mut s = a;
+    s.truncate(s.trim_end().len() - 1); // the closing brace
+    s.push(',');
+    s.push_str(&b.trim_start()[1..]);
+    s
+}
+
+fn to_text(v: &impl serde::Serialize) -> Result<String, ApiError> {
+    serde_json::to_string(v).map_err(|e| ApiError::internal(&e.to_string()))
+}
+
+/// The metrics part: `analyze` of the run, as `analyze --json` with the view's Lyapunov time.
+fn metrics_part(
+    r: &Resolved,
+    run: &undulate_core::Run,
+    view: &View,
+) -> Result<serde_json::Map<String, serde_json::Value>, ApiError> {
+    let opts = undulate_analysis::report::ReportOptions {
+        lyapunov_time: view.lyapunov_time,
+        ..Default::default()
+    };
+    let report = undulate_analysis::report::analyze(&r.model, r.provenance(), run, &opts)
+        .map_err(|e| ApiError::unprocessable(e.to_string()))?;
+    let mut m = serde_json::Map::new();
+    m.insert("metrics".into(), json!(report));
+    m.insert("notes".into(), json!(report.notes));
+    Ok(m)
+}
+
+fn ms(a: Instant, b: Instant) -> f64 {
+    (b - a).as_secs_f64() * 1e3
+}
+
 async fn simulate_route(
     State(state): State<Arc<AppState>>,
     ext: axum::http::Extensions,
@@ -259,45 +330,101 @@ async fn simulate_route(
         .check_view(&r.model, &view)
         .map_err(ApiError::unprocessable)?;
     let ticket = state.pool.ticket(req.session.as_deref());
+    if req.stream {
+        return Ok(simulate_streamed(state.clone(), r, view, ticket, received));
+    }
     let _guard = ticket.cancel_on_drop();
     let job = state.pool.run(&ticket, move |t: &Ticket| {
-            let started = Instant::now();
-            let run = simulate(&r)?;
-            let solved = Instant::now();
-            t.check()?;
-            let opts = undulate_analysis::report::ReportOptions {
-                lyapunov_time: view.lyapunov_time,
-                ..Default::default()
-            };
-            let report = undulate_analysis::report::analyze(&r.model, r.provenance(), &run, &opts)
-                .map_err(|e| ApiError::unprocessable(e.to_string()))?;
-            let analysed = Instant::now();
-            t.check()?;
-            let drawing = draw::drawing(&r.model, &run, &view).map_err(ApiError::unprocessable)?;
-            let drawn = Instant::now();
-            let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-            let body = json!({
-                "metrics": report,
-                "notes": report.notes,
-                "source": r.source,
-                "overrides": r.sets,
-                "fingerprint": r.model.fingerprint(),
-                "model_toml": r.model.to_toml(),
-                "model": r.model,
-                "solver": run.trajectory.stats,
-                "view": view,
-                "drawing": drawing,
-                "timing_ms": {
-                    "queued": ms(received, started),
-                    "solve": ms(started, solved),
-                    "analyze": ms(solved, analysed),
-                    "draw": ms(analysed, drawn),
-                },
-            });
-            Ok(body.to_string())
-        });
+        let started = Instant::now();
+        let run = simulate(&r)?;
+        let solved = Instant::now();
+        t.check()?;
+        let first = to_text(&drawing_part(&r, &run, &view)?)?;
+        let drawn = Instant::now();
+        t.check()?;
+        let mut second = metrics_part(&r, &run, &view)?;
+        let analysed = Instant::now();
+        second.insert(
+            "timing_ms".into(),
+            json!({
+                "queued": ms(received, started),
+                "solve": ms(started, solved),
+                "draw": ms(solved, drawn),
+                "analyze": ms(drawn, analysed),
+            }),
+        );
+        Ok(join_objects(first, &to_text(&second)?))
+    });
     let text = crate::peer::unless_gone(job, peer_of(&ext), &ticket).await?;
     Ok(json_response(text))
+}
+
+/// `simulate` with `"stream": true`: newline-delimited JSON, the drawing part (`"part":
+/// "drawing"`) as soon as the solve is drawn, then the metrics part (`"part": "metrics"`), or a
+/// line `{"error", "status"}` where a plain answer would have had that status. The client closing
+/// the stream cancels the job.
+fn simulate_streamed(
+    state: Arc<AppState>,
+    r: Resolved,
+    view: View,
+    ticket: Ticket,
+    received: Instant,
+) -> Response {
+    let (tx, rx) = tokio::sync::mpsc::channel::<String>(4);
+    let t = ticket.clone();
+    let tx_err = tx.clone();
+    tokio::spawn(async move {
+        let result = state
+            .pool
+            .run(&t, move |t: &Ticket| {
+                let send = |text: String, name: &str| {
+                    let mut line = join_objects(text, &json!({ "part": name }).to_string());
+                    line.push('\n');
+                    if tx.blocking_send(line).is_err() {
+                        t.cancel();
+                        return Err(ApiError::cancelled());
+                    }
+                    Ok(())
+                };
+                let started = Instant::now();
+                let run = simulate(&r)?;
+                let solved = Instant::now();
+                t.check()?;
+                let first = to_text(&drawing_part(&r, &run, &view)?)?;
+                let drawn = Instant::now();
+                let timing = json!({ "timing_ms": {
+                    "queued": ms(received, started),
+                    "solve": ms(started, solved),
+                    "draw": ms(solved, drawn),
+                }});
+                send(join_objects(first, &timing.to_string()), "drawing")?;
+                t.check()?;
+                let mut second = metrics_part(&r, &run, &view)?;
+                second.insert(
+                    "timing_ms".into(),
+                    json!({ "analyze": ms(drawn, Instant::now()) }),
+                );
+                send(to_text(&second)?, "metrics")
+            })
+            .await;
+        if let Err(e) = result {
+            let line = json!({ "error": e.message, "status": e.status.as_u16() }).to_string();
+            let _ = tx_err.send(line + "\n").await;
+        }
+    });
+    let guard = ticket.cancel_on_drop();
+    let stream = tokio_stream::wrappers::ReceiverStream::new(rx).map(move |line| {
+        let _ = &guard;
+        Ok::<_, std::convert::Infallible>(line)
+    });
+    let mut resp = axum::body::Body::from_stream(stream).into_response();
+    let h = resp.headers_mut();
+    h.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/x-ndjson"),
+    );
+    h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
+    resp
 }
 
 /// A file the library writes (a path), read back from a private temporary folder.

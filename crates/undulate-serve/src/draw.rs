@@ -58,6 +58,12 @@ pub struct Drawing {
     pub ventral: Ventral,
 }
 
+/// A coordinate for the page: body lengths to 1e-4 (a tenth of a pixel on a 1000-pixel worm),
+/// which keeps the numbers short.
+fn px(x: f64) -> f32 {
+    ((x * 1e4).round() * 1e-4) as f32
+}
+
 /// The frame indices of `view` in a run with sample times `t`.
 pub fn frames_of(t: &[f64], view: &View) -> Vec<usize> {
     if t.is_empty() {
@@ -90,14 +96,14 @@ pub fn drawing(
         let o = s.outline(width);
         let mut flat = Vec::with_capacity(2 * o.len());
         for p in &o {
-            let (x, y) = (p[0] as f32, p[1] as f32);
+            let (x, y) = (px(p[0]), px(p[1]));
             bounds = [bounds[0].min(x), bounds[1].max(x), bounds[2].min(y), bounds[3].max(y)];
             flat.push(x);
             flat.push(y);
         }
         outlines.push(flat);
         let h = s.points.get(2).copied().unwrap_or(s.head());
-        heads.push([h[0] as f32, h[1] as f32]);
+        heads.push([px(h[0]), px(h[1])]);
     }
     let net = &run.network;
     let mut ventral = Ventral {

@@ -100,6 +100,33 @@ fn simulate_answers_the_analyze_json_and_the_frames() {
 }
 
 #[test]
+fn a_streamed_simulate_sends_the_drawing_then_the_metrics() {
+    let s = start(2, Limits::default());
+    let a = post(
+        s.addr,
+        "/api/simulate",
+        &json!({"set": {"coupling.gap": 0.07}, "lyapunov_time": 0, "stream": true}),
+    );
+    assert_eq!(a.status, 200, "{}", a.text());
+    assert_eq!(a.header("content-type"), Some("application/x-ndjson"));
+    let lines: Vec<serde_json::Value> = a
+        .text()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert_eq!(lines[0]["part"], "drawing");
+    assert_eq!(lines[0]["drawing"]["t"].as_array().unwrap().len(), 401);
+    assert!(lines[0].get("metrics").is_none());
+    assert_eq!(lines[1]["part"], "metrics");
+    assert_eq!(lines[1]["metrics"]["all_locked"], true);
+    // A bad value is still refused before any work, with its status.
+    let a = post(s.addr, "/api/simulate", &json!({"set": {"muscles.sigma": -1}, "stream": true}));
+    assert_eq!(a.status, 422);
+    assert_eq!(a.error(), cli_error(&["muscles.sigma=-1"]));
+}
+
+#[test]
 fn the_paper_gap_does_not_lock_and_a_larger_one_does() {
     let s = start(2, Limits::default());
     let locked = |gap: f64| {

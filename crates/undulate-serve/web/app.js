@@ -160,30 +160,74 @@ async function run() {
   const gen = ++state.gen;
   const t0 = performance.now();
   setStatus("solving…");
-  const body = { ...modelBody(), frame_step: frameStep(), window: 200, lyapunov_time: state.start.view.lyapunov_time };
-  let resp, json;
+  const body = {
+    ...modelBody(), frame_step: frameStep(), window: 200,
+    lyapunov_time: state.start.view.lyapunov_time, stream: true,
+  };
   try {
-    resp = await fetch("/api/simulate", {
+    const resp = await fetch("/api/simulate", {
       method: "POST",
       headers: { "content-type": "application/json" },
       body: JSON.stringify(body),
     });
-    json = await resp.json();
+    if (!resp.ok) {
+      // Refused before any work (a bad value, a limit): the command line's message.
+      const json = await resp.json().catch(() => ({}));
+      if (gen === state.gen && resp.status !== 409) {
+        showAlert(json.error || `HTTP ${resp.status}`);
+        setStatus("refused (the last good result stays)");
+      }
+      return;
+    }
+    // Two parts, one JSON object a line: the drawing as soon as the solve is drawn, then the
+    // metrics once analysed.
+    const reader = resp.body.getReader();
+    const decoder = new TextDecoder();
+    let buf = "";
+    for (;;) {
+      const { value, done } = await reader.read();
+      if (value) buf += decoder.decode(value, { stream: true });
+      let cut;
+      while ((cut = buf.indexOf("\n")) >= 0) {
+        const line = buf.slice(0, cut);
+        buf = buf.slice(cut + 1);
+        if (line.trim()) part(gen, t0, JSON.parse(line));
+      }
+      if (done) break;
+      if (gen !== state.gen) { reader.cancel(); break; } // superseded: stop reading
+    }
   } catch (e) {
-    state.answered++;
     if (gen === state.gen) { showAlert(`the server did not answer: ${e}`); setStatus("offline"); }
+  } finally {
+    state.answered++;
+  }
+}
+
+function part(gen, t0, p) {
+  if (gen !== state.gen) return;
+  if (p.error !== undefined) {
+    if (p.status !== 409) {
+      showAlert(p.error);
+      setStatus("refused (the last good result stays)");
+    }
     return;
   }
-  state.answered++;
-  if (gen !== state.gen || resp.status === 409) return; // superseded
-  if (!resp.ok) {
-    showAlert(json.error || `HTTP ${resp.status}`);
-    setStatus("refused (the last good result stays)");
-    return;
+  if (p.part === "drawing") {
+    clearAlert();
+    state.pending = { gen, t0 };
+    state.drawnTiming = p.timing_ms;
+    show(p);
+    setStatus("analysing…");
+  } else if (p.part === "metrics") {
+    state.result.metrics = p.metrics;
+    showMetrics(p.metrics);
+    $("#notes").textContent = (p.notes || []).join(" ");
+    const t = state.drawnTiming || {};
+    $("#timing").textContent =
+      `solve ${(t.solve ?? 0).toFixed(1)} ms, frames ${(t.draw ?? 0).toFixed(1)} ms, analysis ${p.timing_ms.analyze.toFixed(1)} ms`;
+    document.body.dataset.metricsGeneration = String(gen);
+    setStatus("ready");
   }
-  clearAlert();
-  state.pending = { gen, t0 };
-  show(json);
 }
 
 function show(r) {
@@ -193,14 +237,9 @@ function show(r) {
   if (!keepFrame) state.frame = 0;
   const scrub = $("#scrub");
   scrub.max = Math.max(0, r.drawing.t.length - 1);
-  showMetrics(r.metrics);
-  $("#notes").textContent = (r.notes || []).join(" ");
-  const t = r.timing_ms;
-  $("#timing").textContent =
-    `solve ${t.solve.toFixed(1)} ms, analysis ${t.analyze.toFixed(1)} ms, frames ${t.draw.toFixed(1)} ms (${r.solver.steps ?? "?"} steps)`;
+  if (r.metrics) showMetrics(r.metrics);
   $("#source").textContent = `${r.source}${r.overrides.length ? " + " + r.overrides.join(" ") : ""}`;
   if (!state.editorDirty && document.activeElement !== $("#toml-editor")) $("#toml-editor").value = r.model_toml;
-  setStatus("ready");
   drawAll();
 }
 
