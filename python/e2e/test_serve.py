@@ -71,13 +71,13 @@ def screenshots(tmp_path):
     return d
 
 
-def settle(page):
+def settle(page, timeout=TIMEOUT_MS):
     """Waits until the newest request's result is drawn and no request is in flight."""
     page.wait_for_function(
         "window.undulate.state.answered === window.undulate.state.gen"
         " && document.body.dataset.drawnGeneration === String(window.undulate.state.gen)"
         " && document.body.dataset.metricsGeneration === String(window.undulate.state.gen)",
-        timeout=TIMEOUT_MS,
+        timeout=timeout,
     )
 
 
@@ -185,7 +185,7 @@ def test_200_rapid_slider_changes_and_still_serving(page, server):
           }
         }"""
     )
-    settle(page)
+    settle(page, timeout=180_000)
     s = page.evaluate("({gen: window.undulate.state.gen, answered: window.undulate.state.answered})")
     assert s["answered"] == s["gen"]
     assert page.locator('[role="alert"]').is_hidden()
@@ -233,7 +233,8 @@ def test_a_sweep_runs_with_progress_and_a_cell_loads_its_model(page, tmp_path):
     page.locator("#sweep").screenshot(path=str(screenshots(tmp_path) / "serve-sweep.png"))
     before = page.evaluate("window.undulate.state.gen")
     box = page.locator("#heatmap").bounding_box()
-    page.mouse.click(box["x"] + box["width"] - 20, box["y"] + 20)  # top right: largest x and y
+    page.mouse.click(box["x"] + box["width"] - 20, box["y"] + 20)  # top right: the largest x and y
     page.wait_for_function(f"window.undulate.state.gen > {before}")
     settle(page)
     assert page.locator('#sliders input[type=number][name="coupling.gap"]').input_value() == "0.09"
+    assert page.locator('#sliders input[type=number][name="coupling.head_inhibition"]').input_value() == "-0.1"

@@ -32,7 +32,8 @@ const state = {
   toml: null,         // the editor's text once applied (replaces the start model)
   editorDirty: false,
   gen: 0,             // newest request sent
-  answered: 0,        // requests answered (any status), for tests and the status line
+  answered: 0,        // requests finished: answered (any status) or aborted by a newer change
+  inflight: null,     // the AbortController of the newest request
   result: null,       // last good /api/simulate answer
   view: null,
   frame: 0,
@@ -164,11 +165,17 @@ async function run() {
     ...modelBody(), frame_step: frameStep(), window: 200,
     lyapunov_time: state.start.view.lyapunov_time, stream: true,
   };
+  // A newer change aborts the older request: the browser frees its connection at once (it keeps
+  // only a few per server) and the server, told by the same session, stops the older solve.
+  if (state.inflight) state.inflight.abort();
+  const ctl = new AbortController();
+  state.inflight = ctl;
   try {
     const resp = await fetch("/api/simulate", {
       method: "POST",
       headers: { "content-type": "application/json" },
       body: JSON.stringify(body),
+      signal: ctl.signal,
     });
     if (!resp.ok) {
       // Refused before any work (a bad value, a limit): the command line's message.
@@ -200,6 +207,7 @@ async function run() {
     if (gen === state.gen) { showAlert(`the server did not answer: ${e}`); setStatus("offline"); }
   } finally {
     state.answered++;
+    if (state.inflight === ctl) state.inflight = null;
   }
 }
 

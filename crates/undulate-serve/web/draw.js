@@ -143,7 +143,9 @@ export function drawHeatmap(canvas, sweep) {
   const { width: w, height: h } = canvas;
   ctx.fillStyle = "white";
   ctx.fillRect(0, 0, w, h);
-  const xs = sweep.x_values, ys = sweep.y_values.length ? sweep.y_values : [null];
+  // Ascending on both axes (largest y at the top), as `sweep plot` draws them.
+  const asc = (v) => [...v].sort((a, b) => a - b);
+  const xs = asc(sweep.x_values), ys = sweep.y_values.length ? asc(sweep.y_values) : [null];
   const left = 56, bottom = 34, top = 8, right = 8;
   const cw = (w - left - right) / xs.length, ch = (h - top - bottom) / ys.length;
   const acc = new Map();
