@@ -1,10 +1,10 @@
 //! The JSON API: `GET /api/model`, `POST /api/simulate`, `POST /api/export/{kind}` and
 //! `POST /api/sweep` (in [`crate::sweep`]). Every error answers `{"error": "<one line>"}`.
 
+use crate::AppState;
 use crate::draw::{self, View};
 use crate::pool::Ticket;
 use crate::request::{ModelRequest, Resolved};
-use crate::AppState;
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
@@ -85,7 +85,11 @@ impl ApiError {
 }
 
 fn one_line(s: String) -> String {
-    if s.contains('\n') { s.replace('\n', " ") } else { s }
+    if s.contains('\n') {
+        s.replace('\n', " ")
+    } else {
+        s
+    }
 }
 
 impl IntoResponse for ApiError {
@@ -199,7 +203,10 @@ pub fn simulate(r: &Resolved) -> Result<undulate_core::Run, ApiError> {
 
 fn json_response(text: String) -> Response {
     let mut r = (
-        [(header::CONTENT_TYPE, HeaderValue::from_static("application/json"))],
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/json"),
+        )],
         text,
     )
         .into_response();
@@ -473,9 +480,8 @@ fn export_bytes(kind: &str, r: &Resolved, view: &View, t: &Ticket) -> Result<Vec
             use undulate_render::video::{WormView, draw_worm_frame, write_video};
             let traj = &run.trajectory;
             let frames = draw::frames_of(&traj.t, view);
-            let (_, _, sk) =
-                undulate_body::skeletons_of_run(&r.model, &run.network, traj, &frames)
-                    .map_err(|e| ApiError::unprocessable(e.to_string()))?;
+            let (_, _, sk) = undulate_body::skeletons_of_run(&r.model, &run.network, traj, &frames)
+                .map_err(|e| ApiError::unprocessable(e.to_string()))?;
             let width = draw::body_width(&r.model);
             let (w, h) = GIF_SIZE;
             let wv = WormView::fit(&sk, width, w, h);
@@ -524,9 +530,9 @@ async fn export_route(
     let ticket = state.pool.ticket(None);
     let _guard = ticket.cancel_on_drop();
     let kind2 = kind.clone();
-    let job = state
-        .pool
-        .run(&ticket, move |t: &Ticket| export_bytes(&kind2, &r, &view, t));
+    let job = state.pool.run(&ticket, move |t: &Ticket| {
+        export_bytes(&kind2, &r, &view, t)
+    });
     let bytes = crate::peer::unless_gone(job, peer_of(&ext), &ticket).await?;
     Ok((
         [

@@ -89,7 +89,12 @@ pub fn drawing(
     let (_, _, sk) = undulate_body::skeletons_of_run(model, &run.network, traj, &frames)
         .map_err(|e| e.to_string())?;
     let width = body_width(model);
-    let mut bounds = [f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY];
+    let mut bounds = [
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    ];
     let mut outlines = Vec::with_capacity(sk.len());
     let mut heads = Vec::with_capacity(sk.len());
     for s in &sk {
@@ -97,7 +102,12 @@ pub fn drawing(
         let mut flat = Vec::with_capacity(2 * o.len());
         for p in &o {
             let (x, y) = (px(p[0]), px(p[1]));
-            bounds = [bounds[0].min(x), bounds[1].max(x), bounds[2].min(y), bounds[3].max(y)];
+            bounds = [
+                bounds[0].min(x),
+                bounds[1].max(x),
+                bounds[2].min(y),
+                bounds[3].max(y),
+            ];
             flat.push(x);
             flat.push(y);
         }
@@ -114,7 +124,9 @@ pub fn drawing(
         if let Some(i) = net.find(k, Side::Ventral) {
             ventral.names.push(net.neurons[i].name.clone());
             let v = traj.v(i);
-            ventral.v.push(frames.iter().map(|&j| v[j] as f32).collect());
+            ventral
+                .v
+                .push(frames.iter().map(|&j| v[j] as f32).collect());
         }
     }
     Ok(Drawing {
@@ -147,7 +159,10 @@ mod tests {
         assert_eq!(d.t[0], 200.0);
         assert_eq!(*d.t.last().unwrap(), 300.0);
         assert_eq!(d.outlines.len(), 201);
-        assert_eq!(d.outlines[0].len(), 2 * 2 * undulate_body::posture::SKELETON_POINTS);
+        assert_eq!(
+            d.outlines[0].len(),
+            2 * 2 * undulate_body::posture::SKELETON_POINTS
+        );
         assert_eq!(d.ventral.names.len(), 12);
         assert_eq!(d.ventral.names[0], "V0");
         assert!(d.ventral.v.iter().all(|v| v.len() == 201));

@@ -159,7 +159,9 @@ mod tests {
     #[test]
     fn the_default_model_is_within_the_limits() {
         let m = Model::paper();
-        Limits::default().check_model(&m, "<default model>", &[]).unwrap();
+        Limits::default()
+            .check_model(&m, "<default model>", &[])
+            .unwrap();
     }
 
     #[test]
@@ -183,7 +185,12 @@ mod tests {
             &[] as &[&str],
         )
         .unwrap();
-        let e = Limits::default().check_model(&m, "big.toml", &[]).unwrap_err();
-        assert!(e.starts_with("big.toml: simulation.t_end = 1000000: a run longer"), "{e}");
+        let e = Limits::default()
+            .check_model(&m, "big.toml", &[])
+            .unwrap_err();
+        assert!(
+            e.starts_with("big.toml: simulation.t_end = 1000000: a run longer"),
+            "{e}"
+        );
     }
 }

@@ -108,14 +108,20 @@ mod tests {
 
     #[test]
     fn sets_are_the_command_lines() {
-        let r = req(r#"{"set": {"coupling.gap": 0.06, "network.pairs": 6, "solver.method": "dopri5"}}"#);
+        let r = req(
+            r#"{"set": {"coupling.gap": 0.06, "network.pairs": 6, "solver.method": "dopri5"}}"#,
+        );
         let got = r.resolve(&BaseModel::default_model()).unwrap();
         assert_eq!(got.model.coupling.gap, 0.06);
         assert_eq!(got.model.network.pairs, 6);
         let cli = Model::from_toml_str(
             "",
             "<default model>",
-            &["coupling.gap=0.06", "network.pairs=6", "solver.method=dopri5"],
+            &[
+                "coupling.gap=0.06",
+                "network.pairs=6",
+                "solver.method=dopri5",
+            ],
         )
         .unwrap();
         assert_eq!(got.model, cli);

@@ -104,8 +104,8 @@ pub fn prepare(state: &AppState, req: &SweepRequest) -> Result<Prepared, ApiErro
         )));
     }
     let text = spec_text(req, &base.sets).map_err(ApiError::unprocessable)?;
-    let mut spec =
-        Spec::parse(&text, SWEEP_ORIGIN, None).map_err(|e| ApiError::unprocessable(e.to_string()))?;
+    let mut spec = Spec::parse(&text, SWEEP_ORIGIN, None)
+        .map_err(|e| ApiError::unprocessable(e.to_string()))?;
     spec.model_text = match &req.toml {
         Some(t) => t.clone(),
         None => state.base.text.clone(),
@@ -129,7 +129,12 @@ pub fn prepare(state: &AppState, req: &SweepRequest) -> Result<Prepared, ApiErro
         let model = spec
             .run_model(&point)
             .map_err(|e| ApiError::unprocessable(format!("{SWEEP_ORIGIN}: run {i}: {e}")))?;
-        let sets: Vec<String> = spec.fixed.iter().cloned().chain(point.sets(&spec)).collect();
+        let sets: Vec<String> = spec
+            .fixed
+            .iter()
+            .cloned()
+            .chain(point.sets(&spec))
+            .collect();
         state
             .limits
             .check_model(&model, &base.source, &sets)
@@ -249,7 +254,10 @@ fn run_sweep(p: &Prepared, ticket: &Ticket, send: &dyn Fn(&str, serde_json::Valu
             table.push_row(r);
         }
         done += indices.len() as u64;
-        if !send("progress", json!({ "done": done, "total": total, "cells": cells })) {
+        if !send(
+            "progress",
+            json!({ "done": done, "total": total, "cells": cells }),
+        ) {
             ticket.cancel();
             return;
         }
@@ -279,9 +287,12 @@ pub async fn sweep_route(
         .await
         .map_err(|e| ApiError::internal(&e.to_string()))??;
     let (prepared, req) = prepared;
-    let ticket = state
-        .pool
-        .ticket(req.session.as_deref().map(|s| format!("sweep:{s}")).as_deref());
+    let ticket = state.pool.ticket(
+        req.session
+            .as_deref()
+            .map(|s| format!("sweep:{s}"))
+            .as_deref(),
+    );
     let (tx, rx) = tokio::sync::mpsc::channel::<Event>(64);
     let sweeps = state.sweeps.clone();
     let t = ticket.clone();

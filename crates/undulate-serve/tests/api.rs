@@ -17,7 +17,10 @@ fn same_json(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
     match (a, b) {
         (J::Number(x), J::Number(y)) => {
             let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
-            assert!((x - y).abs() <= 1e-12 * x.abs().max(y.abs()), "{at}: {x} != {y}");
+            assert!(
+                (x - y).abs() <= 1e-12 * x.abs().max(y.abs()),
+                "{at}: {x} != {y}"
+            );
         }
         (J::Array(x), J::Array(y)) => {
             assert_eq!(x.len(), y.len(), "{at}: lengths");
@@ -121,7 +124,11 @@ fn a_streamed_simulate_sends_the_drawing_then_the_metrics() {
     assert_eq!(lines[1]["part"], "metrics");
     assert_eq!(lines[1]["metrics"]["all_locked"], true);
     // A bad value is still refused before any work, with its status.
-    let a = post(s.addr, "/api/simulate", &json!({"set": {"muscles.sigma": -1}, "stream": true}));
+    let a = post(
+        s.addr,
+        "/api/simulate",
+        &json!({"set": {"muscles.sigma": -1}, "stream": true}),
+    );
     assert_eq!(a.status, 422);
     assert_eq!(a.error(), cli_error(&["muscles.sigma=-1"]));
 }
@@ -154,7 +161,11 @@ fn bad_values_answer_422_with_the_clis_message() {
     assert_eq!(a.error(), cli_error(&["muscles.sigma=-1"]));
     assert!(a.error().contains("muscles.sigma"), "{}", a.error());
 
-    let a = post(s.addr, "/api/simulate", &json!({"set": {"coupling.gpa": 0.1}}));
+    let a = post(
+        s.addr,
+        "/api/simulate",
+        &json!({"set": {"coupling.gpa": 0.1}}),
+    );
     assert_eq!(a.status, 422);
     assert_eq!(a.error(), cli_error(&["coupling.gpa=0.1"]));
     assert!(a.error().contains("did you mean `coupling.gap`"));
@@ -169,7 +180,11 @@ fn bad_values_answer_422_with_the_clis_message() {
 
     let a = post(s.addr, "/api/simulate", &json!({"toml": "[coupling\n"}));
     assert_eq!(a.status, 422);
-    assert!(a.error().starts_with("<editor>:1: invalid TOML"), "{}", a.error());
+    assert!(
+        a.error().starts_with("<editor>:1: invalid TOML"),
+        "{}",
+        a.error()
+    );
 }
 
 #[test]
@@ -183,7 +198,10 @@ fn malformed_requests_answer_422_with_json() {
     assert!(a.error().contains("unknown field `sett`"), "{}", a.error());
     let a = post(s.addr, "/api/simulate", &json!({"frame_step": 0.01}));
     assert_eq!(a.status, 422);
-    assert!(a.error().starts_with("frame_step 0.01: below the model's sampling interval"));
+    assert!(
+        a.error()
+            .starts_with("frame_step 0.01: below the model's sampling interval")
+    );
     let a = post(s.addr, "/api/export/pdf", &json!({}));
     assert_eq!(a.status, 404);
     assert!(a.error().contains("use toml, csv, wcon or gif"));
@@ -198,9 +216,18 @@ fn a_body_over_the_limit_answers_413_before_reading_it() {
     let big = format!(r#"{{"toml": "{}"}}"#, "#".repeat(300 * 1024));
     let a = request(s.addr, "POST", "/api/simulate", &big);
     // Refused on its declared length; the connection may be reset under the rest of the body.
-    assert!(a.status == 413 || a.status == 0, "{} {}", a.status, a.text());
+    assert!(
+        a.status == 413 || a.status == 0,
+        "{} {}",
+        a.status,
+        a.text()
+    );
     if a.status == 413 {
-        assert!(a.error().contains("bytes this server reads"), "{}", a.error());
+        assert!(
+            a.error().contains("bytes this server reads"),
+            "{}",
+            a.error()
+        );
     }
     // Declared too large: refused on the header alone.
     let head = format!(
@@ -219,7 +246,12 @@ fn a_body_over_the_limit_answers_413_before_reading_it() {
         big.len()
     );
     let a = raw(s.addr, chunked.as_bytes());
-    assert!(a.status == 413 || a.status == 0, "{} {}", a.status, a.text());
+    assert!(
+        a.status == 413 || a.status == 0,
+        "{} {}",
+        a.status,
+        a.text()
+    );
     assert_eq!(s.state.pool.finished.load(Ordering::Relaxed), 0);
     // Still serving.
     assert_eq!(get(s.addr, "/api/model").status, 200);
@@ -229,19 +261,41 @@ fn a_body_over_the_limit_answers_413_before_reading_it() {
 fn requests_beyond_the_limits_answer_422_before_any_work() {
     let s = start(1, Limits::default());
     let cases = [
-        (json!({"set": {"network.pairs": 500}}), "--set network.pairs=500: network.pairs = 500: more than 48 pairs"),
-        (json!({"set": {"simulation.samples": 10_000_000}}), "--set simulation.samples=10000000: simulation.samples = 10000000: more than 200001 samples"),
-        (json!({"set": {"simulation.t_end": 1e6}}), "--set simulation.t_end=1000000.0: simulation.t_end = 1000000: a run longer than 20000 time units"),
-        (json!({"toml": "[network]\npairs = 100\n"}), "<editor>: network.pairs = 100: more than 48 pairs"),
-        (json!({"window": 2000, "frame_step": 0.5}), "window 2000 / frame_step 0.5: 4001 frames, more than the 2000"),
-        (json!({"lyapunov_time": 1e9}), "lyapunov_time 1000000000: must be in [0, 5000]"),
+        (
+            json!({"set": {"network.pairs": 500}}),
+            "--set network.pairs=500: network.pairs = 500: more than 48 pairs",
+        ),
+        (
+            json!({"set": {"simulation.samples": 10_000_000}}),
+            "--set simulation.samples=10000000: simulation.samples = 10000000: more than 200001 samples",
+        ),
+        (
+            json!({"set": {"simulation.t_end": 1e6}}),
+            "--set simulation.t_end=1000000.0: simulation.t_end = 1000000: a run longer than 20000 time units",
+        ),
+        (
+            json!({"toml": "[network]\npairs = 100\n"}),
+            "<editor>: network.pairs = 100: more than 48 pairs",
+        ),
+        (
+            json!({"window": 2000, "frame_step": 0.5}),
+            "window 2000 / frame_step 0.5: 4001 frames, more than the 2000",
+        ),
+        (
+            json!({"lyapunov_time": 1e9}),
+            "lyapunov_time 1000000000: must be in [0, 5000]",
+        ),
     ];
     for (body, want) in cases {
         let t = Instant::now();
         let a = post(s.addr, "/api/simulate", &body);
         assert_eq!(a.status, 422, "{body}: {}", a.text());
         assert!(a.error().starts_with(want), "{body}: {}", a.error());
-        assert!(t.elapsed() < Duration::from_secs(2), "{body} took {:?}", t.elapsed());
+        assert!(
+            t.elapsed() < Duration::from_secs(2),
+            "{body} took {:?}",
+            t.elapsed()
+        );
     }
     // Nothing reached the pool.
     assert_eq!(s.state.pool.finished.load(Ordering::Relaxed), 0);
@@ -254,7 +308,11 @@ fn exports_are_the_library_files() {
     let body = json!({"set": {"coupling.gap": 0.06, "simulation.t_end": 100, "simulation.samples": 1001}, "window": 20, "frame_step": 1});
     let a = post(s.addr, "/api/export/toml", &body);
     assert_eq!(a.status, 200);
-    assert!(a.header("content-disposition").unwrap().contains("model.toml"));
+    assert!(
+        a.header("content-disposition")
+            .unwrap()
+            .contains("model.toml")
+    );
     let back = Model::from_toml_str(&a.text(), "model.toml", &[] as &[&str]).unwrap();
     assert_eq!(back.coupling.gap, 0.06);
     assert_eq!(back.simulation.t_end, 100.0);
@@ -262,13 +320,21 @@ fn exports_are_the_library_files() {
     let a = post(s.addr, "/api/export/csv", &body);
     assert_eq!(a.status, 200);
     let text = a.text();
-    assert!(text.starts_with("t,V0_v,V0_w,D0_v,D0_w,"), "{}", &text[..80]);
+    assert!(
+        text.starts_with("t,V0_v,V0_w,D0_v,D0_w,"),
+        "{}",
+        &text[..80]
+    );
     assert_eq!(text.lines().count(), 1002);
 
     let a = post(s.addr, "/api/export/wcon", &body);
     assert_eq!(a.status, 200);
     let w = a.json();
-    assert!(w["data"].is_array() && w["units"].is_object(), "{}", &a.text()[..200]);
+    assert!(
+        w["data"].is_array() && w["units"].is_object(),
+        "{}",
+        &a.text()[..200]
+    );
 
     let a = post(s.addr, "/api/export/gif", &body);
     assert_eq!(a.status, 200);
@@ -294,7 +360,11 @@ fn a_newer_request_of_the_same_page_cancels_the_older() {
     assert!(first.error().starts_with("cancelled: a newer request"));
     assert_eq!(s.state.pool.cancelled.load(Ordering::Relaxed), 1);
     // Another page is not cancelled by this one.
-    let other = post(s.addr, "/api/simulate", &json!({"session": "page-B", "lyapunov_time": 0}));
+    let other = post(
+        s.addr,
+        "/api/simulate",
+        &json!({"session": "page-B", "lyapunov_time": 0}),
+    );
     assert_eq!(other.status, 200);
     assert_eq!(s.state.pool.sessions_in_flight(), 0);
 }
@@ -316,7 +386,10 @@ fn a_client_that_disconnects_frees_its_work() {
     } // closed before the answer
     let t = Instant::now();
     while s.state.pool.cancelled.load(Ordering::Relaxed) == 0 {
-        assert!(t.elapsed() < Duration::from_secs(60), "the job was not cancelled");
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "the job was not cancelled"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     // The Lyapunov measurement (5000 time units of variational equations) was never started:
@@ -338,18 +411,28 @@ fn a_sweep_streams_progress_and_ends_with_the_plot() {
         }),
     );
     assert_eq!(a.status, 200, "{}", a.text());
-    assert!(a.header("content-type").unwrap().starts_with("text/event-stream"));
+    assert!(
+        a.header("content-type")
+            .unwrap()
+            .starts_with("text/event-stream")
+    );
     let ev = events(&a);
     assert_eq!(ev[0].0, "start");
     assert_eq!(ev[0].1["runs"], 4);
-    assert_eq!(ev[0].1["keys"], json!(["coupling.gap", "coupling.head_inhibition"]));
+    assert_eq!(
+        ev[0].1["keys"],
+        json!(["coupling.gap", "coupling.head_inhibition"])
+    );
     let cells: Vec<&serde_json::Value> = ev
         .iter()
         .filter(|e| e.0 == "progress")
         .flat_map(|e| e.1["cells"].as_array().unwrap())
         .collect();
     assert_eq!(cells.len(), 4);
-    assert_eq!(cells[0]["sets"], json!(["coupling.gap=0.05", "coupling.head_inhibition=-0.2"]));
+    assert_eq!(
+        cells[0]["sets"],
+        json!(["coupling.gap=0.05", "coupling.head_inhibition=-0.2"])
+    );
     assert!(cells.iter().all(|c| c["value"].is_boolean()), "{cells:?}");
     let last = ev.last().unwrap();
     assert_eq!(last.0, "done", "{ev:?}");
@@ -373,12 +456,30 @@ fn sweeps_are_refused_before_any_work() {
             undulate_sweep::runner::DEFAULT_MAX_RUNS
         )
     );
-    let a = post(s.addr, "/api/sweep", &json!({"parameters": {"coupling.gpa": [0.1]}}));
+    let a = post(
+        s.addr,
+        "/api/sweep",
+        &json!({"parameters": {"coupling.gpa": [0.1]}}),
+    );
     assert_eq!(a.status, 422);
-    assert!(a.error().contains("unknown key `coupling.gpa` (did you mean `coupling.gap`?)"), "{}", a.error());
-    let a = post(s.addr, "/api/sweep", &json!({"parameters": {"network.pairs": [6, 600]}}));
+    assert!(
+        a.error()
+            .contains("unknown key `coupling.gpa` (did you mean `coupling.gap`?)"),
+        "{}",
+        a.error()
+    );
+    let a = post(
+        s.addr,
+        "/api/sweep",
+        &json!({"parameters": {"network.pairs": [6, 600]}}),
+    );
     assert_eq!(a.status, 422);
-    assert!(a.error().contains("network.pairs = 600: more than 48 pairs"), "{}", a.error());
+    assert!(
+        a.error()
+            .contains("network.pairs = 600: more than 48 pairs"),
+        "{}",
+        a.error()
+    );
     let a = post(s.addr, "/api/sweep", &json!({"parameters": {}}));
     assert_eq!(a.status, 422);
     assert!(a.error().contains("give one or two swept keys"));
@@ -392,15 +493,27 @@ fn the_page_and_its_modules_are_served_from_the_binary() {
     let html = a.text();
     assert!(html.contains(r#"<canvas id="worm""#));
     assert!(html.contains(r#"role="alert""#));
-    assert!(a.header("content-security-policy").unwrap().contains("default-src 'self'"));
+    assert!(
+        a.header("content-security-policy")
+            .unwrap()
+            .contains("default-src 'self'")
+    );
     for path in ["/assets/app.js", "/assets/draw.js"] {
         let a = get(s.addr, path);
         assert_eq!(a.status, 200);
-        assert!(a.header("content-type").unwrap().starts_with("text/javascript"));
+        assert!(
+            a.header("content-type")
+                .unwrap()
+                .starts_with("text/javascript")
+        );
     }
     assert_eq!(get(s.addr, "/assets/style.css").status, 200);
     // No reference to anything off this server.
-    for asset in [undulate_serve::assets::INDEX_HTML, undulate_serve::assets::APP_JS, undulate_serve::assets::DRAW_JS] {
+    for asset in [
+        undulate_serve::assets::INDEX_HTML,
+        undulate_serve::assets::APP_JS,
+        undulate_serve::assets::DRAW_JS,
+    ] {
         assert!(!asset.contains("http://") && !asset.contains("https://"));
     }
 }

@@ -13,7 +13,10 @@ use undulate_serve::Limits;
 fn fifty_concurrent_simulates_are_all_answered_in_bounded_memory() {
     let s = start(2, Limits::default());
     // Warm up (first allocations, the font, the pool's threads), then measure.
-    assert_eq!(post(s.addr, "/api/simulate", &json!({"lyapunov_time": 0})).status, 200);
+    assert_eq!(
+        post(s.addr, "/api/simulate", &json!({"lyapunov_time": 0})).status,
+        200
+    );
     let before = rss_kb();
     let started = Instant::now();
     let addr = s.addr;
@@ -51,7 +54,10 @@ fn fifty_concurrent_simulates_are_all_answered_in_bounded_memory() {
     }
     // Still serving.
     assert_eq!(get(s.addr, "/api/model").status, 200);
-    assert_eq!(post(s.addr, "/api/simulate", &json!({"lyapunov_time": 0})).status, 200);
+    assert_eq!(
+        post(s.addr, "/api/simulate", &json!({"lyapunov_time": 0})).status,
+        200
+    );
     assert_eq!(s.state.pool.sessions_in_flight(), 0);
 }
 
@@ -74,8 +80,14 @@ fn two_hundred_rapid_changes_from_one_page_are_all_answered() {
         })
         .collect();
     let statuses: Vec<u16> = clients.into_iter().map(|c| c.join().unwrap()).collect();
-    assert!(statuses.iter().all(|&c| c == 200 || c == 409), "{statuses:?}");
-    assert!(statuses.contains(&200), "no change was answered with a result");
+    assert!(
+        statuses.iter().all(|&c| c == 200 || c == 409),
+        "{statuses:?}"
+    );
+    assert!(
+        statuses.contains(&200),
+        "no change was answered with a result"
+    );
     let superseded = statuses.iter().filter(|&&c| c == 409).count();
     assert!(superseded > 50, "only {superseded} of 200 were superseded");
     // The page's next change gets its result, and the server serves others.

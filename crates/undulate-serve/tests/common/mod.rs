@@ -77,7 +77,12 @@ fn dechunk(mut b: &[u8]) -> Vec<u8> {
             break;
         };
         let size = usize::from_str_radix(
-            std::str::from_utf8(&b[..eol]).unwrap().split(';').next().unwrap().trim(),
+            std::str::from_utf8(&b[..eol])
+                .unwrap()
+                .split(';')
+                .next()
+                .unwrap()
+                .trim(),
             16,
         )
         .unwrap();

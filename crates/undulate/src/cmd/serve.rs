@@ -31,7 +31,8 @@ pub fn run(args: Args) -> Result<()> {
         Some(p) => undulate_serve::BaseModel::load(p).map_err(anyhow::Error::msg)?,
         None => undulate_serve::BaseModel::default_model(),
     };
-    let state = undulate_serve::AppState::new(base, undulate_serve::Limits::default(), args.workers);
+    let state =
+        undulate_serve::AppState::new(base, undulate_serve::Limits::default(), args.workers);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
