@@ -9,8 +9,12 @@ use serde_json::json;
 use std::time::{Duration, Instant};
 use undulate_serve::Limits;
 
+/// The two tests run one after the other: the memory bound is of one test's load.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn fifty_concurrent_simulates_are_all_answered_in_bounded_memory() {
+    let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
     let s = start(2, Limits::default());
     // Warm up (first allocations, the font, the pool's threads), then measure.
     assert_eq!(
@@ -29,15 +33,21 @@ fn fifty_concurrent_simulates_are_all_answered_in_bounded_memory() {
                     "/api/simulate",
                     &json!({"set": {"coupling.gap": gap}, "lyapunov_time": 0}),
                 );
-                (a.status, a.json())
+                // Only what is checked is kept: 50 parsed answers would be this test's memory.
+                let period = a.status == 200 && a.json()["metrics"]["period"].is_number();
+                (
+                    a.status,
+                    period,
+                    a.text().chars().take(300).collect::<String>(),
+                )
             })
         })
         .collect();
     let mut ok = 0;
     for c in clients {
-        let (status, body) = c.join().unwrap();
-        assert_eq!(status, 200, "{body}");
-        assert!(body["metrics"]["period"].is_number());
+        let (status, period, head) = c.join().unwrap();
+        assert_eq!(status, 200, "{head}");
+        assert!(period, "{head}");
         ok += 1;
     }
     assert_eq!(ok, 50);
@@ -63,6 +73,7 @@ fn fifty_concurrent_simulates_are_all_answered_in_bounded_memory() {
 
 #[test]
 fn two_hundred_rapid_changes_from_one_page_are_all_answered() {
+    let _serial = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
     let s = start(2, Limits::default());
     let addr = s.addr;
     let clients: Vec<_> = (0..200)
