@@ -9,8 +9,12 @@
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 cd "$repo"
-cargo build --release --quiet -p undulate
-export UNDULATE_BIN="${UNDULATE_BIN:-$repo/target/release/undulate}"
+# The binary under test: $UNDULATE_BIN where given (CI passes the one its workspace tests built),
+# else a release build of this checkout.
+if [ -z "${UNDULATE_BIN:-}" ]; then
+  cargo build --release --quiet -p undulate
+  export UNDULATE_BIN="$repo/target/release/undulate"
+fi
 export CHROMIUM="${CHROMIUM:-/usr/bin/chromium}"
 if [ -n "${UNDULATE_SCREENSHOTS:-}" ]; then
   UNDULATE_SCREENSHOTS="$(cd "$UNDULATE_SCREENSHOTS" && pwd)"
