@@ -283,6 +283,22 @@ pub fn crossings(
     out
 }
 
+/// Upward zero crossings of a series, linearly interpolated between the two samples around
+/// each: [`crossings`] with threshold 0, no hysteresis and no Hermite refinement (a slope that
+/// is not finite makes [`crossings`] interpolate linearly). `undulate render` spaces its film
+/// strip by the period between the last two.
+///
+/// ```
+/// use undulate_analysis::wave::upward_zero_crossings;
+/// let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+/// let x = [-1.0, 1.0, -1.0, -1.0, 3.0];
+/// assert_eq!(upward_zero_crossings(&t, &x), vec![0.5, 3.25]);
+/// ```
+pub fn upward_zero_crossings(t: &[f64], x: &[f64]) -> Vec<f64> {
+    let linear = |_: usize| f64::NAN;
+    crossings(t, x, Some(&linear), 0.0, 0.0, f64::NEG_INFINITY)
+}
+
 fn fd_slope(t: &[f64], x: &[f64], i: usize) -> f64 {
     let n = x.len();
     let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));

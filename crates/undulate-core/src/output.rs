@@ -500,6 +500,73 @@ impl Provenance {
     }
 }
 
+/// The contents of `run.json`, the descriptor `undulate simulate` writes beside a trajectory;
+/// also the Python package's `Run.info`. One builder, so that both give the same JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunRecord<'a> {
+    /// Who made it.
+    #[serde(flatten)]
+    pub provenance: &'a Provenance,
+    /// The fully resolved model.
+    pub model: &'a Model,
+    /// The same model as TOML (exact, including inf and every float bit).
+    pub model_toml: String,
+    /// Neurons in the network.
+    pub neurons: usize,
+    /// Couplings (edges) in the network.
+    pub couplings: usize,
+    /// The integrator, its tolerances and its cost.
+    pub solver: SolverRecord,
+    /// Wall time of the solve in seconds.
+    pub wall_s: f64,
+    /// The files the record describes (names inside its folder; empty when nothing was written).
+    pub outputs: Vec<String>,
+}
+
+/// The solver part of [`RunRecord`].
+#[derive(Debug, Clone, Serialize)]
+pub struct SolverRecord {
+    /// The integrator, as the run names it.
+    pub integrator: String,
+    /// The method's name (`[solver] method`).
+    pub method: &'static str,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Steps, rejections, evaluations and wall time.
+    #[serde(flatten)]
+    pub stats: crate::solver::SolveStats,
+}
+
+impl<'a> RunRecord<'a> {
+    /// The record of `run`, a solve of `model`, describing `outputs`.
+    pub fn new(
+        provenance: &'a Provenance,
+        model: &'a Model,
+        run: &crate::Run,
+        outputs: Vec<String>,
+    ) -> Self {
+        let stats = run.trajectory.stats;
+        RunRecord {
+            provenance,
+            model,
+            model_toml: model.to_toml(),
+            neurons: run.network.neurons.len(),
+            couplings: run.network.edges.len(),
+            solver: SolverRecord {
+                integrator: run.integrator.clone(),
+                method: model.solver.method.name(),
+                rtol: model.solver.rtol,
+                atol: model.solver.atol,
+                stats,
+            },
+            wall_s: stats.wall_s,
+            outputs,
+        }
+    }
+}
+
 /// Writes pretty JSON atomically.
 pub fn write_json(path: &Path, value: &impl Serialize) -> Result<(), OutputError> {
     write_atomic(path, |w| {

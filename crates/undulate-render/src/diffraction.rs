@@ -1,10 +1,17 @@
 //! Frames of the diffraction video: the silhouette (left) beside the central half of its
 //! far-field pattern (`|kx|, |ky| < N/4`, where the light is) on a log scale, enlarged 2x (right),
-//! with a caption strip; `scale` screen pixels per silhouette pixel.
+//! with a caption strip; `scale` screen pixels per silhouette pixel. [`render_diffraction`]
+//! makes the whole set of `undulate diffraction` for a run (frames, detector series, video).
 
+use crate::video::{self, Mp4Pipe};
 use crate::{RenderError, colors, draw_err, font};
 use plotters::prelude::*;
-use undulate_body::diffraction::{Aperture, Pattern};
+use std::path::Path;
+use undulate_body::diffraction::{Aperture, Diffractometer, Pattern};
+use undulate_body::muscles::Muscles;
+use undulate_body::posture::{Body, frame_indices, skeletons};
+use undulate_core::output::{Provenance, fmt_float, write_atomic, write_json};
+use undulate_core::{Model, Run};
 
 /// Height of the caption strip in pixels.
 pub const CAPTION: u32 = 28;
@@ -90,4 +97,297 @@ pub fn diffraction_frame(
         root.present().map_err(&e)?;
     }
     Ok(buf)
+}
+
+/// Sub-pixels per axis when rasterising the silhouette (anti-aliased edges).
+pub const SUPERSAMPLE: usize = 4;
+
+/// The default detectors: along and across the body axis at two distances, and a diagonal.
+pub const DEFAULT_DETECTORS: [(i64, i64); 5] = [(3, 0), (0, 3), (6, 0), (0, 6), (4, 4)];
+
+/// The CSV column of a detector.
+pub fn detector_column(kx: i64, ky: i64) -> String {
+    format!("I_{kx}_{ky}")
+}
+
+/// How to make the diffraction outputs of a run: the flags of `undulate diffraction`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiffractionOptions {
+    /// Grid size N (N x N pixels), 8 to 2048.
+    pub grid: usize,
+    /// Side of the square field of view, in body lengths (centred on the worm's centroid).
+    pub field: f64,
+    /// Model time between frames.
+    pub frame_step: f64,
+    /// First time (default 200 before `to`, not before the run's start).
+    pub from: Option<f64>,
+    /// Last time (default the run's end).
+    pub to: Option<f64>,
+    /// Detector points (kx, ky), cycles per field from the centre; empty means
+    /// [`DEFAULT_DETECTORS`].
+    pub detectors: Vec<(i64, i64)>,
+    /// Dynamic range of the log-scaled pattern image, in decades.
+    pub decades: f64,
+    /// Video frames per second, 1 to 120.
+    pub fps: u32,
+    /// Screen pixels per grid pixel in the video, 1 to 8.
+    pub zoom: u32,
+    /// Write the video (GIF, and MP4 when `mp4`).
+    pub video: bool,
+    /// Write the MP4 too, when an ffmpeg is found.
+    pub mp4: bool,
+    /// The ffmpeg to use; `None` looks for one on `PATH`.
+    pub ffmpeg: Option<std::path::PathBuf>,
+}
+
+impl Default for DiffractionOptions {
+    fn default() -> Self {
+        DiffractionOptions {
+            grid: 256,
+            field: 1.5,
+            frame_step: 1.0,
+            from: None,
+            to: None,
+            detectors: Vec::new(),
+            decades: 6.0,
+            fps: 25,
+            zoom: 1,
+            video: true,
+            mp4: true,
+            ffmpeg: None,
+        }
+    }
+}
+
+impl DiffractionOptions {
+    /// Checks the options that do not depend on the model; messages name the command's flags.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        let bad = |m: String| Err(RenderError::Input(m));
+        if !(8..=2048).contains(&self.grid) {
+            return bad(format!("--grid {}: must be between 8 and 2048", self.grid));
+        }
+        if !(self.field.is_finite() && self.field > 0.0) {
+            return bad(format!(
+                "--field {}: must be a positive number of body lengths",
+                self.field
+            ));
+        }
+        if !(self.frame_step.is_finite() && self.frame_step > 0.0) {
+            return bad(format!("--frame-step {}: must be positive", self.frame_step));
+        }
+        if !(self.decades.is_finite() && self.decades > 0.0) {
+            return bad(format!("--decades {}: must be positive", self.decades));
+        }
+        if !(1..=120).contains(&self.fps) {
+            return bad(format!("--fps {}: must be between 1 and 120", self.fps));
+        }
+        if !(1..=8).contains(&self.zoom) {
+            return bad(format!("--zoom {}: must be between 1 and 8", self.zoom));
+        }
+        let (n, half) = (self.grid, (self.grid / 2) as i64);
+        for &(kx, ky) in &self.detectors() {
+            if !(kx.abs() < half && ky.abs() < half) {
+                return bad(format!(
+                    "--detector {kx},{ky}: outside the {n} x {n} pattern (|k| < {half})"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The detectors used: the ones given, else [`DEFAULT_DETECTORS`].
+    pub fn detectors(&self) -> Vec<(i64, i64)> {
+        if self.detectors.is_empty() {
+            DEFAULT_DETECTORS.to_vec()
+        } else {
+            self.detectors.clone()
+        }
+    }
+}
+
+/// What [`render_diffraction`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiffractionSummary {
+    /// The files written besides the descriptor, in order, as `diffraction.json` lists them.
+    pub outputs: Vec<String>,
+    /// The descriptor, written last: `diffraction.json`.
+    pub descriptor: &'static str,
+    /// Frames analysed.
+    pub frames: usize,
+    /// Frames in which the body reaches the edge of the field (the field should be larger).
+    pub frames_touching_edge: usize,
+    /// Things the caller should tell the user (e.g. that ffmpeg was not found).
+    pub notes: Vec<String>,
+}
+
+impl DiffractionSummary {
+    /// Every file written, the descriptor last.
+    pub fn files(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = self.outputs.iter().map(String::as_str).collect();
+        v.push(self.descriptor);
+        v
+    }
+}
+
+#[derive(serde::Serialize)]
+struct DiffractionRecord<'a> {
+    #[serde(flatten)]
+    provenance: &'a Provenance,
+    grid: usize,
+    field_body_lengths: f64,
+    pixel_body_lengths: f64,
+    frequency_step_cycles_per_body_length: f64,
+    body_width: f64,
+    frames: usize,
+    frame_step: f64,
+    detectors: Vec<[i64; 2]>,
+    frames_touching_edge: usize,
+    outputs: Vec<String>,
+}
+
+/// The laser-diffraction outputs of `run` in `dir` (created if missing), as `undulate
+/// diffraction` writes them: `detectors.csv` (the intensity at each detector point, relative to
+/// the centre, one row per frame), with `opts.video` `diffraction.gif` (and `diffraction.mp4`
+/// when an ffmpeg is found), and last `diffraction.json`. Frames every `frame_step` from
+/// `from` to `to`; lengths in body lengths, so that the field scales with the body.
+pub fn render_diffraction(
+    model: &Model,
+    provenance: &Provenance,
+    run: &Run,
+    opts: &DiffractionOptions,
+    dir: &Path,
+) -> Result<DiffractionSummary, RenderError> {
+    opts.validate()?;
+    crate::figures::check_frame_step(opts.frame_step, model.simulation.dt())?;
+    let detectors = opts.detectors();
+    let body_err = |what: &'static str| move |source| RenderError::Body { what, source };
+    let muscles = Muscles::from_trajectory(&run.trajectory, &run.network, &model.muscles)
+        .map_err(body_err("muscles"))?;
+    let body = Body::new(&model.body, muscles.pairs()).map_err(body_err("body"))?;
+    let t = &run.trajectory.t;
+    let (t0, t1) = (t[0], t[t.len() - 1]);
+    let to = opts.to.unwrap_or(t1);
+    let from = opts.from.unwrap_or((to - 200.0).max(t0));
+    let frames = frame_indices(t, from, to, opts.frame_step);
+    if frames.is_empty() {
+        return Err(RenderError::Input(format!(
+            "--from {from} --to {to}: no samples of the run (t = {t0} .. {t1}) in that span"
+        )));
+    }
+    let sk = skeletons(&muscles, &body, &frames)?;
+    std::fs::create_dir_all(dir).map_err(|e| {
+        RenderError::Input(format!(
+            "cannot create output folder {}: {e}",
+            dir.display()
+        ))
+    })?;
+    let n = opts.grid;
+    let field = opts.field * body.length;
+    let width = model.body.width * body.length;
+    let mut dm = Diffractometer::new(n);
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(sk.len());
+    let mut touching = 0usize;
+    let mut outputs = vec!["detectors.csv".to_string()];
+    let mut notes = Vec::new();
+    let mut frame = |i: usize, dm: &mut Diffractometer| {
+        let a = Aperture::worm_supersampled(&sk[i], width, n, field, SUPERSAMPLE);
+        let pat = dm.pattern(&a);
+        touching += usize::from(!a.clear_of_edges());
+        rows.push(
+            detectors
+                .iter()
+                .map(|&(kx, ky)| pat.relative(kx, ky))
+                .collect(),
+        );
+        (a, pat)
+    };
+    if !opts.video {
+        for i in 0..sk.len() {
+            frame(i, &mut dm);
+        }
+    } else {
+        let (w, h) = frame_size(n, opts.zoom);
+        let ffmpeg = if opts.mp4 {
+            opts.ffmpeg.clone().or_else(video::find_ffmpeg)
+        } else {
+            None
+        };
+        let mut mp4 = match &ffmpeg {
+            Some(f) => Some(Mp4Pipe::start(
+                f,
+                &dir.join("diffraction.mp4"),
+                w,
+                h,
+                opts.fps,
+            )?),
+            None => None,
+        };
+        video::write_video(
+            &dir.join("diffraction.gif"),
+            w,
+            h,
+            opts.fps,
+            sk.len(),
+            mp4.as_mut(),
+            "diffraction",
+            |i| {
+                let (a, pat) = frame(i, &mut dm);
+                diffraction_frame(
+                    &a,
+                    &pat,
+                    opts.decades,
+                    opts.zoom,
+                    &format!("t = {:.0}", t[frames[i]]),
+                )
+            },
+        )?;
+        outputs.push("diffraction.gif".into());
+        match mp4 {
+            Some(m) => {
+                m.finish()?;
+                outputs.push("diffraction.mp4".into());
+            }
+            None if opts.mp4 => notes.push(
+                "ffmpeg is not on PATH, so diffraction.mp4 was not written (diffraction.gif has the same frames)".to_string(),
+            ),
+            None => {}
+        }
+    }
+    let p = provenance;
+    write_atomic(&dir.join("detectors.csv"), |w| {
+        writeln!(w, "# {} {} model {} overrides [{}] fingerprint {}; intensity relative to the centre (zero frequency)", p.program, p.version, p.model_source, p.overrides.join(" "), p.model_fingerprint)?;
+        let head: Vec<String> = ["t".to_string(), "frame".to_string()].into_iter().chain(detectors.iter().map(|&(a, b)| detector_column(a, b))).collect();
+        writeln!(w, "{}", head.join(","))?;
+        for (k, row) in rows.iter().enumerate() {
+            let mut line = format!("{},{}", fmt_float(t[frames[k]]), k);
+            for v in row {
+                line.push(',');
+                line.push_str(&fmt_float(*v));
+            }
+            writeln!(w, "{line}")?;
+        }
+        Ok(())
+    })?;
+    let record = DiffractionRecord {
+        provenance: p,
+        grid: n,
+        field_body_lengths: opts.field,
+        pixel_body_lengths: opts.field / n as f64,
+        frequency_step_cycles_per_body_length: 1.0 / opts.field,
+        body_width: model.body.width,
+        frames: sk.len(),
+        frame_step: opts.frame_step,
+        detectors: detectors.iter().map(|&(a, b)| [a, b]).collect(),
+        frames_touching_edge: touching,
+        outputs: outputs.clone(),
+    };
+    let descriptor = "diffraction.json";
+    write_json(&dir.join(descriptor), &record)?;
+    Ok(DiffractionSummary {
+        outputs,
+        descriptor,
+        frames: sk.len(),
+        frames_touching_edge: touching,
+        notes,
+    })
 }

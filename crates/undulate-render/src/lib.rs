@@ -11,6 +11,8 @@
 //! * [`video`]: the moving worm, a thick body along the spline with the head marked, as GIF and
 //!   MP4; [`video::WormView`] fixes one frame of reference for a whole run.
 //! * [`diffraction`]: frames of the silhouette beside its log-scaled diffraction pattern.
+//! * [`figures`]: the whole set of `undulate render` for a run ([`render_run`] with
+//!   [`RenderOptions`]), which the command line and the Python package's `Run.render` call.
 //!
 //! ```
 //! use undulate_body::posture::Body;
@@ -27,11 +29,14 @@
 pub mod colors;
 pub mod dashboard;
 pub mod diffraction;
+pub mod figures;
 pub mod font;
 pub mod nullclines;
 pub mod video;
 
 use std::path::Path;
+
+pub use figures::{RenderOptions, RenderSummary, render_run};
 
 /// Why a figure or video could not be made. `Display` is one line.
 #[derive(Debug, thiserror::Error)]
@@ -53,6 +58,17 @@ pub enum RenderError {
     /// An external encoder failed.
     #[error("{0}")]
     Encoder(String),
+    /// A body stage (muscles, body) could not be built for the run.
+    #[error("{what}: {source}")]
+    Body {
+        /// The stage.
+        what: &'static str,
+        /// Why.
+        source: undulate_body::BodyError,
+    },
+    /// Postures could not be computed.
+    #[error(transparent)]
+    Posture(#[from] undulate_body::BodyError),
 }
 
 pub(crate) fn draw_err<E: std::fmt::Display>(what: &'static str) -> impl Fn(E) -> RenderError {

@@ -90,19 +90,10 @@ pub fn float_in(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clon
     }
 }
 
-/// Checks a `--frame-step`: positive, finite and at least the sampling interval `dt` (a smaller
-/// step only repeats samples, and a tiny one asks for trillions of frames).
+/// Checks a `--frame-step`: positive, finite and at least the sampling interval `dt`
+/// (`undulate_render::figures::check_frame_step`).
 pub fn check_frame_step(step: f64, dt: f64) -> Result<()> {
-    anyhow::ensure!(
-        step.is_finite() && step > 0.0,
-        "--frame-step {step}: must be a positive number of time units"
-    );
-    anyhow::ensure!(
-        step >= dt * (1.0 - 1e-9),
-        "--frame-step {step}: below the model's sampling interval {dt} (frames would repeat \
-         samples); use at least {dt} or raise simulation.samples"
-    );
-    Ok(())
+    Ok(undulate_render::figures::check_frame_step(step, dt)?)
 }
 
 /// An error chain on one line: `outer: inner: root`.

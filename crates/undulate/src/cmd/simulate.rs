@@ -2,10 +2,8 @@
 
 use super::common::ModelArgs;
 use anyhow::{Context, Result};
-use serde::Serialize;
 use std::path::PathBuf;
-use undulate_core::output::{OutputSet, Provenance, write_csv, write_json, write_npz};
-use undulate_core::solver::SolveStats;
+use undulate_core::output::{OutputSet, RunRecord, write_csv, write_json, write_npz};
 
 /// Trajectory file format.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,33 +27,6 @@ pub struct Args {
     pub format: Format,
 }
 
-/// The contents of run.json.
-#[derive(Serialize)]
-struct RunRecord<'a> {
-    #[serde(flatten)]
-    provenance: &'a Provenance,
-    /// The fully resolved model.
-    model: &'a undulate_core::Model,
-    /// The same model as TOML (exact, including inf and every float bit).
-    model_toml: String,
-    neurons: usize,
-    couplings: usize,
-    solver: SolverRecord,
-    /// Wall time of the solve in seconds.
-    wall_s: f64,
-    outputs: Vec<String>,
-}
-
-#[derive(Serialize)]
-struct SolverRecord {
-    integrator: String,
-    method: &'static str,
-    rtol: f64,
-    atol: f64,
-    #[serde(flatten)]
-    stats: SolveStats,
-}
-
 /// Runs `simulate`.
 pub fn run(args: Args) -> Result<()> {
     let loaded = args.model.load()?;
@@ -74,22 +45,7 @@ pub fn run(args: Args) -> Result<()> {
         Format::Npz => write_npz(&outputs.path(file), &run.trajectory)?,
     }
     let stats = run.trajectory.stats;
-    let record = RunRecord {
-        provenance: &loaded.provenance,
-        model,
-        model_toml: model.to_toml(),
-        neurons: run.network.neurons.len(),
-        couplings: run.network.edges.len(),
-        solver: SolverRecord {
-            integrator: run.integrator.clone(),
-            method: model.solver.method.name(),
-            rtol: model.solver.rtol,
-            atol: model.solver.atol,
-            stats,
-        },
-        wall_s: stats.wall_s,
-        outputs: vec![file.to_string()],
-    };
+    let record = RunRecord::new(&loaded.provenance, model, &run, vec![file.to_string()]);
     write_json(&outputs.path("run.json"), &record)?;
     let path = outputs.destination(file);
     outputs.commit(&[file], "run.json")?;
