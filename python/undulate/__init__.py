@@ -169,7 +169,7 @@ class Run:
     ``t`` (samples), ``states`` (samples x 2n, columns in trajectory.csv's order after ``t``),
     ``columns``, ``v(name)`` / ``w(name)``, ``to_pandas()``, ``to_xarray()``, ``info`` (the dict
     of run.json), ``analyze()`` (the dict of ``undulate analyze --json``), ``muscles()``,
-    ``posture()`` and ``to_wcon(path)``. ``t``, ``v`` and ``w`` are read-only
+    ``posture()``, ``render(dir)`` and ``to_wcon(path)``. ``t``, ``v`` and ``w`` are read-only
     views of the solver's memory (no copy); ``states`` is transposed once from it.
     """
 
@@ -295,6 +295,54 @@ class Run:
         options: ``--seconds-per-unit``, ``--mm-per-length``, ``--frame-step``, ``--from``,
         ``--to``), atomically; returns the number of frames."""
         return self._r.to_wcon(os.fspath(path), seconds_per_unit, mm_per_length, frame_step, t_from, t_to)
+
+    def render(
+        self,
+        dir: PathLike,
+        window: float = 200.0,
+        film: int = 8,
+        frame_step: float = 2.0,
+        fps: int = 25,
+        size: Union[Tuple[int, int], str] = (640, 400),
+        video: bool = True,
+        mp4: bool = True,
+        ffmpeg: Optional[PathLike] = None,
+    ) -> Dict[str, str]:
+        """Draws the run into the folder ``dir`` (created if missing) exactly as ``undulate
+        render`` does with the same options, byte for byte: ``dashboard.png``, ``dashboard.svg``,
+        ``nullclines.png``, ``worm.gif`` (and ``worm.mp4`` when ffmpeg is found) and
+        ``render.json`` last. The GIL is released.
+
+        The options are the command's flags: ``window`` (``--window``, the dashboard's last time
+        units), ``film`` (``--film``, postures in the film strip), ``frame_step``
+        (``--frame-step``), ``fps`` (``--fps``), ``size`` (``--size``, ``(width, height)`` or
+        ``"640x400"``), ``video=False`` (``--no-video``), ``mp4=False`` (``--no-mp4``), and
+        ``ffmpeg``, the encoder to use instead of the one on ``PATH``. A missing ffmpeg is a
+        warning, as the command's note. Returns ``{file name: path}`` in the order written.
+        Raises ``ValueError`` with the command's message for a bad option.
+        """
+        if isinstance(size, str):
+            parts = size.lower().split("x")
+            if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+                raise ValueError(f"expected WIDTHxHEIGHT, got {size!r}")
+            size = (int(parts[0]), int(parts[1]))
+        folder = os.fspath(dir)
+        files, notes = self._r._render(
+            folder,
+            window=float(window),
+            film=int(film),
+            frame_step=float(frame_step),
+            fps=int(fps),
+            size=(int(size[0]), int(size[1])),
+            video=bool(video),
+            mp4=bool(mp4),
+            ffmpeg=None if ffmpeg is None else os.fspath(ffmpeg),
+        )
+        for note in notes:
+            import warnings
+
+            warnings.warn(note, stacklevel=2)
+        return {name: os.path.join(folder, name) for name in files}
 
     def __repr__(self) -> str:
         return f"<undulate.Run of {self.model!r}: {len(self.names)} neurons, {len(self.t)} samples>"

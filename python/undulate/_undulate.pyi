@@ -87,6 +87,18 @@ class _Run:
         t_to: Optional[float] = ...,
     ) -> int: ...
     def posture(self, step: float = ..., t_min: Optional[float] = ..., t_max: Optional[float] = ...) -> npt.NDArray[np.float64]: ...
+    def _render(
+        self,
+        dir: Union[str, PathLike[str]],
+        window: float = ...,
+        film: int = ...,
+        frame_step: float = ...,
+        fps: int = ...,
+        size: Tuple[int, int] = ...,
+        video: bool = ...,
+        mp4: bool = ...,
+        ffmpeg: Optional[Union[str, PathLike[str]]] = ...,
+    ) -> Tuple[List[str], List[str]]: ...
 
 def _toml_of_dict(d: Dict[str, Any]) -> str: ...
 def _read_spec(path: Union[str, PathLike[str]]) -> str: ...

@@ -1,6 +1,6 @@
 //! Times the library call that `undulate.Model().simulate()` makes, `undulate_core::simulate` on
 //! the default model, in-process from Rust: best and median of N calls (default 20), in ms.
-//! `python/bench.py` runs it beside the same call from Python to measure the binding's overhead.
+//! `bench/python_speed.py` runs it beside the same call from Python to measure the binding's overhead.
 
 fn main() {
     let runs: usize = std::env::args()

@@ -18,8 +18,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
-use undulate_core::output::Provenance;
-use undulate_core::solver::SolveStats;
+use undulate_core::output::{Provenance, RunRecord};
 
 create_exception!(
     undulate,
@@ -473,30 +472,6 @@ struct PyRun {
     run: undulate_core::Run,
 }
 
-/// The contents of run.json (as `undulate simulate` writes it).
-#[derive(Serialize)]
-struct RunRecord<'a> {
-    #[serde(flatten)]
-    provenance: Provenance,
-    model: &'a undulate_core::Model,
-    model_toml: String,
-    neurons: usize,
-    couplings: usize,
-    solver: SolverRecord,
-    wall_s: f64,
-    outputs: Vec<String>,
-}
-
-#[derive(Serialize)]
-struct SolverRecord {
-    integrator: String,
-    method: &'static str,
-    rtol: f64,
-    atol: f64,
-    #[serde(flatten)]
-    stats: SolveStats,
-}
-
 impl PyRun {
     fn index(&self, name: &str) -> PyResult<usize> {
         self.run.trajectory.index_of(name).ok_or_else(|| {
@@ -576,26 +551,53 @@ impl PyRun {
         Ok(a.into_pyarray(py))
     }
 
-    /// run.json's contents as JSON text (`outputs` is empty: nothing was written).
+    /// run.json's contents as JSON text (`outputs` is empty: nothing was written), built by
+    /// the command line's own `output::RunRecord`.
     fn _info(&self) -> PyResult<String> {
-        let model = &self.model.model;
-        let stats = self.run.trajectory.stats;
-        json(&RunRecord {
-            provenance: self.model.provenance(),
-            model,
-            model_toml: model.to_toml(),
-            neurons: self.run.network.neurons.len(),
-            couplings: self.run.network.edges.len(),
-            solver: SolverRecord {
-                integrator: self.run.integrator.clone(),
-                method: model.solver.method.name(),
-                rtol: model.solver.rtol,
-                atol: model.solver.atol,
-                stats,
-            },
-            wall_s: stats.wall_s,
-            outputs: Vec::new(),
-        })
+        let provenance = self.model.provenance();
+        json(&RunRecord::new(
+            &provenance,
+            &self.model.model,
+            &self.run,
+            Vec::new(),
+        ))
+    }
+
+    /// Renders the run into `dir` as `undulate render` does with the same options
+    /// (`undulate_render::render_run`; GIL released): returns the names of the files written,
+    /// `render.json` last, and the notes for the user.
+    #[pyo3(signature = (dir, window = 200.0, film = 8, frame_step = 2.0, fps = 25, size = (640, 400), video = true, mp4 = true, ffmpeg = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn _render(
+        &self,
+        py: Python<'_>,
+        dir: PathBuf,
+        window: f64,
+        film: usize,
+        frame_step: f64,
+        fps: u32,
+        size: (u32, u32),
+        video: bool,
+        mp4: bool,
+        ffmpeg: Option<PathBuf>,
+    ) -> PyResult<(Vec<String>, Vec<String>)> {
+        let opts = undulate_render::RenderOptions {
+            window,
+            film,
+            frame_step,
+            fps,
+            size,
+            video,
+            mp4,
+            ffmpeg,
+        };
+        let (model, run) = (&self.model.model, &self.run);
+        let provenance = self.model.provenance();
+        let summary = py
+            .detach(|| undulate_render::render_run(model, &provenance, run, &opts, &dir))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let files = summary.files().into_iter().map(String::from).collect();
+        Ok((files, summary.notes))
     }
 
     /// `undulate analyze --json` of this run, as JSON text (GIL released).
