@@ -173,7 +173,10 @@ impl DiffractionOptions {
             ));
         }
         if !(self.frame_step.is_finite() && self.frame_step > 0.0) {
-            return bad(format!("--frame-step {}: must be positive", self.frame_step));
+            return bad(format!(
+                "--frame-step {}: must be positive",
+                self.frame_step
+            ));
         }
         if !(self.decades.is_finite() && self.decades > 0.0) {
             return bad(format!("--decades {}: must be positive", self.decades));
@@ -355,8 +358,19 @@ pub fn render_diffraction(
     }
     let p = provenance;
     write_atomic(&dir.join("detectors.csv"), |w| {
-        writeln!(w, "# {} {} model {} overrides [{}] fingerprint {}; intensity relative to the centre (zero frequency)", p.program, p.version, p.model_source, p.overrides.join(" "), p.model_fingerprint)?;
-        let head: Vec<String> = ["t".to_string(), "frame".to_string()].into_iter().chain(detectors.iter().map(|&(a, b)| detector_column(a, b))).collect();
+        writeln!(
+            w,
+            "# {} {} model {} overrides [{}] fingerprint {}; intensity relative to the centre (zero frequency)",
+            p.program,
+            p.version,
+            p.model_source,
+            p.overrides.join(" "),
+            p.model_fingerprint
+        )?;
+        let head: Vec<String> = ["t".to_string(), "frame".to_string()]
+            .into_iter()
+            .chain(detectors.iter().map(|&(a, b)| detector_column(a, b)))
+            .collect();
         writeln!(w, "{}", head.join(","))?;
         for (k, row) in rows.iter().enumerate() {
             let mut line = format!("{},{}", fmt_float(t[frames[k]]), k);
