@@ -17,9 +17,12 @@ rm -rf "$venv"
 "$venv/bin/python" -m pip install --quiet -r python/requirements-test.txt
 # The package itself, built from this checkout as a user would (pip install .).
 CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target}" "$venv/bin/python" -m pip install --quiet .
-# The command line the tests compare against.
-cargo build --release --quiet -p undulate
-export UNDULATE_BIN="$repo/target/release/undulate"
+# The command line the tests compare against: $UNDULATE_BIN where given (CI passes the one its
+# workspace tests built), else a release build of this checkout.
+if [ -z "${UNDULATE_BIN:-}" ]; then
+  cargo build --release --quiet -p undulate
+  export UNDULATE_BIN="$repo/target/release/undulate"
+fi
 # Run from outside the source tree so that the installed package, not python/undulate, is tested.
 cd "$venv"
 "$venv/bin/python" -m pytest -q -p no:cacheprovider "$repo/python/tests" "$@"
