@@ -17,10 +17,22 @@
 //! the head; `ventral: "CCW"` that the ventral side is counter-clockwise from it (a ventral
 //! contraction turns the body counter-clockwise, see [`crate::posture`]).
 //!
-//! [`Wcon::parse`] reads WCON files back, this project's and other trackers' (single or arrayed
-//! `data`, `t`, `x`, `y`; numeric or string ids; `null` as missing), and enforces the spec's rules
-//! that the JSON schema cannot state: if `t` is arrayed, `x` and `y` are arrays with one entry per
-//! time, and the i-th entries of `x` and `y` have the same length.
+//! Two readers share one set of structural checks ([`read`]):
+//!
+//! * [`read_path`] / [`read_str`], **the WCON reader**: a file as the spec means it (units
+//!   normalised to seconds and millimetres, origins applied, each worm's records merged in time
+//!   order, chunks and zip archives, `null` kept as `None`), with a typed [`WconError`];
+//! * [`Wcon::parse`], the document as written (file units, one entry per data record, `null` as
+//!   NaN), which is what [`Wcon::to_json`] writes back.
+//!
+//! Both enforce the spec's rules that the JSON schema cannot state: if `t` is arrayed, `x` and
+//! `y` are arrays with one entry per time, and the i-th entries of `x` and `y` have the same
+//! length.
+
+pub mod read;
+pub mod units;
+
+pub use read::{WconError, WconFile, Worm, read_path, read_str};
 
 use crate::BodyError;
 use crate::posture::Skeleton;
@@ -276,107 +288,23 @@ impl Wcon {
     }
 }
 
-fn number(v: &Value, at: &str) -> Result<f64, BodyError> {
-    match v {
-        Value::Number(n) => n
-            .as_f64()
-            .ok_or_else(|| BodyError::Wcon(format!("{at}: not a number"))),
-        Value::Null => Ok(f64::NAN),
-        _ => Err(BodyError::Wcon(format!(
-            "{at}: expected a number, found {v}"
-        ))),
-    }
-}
-
-fn numbers(v: &Value, at: &str) -> Result<Vec<f64>, BodyError> {
-    match v {
-        Value::Array(a) => a
-            .iter()
-            .enumerate()
-            .map(|(j, x)| number(x, &format!("{at}[{j}]")))
-            .collect(),
-        other => Ok(vec![number(other, at)?]),
-    }
-}
-
+/// A record as [`Wcon`] holds it: the reader's structural checks ([`read`]), missing values as
+/// NaN, in the file's units.
 fn parse_record(i: usize, r: Value) -> Result<WconRecord, BodyError> {
-    let at = |f: &str| format!("data[{i}].{f}");
-    let Value::Object(o) = r else {
-        return Err(BodyError::Wcon(format!("data[{i}] must be an object")));
-    };
-    let get = |f: &str| {
-        o.get(f)
-            .ok_or_else(|| BodyError::Wcon(format!("{} is required", at(f))))
-    };
-    let id = match get("id")? {
-        Value::String(s) => s.clone(),
-        Value::Number(n) => n.to_string(),
-        other => {
-            return Err(BodyError::Wcon(format!(
-                "{} must be single-valued (a string or number), found {other}",
-                at("id")
-            )));
-        }
-    };
-    let (t, arrayed) = match get("t")? {
-        Value::Array(a) => (
-            a.iter()
-                .enumerate()
-                .map(|(j, x)| number(x, &format!("{}[{j}]", at("t"))))
-                .collect::<Result<Vec<_>, _>>()?,
-            true,
-        ),
-        other => (vec![number(other, &at("t"))?], false),
-    };
-    if arrayed && t.is_empty() {
-        return Err(BodyError::Wcon(format!(
-            "{} is required and must not be empty",
-            at("t")
-        )));
-    }
-    let coords = |f: &str| -> Result<Vec<Vec<f64>>, BodyError> {
-        let v = get(f)?;
-        if !arrayed {
-            return Ok(vec![numbers(v, &at(f))?]);
-        }
-        let Value::Array(a) = v else {
-            return Err(BodyError::Wcon(format!(
-                "{} must be an array with one entry per time, since t is arrayed",
-                at(f)
-            )));
-        };
-        if a.len() != t.len() {
-            return Err(BodyError::Wcon(format!(
-                "{} has {} entries for {} times",
-                at(f),
-                a.len(),
-                t.len()
-            )));
-        }
-        a.iter()
-            .enumerate()
-            .map(|(j, e)| numbers(e, &format!("{}[{j}]", at(f))))
+    let raw = read::raw_record(i, &r).map_err(|f| BodyError::Wcon(f.message))?;
+    let nan = |v: Vec<Vec<Option<f64>>>| -> Vec<Vec<f64>> {
+        v.into_iter()
+            .map(|row| row.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
             .collect()
     };
-    let x = coords("x")?;
-    let y = coords("y")?;
-    for (j, (xj, yj)) in x.iter().zip(&y).enumerate() {
-        if xj.len() != yj.len() {
-            return Err(BodyError::Wcon(format!(
-                "data[{i}]: x[{j}] has {} points but y[{j}] has {}",
-                xj.len(),
-                yj.len()
-            )));
-        }
-    }
-    let single = |f: &str| o.get(f).and_then(|v| v.as_str()).map(str::to_string);
+    let single = |f: &str| r.get(f).and_then(|v| v.as_str()).map(str::to_string);
     Ok(WconRecord {
-        id,
-        t,
-        x,
-        y,
         head: single("head"),
         ventral: single("ventral"),
+        id: raw.id,
+        t: raw.t,
+        x: nan(raw.x),
+        y: nan(raw.y),
     })
 }
 
