@@ -18,6 +18,7 @@
 //! * [`compare`]: the model's numbers beside published ones for crawling and swimming worms.
 //! * [`report`]: the whole analysis of one run (wave metrics, Lyapunov exponents, eigenworms, the
 //!   comparison), the JSON of `undulate analyze --json`; the CLI and the Python package call it.
+//! * [`series`]: measured series from CSV and WCON files (the input of `undulate lyapunov`).
 //! * [`xpp`]: any network as an XPPAUT `.ode` file.
 //!
 //! The formulas, JSON fields and validation numbers are in `docs/analysis.md`.
@@ -38,5 +39,6 @@ pub mod dynamics;
 pub mod eigenworms;
 pub mod lyapunov;
 pub mod report;
+pub mod series;
 pub mod wave;
 pub mod xpp;

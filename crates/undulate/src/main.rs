@@ -28,6 +28,9 @@ enum Command {
     /// Export a simulation for other tools (WCON, XPPAUT).
     #[command(subcommand)]
     Export(cmd::export::ExportCommand),
+    /// Read WCON files (worm trackers' format): `wcon read FILE [--json]`.
+    #[command(subcommand)]
+    Wcon(cmd::wcon::WconCommand),
     /// Laser-diffraction patterns of the moving worm and detector time series.
     Diffraction(cmd::diffraction::Args),
     /// Measure the wave: periods, locking, phase lags, wavelength, Lyapunov exponent, eigenworms.
@@ -71,6 +74,7 @@ fn main() -> ExitCode {
         Command::Model(c) => cmd::model::run(c),
         Command::Render(a) => cmd::render::run(a),
         Command::Export(c) => cmd::export::run(c),
+        Command::Wcon(c) => cmd::wcon::run_command(c),
         Command::Diffraction(a) => cmd::diffraction::run(a),
         Command::Analyze(a) => cmd::analyze::run(a),
         Command::Dynamics(a) => cmd::dynamics::run(a),

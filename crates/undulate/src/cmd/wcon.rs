@@ -1,13 +1,87 @@
-//! `undulate export wcon`: the moving worm as WCON (Worm tracker Commons Object Notation).
+//! `undulate export wcon` (also `undulate wcon export`): the moving worm as WCON (Worm tracker
+//! Commons Object Notation), written by the library's [`export_run`]; and `undulate wcon read`:
+//! any WCON file through the library's reader, [`undulate_body::wcon::read_path`].
 
+use super::analyze::outln;
 use super::common::ModelArgs;
-use super::render::simulate_worm;
 use anyhow::{Context, Result};
-use serde_json::json;
 use std::path::PathBuf;
-use undulate_body::posture::{frame_indices, skeletons};
-use undulate_body::wcon::{Wcon, WconScale};
+use undulate_body::wcon::{WconExport, WconScale, export_run, read_path};
 use undulate_core::output::write_atomic;
+
+/// `undulate wcon` subcommands.
+#[derive(clap::Subcommand, Debug)]
+pub enum WconCommand {
+    /// Read a WCON file (.wcon, .json or .wcon.zip): units normalised to seconds and
+    /// millimetres, origins applied, each worm's records merged in time order.
+    Read(ReadArgs),
+    /// Same as `undulate export wcon`.
+    Export(Args),
+}
+
+/// Arguments of `wcon read`.
+#[derive(clap::Args, Debug)]
+pub struct ReadArgs {
+    /// The WCON file.
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Print `{"worms": [{"id", "t", "x", "y"}]}` (seconds, millimetres, missing values as
+    /// null) instead of a summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs a `wcon` subcommand.
+pub fn run_command(cmd: WconCommand) -> Result<()> {
+    match cmd {
+        WconCommand::Read(a) => read(a),
+        WconCommand::Export(a) => run(a),
+    }
+}
+
+/// Runs `wcon read`.
+pub fn read(args: ReadArgs) -> Result<()> {
+    let w = read_path(&args.file)?;
+    for note in &w.notes {
+        eprintln!("note: {note}");
+    }
+    if args.json {
+        outln!("{}", serde_json::to_string(&w.to_json())?);
+        return Ok(());
+    }
+    outln!(
+        "{}: {} worm{}, {} records{}",
+        args.file.display(),
+        w.worms.len(),
+        if w.worms.len() == 1 { "" } else { "s" },
+        w.records(),
+        if w.files.len() > 1 {
+            format!(" from {} linked files", w.files.len())
+        } else {
+            String::new()
+        }
+    );
+    for worm in &w.worms {
+        let (lo, hi) = worm
+            .x
+            .iter()
+            .map(Vec::len)
+            .fold((usize::MAX, 0), |(lo, hi), n| (lo.min(n), hi.max(n)));
+        let points = if lo == hi {
+            format!("{lo}")
+        } else {
+            format!("{lo}..{hi}")
+        };
+        outln!(
+            "worm {:?}: {} records, t = {} .. {} s, {points} points per skeleton",
+            worm.id,
+            worm.t.len(),
+            worm.t[0],
+            worm.t[worm.t.len() - 1]
+        );
+    }
+    Ok(())
+}
 
 /// Arguments of `export wcon`.
 #[derive(clap::Args, Debug)]
@@ -49,49 +123,26 @@ pub fn run(args: Args) -> Result<()> {
     let loaded = args.model.load()?;
     super::common::check_frame_step(args.frame_step, loaded.model.simulation.dt())?;
     let model = &loaded.model;
-    let worm = simulate_worm(&loaded)?;
-    let t = &worm.run.trajectory.t;
-    let from = args.from.unwrap_or(t[0]);
-    let to = args.to.unwrap_or(t[t.len() - 1]);
-    let frames = frame_indices(t, from, to, args.frame_step);
-    anyhow::ensure!(
-        !frames.is_empty(),
-        "--from {from} --to {to}: no samples of the run (t = {} .. {}) in that span",
-        t[0],
-        t[t.len() - 1]
-    );
-    let sk = skeletons(&worm.muscles, &worm.body, &frames)?;
-    let times: Vec<f64> = frames.iter().map(|&i| t[i]).collect();
+    let run = undulate_core::simulate(model)
+        .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
     let scale = WconScale {
         seconds_per_time_unit: args.seconds_per_unit,
         mm_per_body_length: args.mm_per_length,
     };
-    let p = &loaded.provenance;
-    let metadata = json!({
-        "software": {
-            "name": "undulate",
-            "version": p.version,
-            "featureID": "@undulate",
-            "settings": {"model_source": p.model_source, "overrides": p.overrides, "model_fingerprint": p.model_fingerprint},
-        },
-        "protocol": [
-            format!("simulated by undulate {}: the minimal reaction-diffusion CPG model of C. elegans undulation (Singhvi, Hastings, Magnes, Zhang)", p.version),
-            format!("model {} with overrides [{}]; head fixed at the origin; 49 skeleton points equally spaced in arc length, head first", p.model_source, p.overrides.join(" ")),
-        ],
-    });
-    let custom = json!({
-        "program": p.program,
-        "version": p.version,
-        "model_source": p.model_source,
-        "overrides": p.overrides,
-        "model_fingerprint": p.model_fingerprint,
-        "model_toml": model.to_toml(),
-        "seconds_per_time_unit": scale.seconds_per_time_unit,
-        "mm_per_body_length": scale.mm_per_body_length,
-        "frame_step_time_units": args.frame_step,
-        "skeleton_points": undulate_body::posture::SKELETON_POINTS,
-    });
-    let doc = Wcon::from_skeletons(&times, &sk, worm.body.length, &scale, metadata, custom)?;
+    let opts = WconExport {
+        scale: scale.clone(),
+        frame_step: args.frame_step,
+        from: args.from,
+        to: args.to,
+    };
+    let doc = export_run(
+        model,
+        &loaded.provenance,
+        &run.network,
+        &run.trajectory,
+        &opts,
+    )?;
+    let times = &doc.data[0].t;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         super::common::ensure_dir(dir)?;
     }
@@ -103,9 +154,9 @@ pub fn run(args: Args) -> Result<()> {
     .with_context(|| format!("writing {}", args.out.display()))?;
     eprintln!(
         "wrote {} frames of 49-point skeletons (t {} .. {} s, 1 body length = {} mm) -> {}",
-        sk.len(),
-        times[0] * scale.seconds_per_time_unit,
-        times[times.len() - 1] * scale.seconds_per_time_unit,
+        times.len(),
+        times[0],
+        times[times.len() - 1],
         scale.mm_per_body_length,
         args.out.display()
     );
