@@ -104,7 +104,11 @@ impl Unit {
                 dimension: Dimension::NONE,
             });
         }
-        let mut p = Parser { tokens, pos: 0 };
+        let mut p = Parser {
+            tokens,
+            pos: 0,
+            depth: 0,
+        };
         let (factor, dimension, lone) = p.expr()?;
         if p.pos != p.tokens.len() {
             return Err(format!("unexpected {}", p.tokens[p.pos].describe()));
@@ -193,7 +197,11 @@ fn tokenize(text: &str) -> Result<Vec<Token>, String> {
 struct Parser {
     tokens: Vec<Token>,
     pos: usize,
+    depth: usize,
 }
+
+/// The deepest nesting of parentheses accepted (a guard for the recursive parser's stack).
+const MAX_DEPTH: usize = 16;
 
 /// (factor, dimension, the zero if this is a lone temperature word).
 type Parsed = (f64, Dimension, Option<f64>);
@@ -254,7 +262,12 @@ impl Parser {
             Token::Num(x) => Ok((x, Dimension::NONE, None)),
             Token::Word(w) => word(&w),
             Token::Op('(') => {
+                self.depth += 1;
+                if self.depth > MAX_DEPTH {
+                    return Err(format!("parentheses nested more than {MAX_DEPTH} deep"));
+                }
                 let inner = self.expr()?;
+                self.depth -= 1;
                 if self.tokens.get(self.pos) != Some(&Token::Op(')')) {
                     return Err("a '(' is not closed".into());
                 }

@@ -153,12 +153,17 @@ pub enum ModelError {
     },
 }
 
+/// The most dorsal/ventral pairs a chain may have. Validation names every neuron, so a count
+/// in the billions would exhaust the memory before [`Model::check_memory`] could refuse the run
+/// with its estimate; a million pairs is already a run of terabytes.
+pub const MAX_PAIRS: usize = 1_000_000;
+
 /// Characters of a value that an error message shows; a longer one is cut (see [`clip`]).
 pub const CLIP_CHARS: usize = 80;
 
-/// A value as an error message shows it: whole if at most [`CLIP_CHARS`] characters, else its
-/// first [`CLIP_CHARS`] characters and its length, so that a huge value (a 50 MB `--set`) gives
-/// a short error.
+/// A value as an error message shows it: on one line (line breaks written `\n`, `\r`), whole if
+/// at most [`CLIP_CHARS`] characters, else its first [`CLIP_CHARS`] characters and its length, so
+/// that a huge value (a 50 MB `--set`) gives a short error.
 pub fn clip(text: &str) -> std::borrow::Cow<'_, str> {
     clip_to(text, CLIP_CHARS)
 }
@@ -170,6 +175,10 @@ fn clip_reason(text: &str) -> std::borrow::Cow<'_, str> {
 }
 
 fn clip_to(text: &str, keep: usize) -> std::borrow::Cow<'_, str> {
+    if text.contains(['\n', '\r']) {
+        let one_line = text.replace('\n', "\\n").replace('\r', "\\r");
+        return clip_to(&one_line, keep).into_owned().into();
+    }
     match text.char_indices().nth(keep) {
         None => text.into(),
         Some((cut, _)) => {
@@ -452,6 +461,16 @@ impl Model {
             Topology::Chain => {
                 if n.pairs < 1 {
                     return Err(violation("network.pairs", n.pairs, "must be at least 1"));
+                }
+                if n.pairs > MAX_PAIRS {
+                    return Err(violation(
+                        "network.pairs",
+                        n.pairs,
+                        format!(
+                            "at most {MAX_PAIRS} (a chain's neuron names alone would fill the \
+                             memory; the memory check refuses far fewer on any real machine)"
+                        ),
+                    ));
                 }
                 for class in ["head", "body"] {
                     if !self.neurons.contains_key(class) {
