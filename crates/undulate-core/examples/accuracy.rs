@@ -1,4 +1,5 @@
-//! Worst deviation from the SciPy reference (../shared/reference/trajectory_reference.csv) and solve
+//! Worst deviation from the SciPy reference (data/reference/trajectory_reference.csv, the
+//! repository's copy: see data/reference/README.md) and solve
 //! time for each backend, method and tolerance given on the command line as
 //! `backend:method:rtol:atol` (default: a scan). Used to pick the loosest tolerance that matches a
 //! given accuracy (the benchmark's "equal accuracy").
@@ -9,11 +10,10 @@ use std::path::PathBuf;
 use undulate_core::{Model, simulate};
 
 fn main() {
-    let shared = std::env::var_os("UNDULATE_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    let text = std::fs::read_to_string(shared.join("reference/trajectory_reference.csv"))
-        .expect("reference file");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/reference/trajectory_reference.csv");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let rows: Vec<Vec<f64>> = text
         .lines()
         .skip(1)
