@@ -28,6 +28,13 @@ use undulate_core::model::Model;
 use undulate_core::output::Provenance;
 use undulate_core::system::NetworkSystem;
 
+/// The longest Lyapunov measurement [`ReportOptions::check`] accepts, in model time units: 100
+/// times the default. The variational solve's cost is proportional to this time, so a much
+/// longer one runs for hours or days (`--lyapunov-time 1e9`: years); the estimate has long
+/// converged by then (its standard error falls as one over the root of the time). The measured
+/// cost is in docs/perf/2026-12-18-bounds.md.
+pub const MAX_LYAPUNOV_TIME: f64 = 1e5;
+
 /// What to measure besides the wave metrics. `Default` gives the command line's defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReportOptions {
@@ -71,6 +78,13 @@ impl ReportOptions {
         if !(self.lyapunov_time.is_finite() && self.lyapunov_time >= 0.0) {
             return Err(ReportError::Options(format!(
                 "lyapunov_time {}: must be >= 0",
+                self.lyapunov_time
+            )));
+        }
+        if self.lyapunov_time > MAX_LYAPUNOV_TIME {
+            return Err(ReportError::Options(format!(
+                "lyapunov_time {}: at most {MAX_LYAPUNOV_TIME:e} time units (100 times the default; \
+                 the cost grows in proportion)",
                 self.lyapunov_time
             )));
         }
@@ -278,6 +292,14 @@ mod tests {
                     ..ReportOptions::default()
                 },
                 "lyapunov_time -1: must be >= 0",
+            ),
+            (
+                ReportOptions {
+                    lyapunov_time: 1e9,
+                    ..ReportOptions::default()
+                },
+                "lyapunov_time 1000000000: at most 1e5 time units (100 times the default; the \
+                 cost grows in proportion)",
             ),
         ];
         for (o, msg) in bad {

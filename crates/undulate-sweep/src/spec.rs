@@ -309,19 +309,27 @@ fn suggest<'a>(word: &str, known: impl IntoIterator<Item = &'a str>) -> String {
         .unwrap_or_default()
 }
 
-/// TOML of a value on one line.
-/// A value as it appears in an error: TOML-like, on one line (strings with their escapes).
+/// A value as it appears in an error: TOML-like, on one line (strings with their escapes), and
+/// clipped to [`undulate_core::model::CLIP_CHARS`] characters plus its length when longer, so
+/// that a huge value (a 50 MB string) gives a short error.
 pub(crate) fn show(v: &toml::Value) -> String {
+    undulate_core::model::clip(&show_whole(v)).into_owned()
+}
+
+fn show_whole(v: &toml::Value) -> String {
     match v {
         toml::Value::String(s) => format!("{s:?}"),
         toml::Value::Table(t) => {
             let parts: Vec<String> = t
                 .iter()
-                .map(|(k, v)| format!("{k} = {}", show(v)))
+                .map(|(k, v)| format!("{k} = {}", show_whole(v)))
                 .collect();
             format!("{{ {} }}", parts.join(", "))
         }
-        toml::Value::Array(a) => format!("[{}]", a.iter().map(show).collect::<Vec<_>>().join(", ")),
+        toml::Value::Array(a) => format!(
+            "[{}]",
+            a.iter().map(show_whole).collect::<Vec<_>>().join(", ")
+        ),
         other => other.to_string(),
     }
 }
@@ -342,6 +350,7 @@ impl Ctx<'_> {
         }
     }
     fn bad(&self, key: &str, v: &toml::Value, reason: impl std::fmt::Display) -> SpecError {
+        let key = undulate_core::model::clip(key);
         self.err(format!("{key} = {}: {reason}", show(v)))
     }
     fn float(&self, key: &str, v: &toml::Value) -> Result<f64, SpecError> {
@@ -824,7 +833,7 @@ impl Spec {
                     if v.as_f64().is_none_or(|x| x < 0.0) {
                         return Err(cx.err(format!(
                             "parameters.\"noise.strength\" = {}: must be a non-negative number",
-                            v.to_toml()
+                            undulate_core::model::clip(&v.to_toml())
                         )));
                     }
                 }
@@ -848,7 +857,11 @@ impl Spec {
             for v in picks.into_iter().map(|k| &axis.values[k]) {
                 let set = format!("{}={}", axis.key, v.to_toml());
                 self.model_with(std::slice::from_ref(&set)).map_err(|e| {
-                    cx.err(format!("parameters.{:?} = {}: {e}", axis.key, v.to_toml()))
+                    cx.err(format!(
+                        "parameters.{:?} = {}: {e}",
+                        axis.key,
+                        undulate_core::model::clip(&v.to_toml())
+                    ))
                 })?;
             }
         }

@@ -120,3 +120,119 @@ fn bad_scale_is_an_error() {
         "{err}"
     );
 }
+
+fn undulate(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_undulate"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn wcon_read_prints_the_worms_in_seconds_and_millimetres() {
+    let conf = data().join("wcon/conformance");
+    let f = conf.join("offset_and_centroid.wcon");
+    let o = undulate(&["wcon", "read", "--json", f.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        j,
+        serde_json::json!({"worms": [
+            {"id": "1", "t": [0.0], "x": [[6.5, 7.0, 7.5]], "y": [[8.3, 8.0, 7.6]]},
+            {"id": "2", "t": [0.0, 0.1], "x": [[6.5, 7.5], [6.6, 7.5]], "y": [[6.4, 5.7], [6.2, 5.5]]}
+        ]})
+    );
+    // Units: a foot in inches, metres and microns is 304.8 mm.
+    for f in ["inch.wcon", "meter3.wcon", "micron4.wcon"] {
+        let p = conf.join("units/length").join(f);
+        let o = undulate(&["wcon", "read", "--json", p.to_str().unwrap()]);
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let x = j["worms"][0]["x"][0][0].as_f64().unwrap();
+        assert!((x - 304.8).abs() < 1e-9, "{f}: {x}");
+    }
+    // Nulls stay null; zipped files read the same as plain ones.
+    let zipped = undulate(&[
+        "wcon",
+        "read",
+        "--json",
+        conf.join("minimaxzipped.wcon.zip").to_str().unwrap(),
+    ]);
+    let plain = undulate(&[
+        "wcon",
+        "read",
+        "--json",
+        conf.join("minimax.wcon").to_str().unwrap(),
+    ]);
+    assert!(
+        zipped.status.success(),
+        "{}",
+        String::from_utf8_lossy(&zipped.stderr)
+    );
+    assert_eq!(zipped.stdout, plain.stdout);
+    let j: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
+    let one = j["worms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["id"] == "1")
+        .unwrap();
+    assert!(one["x"][2][0].is_null(), "{one}");
+    // The summary.
+    let o = undulate(&[
+        "wcon",
+        "read",
+        conf.join("examples/all_times.wcon").to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("6 worms, 28 records"), "{out}");
+    assert!(
+        out.contains("worm \"3\": 10 records, t = 0 .. 34 s, 2 points per skeleton"),
+        "{out}"
+    );
+}
+
+#[test]
+fn wcon_read_refuses_what_the_spec_forbids_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.wcon");
+    std::fs::write(
+        &p,
+        r#"{"units":{"t":"s","x":"mm","y":"mm"},"data":[{"id":"1","t":[0,1],"x":[[1],[2],[3]],"y":[1,2]}]}"#,
+    )
+    .unwrap();
+    let o = undulate(&["wcon", "read", p.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.wcon: data[0].x has 3 entries for 2 times")
+            && err.trim().lines().count() == 1,
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn wcon_export_is_export_wcon() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.wcon"), dir.path().join("b.wcon"));
+    let common = [
+        "--set",
+        "simulation.t_end=60",
+        "--set",
+        "simulation.samples=601",
+        "--frame-step",
+        "2",
+    ];
+    let mut args = vec!["export", "wcon", "--out", a.to_str().unwrap()];
+    args.extend(common);
+    assert!(undulate(&args).status.success());
+    let mut args = vec!["wcon", "export", "--out", b.to_str().unwrap()];
+    args.extend(common);
+    assert!(undulate(&args).status.success());
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    // And what it writes reads back through `wcon read`: 31 frames of 49 points.
+    let o = undulate(&["wcon", "read", a.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("1 worm, 31 records"), "{out}");
+    assert!(out.contains("49 points per skeleton"), "{out}");
+}

@@ -429,3 +429,61 @@ fn lyapunov_series_edge_cases_are_clear() {
         "bad.csv:3: column \"x\": \"oops\" is not a number",
     );
 }
+
+#[test]
+fn a_lyapunov_time_beyond_its_bound_is_refused_before_the_simulation() {
+    let start = Instant::now();
+    fails_with(
+        &["analyze", "--lyapunov-time", "1e9"],
+        "lyapunov_time 1000000000: at most 1e5 time units",
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(10),
+        "{:?}",
+        start.elapsed()
+    );
+    // The bound itself is accepted (checked without running it: a bad model file fails after it).
+    fails_with(
+        &[
+            "analyze",
+            "--lyapunov-time",
+            "1e5",
+            "/nonexistent/model.toml",
+        ],
+        "/nonexistent/model.toml",
+    );
+}
+
+#[test]
+fn huge_values_are_clipped_in_sweep_spec_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = "x".repeat(10_000_000);
+    for (name, spec) in [
+        (
+            "value.toml",
+            format!("[parameters]\n\"coupling.gap\" = \"{big}\"\n"),
+        ),
+        (
+            "set.toml",
+            format!("set = [\"coupling.gap={big}\"]\n[parameters]\n\"coupling.drive\" = [0.1]\n"),
+        ),
+        (
+            "list.toml",
+            format!("[parameters]\n\"coupling.gap\" = [\"{big}\"]\n"),
+        ),
+    ] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, spec).unwrap();
+        let out = dir.path().join("r.parquet");
+        let o = run_within(
+            undulate().arg("sweep").arg(&p).arg("--out").arg(&out),
+            Duration::from_secs(60),
+        );
+        assert!(!o.status.success(), "{name}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.len() < 2000, "{name}: an error of {} bytes", err.len());
+        assert!(err.contains("characters)"), "{name}: {err}");
+        assert!(err.contains(name), "{name}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+    }
+}

@@ -76,6 +76,8 @@ pub fn run(args: Args) -> Result<()> {
         seconds_per_unit: args.seconds_per_unit,
         frame_step: args.frame_step,
     };
+    // Refuse out-of-range options before the simulation, not after it.
+    opts.check()?;
     let loaded = args.model.load()?;
     let model = &loaded.model;
     let run = undulate_core::simulate(model)
