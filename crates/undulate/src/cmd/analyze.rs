@@ -9,20 +9,6 @@ use undulate_analysis::compare::{DEFAULT_SECONDS_PER_TIME_UNIT, table};
 use undulate_analysis::report::{Report, ReportOptions, analyze};
 use undulate_core::output::write_json;
 
-/// `println!` that stops quietly when stdout is closed (e.g. piped into `head`).
-macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let mut out = std::io::stdout().lock();
-        if let Err(e) = writeln!(out, $($arg)*) {
-            if e.kind() == std::io::ErrorKind::BrokenPipe {
-                std::process::exit(0);
-            }
-        }
-    }};
-}
-pub(crate) use outln;
-
 /// Arguments of `analyze`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -93,7 +79,7 @@ pub fn run(args: Args) -> Result<()> {
         write_json(path, &record)?;
     }
     if args.json {
-        outln!("{}", serde_json::to_string_pretty(&record)?);
+        println!("{}", serde_json::to_string_pretty(&record)?);
     } else {
         print_table(&record);
     }
@@ -106,21 +92,21 @@ fn opt(x: Option<f64>, digits: usize) -> String {
 
 fn print_table(r: &Report) {
     let m = &r.metrics;
-    outln!(
+    println!(
         "model {} (fingerprint {}), window t = {} .. {}",
         r.provenance.model_source,
         r.provenance.model_fingerprint,
         m.window[0],
         m.window[1]
     );
-    outln!(
+    println!(
         "head period        {}   (frequency {})",
         opt(m.period, 5),
         opt(m.frequency, 6)
     );
-    outln!("head antiphase     {} of a cycle", opt(m.head_antiphase, 4));
-    outln!();
-    outln!(
+    println!("head antiphase     {} of a cycle", opt(m.head_antiphase, 4));
+    println!();
+    println!(
         "{:>4} {:>8} {:>7} {:>7} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}",
         "pair",
         "position",
@@ -134,7 +120,7 @@ fn print_table(r: &Report) {
         "sinusoid."
     );
     for p in &m.pairs {
-        outln!(
+        println!(
             "{:>4} {:>8.4} {:>7} {:>7} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}",
             p.pair,
             p.position,
@@ -150,7 +136,7 @@ fn print_table(r: &Report) {
     }
     if m.pairs.is_empty() {
         for n in &m.neurons {
-            outln!(
+            println!(
                 "{:>8}: {} firings, period {}, jitter {}",
                 n.name,
                 n.firings,
@@ -159,8 +145,8 @@ fn print_table(r: &Report) {
             );
         }
     }
-    outln!();
-    outln!(
+    println!();
+    println!(
         "all pairs locked 1:1   {}",
         if m.all_locked {
             "yes"
@@ -168,17 +154,17 @@ fn print_table(r: &Report) {
             "NO (wave metrics that need a single travelling wave are undefined)"
         }
     );
-    outln!("wave direction         {:?}", m.wave_direction);
-    outln!(
+    println!("wave direction         {:?}", m.wave_direction);
+    println!(
         "wave speed             {} body lengths per time unit",
         opt(m.wave_speed, 5)
     );
-    outln!(
+    println!(
         "wavelength             {} body lengths (bending), {} (neural lags)",
         opt(m.wavelength_body_lengths, 4),
         opt(m.neural_wavelength_body_lengths, 4)
     );
-    outln!("sinusoidality          {}", opt(m.sinusoidality, 4));
+    println!("sinusoidality          {}", opt(m.sinusoidality, 4));
     if let Some(l) = &r.lyapunov {
         let s = &l.spectrum;
         let parts: Vec<String> = s
@@ -187,24 +173,24 @@ fn print_table(r: &Report) {
             .zip(&s.std_error)
             .map(|(e, se)| format!("{e:.5} +- {se:.5}"))
             .collect();
-        outln!(
+        println!(
             "Lyapunov (Benettin)    {} per time unit over {} time units",
             parts.join(", "),
             s.time
         );
     }
     if let Some(e) = &r.eigenworms {
-        outln!(
+        println!(
             "eigenworms             modes 1-4 explain {} of posture variance ({} frames); modes 2-3 phase {} cycles per time unit",
             opt(m.eigenworm_variance_4, 4),
             e.frames,
             opt(e.phase_frequency, 5)
         );
     }
-    outln!();
-    outln!(
+    println!();
+    println!(
         "real worms (time scale {} s per unit):",
         r.seconds_per_time_unit
     );
-    outln!("{}", table(&r.comparison).trim_end());
+    println!("{}", table(&r.comparison).trim_end());
 }

@@ -1,7 +1,6 @@
 //! `undulate dynamics`: single-neuron dynamics of a model's neuron class: equilibria, the Hopf
 //! point and its type, and the boundary of sustained oscillation in alpha.
 
-use super::analyze::outln;
 use super::common::ModelArgs;
 use anyhow::Result;
 use serde::Serialize;
@@ -75,11 +74,11 @@ pub fn run(args: Args) -> Result<()> {
             report: &r,
             note: NOTE,
         };
-        outln!("{}", serde_json::to_string_pretty(&rec)?);
+        println!("{}", serde_json::to_string_pretty(&rec)?);
         return Ok(());
     }
     let opt = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.6}"));
-    outln!(
+    println!(
         "neuron class {:?}: f = {} , epsilon {}, gamma {}, alpha {}",
         args.class,
         r.model,
@@ -88,7 +87,7 @@ pub fn run(args: Args) -> Result<()> {
         r.alpha
     );
     for e in &r.equilibria {
-        outln!(
+        println!(
             "  equilibrium v = {:.6}, w = {:.6}: {} (eigenvalues {:.4}{:+.4}i, {:.4}{:+.4}i)",
             e.v,
             e.w,
@@ -99,23 +98,23 @@ pub fn run(args: Args) -> Result<()> {
             e.eigenvalues[1][1]
         );
     }
-    outln!(
+    println!(
         "hopf_alpha                  {} ({})",
         opt(r.hopf_alpha),
         r.hopf_type.as_deref().unwrap_or("none")
     );
     if let Some(l) = r.first_lyapunov_coefficient {
-        outln!("first Lyapunov coefficient  {l:.6}");
+        println!("first Lyapunov coefficient  {l:.6}");
     }
-    outln!(
+    println!(
         "oscillation_boundary_alpha  {} (return map)",
         opt(r.oscillation_boundary_alpha)
     );
-    outln!("knee value 1 - 2 gamma/3    {:.6}", r.knee_alpha);
+    println!("knee value 1 - 2 gamma/3    {:.6}", r.knee_alpha);
     if let Some([a, b]) = r.bistable {
-        outln!("bistable window             {a:.6} < alpha < {b:.6}: rest and oscillation coexist");
+        println!("bistable window             {a:.6} < alpha < {b:.6}: rest and oscillation coexist");
     }
-    outln!(
+    println!(
         "at alpha = {}: {}",
         r.alpha,
         if r.oscillates {
@@ -124,6 +123,6 @@ pub fn run(args: Args) -> Result<()> {
             "excitable (no sustained oscillation)"
         }
     );
-    outln!("note: {NOTE}");
+    println!("note: {NOTE}");
     Ok(())
 }

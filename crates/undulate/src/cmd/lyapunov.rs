@@ -1,6 +1,5 @@
 //! `undulate lyapunov`: the largest Lyapunov exponent of a measured time series (Rosenstein).
 
-use super::analyze::outln;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -91,30 +90,30 @@ pub fn run(args: Args) -> Result<()> {
             method: "rosenstein",
             result: &r,
         };
-        outln!("{}", serde_json::to_string_pretty(&rec)?);
+        println!("{}", serde_json::to_string_pretty(&rec)?);
     } else {
-        outln!(
+        println!(
             "series          {} column {} ({} samples, dt {})",
             path.display(),
             args.column,
             series.x.len(),
             dt
         );
-        outln!("method          Rosenstein (as nolds.lyap_r, fit: least squares)");
-        outln!(
+        println!("method          Rosenstein (as nolds.lyap_r, fit: least squares)");
+        println!(
             "embedding       dimension {} ({}), delay {} samples ({})",
             r.emb_dim,
             r.emb_dim_from,
             r.lag,
             r.lag_from
         );
-        outln!(
+        println!(
             "min_tsep        {} samples; trajectory_len {}; {} trajectories",
             r.min_tsep,
             r.trajectory_len,
             r.trajectories
         );
-        outln!(
+        println!(
             "lyapunov_max    {} per time unit ({} per sample)",
             r.lyapunov_max,
             r.per_sample

@@ -2,7 +2,6 @@
 //! Commons Object Notation), written by the library's [`export_run`]; and `undulate wcon read`:
 //! any WCON file through the library's reader, [`undulate_body::wcon::read_path`].
 
-use super::analyze::outln;
 use super::common::ModelArgs;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
@@ -46,10 +45,10 @@ pub fn read(args: ReadArgs) -> Result<()> {
         eprintln!("note: {note}");
     }
     if args.json {
-        outln!("{}", serde_json::to_string(&w.to_json())?);
+        println!("{}", serde_json::to_string(&w.to_json())?);
         return Ok(());
     }
-    outln!(
+    println!(
         "{}: {} worm{}, {} records{}",
         args.file.display(),
         w.worms.len(),
@@ -72,7 +71,7 @@ pub fn read(args: ReadArgs) -> Result<()> {
         } else {
             format!("{lo}..{hi}")
         };
-        outln!(
+        println!(
             "worm {:?}: {} records, t = {} .. {} s, {points} points per skeleton",
             worm.id,
             worm.t.len(),
