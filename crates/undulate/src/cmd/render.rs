@@ -1,12 +1,9 @@
 //! `undulate render`: the dashboard (PNG + SVG), the phase-plane figure and the moving worm (GIF,
 //! and MP4 when ffmpeg is on PATH), drawn and written by `undulate_render::render_run`.
 
-use super::common::{Loaded, ModelArgs};
+use super::common::ModelArgs;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
-use undulate_body::muscles::Muscles;
-use undulate_body::posture::Body;
-use undulate_core::Run;
 use undulate_render::{RenderOptions, render_run};
 
 /// Arguments of `render`.
@@ -43,24 +40,6 @@ pub struct Args {
 /// Parses `WIDTHxHEIGHT` (`undulate_render::figures::parse_size`).
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     undulate_render::figures::parse_size(s)
-}
-
-/// A simulated worm: the run, its muscle drive and body.
-pub(crate) struct Worm {
-    pub run: Run,
-    pub muscles: Muscles,
-    pub body: Body,
-}
-
-/// Simulates the model and drives the body with it.
-pub(crate) fn simulate_worm(loaded: &Loaded) -> Result<Worm> {
-    let model = &loaded.model;
-    let run = undulate_core::simulate(model)
-        .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
-    let muscles = Muscles::from_trajectory(&run.trajectory, &run.network, &model.muscles)
-        .context("muscles")?;
-    let body = Body::new(&model.body, muscles.pairs()).context("body")?;
-    Ok(Worm { run, muscles, body })
 }
 
 /// Runs `render`: the options go to `undulate_render::render_run`, which lays out and writes
