@@ -9,8 +9,8 @@ use crate::coupling::Rectification;
 use crate::isa::Isa;
 use crate::network::Network;
 use crate::neuron::{ModelKind, NeuronModel};
-use crate::with_neuron_model;
 use crate::solver::{OdeRhs, PiecewiseSmooth};
+use crate::with_neuron_model;
 use std::collections::BTreeMap;
 use std::ops::Range;
 
@@ -145,8 +145,12 @@ impl NetworkSystem {
     pub fn new(net: &Network) -> Self {
         let c = net.compile();
         let n = c.structure.neurons;
-        let runs: Vec<(Range<usize>, ModelKind)> =
-            c.structure.kinds.iter().map(|&(a, b, k)| (a..b, k)).collect();
+        let runs: Vec<(Range<usize>, ModelKind)> = c
+            .structure
+            .kinds
+            .iter()
+            .map(|&(a, b, k)| (a..b, k))
+            .collect();
         let edges = |list: &[(usize, usize)], d: &[f64]| -> Vec<CompiledEdge> {
             list.iter()
                 .zip(d)

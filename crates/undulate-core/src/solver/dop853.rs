@@ -23,7 +23,6 @@ use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, Switching, 
 use crate::simd::Simd;
 use std::time::Instant;
 
-
 /// Buffers of one solve: stages `k[1..=16]`, the state, the trial state, the dense-output
 /// coefficients, all in zero-padded chunks.
 struct Work {

@@ -47,11 +47,11 @@
 use crate::isa::Isa;
 use crate::network::Network;
 use crate::neuron::NeuronModel;
-use crate::with_neuron_model;
 use crate::solver::control::{GridCursor, NormKind, PiController, hinit};
 use crate::solver::dopri5_tableau::*;
 use crate::solver::kernels::{dopri5_dense, dopri5_error_sum};
 use crate::solver::{Samples, SolveError, SolveStats, TimeGrid};
+use crate::with_neuron_model;
 
 pub use crate::simd::LANES;
 use crate::simd::{Aligned, Lane, Portable, Simd};
@@ -1063,7 +1063,10 @@ rectified = false
                 .collect();
             let members = members_of(&runs);
             let s = &members[0].structure;
-            assert!(!s.rectified.is_empty() && !s.plain.is_empty(), "both coupling kinds");
+            assert!(
+                !s.rectified.is_empty() && !s.plain.is_empty(),
+                "both coupling kinds"
+            );
             let mut p = Params::new(s);
             for (l, m) in members.iter().enumerate() {
                 p.set_lane(l, m);
@@ -1086,7 +1089,12 @@ rectified = false
                             let f = match x.model {
                                 ModelKind::Fhn => v - v * v * v / 3.0,
                                 ModelKind::Keener => {
-                                    (2.0 / 3.0) * if v.abs() <= 1.0 { v } else { 2.0 * v.signum() - v }
+                                    (2.0 / 3.0)
+                                        * if v.abs() <= 1.0 {
+                                            v
+                                        } else {
+                                            2.0 * v.signum() - v
+                                        }
                                 }
                             };
                             f - w + net.neurons[i].drive
@@ -1105,7 +1113,11 @@ rectified = false
                 }
                 for i in 0..2 * n {
                     let got = dy[i][l];
-                    assert!((got - expected[i]).abs() < 1e-13, "{kind} lane {l} y[{i}]: {got} vs {}", expected[i]);
+                    assert!(
+                        (got - expected[i]).abs() < 1e-13,
+                        "{kind} lane {l} y[{i}]: {got} vs {}",
+                        expected[i]
+                    );
                 }
                 // The single-run system, on every instruction-set path, reads the same compiled
                 // network and gives the same equations.
@@ -1152,12 +1164,7 @@ rectified = false
     }
 
     fn default_solver(members: &[Member], m: &Model) -> EnsembleSolver {
-        EnsembleSolver::new(
-            members[0].structure.clone(),
-            crate::grid_of(m),
-            1e-6,
-            1e-9,
-        )
+        EnsembleSolver::new(members[0].structure.clone(), crate::grid_of(m), 1e-6, 1e-9)
     }
 
     fn max_diff(a: &Samples, b: &Samples) -> f64 {

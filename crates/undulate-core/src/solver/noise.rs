@@ -34,10 +34,10 @@
 //! assert_eq!(a.y, b.y);
 //! ```
 
+use crate::solver::{OdeRhs, Samples, SolveError, SolveStats, TimeGrid};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use std::time::Instant;
-use crate::solver::{OdeRhs, Samples, SolveError, SolveStats, TimeGrid};
 
 /// What noise a run gets.
 #[derive(Debug, Clone, PartialEq)]

@@ -94,10 +94,7 @@ fn print_table(r: &Report) {
     let m = &r.metrics;
     println!(
         "model {} (fingerprint {}), window t = {} .. {}",
-        r.provenance.model_source,
-        r.provenance.model_fingerprint,
-        m.window[0],
-        m.window[1]
+        r.provenance.model_source, r.provenance.model_fingerprint, m.window[0], m.window[1]
     );
     println!(
         "head period        {}   (frequency {})",

@@ -80,11 +80,7 @@ pub fn run(args: Args) -> Result<()> {
     let opt = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.6}"));
     println!(
         "neuron class {:?}: f = {} , epsilon {}, gamma {}, alpha {}",
-        args.class,
-        r.model,
-        r.epsilon,
-        r.gamma,
-        r.alpha
+        args.class, r.model, r.epsilon, r.gamma, r.alpha
     );
     for e in &r.equilibria {
         println!(
@@ -112,7 +108,9 @@ pub fn run(args: Args) -> Result<()> {
     );
     println!("knee value 1 - 2 gamma/3    {:.6}", r.knee_alpha);
     if let Some([a, b]) = r.bistable {
-        println!("bistable window             {a:.6} < alpha < {b:.6}: rest and oscillation coexist");
+        println!(
+            "bistable window             {a:.6} < alpha < {b:.6}: rest and oscillation coexist"
+        );
     }
     println!(
         "at alpha = {}: {}",

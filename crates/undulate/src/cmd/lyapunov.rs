@@ -102,21 +102,15 @@ pub fn run(args: Args) -> Result<()> {
         println!("method          Rosenstein (as nolds.lyap_r, fit: least squares)");
         println!(
             "embedding       dimension {} ({}), delay {} samples ({})",
-            r.emb_dim,
-            r.emb_dim_from,
-            r.lag,
-            r.lag_from
+            r.emb_dim, r.emb_dim_from, r.lag, r.lag_from
         );
         println!(
             "min_tsep        {} samples; trajectory_len {}; {} trajectories",
-            r.min_tsep,
-            r.trajectory_len,
-            r.trajectories
+            r.min_tsep, r.trajectory_len, r.trajectories
         );
         println!(
             "lyapunov_max    {} per time unit ({} per sample)",
-            r.lyapunov_max,
-            r.per_sample
+            r.lyapunov_max, r.per_sample
         );
     }
     Ok(())
