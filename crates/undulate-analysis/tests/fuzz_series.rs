@@ -11,6 +11,9 @@ use proptest::prelude::*;
 use undulate_analysis::lyapunov::{RosensteinOptions, rosenstein};
 use undulate_analysis::series::{read_csv_series, uniform_dt, wcon_series};
 
+#[path = "../../../tests/support/mutate.rs"]
+mod mutate;
+
 /// `cases` cases; failures kept in `tests/fuzz_series.proptest-regressions` (replayed first). The
 /// path is given outright: proptest's default looks for the crate's `lib.rs` beside the test.
 fn config(cases: u32) -> ProptestConfig {
@@ -70,34 +73,6 @@ fn generated() -> impl Strategy<Value = String> {
     })
 }
 
-fn mutate(seed: &[u8], edits: Vec<(prop::sample::Index, u8, u8)>) -> String {
-    let mut b = seed.to_vec();
-    for (at, op, byte) in edits {
-        if b.is_empty() {
-            break;
-        }
-        let i = at.index(b.len());
-        match op {
-            0 => b[i] = byte,
-            1 => b.truncate(i),
-            2 => b.insert(i, byte),
-            3 => {
-                let j = at.index(b.len() - i) + i;
-                let piece = b[i..j].to_vec();
-                b.splice(j..j, piece);
-            }
-            _ => {
-                b.remove(i);
-            }
-        }
-    }
-    String::from_utf8_lossy(&b).into_owned()
-}
-
-fn edits() -> impl Strategy<Value = Vec<(prop::sample::Index, u8, u8)>> {
-    prop::collection::vec((any::<prop::sample::Index>(), 0u8..5, any::<u8>()), 1..6)
-}
-
 fn one_line(m: &str, origin: &str, input: &str) {
     assert!(
         !m.contains('\n'),
@@ -139,17 +114,17 @@ proptest! {
     }
 
     #[test]
-    fn mutated_csv_gives_a_series_or_a_one_line_error(e in edits()) {
-        check_csv(&mutate(seed().as_bytes(), e), "x");
+    fn mutated_csv_gives_a_series_or_a_one_line_error(e in mutate::edits()) {
+        check_csv(&mutate::mutate_text(seed().as_bytes(), e), "x");
     }
 
     #[test]
     fn mutated_wcon_gives_a_series_or_a_one_line_error(
-        e in edits(),
+        e in mutate::edits(),
         col in prop::sample::select(&["x[0]", "y[2]", "angle[3]", "a1", "x[99]", "b"][..]),
     ) {
         let seed = include_str!("../../../data/wcon/conformance/minimax.wcon");
-        let text = mutate(seed.as_bytes(), e);
+        let text = mutate::mutate_text(seed.as_bytes(), e);
         if let Ok(w) = undulate_body::wcon::read_str(&text, "fuzz.wcon") {
             match wcon_series(&w, "fuzz.wcon", col) {
                 Ok(s) => prop_assert_eq!(s.t.map(|t| t.len()), Some(s.x.len())),

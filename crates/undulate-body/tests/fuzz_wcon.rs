@@ -13,6 +13,9 @@ use proptest::prelude::*;
 use undulate_body::wcon::units::Unit;
 use undulate_body::wcon::{WconFile, read_path, read_str};
 
+#[path = "../../../tests/support/mutate.rs"]
+mod mutate;
+
 /// `cases` cases; failures kept in `tests/fuzz_wcon.proptest-regressions` (replayed first). The
 /// path is given outright: proptest's default looks for the crate's `lib.rs` beside the test.
 fn config(cases: u32) -> ProptestConfig {
@@ -159,38 +162,9 @@ fn generated() -> impl Strategy<Value = String> {
     )
 }
 
-/// `seed` with a few byte-level edits.
-fn mutate(seed: &[u8], edits: Vec<(prop::sample::Index, u8, u8)>) -> Vec<u8> {
-    let mut b = seed.to_vec();
-    for (at, op, byte) in edits {
-        if b.is_empty() {
-            break;
-        }
-        let i = at.index(b.len());
-        match op {
-            0 => b[i] = byte,
-            1 => b.truncate(i),
-            2 => b.insert(i, byte),
-            3 => {
-                let j = at.index(b.len() - i) + i;
-                let piece = b[i..j].to_vec();
-                b.splice(j..j, piece);
-            }
-            _ => {
-                b.remove(i);
-            }
-        }
-    }
-    b
-}
-
-fn edits() -> impl Strategy<Value = Vec<(prop::sample::Index, u8, u8)>> {
-    prop::collection::vec((any::<prop::sample::Index>(), 0u8..5, any::<u8>()), 1..6)
-}
-
 fn mutated() -> impl Strategy<Value = String> {
-    (prop::sample::select(&SEEDS[..]), edits())
-        .prop_map(|(seed, e)| String::from_utf8_lossy(&mutate(seed.as_bytes(), e)).into_owned())
+    (prop::sample::select(&SEEDS[..]), mutate::edits())
+        .prop_map(|(seed, e)| mutate::mutate_text(seed.as_bytes(), e))
 }
 
 /// The reader's promises about what it returns.
@@ -258,11 +232,11 @@ proptest! {
     #![proptest_config(config(256))]
 
     #[test]
-    fn mutated_archives_give_a_file_or_a_one_line_error(e in edits()) {
+    fn mutated_archives_give_a_file_or_a_one_line_error(e in mutate::edits()) {
         let seed = include_bytes!("../../../data/wcon/conformance/minimaxzipped.wcon.zip");
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("fuzz.wcon.zip");
-        std::fs::write(&p, mutate(seed, e)).unwrap();
+        std::fs::write(&p, mutate::mutate(seed, e)).unwrap();
         match read_path(&p) {
             Ok(w) => promises(&w, "<archive>"),
             Err(e) => {

@@ -9,6 +9,9 @@
 use proptest::prelude::*;
 use undulate_core::Model;
 
+#[path = "../../../tests/support/mutate.rs"]
+mod mutate;
+
 /// `cases` cases; failures kept in `tests/fuzz_model.proptest-regressions` (replayed first). The
 /// path is given outright: proptest's default looks for the crate's `lib.rs` beside the test.
 fn config(cases: u32) -> ProptestConfig {
@@ -102,33 +105,8 @@ fn generated() -> impl Strategy<Value = String> {
 /// The paper's model with a few byte-level edits.
 fn mutated() -> impl Strategy<Value = String> {
     let seed = Model::paper().to_toml();
-    (
-        Just(seed),
-        prop::collection::vec((any::<prop::sample::Index>(), 0u8..5, any::<u8>()), 1..6),
-    )
-        .prop_map(|(seed, edits)| {
-            let mut b = seed.into_bytes();
-            for (at, op, byte) in edits {
-                if b.is_empty() {
-                    break;
-                }
-                let i = at.index(b.len());
-                match op {
-                    0 => b[i] = byte,
-                    1 => b.truncate(i),
-                    2 => b.insert(i, byte),
-                    3 => {
-                        let j = at.index(b.len() - i) + i;
-                        let piece = b[i..j].to_vec();
-                        b.splice(j..j, piece);
-                    }
-                    _ => {
-                        b.remove(i);
-                    }
-                }
-            }
-            String::from_utf8_lossy(&b).into_owned()
-        })
+    (Just(seed), mutate::edits())
+        .prop_map(|(seed, edits)| mutate::mutate_text(seed.as_bytes(), edits))
 }
 
 fn check(text: &str, sets: &[String]) {

@@ -12,6 +12,9 @@ use proptest::prelude::*;
 use undulate_sweep::runner::compute_rows;
 use undulate_sweep::spec::Spec;
 
+#[path = "../../../tests/support/mutate.rs"]
+mod mutate;
+
 /// Valid specs, the seeds of the mutations.
 const SEEDS: [&str; 4] = [
     "set = [\"simulation.t_end=40\", \"simulation.samples=81\"]\nbatch = 2\n[parameters]\n\"coupling.gap\" = { from = 0.03, to = 0.07, step = 0.02 }\n\"coupling.head_inhibition\" = [-0.15, -0.25]\n",
@@ -148,33 +151,8 @@ fn generated() -> impl Strategy<Value = String> {
 
 /// A valid spec with a few byte-level edits.
 fn mutated() -> impl Strategy<Value = String> {
-    (
-        prop::sample::select(&SEEDS[..]),
-        prop::collection::vec((any::<prop::sample::Index>(), 0u8..5, any::<u8>()), 1..6),
-    )
-        .prop_map(|(seed, edits)| {
-            let mut b = seed.as_bytes().to_vec();
-            for (at, op, byte) in edits {
-                if b.is_empty() {
-                    break;
-                }
-                let i = at.index(b.len());
-                match op {
-                    0 => b[i] = byte,
-                    1 => b.truncate(i),
-                    2 => b.insert(i, byte),
-                    3 => {
-                        let j = at.index(b.len() - i) + i;
-                        let piece = b[i..j].to_vec();
-                        b.splice(j..j, piece);
-                    }
-                    _ => {
-                        b.remove(i);
-                    }
-                }
-            }
-            String::from_utf8_lossy(&b).into_owned()
-        })
+    (prop::sample::select(&SEEDS[..]), mutate::edits())
+        .prop_map(|(seed, edits)| mutate::mutate_text(seed.as_bytes(), edits))
 }
 
 fn check(text: &str) {
