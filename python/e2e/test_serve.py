@@ -19,6 +19,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 from playwright.sync_api import sync_playwright
 
 REPO = Path(__file__).resolve().parents[2]
@@ -28,19 +29,30 @@ TIMEOUT_MS = 60_000
 
 
 @pytest.fixture(scope="module")
-def server():
+def server(tmp_path_factory):
+    # The server's standard error goes to a file, not an unread pipe (a full pipe would stall
+    # it), and is shown when the server is found gone.
+    err_path = tmp_path_factory.mktemp("serve") / "stderr.txt"
+    err = open(err_path, "w")
     proc = subprocess.Popen(
         [BIN, "serve", "--port", "0"],
         stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        stderr=err,
         text=True,
     )
     line = proc.stdout.readline().strip()
-    assert line.startswith("serving http://127.0.0.1:"), (line, proc.stderr.read() if proc.poll() is not None else "")
+    assert line.startswith("serving http://127.0.0.1:"), (line, err_path.read_text())
     url = line.split(" ", 1)[1]
-    yield {"url": url, "proc": proc}
+    yield {"url": url, "proc": proc, "stderr": err_path}
     proc.terminate()
     proc.wait(timeout=10)
+    err.close()
+
+
+def alive(server):
+    """Fails with the server's exit status and standard error if it has gone."""
+    code = server["proc"].poll()
+    assert code is None, f"the server exited ({code}): {server['stderr'].read_text()}"
 
 
 @pytest.fixture(scope="module")
@@ -53,6 +65,7 @@ def browser():
 
 @pytest.fixture()
 def page(browser, server):
+    alive(server)
     # bypass_csp: the page allows no eval; the test's own probes (wait_for_function) need it.
     ctx = browser.new_context(viewport={"width": 1500, "height": 1250}, accept_downloads=True, bypass_csp=True)
     pg = ctx.new_page()
@@ -185,7 +198,15 @@ def test_200_rapid_slider_changes_and_still_serving(page, server):
           }
         }"""
     )
-    settle(page, timeout=180_000)
+    # Waits up to 180 s in short steps, so that a server gone is reported as such at once.
+    for _ in range(36):
+        try:
+            settle(page, timeout=5_000)
+            break
+        except PlaywrightTimeout:
+            alive(server)
+    else:
+        settle(page, timeout=1)
     s = page.evaluate("({gen: window.undulate.state.gen, answered: window.undulate.state.answered})")
     assert s["answered"] == s["gen"]
     assert page.locator('[role="alert"]').is_hidden()

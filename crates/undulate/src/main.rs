@@ -79,12 +79,29 @@ fn end_quietly_on_broken_pipe() {
     }
 }
 
+/// A server writes to sockets that its clients may close at any moment (a page that cancels a
+/// request, a tab closed mid-answer); a write there must fail for that connection only, not end
+/// the server, so `serve` ignores SIGPIPE again, as the Rust runtime does by default.
+#[cfg(unix)]
+fn keep_serving_on_broken_pipe() {
+    // SAFETY: setting a signal's disposition before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_IGN);
+    }
+}
+
 #[cfg(not(unix))]
 fn end_quietly_on_broken_pipe() {}
+
+#[cfg(not(unix))]
+fn keep_serving_on_broken_pipe() {}
 
 fn main() -> ExitCode {
     end_quietly_on_broken_pipe();
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Serve(_)) {
+        keep_serving_on_broken_pipe();
+    }
     clean_up_on_signals();
     let result = match cli.command {
         Command::Simulate(a) => cmd::simulate::run(a),

@@ -514,3 +514,54 @@ fn huge_values_are_clipped_in_sweep_spec_errors() {
         assert_eq!(err.trim().lines().count(), 1, "{err}");
     }
 }
+
+#[test]
+fn the_server_outlives_clients_that_hang_up_mid_answer() {
+    use std::io::{BufRead, BufReader, Read, Write};
+    use std::net::TcpStream;
+    let mut child = undulate()
+        .args(["serve", "--port", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("serving http://")
+        .and_then(|a| a.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("not the serving line: {line:?}"))
+        .to_string();
+    // Twenty pipelined requests, then the socket closed before the answers are read: the
+    // server's later writes meet a connection the client has reset (EPIPE), as when a page
+    // cancels its requests.
+    let requests = "GET /assets/app.js HTTP/1.1\r\nHost: test\r\n\r\n".repeat(20);
+    for _ in 0..30 {
+        let Ok(mut s) = TcpStream::connect(&addr) else {
+            break;
+        };
+        let _ = s.write_all(requests.as_bytes());
+        drop(s);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let gone = child.try_wait().unwrap();
+    let answer = TcpStream::connect(&addr).and_then(|mut s| {
+        s.write_all(b"GET /api/model HTTP/1.1\r\nHost: test\r\nConnection: close\r\n\r\n")?;
+        let mut text = String::new();
+        s.read_to_string(&mut text)?;
+        Ok(text)
+    });
+    let _ = child.kill();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        gone.is_none(),
+        "the server ended ({gone:?}): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer = answer.unwrap();
+    assert!(answer.starts_with("HTTP/1.1 200"), "{answer:.200}");
+}
