@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The bit-identity claim on a second architecture: builds the tests of undulate-core,
+# undulate-analysis and undulate-sweep for aarch64 (Linux, glibc) and runs them under qemu-user,
+# the fixed fingerprints of crates/undulate-sweep/tests/same_bits_everywhere.rs included.
+#
+# Needs rustup's aarch64-unknown-linux-gnu target (added here when missing), Debian's
+# gcc-aarch64-linux-gnu and libc6-dev-arm64-cross (the linker and the target's C library) and
+# qemu-user (`qemu-aarch64`); .ci/run installs them. Where the target or a tool cannot be had,
+# it says what is missing and skips (exit 0), unless UNDULATE_REQUIRE_EXTERNAL=1.
+#
+#   bash ci/aarch64.sh                 # every test of the three crates
+#   bash ci/aarch64.sh same_bits       # extra arguments go to the test binaries (a filter)
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+target=aarch64-unknown-linux-gnu
+
+skip() {
+  if [ "${UNDULATE_REQUIRE_EXTERNAL:-}" = 1 ]; then
+    echo "error: aarch64 tests: $1" >&2
+    exit 1
+  fi
+  echo "SKIPPED: aarch64 tests: $1"
+  exit 0
+}
+
+if ! rustup target list --installed 2>/dev/null | grep -qx "$target"; then
+  rustup target add "$target" >/dev/null 2>&1 || skip "rustup cannot install the $target target"
+fi
+command -v aarch64-linux-gnu-gcc >/dev/null || skip "no aarch64-linux-gnu-gcc (apt: gcc-aarch64-linux-gnu)"
+command -v qemu-aarch64 >/dev/null || skip "no qemu-aarch64 (apt: qemu-user)"
+sysroot=/usr/aarch64-linux-gnu
+[ -e "$sysroot/lib/ld-linux-aarch64.so.1" ] || skip "no aarch64 C library in $sysroot (apt: libc6-dev-arm64-cross)"
+
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc
+export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L $sysroot"
+# No debug information: the build is for running the tests once, and links much faster.
+export CARGO_PROFILE_RELEASE_DEBUG=0
+echo "aarch64 tests under $(qemu-aarch64 --version | head -1)"
+cargo test --release --target "$target" \
+  -p undulate-core -p undulate-analysis -p undulate-sweep --lib --tests -- "$@"
