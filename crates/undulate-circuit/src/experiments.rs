@@ -2,7 +2,6 @@
 //! coupling resistor (the paper's Fig. 6), the head oscillator pair with inhibition, and the
 //! comparison with oscilloscope recordings.
 
-use crate::figure::{Panel, Series, stacked};
 use crate::mapping::Mapping;
 use crate::network::{CircuitNetwork, Stage, StageKind};
 use crate::scope::ScopeTrace;
@@ -13,6 +12,7 @@ use std::path::Path;
 use undulate_core::coupling::EdgeRole;
 use undulate_core::model::{CircuitConfig, CircuitScale};
 use undulate_core::solver::{CrateIntegrator, SolveError, TimeGrid};
+use undulate_render::chart::{self, Format, Panel, Series, Stacked};
 
 /// Why an experiment failed.
 #[derive(Debug, thiserror::Error)]
@@ -26,6 +26,12 @@ pub enum ExperimentError {
     /// A measured trace has no period.
     #[error("{0}")]
     Signal(String),
+}
+
+/// Writes the experiment's panels, stacked, as a PNG of `size` pixels (drawn by undulate-render).
+fn write_figure(path: &Path, size: (u32, u32), panels: Vec<Panel>) -> Result<(), ExperimentError> {
+    chart::write_as(&Stacked { panels }, size, Format::Png, path)
+        .map_err(|e| ExperimentError::Figure(e.to_string()))
 }
 
 /// Solves `net` from rest with unit 0 kicked by +0.5 V, over `slow_times` R4 C2.
@@ -303,7 +309,7 @@ pub fn single(cfg: &CircuitConfig, figure: Option<&Path>) -> Result<SingleResult
                 ],
             },
         ];
-        stacked(path, 900, 800, &panels).map_err(ExperimentError::Figure)?;
+        write_figure(path, (900, 800), panels)?;
     }
     Ok(SingleResult {
         schematic,
@@ -511,7 +517,7 @@ pub fn pair(cfg: &CircuitConfig, figure: Option<&Path>) -> Result<PairResult, Ex
                 }],
             },
         ];
-        stacked(path, 900, 800, &panels).map_err(ExperimentError::Figure)?;
+        write_figure(path, (900, 800), panels)?;
     }
     Ok(PairResult {
         scale: "breadboard",
@@ -657,7 +663,7 @@ pub fn head(
                 ],
             },
         ];
-        stacked(path, 900, 800, &panels).map_err(ExperimentError::Figure)?;
+        write_figure(path, (900, 800), panels)?;
     }
     Ok(HeadResult {
         scale: match cfg.scale {
@@ -829,7 +835,7 @@ pub fn compare(
                 series: meas,
             },
         ];
-        stacked(path, 1000, 800, &panels).map_err(ExperimentError::Figure)?;
+        write_figure(path, (1000, 800), panels)?;
     }
     let mut samples = vec![(ch1.rows, ch1.t.len(), ch1.clipped)];
     if let Some(c) = ch2 {

@@ -28,7 +28,6 @@
 
 pub mod components;
 pub mod experiments;
-pub mod figure;
 pub mod mapping;
 pub mod netlist;
 pub mod network;

@@ -11,6 +11,9 @@
 //! * [`video`]: the moving worm, a thick body along the spline with the head marked, as GIF and
 //!   MP4; [`video::WormView`] fixes one frame of reference for a whole run.
 //! * [`diffraction`]: frames of the silhouette beside its log-scaled diffraction pattern.
+//! * [`chart`]: plain charts from plain data: the sweep's heat map and line plot
+//!   ([`chart::HeatMap`], [`chart::LinePlot`]) and the circuit experiments' stacked panels
+//!   ([`chart::Stacked`]), as SVG, PNG or JPEG.
 //! * [`figures`]: the whole set of `undulate render` for a run ([`render_run`] with
 //!   [`RenderOptions`]), which the command line and the Python package's `Run.render` call.
 //!
@@ -26,6 +29,7 @@
 //! assert!(rgb.iter().any(|&c| c < 128)); // something was drawn
 //! ```
 
+pub mod chart;
 pub mod colors;
 pub mod dashboard;
 pub mod diffraction;
@@ -47,6 +51,14 @@ pub enum RenderError {
         /// The figure.
         what: &'static str,
         /// The backend's message.
+        message: String,
+    },
+    /// Drawing a figure into a file failed.
+    #[error("cannot draw {path}: {message}")]
+    Figure {
+        /// The file.
+        path: String,
+        /// The backend's or encoder's message.
         message: String,
     },
     /// Nothing to draw, or inconsistent inputs.

@@ -1,7 +1,7 @@
 //! `POST /api/sweep`: a one- or two-parameter grid over the request's model, run by the sweep
 //! runner's row engine ([`undulate_sweep::runner::compute_rows`], the rows `undulate sweep`
 //! writes) with progress as server-sent events, and drawn at the end as `undulate sweep plot`
-//! draws it ([`undulate_sweep::plot::plot`]).
+//! draws it ([`undulate_sweep::plot::plot_bytes`]).
 //!
 //! The request is turned into a sweep spec (`set` = the request's overrides, `[parameters]` =
 //! its axes) and parsed by [`undulate_sweep::spec::Spec::parse`], so axes are written and refused
@@ -189,10 +189,8 @@ fn axis_values(spec: &Spec, i: usize) -> Vec<serde_json::Value> {
     })
 }
 
-/// The `sweep plot` figure of the rows as PNG bytes, drawn into a private temporary folder.
+/// The `sweep plot` figure of the rows as PNG bytes (drawn in memory by undulate-render).
 fn plot_png(p: &Prepared, table: &Table) -> Result<Vec<u8>, String> {
-    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
-    let path = dir.path().join("sweep.png");
     let spec = undulate_sweep::plot::PlotSpec {
         metric: p.metric.clone(),
         x: p.keys[0].clone(),
@@ -200,8 +198,7 @@ fn plot_png(p: &Prepared, table: &Table) -> Result<Vec<u8>, String> {
         by: None,
         size: (720, 540),
     };
-    undulate_sweep::plot::plot(table, &spec, &path)?;
-    std::fs::read(&path).map_err(|e| e.to_string())
+    undulate_sweep::plot::plot_bytes(table, &spec, undulate_render::chart::Format::Png)
 }
 
 /// Runs a prepared sweep, sending events through `send` (which answers false once the client
