@@ -23,6 +23,7 @@
 //! ```
 
 use crate::spec::SpecError;
+use crate::spec_file::{LESION_KEYS, LesionFile, NeuronName, Word, typed};
 use undulate_core::coupling::EdgeRole;
 use undulate_core::network::Network;
 
@@ -81,16 +82,6 @@ pub struct Lesioned {
     pub at_rest: Vec<usize>,
 }
 
-const KEYS: [&str; 7] = [
-    "name",
-    "remove_edge",
-    "scale_edge",
-    "remove_gap_below",
-    "scale_gap_below",
-    "silence",
-    "alpha",
-];
-
 impl Lesion {
     /// Parses one `[[lesions]]` table (for docs and tests).
     pub fn from_toml(text: &str) -> Result<Lesion, SpecError> {
@@ -103,136 +94,63 @@ impl Lesion {
         Lesion::parse("<lesion>", 0, &v)
     }
 
-    /// Parses `lesions[i]` of spec `origin`.
+    /// Parses `lesions[i]` of spec `origin` (serde: [`crate::spec_file::LesionFile`]).
     pub fn parse(origin: &str, i: usize, v: &toml::Value) -> Result<Lesion, SpecError> {
         let at = format!("lesions[{i}]");
         let err = |m: String| SpecError {
             origin: origin.to_string(),
             message: m,
         };
-        let show = crate::spec::show;
-        let Some(t) = v.as_table() else {
-            return Err(err(format!("{at} = {}: expected a table", show(v))));
+        let t: LesionFile = typed(origin, &at, v)?;
+        let Some(name) = t.name.map(|w| w.0) else {
+            return Err(err(format!(
+                "{at}.name: missing (it names the variant in the `lesion` column)"
+            )));
         };
-        for k in t.keys() {
-            if !KEYS.contains(&k.as_str()) {
-                return Err(err(format!(
-                    "unknown key `{at}.{k}`{}",
-                    undulate_core::suggest::did_you_mean(k, KEYS)
-                )));
-            }
-        }
-        let name = match t.get("name") {
-            Some(toml::Value::String(s)) if !s.is_empty() && s != "intact" => s.clone(),
-            Some(v) => {
-                return Err(err(format!(
-                    "{at}.name = {}: expected a non-empty name other than \"intact\"",
-                    show(v)
-                )));
-            }
-            None => {
-                return Err(err(format!(
-                    "{at}.name: missing (it names the variant in the `lesion` column)"
-                )));
-            }
-        };
-        let string = |key: &str, v: Option<&toml::Value>| -> Result<String, SpecError> {
-            v.and_then(|x| x.as_str())
-                .map(str::to_string)
+        let missing = |key: &str| err(format!("{at}.{key}: missing"));
+        let neuron = |key: &str, w: Option<Word<NeuronName>>| {
+            w.map(|w| w.0)
                 .ok_or_else(|| err(format!("{at}.{key}: expected a neuron name")))
         };
-        let number = |key: &str, v: Option<&toml::Value>| -> Result<f64, SpecError> {
-            match v {
-                Some(toml::Value::Float(x)) if x.is_finite() => Ok(*x),
-                Some(toml::Value::Integer(x)) => Ok(*x as f64),
-                Some(v) => Err(err(format!(
-                    "{at}.{key} = {}: expected a finite number",
-                    show(v)
-                ))),
-                None => Err(err(format!("{at}.{key}: missing"))),
-            }
-        };
-        let pair = |key: &str, v: Option<&toml::Value>| -> Result<usize, SpecError> {
-            match v {
-                Some(toml::Value::Integer(x)) if *x >= 0 => Ok(*x as usize),
-                Some(v) => Err(err(format!(
-                    "{at}.{key} = {}: expected a pair index (0 is the head)",
-                    show(v)
-                ))),
-                None => Err(err(format!("{at}.{key}: missing"))),
-            }
-        };
-        let list = |key: &str| -> Result<Vec<toml::Value>, SpecError> {
-            match t.get(key) {
-                None => Ok(Vec::new()),
-                Some(toml::Value::Array(a)) => Ok(a.clone()),
-                Some(v @ toml::Value::Table(_)) => Ok(vec![v.clone()]),
-                Some(v) => Err(err(format!(
-                    "{at}.{key} = {}: expected a list of tables",
-                    show(v)
-                ))),
-            }
-        };
         let mut ops = Vec::new();
-        for e in list("remove_edge")? {
-            let t = e.as_table().cloned().unwrap_or_default();
+        for e in t.remove_edge.unwrap_or_default().0 {
             ops.push(Op::RemoveEdge {
-                from: string("remove_edge.from", t.get("from"))?,
-                to: string("remove_edge.to", t.get("to"))?,
+                from: neuron("remove_edge.from", e.from)?,
+                to: neuron("remove_edge.to", e.to)?,
             });
         }
-        for e in list("scale_edge")? {
-            let t = e.as_table().cloned().unwrap_or_default();
+        for e in t.scale_edge.unwrap_or_default().0 {
             ops.push(Op::ScaleEdge {
-                from: string("scale_edge.from", t.get("from"))?,
-                to: string("scale_edge.to", t.get("to"))?,
-                factor: number("scale_edge.factor", t.get("factor"))?,
+                from: neuron("scale_edge.from", e.from)?,
+                to: neuron("scale_edge.to", e.to)?,
+                factor: e.factor.ok_or_else(|| missing("scale_edge.factor"))?.0,
             });
         }
-        if let Some(v) = t.get("remove_gap_below") {
+        if let Some(p) = t.remove_gap_below {
             ops.push(Op::ScaleGapBelow {
-                pair: pair("remove_gap_below", Some(v))?,
+                pair: p.0,
                 factor: 0.0,
             });
         }
-        if let Some(v) = t.get("scale_gap_below") {
-            let s = v.as_table().ok_or_else(|| {
-                err(format!(
-                    "{at}.scale_gap_below = {}: expected {{ pair = k, factor = f }}",
-                    show(v)
-                ))
-            })?;
+        if let Some(g) = t.scale_gap_below {
             ops.push(Op::ScaleGapBelow {
-                pair: pair("scale_gap_below.pair", s.get("pair"))?,
-                factor: number("scale_gap_below.factor", s.get("factor"))?,
+                pair: g.pair.ok_or_else(|| missing("scale_gap_below.pair"))?.0,
+                factor: g.factor.ok_or_else(|| missing("scale_gap_below.factor"))?.0,
             });
         }
-        match t.get("silence") {
-            None => {}
-            Some(toml::Value::Array(a)) => {
-                for x in a {
-                    ops.push(Op::Silence(string("silence", Some(x))?));
-                }
-            }
-            Some(x @ toml::Value::String(_)) => ops.push(Op::Silence(string("silence", Some(x))?)),
-            Some(v) => {
-                return Err(err(format!(
-                    "{at}.silence = {}: expected a list of neuron names",
-                    show(v)
-                )));
-            }
+        for n in t.silence.unwrap_or_default().0 {
+            ops.push(Op::Silence(n.0));
         }
-        for e in list("alpha")? {
-            let t = e.as_table().cloned().unwrap_or_default();
+        for a in t.alpha.unwrap_or_default().0 {
             ops.push(Op::Alpha {
-                pair: pair("alpha.pair", t.get("pair"))?,
-                value: number("alpha.value", t.get("value"))?,
+                pair: a.pair.ok_or_else(|| missing("alpha.pair"))?.0,
+                value: a.value.ok_or_else(|| missing("alpha.value"))?.0,
             });
         }
         if ops.is_empty() {
             return Err(err(format!(
                 "{at} ({name:?}): no operation (use one of {})",
-                KEYS[1..].join(", ")
+                LESION_KEYS[1..].join(", ")
             )));
         }
         Ok(Lesion { name, ops })

@@ -51,6 +51,7 @@ pub mod rows;
 pub mod runner;
 pub mod schedule;
 pub mod spec;
+mod spec_file;
 pub mod store;
 pub mod table;
 

@@ -31,6 +31,7 @@
 //! ```
 
 use crate::lesion::Lesion;
+use crate::spec_file::{Finite, GridFile, RangeFile, SpecFile, typed};
 use std::path::{Path, PathBuf};
 use undulate_core::model::Model;
 use undulate_core::suggest::did_you_mean;
@@ -285,21 +286,6 @@ fn permute(i: u64, n: u64, key: u64) -> u64 {
     }
 }
 
-const TOP_KEYS: [&str; 12] = [
-    "model",
-    "seed",
-    "batch",
-    "engine",
-    "set",
-    "parameters",
-    "sample",
-    "lesions",
-    "intact",
-    "noise",
-    "metrics",
-    "description",
-];
-
 /// A value as it appears in an error: TOML-like, on one line (strings with their escapes), and
 /// clipped to [`undulate_core::model::CLIP_CHARS`] characters plus its length when longer, so
 /// that a huge value (a 50 MB string) gives a short error.
@@ -344,34 +330,6 @@ impl Ctx<'_> {
         let key = undulate_core::model::clip(key);
         self.err(format!("{key} = {}: {reason}", show(v)))
     }
-    fn float(&self, key: &str, v: &toml::Value) -> Result<f64, SpecError> {
-        match v {
-            toml::Value::Float(x) if x.is_finite() => Ok(*x),
-            toml::Value::Integer(i) => Ok(*i as f64),
-            _ => Err(self.bad(key, v, "expected a finite number")),
-        }
-    }
-    fn uint(&self, key: &str, v: &toml::Value) -> Result<u64, SpecError> {
-        match v {
-            toml::Value::Integer(i) if *i >= 0 => Ok(*i as u64),
-            _ => Err(self.bad(key, v, "expected a non-negative integer")),
-        }
-    }
-    fn table<'v>(&self, key: &str, v: &'v toml::Value) -> Result<&'v toml::Table, SpecError> {
-        v.as_table()
-            .ok_or_else(|| self.bad(key, v, "expected a table"))
-    }
-    fn only(&self, key: &str, t: &toml::Table, allowed: &[&str]) -> Result<(), SpecError> {
-        for k in t.keys() {
-            if !allowed.contains(&k.as_str()) {
-                return Err(self.err(format!(
-                    "unknown key `{key}.{k}`{}",
-                    did_you_mean(k, allowed.iter().copied())
-                )));
-            }
-        }
-        Ok(())
-    }
 }
 
 /// The most values of one grid axis (as many as the default maximum of runs per sweep).
@@ -382,26 +340,22 @@ pub const MAX_AXIS_VALUES: u64 = 10_000_000;
 /// that the model refuses gives its runs a row with an `error`, like any run that fails).
 const CHECKED_VALUES: usize = 2_000;
 
-/// The values of a grid `{ from, to, step }`, both ends included.
-fn grid_values(
-    cx: &Ctx,
-    key: &str,
-    v: &toml::Value,
-    t: &toml::Table,
-) -> Result<Vec<Value>, SpecError> {
-    cx.only(key, t, &["from", "to", "step"])?;
-    let get = |name: &str| {
-        t.get(name)
+/// The values of a grid `{ from, to, step }` (`v`, at key `key`), both ends included.
+fn grid_values(cx: &Ctx, key: &str, v: &toml::Value) -> Result<Vec<Value>, SpecError> {
+    let grid: GridFile = typed(cx.origin, key, v)?;
+    let t = v.as_table().cloned().unwrap_or_default();
+    let need = |x: Option<Finite>, name: &str| {
+        x.map(|x| x.0)
             .ok_or_else(|| cx.bad(key, v, format!("a grid needs `{name}` (from, to, step)")))
     };
+    let (from, to, step) = (
+        need(grid.from, "from")?,
+        need(grid.to, "to")?,
+        need(grid.step, "step")?,
+    );
     let ints = ["from", "to", "step"]
         .iter()
         .all(|k| matches!(t.get(*k), Some(toml::Value::Integer(_))));
-    let (from, to, step) = (
-        cx.float(key, get("from")?)?,
-        cx.float(key, get("to")?)?,
-        cx.float(key, get("step")?)?,
-    );
     if step == 0.0 {
         return Err(cx.bad(key, v, "step must not be 0 (empty range)"));
     }
@@ -488,22 +442,22 @@ impl Spec {
                 e.message().lines().next().unwrap_or("")
             ))
         })?;
-        for k in root.keys() {
-            if !TOP_KEYS.contains(&k.as_str()) {
-                return Err(cx.err(format!("unknown key `{k}`{}", did_you_mean(k, TOP_KEYS))));
-            }
-        }
-        let model_path = match root.get("model") {
-            None => None,
-            Some(toml::Value::String(s)) => {
-                let p = PathBuf::from(s);
-                Some(match dir {
-                    Some(d) if p.is_relative() => d.join(p),
-                    _ => p,
-                })
-            }
-            Some(v) => return Err(cx.bad("model", v, "expected a path to a model file")),
+        let root = toml::Value::Table(root);
+        let file: SpecFile = typed(origin, "", &root)?;
+        // The value at `key` as the file has it, for the checks that follow.
+        let raw = |path: &[&str]| {
+            path.iter()
+                .try_fold(&root, |v, k| v.get(k))
+                .cloned()
+                .unwrap_or(toml::Value::Boolean(false))
         };
+        let model_path = file.model.map(|s| {
+            let p = PathBuf::from(s.0);
+            match dir {
+                Some(d) if p.is_relative() => d.join(p),
+                _ => p,
+            }
+        });
         let model_text = match &model_path {
             None => String::new(),
             Some(p) => std::fs::read_to_string(p).map_err(|e| {
@@ -513,95 +467,58 @@ impl Spec {
                 ))
             })?,
         };
-        let seed = root
-            .get("seed")
-            .map(|v| cx.uint("seed", v))
-            .transpose()?
-            .unwrap_or(0);
-        let batch = root
-            .get("batch")
-            .map(|v| cx.uint("batch", v))
-            .transpose()?
-            .unwrap_or(256);
+        let seed = file.seed.map_or(0, |x| x.0);
+        let batch = file.batch.map_or(256, |x| x.0);
         if batch == 0 {
             return Err(cx.bad("batch", &toml::Value::Integer(0), "must be at least 1"));
         }
-        let engine = match root.get("engine") {
-            None => Engine::Ensemble,
-            Some(toml::Value::String(s)) if s == "ensemble" => Engine::Ensemble,
-            Some(toml::Value::String(s)) if s == "single" => Engine::Single,
-            Some(v) => return Err(cx.bad("engine", v, "expected \"ensemble\" or \"single\"")),
+        let engine = match file.engine.as_ref().map(|w| w.0.as_str()) {
+            Some("single") => Engine::Single,
+            _ => Engine::Ensemble,
         };
-        let mut fixed: Vec<String> = match root.get("set") {
-            None => Vec::new(),
-            Some(toml::Value::Array(a)) => a
-                .iter()
-                .map(|x| {
-                    x.as_str()
-                        .map(str::to_string)
-                        .ok_or_else(|| cx.bad("set", x, "expected \"section.key=value\" strings"))
-                })
-                .collect::<Result<_, _>>()?,
-            Some(v) => {
-                return Err(cx.bad("set", v, "expected a list of \"section.key=value\" strings"));
-            }
-        };
+        let mut fixed: Vec<String> = file
+            .set
+            .map(|l| l.0.into_iter().map(|w| w.0).collect())
+            .unwrap_or_default();
 
         let mut axes = Vec::new();
-        if let Some(v) = root.get("parameters") {
-            for (key, val) in cx.table("parameters", v)? {
-                let name = format!("parameters.{key:?}");
-                let values = match val {
+        for (key, val) in file.parameters.unwrap_or_default().0 {
+            let name = format!("parameters.{key:?}");
+            let values =
+                match &val {
                     toml::Value::Array(a) => {
                         if a.is_empty() {
-                            return Err(cx.bad(&name, val, "empty list: give at least one value"));
+                            return Err(cx.bad(&name, &val, "empty list: give at least one value"));
                         }
                         a.iter()
                             .map(|x| {
                                 Value::from_toml(x).ok_or_else(|| {
                                     cx.bad(
                                         &name,
-                                        val,
+                                        &val,
                                         "list values must be numbers, booleans or strings",
                                     )
                                 })
                             })
                             .collect::<Result<Vec<_>, _>>()?
                     }
-                    toml::Value::Table(t) => grid_values(&cx, &name, val, t)?,
+                    toml::Value::Table(_) => grid_values(&cx, &name, &val)?,
                     other => vec![Value::from_toml(other).ok_or_else(|| {
-                        cx.bad(&name, val, "expected a list or { from, to, step }")
+                        cx.bad(&name, &val, "expected a list or { from, to, step }")
                     })?],
                 };
-                axes.push(Axis {
-                    key: key.clone(),
-                    values,
-                });
-            }
+            axes.push(Axis { key, values });
         }
 
-        let sample = match root.get("sample") {
+        let sample = match file.sample {
             None => None,
-            Some(v) => {
-                let t = cx.table("sample", v)?;
-                cx.only("sample", t, &["method", "runs", "seed", "ranges"])?;
-                let method = match t.get("method") {
-                    None => SampleMethod::LatinHypercube,
-                    Some(toml::Value::String(s)) if s == "random" => SampleMethod::Random,
-                    Some(toml::Value::String(s)) if s == "latin_hypercube" => {
-                        SampleMethod::LatinHypercube
-                    }
-                    Some(v) => {
-                        return Err(cx.bad(
-                            "sample.method",
-                            v,
-                            "expected \"random\" or \"latin_hypercube\"",
-                        ));
-                    }
+            Some(t) => {
+                let method = match t.method.as_ref().map(|w| w.0.as_str()) {
+                    Some("random") => SampleMethod::Random,
+                    _ => SampleMethod::LatinHypercube,
                 };
-                let runs = match t.get("runs") {
-                    Some(v) => cx.uint("sample.runs", v)?,
-                    None => return Err(cx.err("sample.runs: missing (how many points to draw)")),
+                let Some(runs) = t.runs.map(|x| x.0) else {
+                    return Err(cx.err("sample.runs: missing (how many points to draw)"));
                 };
                 if runs == 0 {
                     return Err(cx.bad(
@@ -610,36 +527,31 @@ impl Spec {
                         "must be at least 1 (empty sample)",
                     ));
                 }
-                let sseed = t
-                    .get("seed")
-                    .map(|v| cx.uint("sample.seed", v))
-                    .transpose()?
-                    .unwrap_or(seed);
-                let mut ranges = Vec::new();
-                let Some(rv) = t.get("ranges") else {
+                let sseed = t.seed.map_or(seed, |x| x.0);
+                let Some(rv) = t.ranges else {
                     return Err(
                         cx.err("sample.ranges: missing (the keys to sample and their ranges)")
                     );
                 };
-                for (key, val) in cx.table("sample.ranges", rv)? {
+                let mut ranges = Vec::new();
+                for (key, val) in rv.0 {
                     let name = format!("sample.ranges.{key:?}");
-                    let rt = cx.table(&name, val)?;
-                    cx.only(&name, rt, &["from", "to"])?;
-                    let (Some(f), Some(to)) = (rt.get("from"), rt.get("to")) else {
-                        return Err(cx.bad(&name, val, "a range needs `from` and `to`"));
+                    let r: RangeFile = typed(origin, &name, &val)?;
+                    let (Some(f), Some(to)) = (r.from, r.to) else {
+                        return Err(cx.bad(&name, &val, "a range needs `from` and `to`"));
                     };
-                    let (f, to) = (cx.float(&name, f)?, cx.float(&name, to)?);
+                    let (f, to) = (f.0, to.0);
                     if !(to > f) {
                         return Err(cx.bad(
                             &name,
-                            val,
+                            &val,
                             "empty range: `to` must be greater than `from`",
                         ));
                     }
-                    if axes.iter().any(|a| &a.key == key) {
-                        return Err(cx.bad(&name, val, "this key is also in [parameters]"));
+                    if axes.iter().any(|a| a.key == key) {
+                        return Err(cx.bad(&name, &val, "this key is also in [parameters]"));
                     }
-                    ranges.push((key.clone(), f, to));
+                    ranges.push((key, f, to));
                 }
                 if ranges.is_empty() {
                     return Err(
@@ -656,39 +568,29 @@ impl Spec {
         };
 
         let mut noise = NoiseSpec::default();
-        if let Some(v) = root.get("noise") {
-            let t = cx.table("noise", v)?;
-            cx.only("noise", t, &["strength", "dt", "replicates", "neurons"])?;
-            if let Some(x) = t.get("strength") {
-                noise.strength = cx.float("noise.strength", x)?;
+        if let Some(t) = file.noise {
+            if let Some(x) = t.strength {
+                noise.strength = x.0;
                 if noise.strength < 0.0 {
-                    return Err(cx.bad("noise.strength", x, "must not be negative"));
+                    let v = raw(&["noise", "strength"]);
+                    return Err(cx.bad("noise.strength", &v, "must not be negative"));
                 }
             }
-            if let Some(x) = t.get("dt") {
-                noise.dt = cx.float("noise.dt", x)?;
+            if let Some(x) = t.dt {
+                noise.dt = x.0;
                 if !(noise.dt > 0.0) {
-                    return Err(cx.bad("noise.dt", x, "must be positive"));
+                    return Err(cx.bad("noise.dt", &raw(&["noise", "dt"]), "must be positive"));
                 }
             }
-            if let Some(x) = t.get("replicates") {
-                noise.replicates = cx.uint("noise.replicates", x)?;
+            if let Some(x) = t.replicates {
+                noise.replicates = x.0;
                 if noise.replicates == 0 {
-                    return Err(cx.bad("noise.replicates", x, "must be at least 1"));
+                    let v = raw(&["noise", "replicates"]);
+                    return Err(cx.bad("noise.replicates", &v, "must be at least 1"));
                 }
             }
-            if let Some(x) = t.get("neurons") {
-                noise.neurons = match x {
-                    toml::Value::Array(a) => a
-                        .iter()
-                        .map(|n| {
-                            n.as_str()
-                                .map(str::to_string)
-                                .ok_or_else(|| cx.bad("noise.neurons", x, "expected neuron names"))
-                        })
-                        .collect::<Result<_, _>>()?,
-                    _ => return Err(cx.bad("noise.neurons", x, "expected a list of neuron names")),
-                };
+            if let Some(l) = t.neurons {
+                noise.neurons = l.0.into_iter().map(|w| w.0).collect();
             }
         }
 
@@ -697,78 +599,60 @@ impl Spec {
             lyapunov: false,
             dt: 0.5,
         };
-        if let Some(v) = root.get("metrics") {
-            let t = cx.table("metrics", v)?;
-            cx.only(
-                "metrics",
-                t,
-                &[
-                    "dt",
-                    "lyapunov",
-                    "threshold",
-                    "hysteresis",
-                    "t_min",
-                    "lock_tolerance",
-                    "jitter_tolerance",
-                    "muscle_sigma",
-                ],
-            )?;
-            for (k, x) in t {
-                let key = format!("metrics.{k}");
-                match k.as_str() {
-                    "dt" => {
-                        metrics.dt = cx.float(&key, x)?;
-                        if !(metrics.dt >= 0.0 && metrics.dt.is_finite()) {
-                            return Err(cx.bad(
-                                &key,
-                                x,
-                                "must be positive (or 0 for the model's own grid)",
-                            ));
-                        }
-                    }
-                    "lyapunov" => {
-                        metrics.lyapunov = x
-                            .as_bool()
-                            .ok_or_else(|| cx.bad(&key, x, "expected true or false"))?
-                    }
-                    "threshold" => metrics.wave.threshold = cx.float(&key, x)?,
-                    "hysteresis" => metrics.wave.hysteresis = cx.float(&key, x)?,
-                    "t_min" => metrics.wave.t_min = Some(cx.float(&key, x)?),
-                    "lock_tolerance" => metrics.wave.lock_tolerance = cx.float(&key, x)?,
-                    "jitter_tolerance" => metrics.wave.jitter_tolerance = cx.float(&key, x)?,
-                    // The metrics filter with each run's own `[muscles]`; this older key is
-                    // kept as a fixed `muscles.sigma` override of every run (swept values of
-                    // `muscles.sigma` still apply after it).
-                    _ => {
-                        let sigma = cx.float(&key, x)?;
-                        if !(sigma > 0.0) {
-                            return Err(cx.bad(
-                                &key,
-                                x,
-                                "must be a positive number of time units (it sets muscles.sigma)",
-                            ));
-                        }
-                        fixed.push(format!("muscles.sigma={sigma:?}"));
-                    }
+        if let Some(t) = file.metrics {
+            if let Some(x) = t.dt {
+                metrics.dt = x.0;
+                if !(metrics.dt >= 0.0) {
+                    return Err(cx.bad(
+                        "metrics.dt",
+                        &raw(&["metrics", "dt"]),
+                        "must be positive (or 0 for the model's own grid)",
+                    ));
                 }
+            }
+            if let Some(x) = t.lyapunov {
+                metrics.lyapunov = x.0;
+            }
+            let w = &mut metrics.wave;
+            for (x, slot) in [
+                (t.threshold, &mut w.threshold),
+                (t.hysteresis, &mut w.hysteresis),
+                (t.lock_tolerance, &mut w.lock_tolerance),
+                (t.jitter_tolerance, &mut w.jitter_tolerance),
+            ] {
+                if let Some(x) = x {
+                    *slot = x.0;
+                }
+            }
+            if let Some(x) = t.t_min {
+                w.t_min = Some(x.0);
+            }
+            // The metrics filter with each run's own `[muscles]`; this older key is kept as a
+            // fixed `muscles.sigma` override of every run (swept values of `muscles.sigma` still
+            // apply after it).
+            if let Some(x) = t.muscle_sigma {
+                let sigma = x.0;
+                if !(sigma > 0.0) {
+                    return Err(cx.bad(
+                        "metrics.muscle_sigma",
+                        &raw(&["metrics", "muscle_sigma"]),
+                        "must be a positive number of time units (it sets muscles.sigma)",
+                    ));
+                }
+                fixed.push(format!("muscles.sigma={sigma:?}"));
             }
         }
 
-        let lesions = match root.get("lesions") {
-            None => Vec::new(),
-            Some(toml::Value::Array(a)) => a
-                .iter()
-                .enumerate()
-                .map(|(i, x)| Lesion::parse(&cx_origin(origin), i, x))
-                .collect::<Result<Vec<_>, _>>()?,
-            Some(v) => return Err(cx.bad("lesions", v, "expected [[lesions]] tables")),
-        };
-        Lesion::check_names(&cx_origin(origin), &lesions)?;
-        let intact = match root.get("intact") {
-            None => true,
-            Some(toml::Value::Boolean(b)) => *b,
-            Some(v) => return Err(cx.bad("intact", v, "expected true or false")),
-        };
+        let lesions = file
+            .lesions
+            .unwrap_or_default()
+            .0
+            .iter()
+            .enumerate()
+            .map(|(i, x)| Lesion::parse(origin, i, x))
+            .collect::<Result<Vec<_>, _>>()?;
+        Lesion::check_names(origin, &lesions)?;
+        let intact = file.intact.is_none_or(|b| b.0);
         if !intact && lesions.is_empty() {
             return Err(cx.bad(
                 "intact",
@@ -1003,10 +887,6 @@ impl Spec {
                 .chain(undulate_core::VERSION.bytes()),
         )
     }
-}
-
-fn cx_origin(origin: &str) -> String {
-    origin.to_string()
 }
 
 #[cfg(test)]
