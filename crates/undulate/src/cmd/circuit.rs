@@ -235,9 +235,6 @@ pub fn run(cmd: CircuitCommand) -> Result<()> {
                 allow_large: false,
             };
             let loaded = margs.load_unchecked()?;
-            if !(a.r_c.is_finite() && a.r_c > 0.0) {
-                anyhow::bail!("--r-c {}: must be a positive number of ohms", a.r_c);
-            }
             let ch1 = read_tektronix(&a.ch1)?;
             let ch2 = a.ch2.as_ref().map(|p| read_tektronix(p)).transpose()?;
             ensure_dir(&a.out)?;

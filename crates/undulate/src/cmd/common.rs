@@ -90,10 +90,65 @@ pub fn float_in(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clon
     }
 }
 
+/// A clap value parser for a finite number > 0 (times, lengths, scales, tolerances), so that a
+/// bad flag gets clap's one-line error and exit status 2.
+pub fn positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(_) => Err(format!("{}: must be a positive number", shorten(s))),
+        Err(_) => Err(format!("{} is not a number", shorten(s))),
+    }
+}
+
+/// A clap value parser for a finite number in the open interval `(lo, hi)`.
+pub fn float_between(
+    lo: f64,
+    hi: f64,
+) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync {
+    move |s: &str| {
+        let x: f64 = s
+            .trim()
+            .parse()
+            .map_err(|_| format!("{} is not a number", shorten(s)))?;
+        if x > lo && x < hi {
+            Ok(x)
+        } else {
+            Err(format!("{x}: must be in ({lo}, {hi})"))
+        }
+    }
+}
+
+/// A clap value parser for a count in `lo..=hi` as a `usize` (clap's ranged `u64` parser, so
+/// the error is clap's own: `N is not in LO..=HI`).
+pub fn count_in(lo: u64, hi: u64) -> impl clap::builder::TypedValueParser<Value = usize> {
+    clap::builder::TypedValueParser::map(clap::value_parser!(u64).range(lo..=hi), |v| v as usize)
+}
+
 /// Checks a `--frame-step`: positive, finite and at least the sampling interval `dt`
 /// (`undulate_render::figures::check_frame_step`).
 pub fn check_frame_step(step: f64, dt: f64) -> Result<()> {
     Ok(undulate_render::figures::check_frame_step(step, dt)?)
+}
+
+/// Loads the model for a run, checks `--frame-step` against its sampling interval and solves
+/// it: the start of every command that makes frames of a run (`render`, `diffraction`,
+/// `export wcon`).
+pub fn simulate_for_frames(
+    model: &ModelArgs,
+    frame_step: f64,
+) -> Result<(Loaded, undulate_core::Run)> {
+    let loaded = model.load()?;
+    check_frame_step(frame_step, loaded.model.simulation.dt())?;
+    let run = undulate_core::simulate(&loaded.model)
+        .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
+    Ok((loaded, run))
+}
+
+/// Prints a library's notes for the user (ffmpeg not found, ...) on stderr.
+pub fn print_notes(notes: &[String]) {
+    for note in notes {
+        eprintln!("note: {note}");
+    }
 }
 
 /// An error chain on one line: `outer: inner: root`.

@@ -1,8 +1,8 @@
 //! `undulate diffraction`: laser-diffraction patterns of the moving worm (a video of silhouette
 //! and far field) and the intensity time series at chosen detector points (CSV).
 
-use super::common::ModelArgs;
-use anyhow::{Context, Result};
+use super::common::{ModelArgs, count_in, positive};
+use anyhow::Result;
 use std::path::PathBuf;
 use undulate_render::diffraction::{DiffractionOptions, render_diffraction};
 
@@ -15,13 +15,13 @@ pub struct Args {
     #[arg(long, short, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
     /// Grid size N (N x N pixels; a power of two is fastest).
-    #[arg(long, value_name = "N", default_value_t = 256)]
+    #[arg(long, value_name = "N", default_value_t = 256, value_parser = count_in(8, 2048))]
     pub grid: usize,
     /// Side of the square field of view, in body lengths (centred on the worm's centroid).
-    #[arg(long, value_name = "L", default_value_t = 1.5)]
+    #[arg(long, value_name = "L", default_value_t = 1.5, value_parser = positive)]
     pub field: f64,
     /// Model time between frames.
-    #[arg(long, value_name = "DT", default_value_t = 1.0)]
+    #[arg(long, value_name = "DT", default_value_t = 1.0, value_parser = positive)]
     pub frame_step: f64,
     /// First time (model units; default 200 before the run's end).
     #[arg(long, value_name = "T")]
@@ -33,13 +33,13 @@ pub struct Args {
     #[arg(long = "detector", value_name = "KX,KY", value_parser = parse_detector, allow_hyphen_values = true)]
     pub detectors: Vec<(i64, i64)>,
     /// Dynamic range of the log-scaled pattern image, in decades.
-    #[arg(long, default_value_t = 6.0)]
+    #[arg(long, default_value_t = 6.0, value_parser = positive)]
     pub decades: f64,
     /// Video frames per second.
-    #[arg(long, default_value_t = 25)]
+    #[arg(long, default_value_t = 25, value_parser = clap::value_parser!(u32).range(1..=120))]
     pub fps: u32,
     /// Screen pixels per grid pixel in the video.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=8))]
     pub zoom: u32,
     /// Skip the video (GIF and MP4); write only the CSV.
     #[arg(long)]
@@ -79,14 +79,9 @@ pub fn run(args: Args) -> Result<()> {
         ffmpeg: None,
     };
     opts.validate()?;
-    let loaded = args.model.load()?;
-    super::common::check_frame_step(args.frame_step, loaded.model.simulation.dt())?;
-    let run = undulate_core::simulate(&loaded.model)
-        .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
+    let (loaded, run) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
     let s = render_diffraction(&loaded.model, &loaded.provenance, &run, &opts, &args.out)?;
-    for note in &s.notes {
-        eprintln!("note: {note}");
-    }
+    super::common::print_notes(&s.notes);
     if s.frames_touching_edge > 0 {
         eprintln!(
             "warning: in {} of {} frames the body reaches the edge of the {}-body-length field; enlarge --field",

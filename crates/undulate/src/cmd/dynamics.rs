@@ -20,7 +20,8 @@ pub struct Args {
     #[arg(long, value_name = "CLASS", default_value = "body")]
     pub class: String,
     /// Precision of the oscillation boundary in alpha.
-    #[arg(long, value_name = "TOL", default_value_t = 1e-6)]
+    #[arg(long, value_name = "TOL", default_value_t = 1e-6,
+          value_parser = super::common::float_between(0.0, 0.1))]
     pub tol: f64,
     /// Print JSON instead of text.
     #[arg(long)]
@@ -49,11 +50,6 @@ const NOTE: &str = "the paper's alpha_0 ~ 0.467 is the piecewise-linear (Keener)
 
 /// Runs `dynamics`.
 pub fn run(args: Args) -> Result<()> {
-    anyhow::ensure!(
-        args.tol.is_finite() && args.tol > 0.0 && args.tol < 0.1,
-        "--tol {}: must be in (0, 0.1)",
-        args.tol
-    );
     let loaded = args.model.load_unchecked()?;
     let Some(class) = loaded.model.neurons.get(&args.class) else {
         let known: Vec<&String> = loaded.model.neurons.keys().collect();

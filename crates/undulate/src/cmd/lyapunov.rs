@@ -18,7 +18,7 @@ pub struct Args {
     #[arg(long, value_name = "NAME")]
     pub column: String,
     /// Sampling interval (default: from the file's `t` column or WCON times, which must be uniform).
-    #[arg(long, value_name = "DT")]
+    #[arg(long, value_name = "DT", value_parser = super::common::positive)]
     pub dt: Option<f64>,
     /// Embedding dimension (default: false nearest neighbours).
     #[arg(long, value_name = "M")]

@@ -1,8 +1,8 @@
 //! `undulate render`: the dashboard (PNG + SVG), the phase-plane figure and the moving worm (GIF,
 //! and MP4 when ffmpeg is on PATH), drawn and written by `undulate_render::render_run`.
 
-use super::common::ModelArgs;
-use anyhow::{Context, Result};
+use super::common::{ModelArgs, count_in, positive};
+use anyhow::Result;
 use std::path::PathBuf;
 use undulate_render::{RenderOptions, render_run};
 
@@ -15,16 +15,16 @@ pub struct Args {
     #[arg(long, short, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
     /// Time span of the dashboard's traces and kymograph: the last WINDOW time units of the run.
-    #[arg(long, value_name = "T", default_value_t = 200.0)]
+    #[arg(long, value_name = "T", default_value_t = 200.0, value_parser = positive)]
     pub window: f64,
     /// Postures in the dashboard's film strip (spread over one head period).
-    #[arg(long, value_name = "N", default_value_t = 8)]
+    #[arg(long, value_name = "N", default_value_t = 8, value_parser = count_in(1, 1000))]
     pub film: usize,
     /// Model time between video frames.
-    #[arg(long, value_name = "DT", default_value_t = 2.0)]
+    #[arg(long, value_name = "DT", default_value_t = 2.0, value_parser = positive)]
     pub frame_step: f64,
     /// Video frames per second.
-    #[arg(long, default_value_t = 25)]
+    #[arg(long, default_value_t = 25, value_parser = clap::value_parser!(u32).range(1..=120))]
     pub fps: u32,
     /// Video frame size in pixels, WIDTHxHEIGHT (even numbers).
     #[arg(long, value_name = "WxH", default_value = "640x400", value_parser = parse_size)]
@@ -56,14 +56,9 @@ pub fn run(args: Args) -> Result<()> {
         ffmpeg: None,
     };
     opts.validate()?;
-    let loaded = args.model.load()?;
-    super::common::check_frame_step(args.frame_step, loaded.model.simulation.dt())?;
-    let run = undulate_core::simulate(&loaded.model)
-        .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
+    let (loaded, run) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
     let summary = render_run(&loaded.model, &loaded.provenance, &run, &opts, &args.out)?;
-    for note in &summary.notes {
-        eprintln!("note: {note}");
-    }
+    super::common::print_notes(&summary.notes);
     eprintln!(
         "rendered {} -> {}",
         summary.outputs.join(", "),

@@ -54,7 +54,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub force: bool,
     /// Refuse sweeps of more runs than this (all shards together).
-    #[arg(long, value_name = "N", default_value_t = runner::DEFAULT_MAX_RUNS)]
+    #[arg(long, value_name = "N", default_value_t = runner::DEFAULT_MAX_RUNS,
+          value_parser = clap::value_parser!(u64).range(1..))]
     pub max_runs: u64,
 }
 

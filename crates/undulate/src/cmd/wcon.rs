@@ -91,13 +91,15 @@ pub struct Args {
     #[arg(long, short, value_name = "FILE", default_value = "out/worm.wcon")]
     pub out: PathBuf,
     /// Seconds per model time unit (default: the head period of 37.7 units becomes 1.9 s).
-    #[arg(long, value_name = "S", default_value_t = WconScale::default().seconds_per_time_unit)]
+    #[arg(long, value_name = "S", default_value_t = WconScale::default().seconds_per_time_unit,
+          value_parser = super::common::positive)]
     pub seconds_per_unit: f64,
     /// Millimetres per body length.
-    #[arg(long, value_name = "MM", default_value_t = WconScale::default().mm_per_body_length)]
+    #[arg(long, value_name = "MM", default_value_t = WconScale::default().mm_per_body_length,
+          value_parser = super::common::positive)]
     pub mm_per_length: f64,
     /// Model time between exported frames.
-    #[arg(long, value_name = "DT", default_value_t = 1.0)]
+    #[arg(long, value_name = "DT", default_value_t = 1.0, value_parser = super::common::positive)]
     pub frame_step: f64,
     /// First exported time (model units; default the run's start).
     #[arg(long, value_name = "T")]
@@ -109,21 +111,8 @@ pub struct Args {
 
 /// Runs `export wcon`.
 pub fn run(args: Args) -> Result<()> {
-    for (flag, v) in [
-        ("--seconds-per-unit", args.seconds_per_unit),
-        ("--mm-per-length", args.mm_per_length),
-        ("--frame-step", args.frame_step),
-    ] {
-        anyhow::ensure!(
-            v.is_finite() && v > 0.0,
-            "{flag} {v}: must be a positive number"
-        );
-    }
-    let loaded = args.model.load()?;
-    super::common::check_frame_step(args.frame_step, loaded.model.simulation.dt())?;
+    let (loaded, run) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
     let model = &loaded.model;
-    let run = undulate_core::simulate(model)
-        .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
     let scale = WconScale {
         seconds_per_time_unit: args.seconds_per_unit,
         mm_per_body_length: args.mm_per_length,

@@ -19,17 +19,12 @@ pub struct Args {
     #[arg(long, value_name = "METH", default_value = "cvode")]
     pub method: String,
     /// Relative tolerance for XPPAUT's adaptive methods.
-    #[arg(long, value_name = "TOL", default_value_t = 1e-10)]
+    #[arg(long, value_name = "TOL", default_value_t = 1e-10, value_parser = super::common::positive)]
     pub tol: f64,
 }
 
 /// Runs `export ode`.
 pub fn run(args: Args) -> Result<()> {
-    anyhow::ensure!(
-        args.tol.is_finite() && args.tol > 0.0,
-        "--tol {}: must be a positive number",
-        args.tol
-    );
     anyhow::ensure!(
         !args.method.is_empty() && args.method.chars().all(|c| c.is_ascii_alphanumeric()),
         "--method {:?}: must be an XPPAUT method name such as cvode, dp83, stiff or rungekutta",
