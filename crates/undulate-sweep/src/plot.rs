@@ -216,13 +216,8 @@ mod tests {
             assert!(check_out(&out).is_err());
             assert!(!out.exists());
         }
-        // Nothing but the figures (no temporary files left).
-        let left: Vec<_> = std::fs::read_dir(dir.path())
-            .unwrap()
-            .flatten()
-            .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
-            .collect();
-        assert!(left.is_empty(), "{left:?}");
+        // The writing itself (atomic, no temporary files left) is undulate_render::chart's,
+        // tested there.
     }
 
     #[test]

@@ -545,6 +545,16 @@ mod tests {
         .unwrap();
         assert_eq!(l.silence.unwrap().0[0].0, "D4");
         assert_eq!(l.remove_edge.unwrap().0.len(), 1);
+        // Unknown keys are refused inside the operations' tables too.
+        let e = parse::<LesionFile>(
+            "lesions[0]",
+            "scale_edge = [{ from = \"V2\", to = \"V3\", factr = 0.5 }]\n",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e,
+            "f.toml: unknown key `lesions[0].scale_edge[0].factr` (did you mean `factor`?)"
+        );
         let e = parse::<NoiseFile>("noise", "neurons = \"V1\"\n").unwrap_err();
         assert_eq!(
             e,
