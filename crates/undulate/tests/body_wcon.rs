@@ -113,10 +113,16 @@ fn bad_scale_is_an_error() {
         ])
         .output()
         .unwrap();
-    assert!(!o.status.success());
+    // Refused by the argument parser (clap's error, exit status 2): one error line naming the
+    // flag, the value and the reason, then only clap's pointer to --help.
+    assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
     assert!(
-        err.contains("--seconds-per-unit 0") && err.trim().lines().count() == 1,
+        lines.len() == 2
+            && lines[0].contains("'0' for '--seconds-per-unit")
+            && lines[0].contains("must be a positive number")
+            && lines[1].contains("--help"),
         "{err}"
     );
 }

@@ -95,7 +95,7 @@ pub fn float_in(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clon
 pub fn positive(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        Ok(_) => Err(format!("{}: must be a positive number", shorten(s))),
+        Ok(v) => Err(format!("{v}: must be a positive number")),
         Err(_) => Err(format!("{} is not a number", shorten(s))),
     }
 }
