@@ -722,6 +722,61 @@ pub fn scope_setup(cfg: &CircuitConfig, r_c: f64) -> CircuitNetwork {
     net
 }
 
+/// The simulated scope setup after its transient: both channels, their periods and the lag.
+#[derive(Debug, Clone)]
+pub struct ScopeSimulation {
+    /// Sample times (s), 1 ms apart, from 20 slow times `R4 C2` on.
+    pub t: Vec<f64>,
+    /// Membrane voltage of unit 0, the driving neuron (V).
+    pub ch1: Vec<f64>,
+    /// Membrane voltage of unit 1, the driven neuron (V).
+    pub ch2: Vec<f64>,
+    /// Period of `ch1`.
+    pub ch1_period: PeriodEstimate,
+    /// Period of `ch2`.
+    pub ch2_period: PeriodEstimate,
+    /// Lag of `ch2` behind `ch1` (s), as [`signal::lag`] measures it on recordings.
+    pub lag_s: f64,
+}
+
+/// Solves a two-unit scope setup (such as [`scope_setup`], or one whose units carry their own
+/// component values) from rest, the driving unit kicked up and the driven one down, long enough
+/// to cover a recorded `window_s` after a transient of 20 slow times, and measures what
+/// [`compare`] measures on the recording.
+pub fn simulate_scope(
+    net: &CircuitNetwork,
+    window_s: f64,
+) -> Result<ScopeSimulation, ExperimentError> {
+    let sig = |e: signal::SignalError, what: &str| ExperimentError::Signal(format!("{what}: {e}"));
+    let slow = net.components.slow_time();
+    // Room for the alignment shift (up to a period) on both sides of the recorded window.
+    let t_end = 20.0 * slow + window_s.max(4.0 * slow) + 4.0 * slow;
+    let mut y0 = CircuitSystem::new(net).rest();
+    y0[0] += 0.5;
+    y0[1] -= 0.5;
+    let tr = run(
+        net,
+        Some(y0),
+        t_end,
+        ((t_end / 1e-3).round() as usize + 1).max(1001),
+    )?;
+    let (t, s1) = tail(&tr, 0, 20.0 * slow);
+    let (_, s2) = tail(&tr, 1, 20.0 * slow);
+    let p1 = signal::period(t, s1).map_err(|e| sig(e, "simulated CH1"))?;
+    let p2 = signal::period(t, s2).map_err(|e| sig(e, "simulated CH2"))?;
+    let s_lag = signal::lag(t, s1, t, s2, p1.period_s)
+        .map_err(|e| sig(e, "simulated lag"))?
+        .0;
+    Ok(ScopeSimulation {
+        t: t.to_vec(),
+        ch1: s1.to_vec(),
+        ch2: s2.to_vec(),
+        ch1_period: p1,
+        ch2_period: p2,
+        lag_s: s_lag,
+    })
+}
+
 /// Compares recorded traces with the simulated breadboard setup and writes the figure (simulation
 /// above, measurement below).
 pub fn compare(
@@ -745,26 +800,10 @@ pub fn compare(
         None => None,
     };
     let net = scope_setup(cfg, r_c);
-    let slow = net.components.slow_time();
     let window = ch1.t.last().copied().unwrap_or(0.0) - ch1.t.first().copied().unwrap_or(0.0);
-    // Room for the alignment shift (up to a period) on both sides of the recorded window.
-    let t_end = 20.0 * slow + window.max(4.0 * slow) + 4.0 * slow;
-    let mut y0 = CircuitSystem::new(&net).rest();
-    y0[0] += 0.5;
-    y0[1] -= 0.5;
-    let tr = run(
-        &net,
-        Some(y0),
-        t_end,
-        ((t_end / 1e-3).round() as usize + 1).max(1001),
-    )?;
-    let (t, s1) = tail(&tr, 0, 20.0 * slow);
-    let (_, s2) = tail(&tr, 1, 20.0 * slow);
-    let p1 = signal::period(t, s1).map_err(|e| sig(e, "simulated CH1"))?;
-    let p2 = signal::period(t, s2).map_err(|e| sig(e, "simulated CH2"))?;
-    let s_lag = signal::lag(t, s1, t, s2, p1.period_s)
-        .map_err(|e| sig(e, "simulated lag"))?
-        .0;
+    let sim = simulate_scope(&net, window)?;
+    let (t, s1, s2) = (&sim.t[..], &sim.ch1[..], &sim.ch2[..]);
+    let (p1, p2, s_lag) = (sim.ch1_period, sim.ch2_period, sim.lag_s);
     if let Some(path) = figure {
         // Align the simulation's first CH1 event with the measurement's.
         let me = signal::crossings(&ch1.t, &ch1.v)

@@ -12,6 +12,17 @@ pub struct Unit {
     pub name: String,
     /// Bias voltage Vb behind R4 (V).
     pub vb: f64,
+    /// This unit's own component values, where they differ from the network's (a breadboard's
+    /// parts within their tolerances); `None`: the network's [`CircuitNetwork::components`].
+    pub components: Option<Components>,
+}
+
+impl Unit {
+    /// The components this unit is built from: its own, or else the network's `shared` ones.
+    #[inline]
+    pub fn components<'a>(&'a self, shared: &'a Components) -> &'a Components {
+        self.components.as_ref().unwrap_or(shared)
+    }
 }
 
 /// Which kind of coupling stage.
@@ -73,7 +84,8 @@ impl DiodeModel {
     }
 }
 
-/// Neuron units and coupling stages, all with the same components.
+/// Neuron units and coupling stages, all with the same components unless a unit has its own
+/// ([`Unit::components`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CircuitNetwork {
     /// The neuron units' components.
@@ -105,6 +117,7 @@ impl CircuitNetwork {
         self.units.push(Unit {
             name: name.to_string(),
             vb,
+            components: None,
         });
         self.units.len() - 1
     }

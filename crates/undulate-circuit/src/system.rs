@@ -30,8 +30,9 @@ impl<'a> CircuitSystem<'a> {
     /// The node current is strictly decreasing in `V` (R1 outweighs the negative resistance), so the
     /// point is unique; it is found by bisection.
     pub fn rest_state(&self, i: usize) -> (f64, f64) {
-        let c = &self.net.components;
-        let vb = self.net.units[i].vb;
+        let unit = &self.net.units[i];
+        let c = unit.components(&self.net.components);
+        let vb = unit.vb;
         let h = |v: f64| (c.u1(v) - v) / c.r3 + (c.clip(vb) - v) / c.r1;
         let (mut lo, mut hi) = (-4.0 * c.supply - vb.abs(), 4.0 * c.supply + vb.abs());
         for _ in 0..200 {
@@ -77,11 +78,11 @@ impl OdeRhs for CircuitSystem<'_> {
 
     fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
         let net = self.net;
-        let c = &net.components;
         let n = net.units.len();
         let (v, u) = y.split_at(n);
         let (dv, du) = dy.split_at_mut(n);
         for i in 0..n {
+            let c = net.units[i].components(&net.components);
             let vb = net.units[i].vb;
             let p = v[i] - u[i];
             let i_node = (c.u1(v[i]) - v[i]) / c.r3 + (c.clip(p) - v[i]) / c.r1 - (p - vb) / c.r4;
@@ -91,8 +92,8 @@ impl OdeRhs for CircuitSystem<'_> {
         for s in &net.stages {
             dv[s.to] += net.stage_current(s, v[s.from], v[s.to]);
         }
-        for d in dv.iter_mut() {
-            *d /= c.c1;
+        for (d, unit) in dv.iter_mut().zip(&net.units) {
+            *d /= unit.components(&net.components).c1;
         }
     }
 

@@ -11,6 +11,7 @@
 //! * [`video`]: the moving worm, a thick body along the spline with the head marked, as GIF and
 //!   MP4; [`video::WormView`] fixes one frame of reference for a whole run.
 //! * [`diffraction`]: frames of the silhouette beside its log-scaled diffraction pattern.
+//! * [`fit`]: the figure of `undulate fit`, measured data against the fitted model.
 //! * [`figures`]: the whole set of `undulate render` for a run ([`render_run`] with
 //!   [`RenderOptions`]), which the command line and the Python package's `Run.render` call.
 //!
@@ -30,6 +31,7 @@ pub mod colors;
 pub mod dashboard;
 pub mod diffraction;
 pub mod figures;
+pub mod fit;
 pub mod font;
 pub mod nullclines;
 pub mod video;

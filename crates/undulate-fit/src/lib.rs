@@ -1,0 +1,933 @@
+//! # undulate-fit
+//!
+//! `undulate fit`: estimates model parameters from measurements. A fit spec ([`spec`]) names
+//! the model, the free keys with their bounds, the targets (metrics of `analyze` or of the
+//! breadboard scope setup of `circuit compare`, each with a value and an uncertainty, or a
+//! measured trace against a model channel) and the optimiser's budget and seed; [`run`] searches
+//! the bounded box for the smallest chi-square ([`eval`]) and writes, atomically, `fit.json`
+//! (the best parameters with uncertainties, the objective, the targets against the fit, the
+//! provenance), `model.toml` (the fitted model) and `fit.png` (data against fit, drawn by
+//! [`undulate_render::fit`]). docs/fit.md is the user's reference.
+//!
+//! **The optimiser is CMA-ES from the `cmaes` crate.** Of the maintained derivative-free crates,
+//! `cmaes` (a complete CMA-ES with the standard termination criteria) and `argmin` (particle
+//! swarm, Nelder-Mead) were the candidates. The objectives here are smooth but badly scaled and
+//! correlated (a neuron's period depends on the product `R4 C2`; couplings and excitabilities
+//! trade off), which is what CMA-ES is made for: it learns the covariance of the search, is
+//! invariant to rotations and scalings of the parameters, and needs no gradient. Nelder-Mead is
+//! local, and particle swarm converges slowly on such valleys. `cmaes` is also reproducible from
+//! a seed (its sampler is a seeded ChaCha generator, the population is drawn sequentially and
+//! only evaluated in parallel) and evaluates a generation's candidates in parallel with rayon.
+//!
+//! **Bounds.** The search runs in bound-scaled coordinates: each parameter's range is `[0, 1]`,
+//! and a candidate outside is reflected back in (a triangle wave), so every candidate the
+//! optimiser draws is a valid one and the map is the identity inside the box.
+//!
+//! **Resume.** Every finished generation updates `fit.checkpoint.json` in the output folder
+//! (atomically): the spec's fingerprint and every evaluated candidate with its objective, bit
+//! for bit. `--resume` runs the same seeded search again and takes each objective it has from the
+//! checkpoint instead of simulating; since the search is deterministic it asks for the same
+//! candidates in the same order, so a resumed fit ends exactly where an uninterrupted one does.
+//!
+//! **Polish.** The search's best point is polished by Levenberg-Marquardt on the normalised
+//! residuals (chi-square is a sum of squares): CMA-ES finds the basin, least squares its floor.
+//!
+//! **Uncertainty.** At the optimum, the curvature of chi-square in the scaled coordinates is
+//! taken by central finite differences, with a step per parameter shortened until chi-square
+//! rises by about [`CURVATURE_RISE`] along it. The uncertainties come from the Gauss-Newton
+//! curvature `2 J^T J` (`J` the residuals' Jacobian at those steps): its inverse, scaled back to
+//! each key's units, is the covariance of the estimate for Gaussian errors (the inverse Fisher
+//! information, as SciPy's `curve_fit` reports). The full finite-difference Hessian `H` is
+//! recorded beside it (`covariance_hessian`, `2 H^-1`): it adds the residuals' own curvature,
+//! which for a relaxation oscillator's sharp spikes makes it noisy where parameters are strongly
+//! correlated (on the four-parameter synthetic test it was up to ten times narrower than the
+//! truth's offset allows, while the Gauss-Newton one covered it). A curvature that is not
+//! positive definite (a parameter the targets do not determine) gives no uncertainty, and
+//! `fit.json` says so.
+//!
+//! ```no_run
+//! use undulate_fit::{Options, run, spec::FitSpec};
+//! let spec = FitSpec::load("fits/synthetic.toml".as_ref()).unwrap();
+//! if let undulate_fit::Summary::Done { record, .. } = run(&spec, &Options::new("out".into())).unwrap() {
+//!     println!("chi2 = {}", record.objective);
+//! }
+//! ```
+
+pub mod eval;
+pub mod spec;
+
+use crate::eval::{Outcome, Prediction, evaluate};
+use crate::spec::{FitSpec, TargetKind};
+use cmaes::{CMAESOptions, DVector};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use undulate_core::output::{OutputSet, Provenance, write_atomic, write_json};
+use undulate_render::fit::{FitMetric, FitPanel, FitSeries, write_fit_png};
+
+/// The objective of a candidate that cannot be evaluated (the solve failed, a metric is
+/// undefined): far above any chi-square of a candidate that can, so the search leaves it.
+pub const FAILED_OBJECTIVE: f64 = 1e30;
+
+/// The rise of chi-square the curvature's finite-difference steps aim at (two standard
+/// uncertainties): see [`run`].
+pub const CURVATURE_RISE: f64 = 4.0;
+
+/// The checkpoint's file name in the output folder.
+pub const CHECKPOINT: &str = "fit.checkpoint.json";
+
+/// Why a fit stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    /// The spec's model cannot be evaluated where the search starts.
+    #[error("{origin}: the model at the start values cannot be evaluated: {message}")]
+    Start {
+        /// The spec.
+        origin: String,
+        /// Why.
+        message: String,
+    },
+    /// The checkpoint is unreadable or belongs to another spec.
+    #[error("{path}: {message}")]
+    Checkpoint {
+        /// The checkpoint file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The optimiser refused its options.
+    #[error("optimizer: {0}")]
+    Optimizer(String),
+    /// An output could not be written.
+    #[error(transparent)]
+    Output(#[from] undulate_core::output::OutputError),
+    /// The figure could not be drawn.
+    #[error(transparent)]
+    Render(#[from] undulate_render::RenderError),
+}
+
+/// How to run a fit.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The output folder.
+    pub out: PathBuf,
+    /// Continue from the folder's checkpoint.
+    pub resume: bool,
+    /// Stop (checkpointed) after this many generations in this invocation, to continue later
+    /// with `resume`.
+    pub stop_after: Option<usize>,
+    /// Show a progress bar on stderr (hidden when stderr is not a terminal).
+    pub progress: bool,
+}
+
+impl Options {
+    /// Defaults: no resume, no stop, no progress bar.
+    pub fn new(out: PathBuf) -> Self {
+        Options {
+            out,
+            resume: false,
+            stop_after: None,
+            progress: false,
+        }
+    }
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct Checkpoint {
+    spec_fingerprint: String,
+    seed: u64,
+    generations: usize,
+    /// `(scaled candidate, objective)`, sorted by the candidate's bits.
+    evaluations: Vec<(Vec<f64>, f64)>,
+}
+
+/// A fitted parameter in `fit.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FittedParameter {
+    /// The key.
+    pub key: String,
+    /// Best value.
+    pub value: f64,
+    /// One standard uncertainty from the curvature (`None` where it is not determined).
+    pub uncertainty: Option<f64>,
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+    /// Where the search started.
+    pub start: f64,
+    /// The model's own value.
+    pub nominal: f64,
+    /// `value / nominal - 1`.
+    pub deviation_from_nominal: f64,
+    /// Whether the best value lies within 0.1% of the range of a bound.
+    pub at_bound: bool,
+}
+
+/// A target against the fit in `fit.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct TargetRecord {
+    /// `metric` or `trace`.
+    pub kind: &'static str,
+    /// The metric's name, or `column ~ channel`.
+    pub name: String,
+    /// Measured value (metrics).
+    pub value: Option<f64>,
+    /// Its uncertainty.
+    pub uncertainty: f64,
+    /// The model's value at the start (metrics).
+    pub start: Option<f64>,
+    /// The fitted model's value (metrics).
+    pub fitted: Option<f64>,
+    /// chi-square contribution at the fit.
+    pub chi2: f64,
+    /// Samples compared (traces: the trace's length; metrics: 1).
+    pub samples: usize,
+}
+
+/// The optimiser's record in `fit.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct OptimizerRecord {
+    /// The method and crate.
+    pub method: &'static str,
+    /// Seed.
+    pub seed: u64,
+    /// Candidates per generation.
+    pub population: usize,
+    /// Generations run.
+    pub generations: usize,
+    /// Generations allowed.
+    pub max_generations: usize,
+    /// Objective evaluations of the search (the curvature's excluded).
+    pub evaluations: usize,
+    /// Why it stopped.
+    pub termination: Vec<String>,
+    /// Levenberg-Marquardt iterations of the polish after the search.
+    pub polish_iterations: usize,
+    /// Objective evaluations of the polish.
+    pub polish_evaluations: usize,
+    /// Objective evaluations of the finite-difference curvature.
+    pub curvature_evaluations: usize,
+    /// Its steps, as fractions of each parameter's range.
+    pub curvature_steps: Vec<f64>,
+}
+
+/// Everything `fit.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitRecord {
+    /// Program, version, model source, overrides (the fixed ones and the fitted keys), fitted
+    /// model's fingerprint.
+    #[serde(flatten)]
+    pub provenance: Provenance,
+    /// The spec file.
+    pub spec: String,
+    /// Its fingerprint.
+    pub spec_fingerprint: String,
+    /// `model` or `circuit`.
+    pub fit: &'static str,
+    /// The best chi-square.
+    pub objective: f64,
+    /// chi-square at the start.
+    pub start_objective: f64,
+    /// Measured values compared.
+    pub data_points: usize,
+    /// `data_points - free parameters`.
+    pub degrees_of_freedom: i64,
+    /// `objective / degrees_of_freedom` (`None` without degrees of freedom).
+    pub chi2_per_dof: Option<f64>,
+    /// The fitted parameters.
+    pub parameters: Vec<FittedParameter>,
+    /// Covariance of the parameters (their units), the one the uncertainties are from: the
+    /// Gauss-Newton curvature `(J^T J)^-1` (the Fisher information of Gaussian errors), or where
+    /// that is singular [`FitRecord::covariance_hessian`]; `None` when neither is positive
+    /// definite.
+    pub covariance: Option<Vec<Vec<f64>>>,
+    /// The covariance `2 H^-1` from the finite-difference Hessian `H` of chi-square (the
+    /// observed curvature, including the residuals' own curvature); where it differs much from
+    /// `covariance`, chi-square is far from quadratic over the uncertainty.
+    pub covariance_hessian: Option<Vec<Vec<f64>>>,
+    /// Why there is no uncertainty, when there is none.
+    pub uncertainty_note: Option<String>,
+    /// Each target against the fit.
+    pub targets: Vec<TargetRecord>,
+    /// The optimiser.
+    pub optimizer: OptimizerRecord,
+    /// Files written into the folder.
+    pub outputs: Vec<String>,
+}
+
+/// What [`run`] did.
+#[derive(Debug, Clone)]
+pub enum Summary {
+    /// Finished: the record written as `fit.json`.
+    Done {
+        /// The record.
+        record: Box<FitRecord>,
+        /// Objectives taken from the checkpoint rather than computed.
+        reused: usize,
+    },
+    /// Stopped by [`Options::stop_after`], checkpointed.
+    Stopped {
+        /// Generations done so far.
+        generations: usize,
+        /// Best objective so far.
+        best: f64,
+    },
+}
+
+/// The reflection of a scaled coordinate into `[0, 1]` (a triangle wave of period 2).
+pub fn reflect(u: f64) -> f64 {
+    let r = u.rem_euclid(2.0);
+    if r > 1.0 { 2.0 - r } else { r }
+}
+
+fn to_x(spec: &FitSpec, r: &[f64]) -> Vec<f64> {
+    spec.free
+        .iter()
+        .zip(r)
+        .map(|(f, r)| f.min + (f.max - f.min) * r)
+        .collect()
+}
+
+fn bits(u: &[f64]) -> Vec<u64> {
+    u.iter().map(|x| x.to_bits()).collect()
+}
+
+fn objective_of(spec: &FitSpec, x: &[f64]) -> f64 {
+    match evaluate(spec, x) {
+        Ok(o) if o.chi2.is_finite() => o.chi2.min(FAILED_OBJECTIVE),
+        _ => FAILED_OBJECTIVE,
+    }
+}
+
+fn read_checkpoint(path: &Path, spec: &FitSpec) -> Result<Checkpoint, FitError> {
+    let bad = |message: String| FitError::Checkpoint {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let c: Checkpoint =
+        serde_json::from_str(&text).map_err(|e| bad(format!("not a fit checkpoint: {e}")))?;
+    if c.spec_fingerprint != spec.fingerprint() {
+        return Err(bad(format!(
+            "written for another spec or model (fingerprint {}, this spec's {}): start afresh without --resume",
+            c.spec_fingerprint,
+            spec.fingerprint()
+        )));
+    }
+    if c.evaluations
+        .iter()
+        .any(|(u, _)| u.len() != spec.free.len())
+    {
+        return Err(bad("candidates of another dimension".into()));
+    }
+    Ok(c)
+}
+
+/// Runs the fit described by `spec` into `opts.out`.
+pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
+    let n = spec.free.len();
+    let ck_path = opts.out.join(CHECKPOINT);
+    let cache: Mutex<HashMap<Vec<u64>, f64>> = Mutex::new(HashMap::new());
+    if opts.resume && ck_path.exists() {
+        let c = read_checkpoint(&ck_path, spec)?;
+        let mut m = cache.lock().expect("cache");
+        for (u, f) in c.evaluations {
+            m.insert(bits(&u), f);
+        }
+    }
+    let reused = std::sync::atomic::AtomicUsize::new(0);
+    let computed: Mutex<Vec<(Vec<f64>, f64)>> = Mutex::new(Vec::new());
+
+    let r0: Vec<f64> = spec
+        .free
+        .iter()
+        .map(|f| (f.start - f.min) / (f.max - f.min))
+        .collect();
+    let x0 = to_x(spec, &r0);
+    let start = evaluate(spec, &x0).map_err(|message| FitError::Start {
+        origin: spec.origin.clone(),
+        message,
+    })?;
+    std::fs::create_dir_all(&opts.out).map_err(|source| undulate_core::output::OutputError {
+        path: opts.out.clone(),
+        source,
+    })?;
+
+    let objective = |u: &DVector<f64>| -> f64 {
+        let u: Vec<f64> = u.iter().copied().collect();
+        let key = bits(&u);
+        if let Some(f) = cache.lock().expect("cache").get(&key) {
+            reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            return *f;
+        }
+        let r: Vec<f64> = u.iter().map(|&v| reflect(v)).collect();
+        let f = objective_of(spec, &to_x(spec, &r));
+        computed.lock().expect("computed").push((u, f));
+        f
+    };
+    let b = spec.budget;
+    let mut cma = CMAESOptions::new(r0.clone(), b.step)
+        .population_size(b.population)
+        .max_generations(b.generations)
+        .seed(spec.seed)
+        .tol_fun(1e-6)
+        .tol_x(1e-6)
+        .build(&objective)
+        .map_err(|e| FitError::Optimizer(format!("{e:?}")))?;
+
+    let bar = if opts.progress {
+        let pb = indicatif::ProgressBar::new(b.generations as u64);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} generations, {elapsed} ({eta} left) {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+
+    let write_checkpoint = |generations: usize| -> Result<(), FitError> {
+        let mut all: Vec<(Vec<f64>, f64)> = {
+            let m = cache.lock().expect("cache");
+            let c = computed.lock().expect("computed");
+            m.iter()
+                .map(|(k, f)| (k.iter().map(|b| f64::from_bits(*b)).collect(), *f))
+                .chain(c.iter().cloned())
+                .collect()
+        };
+        all.sort_by(|a, b| bits(&a.0).cmp(&bits(&b.0)));
+        all.dedup_by(|a, b| bits(&a.0) == bits(&b.0));
+        let ck = Checkpoint {
+            spec_fingerprint: spec.fingerprint(),
+            seed: spec.seed,
+            generations,
+            evaluations: all,
+        };
+        write_atomic(&ck_path, |w| {
+            serde_json::to_writer(&mut *w, &ck).map_err(std::io::Error::other)?;
+            writeln!(w)
+        })?;
+        Ok(())
+    };
+
+    let mut this_run = 0usize;
+    let termination = loop {
+        let t = cma.next_parallel();
+        this_run += 1;
+        let g = cma.generation();
+        let best = cma
+            .overall_best_individual()
+            .map(|i| i.value)
+            .unwrap_or(f64::NAN);
+        bar.set_position(g as u64);
+        bar.set_message(format!("chi2 {best:.4}"));
+        write_checkpoint(g)?;
+        if let Some(t) = t {
+            break t;
+        }
+        if opts.stop_after.is_some_and(|s| this_run >= s) {
+            bar.finish_and_clear();
+            return Ok(Summary::Stopped {
+                generations: g,
+                best,
+            });
+        }
+    };
+    bar.finish_and_clear();
+    let generations = cma.generation();
+    let evaluations = cma.function_evals();
+    let best = termination
+        .overall_best
+        .as_ref()
+        .or(cma.overall_best_individual())
+        .map(|i| (i.point.iter().copied().collect::<Vec<f64>>(), i.value));
+    drop(cma);
+    let (u_best, _) = best.ok_or_else(|| FitError::Optimizer("no candidate evaluated".into()))?;
+    let r_cma: Vec<f64> = u_best.iter().map(|&v| reflect(v)).collect();
+    let (r_best, polish_iterations, polish_evaluations) = polish(spec, r_cma);
+    let x_best = to_x(spec, &r_best);
+    let fitted = evaluate(spec, &x_best).map_err(|message| FitError::Start {
+        origin: spec.origin.clone(),
+        message: format!("the best candidate no longer evaluates: {message}"),
+    })?;
+
+    // Curvature of chi-square in the scaled coordinates, by central differences with a step
+    // per parameter chosen so that chi-square rises by about CURVATURE_RISE along it: large
+    // enough to stand above the solver's noise, small enough to stay in the quadratic bowl.
+    let f0 = fitted.chi2;
+    let eval_all = |points: &[Vec<f64>]| -> Vec<f64> {
+        points
+            .par_iter()
+            .map(|r| objective_of(spec, &to_x(spec, r)))
+            .collect()
+    };
+    let shifted = |d: &[(usize, f64)]| {
+        let mut r = r_best.clone();
+        for &(i, s) in d {
+            r[i] += s;
+        }
+        r
+    };
+    let mut steps = vec![b.hessian_step; n];
+    let mut diag = vec![0.0; n];
+    let mut curvature_evaluations = 0;
+    let mut failed = false;
+    for _ in 0..12 {
+        let points: Vec<Vec<f64>> = (0..n)
+            .flat_map(|i| [shifted(&[(i, steps[i])]), shifted(&[(i, -steps[i])])])
+            .collect();
+        let v = eval_all(&points);
+        curvature_evaluations += points.len();
+        let mut settled = true;
+        for i in 0..n {
+            let (fp, fm) = (v[2 * i], v[2 * i + 1]);
+            failed |= fp >= FAILED_OBJECTIVE || fm >= FAILED_OBJECTIVE;
+            let rise = 0.5 * (fp + fm) - f0;
+            diag[i] = 2.0 * rise / (steps[i] * steps[i]);
+            if rise > 4.0 * CURVATURE_RISE && steps[i] > 1e-9 {
+                steps[i] *= (CURVATURE_RISE / rise).sqrt().max(1e-3);
+                settled = false;
+            }
+        }
+        if settled || failed {
+            break;
+        }
+    }
+    let mut hess = nalgebra::DMatrix::<f64>::zeros(n, n);
+    let mut pairs = Vec::new();
+    for i in 0..n {
+        hess[(i, i)] = diag[i];
+        for j in 0..i {
+            pairs.push((i, j));
+        }
+    }
+    let points: Vec<Vec<f64>> = pairs
+        .iter()
+        .flat_map(|&(i, j)| {
+            let (hi, hj) = (steps[i], steps[j]);
+            [
+                shifted(&[(i, hi), (j, hj)]),
+                shifted(&[(i, hi), (j, -hj)]),
+                shifted(&[(i, -hi), (j, hj)]),
+                shifted(&[(i, -hi), (j, -hj)]),
+            ]
+        })
+        .collect();
+    let values = eval_all(&points);
+    curvature_evaluations += points.len();
+    for (k, &(i, j)) in pairs.iter().enumerate() {
+        let q = &values[4 * k..4 * k + 4];
+        failed |= q.iter().any(|&v| v >= FAILED_OBJECTIVE);
+        let v = (q[0] - q[1] - q[2] + q[3]) / (4.0 * steps[i] * steps[j]);
+        hess[(i, j)] = v;
+        hess[(j, i)] = v;
+    }
+    let ranges: Vec<f64> = spec.free.iter().map(|f| f.max - f.min).collect();
+    // The Gauss-Newton curvature 2 J^T J of the same steps (central differences of the
+    // residuals), a second estimate that needs no second derivatives.
+    let gauss_newton = {
+        let cols: Vec<Option<Vec<f64>>> = (0..n)
+            .into_par_iter()
+            .map(|j| {
+                let p = residuals_at(spec, &shifted(&[(j, steps[j])]))?;
+                let m = residuals_at(spec, &shifted(&[(j, -steps[j])]))?;
+                Some(
+                    p.iter()
+                        .zip(&m)
+                        .map(|(a, b)| (a - b) / (2.0 * steps[j]))
+                        .collect(),
+                )
+            })
+            .collect();
+        curvature_evaluations += 2 * n;
+        cols.into_iter()
+            .collect::<Option<Vec<Vec<f64>>>>()
+            .and_then(|cols| {
+                let m = cols[0].len();
+                let jac = nalgebra::DMatrix::from_fn(m, n, |i, j| cols[j][i]);
+                (jac.transpose() * &jac).cholesky()
+            })
+            .map(|c| {
+                let inv = c.inverse();
+                (0..n)
+                    .map(|i| {
+                        (0..n)
+                            .map(|j| inv[(i, j)] * ranges[i] * ranges[j])
+                            .collect()
+                    })
+                    .collect::<Vec<Vec<f64>>>()
+            })
+    };
+    let (hessian_cov, mut note) = if failed {
+        (
+            None,
+            Some(
+                "the model cannot be evaluated around the optimum (a bound of the model's own)"
+                    .to_string(),
+            ),
+        )
+    } else {
+        match hess.clone().cholesky() {
+            Some(ch) => {
+                let inv = ch.inverse() * 2.0;
+                let cov: Vec<Vec<f64>> = (0..n)
+                    .map(|i| (0..n).map(|j| inv[(i, j)] * ranges[i] * ranges[j]).collect())
+                    .collect();
+                (Some(cov), None)
+            }
+            None => (
+                None,
+                Some(
+                    "the curvature of chi-square at the optimum is not positive definite: the targets do not determine every free parameter (fix some, or add targets)"
+                        .to_string(),
+                ),
+            ),
+        }
+    };
+
+    let covariance = match (&gauss_newton, &hessian_cov) {
+        (Some(g), _) => {
+            note = None;
+            Some(g.clone())
+        }
+        (None, h) => h.clone(),
+    };
+    let parameters: Vec<FittedParameter> = spec
+        .free
+        .iter()
+        .enumerate()
+        .map(|(i, f)| FittedParameter {
+            key: f.key.clone(),
+            value: x_best[i],
+            uncertainty: covariance.as_ref().map(|c| c[i][i].sqrt()),
+            min: f.min,
+            max: f.max,
+            start: f.start,
+            nominal: f.nominal,
+            deviation_from_nominal: x_best[i] / f.nominal - 1.0,
+            at_bound: r_best[i] < 1e-3 || r_best[i] > 1.0 - 1e-3,
+        })
+        .collect();
+    let targets = target_records(spec, &start, &fitted);
+    let data_points = eval::data_points(spec);
+    let dof = data_points as i64 - n as i64;
+
+    let fitted_model = eval::model_at(spec, &x_best).map_err(|message| FitError::Start {
+        origin: spec.origin.clone(),
+        message,
+    })?;
+    let overrides: Vec<String> = spec
+        .fixed
+        .iter()
+        .cloned()
+        .chain(eval::sets_of(spec, &x_best))
+        .collect();
+    let provenance = Provenance::new(&fitted_model, &spec.model_source(), &overrides);
+    let files = ["model.toml", "fit.png", "fit.json"];
+    let record = FitRecord {
+        provenance,
+        spec: spec.origin.clone(),
+        spec_fingerprint: spec.fingerprint(),
+        fit: if spec.circuit.is_some() {
+            "circuit"
+        } else {
+            "model"
+        },
+        objective: fitted.chi2,
+        start_objective: start.chi2,
+        data_points,
+        degrees_of_freedom: dof,
+        chi2_per_dof: (dof > 0).then(|| fitted.chi2 / dof as f64),
+        parameters,
+        covariance,
+        covariance_hessian: hessian_cov,
+        uncertainty_note: note,
+        targets,
+        optimizer: OptimizerRecord {
+            method: "CMA-ES (cmaes crate 0.2)",
+            seed: spec.seed,
+            population: b.population,
+            generations,
+            max_generations: b.generations,
+            evaluations,
+            termination: termination
+                .reasons
+                .iter()
+                .map(|r| format!("{r:?}"))
+                .collect(),
+            polish_iterations,
+            polish_evaluations,
+            curvature_evaluations,
+            curvature_steps: steps.clone(),
+        },
+        outputs: files.iter().map(|s| s.to_string()).collect(),
+    };
+
+    let set = OutputSet::begin(&opts.out)?;
+    let mut toml = format!(
+        "# Fitted by undulate fit {} from {} (chi2 {}).\n",
+        undulate_core::VERSION,
+        spec.origin,
+        undulate_core::output::fmt_float(fitted.chi2)
+    );
+    if spec.circuit.is_some() {
+        toml += "# The per-unit component values of the circuit fit are in fit.json (they are not model keys).\n";
+    }
+    toml += &fitted_model.to_toml();
+    write_atomic(&set.path("model.toml"), |w| w.write_all(toml.as_bytes()))?;
+    let panels = figure_panels(spec, &start, &fitted);
+    write_fit_png(
+        &set.path("fit.png"),
+        &panels,
+        &[("Software", format!("undulate {}", undulate_core::VERSION))],
+    )?;
+    write_json(&set.path("fit.json"), &record)?;
+    set.commit(&["model.toml", "fit.png"], "fit.json")?;
+    Ok(Summary::Done {
+        record: Box::new(record),
+        reused: reused.load(std::sync::atomic::Ordering::Relaxed),
+    })
+}
+
+/// The residuals at scaled point `r` (`None` where the model cannot be evaluated).
+fn residuals_at(spec: &FitSpec, r: &[f64]) -> Option<Vec<f64>> {
+    let o = evaluate(spec, &to_x(spec, r)).ok()?;
+    let res = eval::residuals_of(spec, &o.predictions);
+    res.iter().all(|v| v.is_finite()).then_some(res)
+}
+
+/// Polishes the search's best point by Levenberg-Marquardt on the normalised residuals, in the
+/// scaled coordinates, inside the box; the Jacobian by forward differences, its columns in
+/// parallel. CMA-ES finds the basin; in a narrow, curved valley of chi-square (a relaxation
+/// oscillator's timing makes them) its steps shrink before it reaches the floor, which the
+/// quadratic model of least squares reaches in a few iterations. Returns the point, the
+/// iterations and the evaluations.
+fn polish(spec: &FitSpec, mut r: Vec<f64>) -> (Vec<f64>, usize, usize) {
+    const H: f64 = 1e-6;
+    let n = r.len();
+    let Some(mut res) = residuals_at(spec, &r) else {
+        return (r, 0, 1);
+    };
+    let mut chi2: f64 = res.iter().map(|v| v * v).sum();
+    let (mut lambda, mut evaluations, mut iterations) = (1e-3, 1, 0);
+    for _ in 0..60 {
+        iterations += 1;
+        let cols: Vec<Option<Vec<f64>>> = (0..n)
+            .into_par_iter()
+            .map(|j| {
+                let mut q = r.clone();
+                // Step inward at the upper bound.
+                let h = if q[j] + H > 1.0 { -H } else { H };
+                q[j] += h;
+                residuals_at(spec, &q)
+                    .map(|rq| rq.iter().zip(&res).map(|(a, b)| (a - b) / h).collect())
+            })
+            .collect();
+        evaluations += n;
+        let Some(cols) = cols.into_iter().collect::<Option<Vec<Vec<f64>>>>() else {
+            break;
+        };
+        let m = res.len();
+        let jac = nalgebra::DMatrix::from_fn(m, n, |i, j| cols[j][i]);
+        let jtj = jac.transpose() * &jac;
+        let g = jac.transpose() * nalgebra::DVector::from_column_slice(&res);
+        let mut improved = false;
+        while lambda < 1e12 {
+            let mut a = jtj.clone();
+            for k in 0..n {
+                a[(k, k)] += lambda * jtj[(k, k)].max(1e-12);
+            }
+            let Some(step) = a.cholesky().map(|c| c.solve(&(-&g))) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let trial: Vec<f64> = (0..n).map(|k| (r[k] + step[k]).clamp(0.0, 1.0)).collect();
+            evaluations += 1;
+            match residuals_at(spec, &trial) {
+                Some(rt) => {
+                    let c: f64 = rt.iter().map(|v| v * v).sum();
+                    if c < chi2 {
+                        let gain = chi2 - c;
+                        r = trial;
+                        res = rt;
+                        chi2 = c;
+                        lambda = (lambda / 3.0).max(1e-9);
+                        improved = gain > 1e-9 * chi2.max(1.0);
+                        break;
+                    }
+                    lambda *= 4.0;
+                }
+                None => lambda *= 4.0,
+            }
+        }
+        if !improved {
+            break;
+        }
+    }
+    (r, iterations, evaluations)
+}
+
+fn target_records(spec: &FitSpec, start: &Outcome, fitted: &Outcome) -> Vec<TargetRecord> {
+    spec.targets
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let one = |o: &Outcome| -> f64 {
+                eval::chi2_of(
+                    &FitSpec {
+                        targets: vec![t.clone()],
+                        ..spec.clone()
+                    },
+                    std::slice::from_ref(&o.predictions[i]),
+                )
+            };
+            let metric = |o: &Outcome| match &o.predictions[i] {
+                Prediction::Metric(v) => Some(*v),
+                Prediction::Trace(_) => None,
+            };
+            match &t.kind {
+                TargetKind::Metric { name, value } => TargetRecord {
+                    kind: "metric",
+                    name: name.clone(),
+                    value: Some(*value),
+                    uncertainty: t.uncertainty,
+                    start: metric(start),
+                    fitted: metric(fitted),
+                    chi2: one(fitted),
+                    samples: 1,
+                },
+                TargetKind::Trace { x, .. } => TargetRecord {
+                    kind: "trace",
+                    name: t.label(),
+                    value: None,
+                    uncertainty: t.uncertainty,
+                    start: None,
+                    fitted: None,
+                    chi2: one(fitted),
+                    samples: x.len(),
+                },
+            }
+        })
+        .collect()
+}
+
+fn figure_panels(spec: &FitSpec, start: &Outcome, fitted: &Outcome) -> Vec<FitPanel> {
+    let mut panels = Vec::new();
+    let mut metrics = Vec::new();
+    for (i, t) in spec.targets.iter().enumerate() {
+        match (&t.kind, &fitted.predictions[i]) {
+            (TargetKind::Metric { name, value }, Prediction::Metric(v)) => {
+                metrics.push(FitMetric {
+                    label: name.clone(),
+                    value: *value,
+                    uncertainty: t.uncertainty,
+                    start: match start.predictions[i] {
+                        Prediction::Metric(s) => Some(s),
+                        _ => None,
+                    },
+                    fitted: *v,
+                })
+            }
+            (
+                TargetKind::Trace {
+                    column,
+                    channel,
+                    t: ts,
+                    x,
+                    path,
+                },
+                Prediction::Trace(y),
+            ) => panels.push(FitPanel::Traces {
+                title: format!(
+                    "{} column {column} against the fitted model's {channel}",
+                    path.file_name()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_default()
+                ),
+                x_label: "t (model time units)".into(),
+                y_label: channel.clone(),
+                series: vec![
+                    FitSeries {
+                        label: format!("measured {column}"),
+                        points: ts.iter().copied().zip(x.iter().copied()).collect(),
+                        dots: true,
+                    },
+                    FitSeries {
+                        label: format!("fit: {channel}"),
+                        points: ts.iter().copied().zip(y.iter().copied()).collect(),
+                        dots: false,
+                    },
+                ],
+            }),
+            _ => {}
+        }
+    }
+    if let (Some(setup), Some(sim)) = (&spec.circuit, &fitted.scope) {
+        let mut series = Vec::new();
+        let recs: Vec<_> = setup
+            .recordings
+            .iter()
+            .filter_map(|p| undulate_circuit::scope::read_tektronix(p).ok())
+            .collect();
+        // Align the simulation's first CH1 event with the first recording's, as circuit compare does.
+        let shift = match recs.first() {
+            Some(r) => {
+                let first = |t: &[f64], v: &[f64]| {
+                    undulate_circuit::signal::crossings(t, v)
+                        .ok()
+                        .and_then(|c| c.0.into_iter().flatten().next())
+                };
+                match (first(&sim.t, &sim.ch1), first(&r.t, &r.v)) {
+                    (Some(a), Some(b)) => a - b,
+                    _ => 0.0,
+                }
+            }
+            None => sim.t[0],
+        };
+        let (lo, hi) = match recs.first() {
+            Some(r) => (r.t[0], *r.t.last().unwrap_or(&r.t[0])),
+            None => (0.0, setup.window),
+        };
+        for (k, r) in recs.iter().enumerate() {
+            series.push(FitSeries {
+                label: format!("measured CH{}", k + 1),
+                points: r.t.iter().copied().zip(r.v.iter().copied()).collect(),
+                dots: true,
+            });
+        }
+        for (label, v) in [
+            ("fit: CH1 (driving)", &sim.ch1),
+            ("fit: CH2 (driven)", &sim.ch2),
+        ] {
+            series.push(FitSeries {
+                label: label.into(),
+                points: sim
+                    .t
+                    .iter()
+                    .zip(v)
+                    .map(|(t, v)| (t - shift, *v))
+                    .filter(|(t, _)| *t >= lo && *t <= hi)
+                    .collect(),
+                dots: false,
+            });
+        }
+        panels.push(FitPanel::Traces {
+            title: format!(
+                "Scope setup: fitted period {:.4} s, lag {:.4} s",
+                sim.ch1_period.period_s, sim.lag_s
+            ),
+            x_label: "t (s)".into(),
+            y_label: "V (V)".into(),
+            series,
+        });
+    }
+    if !metrics.is_empty() {
+        panels.push(FitPanel::Metrics(metrics));
+    }
+    panels
+}

@@ -1,0 +1,704 @@
+//! The fit specification: a TOML file naming the model, the free keys and their bounds, the
+//! targets and the optimiser's budget (docs/fit.md describes every key).
+//!
+//! Parsed by serde with unknown keys refused (with a "did you mean" from
+//! [`undulate_core::suggest`]); every free key is checked against the model the way `--set` and
+//! sweeps check it ([`undulate_core::Model::from_toml_str`] with the override at both bounds),
+//! so that a bad spec fails before any evaluation, with one line naming the file, key and value.
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use undulate_core::Model;
+use undulate_core::suggest::did_you_mean;
+
+/// Why a spec was refused: the file and one line saying what is wrong where.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{origin}: {message}")]
+pub struct SpecError {
+    /// The spec file.
+    pub origin: String,
+    /// What is wrong, naming the key and value.
+    pub message: String,
+}
+
+/// The component values of a breadboard unit that a circuit fit may free, per unit
+/// (`CH1.c2`, `CH2.r4`, ...).
+pub const UNIT_COMPONENTS: [&str; 5] = ["c1", "c2", "r1", "r3", "r4"];
+
+/// The free key of the time scale (seconds per model time unit) of analyze's comparison with
+/// real worms: not a model key, an option of the analysis.
+pub const TIME_SCALE_KEY: &str = "analysis.seconds_per_unit";
+
+/// The units of the scope setup.
+pub const UNITS: [&str; 2] = ["CH1", "CH2"];
+
+/// The metrics a circuit fit can target, as [`crate::eval`] measures them on the simulated scope
+/// setup (the names of `circuit compare`'s `simulated` record).
+pub const CIRCUIT_METRICS: [&str; 3] = ["period_s", "lag_s", "ch2_period_s"];
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSpec {
+    model: Option<String>,
+    #[serde(default)]
+    set: Vec<String>,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    free: Vec<RawFree>,
+    #[serde(default)]
+    target: Vec<RawTarget>,
+    #[serde(default)]
+    optimizer: RawOptimizer,
+    circuit: Option<RawCircuit>,
+    #[serde(default)]
+    analysis: RawAnalysis,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFree {
+    key: String,
+    min: Option<f64>,
+    max: Option<f64>,
+    tolerance: Option<f64>,
+    start: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTarget {
+    metric: Option<String>,
+    value: Option<f64>,
+    uncertainty: f64,
+    trace: Option<String>,
+    column: Option<String>,
+    channel: Option<String>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOptimizer {
+    generations: Option<usize>,
+    population: Option<usize>,
+    step: Option<f64>,
+    hessian_step: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCircuit {
+    r_c: Option<f64>,
+    window: Option<f64>,
+    ch1: Option<String>,
+    ch2: Option<String>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawAnalysis {
+    t_min: Option<f64>,
+    lyapunov_time: Option<f64>,
+    seconds_per_unit: Option<f64>,
+}
+
+/// A free parameter: a model key (`coupling.gap`) or, in a circuit fit, a unit's component
+/// (`CH2.c2`), searched between `min` and `max`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Free {
+    /// The key.
+    pub key: String,
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+    /// Where the search starts (the model's value when it lies inside the bounds, else the
+    /// middle).
+    pub start: f64,
+    /// The model's own (nominal) value of the key.
+    pub nominal: f64,
+}
+
+/// What a target compares.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TargetKind {
+    /// A metric (a dotted `analyze --json` key, or a circuit metric) against `value`.
+    Metric {
+        /// The metric's name.
+        name: String,
+        /// Its measured value.
+        value: f64,
+    },
+    /// A measured trace (CSV column with a `t` column) against a model channel (`V0_v`).
+    Trace {
+        /// The CSV file.
+        path: PathBuf,
+        /// Its column.
+        column: String,
+        /// The model's channel, a trajectory column name.
+        channel: String,
+        /// Sample times.
+        t: Vec<f64>,
+        /// Measured values.
+        x: Vec<f64>,
+    },
+}
+
+/// One target with its uncertainty (one standard deviation, per sample for a trace).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    /// What is compared.
+    pub kind: TargetKind,
+    /// Its uncertainty.
+    pub uncertainty: f64,
+}
+
+impl Target {
+    /// A short label for tables and figures.
+    pub fn label(&self) -> String {
+        match &self.kind {
+            TargetKind::Metric { name, .. } => name.clone(),
+            TargetKind::Trace {
+                column, channel, ..
+            } => format!("{column} ~ {channel}"),
+        }
+    }
+}
+
+/// The optimiser's budget.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    /// Generations at most.
+    pub generations: usize,
+    /// Candidates per generation.
+    pub population: usize,
+    /// Initial step, as a fraction of each parameter's range.
+    pub step: f64,
+    /// Largest finite-difference step of the curvature, as a fraction of each range (it is
+    /// shortened where chi-square rises steeply).
+    pub hessian_step: f64,
+}
+
+/// The scope setup of a circuit fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CircuitSetup {
+    /// Coupling resistor (ohm).
+    pub r_c: f64,
+    /// Recorded window to simulate (s).
+    pub window: f64,
+    /// Recordings (Tektronix CSV) to draw against the fit, if given.
+    pub recordings: Vec<PathBuf>,
+}
+
+/// A parsed, checked fit specification.
+#[derive(Debug, Clone)]
+pub struct FitSpec {
+    /// The spec file.
+    pub origin: String,
+    /// Its text (fingerprinted for resume, recorded in `fit.json`).
+    pub text: String,
+    /// The model file, if any.
+    pub model_path: Option<PathBuf>,
+    /// The model file's text ("" for the embedded default).
+    pub model_text: String,
+    /// Overrides applied before the free keys.
+    pub fixed: Vec<String>,
+    /// Seed of the optimiser.
+    pub seed: u64,
+    /// Free parameters.
+    pub free: Vec<Free>,
+    /// Targets.
+    pub targets: Vec<Target>,
+    /// Budget.
+    pub budget: Budget,
+    /// A circuit fit's setup; `None` for a model fit.
+    pub circuit: Option<CircuitSetup>,
+    /// Start of the analysis window of metric targets (`None`: analyze's default).
+    pub t_min: Option<f64>,
+    /// Lyapunov measurement time of metric targets (0 unless a target is a Lyapunov metric).
+    pub lyapunov_time: f64,
+    /// Seconds per model time unit of the comparison with real worms (unless it is free).
+    pub seconds_per_unit: f64,
+}
+
+fn unknown_field(msg: &str) -> Option<String> {
+    // serde: "unknown field `x`, expected one of `a`, `b`" (or "expected `a`").
+    let rest = msg.strip_prefix("unknown field `")?;
+    let (name, tail) = rest.split_once('`')?;
+    let cands: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+    Some(format!(
+        "unknown key `{name}`{}",
+        did_you_mean(name, cands.iter().copied())
+    ))
+}
+
+fn fmt_num(x: f64) -> String {
+    undulate_core::output::fmt_float(x)
+}
+
+impl FitSpec {
+    /// Reads and checks a spec file; relative paths in it are resolved against its folder.
+    pub fn load(path: &Path) -> Result<FitSpec, SpecError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+            origin: origin.clone(),
+            message: format!("cannot read: {e}"),
+        })?;
+        FitSpec::parse(&text, &origin, path.parent())
+    }
+
+    /// Parses and checks spec text; `origin` names it in errors, `dir` resolves relative paths.
+    pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<FitSpec, SpecError> {
+        let err = |message: String| SpecError {
+            origin: origin.to_string(),
+            message,
+        };
+        let de = toml::Deserializer::parse(text).map_err(|e| {
+            err(format!(
+                "invalid TOML: {}",
+                e.message().lines().next().unwrap_or("")
+            ))
+        })?;
+        let raw: RawSpec = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e.inner().message().lines().next().unwrap_or("").to_string();
+            let msg = unknown_field(&inner).unwrap_or(inner);
+            if path == "." || path.is_empty() {
+                err(msg)
+            } else {
+                err(format!("{path}: {msg}"))
+            }
+        })?;
+        let resolve = |s: &str| {
+            let p = PathBuf::from(s);
+            match dir {
+                Some(d) if p.is_relative() => d.join(p),
+                _ => p,
+            }
+        };
+        let model_path = raw.model.as_deref().map(resolve);
+        let model_text = match &model_path {
+            None => String::new(),
+            Some(p) => std::fs::read_to_string(p).map_err(|e| {
+                err(format!(
+                    "model = {:?}: cannot read it: {e}",
+                    p.display().to_string()
+                ))
+            })?,
+        };
+        let model_origin = model_path
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "<default model>".into());
+        let model_with = |sets: &[String]| -> Result<Model, String> {
+            let all: Vec<&str> = raw.set.iter().chain(sets).map(String::as_str).collect();
+            Model::from_toml_str(&model_text, &model_origin, &all)
+                .map_err(|e| e.to_string().replace('\n', "\\n"))
+        };
+        let base = model_with(&[]).map_err(err)?;
+        let seconds_per_unit = raw
+            .analysis
+            .seconds_per_unit
+            .unwrap_or(undulate_analysis::compare::DEFAULT_SECONDS_PER_TIME_UNIT);
+
+        let circuit = raw
+            .circuit
+            .map(|c| -> Result<CircuitSetup, SpecError> {
+                let r_c = c.r_c.unwrap_or(10e6);
+                if !(r_c.is_finite() && (1e3..=1e9).contains(&r_c)) {
+                    return Err(err(format!(
+                        "circuit.r_c = {}: must be between 1e3 and 1e9 ohm",
+                        fmt_num(r_c)
+                    )));
+                }
+                let window = c.window.unwrap_or(2.5);
+                if !(window.is_finite() && window > 0.0 && window <= 100.0) {
+                    return Err(err(format!(
+                        "circuit.window = {}: must be between 0 and 100 s",
+                        fmt_num(window)
+                    )));
+                }
+                let recordings = [c.ch1, c.ch2]
+                    .into_iter()
+                    .flatten()
+                    .map(|s| resolve(&s))
+                    .collect();
+                Ok(CircuitSetup {
+                    r_c,
+                    window,
+                    recordings,
+                })
+            })
+            .transpose()?;
+
+        if raw.free.is_empty() {
+            return Err(err(
+                "no [[free]] parameters: name at least one key to fit".into()
+            ));
+        }
+        let mut free: Vec<Free> = Vec::new();
+        for (i, f) in raw.free.iter().enumerate() {
+            let at = format!("free[{i}] (key = {:?})", f.key);
+            if free.iter().any(|g| g.key == f.key) {
+                return Err(err(format!("{at}: the key is free twice")));
+            }
+            let nominal = match unit_component(&f.key) {
+                _ if f.key == TIME_SCALE_KEY => seconds_per_unit,
+                Some((u, comp)) => {
+                    if circuit.is_none() {
+                        return Err(err(format!(
+                            "{at}: a unit's component is free only in a circuit fit (add a [circuit] section)"
+                        )));
+                    }
+                    let _ = u;
+                    component_of(&base, comp)
+                }
+                None => {
+                    if f.key.starts_with("CH") && f.key.contains('.') {
+                        let comp = f.key.split_once('.').map(|x| x.1).unwrap_or("");
+                        return Err(err(format!(
+                            "{at}: unknown unit component `{comp}`{} (a unit's components: {})",
+                            did_you_mean(comp, UNIT_COMPONENTS),
+                            UNIT_COMPONENTS.join(", ")
+                        )));
+                    }
+                    model_value(&base, &f.key).ok_or_else(|| {
+                        let mut keys = numeric_keys(&base);
+                        keys.push(TIME_SCALE_KEY.to_string());
+                        err(format!(
+                            "{at}: not a numeric model key{}",
+                            did_you_mean(&f.key, keys.iter().map(String::as_str))
+                        ))
+                    })?
+                }
+            };
+            let (min, max) = match (f.min, f.max, f.tolerance) {
+                (Some(a), Some(b), None) => (a, b),
+                (None, None, Some(t)) => {
+                    if !(t.is_finite() && t > 0.0 && t < 1.0) {
+                        return Err(err(format!(
+                            "{at}: tolerance = {}: must be a fraction between 0 and 1",
+                            fmt_num(t)
+                        )));
+                    }
+                    let (a, b) = (nominal * (1.0 - t), nominal * (1.0 + t));
+                    (a.min(b), a.max(b))
+                }
+                _ => {
+                    return Err(err(format!(
+                        "{at}: give either min and max, or tolerance (a fraction of the model's value)"
+                    )));
+                }
+            };
+            if !(min.is_finite() && max.is_finite()) {
+                return Err(err(format!("{at}: bounds must be finite numbers")));
+            }
+            if min >= max {
+                return Err(err(format!(
+                    "{at}: bounds reversed or empty: min = {} >= max = {}",
+                    fmt_num(min),
+                    fmt_num(max)
+                )));
+            }
+            let start = match f.start {
+                Some(s) if !(min..=max).contains(&s) => {
+                    return Err(err(format!(
+                        "{at}: start = {} lies outside [{}, {}]",
+                        fmt_num(s),
+                        fmt_num(min),
+                        fmt_num(max)
+                    )));
+                }
+                Some(s) => s,
+                None if (min..=max).contains(&nominal) => nominal,
+                None => 0.5 * (min + max),
+            };
+            if f.key == TIME_SCALE_KEY {
+                if min <= 0.0 {
+                    return Err(err(format!(
+                        "{at}: min = {}: a time scale must be positive",
+                        fmt_num(min)
+                    )));
+                }
+            } else if unit_component(&f.key).is_none() {
+                for x in [min, max] {
+                    let set = format!("{}={}", f.key, crate::eval::toml_float(x));
+                    model_with(std::slice::from_ref(&set))
+                        .map_err(|e| err(format!("{at}: bound {}: {e}", fmt_num(x))))?;
+                }
+            } else if min <= 0.0 {
+                return Err(err(format!(
+                    "{at}: min = {}: a component value must be positive",
+                    fmt_num(min)
+                )));
+            }
+            free.push(Free {
+                key: f.key.clone(),
+                min,
+                max,
+                start,
+                nominal,
+            });
+        }
+
+        if raw.target.is_empty() {
+            return Err(err(
+                "no [[target]]: give at least one metric or trace to fit".into(),
+            ));
+        }
+        let mut targets = Vec::new();
+        for (i, t) in raw.target.iter().enumerate() {
+            let at = format!("target[{i}]");
+            if !(t.uncertainty.is_finite() && t.uncertainty > 0.0) {
+                return Err(err(format!(
+                    "{at}: uncertainty = {}: must be a positive number",
+                    fmt_num(t.uncertainty)
+                )));
+            }
+            let kind = match (&t.metric, &t.trace) {
+                (Some(m), None) => {
+                    if t.column.is_some() || t.channel.is_some() {
+                        return Err(err(format!(
+                            "{at}: column and channel belong to a trace target, not a metric"
+                        )));
+                    }
+                    let value = t
+                        .value
+                        .ok_or_else(|| err(format!("{at} (metric = {m:?}): missing `value`")))?;
+                    if !value.is_finite() {
+                        return Err(err(format!("{at}: value must be a finite number")));
+                    }
+                    if circuit.is_some() && !CIRCUIT_METRICS.contains(&m.as_str()) {
+                        return Err(err(format!(
+                            "{at}: metric = {m:?}: not a circuit metric{} (one of {})",
+                            did_you_mean(m, CIRCUIT_METRICS),
+                            CIRCUIT_METRICS.join(", ")
+                        )));
+                    }
+                    TargetKind::Metric {
+                        name: m.clone(),
+                        value,
+                    }
+                }
+                (None, Some(file)) => {
+                    if circuit.is_some() {
+                        return Err(err(format!(
+                            "{at}: trace targets belong to model fits; a circuit fit targets {}",
+                            CIRCUIT_METRICS.join(", ")
+                        )));
+                    }
+                    let column = t
+                        .column
+                        .clone()
+                        .ok_or_else(|| err(format!("{at} (trace = {file:?}): missing `column`")))?;
+                    let channel = t.channel.clone().ok_or_else(|| {
+                        err(format!(
+                            "{at} (trace = {file:?}): missing `channel` (a model column such as \"V0_v\")"
+                        ))
+                    })?;
+                    check_channel(&base, &channel)
+                        .map_err(|m| err(format!("{at}: channel = {channel:?}: {m}")))?;
+                    let path = resolve(file);
+                    let s = undulate_analysis::series::read_series(&path, &column)
+                        .map_err(|e| err(format!("{at}: {e}")))?;
+                    let tt = s.t.ok_or_else(|| {
+                        err(format!(
+                            "{at}: {}: no `t` column: a trace target needs sample times",
+                            path.display()
+                        ))
+                    })?;
+                    let (t0, t1) = (base.simulation.t_start, base.simulation.t_end);
+                    if let Some(bad) = tt.iter().find(|x| !(t0..=t1).contains(*x)) {
+                        return Err(err(format!(
+                            "{at}: {}: time {} lies outside the model's run [{}, {}]",
+                            path.display(),
+                            fmt_num(*bad),
+                            fmt_num(t0),
+                            fmt_num(t1)
+                        )));
+                    }
+                    TargetKind::Trace {
+                        path,
+                        column,
+                        channel,
+                        t: tt,
+                        x: s.x,
+                    }
+                }
+                (Some(_), Some(_)) => {
+                    return Err(err(format!(
+                        "{at}: give either `metric` or `trace`, not both"
+                    )));
+                }
+                (None, None) => {
+                    return Err(err(format!(
+                        "{at}: missing `metric` (or `trace`): what to fit"
+                    )));
+                }
+            };
+            targets.push(Target {
+                kind,
+                uncertainty: t.uncertainty,
+            });
+        }
+
+        let o = &raw.optimizer;
+        let n = free.len();
+        let default_pop = 4 + (3.0 * (n as f64).ln()).floor() as usize;
+        let budget = Budget {
+            generations: o.generations.unwrap_or(200),
+            population: o.population.unwrap_or(default_pop.max(6)),
+            step: o.step.unwrap_or(0.25),
+            hessian_step: o.hessian_step.unwrap_or(0.01),
+        };
+        if budget.generations == 0 {
+            return Err(err("optimizer.generations = 0: must be at least 1".into()));
+        }
+        if budget.population < 2 {
+            return Err(err(format!(
+                "optimizer.population = {}: must be at least 2",
+                budget.population
+            )));
+        }
+        for (k, v, hi) in [
+            ("step", budget.step, 1.0),
+            ("hessian_step", budget.hessian_step, 0.25),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= hi) {
+                return Err(err(format!(
+                    "optimizer.{k} = {}: must be a fraction in (0, {hi}]",
+                    fmt_num(v)
+                )));
+            }
+        }
+        let lyapunov_default = if targets.iter().any(
+            |t| matches!(&t.kind, TargetKind::Metric { name, .. } if name.starts_with("lyapunov")),
+        ) {
+            1000.0
+        } else {
+            0.0
+        };
+        let lyapunov_time = raw.analysis.lyapunov_time.unwrap_or(lyapunov_default);
+        let opts = undulate_analysis::report::ReportOptions {
+            t_min: raw.analysis.t_min,
+            lyapunov_time,
+            seconds_per_unit,
+            ..Default::default()
+        };
+        opts.check().map_err(|e| err(format!("analysis: {e}")))?;
+
+        Ok(FitSpec {
+            origin: origin.to_string(),
+            text: text.to_string(),
+            model_path,
+            model_text,
+            fixed: raw.set,
+            seed: raw.seed,
+            free,
+            targets,
+            budget,
+            circuit,
+            t_min: raw.analysis.t_min,
+            lyapunov_time,
+            seconds_per_unit,
+        })
+    }
+
+    /// Where the model came from, as outputs record it.
+    pub fn model_source(&self) -> String {
+        self.model_path
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "<default model>".into())
+    }
+
+    /// The model with the fixed overrides and then `sets`; errors as one line.
+    pub fn model_with(&self, sets: &[String]) -> Result<Model, String> {
+        let all: Vec<&str> = self.fixed.iter().chain(sets).map(String::as_str).collect();
+        Model::from_toml_str(&self.model_text, &self.model_source(), &all)
+            .map_err(|e| e.to_string().replace('\n', "\\n"))
+    }
+
+    /// The spec's fingerprint (its text and its model's), which a checkpoint must match.
+    pub fn fingerprint(&self) -> String {
+        undulate_core::fingerprint::fnv1a_hex(
+            format!("{}\u{0}{}", self.text, self.model_text).bytes(),
+        )
+    }
+}
+
+/// `CH2.c2` -> `(1, "c2")`.
+pub fn unit_component(key: &str) -> Option<(usize, &'static str)> {
+    let (u, c) = key.split_once('.')?;
+    let ui = UNITS.iter().position(|x| *x == u)?;
+    let ci = UNIT_COMPONENTS.iter().position(|x| *x == c)?;
+    Some((ui, UNIT_COMPONENTS[ci]))
+}
+
+/// The breadboard value of a unit component (resistors times the breadboard factor).
+pub fn component_of(model: &Model, comp: &str) -> f64 {
+    let c = undulate_circuit::components::Components::with_scale(
+        &model.circuit,
+        undulate_core::model::CircuitScale::Breadboard,
+    );
+    match comp {
+        "c1" => c.c1,
+        "c2" => c.c2,
+        "r1" => c.r1,
+        "r3" => c.r3,
+        _ => c.r4,
+    }
+}
+
+/// The numeric value of a dotted model key in the resolved model, if it is one.
+pub fn model_value(model: &Model, key: &str) -> Option<f64> {
+    let table = model.to_table();
+    let mut cur: &toml::Value = table.get(key.split('.').next()?)?;
+    for part in key.split('.').skip(1) {
+        cur = cur.as_table()?.get(part)?;
+    }
+    match cur {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+/// Every numeric dotted key of the resolved model (for suggestions).
+pub fn numeric_keys(model: &Model) -> Vec<String> {
+    fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(t) => walk(&key, t, out),
+                toml::Value::Float(_) | toml::Value::Integer(_) => out.push(key),
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk("", &model.to_table(), &mut out);
+    out
+}
+
+fn check_channel(model: &Model, channel: &str) -> Result<(), String> {
+    let net = undulate_core::Network::from_model(model)
+        .map_err(|v| format!("{}: {}: {}", v.key, v.value, v.reason))?;
+    let names: Vec<String> = net
+        .neurons
+        .iter()
+        .flat_map(|n| [format!("{}_v", n.name), format!("{}_w", n.name)])
+        .collect();
+    if names.iter().any(|n| n == channel) {
+        Ok(())
+    } else {
+        Err(format!(
+            "not a column of the model's trajectory{}",
+            did_you_mean(channel, names.iter().map(String::as_str))
+        ))
+    }
+}
