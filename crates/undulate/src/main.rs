@@ -44,6 +44,8 @@ enum Command {
     Circuit(cmd::circuit::CircuitCommand),
     /// Parameter sweeps, lesions and ensembles.
     Sweep(cmd::sweep::Args),
+    /// Estimate model parameters from measurements (CMA-ES; docs/fit.md).
+    Fit(cmd::fit::Args),
     /// The model live in the browser: a page with sliders, the moving worm and the metrics.
     Serve(cmd::serve::Args),
 }
@@ -115,6 +117,7 @@ fn main() -> ExitCode {
         Command::Lyapunov(a) => cmd::lyapunov::run(a),
         Command::Circuit(c) => cmd::circuit::run(c),
         Command::Sweep(a) => cmd::sweep::run(a),
+        Command::Fit(a) => cmd::fit::run(a),
         Command::Serve(a) => cmd::serve::run(a),
     };
     match result {

@@ -6,6 +6,7 @@ pub mod common;
 pub mod diffraction;
 pub mod dynamics;
 pub mod export;
+pub mod fit;
 pub mod lyapunov;
 pub mod model;
 pub mod render;
