@@ -40,8 +40,9 @@
 //! information, as SciPy's `curve_fit` reports). The full finite-difference Hessian `H` is
 //! recorded beside it (`covariance_hessian`, `2 H^-1`): it adds the residuals' own curvature,
 //! which for a relaxation oscillator's sharp spikes makes it noisy where parameters are strongly
-//! correlated (on the four-parameter synthetic test it was up to ten times narrower than the
-//! truth's offset allows, while the Gauss-Newton one covered it). A curvature that is not
+//! correlated (on the four-parameter synthetic test its uncertainties came out up to ten times
+//! narrower than the Gauss-Newton ones and put two true values three of them away, while the
+//! Gauss-Newton ones covered every true value within one). A curvature that is not
 //! positive definite (a parameter the targets do not determine) gives no uncertainty, and
 //! `fit.json` says so.
 //!
