@@ -1,6 +1,6 @@
 //! The shipped circuit fit (fits/circuit_one_way.toml): the two breadboard neurons' C2 within
-//! their tolerance reproduce the authors' one-way-coupling recording, its period and the 73 ms
-//! by which the driven neuron leads.
+//! their tolerance reproduce the authors' one-way-coupling recording: both neurons' period and
+//! the 73 ms by which the driven neuron leads.
 
 use std::path::PathBuf;
 use undulate_fit::spec::FitSpec;
@@ -44,12 +44,16 @@ fn the_circuit_fit_reproduces_the_recorded_period_and_lag_within_the_tolerances(
         (got - want).abs() < 0.010,
         "fitted lag {got} against {want}"
     );
-    let period = target("period_s");
-    let (want, got) = (period.value.unwrap(), period.fitted.unwrap());
-    assert!(
-        (got / want - 1.0).abs() < 0.005,
-        "fitted period {got} against {want}"
-    );
+    // Both neurons at the recorded period: the pair is locked 1:1 as on the breadboard (a
+    // fast driven neuron drifting past the driver can show any median lag).
+    for name in ["period_s", "ch2_period_s"] {
+        let period = target(name);
+        let (want, got) = (period.value.unwrap(), period.fitted.unwrap());
+        assert!(
+            (got / want - 1.0).abs() < 0.005,
+            "fitted {name} {got} against {want}"
+        );
+    }
     // The fitted model is a valid model file; the figure was drawn.
     let out = dir.path().join("out");
     let text = std::fs::read_to_string(out.join("model.toml")).unwrap();
