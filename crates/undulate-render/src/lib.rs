@@ -14,6 +14,7 @@
 //! * [`chart`]: plain charts from plain data: the sweep's heat map and line plot
 //!   ([`chart::HeatMap`], [`chart::LinePlot`]) and the circuit experiments' stacked panels
 //!   ([`chart::Stacked`]), as SVG, PNG or JPEG.
+//! * [`fit`]: the figure of `undulate fit`, measured data against the fitted model.
 //! * [`figures`]: the whole set of `undulate render` for a run ([`render_run`] with
 //!   [`RenderOptions`]), which the command line and the Python package's `Run.render` call.
 //!
@@ -34,6 +35,7 @@ pub mod colors;
 pub mod dashboard;
 pub mod diffraction;
 pub mod figures;
+pub mod fit;
 pub mod font;
 pub mod nullclines;
 pub mod video;
