@@ -38,6 +38,7 @@
 
 pub mod diffraction;
 pub mod filter;
+pub mod locomotion;
 pub mod muscles;
 pub mod posture;
 pub mod spline;

@@ -38,6 +38,10 @@ pub const DOCS: &[(&str, &str)] = &[
         "Straight segments between the spline's nodes; 0 = one per muscle pair (the paper). Other counts resample the drive along the body, turn per segment scaled by pairs/segments.",
     ),
     (
+        "body.length_mm",
+        "Physical body length in millimetres (an adult C. elegans: about 1 mm): speeds in mm/s and track coordinates in mm.",
+    ),
+    (
         "body.width",
         "Widest body width as a fraction of body.length (drawn bodies and diffraction silhouettes; 0 < width < 1).",
     ),
@@ -76,6 +80,13 @@ pub struct BodyConfig {
     pub segments: usize,
     /// Widest body width as a fraction of `length` (for drawn bodies and diffraction silhouettes).
     pub width: f64,
+    /// Physical body length in millimetres: what one `length` is in the lab (speeds, tracks).
+    #[serde(default = "default_length_mm")]
+    pub length_mm: f64,
+}
+
+fn default_length_mm() -> f64 {
+    1.0
 }
 
 impl Default for BodyConfig {
@@ -86,6 +97,7 @@ impl Default for BodyConfig {
             remove_heading: false,
             segments: 0,
             width: 0.08,
+            length_mm: default_length_mm(),
         }
     }
 }

@@ -150,6 +150,7 @@ pub fn all_docs() -> Vec<(&'static str, &'static str)> {
         .iter()
         .chain(super::body::DOCS)
         .chain(super::circuit::DOCS)
+        .chain(super::environment::DOCS)
         .copied()
         .collect()
 }

@@ -26,12 +26,14 @@
 mod body;
 mod circuit;
 mod docs;
+mod environment;
 mod memory;
 mod sections;
 
 pub use body::{BodyConfig, MuscleConfig};
 pub use circuit::{BiasMode, CircuitConfig, CircuitScale, CouplingMode, InhibitoryDiode};
 pub use docs::{KEY_DOCS, all_docs};
+pub use environment::{DEFAULT_SECONDS_PER_UNIT, EnvironmentConfig};
 pub use memory::{MachineMemory, MemoryEstimate, TooLarge, bytes};
 pub use sections::*;
 
@@ -63,6 +65,9 @@ pub struct Model {
     pub body: BodyConfig,
     /// Analog circuit components.
     pub circuit: CircuitConfig,
+    /// The medium the body moves in (locomotion) and the physical time scale.
+    #[serde(default)]
+    pub environment: EnvironmentConfig,
 }
 
 impl Default for Model {
@@ -78,6 +83,7 @@ impl Default for Model {
             muscles: MuscleConfig::default(),
             body: BodyConfig::default(),
             circuit: CircuitConfig::default(),
+            environment: EnvironmentConfig::default(),
         }
     }
 }
@@ -633,7 +639,15 @@ impl Model {
                 "must be a fraction of body.length between 0 and 1",
             ));
         }
+        if !(b.length_mm.is_finite() && b.length_mm > 0.0) {
+            return Err(violation(
+                "body.length_mm",
+                fmt_f(b.length_mm),
+                "must be a positive number of millimetres",
+            ));
+        }
         self.circuit.validate()?;
+        self.environment.validate()?;
         Ok(())
     }
 }
