@@ -9,8 +9,9 @@
 use crate::wave::WaveMetrics;
 use serde::Serialize;
 
-/// The default time scale: seconds per model time unit.
-pub const DEFAULT_SECONDS_PER_TIME_UNIT: f64 = 0.05;
+/// The default time scale: seconds per model time unit (the model key
+/// `environment.seconds_per_unit`'s default).
+pub const DEFAULT_SECONDS_PER_TIME_UNIT: f64 = undulate_core::model::DEFAULT_SECONDS_PER_UNIT;
 
 /// A published value or range.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -138,6 +138,66 @@ pub struct LyapunovRecord {
     pub spectrum: Spectrum,
 }
 
+/// The worm's motion over the analysis window (resistive force theory, open loop:
+/// `undulate_body::locomotion`), in physical units.
+#[derive(Debug, Clone, Serialize)]
+pub struct LocomotionRecord {
+    /// Speed, slip and path (`speed_mm_per_s` is positive when the worm moves head first).
+    #[serde(flatten)]
+    pub summary: undulate_body::locomotion::LocomotionSummary,
+    /// Whole-body tangential drag used (kg/s).
+    pub c_tangential: f64,
+    /// Whole-body normal drag used (kg/s).
+    pub c_normal: f64,
+    /// Seconds per model time unit (the report's time scale: `--seconds-per-unit`, else
+    /// `environment.seconds_per_unit`).
+    pub seconds_per_unit: f64,
+    /// Millimetres per body length (`body.length_mm`).
+    pub body_length_mm: f64,
+    /// Model time span measured: from the window's start over whole head periods where known.
+    pub window: [f64; 2],
+    /// Frames (samples) the track was solved at.
+    pub frames: usize,
+}
+
+/// The locomotion of `run` from `t_min` (`seconds_per_unit` seconds per model time unit), over a whole number of head periods when the period is
+/// known (so the net motion is not biased by a part cycle), every sample.
+pub fn locomotion_of_run(
+    model: &Model,
+    run: &undulate_core::Run,
+    metrics: &WaveMetrics,
+    t_min: f64,
+    seconds_per_unit: f64,
+) -> Result<LocomotionRecord, undulate_body::BodyError> {
+    use undulate_body::locomotion::{Environment, of_run};
+    let traj = &run.trajectory;
+    let t_end = traj.t[traj.len() - 1];
+    let to = match metrics.period.filter(|p| p.is_finite() && *p > 0.0) {
+        Some(p) if t_end - t_min >= p => t_min + ((t_end - t_min) / p).floor() * p,
+        _ => t_end,
+    };
+    let frames = undulate_body::posture::frame_indices(&traj.t, t_min, to, 0.0);
+    let env = Environment::from_config(&model.environment)?;
+    let (track, _) = of_run(model, &run.network, traj, &frames)?;
+    let secs = seconds_per_unit;
+    let summary = track.summary(
+        model.body.length,
+        model.body.length_mm,
+        secs,
+        metrics.period,
+        metrics.wavelength_body_lengths,
+    );
+    Ok(LocomotionRecord {
+        summary,
+        c_tangential: env.c_tangential,
+        c_normal: env.c_normal,
+        seconds_per_unit: secs,
+        body_length_mm: model.body.length_mm,
+        window: [track.times[0], track.times[track.times.len() - 1]],
+        frames: frames.len(),
+    })
+}
+
 /// The report: the JSON object of `undulate analyze --json`, field for field.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -153,6 +213,8 @@ pub struct Report {
     pub eigenworms: Option<EigenwormRecord>,
     /// The time scale used for the comparison.
     pub seconds_per_time_unit: f64,
+    /// The worm's motion by resistive force theory in `[environment]` (`None` without a body).
+    pub locomotion: Option<LocomotionRecord>,
     /// The model's numbers beside published ones.
     pub comparison: Vec<ComparisonRow>,
     /// Remarks for the reader (e.g. why a part was skipped); not part of the JSON.
@@ -249,6 +311,14 @@ pub fn analyze(
         None
     };
 
+    let locomotion = match locomotion_of_run(model, run, &metrics, t_min, opts.seconds_per_unit) {
+        Ok(l) => Some(l),
+        Err(e) => {
+            notes.push(format!("no locomotion: {e}"));
+            None
+        }
+    };
+
     let comparison = compare(
         &metrics,
         opts.seconds_per_unit,
@@ -260,6 +330,7 @@ pub fn analyze(
         lyapunov,
         eigenworms,
         seconds_per_time_unit: opts.seconds_per_unit,
+        locomotion,
         comparison,
         notes,
     })

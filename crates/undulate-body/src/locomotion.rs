@@ -299,6 +299,22 @@ impl Locomotion {
     }
 }
 
+/// The track of a run of `model` over the samples `frames`: the 49-point skeletons of those
+/// samples (body frame, [`crate::skeletons_of_run`]) and the motion that balances their drag in
+/// `model.environment`. Place a skeleton in the lab with [`Track::place`].
+pub fn of_run(
+    model: &undulate_core::Model,
+    network: &undulate_core::Network,
+    traj: &undulate_core::Trajectory,
+    frames: &[usize],
+) -> Result<(Track, Vec<crate::posture::Skeleton>), BodyError> {
+    let env = Environment::from_config(&model.environment)?;
+    let (_, _, sk) = crate::skeletons_of_run(model, network, traj, frames)?;
+    let points: Vec<Vec<[f64; 2]>> = sk.iter().map(|s| s.points.clone()).collect();
+    let times: Vec<f64> = frames.iter().map(|&i| traj.t[i]).collect();
+    Ok((Locomotion::solve(&points, &times, &env)?, sk))
+}
+
 /// The lab position of a body-frame point `q` for a body frame at `origin`, turned by `heading`.
 pub fn to_lab(origin: [f64; 2], heading: f64, q: [f64; 2]) -> [f64; 2] {
     let (c, s) = (heading.cos(), heading.sin());

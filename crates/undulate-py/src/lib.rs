@@ -590,6 +590,8 @@ impl PyRun {
             video,
             mp4,
             ffmpeg,
+            track: true,
+            track_figure: false,
         };
         let (model, run) = (&self.model.model, &self.run);
         let provenance = self.model.provenance();
@@ -671,6 +673,7 @@ impl PyRun {
             frame_step,
             from: t_from,
             to: t_to,
+            track: false,
         };
         let (model, run) = (&self.model.model, &self.run);
         let provenance = self.model.provenance();

@@ -43,6 +43,11 @@ pub struct RenderOptions {
     pub mp4: bool,
     /// The ffmpeg to use; `None` looks for one on `PATH`.
     pub ffmpeg: Option<PathBuf>,
+    /// Draw the moving worm (resistive force theory in the model's `[environment]`, with the
+    /// trail of its centre) instead of the body pinned at the head.
+    pub track: bool,
+    /// With `track` and `video`, also write `track.png`: the whole track and the last posture.
+    pub track_figure: bool,
 }
 
 impl Default for RenderOptions {
@@ -56,6 +61,8 @@ impl Default for RenderOptions {
             video: true,
             mp4: true,
             ffmpeg: None,
+            track: true,
+            track_figure: false,
         }
     }
 }
@@ -241,9 +248,12 @@ pub fn render_run(
         } else {
             opts.ffmpeg.clone().or_else(video::find_ffmpeg)
         };
-        let (n, mp4) = write_worm_video(dir, &worm, body_width, opts, ffmpeg.as_deref())?;
+        let (n, mp4) = write_worm_video(model, p, dir, &worm, body_width, opts, ffmpeg.as_deref())?;
         frames = n;
         outputs.push("worm.gif".into());
+        if opts.track && opts.track_figure {
+            outputs.push("track.png".into());
+        }
         mp4_note = if let Some(mp4) = mp4 {
             outputs.push(mp4.to_string());
             mp4.to_string()
@@ -448,7 +458,33 @@ pub fn phase_plane_of(model: &Model) -> Result<PhasePlane, RenderError> {
 
 /// Writes `worm.gif` (and `worm.mp4` through `ffmpeg`) for frames every `frame_step` over the
 /// whole run. Returns the frame count and the MP4's name when one was written.
+/// Places the skeletons `sk` (at samples `frames`) in the lab by resistive force theory, solved
+/// at every sample of the span, and returns the path of the body's centre at every sample.
+fn moving_worm(
+    model: &Model,
+    worm: &Worm<'_>,
+    frames: &[usize],
+    sk: &mut [Skeleton],
+) -> Result<Vec<[f64; 2]>, RenderError> {
+    use undulate_body::locomotion::{Environment, Locomotion};
+    let env = Environment::from_config(&model.environment).map_err(body_err("environment"))?;
+    let all: Vec<usize> = (frames[0]..=frames[frames.len() - 1]).collect();
+    if all.len() < 2 {
+        return Ok(sk.iter().map(|s| s.points[s.points.len() / 2]).collect());
+    }
+    let every = skeletons(&worm.muscles, &worm.body, &all)?;
+    let points: Vec<Vec<[f64; 2]>> = every.into_iter().map(|s| s.points).collect();
+    let times: Vec<f64> = all.iter().map(|&i| worm.run.trajectory.t[i]).collect();
+    let track = Locomotion::solve(&points, &times, &env).map_err(body_err("locomotion"))?;
+    for (s, &i) in sk.iter_mut().zip(frames) {
+        s.points = track.place(i - frames[0], &s.points);
+    }
+    Ok(track.centres)
+}
+
 fn write_worm_video(
+    model: &Model,
+    provenance: &Provenance,
     dir: &Path,
     worm: &Worm<'_>,
     body_width: f64,
@@ -457,9 +493,52 @@ fn write_worm_video(
 ) -> Result<(usize, Option<&'static str>), RenderError> {
     let traj = &worm.run.trajectory;
     let frames = frame_indices(&traj.t, traj.t[0], traj.t[traj.len() - 1], opts.frame_step);
-    let sk = skeletons(&worm.muscles, &worm.body, &frames)?;
+    let mut sk = skeletons(&worm.muscles, &worm.body, &frames)?;
     let (w, h) = opts.size;
+    // The view is fitted to the body's own frame, so a moving worm is drawn at the same scale.
     let view = WormView::fit(&sk, body_width, w, h);
+    let mut views = vec![view.clone(); sk.len()];
+    let mut trails: Vec<Vec<[f64; 2]>> = vec![Vec::new(); sk.len()];
+    if opts.track {
+        let moving = moving_worm(model, worm, &frames, &mut sk)?;
+        views = video::follow(&view, &sk, body_width);
+        for (i, trail) in trails.iter_mut().enumerate() {
+            *trail = frames[..=i]
+                .iter()
+                .map(|&f| moving[f - frames[0]])
+                .collect();
+        }
+    }
+    if opts.track && opts.track_figure {
+        let moving = trails[trails.len() - 1].clone();
+        let last = sk.len() - 1;
+        let whole = WormView::fit_points(
+            moving
+                .iter()
+                .copied()
+                .chain(sk[last].points.iter().copied()),
+            body_width,
+            w,
+            h,
+        );
+        let png = video::draw_worm_frame_with_trail(
+            &whole,
+            &sk[last],
+            body_width,
+            &format!(
+                "track, t = {:.0} .. {:.0}",
+                traj.t[frames[0]], traj.t[frames[last]]
+            ),
+            &moving,
+        )?;
+        write_png(
+            &dir.join("track.png"),
+            &png,
+            w,
+            h,
+            &png_provenance(provenance),
+        )?;
+    }
     let mut mp4 = match ffmpeg {
         Some(f) => Some(Mp4Pipe::start(f, &dir.join("worm.mp4"), w, h, opts.fps)?),
         None => None,
@@ -473,11 +552,12 @@ fn write_worm_video(
         mp4.as_mut(),
         "worm",
         |i| {
-            video::draw_worm_frame(
-                &view,
+            video::draw_worm_frame_with_trail(
+                &views[i],
                 &sk[i],
                 body_width,
                 &format!("t = {:.0}", traj.t[frames[i]]),
+                &trails[i],
             )
         },
     )?;

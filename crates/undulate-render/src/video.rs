@@ -38,19 +38,33 @@ impl WormView {
     /// The smallest view with equal scales on both axes that holds every skeleton's outline
     /// (width `body_width`) with a margin of 8 % on each side.
     pub fn fit(skeletons: &[Skeleton], body_width: f64, width: u32, height: u32) -> WormView {
+        WormView::fit_points(
+            skeletons.iter().flat_map(|s| s.points.iter().copied()),
+            body_width,
+            width,
+            height,
+        )
+    }
+
+    /// The smallest view with equal scales that holds `points` with a margin of `body_width`
+    /// and 8 % on each side (as [`WormView::fit`] does for skeletons).
+    pub fn fit_points(
+        points: impl IntoIterator<Item = [f64; 2]>,
+        body_width: f64,
+        width: u32,
+        height: u32,
+    ) -> WormView {
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
         );
-        for s in skeletons {
-            for p in &s.points {
-                x0 = x0.min(p[0]);
-                x1 = x1.max(p[0]);
-                y0 = y0.min(p[1]);
-                y1 = y1.max(p[1]);
-            }
+        for p in points {
+            x0 = x0.min(p[0]);
+            x1 = x1.max(p[0]);
+            y0 = y0.min(p[1]);
+            y1 = y1.max(p[1]);
         }
         if !x0.is_finite() {
             (x0, x1, y0, y1) = (0.0, 1.0, -0.5, 0.5);
@@ -100,6 +114,46 @@ impl WormView {
     }
 }
 
+/// Views for a worm moving through the lab, one per skeleton: each the size and scale of `base`,
+/// kept still while the body stays inside it, and moved on (the body's centre placed at a
+/// quarter of the view behind the middle, in the direction it travels) when the body would leave,
+/// so the worm is seen crawling across the frame.
+pub fn follow(base: &WormView, skeletons: &[Skeleton], body_width: f64) -> Vec<WormView> {
+    let (sx, sy) = (base.x.1 - base.x.0, base.y.1 - base.y.0);
+    let centre = |s: &Skeleton| s.points[s.points.len() / 2];
+    let at = |c: [f64; 2], dir: [f64; 2]| WormView {
+        x: (
+            c[0] + 0.25 * sx * dir[0] - sx / 2.0,
+            c[0] + 0.25 * sx * dir[0] + sx / 2.0,
+        ),
+        y: (
+            c[1] + 0.25 * sy * dir[1] - sy / 2.0,
+            c[1] + 0.25 * sy * dir[1] + sy / 2.0,
+        ),
+        ..base.clone()
+    };
+    let mut out: Vec<WormView> = Vec::with_capacity(skeletons.len());
+    for (i, s) in skeletons.iter().enumerate() {
+        let view = match out.last() {
+            None => at(centre(s), [0.0, 0.0]),
+            Some(v) if v.contains(s, body_width) => v.clone(),
+            Some(_) => {
+                let (a, b) = (centre(&skeletons[i.saturating_sub(1)]), centre(s));
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let l = dx.hypot(dy);
+                let dir = if l > 0.0 {
+                    [dx / l, dy / l]
+                } else {
+                    [0.0, 0.0]
+                };
+                at(b, dir)
+            }
+        };
+        out.push(view);
+    }
+    out
+}
+
 /// Draws one posture into a plotters area in pixel coordinates of `view`.
 fn draw_body<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -133,6 +187,22 @@ pub fn draw_worm_frame(
     body_width: f64,
     label: &str,
 ) -> Result<Vec<u8>, RenderError> {
+    draw_worm_frame_with_trail(view, sk, body_width, label, &[])
+}
+
+/// Trail colour: the path of the body's centre.
+pub const TRAIL: RGBColor = RGBColor(90, 120, 190);
+
+/// One video frame as [`draw_worm_frame`], with `trail` (world points, e.g. the path of the
+/// body's centre so far) drawn under the body; an empty trail draws the same frame as
+/// [`draw_worm_frame`].
+pub fn draw_worm_frame_with_trail(
+    view: &WormView,
+    sk: &Skeleton,
+    body_width: f64,
+    label: &str,
+    trail: &[[f64; 2]],
+) -> Result<Vec<u8>, RenderError> {
     font::ensure();
     let (w, h) = (view.width, view.height);
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -140,6 +210,17 @@ pub fn draw_worm_frame(
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&RGBColor(246, 244, 238))
             .map_err(draw_err("frame"))?;
+        if trail.len() >= 2 {
+            let px: Vec<(i32, i32)> = trail
+                .iter()
+                .map(|&p| {
+                    let (u, v) = view.to_px(p);
+                    (u.round() as i32, v.round() as i32)
+                })
+                .collect();
+            root.draw(&PathElement::new(px, TRAIL.stroke_width(2)))
+                .map_err(draw_err("trail"))?;
+        }
         draw_body(&root, view, sk, body_width)?;
         let size = (h as f64 / 22.0).clamp(11.0, 28.0);
         root.draw(&Text::new(

@@ -398,6 +398,10 @@ pub struct WconExport {
     pub from: Option<f64>,
     /// Last exported time (`None`: the run's end).
     pub to: Option<f64>,
+    /// Write the moving worm: each skeleton placed in the lab by resistive force theory in the
+    /// model's `[environment]` ([`crate::locomotion`], solved at every sample of the span, the
+    /// pose at the first exported frame the identity). `false`: the head at the origin.
+    pub track: bool,
 }
 
 impl Default for WconExport {
@@ -407,6 +411,7 @@ impl Default for WconExport {
             frame_step: 1.0,
             from: None,
             to: None,
+            track: false,
         }
     }
 }
@@ -448,8 +453,26 @@ pub fn export_run(
             t[t.len() - 1]
         )));
     }
-    let (_, body, sk) = crate::skeletons_of_run(model, network, traj, &frames)?;
+    let (_, body, mut sk) = crate::skeletons_of_run(model, network, traj, &frames)?;
     let times: Vec<f64> = frames.iter().map(|&i| t[i]).collect();
+    if opts.track {
+        // Every sample of the span, so the posture's rate of change is resolved finely.
+        let all: Vec<usize> = (frames[0]..=frames[frames.len() - 1]).collect();
+        if all.len() < 2 {
+            return Err(BodyError::Shape(
+                "a moving worm needs at least 2 samples in the exported span".into(),
+            ));
+        }
+        let (track, _) = crate::locomotion::of_run(model, network, traj, &all)?;
+        for (s, &i) in sk.iter_mut().zip(&frames) {
+            s.points = track.place(i - frames[0], &s.points);
+        }
+    }
+    let placement = if opts.track {
+        "moving by resistive force theory in [environment] (head at the origin at the first frame)"
+    } else {
+        "head fixed at the origin"
+    };
     let scale = &opts.scale;
     let p = provenance;
     let metadata = json!({
@@ -461,7 +484,7 @@ pub fn export_run(
         },
         "protocol": [
             format!("simulated by undulate {}: the minimal reaction-diffusion CPG model of C. elegans undulation (Singhvi, Hastings, Magnes, Zhang)", p.version),
-            format!("model {} with overrides [{}]; head fixed at the origin; 49 skeleton points equally spaced in arc length, head first", p.model_source, p.overrides.join(" ")),
+            format!("model {} with overrides [{}]; {placement}; 49 skeleton points equally spaced in arc length, head first", p.model_source, p.overrides.join(" ")),
         ],
     });
     let custom = json!({
@@ -475,6 +498,7 @@ pub fn export_run(
         "mm_per_body_length": scale.mm_per_body_length,
         "frame_step_time_units": opts.frame_step,
         "skeleton_points": crate::posture::SKELETON_POINTS,
+        "track": opts.track,
     });
     Wcon::from_skeletons(&times, &sk, body.length, scale, metadata, custom)
 }

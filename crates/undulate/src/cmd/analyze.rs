@@ -29,9 +29,10 @@ pub struct Args {
     /// Number of Lyapunov exponents (the leading spectrum).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub exponents: usize,
-    /// Seconds per model time unit, for the comparison with real worms.
-    #[arg(long, value_name = "S", default_value_t = DEFAULT_SECONDS_PER_TIME_UNIT, value_parser = positive)]
-    pub seconds_per_unit: f64,
+    /// Seconds per model time unit, for the comparison with real worms and the locomotion speeds
+    /// [default: the model's environment.seconds_per_unit, 0.05 unless set].
+    #[arg(long, value_name = "S", value_parser = positive)]
+    pub seconds_per_unit: Option<f64>,
     /// Model time between the postures projected onto eigenworms.
     #[arg(long, value_name = "DT", default_value_t = 0.5, value_parser = positive)]
     pub frame_step: f64,
@@ -59,13 +60,21 @@ pub fn run(args: Args) -> Result<()> {
         t_min: args.t_min,
         lyapunov_time: args.lyapunov_time,
         exponents: args.exponents,
-        seconds_per_unit: args.seconds_per_unit,
+        seconds_per_unit: args
+            .seconds_per_unit
+            .unwrap_or(DEFAULT_SECONDS_PER_TIME_UNIT),
         frame_step: args.frame_step,
     };
     // Refuse out-of-range options before the simulation, not after it.
     opts.check()?;
     let loaded = args.model.load()?;
     let model = &loaded.model;
+    let opts = ReportOptions {
+        seconds_per_unit: args
+            .seconds_per_unit
+            .unwrap_or(model.environment.seconds_per_unit),
+        ..opts
+    };
     let run = undulate_core::simulate(model)
         .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
     let record = analyze(model, loaded.provenance, &run, &opts)?;

@@ -35,6 +35,13 @@ pub struct Args {
     /// Skip the MP4 even when ffmpeg is available.
     #[arg(long)]
     pub no_mp4: bool,
+    /// Draw the worm pinned at the head (the body's own frame) instead of moving through the
+    /// medium of [environment] with its trail (docs/locomotion.md).
+    #[arg(long)]
+    pub pinned: bool,
+    /// Also write track.png: the moving worm's whole track and its last posture.
+    #[arg(long)]
+    pub track_figure: bool,
 }
 
 /// Parses `WIDTHxHEIGHT` (`undulate_render::figures::parse_size`).
@@ -54,6 +61,8 @@ pub fn run(args: Args) -> Result<()> {
         video: !args.no_video,
         mp4: !args.no_mp4,
         ffmpeg: None,
+        track: !args.pinned,
+        track_figure: args.track_figure,
     };
     opts.validate()?;
     let loaded = args.model.load()?;

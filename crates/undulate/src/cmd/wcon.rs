@@ -105,6 +105,10 @@ pub struct Args {
     /// Last exported time (default the run's end).
     #[arg(long, value_name = "T")]
     pub to: Option<f64>,
+    /// Export the moving worm (resistive force theory in the model's [environment]; see
+    /// docs/locomotion.md) instead of the head fixed at the origin.
+    #[arg(long)]
+    pub track: bool,
 }
 
 /// Runs `export wcon`.
@@ -133,6 +137,7 @@ pub fn run(args: Args) -> Result<()> {
         frame_step: args.frame_step,
         from: args.from,
         to: args.to,
+        track: args.track,
     };
     let doc = export_run(
         model,
