@@ -156,18 +156,21 @@ pub struct LocomotionRecord {
     pub body_length_mm: f64,
     /// Model time span measured: from the window's start over whole head periods where known.
     pub window: [f64; 2],
-    /// Frames (samples) the track was solved at.
+    /// Postures the track was solved at (every `frame_step` of the report's options).
     pub frames: usize,
 }
 
-/// The locomotion of `run` from `t_min` (`seconds_per_unit` seconds per model time unit), over a whole number of head periods when the period is
-/// known (so the net motion is not biased by a part cycle), every sample.
+/// The locomotion of `run` from `t_min` (`seconds_per_unit` seconds per model time unit) over a
+/// whole number of head periods when the period is known (so the net motion is not biased by a
+/// part cycle), from postures every `frame_step` time units (the eigenworms' step: 75 postures
+/// per head period by default, where the posture's rate of change is resolved to about 0.1 %).
 pub fn locomotion_of_run(
     model: &Model,
     run: &undulate_core::Run,
     metrics: &WaveMetrics,
     t_min: f64,
     seconds_per_unit: f64,
+    frame_step: f64,
 ) -> Result<LocomotionRecord, undulate_body::BodyError> {
     use undulate_body::locomotion::{Environment, of_run};
     let traj = &run.trajectory;
@@ -176,7 +179,7 @@ pub fn locomotion_of_run(
         Some(p) if t_end - t_min >= p => t_min + ((t_end - t_min) / p).floor() * p,
         _ => t_end,
     };
-    let frames = undulate_body::posture::frame_indices(&traj.t, t_min, to, 0.0);
+    let frames = undulate_body::posture::frame_indices(&traj.t, t_min, to, frame_step);
     let env = Environment::from_config(&model.environment)?;
     let (track, _) = of_run(model, &run.network, traj, &frames)?;
     let secs = seconds_per_unit;
@@ -311,7 +314,14 @@ pub fn analyze(
         None
     };
 
-    let locomotion = match locomotion_of_run(model, run, &metrics, t_min, opts.seconds_per_unit) {
+    let locomotion = match locomotion_of_run(
+        model,
+        run,
+        &metrics,
+        t_min,
+        opts.seconds_per_unit,
+        opts.frame_step,
+    ) {
         Ok(l) => Some(l),
         Err(e) => {
             notes.push(format!("no locomotion: {e}"));

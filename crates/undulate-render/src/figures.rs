@@ -501,7 +501,10 @@ fn write_worm_video(
     let mut trails: Vec<Vec<[f64; 2]>> = vec![Vec::new(); sk.len()];
     if opts.track {
         let moving = moving_worm(model, worm, &frames, &mut sk)?;
-        views = video::follow(&view, &sk, body_width);
+        // A view that holds the body in any orientation, at the body's scale.
+        let l = 0.6 * model.body.length;
+        let base = WormView::fit_points([[-l, -l], [l, l]], body_width, w, h);
+        views = video::follow(&base, &sk, body_width);
         for (i, trail) in trails.iter_mut().enumerate() {
             *trail = frames[..=i]
                 .iter()

@@ -115,30 +115,45 @@ impl WormView {
 }
 
 /// Views for a worm moving through the lab, one per skeleton: each the size and scale of `base`,
-/// kept still while the body stays inside it, and moved on (the body's centre placed at a
-/// quarter of the view behind the middle, in the direction it travels) when the body would leave,
-/// so the worm is seen crawling across the frame.
+/// kept still while the body stays inside it, and moved on when the body would leave: the new
+/// view puts the body as far behind the middle (in the direction it travels) as still holds it,
+/// so the worm is seen crawling across the frame. A body too large for `base` is centred.
 pub fn follow(base: &WormView, skeletons: &[Skeleton], body_width: f64) -> Vec<WormView> {
     let (sx, sy) = (base.x.1 - base.x.0, base.y.1 - base.y.0);
-    let centre = |s: &Skeleton| s.points[s.points.len() / 2];
-    let at = |c: [f64; 2], dir: [f64; 2]| WormView {
-        x: (
-            c[0] + 0.25 * sx * dir[0] - sx / 2.0,
-            c[0] + 0.25 * sx * dir[0] + sx / 2.0,
-        ),
-        y: (
-            c[1] + 0.25 * sy * dir[1] - sy / 2.0,
-            c[1] + 0.25 * sy * dir[1] + sy / 2.0,
-        ),
+    let middle = |s: &Skeleton| {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &s.points {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])]
+    };
+    let at = |c: [f64; 2], off: [f64; 2]| WormView {
+        x: (c[0] + off[0] - sx / 2.0, c[0] + off[0] + sx / 2.0),
+        y: (c[1] + off[1] - sy / 2.0, c[1] + off[1] + sy / 2.0),
         ..base.clone()
+    };
+    let place = |s: &Skeleton, dir: [f64; 2]| {
+        let c = middle(s);
+        for k in (1..=8).rev() {
+            let f = 0.05 * k as f64;
+            let v = at(c, [f * sx * dir[0], f * sy * dir[1]]);
+            if v.contains(s, body_width) {
+                return v;
+            }
+        }
+        at(c, [0.0, 0.0])
     };
     let mut out: Vec<WormView> = Vec::with_capacity(skeletons.len());
     for (i, s) in skeletons.iter().enumerate() {
         let view = match out.last() {
-            None => at(centre(s), [0.0, 0.0]),
+            None if base.contains(s, body_width) => base.clone(),
+            None => place(s, [0.0, 0.0]),
             Some(v) if v.contains(s, body_width) => v.clone(),
             Some(_) => {
-                let (a, b) = (centre(&skeletons[i.saturating_sub(1)]), centre(s));
+                let (a, b) = (middle(&skeletons[i.saturating_sub(1)]), middle(s));
                 let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
                 let l = dx.hypot(dy);
                 let dir = if l > 0.0 {
@@ -146,7 +161,7 @@ pub fn follow(base: &WormView, skeletons: &[Skeleton], body_width: f64) -> Vec<W
                 } else {
                     [0.0, 0.0]
                 };
-                at(b, dir)
+                place(s, dir)
             }
         };
         out.push(view);
@@ -479,6 +494,36 @@ pub fn write_video(
 mod tests {
     use super::*;
     use undulate_body::posture::Body;
+
+    #[test]
+    fn follow_keeps_a_moving_worm_in_the_picture() {
+        let body = Body::new(&undulate_core::model::BodyConfig::default(), 12).unwrap();
+        let still = body.posture(&[0.3; 12]).unwrap().skeleton();
+        let base = WormView::fit_points([[-0.6, -0.6], [0.6, 0.6]], 0.08, 320, 200);
+        // The body slides 5 body lengths along -x and 2 along +y over 200 frames.
+        let moving: Vec<Skeleton> = (0..200)
+            .map(|i| {
+                let (dx, dy) = (-5.0 * i as f64 / 199.0, 2.0 * i as f64 / 199.0);
+                let mut s = still.clone();
+                for p in &mut s.points {
+                    *p = [p[0] + dx, p[1] + dy];
+                }
+                s
+            })
+            .collect();
+        let views = follow(&base, &moving, 0.08);
+        assert_eq!(views.len(), moving.len());
+        let mut moves = 0;
+        for (i, (v, s)) in views.iter().zip(&moving).enumerate() {
+            assert!(v.contains(s, 0.08), "frame {i} leaves the picture");
+            assert!((v.scale() - base.scale()).abs() < 1e-9 * base.scale());
+            if i > 0 && *v != views[i - 1] {
+                moves += 1;
+            }
+        }
+        // The view stays still most of the time: the worm crosses it.
+        assert!(moves > 0 && moves < 20, "{moves} view moves");
+    }
     use undulate_core::model::BodyConfig;
 
     #[test]
