@@ -38,19 +38,33 @@ impl WormView {
     /// The smallest view with equal scales on both axes that holds every skeleton's outline
     /// (width `body_width`) with a margin of 8 % on each side.
     pub fn fit(skeletons: &[Skeleton], body_width: f64, width: u32, height: u32) -> WormView {
+        WormView::fit_points(
+            skeletons.iter().flat_map(|s| s.points.iter().copied()),
+            body_width,
+            width,
+            height,
+        )
+    }
+
+    /// The smallest view with equal scales that holds `points` with a margin of `body_width`
+    /// and 8 % on each side (as [`WormView::fit`] does for skeletons).
+    pub fn fit_points(
+        points: impl IntoIterator<Item = [f64; 2]>,
+        body_width: f64,
+        width: u32,
+        height: u32,
+    ) -> WormView {
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
         );
-        for s in skeletons {
-            for p in &s.points {
-                x0 = x0.min(p[0]);
-                x1 = x1.max(p[0]);
-                y0 = y0.min(p[1]);
-                y1 = y1.max(p[1]);
-            }
+        for p in points {
+            x0 = x0.min(p[0]);
+            x1 = x1.max(p[0]);
+            y0 = y0.min(p[1]);
+            y1 = y1.max(p[1]);
         }
         if !x0.is_finite() {
             (x0, x1, y0, y1) = (0.0, 1.0, -0.5, 0.5);
@@ -100,6 +114,61 @@ impl WormView {
     }
 }
 
+/// Views for a worm moving through the lab, one per skeleton: each the size and scale of `base`,
+/// kept still while the body stays inside it, and moved on when the body would leave: the new
+/// view puts the body as far behind the middle (in the direction it travels) as still holds it,
+/// so the worm is seen crawling across the frame. A body too large for `base` is centred.
+pub fn follow(base: &WormView, skeletons: &[Skeleton], body_width: f64) -> Vec<WormView> {
+    let (sx, sy) = (base.x.1 - base.x.0, base.y.1 - base.y.0);
+    let middle = |s: &Skeleton| {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &s.points {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])]
+    };
+    let at = |c: [f64; 2], off: [f64; 2]| WormView {
+        x: (c[0] + off[0] - sx / 2.0, c[0] + off[0] + sx / 2.0),
+        y: (c[1] + off[1] - sy / 2.0, c[1] + off[1] + sy / 2.0),
+        ..base.clone()
+    };
+    let place = |s: &Skeleton, dir: [f64; 2]| {
+        let c = middle(s);
+        for k in (1..=8).rev() {
+            let f = 0.05 * k as f64;
+            let v = at(c, [f * sx * dir[0], f * sy * dir[1]]);
+            if v.contains(s, body_width) {
+                return v;
+            }
+        }
+        at(c, [0.0, 0.0])
+    };
+    let mut out: Vec<WormView> = Vec::with_capacity(skeletons.len());
+    for (i, s) in skeletons.iter().enumerate() {
+        let view = match out.last() {
+            None if base.contains(s, body_width) => base.clone(),
+            None => place(s, [0.0, 0.0]),
+            Some(v) if v.contains(s, body_width) => v.clone(),
+            Some(_) => {
+                let (a, b) = (middle(&skeletons[i.saturating_sub(1)]), middle(s));
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let l = dx.hypot(dy);
+                let dir = if l > 0.0 {
+                    [dx / l, dy / l]
+                } else {
+                    [0.0, 0.0]
+                };
+                place(s, dir)
+            }
+        };
+        out.push(view);
+    }
+    out
+}
+
 /// Draws one posture into a plotters area in pixel coordinates of `view`.
 fn draw_body<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -133,6 +202,22 @@ pub fn draw_worm_frame(
     body_width: f64,
     label: &str,
 ) -> Result<Vec<u8>, RenderError> {
+    draw_worm_frame_with_trail(view, sk, body_width, label, &[])
+}
+
+/// Trail colour: the path of the body's centre.
+pub const TRAIL: RGBColor = RGBColor(90, 120, 190);
+
+/// One video frame as [`draw_worm_frame`], with `trail` (world points, e.g. the path of the
+/// body's centre so far) drawn under the body; an empty trail draws the same frame as
+/// [`draw_worm_frame`].
+pub fn draw_worm_frame_with_trail(
+    view: &WormView,
+    sk: &Skeleton,
+    body_width: f64,
+    label: &str,
+    trail: &[[f64; 2]],
+) -> Result<Vec<u8>, RenderError> {
     font::ensure();
     let (w, h) = (view.width, view.height);
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -140,6 +225,17 @@ pub fn draw_worm_frame(
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&RGBColor(246, 244, 238))
             .map_err(draw_err("frame"))?;
+        if trail.len() >= 2 {
+            let px: Vec<(i32, i32)> = trail
+                .iter()
+                .map(|&p| {
+                    let (u, v) = view.to_px(p);
+                    (u.round() as i32, v.round() as i32)
+                })
+                .collect();
+            root.draw(&PathElement::new(px, TRAIL.stroke_width(2)))
+                .map_err(draw_err("trail"))?;
+        }
         draw_body(&root, view, sk, body_width)?;
         let size = (h as f64 / 22.0).clamp(11.0, 28.0);
         root.draw(&Text::new(
@@ -398,6 +494,36 @@ pub fn write_video(
 mod tests {
     use super::*;
     use undulate_body::posture::Body;
+
+    #[test]
+    fn follow_keeps_a_moving_worm_in_the_picture() {
+        let body = Body::new(&undulate_core::model::BodyConfig::default(), 12).unwrap();
+        let still = body.posture(&[0.3; 12]).unwrap().skeleton();
+        let base = WormView::fit_points([[-0.6, -0.6], [0.6, 0.6]], 0.08, 320, 200);
+        // The body slides 5 body lengths along -x and 2 along +y over 200 frames.
+        let moving: Vec<Skeleton> = (0..200)
+            .map(|i| {
+                let (dx, dy) = (-5.0 * i as f64 / 199.0, 2.0 * i as f64 / 199.0);
+                let mut s = still.clone();
+                for p in &mut s.points {
+                    *p = [p[0] + dx, p[1] + dy];
+                }
+                s
+            })
+            .collect();
+        let views = follow(&base, &moving, 0.08);
+        assert_eq!(views.len(), moving.len());
+        let mut moves = 0;
+        for (i, (v, s)) in views.iter().zip(&moving).enumerate() {
+            assert!(v.contains(s, 0.08), "frame {i} leaves the picture");
+            assert!((v.scale() - base.scale()).abs() < 1e-9 * base.scale());
+            if i > 0 && *v != views[i - 1] {
+                moves += 1;
+            }
+        }
+        // The view stays still most of the time: the worm crosses it.
+        assert!(moves > 0 && moves < 20, "{moves} view moves");
+    }
     use undulate_core::model::BodyConfig;
 
     #[test]
