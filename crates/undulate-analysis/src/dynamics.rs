@@ -138,50 +138,33 @@ pub fn first_lyapunov_coefficient(a: [[f64; 2]; 2], f2: f64, f3: f64) -> Option<
     Some(val.re / (2.0 * w))
 }
 
-/// The point where the neuron's rest loses stability as `alpha` decreases.
+/// The point where the neuron's rest loses stability as `alpha` decreases
+/// ([`undulate_core::neuron::NeuronModel::hopf_in_alpha`]; `None` for a model without one), with
+/// its frequency and, for a smooth model, the first Lyapunov coefficient that tells super- from
+/// subcritical.
 pub fn hopf_point(p: &NeuronParams) -> Option<HopfPoint> {
-    let (e, g) = (p.epsilon, p.gamma);
-    match p.model {
-        ModelKind::Fhn => {
-            if !(e * g < 1.0) {
-                return None;
-            }
-            let v = -(1.0 - e * g).sqrt();
-            let alpha = g * (v - v * v * v / 3.0) - v;
-            let a = [[1.0 - v * v, -1.0], [e, -e * g]];
-            let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-            if det <= 0.0 {
-                return None;
-            }
-            // f'' = -2v, f''' = -2.
-            let l1 = first_lyapunov_coefficient(a, -2.0 * v, -2.0);
+    let h = p.nonlinearity().hopf_in_alpha(p)?;
+    let a = h.jacobian;
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let (l1, kind) = match h.derivatives {
+        Some((f2, f3)) => {
+            let l1 = first_lyapunov_coefficient(a, f2, f3);
             let kind = match l1 {
                 Some(l) if l < 0.0 => "supercritical",
                 Some(l) if l > 0.0 => "subcritical",
                 _ => "degenerate",
             };
-            Some(HopfPoint {
-                alpha,
-                v,
-                omega: det.sqrt(),
-                first_lyapunov_coefficient: l1,
-                kind: kind.into(),
-            })
+            (l1, kind)
         }
-        ModelKind::Keener => {
-            // The equilibrium sits on the knee v = -1, w = f(-1) = -2/3: alpha = gamma w - v.
-            let alpha = 1.0 - 2.0 * g / 3.0;
-            let inner = [[2.0 / 3.0, -1.0], [e, -e * g]];
-            let det = inner[0][0] * inner[1][1] - inner[0][1] * inner[1][0];
-            Some(HopfPoint {
-                alpha,
-                v: -1.0,
-                omega: det.max(0.0).sqrt(),
-                first_lyapunov_coefficient: None,
-                kind: "nonsmooth".into(),
-            })
-        }
-    }
+        None => (None, "nonsmooth"),
+    };
+    Some(HopfPoint {
+        alpha: h.alpha,
+        v: h.v,
+        omega: det.max(0.0).sqrt(),
+        first_lyapunov_coefficient: l1,
+        kind: kind.into(),
+    })
 }
 
 struct Single(NeuronParams, f64);
@@ -433,7 +416,7 @@ pub struct DynamicsReport {
 /// ```
 /// use undulate_analysis::dynamics::report;
 /// use undulate_core::neuron::{ModelKind, NeuronParams};
-/// let p = NeuronParams { model: ModelKind::Fhn, epsilon: 0.08, gamma: 0.8, alpha: 0.47 };
+/// let p = NeuronParams { model: ModelKind::Fhn, epsilon: 0.08, gamma: 0.8, alpha: 0.47, morris_lecar: None };
 /// let r = report(&p, 1e-3);
 /// assert!((r.hopf_alpha.unwrap() - 0.434975).abs() < 1e-6);
 /// ```
@@ -495,6 +478,7 @@ mod tests {
             epsilon: 0.08,
             gamma: 0.8,
             alpha: 0.4,
+            morris_lecar: None,
         })
         .unwrap();
         assert!((hp.alpha - 0.434975).abs() < 1e-6);

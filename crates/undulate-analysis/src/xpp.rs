@@ -3,8 +3,10 @@
 //!
 //! XPPAUT's names are case-insensitive and short, so the state variables are numbered: neuron `i`
 //! (network order) has `v<i>` and `w<i>`; a comment line maps each number to the neuron's name.
-//! Every neuron gets its own parameters `eps<i>`, `gam<i>`, `alf<i>`, `drv<i>` and every coupling
-//! `d<k>`, so AUTO can continue in any of them. The rectified coupling is
+//! Every neuron gets its own parameters (for the FitzHugh-Nagumo form `eps<i>`, `gam<i>`,
+//! `alf<i>`; for Morris-Lecar `cm<i>`, `gl<i>`, `gca<i>`, ...: the model's
+//! `NeuronModel::xpp_neuron`) and `drv<i>`, and every coupling `d<k>`, so AUTO can continue in any
+//! of them. The rectified coupling is
 //! `d * max(v_pre - v_post, 0)` exactly as in `undulate_core::coupling`; the piecewise-linear
 //! `f` is written `(2/3) (2 max(-1, min(1, v)) - v)`.
 
@@ -67,6 +69,12 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
         s,
         "# dv/dt = f(v) - w + drive + coupling; dw/dt = eps (v - gam w + alf)"
     );
+    if net.neurons.iter().any(|n| !n.params.model.fhn_form()) {
+        let _ = writeln!(
+            s,
+            "# morris_lecar: dv/dt = (iap - gl (v - vl) - gca m_inf(v) (v - vca) - gk w (v - vk))/cm + drive + coupling; dw/dt = phi (w_inf(v) - w) cosh((v - vc)/(2 vd))"
+        );
+    }
     let _ = writeln!(
         s,
         "# Run: xppaut FILE.ode (interactive) or xppaut FILE.ode -silent (writes output.dat)."
@@ -78,16 +86,23 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
             n.name, n.class, n.params.model
         );
     }
-    for (i, n) in net.neurons.iter().enumerate() {
-        let p = &n.params;
-        let _ = writeln!(
-            s,
-            "par eps{i}={}, gam{i}={}, alf{i}={}, drv{i}={}",
-            f(p.epsilon),
-            f(p.gamma),
-            f(p.alpha),
-            f(n.drive)
-        );
+    let equations: Vec<_> = net
+        .neurons
+        .iter()
+        .enumerate()
+        .map(|(i, n)| n.params.nonlinearity().xpp_neuron(&n.params, i))
+        .collect();
+    for (i, (n, eq)) in net.neurons.iter().zip(&equations).enumerate() {
+        let pars: Vec<String> = eq
+            .pars
+            .iter()
+            .map(|(name, x)| format!("{name}={}", f(*x)))
+            .chain([format!("drv{i}={}", f(n.drive))])
+            .collect();
+        // A few per line: XPPAUT limits line length.
+        for chunk in pars.chunks(7) {
+            let _ = writeln!(s, "par {}", chunk.join(", "));
+        }
     }
     // Coupling strengths, grouped a few per line (XPPAUT limits line length).
     let strengths: Vec<String> = net
@@ -99,9 +114,8 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
     for chunk in strengths.chunks(8) {
         let _ = writeln!(s, "par {}", chunk.join(", "));
     }
-    for (i, n) in net.neurons.iter().enumerate() {
-        let fv = n.params.nonlinearity().xpp(&format!("v{i}"));
-        let mut line = format!("v{i}'={fv}-w{i}+drv{i}");
+    for (i, eq) in equations.iter().enumerate() {
+        let mut line = format!("v{i}'={}+drv{i}", eq.dv);
         for (k, e) in net.edges.iter().enumerate().filter(|(_, e)| e.to == i) {
             match e.rectification {
                 Rectification::Rectified => {
@@ -113,7 +127,7 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
             }
         }
         let _ = writeln!(s, "{line}");
-        let _ = writeln!(s, "w{i}'=eps{i}*(v{i}-gam{i}*w{i}+alf{i})");
+        let _ = writeln!(s, "w{i}'={}", eq.dw);
     }
     for (i, (v, w)) in initial.iter().enumerate() {
         let _ = writeln!(s, "init v{i}={}, w{i}={}", f(*v), f(*w));

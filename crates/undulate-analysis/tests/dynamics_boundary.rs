@@ -11,6 +11,7 @@ fn p(model: ModelKind, alpha: f64) -> NeuronParams {
         epsilon: 0.08,
         gamma: 0.8,
         alpha,
+        morris_lecar: None,
     }
 }
 

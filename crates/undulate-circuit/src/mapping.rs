@@ -248,6 +248,7 @@ pub fn core_model(net: &CircuitNetwork) -> undulate_core::Model {
                 epsilon: map.epsilon,
                 gamma: map.gamma,
                 alpha: map.alpha(u.vb),
+                morris_lecar: None,
             },
         );
         model.network.neurons.push(NeuronSpec {

@@ -13,10 +13,15 @@
 
 /// The FNV-1a hash of `bytes` as 16 lower-case hex digits.
 pub fn fnv1a_hex(bytes: impl IntoIterator<Item = u8>) -> String {
+    format!("{:016x}", fnv1a(bytes))
+}
+
+/// The 64-bit FNV-1a hash of `bytes` (for keys; [`fnv1a_hex`] for what is written out).
+pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     for b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x100000001b3);
     }
-    format!("{h:016x}")
+    h
 }

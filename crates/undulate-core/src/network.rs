@@ -230,7 +230,7 @@ impl Network {
 pub struct Structure {
     /// Number of neurons.
     pub neurons: usize,
-    /// Maximal runs `(start, end, kind)` of consecutive neurons with the same nonlinearity.
+    /// Maximal runs `(start, end, kind)` of consecutive neurons with the same model.
     pub kinds: Vec<(usize, usize, ModelKind)>,
     /// Rectified couplings `(from, to)`, in edge order.
     pub rectified: Vec<(usize, usize)>,
@@ -265,6 +265,9 @@ pub struct Compiled {
     pub alpha: Vec<f64>,
     /// Each neuron's constant input current.
     pub drive: Vec<f64>,
+    /// Each neuron's parameters, for the models not of FitzHugh-Nagumo form, which read more
+    /// than `epsilon`, `gamma` and `alpha` ([`crate::neuron::NeuronModel::rates`]).
+    pub params: Vec<NeuronParams>,
     /// The strength of each rectified coupling of [`Structure::rectified`].
     pub d_rectified: Vec<f64>,
     /// The strength of each plain coupling of [`Structure::plain`].
@@ -310,6 +313,7 @@ impl Network {
             gamma: per_neuron(|x| x.params.gamma),
             alpha: per_neuron(|x| x.params.alpha),
             drive: per_neuron(|x| x.drive),
+            params: self.neurons.iter().map(|x| x.params).collect(),
             d_rectified,
             d_plain,
         }

@@ -8,7 +8,7 @@
 use crate::coupling::Rectification;
 use crate::isa::Isa;
 use crate::network::Network;
-use crate::neuron::{ModelKind, NeuronModel};
+use crate::neuron::{ModelKind, NeuronModel, NeuronParams};
 use crate::solver::{OdeRhs, PiecewiseSmooth};
 use crate::with_neuron_model;
 use std::collections::BTreeMap;
@@ -113,6 +113,11 @@ pub struct NetworkSystem {
     gamma: Vec<f64>,
     alpha: Vec<f64>,
     drive: Vec<f64>,
+    /// Each neuron's parameters, which the models not of FitzHugh-Nagumo form read.
+    params: Vec<NeuronParams>,
+    /// Whether every neuron is of FitzHugh-Nagumo form (then one loop over all neurons adds
+    /// `drive - w` and forms `dw`).
+    all_fhn_form: bool,
     rectified: Vec<CompiledEdge>,
     plain: Vec<CompiledEdge>,
     /// The right-hand side's view of the edges: banded and scattered, rectified and plain.
@@ -212,6 +217,7 @@ impl NetworkSystem {
             incoming[next[e.to]] = (e, r);
             next[e.to] += 1;
         }
+        let all_fhn_form = runs.iter().all(|(_, m)| m.fhn_form());
         NetworkSystem {
             n,
             runs,
@@ -224,6 +230,8 @@ impl NetworkSystem {
             gamma: c.gamma,
             alpha: c.alpha,
             drive: c.drive,
+            all_fhn_form,
+            params: c.params,
             rectified,
             plain,
             corners: corner_neurons.iter().map(|&(i, _)| i).collect(),
@@ -252,11 +260,15 @@ impl NetworkSystem {
     /// analyses that need one neuron's rate at a few samples without assembling whole states.
     pub fn membrane_rate(&self, k: usize, v: &dyn Fn(usize) -> f64, w_k: f64) -> f64 {
         let vk = v(k);
-        let f = match self.runs.iter().find(|(r, _)| r.contains(&k)) {
-            Some((_, m)) => m.nonlinearity().f(vk),
+        let mut dv = match self.runs.iter().find(|(r, _)| r.contains(&k)) {
+            // For the FitzHugh-Nagumo form `f(v) + (drive - w)`, as in the right-hand side.
+            Some((_, m)) => {
+                m.nonlinearity()
+                    .rates(&self.params[k], vk, w_k, self.drive[k])
+                    .0
+            }
             None => return f64::NAN,
         };
-        let mut dv = f + (self.drive[k] - w_k);
         // Each neuron's couplings are indexed by target: a crossing search calls this twice per
         // firing, and scanning every edge for the few into `k` was most of its cost.
         for (e, r) in &self.incoming[self.incoming_start[k]..self.incoming_start[k + 1]] {
@@ -300,6 +312,12 @@ impl NetworkSystem {
             jac[(n + i) * dim + i] = self.eps[i];
             jac[(n + i) * dim + n + i] = -self.eps[i] * self.gamma[i];
         }
+        for (i, j) in self.other_form_jacobians(y) {
+            jac[i * dim + i] = j[0][0];
+            jac[i * dim + n + i] = j[0][1];
+            jac[(n + i) * dim + i] = j[1][0];
+            jac[(n + i) * dim + n + i] = j[1][1];
+        }
         for (edges, kind) in [
             (&self.rectified, Rectification::Rectified),
             (&self.plain, Rectification::Plain),
@@ -310,6 +328,23 @@ impl NetworkSystem {
                 jac[e.to * dim + e.to] -= s;
             }
         }
+    }
+
+    /// The neurons not of FitzHugh-Nagumo form with the Jacobian of their rates at `y`.
+    fn other_form_jacobians<'a>(
+        &'a self,
+        y: &'a [f64],
+    ) -> impl Iterator<Item = (usize, [[f64; 2]; 2])> + 'a {
+        let n = self.n;
+        self.runs
+            .iter()
+            .filter(|(_, m)| !m.fhn_form())
+            .flat_map(move |(r, m)| {
+                r.clone().map(move |i| {
+                    let p = &self.params[i];
+                    (i, m.nonlinearity().jacobian(p, y[i], y[n + i]))
+                })
+            })
     }
 
     /// The Jacobian-vector product `J(y) u` without forming `J` (for variational equations).
@@ -325,6 +360,10 @@ impl NetworkSystem {
         }
         for i in 0..n {
             ow[i] = self.eps[i] * (uv[i] - self.gamma[i] * uw[i]);
+        }
+        for (i, j) in self.other_form_jacobians(y) {
+            ov[i] = j[0][0] * uv[i] + j[0][1] * uw[i];
+            ow[i] = j[1][0] * uv[i] + j[1][1] * uw[i];
         }
         for (edges, kind) in [
             (&self.rectified, Rectification::Rectified),
@@ -342,6 +381,26 @@ impl NetworkSystem {
 fn nonlinearity<M: NeuronModel>(m: &M, v: &[f64], out: &mut [f64]) {
     for (o, &x) in out.iter_mut().zip(v) {
         *o = m.f(x);
+    }
+}
+
+/// `(dv, dw)` of the neurons `r` of a model not of FitzHugh-Nagumo form, through its
+/// [`NeuronModel::rates`], with their constant drive; the couplings are added after. Out of line:
+/// it calls the platform's transcendental functions, which gain nothing from the vector loop.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn rates<M: NeuronModel>(
+    m: &M,
+    r: Range<usize>,
+    params: &[NeuronParams],
+    drive: &[f64],
+    v: &[f64],
+    w: &[f64],
+    dv: &mut [f64],
+    dw: &mut [f64],
+) {
+    for i in r {
+        (dv[i], dw[i]) = m.rates(&params[i], v[i], w[i], drive[i]);
     }
 }
 
@@ -391,6 +450,9 @@ impl NetworkSystem {
         let (dv, dw) = dy.split_at_mut(n);
         let (w, dw) = (&w[..n], &mut dw[..n]);
         for (r, m) in &self.runs {
+            if !m.fhn_form() {
+                continue;
+            }
             let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
             match mode {
                 Some(coef) if !m.nonlinearity().corners().is_empty() => {
@@ -405,9 +467,24 @@ impl NetworkSystem {
             &self.alpha[..n],
             &self.drive[..n],
         );
-        for i in 0..n {
-            dv[i] += drive[i] - w[i];
-            dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+        if self.all_fhn_form {
+            for i in 0..n {
+                dv[i] += drive[i] - w[i];
+                dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+            }
+        } else {
+            for (r, m) in &self.runs {
+                if m.fhn_form() {
+                    for i in r.clone() {
+                        dv[i] += drive[i] - w[i];
+                        dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+                    }
+                } else {
+                    with_neuron_model!(*m, |nm| {
+                        rates(nm, r.clone(), &self.params, drive, v, w, dv, dw)
+                    })
+                }
+            }
         }
         match mode {
             None => {

@@ -420,6 +420,7 @@ pub fn phase_plane_of(model: &Model) -> Result<PhasePlane, RenderError> {
             epsilon: eps,
             gamma,
             alpha: alpha_osc,
+            morris_lecar: None,
         },
     );
     one.initial = [("N".to_string(), [-1.0, -0.2])].into_iter().collect();

@@ -96,6 +96,7 @@ fn draw<DB: DrawingBackend>(
         epsilon: p.epsilon,
         gamma: p.gamma,
         alpha,
+        morris_lecar: None,
     };
     let mut keys: Vec<(Key, String)> = Vec::new();
     // v-nullclines
@@ -274,6 +275,7 @@ pub fn oscillation_boundary(model: ModelKind, epsilon: f64, gamma: f64) -> Optio
             epsilon,
             gamma,
             alpha,
+            morris_lecar: None,
         };
         p.equilibria(0.0).iter().any(|e| !e.is_stable())
     };

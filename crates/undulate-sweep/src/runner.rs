@@ -113,7 +113,7 @@ fn initial_states(lesioned: &Lesioned, model: &Model, cache: &mut Cache) -> Vec<
                     p.gamma.to_bits(),
                     p.alpha.to_bits(),
                     n.drive.to_bits(),
-                    p.model as u64,
+                    p.model_key(),
                 ];
                 *cache.entry(key).or_insert_with(|| {
                     let eq = p

@@ -32,8 +32,23 @@ fn xppaut_trajectory_matches_undulate() {
     // The paper's network (cubic), and a piecewise-linear (Keener) one with body inhibition and
     // plain diffusion, to exercise every term the exporter writes.
     // Measured: 3.6e-7 (cubic) and 6.5e-6 (piecewise linear: CVODE steps over the knees).
-    let cases: [(&[&str], f64); 2] = [
+    // And a Morris-Lecar chain (mV: a tolerance for potentials of tens of mV).
+    let cases: [(&[&str], f64); 3] = [
         (&[], 2e-6),
+        (
+            &[
+                "network.pairs=4",
+                "neurons.head.model=morris_lecar",
+                "neurons.body.model=morris_lecar",
+                "neurons.body.morris_lecar.i_app=60",
+                "coupling.head_inhibition=-0.02",
+                "coupling.gap=0.03",
+                "coupling.body_inhibition=-0.002",
+                "initial.V0=[-20.0,0.1]",
+                "initial.D0=[10.0,0.3]",
+            ],
+            2e-3,
+        ),
         (
             &[
                 "neurons.head.model=keener",

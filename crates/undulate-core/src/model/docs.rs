@@ -44,7 +44,7 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ("solver.max_steps", "Give up after this many steps."),
     (
         "neurons",
-        "Neuron classes. dv/dt = f(v) - w + I_syn + I_ext, dw/dt = epsilon (v - gamma w + alpha).",
+        "Neuron classes. fhn and keener: dv/dt = f(v) - w + I_syn + I_ext, dw/dt = epsilon (v - gamma w + alpha); morris_lecar: see neurons.*.morris_lecar.",
     ),
     (
         "neurons.*",
@@ -52,7 +52,7 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ),
     (
         "neurons.*.model",
-        "\"fhn\": f(v) = v - v^3/3; \"keener\": the op-amp's piecewise-linear f with the same knees (+-1, +-2/3).",
+        "\"fhn\": f(v) = v - v^3/3; \"keener\": the op-amp's piecewise-linear f with the same knees (+-1, +-2/3); \"morris_lecar\": the reduced Morris-Lecar neuron in mV and ms (parameters in neurons.*.morris_lecar; epsilon, gamma and alpha unused).",
     ),
     (
         "neurons.*.epsilon",
@@ -62,6 +62,62 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     (
         "neurons.*.alpha",
         "Offset of the w-nullcline: larger is excitable (resting), smaller oscillatory.",
+    ),
+    (
+        "neurons.*.morris_lecar",
+        "Parameters of a model = \"morris_lecar\" class (Rinzel & Ermentrout 1989; every key optional, the defaults theirs): C dV/dt = i_app - g_l (V - v_l) - g_ca m_inf(V) (V - v_ca) - g_k w (V - v_k), dw/dt = phi (w_inf(V) - w) cosh((V - v3)/(2 v4)), m_inf = (1 + tanh((V - v1)/v2))/2, w_inf = (1 + tanh((V - v3)/v4))/2. Drive and couplings add to dV/dt in mV/ms (currents over C). Only such classes may have it.",
+    ),
+    (
+        "neurons.*.morris_lecar.c",
+        "Membrane capacitance C in uF/cm^2 (> 0; default 20).",
+    ),
+    (
+        "neurons.*.morris_lecar.g_l",
+        "Leak conductance in mS/cm^2 (> 0; default 2).",
+    ),
+    (
+        "neurons.*.morris_lecar.g_ca",
+        "Calcium conductance in mS/cm^2 (>= 0; default 4.4).",
+    ),
+    (
+        "neurons.*.morris_lecar.g_k",
+        "Potassium conductance in mS/cm^2 (>= 0; default 8).",
+    ),
+    (
+        "neurons.*.morris_lecar.v_l",
+        "Leak reversal potential in mV (default -60).",
+    ),
+    (
+        "neurons.*.morris_lecar.v_ca",
+        "Calcium reversal potential in mV (default 120).",
+    ),
+    (
+        "neurons.*.morris_lecar.v_k",
+        "Potassium reversal potential in mV (default -84).",
+    ),
+    (
+        "neurons.*.morris_lecar.v1",
+        "Half-activation of m_inf in mV (default -1.2).",
+    ),
+    (
+        "neurons.*.morris_lecar.v2",
+        "Slope of m_inf in mV (> 0; default 18).",
+    ),
+    (
+        "neurons.*.morris_lecar.v3",
+        "Half-activation of w_inf in mV (default 2).",
+    ),
+    (
+        "neurons.*.morris_lecar.v4",
+        "Slope of w_inf and tau_w in mV (> 0; default 30).",
+    ),
+    (
+        "neurons.*.morris_lecar.phi",
+        "Rate scale of the potassium gate in 1/ms (> 0; default 0.04).",
+    ),
+    (
+        "neurons.*.morris_lecar.i_app",
+        "Applied current in uA/cm^2 (default 100: the isolated neuron oscillates; below about 88 it rests).",
     ),
     (
         "network",

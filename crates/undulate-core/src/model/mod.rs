@@ -308,7 +308,7 @@ impl Model {
         if let Some(key) = unknown.first() {
             return Err(unknown_key(key, locate(key)));
         }
-        let model = match result {
+        let mut model = match result {
             Ok(m) => m,
             Err(e) => {
                 // serde_path_to_error writes sequence indices as `[i]`; model keys use `.i`.
@@ -340,6 +340,13 @@ impl Model {
                 });
             }
         };
+        // A Morris-Lecar class is written out with every parameter, the defaults included, so
+        // that `model show` lists them and the fingerprint covers them.
+        for p in model.neurons.values_mut() {
+            if p.model == crate::neuron::ModelKind::MorrisLecar && p.morris_lecar.is_none() {
+                p.morris_lecar = Some(Default::default());
+            }
+        }
         if let Err(v) = model.validate() {
             return Err(ModelError::Invalid {
                 at: locate(&v.key),
@@ -441,6 +448,27 @@ impl Model {
                     p.gamma,
                     "must be positive",
                 ));
+            }
+            match (p.model, &p.morris_lecar) {
+                (crate::neuron::ModelKind::MorrisLecar, Some(q)) => {
+                    if let Some((k, x, why)) = q.violation() {
+                        return Err(violation(
+                            format!("neurons.{name}.morris_lecar.{k}"),
+                            fmt_f(x),
+                            why,
+                        ));
+                    }
+                }
+                (crate::neuron::ModelKind::MorrisLecar, None) | (_, None) => {}
+                (kind, Some(_)) => {
+                    return Err(violation(
+                        format!("neurons.{name}.morris_lecar"),
+                        "[table]",
+                        format!(
+                            "only a class with model = \"morris_lecar\" reads it (this one is \"{kind}\"); remove it or set neurons.{name}.model = \"morris_lecar\""
+                        ),
+                    ));
+                }
             }
         }
         let c = &self.coupling;

@@ -112,6 +112,7 @@ pub fn head_class() -> NeuronParams {
         epsilon: 0.08,
         gamma: 0.8,
         alpha: 0.46,
+        morris_lecar: None,
     }
 }
 
@@ -122,6 +123,7 @@ pub fn body_class() -> NeuronParams {
         epsilon: 0.08,
         gamma: 0.8,
         alpha: 0.47,
+        morris_lecar: None,
     }
 }
 

@@ -46,7 +46,7 @@
 
 use crate::isa::Isa;
 use crate::network::Network;
-use crate::neuron::NeuronModel;
+use crate::neuron::{NeuronModel, NeuronParams};
 use crate::solver::control::{GridCursor, NormKind, PiController, hinit};
 use crate::solver::dopri5_tableau::*;
 use crate::solver::kernels::{dopri5_dense, dopri5_error_sum};
@@ -67,6 +67,8 @@ pub struct Member {
     gamma: Vec<f64>,
     alpha: Vec<f64>,
     drive: Vec<f64>,
+    /// Each neuron's parameters, for the models not of FitzHugh-Nagumo form.
+    params: Vec<NeuronParams>,
     d_rect: Vec<f64>,
     d_plain: Vec<f64>,
     y0: Vec<f64>,
@@ -88,6 +90,7 @@ impl Member {
             gamma: c.gamma,
             alpha: c.alpha,
             drive: c.drive,
+            params: c.params,
             d_rect: c.d_rectified,
             d_plain: c.d_plain,
             y0,
@@ -238,6 +241,9 @@ struct Params {
     drive: Vec<Aligned>,
     d_rect: Vec<Aligned>,
     d_plain: Vec<Aligned>,
+    /// Per lane, each neuron's parameters, which the models not of FitzHugh-Nagumo form read
+    /// (their rates are evaluated lane by lane); empty when the structure has no such model.
+    lane_params: Vec<Vec<NeuronParams>>,
     /// `eps`, `gamma`, `alpha`, `drive`: the value, where one value holds for every neuron and
     /// every lane (as in most sweeps, which vary couplings): the right-hand side then keeps it
     /// in a register instead of loading it for every neuron and stage.
@@ -257,6 +263,13 @@ impl Params {
             drive: lanes_of(s.neurons),
             d_rect: lanes_of(s.rectified.len()),
             d_plain: lanes_of(s.plain.len()),
+            lane_params: if s.kinds.iter().all(|k| k.2.fhn_form()) {
+                Vec::new()
+            } else {
+                // Idle lanes evaluate some parameters too: the paper's body class (whose
+                // Morris-Lecar parameters are the defaults).
+                vec![vec![crate::model::body_class(); s.neurons]; LANES]
+            },
             uniform: [None; 4],
             rect_runs: (0..s.rectified.len()).map(|e| (e, e + 1)).collect(),
         }
@@ -275,6 +288,9 @@ impl Params {
         }
         for e in 0..m.d_plain.len() {
             self.d_plain[e][l] = m.d_plain[e];
+        }
+        if let Some(lane) = self.lane_params.get_mut(l) {
+            lane.clone_from(&m.params);
         }
         self.find_shared();
     }
@@ -348,13 +364,24 @@ unsafe fn rhs<V: Simd>(s: &Structure, p: &Params, y: &[Aligned], dy: &mut [Align
     let [ue, ug, ua, ud] = p.uniform;
     for &(a, b, kind) in &s.kinds {
         with_neuron_model!(kind, |m| {
-            for i in a..b.min(n) {
-                let (x, g) = (V::load(&v[i]), V::load(&w[i]));
-                let f = m.f_vector(x);
-                let (e, ga) = (param(ue, &eps[i]), param(ug, &gamma[i]));
-                let (al, dr) = (param(ua, &alpha[i]), param(ud, &drive[i]));
-                f.add(dr.sub(g)).store(&mut dv[i]);
-                e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
+            if m.fhn_form() {
+                for i in a..b.min(n) {
+                    let (x, g) = (V::load(&v[i]), V::load(&w[i]));
+                    let f = m.f_vector(x);
+                    let (e, ga) = (param(ue, &eps[i]), param(ug, &gamma[i]));
+                    let (al, dr) = (param(ua, &alpha[i]), param(ud, &drive[i]));
+                    f.add(dr.sub(g)).store(&mut dv[i]);
+                    e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
+                }
+            } else {
+                // No vector form: lane by lane through the model's scalar rates, the same
+                // operations as the single-run system's, so each lane gets its bits.
+                for i in a..b.min(n) {
+                    for l in 0..LANES {
+                        let q = &p.lane_params[l][i];
+                        (dv[i][l], dw[i][l]) = m.rates(q, v[i][l], w[i][l], drive[i][l]);
+                    }
+                }
             }
         })
     }
@@ -1043,6 +1070,8 @@ mod tests {
                     let gap = format!("coupling.gap={}", 0.03 + 0.01 * l as f64);
                     let alpha = format!("neurons.body.alpha={}", 0.45 + 0.005 * l as f64);
                     let body = format!("neurons.body.model={kind}");
+                    let i_app =
+                        format!("neurons.body.morris_lecar.i_app={}", 60.0 + 5.0 * l as f64);
                     // The chain's rectified gap junctions, and plain couplings added by hand.
                     let toml = r#"
 [network]
@@ -1058,9 +1087,18 @@ to = "D2"
 D = -0.04
 rectified = false
 "#;
-                    Model::from_toml_str(toml, "t", &[gap.as_str(), &alpha, &body]).unwrap()
+                    let mut sets = vec![gap, alpha, body];
+                    if kind == ModelKind::MorrisLecar {
+                        sets.push(i_app);
+                    }
+                    Model::from_toml_str(toml, "t", &sets).unwrap()
                 })
                 .collect();
+            // Morris-Lecar's rates are tens of mV/ms: the same relative precision.
+            let tol = |e: f64| match kind {
+                ModelKind::MorrisLecar => 1e-13 * (1.0 + e.abs()),
+                _ => 1e-13,
+            };
             let members = members_of(&runs);
             let s = &members[0].structure;
             assert!(
@@ -1085,21 +1123,35 @@ rectified = false
                     .map(|i| {
                         let x = net.neurons[i % n].params;
                         let (v, w) = (state(l, i % n), state(l, n + i % n));
-                        if i < n {
-                            let f = match x.model {
-                                ModelKind::Fhn => v - v * v * v / 3.0,
-                                ModelKind::Keener => {
-                                    (2.0 / 3.0)
-                                        * if v.abs() <= 1.0 {
-                                            v
-                                        } else {
-                                            2.0 * v.signum() - v
-                                        }
-                                }
-                            };
-                            f - w + net.neurons[i].drive
-                        } else {
-                            x.epsilon * (v - x.gamma * w + x.alpha)
+                        let q = x.morris_lecar();
+                        match (x.model, i < n) {
+                            (ModelKind::MorrisLecar, true) => {
+                                let m_inf = 0.5 * (1.0 + ((v - q.v1) / q.v2).tanh());
+                                let i_ion = q.g_l * (v - q.v_l)
+                                    + q.g_ca * m_inf * (v - q.v_ca)
+                                    + q.g_k * w * (v - q.v_k);
+                                (q.i_app - i_ion) / q.c + net.neurons[i].drive
+                            }
+                            (ModelKind::MorrisLecar, false) => {
+                                let w_inf = 0.5 * (1.0 + ((v - q.v3) / q.v4).tanh());
+                                let tau = 1.0 / ((v - q.v3) / (2.0 * q.v4)).cosh();
+                                q.phi * (w_inf - w) / tau
+                            }
+                            (_, true) => {
+                                let f = match x.model {
+                                    ModelKind::Keener => {
+                                        (2.0 / 3.0)
+                                            * if v.abs() <= 1.0 {
+                                                v
+                                            } else {
+                                                2.0 * v.signum() - v
+                                            }
+                                    }
+                                    _ => v - v * v * v / 3.0,
+                                };
+                                f - w + net.neurons[i].drive
+                            }
+                            (_, false) => x.epsilon * (v - x.gamma * w + x.alpha),
                         }
                     })
                     .collect();
@@ -1114,7 +1166,7 @@ rectified = false
                 for i in 0..2 * n {
                     let got = dy[i][l];
                     assert!(
-                        (got - expected[i]).abs() < 1e-13,
+                        (got - expected[i]).abs() < tol(expected[i]),
                         "{kind} lane {l} y[{i}]: {got} vs {}",
                         expected[i]
                     );
@@ -1128,7 +1180,7 @@ rectified = false
                     sys.rhs(0.0, &yl, &mut d);
                     for i in 0..2 * n {
                         assert!(
-                            (d[i] - expected[i]).abs() < 1e-13,
+                            (d[i] - expected[i]).abs() < tol(expected[i]),
                             "{kind} {} y[{i}]: {} vs {}",
                             isa.name(),
                             d[i],
