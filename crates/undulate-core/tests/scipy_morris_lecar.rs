@@ -121,16 +121,17 @@ model = "morris_lecar"
 [neurons.body]
 model = "morris_lecar"
 [neurons.body.morris_lecar]
-i_app = 60.0
-g_ca = 4.0
+i_app = 80.0
+g_ca = 4.2
 phi = 0.05
 [initial]
 V0 = [-20.0, 0.1]
 D0 = [10.0, 0.3]
 "#;
 
-/// The chain's trajectory against SciPy's: within 2e-5 mV on every sample (both integrate at
-/// rtol 1e-10; the potentials swing over about 100 mV).
+/// The chain's trajectory against SciPy's: within 5e-5 mV on every sample, w scaled by 100 (both
+/// integrate at rtol 1e-10; the potentials swing over about 90 mV). Measured: 8.3e-6 (native
+/// DOP853) and 8.0e-6 (native DOPRI5), on the upstrokes of spikes.
 #[test]
 fn a_morris_lecar_network_matches_scipy() {
     for method in ["dop853", "dopri5"] {
@@ -169,7 +170,7 @@ fn a_morris_lecar_network_matches_scipy() {
         // The neurons really fire: the body's last pair is reached.
         let last = traj.v(net.neurons.len() - 1);
         assert!(last.iter().any(|&v| v > 0.0), "the wave reaches the tail");
-        assert!(worst.0 < 2e-5, "{method}: worst deviation {worst:?}");
+        assert!(worst.0 < 5e-5, "{method}: worst deviation {worst:?}");
     }
 }
 

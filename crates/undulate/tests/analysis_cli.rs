@@ -248,3 +248,29 @@ fn lyapunov_reads_wcon() {
             && String::from_utf8_lossy(&o.stderr).contains("use x[i], y[i], angle[i] or a1..a6")
     );
 }
+
+/// The Morris-Lecar demo (examples/morris_lecar.toml, docs/model.md) carries a travelling wave:
+/// its head pair oscillates in antiphase near the isolated neuron's 85.29 ms (inhibition slows it
+/// a little) and every body pair follows 1:1, later down the body.
+#[test]
+fn the_morris_lecar_example_carries_a_locked_travelling_wave() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/morris_lecar.toml"
+    );
+    let d = json(&["analyze", "--json", path, "--lyapunov-time", "0"]);
+    let period = d["period"].as_f64().unwrap();
+    assert!(period > 80.0 && period < 90.0, "period {period} ms");
+    assert!((d["head_antiphase"].as_f64().unwrap() - 0.5).abs() < 0.01);
+    assert_eq!(d["all_locked"], true, "{}", d["pairs"]);
+    let pairs = d["pairs"].as_array().unwrap();
+    assert_eq!(pairs.len(), 12);
+    let lags: Vec<f64> = pairs.iter().map(|p| p["lag"].as_f64().unwrap()).collect();
+    assert!(
+        lags.windows(2).all(|w| w[1] > w[0]),
+        "each pair fires after the one before: {lags:?}"
+    );
+    assert_eq!(d["wave_direction"], "head_to_tail");
+    let wl = d["wavelength_body_lengths"].as_f64().unwrap();
+    assert!(wl > 0.3 && wl < 2.0, "wavelength {wl}");
+}

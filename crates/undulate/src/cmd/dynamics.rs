@@ -66,6 +66,12 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(m) = args.neuron_model {
         params.model = m;
     }
+    anyhow::ensure!(
+        params.model.fhn_form(),
+        "--class {}: the dynamics report is about the FitzHugh-Nagumo form's alpha and f; this class is model = \"{}\", which has neither (docs/model.md)",
+        args.class,
+        params.model
+    );
     let r = report(&params, args.tol);
     if args.json {
         let rec = Record {
