@@ -853,6 +853,69 @@ rectified = false
         }
     }
 
+    /// A network mixing FitzHugh-Nagumo head neurons with Morris-Lecar body neurons: the
+    /// Jacobian (dense and as products) against central differences of the right-hand side, and
+    /// each neuron's membrane rate against the right-hand side's `dv`.
+    #[test]
+    fn a_mixed_network_with_morris_lecar_has_its_jacobian_and_membrane_rates() {
+        let model = Model::from_toml_str(
+            "[coupling]\nbody_inhibition = -0.005\n[network]\npairs = 3\n\
+             [neurons.body]\nmodel = \"morris_lecar\"\n[neurons.body.morris_lecar]\ni_app = 70.0\n",
+            "t",
+            &[] as &[&str],
+        )
+        .unwrap();
+        let net = Network::from_model(&model).unwrap();
+        let n = net.neurons.len();
+        for isa in Isa::available() {
+            let sys = NetworkSystem::new(&net).with_isa(isa).unwrap();
+            let dim = sys.dim();
+            // Head potentials near 1, body potentials in mV, gates in (0, 1): away from kinks.
+            let y: Vec<f64> = (0..dim)
+                .map(|i| {
+                    let k = i % n;
+                    let x = ((i * 37 % 11) as f64 - 5.0) * 0.21 + 0.013 * i as f64;
+                    match (k < 2, i < n) {
+                        (true, _) => x,
+                        (false, true) => -40.0 + 9.0 * x + 3.1 * k as f64,
+                        (false, false) => 0.3 + 0.1 * x,
+                    }
+                })
+                .collect();
+            let mut dy = vec![0.0; dim];
+            sys.rhs(0.0, &y, &mut dy);
+            for k in 0..n {
+                assert_eq!(sys.membrane_rate(k, &|j| y[j], y[n + k]).to_bits(), dy[k].to_bits());
+            }
+            let mut jac = vec![0.0; dim * dim];
+            sys.jacobian(&y, &mut jac);
+            let h = 1e-6;
+            for j in 0..dim {
+                let (mut yp, mut ym) = (y.clone(), y.clone());
+                yp[j] += h;
+                ym[j] -= h;
+                let (mut fp, mut fm) = (vec![0.0; dim], vec![0.0; dim]);
+                sys.rhs(0.0, &yp, &mut fp);
+                sys.rhs(0.0, &ym, &mut fm);
+                for i in 0..dim {
+                    let fd = (fp[i] - fm[i]) / (2.0 * h);
+                    assert!(
+                        (fd - jac[i * dim + j]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "J[{i},{j}] = {} vs {fd}",
+                        jac[i * dim + j]
+                    );
+                }
+            }
+            let u: Vec<f64> = (0..dim).map(|i| (i as f64 * 0.7).sin()).collect();
+            let mut ju = vec![0.0; dim];
+            sys.jacobian_times(&y, &u, &mut ju);
+            for i in 0..dim {
+                let dense: f64 = (0..dim).map(|j| jac[i * dim + j] * u[j]).sum();
+                assert!((dense - ju[i]).abs() < 1e-12 * (1.0 + dense.abs()));
+            }
+        }
+    }
+
     #[test]
     fn jacobian_matches_finite_differences_and_jvp() {
         let model = Model::from_toml_str(
