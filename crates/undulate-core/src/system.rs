@@ -885,7 +885,10 @@ rectified = false
             let mut dy = vec![0.0; dim];
             sys.rhs(0.0, &y, &mut dy);
             for k in 0..n {
-                assert_eq!(sys.membrane_rate(k, &|j| y[j], y[n + k]).to_bits(), dy[k].to_bits());
+                assert_eq!(
+                    sys.membrane_rate(k, &|j| y[j], y[n + k]).to_bits(),
+                    dy[k].to_bits()
+                );
             }
             let mut jac = vec![0.0; dim * dim];
             sys.jacobian(&y, &mut jac);

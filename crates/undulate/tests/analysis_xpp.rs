@@ -32,7 +32,7 @@ fn xppaut_trajectory_matches_undulate() {
     // The paper's network (cubic), and a piecewise-linear (Keener) one with body inhibition and
     // plain diffusion, to exercise every term the exporter writes.
     // Measured: 3.6e-7 (cubic) and 6.5e-6 (piecewise linear: CVODE steps over the knees).
-    // And a Morris-Lecar chain (mV: a tolerance for potentials of tens of mV).
+    // And a Morris-Lecar chain (potentials of tens of mV; measured 1.4e-5).
     let cases: [(&[&str], f64); 3] = [
         (&[], 2e-6),
         (
@@ -47,7 +47,7 @@ fn xppaut_trajectory_matches_undulate() {
                 "initial.V0=[-20.0,0.1]",
                 "initial.D0=[10.0,0.3]",
             ],
-            2e-3,
+            1e-4,
         ),
         (
             &[
