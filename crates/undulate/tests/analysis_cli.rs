@@ -274,3 +274,16 @@ fn the_morris_lecar_example_carries_a_locked_travelling_wave() {
     let wl = d["wavelength_body_lengths"].as_f64().unwrap();
     assert!(wl > 0.3 && wl < 2.0, "wavelength {wl}");
 }
+
+/// `undulate dynamics` is about the FitzHugh-Nagumo form's alpha and f: a Morris-Lecar class is
+/// refused with one line, not analysed as if it had them.
+#[test]
+fn dynamics_refuses_a_morris_lecar_class() {
+    let o = undulate(&["dynamics", "--set", "neurons.body.model=morris_lecar"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("morris_lecar") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+}
