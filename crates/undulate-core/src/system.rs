@@ -8,7 +8,7 @@
 use crate::coupling::Rectification;
 use crate::isa::Isa;
 use crate::network::Network;
-use crate::neuron::{ModelKind, NeuronModel};
+use crate::neuron::{ModelKind, NeuronModel, NeuronParams};
 use crate::solver::{OdeRhs, PiecewiseSmooth};
 use crate::with_neuron_model;
 use std::collections::BTreeMap;
@@ -113,6 +113,11 @@ pub struct NetworkSystem {
     gamma: Vec<f64>,
     alpha: Vec<f64>,
     drive: Vec<f64>,
+    /// Each neuron's parameters, which the models not of FitzHugh-Nagumo form read.
+    params: Vec<NeuronParams>,
+    /// Whether every neuron is of FitzHugh-Nagumo form (then one loop over all neurons adds
+    /// `drive - w` and forms `dw`).
+    all_fhn_form: bool,
     rectified: Vec<CompiledEdge>,
     plain: Vec<CompiledEdge>,
     /// The right-hand side's view of the edges: banded and scattered, rectified and plain.
@@ -212,6 +217,7 @@ impl NetworkSystem {
             incoming[next[e.to]] = (e, r);
             next[e.to] += 1;
         }
+        let all_fhn_form = runs.iter().all(|(_, m)| m.fhn_form());
         NetworkSystem {
             n,
             runs,
@@ -224,6 +230,8 @@ impl NetworkSystem {
             gamma: c.gamma,
             alpha: c.alpha,
             drive: c.drive,
+            all_fhn_form,
+            params: c.params,
             rectified,
             plain,
             corners: corner_neurons.iter().map(|&(i, _)| i).collect(),
@@ -252,11 +260,15 @@ impl NetworkSystem {
     /// analyses that need one neuron's rate at a few samples without assembling whole states.
     pub fn membrane_rate(&self, k: usize, v: &dyn Fn(usize) -> f64, w_k: f64) -> f64 {
         let vk = v(k);
-        let f = match self.runs.iter().find(|(r, _)| r.contains(&k)) {
-            Some((_, m)) => m.nonlinearity().f(vk),
+        let mut dv = match self.runs.iter().find(|(r, _)| r.contains(&k)) {
+            // For the FitzHugh-Nagumo form `f(v) + (drive - w)`, as in the right-hand side.
+            Some((_, m)) => {
+                m.nonlinearity()
+                    .rates(&self.params[k], vk, w_k, self.drive[k])
+                    .0
+            }
             None => return f64::NAN,
         };
-        let mut dv = f + (self.drive[k] - w_k);
         // Each neuron's couplings are indexed by target: a crossing search calls this twice per
         // firing, and scanning every edge for the few into `k` was most of its cost.
         for (e, r) in &self.incoming[self.incoming_start[k]..self.incoming_start[k + 1]] {
@@ -300,6 +312,12 @@ impl NetworkSystem {
             jac[(n + i) * dim + i] = self.eps[i];
             jac[(n + i) * dim + n + i] = -self.eps[i] * self.gamma[i];
         }
+        for (i, j) in self.other_form_jacobians(y) {
+            jac[i * dim + i] = j[0][0];
+            jac[i * dim + n + i] = j[0][1];
+            jac[(n + i) * dim + i] = j[1][0];
+            jac[(n + i) * dim + n + i] = j[1][1];
+        }
         for (edges, kind) in [
             (&self.rectified, Rectification::Rectified),
             (&self.plain, Rectification::Plain),
@@ -310,6 +328,23 @@ impl NetworkSystem {
                 jac[e.to * dim + e.to] -= s;
             }
         }
+    }
+
+    /// The neurons not of FitzHugh-Nagumo form with the Jacobian of their rates at `y`.
+    fn other_form_jacobians<'a>(
+        &'a self,
+        y: &'a [f64],
+    ) -> impl Iterator<Item = (usize, [[f64; 2]; 2])> + 'a {
+        let n = self.n;
+        self.runs
+            .iter()
+            .filter(|(_, m)| !m.fhn_form())
+            .flat_map(move |(r, m)| {
+                r.clone().map(move |i| {
+                    let p = &self.params[i];
+                    (i, m.nonlinearity().jacobian(p, y[i], y[n + i]))
+                })
+            })
     }
 
     /// The Jacobian-vector product `J(y) u` without forming `J` (for variational equations).
@@ -325,6 +360,10 @@ impl NetworkSystem {
         }
         for i in 0..n {
             ow[i] = self.eps[i] * (uv[i] - self.gamma[i] * uw[i]);
+        }
+        for (i, j) in self.other_form_jacobians(y) {
+            ov[i] = j[0][0] * uv[i] + j[0][1] * uw[i];
+            ow[i] = j[1][0] * uv[i] + j[1][1] * uw[i];
         }
         for (edges, kind) in [
             (&self.rectified, Rectification::Rectified),
@@ -342,6 +381,26 @@ impl NetworkSystem {
 fn nonlinearity<M: NeuronModel>(m: &M, v: &[f64], out: &mut [f64]) {
     for (o, &x) in out.iter_mut().zip(v) {
         *o = m.f(x);
+    }
+}
+
+/// `(dv, dw)` of the neurons `r` of a model not of FitzHugh-Nagumo form, through its
+/// [`NeuronModel::rates`], with their constant drive; the couplings are added after. Out of line:
+/// it calls the platform's transcendental functions, which gain nothing from the vector loop.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn rates<M: NeuronModel>(
+    m: &M,
+    r: Range<usize>,
+    params: &[NeuronParams],
+    drive: &[f64],
+    v: &[f64],
+    w: &[f64],
+    dv: &mut [f64],
+    dw: &mut [f64],
+) {
+    for i in r {
+        (dv[i], dw[i]) = m.rates(&params[i], v[i], w[i], drive[i]);
     }
 }
 
@@ -391,6 +450,9 @@ impl NetworkSystem {
         let (dv, dw) = dy.split_at_mut(n);
         let (w, dw) = (&w[..n], &mut dw[..n]);
         for (r, m) in &self.runs {
+            if !m.fhn_form() {
+                continue;
+            }
             let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
             match mode {
                 Some(coef) if !m.nonlinearity().corners().is_empty() => {
@@ -405,9 +467,24 @@ impl NetworkSystem {
             &self.alpha[..n],
             &self.drive[..n],
         );
-        for i in 0..n {
-            dv[i] += drive[i] - w[i];
-            dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+        if self.all_fhn_form {
+            for i in 0..n {
+                dv[i] += drive[i] - w[i];
+                dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+            }
+        } else {
+            for (r, m) in &self.runs {
+                if m.fhn_form() {
+                    for i in r.clone() {
+                        dv[i] += drive[i] - w[i];
+                        dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+                    }
+                } else {
+                    with_neuron_model!(*m, |nm| {
+                        rates(nm, r.clone(), &self.params, drive, v, w, dv, dw)
+                    })
+                }
+            }
         }
         match mode {
             None => {
@@ -772,6 +849,72 @@ rectified = false
                         );
                     }
                 }
+            }
+        }
+    }
+
+    /// A network mixing FitzHugh-Nagumo head neurons with Morris-Lecar body neurons: the
+    /// Jacobian (dense and as products) against central differences of the right-hand side, and
+    /// each neuron's membrane rate against the right-hand side's `dv`.
+    #[test]
+    fn a_mixed_network_with_morris_lecar_has_its_jacobian_and_membrane_rates() {
+        let model = Model::from_toml_str(
+            "[coupling]\nbody_inhibition = -0.005\n[network]\npairs = 3\n\
+             [neurons.body]\nmodel = \"morris_lecar\"\n[neurons.body.morris_lecar]\ni_app = 70.0\n",
+            "t",
+            &[] as &[&str],
+        )
+        .unwrap();
+        let net = Network::from_model(&model).unwrap();
+        let n = net.neurons.len();
+        for isa in Isa::available() {
+            let sys = NetworkSystem::new(&net).with_isa(isa).unwrap();
+            let dim = sys.dim();
+            // Head potentials near 1, body potentials in mV, gates in (0, 1): away from kinks.
+            let y: Vec<f64> = (0..dim)
+                .map(|i| {
+                    let k = i % n;
+                    let x = ((i * 37 % 11) as f64 - 5.0) * 0.21 + 0.013 * i as f64;
+                    match (k < 2, i < n) {
+                        (true, _) => x,
+                        (false, true) => -40.0 + 9.0 * x + 3.1 * k as f64,
+                        (false, false) => 0.3 + 0.1 * x,
+                    }
+                })
+                .collect();
+            let mut dy = vec![0.0; dim];
+            sys.rhs(0.0, &y, &mut dy);
+            for k in 0..n {
+                assert_eq!(
+                    sys.membrane_rate(k, &|j| y[j], y[n + k]).to_bits(),
+                    dy[k].to_bits()
+                );
+            }
+            let mut jac = vec![0.0; dim * dim];
+            sys.jacobian(&y, &mut jac);
+            let h = 1e-6;
+            for j in 0..dim {
+                let (mut yp, mut ym) = (y.clone(), y.clone());
+                yp[j] += h;
+                ym[j] -= h;
+                let (mut fp, mut fm) = (vec![0.0; dim], vec![0.0; dim]);
+                sys.rhs(0.0, &yp, &mut fp);
+                sys.rhs(0.0, &ym, &mut fm);
+                for i in 0..dim {
+                    let fd = (fp[i] - fm[i]) / (2.0 * h);
+                    assert!(
+                        (fd - jac[i * dim + j]).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "J[{i},{j}] = {} vs {fd}",
+                        jac[i * dim + j]
+                    );
+                }
+            }
+            let u: Vec<f64> = (0..dim).map(|i| (i as f64 * 0.7).sin()).collect();
+            let mut ju = vec![0.0; dim];
+            sys.jacobian_times(&y, &u, &mut ju);
+            for i in 0..dim {
+                let dense: f64 = (0..dim).map(|j| jac[i * dim + j] * u[j]).sum();
+                assert!((dense - ju[i]).abs() < 1e-12 * (1.0 + dense.abs()));
             }
         }
     }
