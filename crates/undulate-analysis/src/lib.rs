@@ -12,6 +12,8 @@
 //! * [`lyapunov`]: Benettin's spectrum on the variational equations (QR re-orthonormalisation,
 //!   running estimate, batch-means standard error) and Rosenstein's estimate for measured series
 //!   (as `nolds.lyap_r`), validated on Lorenz, a limit cycle, the logistic map and nolds itself.
+//! * [`online`]: the same firings found in the integrator's own steps (the sweep's path: no
+//!   sample grid for the crossings), fed to [`wave::WaveMetrics::from_firings_on`].
 //! * [`dynamics`]: one neuron's equilibria, Hopf point and first Lyapunov coefficient, and the
 //!   boundary of sustained oscillation from a return map, for the cubic and piecewise-linear `f`.
 //! * [`eigenworms`]: projection of 49-point skeletons onto the embedded N2 eigenworm basis.
@@ -38,6 +40,7 @@ pub mod compare;
 pub mod dynamics;
 pub mod eigenworms;
 pub mod lyapunov;
+pub mod online;
 pub mod report;
 pub mod series;
 pub mod wave;

@@ -75,6 +75,14 @@ pub struct OptionError {
 }
 
 impl WaveOptions {
+    /// Where the analysis window of a run from `t_first` to `t_last` starts: `t_min`, or when it
+    /// is not given the end of the first quarter (the transient discarded). Every path (sampled
+    /// or online) takes its window from here.
+    pub fn window_start(&self, t_first: f64, t_last: f64) -> f64 {
+        self.t_min
+            .unwrap_or(t_first + 0.25 * (t_last - t_first))
+    }
+
     /// Checks the options for a run from `t_start` to `t_end`: every value finite, the
     /// hysteresis and the tolerances not negative, and `t_min` (when given) inside the run, so
     /// that the analysis window is not empty.
@@ -311,11 +319,27 @@ fn fd_slope(t: &[f64], x: &[f64], i: usize) -> f64 {
 fn refine(t: &[f64], x: &[f64], i: usize, slope: Option<&dyn Fn(usize) -> f64>, thr: f64) -> f64 {
     let (t0, t1, x0, x1) = (t[i], t[i + 1], x[i], x[i + 1]);
     let h = t1 - t0;
-    let linear = t0 + h * (thr - x0) / (x1 - x0);
     let (m0, m1) = match slope {
         Some(s) => (s(i), s(i + 1)),
         None => (fd_slope(t, x, i), fd_slope(t, x, i + 1)),
     };
+    hermite_crossing(t0, h, x0, x1, m0, m1, thr)
+}
+
+/// The upward crossing of `thr` on `[t0, t0 + h]` by the cubic Hermite interpolant of the values
+/// `x0 < thr <= x1` and slopes `m0`, `m1` at the two ends (the first crossing where the cubic
+/// wiggles), by safeguarded Newton steps inside a bracket; linear interpolation where a slope is
+/// not finite. The one refinement of every threshold crossing: [`crossings`] calls it on the two
+/// samples around a crossing, [`crate::online`] on the integrator's step around one.
+///
+/// ```
+/// use undulate_analysis::wave::hermite_crossing;
+/// // x = t^3 - 1/8 on [0, 1]: x(0) = -1/8, x(1) = 7/8, slopes 0 and 3; crosses 0 at t = 1/2.
+/// let tc = hermite_crossing(0.0, 1.0, -0.125, 0.875, 0.0, 3.0, 0.0);
+/// assert!((tc - 0.5).abs() < 1e-15);
+/// ```
+pub fn hermite_crossing(t0: f64, h: f64, x0: f64, x1: f64, m0: f64, m1: f64, thr: f64) -> f64 {
+    let linear = t0 + h * (thr - x0) / (x1 - x0);
     if !(m0.is_finite() && m1.is_finite() && h > 0.0) {
         return linear;
     }
@@ -557,16 +581,32 @@ fn slope_of(x: &[f64], y: &[f64]) -> Option<f64> {
 }
 
 /// The neurons of each pair: `(ventral, dorsal)` indices, head first.
-fn pair_indices(net: &Network, traj: &Trajectory) -> Vec<(Option<usize>, Option<usize>)> {
+fn pair_indices(net: &Network, names: &[String]) -> Vec<(Option<usize>, Option<usize>)> {
     (0..net.pairs())
         .map(|k| {
             let find = |side| {
                 net.find(k, side)
-                    .and_then(|i| traj.index_of(&net.neurons[i].name))
+                    .and_then(|i| names.iter().position(|x| *x == net.neurons[i].name))
             };
             (find(Side::Ventral), find(Side::Dorsal))
         })
         .collect()
+}
+
+/// The membrane potentials of a run's neurons on a uniform grid, borrowed: what the bending
+/// metrics read (from a [`Trajectory`], or from an integrator that sampled only the potentials).
+#[derive(Debug, Clone)]
+pub struct Potentials<'a> {
+    /// The grid's times.
+    pub t: &'a [f64],
+    /// Each neuron's potential at those times (every series as long as `t`).
+    pub v: Vec<&'a [f64]>,
+}
+
+impl Potentials<'_> {
+    fn len(&self) -> usize {
+        self.t.len()
+    }
 }
 
 impl WaveMetrics {
@@ -624,7 +664,7 @@ impl WaveMetrics {
         } else {
             (0.0, 0.0)
         };
-        let t_min = opts.t_min.unwrap_or(t_first + 0.25 * (t_last - t_first));
+        let t_min = opts.window_start(t_first, t_last);
         let consistent = traj.names.len() == net.neurons.len()
             && traj
                 .names
@@ -660,18 +700,62 @@ impl WaveMetrics {
             };
             fire.push(times);
         }
+        let potentials = Potentials {
+            t: &traj.t,
+            v: (0..n).map(|k| traj.v(k)).collect(),
+        };
+        Self::from_firings_on(
+            isa,
+            &traj.names,
+            &fire,
+            [t_min, t_last],
+            &potentials,
+            net,
+            muscles,
+            opts,
+        )
+    }
+
+    /// The metrics of a run from its firing times and its membrane potentials on a uniform grid:
+    /// the one computation behind the sampled path ([`WaveMetrics::from_run_on`], which finds the
+    /// firings in the samples) and the online one ([`crate::online::OnlineFirings`], which finds
+    /// them in the integrator's steps).
+    ///
+    /// * `names`: the neurons, in the order of `firings` and `potentials.v`;
+    /// * `firings`: each neuron's counted firing times in the window, sorted (as [`crossings`]);
+    /// * `window`: `[t_min, t_last]`, the analysis window (its start is where firings count);
+    /// * `potentials`: the membrane potentials on the grid, for the bending drive.
+    ///
+    /// The bending metrics read the potentials (the filtered drive needs the waveform, not only
+    /// its firings). Never panics. `isa` as in [`WaveMetrics::from_run_on`].
+    pub fn from_firings_on(
+        isa: Isa,
+        names: &[String],
+        firings: &[Vec<f64>],
+        window: [f64; 2],
+        potentials: &Potentials<'_>,
+        net: &Network,
+        muscles: &MuscleConfig,
+        opts: &WaveOptions,
+    ) -> WaveMetrics {
+        let isa = undulate_core::isa::usable(isa);
+        let [t_min, t_last] = window;
+        let n = names.len();
+        let fire: Vec<&[f64]> = (0..n)
+            .map(|k| firings.get(k).map_or(&[][..], |f| &f[..]))
+            .collect();
         let neurons: Vec<NeuronPeriod> = (0..n)
             .map(|k| {
                 let (period, jitter) = period_of(&fire[k]);
                 NeuronPeriod {
-                    name: traj.names[k].clone(),
+                    name: names[k].clone(),
                     firings: fire[k].len(),
                     period,
                     jitter,
                 }
             })
             .collect();
-        let pairs_idx = pair_indices(net, traj);
+        let pairs_idx = pair_indices(net, names);
         let n_pairs = pairs_idx.len();
         let head_v = pairs_idx.first().and_then(|p| p.0);
         let period = head_v.and_then(|i| neurons[i].period);
@@ -776,7 +860,7 @@ impl WaveMetrics {
                     }
                 }
             }
-            harmonic_bending(isa, traj, &pairs_idx, p, t_min, muscles, &mut out.pairs);
+            harmonic_bending(isa, potentials, &pairs_idx, p, t_min, muscles, &mut out.pairs);
             let phases: Vec<f64> = out
                 .pairs
                 .iter()
@@ -786,7 +870,7 @@ impl WaveMetrics {
                 .map(|(l, _)| l)
                 .filter(|l| l.is_finite());
         } else {
-            direct_bending(isa, traj, &pairs_idx, t_min, muscles, &mut out.pairs);
+            direct_bending(isa, potentials, &pairs_idx, t_min, muscles, &mut out.pairs);
         }
         out.amplitude_profile = out.pairs.iter().map(|p| p.bending_amplitude).collect();
         let sins: Vec<f64> = out.pairs.iter().filter_map(|p| p.sinusoidality).collect();
@@ -803,7 +887,7 @@ const MIN_TAPS_PER_SIGMA: f64 = 40.0;
 /// times the muscle filter's gain: the periodic bending drive without filtering series.
 fn harmonic_bending(
     isa: Isa,
-    traj: &Trajectory,
+    traj: &Potentials<'_>,
     pairs: &[(Option<usize>, Option<usize>)],
     period: f64,
     t_min: f64,
@@ -894,7 +978,7 @@ fn harmonic_bending(
     let drive: Vec<Option<Vec<f64>>> = pairs
         .iter()
         .map(|&(iv, id)| {
-            let series = |k: Option<usize>| k.map_or(&none[..], |k| &traj.v(k)[lo..hi]);
+            let series = |k: Option<usize>| k.map_or(&none[..], |k| &traj.v[k][lo..hi]);
             let (vs, ds) = (series(iv), series(id));
             let mut finite = true;
             let d: Vec<f64> = vs
@@ -963,7 +1047,7 @@ fn harmonic_bending(
 /// mean firing rate, a 37.7/75 alternation shows almost no power), so they stay undefined.
 fn direct_bending(
     isa: Isa,
-    traj: &Trajectory,
+    traj: &Potentials<'_>,
     pairs: &[(Option<usize>, Option<usize>)],
     t_min: f64,
     muscles: &MuscleConfig,
@@ -987,7 +1071,7 @@ fn direct_bending(
     let none = vec![0.0; n];
     for (k, &(iv, id)) in pairs.iter().enumerate() {
         // relu(v_V) - relu(v_D); a missing neuron contributes 0.
-        let series = |k: Option<usize>| k.map_or(&none[..], |k| traj.v(k));
+        let series = |k: Option<usize>| k.map_or(&none[..], |k| traj.v[k]);
         for ((x, a), b) in x.iter_mut().zip(series(iv)).zip(series(id)) {
             *x = a.max(0.0) - b.max(0.0);
         }

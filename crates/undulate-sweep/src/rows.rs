@@ -24,7 +24,7 @@ use crate::table::{Cell, Kind, Table, column_order, union_schema};
 use undulate_analysis::wave::WaveMetrics;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
-use undulate_core::solver::SolveError;
+use undulate_core::solver::{SolveError, SolveStats};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
 
@@ -81,30 +81,50 @@ impl RowSchema {
 
     /// The row of an integrated run: its identity, its solver statistics and its metrics.
     pub fn measured(&self, spec: &Spec, run: &Measured<'_>) -> Row {
-        let mut cells = self.identity(spec, run.point);
-        let traj = match run.result {
+        let outcome = run.result.as_ref().map(|traj| {
+            (
+                traj.stats,
+                WaveMetrics::from_run(traj, run.network, &run.model.muscles, &spec.metrics.wave),
+            )
+        });
+        self.with_metrics(spec, run.point, run.model, run.network, run.y0, outcome)
+    }
+
+    /// The row of an integrated run whose wave metrics are already computed (by the online path:
+    /// [`undulate_analysis::online`]): the run (as in [`Measured`]) and its solver statistics
+    /// and metrics, or why the integrator gave up. The same cells in the same order as
+    /// [`RowSchema::measured`].
+    pub fn with_metrics(
+        &self,
+        spec: &Spec,
+        point: &RunPoint,
+        model: &Model,
+        network: &Network,
+        y0: &[f64],
+        outcome: Result<(SolveStats, WaveMetrics), &SolveError>,
+    ) -> Row {
+        let mut cells = self.identity(spec, point);
+        let (stats, mut m) = match outcome {
             Err(e) => {
                 cells.push(("error".into(), Cell::Str(e.to_string())));
                 return cells;
             }
-            Ok(traj) => traj,
+            Ok(x) => x,
         };
         cells.push(("error".into(), Cell::Null));
-        cells.push(("steps".into(), Cell::U64(traj.stats.steps as u64)));
+        cells.push(("steps".into(), Cell::U64(stats.steps as u64)));
         cells.push((
             "rejected_steps".into(),
-            Cell::U64(traj.stats.rejected_steps as u64),
+            Cell::U64(stats.rejected_steps as u64),
         ));
-        let mut m =
-            WaveMetrics::from_run(traj, run.network, &run.model.muscles, &spec.metrics.wave);
         if self.lyapunov {
-            let sys = NetworkSystem::new(run.network);
+            let sys = NetworkSystem::new(network);
             let opts = undulate_analysis::lyapunov::BenettinOptions::default();
             match undulate_analysis::lyapunov::benettin(
                 &sys,
-                run.y0,
+                y0,
                 &opts,
-                undulate_core::integrator_of(run.model),
+                undulate_core::integrator_of(model),
             ) {
                 Ok(s) => {
                     m.lyapunov_max = s.exponents.first().copied();

@@ -32,6 +32,27 @@ use undulate_core::network::Network;
 use undulate_core::solver::{SolveError, SolverSettings};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
+use undulate_analysis::online::OnlineFirings;
+use undulate_analysis::wave::{Potentials, WaveMetrics};
+use undulate_core::isa::Isa;
+use undulate_core::solver::ensemble::LaneStep;
+
+/// Where a sweep's ensemble runs get their wave metrics from.
+///
+/// * `Online` (what sweeps use): firings found in the integrator's own steps
+///   ([`undulate_analysis::online`]), only the membrane potentials sampled on the metrics grid
+///   (for the bending metrics), nothing else stored;
+/// * `Sampled`: the whole state on the grid and [`WaveMetrics::from_run`], as `undulate analyze`
+///   measures a trajectory: the reference the online path is tested against.
+///
+/// Noisy runs and `engine = "single"` are measured from their samples either way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MetricsPath {
+    /// From the steps.
+    Online,
+    /// From the samples.
+    Sampled,
+}
 
 pub use crate::error::SweepError;
 pub use crate::merge::{MergeSummary, merge, merge_allowing_missing};
@@ -225,13 +246,29 @@ fn row_of(
     )
 }
 
+fn neuron_names(p: &Prepared) -> Vec<String> {
+    p.lesioned
+        .network
+        .neurons
+        .iter()
+        .map(|x| x.name.clone())
+        .collect()
+}
+
 /// The rows of runs `indices` (global indices), in order.
 pub fn compute_rows(spec: &Spec, indices: &[u64]) -> Vec<Row> {
+    compute_rows_on(spec, indices, MetricsPath::Online)
+}
+
+/// [`compute_rows`] with the metrics from `path`: [`MetricsPath::Sampled`] gives the reference
+/// rows the online path is tested against (and measured against, in `docs/perf/`).
+pub fn compute_rows_on(spec: &Spec, indices: &[u64], path: MetricsPath) -> Vec<Row> {
     let mut rows: Vec<Option<Row>> = vec![None; indices.len()];
     stream_rows(
         spec,
         indices,
         rayon::current_num_threads(),
+        path,
         &mut |j, row| {
             rows[j] = Some(row);
             Ok(true)
@@ -275,6 +312,7 @@ fn stream_rows(
     spec: &Spec,
     indices: &[u64],
     threads: usize,
+    path: MetricsPath,
     on_row: &mut dyn FnMut(usize, Row) -> Result<bool, SweepError>,
 ) -> Result<(), SweepError> {
     let schema = RowSchema::of(spec);
@@ -360,24 +398,87 @@ fn stream_rows(
                         live.borrow_mut().insert(j, q);
                         Some((j, mq))
                     };
-                    let mut times = grid.times();
-                    solver.solve_stream_columns(&mut source, |j, res| {
+                    let times = grid.times();
+                    if path == MetricsPath::Sampled {
+                        let mut times = times;
+                        solver.solve_stream_columns(&mut source, |j, res| {
+                            let p = live.borrow_mut().remove(&j).expect("a run in flight");
+                            let names = neuron_names(&p);
+                            match res {
+                                Ok(c) => {
+                                    let t = std::mem::take(&mut times);
+                                    let traj =
+                                        Ok(Trajectory::from_columns(t, names, c.y, c.stats));
+                                    send(j, row_of(spec, schema, &p, &traj));
+                                    let (t, columns) = traj.expect("ok").into_parts();
+                                    times = t;
+                                    Some(columns)
+                                }
+                                Err(e) => {
+                                    send(j, row_of(spec, schema, &p, &Err(e)));
+                                    None
+                                }
+                            }
+                        });
+                        continue;
+                    }
+                    // The online path: firings from every accepted step of each lane, only the
+                    // potentials (half the state) on the grid, for the bending metrics.
+                    let n = member.structure.neurons;
+                    let opts = &spec.metrics.wave;
+                    let window = match (times.first(), times.last()) {
+                        (Some(&a), Some(&b)) => [opts.window_start(a, b), b],
+                        _ => [opts.window_start(0.0, 0.0), 0.0],
+                    };
+                    let detectors = std::cell::RefCell::new(vec![
+                        (usize::MAX, OnlineFirings::default());
+                        LANES
+                    ]);
+                    let mut observe = |s: &LaneStep<'_>| {
+                        let mut d = detectors.borrow_mut();
+                        let (run, f) = &mut d[s.lane];
+                        if *run != s.member {
+                            *run = s.member;
+                            f.restart(n, opts, window[0]);
+                        }
+                        f.observe(s);
+                    };
+                    let isa = Isa::detect();
+                    solver.solve_stream_observed(isa, &mut source, n, &mut observe, |j, res| {
                         let p = live.borrow_mut().remove(&j).expect("a run in flight");
-                        let names = p
-                            .lesioned
-                            .network
-                            .neurons
-                            .iter()
-                            .map(|x| x.name.clone())
-                            .collect();
+                        let (model, net) = (&p.model, &p.lesioned.network);
                         match res {
                             Ok(c) => {
-                                let t = std::mem::take(&mut times);
-                                let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
-                                send(j, row_of(spec, schema, &p, &traj));
-                                let (t, columns) = traj.expect("ok").into_parts();
-                                times = t;
-                                Some(columns)
+                                let names = neuron_names(&p);
+                                let samples = times.len();
+                                let potentials = Potentials {
+                                    t: &times,
+                                    v: c.y.chunks_exact(samples.max(1)).take(n).collect(),
+                                };
+                                let mut d = detectors.borrow_mut();
+                                let empty = OnlineFirings::default();
+                                let f = d.iter().find(|(r, _)| *r == j).map_or(&empty, |x| &x.1);
+                                let m = WaveMetrics::from_firings_on(
+                                    isa,
+                                    &names,
+                                    f.firings(),
+                                    window,
+                                    &potentials,
+                                    net,
+                                    &model.muscles,
+                                    opts,
+                                );
+                                if let Some(x) = d.iter_mut().find(|(r, _)| *r == j) {
+                                    x.0 = usize::MAX;
+                                }
+                                let outcome = Ok((c.stats, m));
+                                send(
+                                    j,
+                                    schema.with_metrics(
+                                        spec, &p.point, model, net, &p.y0, outcome,
+                                    ),
+                                );
+                                Some(c.y)
                             }
                             Err(e) => {
                                 send(j, row_of(spec, schema, &p, &Err(e)));
@@ -501,6 +602,7 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
             spec,
             &indices,
             rayon::current_num_threads(),
+            MetricsPath::Online,
             &mut |k, row| {
                 let (b, j) = positions[k];
                 let runs = plan.runs_of(b);
@@ -601,7 +703,7 @@ mod tests {
         let indices: Vec<u64> = (0..n).rev().collect();
         let rows_with = |threads: usize| {
             let mut rows = vec![None; indices.len()];
-            stream_rows(&spec, &indices, threads, &mut |j, row| {
+            stream_rows(&spec, &indices, threads, MetricsPath::Online, &mut |j, row| {
                 assert!(rows[j].is_none(), "row {j} twice");
                 rows[j] = Some(row);
                 Ok(true)
@@ -619,7 +721,7 @@ mod tests {
         }
         // Stopping after the first row: it is the only one handed out.
         let mut seen = 0;
-        stream_rows(&spec, &indices, 2, &mut |_, _| {
+        stream_rows(&spec, &indices, 2, MetricsPath::Online, &mut |_, _| {
             seen += 1;
             Ok(false)
         })

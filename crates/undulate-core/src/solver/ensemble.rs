@@ -595,10 +595,17 @@ impl EnsembleSolver {
             (0..members.len()).map(|_| None).collect();
         // SAFETY: the portable path runs on every CPU.
         unsafe {
-            self.solve_inner::<Portable>(&mut slice_source(members), false, &mut |i, r| {
-                results[i] = Some(r);
-                None
-            })
+            let dim = 2 * self.structure.neurons;
+            self.solve_inner::<Portable>(
+                &mut slice_source(members),
+                false,
+                dim,
+                &mut |_| {},
+                &mut |i, r| {
+                    results[i] = Some(r);
+                    None
+                },
+            )
         };
         collect(results)
     }
@@ -614,16 +621,71 @@ impl EnsembleSolver {
 
     /// Runs the widest path this CPU has.
     fn dispatch(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
-        let (isa, solver) = (Isa::detect(), self);
+        let dim = 2 * self.structure.neurons;
+        self.dispatch_observed(Isa::detect(), source, columns, dim, &mut |_| {}, sink)
+    }
+
+    /// [`EnsembleSolver::dispatch`] on path `isa` (which this CPU must run), sampling only the
+    /// first `width` state components and showing every accepted step to `observer`.
+    fn dispatch_observed(
+        &self,
+        isa: Isa,
+        source: &mut Source,
+        columns: bool,
+        width: usize,
+        observer: &mut Observer,
+        sink: &mut Sink,
+    ) {
+        let solver = self;
         crate::dispatch!(
             isa,
             solve_lanes(
                 solver: &EnsembleSolver,
                 source: &mut Source<'_>,
                 columns: bool,
+                width: usize,
+                observer: &mut Observer<'_>,
                 sink: &mut Sink<'_>
             )
         )
+    }
+
+    /// [`EnsembleSolver::solve_stream_columns`] for a caller that measures each run from the
+    /// integrator's own steps rather than from a sample grid: `observer` sees every accepted
+    /// step of every lane ([`LaneStep`]: its ends, the states and the right-hand side there), in
+    /// order, before that lane's run is handed to `f`; and only the first `width` state
+    /// components (e.g. the membrane potentials, `v` of neurons `0..n`) are sampled on the grid,
+    /// in columns of [`Columns::dim`] `= width`. The observer only reads: the steps, and so the
+    /// sampled values, are bit for bit those of [`EnsembleSolver::solve_all`]. `isa` picks the
+    /// instruction-set path ([`Isa::detect`] for the fastest; a path the CPU lacks falls back to
+    /// the baseline), for tests that compare the paths.
+    ///
+    /// # Panics
+    /// If a member has another structure, or `width` exceeds the state dimension.
+    pub fn solve_stream_observed(
+        &self,
+        isa: Isa,
+        source: &mut dyn FnMut() -> Option<(usize, Member)>,
+        width: usize,
+        observer: &mut dyn FnMut(&LaneStep<'_>),
+        mut f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
+    ) {
+        assert!(
+            width <= 2 * self.structure.neurons,
+            "sampled width {width} exceeds the state dimension"
+        );
+        let isa = crate::isa::usable(isa);
+        self.dispatch_observed(isa, source, true, width, observer, &mut |i, r| {
+            f(
+                i,
+                r.map(|s| Columns {
+                    grid: s.grid,
+                    dim: s.dim,
+                    y: s.y,
+                    stats: s.stats,
+                }),
+            )
+        });
     }
 
     /// With `columns`, each run's samples are written column-major (component `i` at sample `j`
@@ -632,7 +694,14 @@ impl EnsembleSolver {
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
     #[allow(unsafe_op_in_unsafe_fn)]
-    unsafe fn solve_inner<V: Simd>(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
+    unsafe fn solve_inner<V: Simd>(
+        &self,
+        source: &mut Source,
+        columns: bool,
+        width: usize,
+        observer: &mut Observer,
+        sink: &mut Sink,
+    ) {
         let s = &self.structure;
         let n = s.neurons;
         let dim = 2 * n;
@@ -680,19 +749,19 @@ impl EnsembleSolver {
                     if columns {
                         // Every element is written before the run is handed out: a lent buffer
                         // of the right length is not cleared.
-                        if out.len() != dim * grid.samples {
+                        if out.len() != width * grid.samples {
                             out.clear();
-                            out.resize(dim * grid.samples, 0.0);
+                            out.resize(width * grid.samples, 0.0);
                         }
-                        for (i, &y) in m.y0.iter().enumerate() {
+                        for (i, &y) in m.y0[..width].iter().enumerate() {
                             out[i * grid.samples] = y;
                         }
                     } else {
                         out.clear();
-                        if out.capacity() < dim * grid.samples {
-                            out = crate::solver::output_buffer_busy(dim * grid.samples);
+                        if out.capacity() < width * grid.samples {
+                            out = crate::solver::output_buffer_busy(width * grid.samples);
                         }
-                        out.extend_from_slice(&m.y0);
+                        out.extend_from_slice(&m.y0[..width]);
                     }
                     outputs[l] = out;
                     lane[l] = LaneState {
@@ -833,12 +902,12 @@ impl EnsembleSolver {
                     break;
                 }
                 if (0..LANES).any(|l| take[l] & !at_end[l]) {
-                    interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt);
+                    interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt[..width]);
                 }
                 for l in 0..LANES {
                     if take[l] {
                         let ls = &mut lane[l];
-                        let state: &[Aligned] = if at_end[l] { y1 } else { &wk.yt };
+                        let state: &[Aligned] = if at_end[l] { &y1[..width] } else { &wk.yt[..width] };
                         write_sample(
                             &mut outputs[l],
                             columns,
@@ -858,6 +927,18 @@ impl EnsembleSolver {
                 let ls = &mut lane[l];
                 let out = &mut outputs[l];
                 let t_new = t_new[l];
+                // The observer reads the step before the run can end (k[0] = f(y), and k[6] =
+                // f(y1), the FSAL stage).
+                observer(&LaneStep {
+                    lane: l,
+                    member: ls.member,
+                    t0: ls.t,
+                    t1: t_new,
+                    y0: y,
+                    y1,
+                    f0: &wk.k[0],
+                    f1: &wk.k[6],
+                });
                 // A non-finite y1 makes the error norm NaN (caught above), so accepted states are
                 // finite.
                 ls.t = t_new;
@@ -865,7 +946,7 @@ impl EnsembleSolver {
                     let y_out = std::mem::take(out);
                     let done = Samples {
                         grid,
-                        dim,
+                        dim: width,
                         y: y_out,
                         stats: ls.stats,
                     };
@@ -958,10 +1039,58 @@ unsafe fn solve_lanes<V: Simd>(
     solver: &EnsembleSolver,
     source: &mut Source<'_>,
     columns: bool,
+    width: usize,
+    observer: &mut Observer<'_>,
     sink: &mut Sink<'_>,
 ) {
     // SAFETY: the caller's promise.
-    unsafe { solver.solve_inner::<V>(source, columns, sink) }
+    unsafe { solver.solve_inner::<V>(source, columns, width, observer, sink) }
+}
+
+/// What sees each accepted step (see [`EnsembleSolver::solve_stream_observed`]).
+type Observer<'a> = dyn FnMut(&LaneStep<'_>) + 'a;
+
+/// One accepted step of one lane, as [`EnsembleSolver::solve_stream_observed`] shows it to its
+/// observer: the run (`member`, its lane), the step's ends `t0 < t1`, and the state and the
+/// right-hand side at both ends. With those four values per component the step's cubic Hermite
+/// interpolant is known (the continuous extension that needs no stage values), which is what an
+/// online measurement (threshold crossings, quadratures) reads.
+pub struct LaneStep<'a> {
+    /// The lane (0..[`LANES`]).
+    pub lane: usize,
+    /// The index the source gave the run.
+    pub member: usize,
+    /// Start of the step.
+    pub t0: f64,
+    /// End of the step.
+    pub t1: f64,
+    y0: &'a [Aligned],
+    y1: &'a [Aligned],
+    f0: &'a [Aligned],
+    f1: &'a [Aligned],
+}
+
+impl LaneStep<'_> {
+    /// Component `i` of the state at `t0`.
+    #[inline(always)]
+    pub fn y0(&self, i: usize) -> f64 {
+        self.y0[i][self.lane]
+    }
+    /// Component `i` of the state at `t1`.
+    #[inline(always)]
+    pub fn y1(&self, i: usize) -> f64 {
+        self.y1[i][self.lane]
+    }
+    /// Component `i` of the right-hand side at `t0`.
+    #[inline(always)]
+    pub fn f0(&self, i: usize) -> f64 {
+        self.f0[i][self.lane]
+    }
+    /// Component `i` of the right-hand side at `t1`.
+    #[inline(always)]
+    pub fn f1(&self, i: usize) -> f64 {
+        self.f1[i][self.lane]
+    }
 }
 
 /// Where the members come from: (index, member), `None` when there are no more.
