@@ -6,11 +6,13 @@
 //! Tolerances, and why: both paths detect the same firings on the same trajectory, so counts,
 //! booleans and undefined values (`null`) must agree exactly; times differ only by where each
 //! refines a crossing (the sampled path on a cubic through two samples 0.5 apart, the online one
-//! on the step's cubic through its ends, about 0.2 apart), which moves firing times by well under
-//! 1e-4 time units, hence periods, lags and phases by under 1e-6 relative (asserted: 1e-5). The
-//! bending metrics are the sampled path's own computation fed the online period: amplitudes and
-//! sinusoidality agree to 1e-6, the absolute bending phase (the head's frequency times the run's
-//! length) to 1e-5 rad. A noisy run has no smooth continuous extension: its online detector is
+//! on the step's cubic through its ends, about 0.2 apart). Against a 0.01-grid reference the
+//! sampled times are off by 1.3e-4 time units and the online ones by under 7e-6 (asserted: below
+//! 2e-5 and below the sampled error), which moves periods, lags and phases by under 1e-5
+//! relative (asserted: 1e-5; antiphase, the most sensitive, measured 9.7e-6 over a 201-run
+//! sweep). The bending metrics are the sampled path's own computation fed the online period:
+//! amplitudes and sinusoidality agree to 1e-6, the absolute bending phase (the head's frequency
+//! times the run's length) to 1e-5 rad. A noisy run has no smooth continuous extension: its online detector is
 //! fed the stochastic scheme's own steps (0.01 apart) with the drift's slope, the reference the
 //! 0.5 samples, so the times move by the noise's roughness within a step: 1e-3 relative.
 
@@ -176,7 +178,7 @@ fn online_metrics_agree_with_the_sampled_reference_locked_unlocked_and_lesioned(
     for (what, sets, lesion, locked) in [
         ("locked (gap 0.07)", "coupling.gap=0.07", false, true),
         ("unlocked (gap 0.03)", "coupling.gap=0.03", false, false),
-        ("lesioned (gap 0.07, couplings below pair 4 cut)", "coupling.gap=0.07", true, false),
+        ("lesioned (gap 0.07, pair 4 cut from pair 5)", "coupling.gap=0.07", true, false),
     ] {
         let m = model(&[sets]);
         let mut net = Network::from_model(&m).unwrap();
@@ -208,27 +210,47 @@ fn online_metrics_agree_with_the_sampled_reference_locked_unlocked_and_lesioned(
         assert_eq!(on.metrics.all_locked, locked, "{what}: locking");
         let compared = assert_close(&on.metrics, &reference, false, what);
         assert!(compared > 100, "{what}: {compared} metrics compared");
-        // The firing times themselves, one by one.
-        let mut worst: f64 = 0.0;
-        for (k, f) in on.firings.iter().enumerate() {
-            assert_eq!(f.len(), reference.neurons[k].firings, "{what}: neuron {k}");
-            let opts = WaveOptions::default();
-            let sys = NetworkSystem::new(&net);
+        // The firing times themselves, one by one, against a fine reference: the sampled
+        // detector on the same run sampled every 0.01 (its cubic's error, which falls as the
+        // spacing to the fourth power, is then negligible). The online times are the closer.
+        let opts = WaveOptions::default();
+        let sys = NetworkSystem::new(&net);
+        let mut fine_grid = sweep_grid(&m);
+        fine_grid.samples = 200_001;
+        let member = Member::new(&net, &net.initial_states(&m));
+        let fine = solver_of(&m, &member, fine_grid)
+            .solve_all(&[member])
+            .pop()
+            .unwrap()
+            .expect("solves");
+        let fine = Trajectory::from_samples(&net, &fine);
+        let times_of = |traj: &Trajectory, k: usize| {
             let slope = |i: usize| sys.membrane_rate(k, &|j| traj.v(j)[i], traj.w(k)[i]);
-            let t_min = reference.window[0];
-            let want = undulate_analysis::wave::crossings(
+            undulate_analysis::wave::crossings(
                 &traj.t,
                 traj.v(k),
                 Some(&slope),
                 opts.threshold,
                 opts.hysteresis,
-                t_min,
-            );
-            for (a, b) in f.iter().zip(&want) {
-                worst = worst.max((a - b).abs());
+                reference.window[0],
+            )
+        };
+        let (mut worst_online, mut worst_sampled): (f64, f64) = (0.0, 0.0);
+        for (k, f) in on.firings.iter().enumerate() {
+            assert_eq!(f.len(), reference.neurons[k].firings, "{what}: neuron {k}");
+            let (want, coarse) = (times_of(&fine, k), times_of(&traj, k));
+            assert_eq!(want.len(), f.len(), "{what}: neuron {k} on the fine grid");
+            for ((a, b), c) in f.iter().zip(&want).zip(&coarse) {
+                worst_online = worst_online.max((a - b).abs());
+                worst_sampled = worst_sampled.max((c - b).abs());
             }
         }
-        assert!(worst < 1e-4, "{what}: firing times differ by {worst}");
+        assert!(
+            worst_online < 2e-5 && worst_online < worst_sampled,
+            "{what}: firing times off by {worst_online:.2e} online, {worst_sampled:.2e} sampled"
+        );
+        let worst = worst_online;
+        eprintln!("{what}: sampled firing times off by {worst_sampled:.2e}");
         eprintln!("{what}: {compared} metrics, firing times within {worst:.2e}");
     }
 }

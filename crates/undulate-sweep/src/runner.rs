@@ -12,9 +12,13 @@
 //!   next from the queue at once, so no lane waits for the end of a chunk or a batch, and the
 //!   main thread writes each batch the moment its last row arrives while the workers go on.
 //!   Runs of another network structure or solver settings are put aside and integrated by their
-//!   own ensemble next; noisy runs and `engine = "single"` go one at a time. Each finished run is
-//!   measured with `undulate_analysis`'s wave metrics, straight from the ensemble's column
-//!   buffer (no copy), which then goes back to the lane.
+//!   own ensemble next; noisy runs and `engine = "single"` go one at a time.
+//! * **Metrics** ([`MetricsPath`]): an ensemble run's firings are found online, in its accepted
+//!   steps ([`undulate_analysis::online::OnlineFirings`], fed by the ensemble's step observer),
+//!   and only its membrane potentials are sampled, for the bending metrics; both go to
+//!   [`WaveMetrics::from_firings_on`] straight from the ensemble's column buffer (no copy), which
+//!   then goes back to the lane. Noisy and single runs are measured from their samples
+//!   ([`WaveMetrics::from_run`], as `analyze`).
 
 use crate::ensemble::{EnsembleSolver, LANES, Member};
 use crate::lesion::Lesioned;

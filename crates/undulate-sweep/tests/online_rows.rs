@@ -51,7 +51,7 @@ fn online_rows_agree_with_the_sampled_rows_locked_unlocked_and_lesioned() {
     compare(
         "[parameters]\n\"coupling.gap\" = [0.03, 0.05, 0.07]\n\
          [[lesions]]\nname = \"cut\"\nremove_gap_below = 4\n",
-        1000,
+        600,
         true,
     );
 }

@@ -1373,6 +1373,55 @@ rectified = false
     }
 
     /// Eleven runs over `coupling.gap` 0.03..0.08 and their solver.
+    /// The observed stream samples only the first components, with the bits of the full solve, on
+    /// every instruction-set path, and shows each run's accepted steps in order: contiguous from
+    /// `t_start` to `t_end`, one per accepted step, with the states and slopes of the full solve.
+    #[test]
+    fn observed_streams_sample_part_of_the_state_and_show_every_step() {
+        let (members, solver) = eleven_gaps();
+        let rows = solver.solve_all(&members);
+        let n = members[0].structure.neurons;
+        let grid = solver.grid;
+        for isa in Isa::available() {
+            let mut it = members.iter().cloned().enumerate();
+            let mut last_t = vec![grid.t_start; members.len()];
+            let mut steps = vec![0usize; members.len()];
+            let mut seen = vec![0; members.len()];
+            solver.solve_stream_observed(
+                isa,
+                &mut || it.next(),
+                n,
+                &mut |s| {
+                    assert_eq!(s.t0.to_bits(), last_t[s.member].to_bits(), "contiguous steps");
+                    assert!(s.t1 > s.t0);
+                    last_t[s.member] = s.t1;
+                    steps[s.member] += 1;
+                    assert!((0..2 * n).all(|i| s.y1(i).is_finite() && s.f1(i).is_finite()));
+                },
+                |i, r| {
+                    seen[i] += 1;
+                    let c = r.unwrap();
+                    let full = rows[i].as_ref().unwrap();
+                    assert_eq!(c.dim, n);
+                    assert_eq!(c.stats, full.stats);
+                    let m = c.grid.samples;
+                    assert_eq!(c.y.len(), n * m);
+                    for j in 0..m {
+                        for d in 0..n {
+                            assert_eq!(c.y[d * m + j].to_bits(), full.state(j)[d].to_bits());
+                        }
+                    }
+                    None
+                },
+            );
+            assert!(seen.iter().all(|&c| c == 1), "{isa:?} {seen:?}");
+            for (i, r) in rows.iter().enumerate() {
+                assert_eq!(steps[i], r.as_ref().unwrap().stats.steps, "{isa:?} member {i}");
+                assert_eq!(last_t[i], grid.t_end);
+            }
+        }
+    }
+
     fn eleven_gaps() -> (Vec<Member>, EnsembleSolver) {
         let models: Vec<Model> = (0..11)
             .map(|k| model(&[&format!("coupling.gap={}", 0.03 + 0.005 * k as f64)]))
