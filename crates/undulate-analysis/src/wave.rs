@@ -79,8 +79,7 @@ impl WaveOptions {
     /// is not given the end of the first quarter (the transient discarded). Every path (sampled
     /// or online) takes its window from here.
     pub fn window_start(&self, t_first: f64, t_last: f64) -> f64 {
-        self.t_min
-            .unwrap_or(t_first + 0.25 * (t_last - t_first))
+        self.t_min.unwrap_or(t_first + 0.25 * (t_last - t_first))
     }
 
     /// Checks the options for a run from `t_start` to `t_end`: every value finite, the
@@ -860,7 +859,15 @@ impl WaveMetrics {
                     }
                 }
             }
-            harmonic_bending(isa, potentials, &pairs_idx, p, t_min, muscles, &mut out.pairs);
+            harmonic_bending(
+                isa,
+                potentials,
+                &pairs_idx,
+                p,
+                t_min,
+                muscles,
+                &mut out.pairs,
+            );
             let phases: Vec<f64> = out
                 .pairs
                 .iter()

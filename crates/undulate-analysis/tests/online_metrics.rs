@@ -67,10 +67,16 @@ fn online(m: &Model, net: &Network, isa: Isa) -> Online {
     let mut det = OnlineFirings::new(n, &opts, window[0]);
     let mut first = Some((0, member));
     let mut out = None;
-    solver.solve_stream_observed(isa, &mut || first.take(), n, &mut |s| det.observe(s), |_, r| {
-        out = Some(r.expect("solves"));
-        None
-    });
+    solver.solve_stream_observed(
+        isa,
+        &mut || first.take(),
+        n,
+        &mut |s| det.observe(s),
+        |_, r| {
+            out = Some(r.expect("solves"));
+            None
+        },
+    );
     let c = out.expect("one run");
     assert_eq!(c.dim, n);
     let names: Vec<String> = net.neurons.iter().map(|x| x.name.clone()).collect();
@@ -178,7 +184,12 @@ fn online_metrics_agree_with_the_sampled_reference_locked_unlocked_and_lesioned(
     for (what, sets, lesion, locked) in [
         ("locked (gap 0.07)", "coupling.gap=0.07", false, true),
         ("unlocked (gap 0.03)", "coupling.gap=0.03", false, false),
-        ("lesioned (gap 0.07, pair 4 cut from pair 5)", "coupling.gap=0.07", true, false),
+        (
+            "lesioned (gap 0.07, pair 4 cut from pair 5)",
+            "coupling.gap=0.07",
+            true,
+            false,
+        ),
     ] {
         let m = model(&[sets]);
         let mut net = Network::from_model(&m).unwrap();
@@ -194,7 +205,10 @@ fn online_metrics_agree_with_the_sampled_reference_locked_unlocked_and_lesioned(
                     || (five.contains(&e.from) && four.contains(&e.to));
                 !across
             });
-            assert!(net.edges.len() < before, "{what}: the lesion removes couplings");
+            assert!(
+                net.edges.len() < before,
+                "{what}: the lesion removes couplings"
+            );
         }
         let on = online(&m, &net, Isa::detect());
         let (reference, traj) = sampled(&m, &net);

@@ -31,15 +31,15 @@ use crate::store::{
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Instant;
-use undulate_core::model::Model;
-use undulate_core::network::Network;
-use undulate_core::solver::{SolveError, SolverSettings};
-use undulate_core::system::NetworkSystem;
-use undulate_core::trajectory::Trajectory;
 use undulate_analysis::online::OnlineFirings;
 use undulate_analysis::wave::{Potentials, WaveMetrics};
 use undulate_core::isa::Isa;
+use undulate_core::model::Model;
+use undulate_core::network::Network;
 use undulate_core::solver::ensemble::LaneStep;
+use undulate_core::solver::{SolveError, SolverSettings};
+use undulate_core::system::NetworkSystem;
+use undulate_core::trajectory::Trajectory;
 
 /// Where a sweep's ensemble runs get their wave metrics from.
 ///
@@ -411,8 +411,7 @@ fn stream_rows(
                             match res {
                                 Ok(c) => {
                                     let t = std::mem::take(&mut times);
-                                    let traj =
-                                        Ok(Trajectory::from_columns(t, names, c.y, c.stats));
+                                    let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
                                     send(j, row_of(spec, schema, &p, &traj));
                                     let (t, columns) = traj.expect("ok").into_parts();
                                     times = t;
@@ -434,10 +433,11 @@ fn stream_rows(
                         (Some(&a), Some(&b)) => [opts.window_start(a, b), b],
                         _ => [opts.window_start(0.0, 0.0), 0.0],
                     };
-                    let detectors = std::cell::RefCell::new(vec![
-                        (usize::MAX, OnlineFirings::default());
-                        LANES
-                    ]);
+                    let detectors =
+                        std::cell::RefCell::new(vec![
+                            (usize::MAX, OnlineFirings::default());
+                            LANES
+                        ]);
                     let mut observe = |s: &LaneStep<'_>| {
                         let mut d = detectors.borrow_mut();
                         let (run, f) = &mut d[s.lane];
@@ -478,9 +478,7 @@ fn stream_rows(
                                 let outcome = Ok((c.stats, m));
                                 send(
                                     j,
-                                    schema.with_metrics(
-                                        spec, &p.point, model, net, &p.y0, outcome,
-                                    ),
+                                    schema.with_metrics(spec, &p.point, model, net, &p.y0, outcome),
                                 );
                                 Some(c.y)
                             }
@@ -707,11 +705,17 @@ mod tests {
         let indices: Vec<u64> = (0..n).rev().collect();
         let rows_with = |threads: usize| {
             let mut rows = vec![None; indices.len()];
-            stream_rows(&spec, &indices, threads, MetricsPath::Online, &mut |j, row| {
-                assert!(rows[j].is_none(), "row {j} twice");
-                rows[j] = Some(row);
-                Ok(true)
-            })
+            stream_rows(
+                &spec,
+                &indices,
+                threads,
+                MetricsPath::Online,
+                &mut |j, row| {
+                    assert!(rows[j].is_none(), "row {j} twice");
+                    rows[j] = Some(row);
+                    Ok(true)
+                },
+            )
             .unwrap();
             rows.into_iter().map(|r| r.unwrap()).collect::<Vec<_>>()
         };

@@ -42,7 +42,10 @@ fn compare(text: &str, min_compared: usize, both_kinds: bool) {
     }
     assert!(compared >= min_compared, "{compared} numbers compared");
     if both_kinds {
-        assert!(locked[0] > 0 && locked[1] > 0, "locked and unlocked rows: {locked:?}");
+        assert!(
+            locked[0] > 0 && locked[1] > 0,
+            "locked and unlocked rows: {locked:?}"
+        );
     }
 }
 

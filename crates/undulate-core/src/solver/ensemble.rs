@@ -907,7 +907,11 @@ impl EnsembleSolver {
                 for l in 0..LANES {
                     if take[l] {
                         let ls = &mut lane[l];
-                        let state: &[Aligned] = if at_end[l] { &y1[..width] } else { &wk.yt[..width] };
+                        let state: &[Aligned] = if at_end[l] {
+                            &y1[..width]
+                        } else {
+                            &wk.yt[..width]
+                        };
                         write_sample(
                             &mut outputs[l],
                             columns,
@@ -1392,7 +1396,11 @@ rectified = false
                 &mut || it.next(),
                 n,
                 &mut |s| {
-                    assert_eq!(s.t0.to_bits(), last_t[s.member].to_bits(), "contiguous steps");
+                    assert_eq!(
+                        s.t0.to_bits(),
+                        last_t[s.member].to_bits(),
+                        "contiguous steps"
+                    );
                     assert!(s.t1 > s.t0);
                     last_t[s.member] = s.t1;
                     steps[s.member] += 1;
@@ -1416,7 +1424,11 @@ rectified = false
             );
             assert!(seen.iter().all(|&c| c == 1), "{isa:?} {seen:?}");
             for (i, r) in rows.iter().enumerate() {
-                assert_eq!(steps[i], r.as_ref().unwrap().stats.steps, "{isa:?} member {i}");
+                assert_eq!(
+                    steps[i],
+                    r.as_ref().unwrap().stats.steps,
+                    "{isa:?} member {i}"
+                );
                 assert_eq!(last_t[i], grid.t_end);
             }
         }
