@@ -37,8 +37,11 @@
 pub mod compare;
 pub mod dynamics;
 pub mod eigenworms;
+pub mod embedding;
+pub mod kantz;
 pub mod lyapunov;
 pub mod report;
+pub mod scaling;
 pub mod series;
 pub mod wave;
 pub mod xpp;

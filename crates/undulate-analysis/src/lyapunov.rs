@@ -24,6 +24,8 @@ use serde::Serialize;
 use undulate_core::solver::{Integrator, OdeRhs, SolveError, SolverSettings, TimeGrid};
 use undulate_core::system::NetworkSystem;
 
+pub use crate::scaling::ScalingRegion;
+
 /// A system with its Jacobian-vector product: what Benettin's method needs.
 pub trait Variational {
     /// State dimension.
@@ -386,13 +388,13 @@ pub struct Rosenstein {
     pub trajectories: usize,
 }
 
-fn embed_len(n: usize, emb: usize, lag: usize) -> Option<usize> {
+pub(crate) fn embed_len(n: usize, emb: usize, lag: usize) -> Option<usize> {
     let span = (emb - 1) * lag + 1;
     (n >= span).then(|| n - span + 1)
 }
 
 #[inline]
-fn dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64 {
+pub(crate) fn dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64 {
     let mut s = 0.0;
     for k in 0..emb {
         let d = x[i + k * lag] - x[j + k * lag];
@@ -408,7 +410,7 @@ fn dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64 {
 /// to the smaller index, `j` with `|i - j| <= min_tsep` skipped), in about `log m` steps instead
 /// of `m`: distances are computed by the same [`dist`], and a subtree is skipped only when its
 /// splitting plane is farther than the best distance so far.
-struct DelayTree<'a> {
+pub(crate) struct DelayTree<'a> {
     x: &'a [f64],
     emb: usize,
     lag: usize,
@@ -419,7 +421,7 @@ struct DelayTree<'a> {
 }
 
 impl<'a> DelayTree<'a> {
-    fn new(x: &'a [f64], emb: usize, lag: usize, m: usize) -> Self {
+    pub(crate) fn new(x: &'a [f64], emb: usize, lag: usize, m: usize) -> Self {
         let mut t = DelayTree {
             x,
             emb,
@@ -466,10 +468,56 @@ impl<'a> DelayTree<'a> {
 
     /// The nearest point to point `i` with `|i - j| > min_tsep`, as `(distance, j)`;
     /// `(inf, none)` when there is none.
-    fn nearest_outside(&self, i: usize, min_tsep: usize, none: usize) -> (f64, usize) {
+    pub(crate) fn nearest_outside(&self, i: usize, min_tsep: usize, none: usize) -> (f64, usize) {
         let mut best = (f64::INFINITY, none);
         self.search(0, self.order.len(), i, min_tsep, &mut best);
         best
+    }
+
+    /// Every point `j` within `radius` of point `i` (by [`dist`]) with `|i - j| > min_tsep`,
+    /// appended to `out` as `(distance, j)` in no particular order.
+    pub(crate) fn within(
+        &self,
+        i: usize,
+        radius: f64,
+        min_tsep: usize,
+        out: &mut Vec<(f64, usize)>,
+    ) {
+        self.search_within(0, self.order.len(), i, radius, min_tsep, out);
+    }
+
+    fn search_within(
+        &self,
+        lo: usize,
+        hi: usize,
+        i: usize,
+        radius: f64,
+        min_tsep: usize,
+        out: &mut Vec<(f64, usize)>,
+    ) {
+        if lo >= hi {
+            return;
+        }
+        let mid = lo + (hi - lo) / 2;
+        let j = self.order[mid];
+        if i.abs_diff(j) > min_tsep {
+            let dd = dist(self.x, i, j, self.emb, self.lag);
+            if dd <= radius {
+                out.push((dd, j));
+            }
+        }
+        if hi - lo == 1 {
+            return;
+        }
+        let d = self.axis[mid] as usize;
+        let diff = self.coord(i, d) - self.coord(j, d);
+        // The left range holds coordinates <= the node's, the right range >= it.
+        if -diff <= radius {
+            self.search_within(mid + 1, hi, i, radius, min_tsep, out);
+        }
+        if diff <= radius {
+            self.search_within(lo, mid, i, radius, min_tsep, out);
+        }
     }
 
     fn search(&self, lo: usize, hi: usize, i: usize, min_tsep: usize, best: &mut (f64, usize)) {
@@ -505,11 +553,11 @@ impl<'a> DelayTree<'a> {
 
 /// Embedding dimensions up to this use [`DelayTree`]; wider ones (where a k-d tree prunes little)
 /// scan linearly.
-const TREE_MAX_DIM: usize = 64;
+pub(crate) const TREE_MAX_DIM: usize = 64;
 
 /// The nearest neighbour of each point `i` in `queries` among the points `0..m`, outside
 /// `|i - j| <= min_tsep`: `(distance, j)`, `(inf, none)` where there is none.
-fn nearest_neighbours(
+pub(crate) fn nearest_neighbours(
     x: &[f64],
     emb: usize,
     lag: usize,
@@ -794,6 +842,406 @@ pub fn rosenstein(
         trajectory_len: traj_len,
         divergence,
         trajectories: ntraj,
+    })
+}
+
+/// Settings of [`estimate_series`]; every `None` is chosen from the data (module docs of
+/// [`crate::embedding`], and [`estimate_series`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SeriesOptions {
+    /// Embedding dimension (`None`: false nearest neighbours).
+    pub emb_dim: Option<usize>,
+    /// Delay in samples (`None`: first minimum of the mutual information).
+    pub lag: Option<usize>,
+    /// Theiler window in samples (`None`: the mean period).
+    pub min_tsep: Option<usize>,
+    /// Steps the divergence is followed (`None`: doubled from 64 until the curve saturates).
+    pub trajectory_len: Option<usize>,
+    /// Neighbourhood radius of Kantz's method (`None`: twice the median nearest-neighbour
+    /// distance).
+    pub kantz_epsilon: Option<f64>,
+    /// Relative spread of local slopes allowed inside Rosenstein's scaling region
+    /// ([`crate::scaling`]); Kantz's region allows twice it (at most 0.5).
+    pub slope_tolerance: f64,
+    /// Relative difference above which Rosenstein's and Kantz's estimates are said to disagree.
+    pub agreement_tolerance: f64,
+}
+
+impl Default for SeriesOptions {
+    fn default() -> Self {
+        SeriesOptions {
+            emb_dim: None,
+            lag: None,
+            min_tsep: None,
+            trajectory_len: None,
+            kantz_epsilon: None,
+            slope_tolerance: 0.1,
+            agreement_tolerance: 0.15,
+        }
+    }
+}
+
+/// Kantz's estimate, part of [`SeriesEstimate`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KantzEstimate {
+    /// Largest exponent per time unit: the slope in the scaling region, or over the whole curve
+    /// where there is none.
+    pub lyapunov_max: f64,
+    /// Standard error of that slope, per time unit.
+    pub std_error: f64,
+    /// Neighbourhood radius.
+    pub epsilon: f64,
+    /// `"given"` or `"2 x median nearest-neighbour distance"`.
+    pub epsilon_from: &'static str,
+    /// Reference points that had at least one neighbour.
+    pub references: usize,
+    /// The straight part of the curve, `None` where there is none.
+    pub scaling_region: Option<ScalingRegion>,
+    /// `S(k)`.
+    pub divergence: Vec<f64>,
+}
+
+/// The result of [`estimate_series`]. Field names shared with [`Rosenstein`] mean the same.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SeriesEstimate {
+    /// Largest exponent per time unit (Rosenstein, in the scaling region; over the whole curve
+    /// where there is none, and then `verdict` says not to read it as chaos).
+    pub lyapunov_max: f64,
+    /// The same per sample.
+    pub per_sample: f64,
+    /// Standard error of the fitted slope, per time unit.
+    pub std_error: f64,
+    /// `"chaotic"`, `"periodic / not chaotic"` or `"noise / no scaling region"` ([`crate::scaling`]).
+    pub verdict: &'static str,
+    /// Why, in words.
+    pub verdict_reason: String,
+    /// Embedding dimension used.
+    pub emb_dim: usize,
+    /// `"given"` or the rule that chose it ([`crate::embedding`]).
+    pub emb_dim_from: &'static str,
+    /// False-neighbour fraction for dimensions 1, 2, .. (empty when the dimension was given).
+    pub false_neighbours: Vec<f64>,
+    /// Delay used, samples.
+    pub lag: usize,
+    /// `"given"` or the rule that chose it.
+    pub lag_from: &'static str,
+    /// Theiler window used, samples.
+    pub min_tsep: usize,
+    /// `"given"` or `"mean_period"`.
+    pub min_tsep_from: &'static str,
+    /// Steps followed.
+    pub trajectory_len: usize,
+    /// `"given"`, `"saturated"` (doubled until the curve levelled off) or `"a quarter of the
+    /// series"` (the longest tried; the curve had not levelled off).
+    pub trajectory_len_from: &'static str,
+    /// Rosenstein's scaling region (steps), `None` where there is none.
+    pub scaling_region: Option<ScalingRegion>,
+    /// The same region in time units from the start of the divergence, `[start, end]`.
+    pub scaling_region_time: Option<[f64; 2]>,
+    /// Rosenstein's mean log divergence at each step.
+    pub divergence: Vec<f64>,
+    /// Orbit points followed (Rosenstein).
+    pub trajectories: usize,
+    /// Kantz's estimate on the same embedding.
+    pub kantz: KantzEstimate,
+    /// Whether the two estimates are within `agreement_tolerance` of each other (relative to the
+    /// larger in magnitude).
+    pub estimators_agree: bool,
+    /// The tolerance of `estimators_agree`.
+    pub agreement_tolerance: f64,
+    /// The slope tolerance of the scaling regions.
+    pub slope_tolerance: f64,
+}
+
+/// Mean log distance after `k = 0..len` steps of each reference point and its nearest neighbour
+/// (`refs` and `nb` paired), over the pairs that stay inside the `m` embedded points.
+fn rosenstein_curve(
+    x: &[f64],
+    emb: usize,
+    lag: usize,
+    m: usize,
+    refs: &[usize],
+    nb: &[usize],
+    len: usize,
+) -> Vec<f64> {
+    (0..len)
+        .map(|k| {
+            let (mut s, mut c) = (0.0, 0usize);
+            for (&i, &j) in refs.iter().zip(nb) {
+                if i + k < m && j + k < m {
+                    let d = dist(x, i + k, j + k, emb, lag);
+                    if d > 0.0 {
+                        s += d.ln();
+                        c += 1;
+                    }
+                }
+            }
+            if c > 0 {
+                s / c as f64
+            } else {
+                f64::NEG_INFINITY
+            }
+        })
+        .collect()
+}
+
+/// Mean log distance of pairs of embedded points a third of the series apart (unrelated in
+/// time): the level a divergence curve reaches when neighbours are unrelated.
+fn random_pair_level(x: &[f64], emb: usize, lag: usize, m: usize) -> f64 {
+    let shift = (m / 3).max(1);
+    let (mut s, mut c) = (0.0, 0usize);
+    for i in (0..m).step_by(m.div_ceil(20_000).max(1)) {
+        let d = dist(x, i, (i + shift) % m, emb, lag);
+        if d > 0.0 {
+            s += d.ln();
+            c += 1;
+        }
+    }
+    if c > 0 {
+        s / c as f64
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// Whether a divergence curve has levelled off: its second half rises by at most a tenth of the
+/// whole curve's rise (plus 0.05, for curves that never rise).
+fn saturated(y: &[f64]) -> bool {
+    let len = y.iter().position(|v| !v.is_finite()).unwrap_or(y.len());
+    if len < 8 {
+        return false;
+    }
+    let y = &y[..len];
+    let top = y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (slope, _, _) = crate::scaling::fit_line(y, len / 2, len - 1);
+    slope * (len - 1 - len / 2) as f64 <= 0.1 * (top - y[0]) + 0.05
+}
+
+/// The slope of `y` in `region`, or over all its finite points where there is none:
+/// `(slope, std_error)` per step.
+fn region_slope(y: &[f64], region: Option<&ScalingRegion>) -> (f64, f64) {
+    match region {
+        Some(r) => (r.slope, r.slope_std_error),
+        None => {
+            let len = y.iter().position(|v| !v.is_finite()).unwrap_or(y.len());
+            if len < 2 {
+                (f64::NAN, f64::NAN)
+            } else {
+                let (s, se, _) = crate::scaling::fit_line(y, 0, len - 1);
+                (s, se)
+            }
+        }
+    }
+}
+
+/// Most reference points the Rosenstein curve of [`estimate_series`] averages over.
+const MAX_ROSENSTEIN_REFERENCES: usize = 20_000;
+
+/// The largest Lyapunov exponent of a series sampled every `dt`, right by default: every
+/// parameter chosen from the data (see [`crate::embedding`]), the line fitted only in the
+/// scaling region of the divergence curve ([`crate::scaling`]), Rosenstein's and Kantz's
+/// estimates side by side, and a verdict on whether the series is chaotic at all.
+///
+/// Unlike [`rosenstein`] (which follows `nolds.lyap_r` exactly, first `trajectory_len` steps
+/// fitted), every embedded point is a reference point and the curve is followed until it
+/// saturates: with no trajectory length given it is doubled from 64 steps until the second half
+/// of the curve is flat ([`saturated`]), at most a quarter of the series.
+///
+/// ```
+/// use undulate_analysis::lyapunov::{estimate_series, SeriesOptions};
+/// // The logistic map at r = 4: lambda = ln 2 per step.
+/// let mut x = vec![0.1234];
+/// for _ in 0..5000 { let v = *x.last().unwrap(); x.push(4.0 * v * (1.0 - v)); }
+/// let r = estimate_series(&x, 1.0, &SeriesOptions::default()).unwrap();
+/// assert_eq!(r.verdict, "chaotic");
+/// assert!((r.lyapunov_max / 2f64.ln() - 1.0).abs() < 0.1, "{}", r.lyapunov_max);
+/// ```
+pub fn estimate_series(
+    x: &[f64],
+    dt: f64,
+    opts: &SeriesOptions,
+) -> Result<SeriesEstimate, LyapunovError> {
+    let n = x.len();
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(LyapunovError::Input(format!(
+            "sample {i} is not a finite number"
+        )));
+    }
+    if !(dt > 0.0) {
+        return Err(LyapunovError::Input(format!("dt = {dt} must be positive")));
+    }
+    if n < 10 {
+        return Err(LyapunovError::Input(format!("{n} samples are too few")));
+    }
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if lo == hi {
+        return Err(LyapunovError::Input(format!(
+            "the series is constant (every sample is {lo}): it has no divergence to measure"
+        )));
+    }
+    if let Some(t) = opts.trajectory_len.filter(|&t| t < 2) {
+        return Err(LyapunovError::Input(format!(
+            "trajectory_len = {t} must be at least 2 (the exponent is the slope of a line through \
+             that many steps)"
+        )));
+    }
+    if !(opts.slope_tolerance > 0.0 && opts.slope_tolerance < 1.0) {
+        return Err(LyapunovError::Input(format!(
+            "slope_tolerance = {} must be between 0 and 1",
+            opts.slope_tolerance
+        )));
+    }
+    if !(opts.agreement_tolerance > 0.0) {
+        return Err(LyapunovError::Input(format!(
+            "agreement_tolerance = {} must be positive",
+            opts.agreement_tolerance
+        )));
+    }
+    if let Some(e) = opts.kantz_epsilon.filter(|e| !(e.is_finite() && *e > 0.0)) {
+        return Err(LyapunovError::Input(format!(
+            "kantz_epsilon = {e} must be a positive number"
+        )));
+    }
+    let (min_tsep, min_tsep_from) = match opts.min_tsep {
+        Some(t) => (t, "given"),
+        None => crate::embedding::choose_min_tsep(x),
+    };
+    let (lag, lag_from) = match opts.lag {
+        Some(0) => return Err(LyapunovError::Input("lag = 0 must be at least 1".into())),
+        Some(l) => (l, "given"),
+        None => crate::embedding::choose_lag(x),
+    };
+    let (emb, emb_from, false_neighbours) = match opts.emb_dim {
+        Some(0) => {
+            return Err(LyapunovError::Input(
+                "emb_dim = 0 must be at least 1".into(),
+            ));
+        }
+        Some(e) => (e, "given", Vec::new()),
+        None => crate::embedding::choose_emb_dim(x, lag, min_tsep),
+    };
+    let m = embed_len(n, emb, lag).ok_or_else(|| {
+        LyapunovError::Input(format!(
+            "{n} samples cannot be embedded with emb_dim {emb} and lag {lag}"
+        ))
+    })?;
+    if m < 2 * min_tsep + 8 {
+        return Err(LyapunovError::Input(format!(
+            "too few samples ({n}): {m} embedded points leave too few neighbours outside \
+             min_tsep = {min_tsep}"
+        )));
+    }
+    let max_len = (m / 4).max(8);
+    if let Some(t) = opts.trajectory_len.filter(|&t| t > m / 2) {
+        return Err(LyapunovError::Input(format!(
+            "{n} samples are too few to follow a trajectory of {t} steps (at most {} with \
+             emb_dim {emb} and lag {lag})",
+            m / 2
+        )));
+    }
+    let step = m.div_ceil(MAX_ROSENSTEIN_REFERENCES).max(1);
+    let refs: Vec<usize> = (0..m).step_by(step).collect();
+    let found = nearest_neighbours(x, emb, lag, m, min_tsep, refs.iter().copied(), usize::MAX);
+    let (refs, pairs): (Vec<usize>, Vec<(f64, usize)>) = refs
+        .into_iter()
+        .zip(found)
+        .filter(|(_, (_, j))| *j != usize::MAX)
+        .unzip();
+    let nb: Vec<usize> = pairs.iter().map(|p| p.1).collect();
+    let (traj_len, traj_from, divergence) = match opts.trajectory_len {
+        Some(t) => (t, "given", rosenstein_curve(x, emb, lag, m, &refs, &nb, t)),
+        None => {
+            let mut len = 64.min(max_len);
+            loop {
+                let curve = rosenstein_curve(x, emb, lag, m, &refs, &nb, len);
+                if saturated(&curve) {
+                    break (len, "saturated", curve);
+                }
+                if len >= max_len {
+                    break (len, "a quarter of the series", curve);
+                }
+                len = (2 * len).min(max_len);
+            }
+        }
+    };
+    let region = crate::scaling::scaling_region(&divergence, opts.slope_tolerance, lag);
+    let random_level = random_pair_level(x, emb, lag, m);
+    let (verdict, verdict_reason) = crate::scaling::verdict(
+        &divergence,
+        region.as_ref(),
+        random_level,
+        (emb - 1) * lag + 1,
+    );
+    let (per_sample, se) = region_slope(&divergence, region.as_ref());
+    // Kantz on the same embedding.
+    let (epsilon, epsilon_from) = match opts.kantz_epsilon {
+        Some(e) => (e, "given"),
+        None => {
+            let mut d: Vec<f64> = pairs.iter().map(|p| p.0).filter(|d| *d > 0.0).collect();
+            d.sort_by(f64::total_cmp);
+            let med = d.get(d.len() / 2).copied().unwrap_or((hi - lo) * 1e-3);
+            (2.0 * med, "2 x median nearest-neighbour distance")
+        }
+    };
+    let (kdiv, references) = crate::kantz::kantz_curve(x, emb, lag, m, min_tsep, epsilon, traj_len);
+    // Kantz's curve wiggles more (a mean of distances is ruled by the largest), so its local
+    // slopes are allowed twice the spread.
+    // Its transient ends when Rosenstein's does: the search starts where his straight part does.
+    let from = region.map_or(0, |r| r.start);
+    let kregion =
+        crate::scaling::scaling_region(&kdiv[from..], (2.0 * opts.slope_tolerance).min(0.5), lag)
+            .map(|r| {
+                let (start, end) = (r.start + from, r.end + from);
+                let (slope, slope_std_error, intercept) =
+                    crate::scaling::fit_line(&kdiv, start, end);
+                ScalingRegion {
+                    start,
+                    end,
+                    slope,
+                    slope_std_error,
+                    intercept,
+                    rise: r.rise,
+                }
+            });
+    let (kslope, kse) = region_slope(&kdiv, kregion.as_ref());
+    let kantz = KantzEstimate {
+        lyapunov_max: kslope / dt,
+        std_error: kse / dt,
+        epsilon,
+        epsilon_from,
+        references,
+        scaling_region: kregion,
+        divergence: kdiv,
+    };
+    let (a, b) = (per_sample / dt, kantz.lyapunov_max);
+    let estimators_agree = (a - b).abs() <= opts.agreement_tolerance * a.abs().max(b.abs());
+    Ok(SeriesEstimate {
+        lyapunov_max: a,
+        per_sample,
+        std_error: se / dt,
+        verdict,
+        verdict_reason,
+        emb_dim: emb,
+        emb_dim_from: emb_from,
+        false_neighbours,
+        lag,
+        lag_from,
+        min_tsep,
+        min_tsep_from,
+        trajectory_len: traj_len,
+        trajectory_len_from: traj_from,
+        scaling_region_time: region.map(|r| [r.start as f64 * dt, r.end as f64 * dt]),
+        scaling_region: region,
+        divergence,
+        trajectories: refs.len(),
+        kantz,
+        estimators_agree,
+        agreement_tolerance: opts.agreement_tolerance,
+        slope_tolerance: opts.slope_tolerance,
     })
 }
 

@@ -1,0 +1,95 @@
+//! Kantz's estimate of the largest Lyapunov exponent (Kantz 1994), the second estimator of
+//! [`crate::lyapunov::estimate_series`].
+//!
+//! Where Rosenstein follows each point's single nearest neighbour, Kantz averages over every
+//! neighbour within a distance `epsilon`:
+//! `S(k) = < ln( mean_{j in U(i)} |y(i + k) - y(j + k)| ) >_i`, `U(i)` the delay vectors within
+//! `epsilon` of `y(i)` and more than the Theiler window away in time. The slope of `S` in its
+//! scaling region ([`crate::scaling`]) is the exponent per sample. Averaging over a neighbourhood
+//! makes it less sensitive to one unlucky neighbour and to noise than Rosenstein's method, so the
+//! two estimates disagreeing is a warning about the data.
+//!
+//! `epsilon` defaults to twice the median nearest-neighbour distance (small enough to stay
+//! in the linear regime, large enough for several neighbours on most points). At most
+//! [`MAX_REFERENCES`] reference points (evenly spaced) and the [`MAX_NEIGHBOURS`] nearest
+//! neighbours of each are used.
+
+use crate::lyapunov::{DelayTree, TREE_MAX_DIM, dist};
+
+/// Reference points averaged over (evenly spaced through the series).
+pub const MAX_REFERENCES: usize = 20_000;
+/// Neighbours kept per reference point (the nearest ones within `epsilon`).
+pub const MAX_NEIGHBOURS: usize = 32;
+
+/// Kantz's divergence curve `S(k)`, `k = 0..len`, of the delay vectors `(emb, lag)` of the first
+/// `m` points of `x`, and the number of reference points that had a neighbour.
+pub fn kantz_curve(
+    x: &[f64],
+    emb: usize,
+    lag: usize,
+    m: usize,
+    min_tsep: usize,
+    epsilon: f64,
+    len: usize,
+) -> (Vec<f64>, usize) {
+    let tree = (emb <= TREE_MAX_DIM).then(|| DelayTree::new(x, emb, lag, m));
+    let step = m.div_ceil(MAX_REFERENCES).max(1);
+    let mut sums = vec![0.0; len];
+    let mut counts = vec![0usize; len];
+    let mut used = 0;
+    let mut found = Vec::new();
+    for i in (0..m).step_by(step) {
+        found.clear();
+        match &tree {
+            Some(t) => t.within(i, epsilon, min_tsep, &mut found),
+            None => {
+                for j in 0..m {
+                    if i.abs_diff(j) > min_tsep {
+                        let d = dist(x, i, j, emb, lag);
+                        if d <= epsilon {
+                            found.push((d, j));
+                        }
+                    }
+                }
+            }
+        }
+        if found.is_empty() {
+            continue;
+        }
+        if found.len() > MAX_NEIGHBOURS {
+            found.select_nth_unstable_by(MAX_NEIGHBOURS, |a, b| {
+                a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+            });
+            found.truncate(MAX_NEIGHBOURS);
+        }
+        used += 1;
+        for k in 0..len {
+            if i + k >= m {
+                break;
+            }
+            let (mut s, mut c) = (0.0, 0usize);
+            for &(_, j) in &found {
+                if j + k < m {
+                    s += dist(x, i + k, j + k, emb, lag);
+                    c += 1;
+                }
+            }
+            if c > 0 && s > 0.0 {
+                sums[k] += (s / c as f64).ln();
+                counts[k] += 1;
+            }
+        }
+    }
+    let curve = sums
+        .iter()
+        .zip(&counts)
+        .map(|(s, &c)| {
+            if c > 0 {
+                s / c as f64
+            } else {
+                f64::NEG_INFINITY
+            }
+        })
+        .collect();
+    (curve, used)
+}
