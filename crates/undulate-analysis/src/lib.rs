@@ -40,6 +40,7 @@ pub mod eigenworms;
 pub mod embedding;
 pub mod kantz;
 pub mod lyapunov;
+pub mod recording;
 pub mod report;
 pub mod scaling;
 pub mod series;

@@ -10,6 +10,7 @@
 //!   and an excitable alpha, cubic and piecewise-linear f overlaid, and a trajectory.
 //! * [`video`]: the moving worm, a thick body along the spline with the head marked, as GIF and
 //!   MP4; [`video::WormView`] fixes one frame of reference for a whole run.
+//! * [`divergence`]: the divergence curves of `undulate lyapunov --plot`, scaling regions marked.
 //! * [`diffraction`]: frames of the silhouette beside its log-scaled diffraction pattern.
 //! * [`figures`]: the whole set of `undulate render` for a run ([`render_run`] with
 //!   [`RenderOptions`]), which the command line and the Python package's `Run.render` call.
@@ -29,6 +30,7 @@
 pub mod colors;
 pub mod dashboard;
 pub mod diffraction;
+pub mod divergence;
 pub mod figures;
 pub mod font;
 pub mod nullclines;

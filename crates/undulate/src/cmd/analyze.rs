@@ -35,6 +35,14 @@ pub struct Args {
     /// Model time between the postures projected onto eigenworms.
     #[arg(long, value_name = "DT", default_value_t = 0.5, value_parser = positive)]
     pub frame_step: f64,
+    /// Analyse a tracked worm's skeletons from this WCON file (.wcon, .json, .zip) instead of
+    /// simulating the model: frequency, wavelength, curvature amplitude profile, eigenworms and
+    /// the Lyapunov exponent of their amplitudes (docs/analysis.md).
+    #[arg(long, value_name = "FILE")]
+    pub recording: Option<PathBuf>,
+    /// With --recording: the id of the worm to analyse (default: the first in the file).
+    #[arg(long, value_name = "ID", requires = "recording")]
+    pub worm: Option<String>,
 }
 
 /// A finite number > 0 (clap value parser).
@@ -55,6 +63,9 @@ fn non_negative(s: &str) -> Result<f64, String> {
 
 /// Runs `analyze`.
 pub fn run(args: Args) -> Result<()> {
+    if let Some(path) = &args.recording {
+        return run_recording(&args, path);
+    }
     let opts = ReportOptions {
         t_min: args.t_min,
         lyapunov_time: args.lyapunov_time,
@@ -82,6 +93,50 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&record)?);
     } else {
         print_table(&record);
+    }
+    Ok(())
+}
+
+/// `analyze --recording`: the metrics of a tracked worm.
+fn run_recording(args: &Args, path: &std::path::Path) -> Result<()> {
+    let r = undulate_analysis::recording::analyze_recording_path(path, args.worm.as_deref())?;
+    if let Some(out) = &args.out {
+        if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+            super::common::ensure_dir(dir)?;
+        }
+        write_json(out, &r)?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+        return Ok(());
+    }
+    println!(
+        "recording {} worm {} ({} of {} frames used, t = {} .. {} s)",
+        r.recording, r.worm, r.frames, r.frames_total, r.window[0], r.window[1]
+    );
+    println!(
+        "frequency          {} Hz (period {} s)",
+        opt(r.frequency, 4),
+        opt(r.period, 4)
+    );
+    println!(
+        "wavelength         {} body lengths ({})",
+        opt(r.wavelength_body_lengths, 3),
+        r.wave_direction
+    );
+    println!("body length        {:.3} mm", r.body_length_mm);
+    let profile: Vec<String> = r
+        .curvature_amplitude_profile
+        .iter()
+        .map(|v| format!("{v:.2}"))
+        .collect();
+    println!("curvature amp.     {} rad/body length, head to tail", profile.join(" "));
+    println!("eigenworms 1-4     {:.3} of the posture variance", r.eigenworm_variance_4);
+    for m in &r.eigenworm_lyapunov {
+        println!(
+            "lyapunov a{}       {:.4} +- {:.4} /s (Kantz {:.4}), {}",
+            m.mode, m.lyapunov_max, m.std_error, m.kantz, m.verdict
+        );
     }
     Ok(())
 }

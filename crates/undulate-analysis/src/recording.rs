@@ -1,0 +1,336 @@
+//! The metrics of `undulate analyze` measured on a tracked worm's skeletons (a WCON file), so
+//! that model and worm are measured by the same code: `undulate analyze --recording FILE.wcon`.
+//!
+//! From the skeletons (read by [`undulate_body::wcon::read_path`]: times in seconds, lengths in
+//! millimetres, records merged in time order) each frame with every point present becomes 48
+//! tangent angles ([`posture_angles`], mean removed); frames with a missing (null) point are
+//! skipped and counted. Then:
+//! * `frequency` (cycles per second) and `period`: from the upward crossings of the mid-body
+//!   tangent angle through its mean ([`crate::wave::crossings`], the detector `analyze` uses);
+//!   where there are fewer than three, the rate of the eigenworm phase `atan2(a3, a2)`;
+//! * `wavelength_body_lengths`: each tangent angle is demodulated at `frequency`
+//!   (`c_j = sum_t theta_j(t) e^{-2 pi i f t}`); the phase of `c_j`, unwrapped head to tail,
+//!   falls by `2 pi` per wavelength; its least-squares slope against arc length (body lengths)
+//!   gives the wavelength;
+//! * `curvature_amplitude_profile`: the amplitude `2 |c_j| / frames` of the curvature
+//!   (`d theta / ds`, radians per body length) at [`PROFILE_POINTS`] positions head to tail;
+//! * `eigenworms` and `eigenworm_variance_4`: as in `analyze`;
+//! * `lyapunov_max`: [`estimate_series`] on the amplitude `a2` over the longest stretch of
+//!   uniformly spaced frames, all four leading amplitudes' estimates in `eigenworm_lyapunov`.
+
+use crate::eigenworms::{ANGLES, Basis, EigenwormSummary, posture_angles};
+use crate::lyapunov::{SeriesOptions, estimate_series};
+use crate::report::EigenwormRecord;
+use serde::Serialize;
+use std::path::Path;
+use undulate_body::wcon::{WconFile, read_path};
+
+/// Positions of the curvature amplitude profile, head to tail.
+pub const PROFILE_POINTS: usize = 12;
+/// Fewest usable frames.
+pub const MIN_FRAMES: usize = 20;
+
+/// Why a recording could not be analysed. `Display` is one line naming the file.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The WCON file is unreadable or breaks the format.
+    #[error(transparent)]
+    Wcon(#[from] undulate_body::wcon::WconError),
+    /// Anything else.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// One eigenworm amplitude's Lyapunov estimate.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModeLyapunov {
+    /// Mode, 1-based (`a1`..`a4`).
+    pub mode: usize,
+    /// Rosenstein's estimate in its scaling region, per second.
+    pub lyapunov_max: f64,
+    /// Its standard error.
+    pub std_error: f64,
+    /// Kantz's estimate, per second.
+    pub kantz: f64,
+    /// The verdict ([`crate::scaling`]).
+    pub verdict: &'static str,
+    /// Embedding dimension, delay, Theiler window and trajectory length chosen.
+    pub emb_dim: usize,
+    /// Delay, frames.
+    pub lag: usize,
+    /// Theiler window, frames.
+    pub min_tsep: usize,
+    /// Steps followed.
+    pub trajectory_len: usize,
+}
+
+/// The analysis of one tracked worm; keys shared with `analyze --json` mean the same quantity.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingReport {
+    /// `"undulate"`.
+    pub program: &'static str,
+    /// The version that wrote it.
+    pub version: &'static str,
+    /// The WCON file.
+    pub recording: String,
+    /// The worm's id.
+    pub worm: String,
+    /// Frames in the record, and those used (every point present).
+    pub frames_total: usize,
+    /// Frames used.
+    pub frames: usize,
+    /// Frames skipped for a missing point.
+    pub frames_skipped: usize,
+    /// Times of the first and last frame used, seconds.
+    pub window: [f64; 2],
+    /// Undulation period, seconds.
+    pub period: Option<f64>,
+    /// Undulation frequency, cycles per second.
+    pub frequency: Option<f64>,
+    /// Wavelength of the bending wave, body lengths.
+    pub wavelength_body_lengths: Option<f64>,
+    /// `"head_to_tail"` when the phase falls from head to tail (forward locomotion),
+    /// `"tail_to_head"` otherwise.
+    pub wave_direction: &'static str,
+    /// Curvature amplitude at [`PROFILE_POINTS`] positions head to tail, radians per body length.
+    pub curvature_amplitude_profile: Vec<f64>,
+    /// Mean body length, millimetres.
+    pub body_length_mm: f64,
+    /// Eigenworm statistics (as `analyze`).
+    pub eigenworms: EigenwormRecord,
+    /// Share of the posture variance in eigenworms 1-4.
+    pub eigenworm_variance_4: f64,
+    /// Largest Lyapunov exponent of the amplitude `a2`, per second (`None` when too few
+    /// uniformly spaced frames).
+    pub lyapunov_max: Option<f64>,
+    /// The estimates for `a1..a4`.
+    pub eigenworm_lyapunov: Vec<ModeLyapunov>,
+}
+
+/// Reads `path` and analyses worm `worm` (the first when `None`).
+pub fn analyze_recording_path(
+    path: &Path,
+    worm: Option<&str>,
+) -> Result<RecordingReport, RecordingError> {
+    let w = read_path(path)?;
+    analyze_recording(&w, &path.display().to_string(), worm)
+}
+
+/// Analyses worm `worm` (the first when `None`) of a WCON file read as `origin` (module docs).
+pub fn analyze_recording(
+    w: &WconFile,
+    origin: &str,
+    worm: Option<&str>,
+) -> Result<RecordingReport, RecordingError> {
+    let bad = |m: String| RecordingError::Invalid(format!("{origin}: {m}"));
+    let rec = match worm {
+        None => w
+            .worms
+            .first()
+            .ok_or_else(|| bad("no data records".into()))?,
+        Some(id) => w.worms.iter().find(|r| r.id == id).ok_or_else(|| {
+            let ids: Vec<&str> = w.worms.iter().map(|r| r.id.as_str()).collect();
+            bad(format!(
+                "--worm {id:?}: no such worm{} (ids: {})",
+                undulate_core::suggest::did_you_mean(id, ids.iter().copied()),
+                ids.join(", ")
+            ))
+        })?,
+    };
+    let basis = Basis::n2();
+    let mut angles: Vec<[f64; ANGLES]> = Vec::new();
+    let mut t: Vec<f64> = Vec::new();
+    let mut lengths = Vec::new();
+    let mut skipped = 0;
+    let mut any_points = false;
+    for (f, (xs, ys)) in rec.x.iter().zip(&rec.y).enumerate() {
+        if !xs.is_empty() {
+            any_points = true;
+        }
+        let pts: Option<Vec<[f64; 2]>> = xs
+            .iter()
+            .zip(ys)
+            .map(|(a, b)| Some([(*a)?, (*b)?]))
+            .collect();
+        let Some(pts) = pts.filter(|p| p.len() >= 3) else {
+            skipped += 1;
+            continue;
+        };
+        let ventral_ccw = rec.ventral.get(f).and_then(|v| v.as_deref()) != Some("CW");
+        match posture_angles(&pts, ventral_ccw) {
+            Ok(a) => {
+                angles.push(a);
+                t.push(rec.t[f]);
+                lengths.push(
+                    pts.windows(2)
+                        .map(|p| ((p[1][0] - p[0][0]).powi(2) + (p[1][1] - p[0][1]).powi(2)).sqrt())
+                        .sum::<f64>(),
+                );
+            }
+            Err(_) => skipped += 1,
+        }
+    }
+    if !any_points {
+        return Err(bad(format!(
+            "worm {:?}: no skeleton points in any of its {} frames",
+            rec.id,
+            rec.t.len()
+        )));
+    }
+    if angles.len() < MIN_FRAMES {
+        return Err(bad(format!(
+            "worm {:?}: {} frames with every skeleton point present, at least {MIN_FRAMES} needed \
+             ({} skipped for missing points)",
+            rec.id,
+            angles.len(),
+            skipped
+        )));
+    }
+    let summary = EigenwormSummary::from_angles(&basis, &angles, &t);
+    let frequency = crossing_frequency(&angles, &t)
+        .or_else(|| summary.phase_frequency.map(f64::abs).filter(|f| *f > 0.0));
+    // Demodulate each tangent angle at the frequency.
+    let (wavelength, direction, profile) = match frequency {
+        Some(f) => {
+            let c: Vec<(f64, f64)> = (0..ANGLES)
+                .map(|j| {
+                    angles.iter().zip(&t).fold((0.0, 0.0), |(re, im), (a, &tt)| {
+                        let (s, co) = (std::f64::consts::TAU * f * tt).sin_cos();
+                        (re + a[j] * co, im - a[j] * s)
+                    })
+                })
+                .collect();
+            let mut phase: Vec<f64> = c.iter().map(|(re, im)| im.atan2(*re)).collect();
+            for j in 1..ANGLES {
+                while phase[j] - phase[j - 1] > std::f64::consts::PI {
+                    phase[j] -= std::f64::consts::TAU;
+                }
+                while phase[j] - phase[j - 1] < -std::f64::consts::PI {
+                    phase[j] += std::f64::consts::TAU;
+                }
+            }
+            // Angle j sits at arc length (j + 0.5) / ANGLES body lengths.
+            let s: Vec<f64> = (0..ANGLES).map(|j| (j as f64 + 0.5) / ANGLES as f64).collect();
+            let ms = s.iter().sum::<f64>() / ANGLES as f64;
+            let mp = phase.iter().sum::<f64>() / ANGLES as f64;
+            let sxy: f64 = s.iter().zip(&phase).map(|(a, b)| (a - ms) * (b - mp)).sum();
+            let sxx: f64 = s.iter().map(|a| (a - ms).powi(2)).sum();
+            let slope = sxy / sxx;
+            let wl = (slope.abs() > 1e-9).then(|| std::f64::consts::TAU / slope.abs());
+            let dir = if slope < 0.0 {
+                "head_to_tail"
+            } else {
+                "tail_to_head"
+            };
+            // Curvature: difference of neighbouring complex amplitudes per arc length.
+            let n = angles.len() as f64;
+            let ds = 1.0 / ANGLES as f64;
+            let curv: Vec<f64> = c
+                .windows(2)
+                .map(|w| {
+                    let (dr, di) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+                    2.0 * (dr * dr + di * di).sqrt() / n / ds
+                })
+                .collect();
+            let profile = (0..PROFILE_POINTS)
+                .map(|p| {
+                    let a = p * curv.len() / PROFILE_POINTS;
+                    let b = ((p + 1) * curv.len() / PROFILE_POINTS).max(a + 1);
+                    curv[a..b].iter().sum::<f64>() / (b - a) as f64
+                })
+                .collect();
+            (wl, dir, profile)
+        }
+        None => (None, "none", Vec::new()),
+    };
+    // Lyapunov exponents of a1..a4 over the longest uniformly spaced stretch.
+    let (a, b) = longest_uniform_run(&t);
+    let mut modes = Vec::new();
+    if b - a >= 100 {
+        let dt = (t[b - 1] - t[a]) / (b - 1 - a) as f64;
+        for k in 0..4 {
+            let x: Vec<f64> = summary.amplitudes[a..b].iter().map(|v| v[k]).collect();
+            if let Ok(r) = estimate_series(&x, dt, &SeriesOptions::default()) {
+                modes.push(ModeLyapunov {
+                    mode: k + 1,
+                    lyapunov_max: r.lyapunov_max,
+                    std_error: r.std_error,
+                    kantz: r.kantz.lyapunov_max,
+                    verdict: r.verdict,
+                    emb_dim: r.emb_dim,
+                    lag: r.lag,
+                    min_tsep: r.min_tsep,
+                    trajectory_len: r.trajectory_len,
+                });
+            }
+        }
+    }
+    Ok(RecordingReport {
+        program: "undulate",
+        version: undulate_core::VERSION,
+        recording: origin.to_string(),
+        worm: rec.id.clone(),
+        frames_total: rec.t.len(),
+        frames: angles.len(),
+        frames_skipped: skipped,
+        window: [t[0], *t.last().unwrap()],
+        period: frequency.map(|f| 1.0 / f),
+        frequency,
+        wavelength_body_lengths: wavelength,
+        wave_direction: direction,
+        curvature_amplitude_profile: profile,
+        body_length_mm: lengths.iter().sum::<f64>() / lengths.len() as f64,
+        eigenworm_variance_4: summary.eigenworm_variance_4,
+        eigenworms: EigenwormRecord {
+            frames: summary.frames,
+            cumulative_variance: summary.cumulative_variance.clone(),
+            amplitude_std: summary.amplitude_std.clone(),
+            phase_frequency: summary.phase_frequency,
+        },
+        lyapunov_max: modes.iter().find(|m| m.mode == 2).map(|m| m.lyapunov_max),
+        eigenworm_lyapunov: modes,
+    })
+}
+
+/// Cycles per second of the mid-body tangent angle: upward crossings of its mean (hysteresis a
+/// quarter of its standard deviation) by [`crate::wave::crossings`], `(count - 1) / (last -
+/// first)`; `None` with fewer than three crossings.
+fn crossing_frequency(angles: &[[f64; ANGLES]], t: &[f64]) -> Option<f64> {
+    let x: Vec<f64> = angles.iter().map(|a| a[ANGLES / 2]).collect();
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let sd = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+    if !(sd > 0.0) {
+        return None;
+    }
+    let c = crate::wave::crossings(t, &x, None, mean, 0.25 * sd, t[0]);
+    (c.len() >= 3).then(|| (c.len() - 1) as f64 / (c[c.len() - 1] - c[0]))
+}
+
+/// The longest run `[a, b)` of times spaced uniformly (relative tolerance 1e-6).
+fn longest_uniform_run(t: &[f64]) -> (usize, usize) {
+    let mut best = (0, t.len().min(1));
+    let mut a = 0;
+    for i in 1..t.len() {
+        let d = t[i] - t[i - 1];
+        let d0 = if i - a >= 2 { t[a + 1] - t[a] } else { d };
+        if !(d > 0.0 && (d - d0).abs() <= 1e-6 * d0.abs()) {
+            a = i - 1;
+        }
+        if i + 1 - a > best.1 - best.0 {
+            best = (a, i + 1);
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uniform_runs() {
+        assert_eq!(longest_uniform_run(&[0.0, 1.0, 2.0, 4.0, 5.0, 6.0, 7.0]), (2, 7));
+        assert_eq!(longest_uniform_run(&[0.0, 1.0, 2.0]), (0, 3));
+    }
+}
