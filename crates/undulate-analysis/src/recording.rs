@@ -194,10 +194,13 @@ pub fn analyze_recording(
         Some(f) => {
             let c: Vec<(f64, f64)> = (0..ANGLES)
                 .map(|j| {
-                    angles.iter().zip(&t).fold((0.0, 0.0), |(re, im), (a, &tt)| {
-                        let (s, co) = (std::f64::consts::TAU * f * tt).sin_cos();
-                        (re + a[j] * co, im - a[j] * s)
-                    })
+                    angles
+                        .iter()
+                        .zip(&t)
+                        .fold((0.0, 0.0), |(re, im), (a, &tt)| {
+                            let (s, co) = (std::f64::consts::TAU * f * tt).sin_cos();
+                            (re + a[j] * co, im - a[j] * s)
+                        })
                 })
                 .collect();
             let mut phase: Vec<f64> = c.iter().map(|(re, im)| im.atan2(*re)).collect();
@@ -210,7 +213,9 @@ pub fn analyze_recording(
                 }
             }
             // Angle j sits at arc length (j + 0.5) / ANGLES body lengths.
-            let s: Vec<f64> = (0..ANGLES).map(|j| (j as f64 + 0.5) / ANGLES as f64).collect();
+            let s: Vec<f64> = (0..ANGLES)
+                .map(|j| (j as f64 + 0.5) / ANGLES as f64)
+                .collect();
             let ms = s.iter().sum::<f64>() / ANGLES as f64;
             let mp = phase.iter().sum::<f64>() / ANGLES as f64;
             let sxy: f64 = s.iter().zip(&phase).map(|(a, b)| (a - ms) * (b - mp)).sum();
@@ -330,7 +335,10 @@ mod tests {
 
     #[test]
     fn uniform_runs() {
-        assert_eq!(longest_uniform_run(&[0.0, 1.0, 2.0, 4.0, 5.0, 6.0, 7.0]), (2, 7));
+        assert_eq!(
+            longest_uniform_run(&[0.0, 1.0, 2.0, 4.0, 5.0, 6.0, 7.0]),
+            (2, 7)
+        );
         assert_eq!(longest_uniform_run(&[0.0, 1.0, 2.0]), (0, 3));
     }
 }

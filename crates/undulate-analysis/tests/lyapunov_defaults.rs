@@ -242,30 +242,3 @@ fn every_choice_can_be_given() {
         "{e}"
     );
 }
-
-#[test]
-#[ignore]
-fn debug_curves() {
-    let dump = |name: &str, x: &[f64], dt: f64| {
-        let r = estimate(x, dt);
-        println!("== {name} fnn {:?}", r.false_neighbours);
-        println!(
-            "region {:?}\nkregion {:?} eps {}",
-            r.scaling_region, r.kantz.scaling_region, r.kantz.epsilon
-        );
-        let step = (r.divergence.len() / 80).max(1);
-        for k in (0..r.divergence.len()).step_by(step) {
-            println!("{k} {:.4} {:.4}", r.divergence[k], r.kantz.divergence[k]);
-        }
-    };
-    dump("logistic noise", &noisy(&logistic(5000), 0.01, 1), 1.0);
-    dump("henon noise", &noisy(&henon(5000), 0.01, 2), 1.0);
-    dump("lorenz 0.01", &lorenz_x(10000, 0.01), 0.01);
-    let mut model = undulate_core::Model::paper();
-    model.simulation.t_end = 2400.0;
-    model.simulation.samples = 12001;
-    let run = undulate_core::simulate(&model).unwrap();
-    dump("V3", &run.trajectory.column("V3_v").unwrap()[6000..], 0.2);
-    let sine: Vec<f64> = (0..5000).map(|i| (i as f64 * 0.05).sin()).collect();
-    dump("sine noise", &noisy(&sine, 0.01, 6), 0.05);
-}

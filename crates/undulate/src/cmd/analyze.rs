@@ -130,8 +130,14 @@ fn run_recording(args: &Args, path: &std::path::Path) -> Result<()> {
         .iter()
         .map(|v| format!("{v:.2}"))
         .collect();
-    println!("curvature amp.     {} rad/body length, head to tail", profile.join(" "));
-    println!("eigenworms 1-4     {:.3} of the posture variance", r.eigenworm_variance_4);
+    println!(
+        "curvature amp.     {} rad/body length, head to tail",
+        profile.join(" ")
+    );
+    println!(
+        "eigenworms 1-4     {:.3} of the posture variance",
+        r.eigenworm_variance_4
+    );
     for m in &r.eigenworm_lyapunov {
         println!(
             "lyapunov a{}       {:.4} +- {:.4} /s (Kantz {:.4}), {}",

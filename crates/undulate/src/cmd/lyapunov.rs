@@ -156,7 +156,11 @@ pub fn run(args: Args) -> Result<()> {
         if let Some(dir) = plot.parent().filter(|d| !d.as_os_str().is_empty()) {
             super::common::ensure_dir(dir)?;
         }
-        let title = format!("{} column {}: divergence of neighbours", path.display(), args.column);
+        let title = format!(
+            "{} column {}: divergence of neighbours",
+            path.display(),
+            args.column
+        );
         undulate_render::divergence::write_divergence(plot, &r, dt, &title)
             .with_context(|| format!("--plot {}", plot.display()))?;
     }
@@ -175,7 +179,13 @@ pub fn run(args: Args) -> Result<()> {
         };
         println!("{}", serde_json::to_string_pretty(&rec)?);
     } else {
-        print_auto(&path.display().to_string(), &args.column, series.x.len(), dt, &r);
+        print_auto(
+            &path.display().to_string(),
+            &args.column,
+            series.x.len(),
+            dt,
+            &r,
+        );
     }
     Ok(())
 }
@@ -211,7 +221,10 @@ pub fn print_auto(origin: &str, column: &str, samples: usize, dt: f64, r: &Serie
         r.kantz.epsilon_from,
         r.kantz
             .scaling_region
-            .map_or("none".to_string(), |g| format!("steps {}..{}", g.start, g.end))
+            .map_or("none".to_string(), |g| format!(
+                "steps {}..{}",
+                g.start, g.end
+            ))
     );
     if r.estimators_agree {
         println!(
