@@ -10,8 +10,11 @@
 //!   of `undulate analyze --json`. `lyapunov_max` and `eigenworm_variance_4` are left `None` (they
 //!   cost a variational solve and the postures); callers that want them fill them in.
 //! * [`lyapunov`]: Benettin's spectrum on the variational equations (QR re-orthonormalisation,
-//!   running estimate, batch-means standard error) and Rosenstein's estimate for measured series
-//!   (as `nolds.lyap_r`), validated on Lorenz, a limit cycle, the logistic map and nolds itself.
+//!   running estimate, batch-means standard error), Rosenstein's estimate for measured series
+//!   (as `nolds.lyap_r`), validated on Lorenz, a limit cycle, the logistic map and nolds itself,
+//!   and [`lyapunov::estimate_series`], right by default: parameters from the data
+//!   ([`embedding`]), the fit in the scaling region ([`scaling`]), [`kantz`] beside it, a verdict.
+//! * [`recording`]: `analyze`'s metrics from a tracked worm's WCON skeletons.
 //! * [`dynamics`]: one neuron's equilibria, Hopf point and first Lyapunov coefficient, and the
 //!   boundary of sustained oscillation from a return map, for the cubic and piecewise-linear `f`.
 //! * [`eigenworms`]: projection of 49-point skeletons onto the embedded N2 eigenworm basis.

@@ -1,5 +1,7 @@
 //! Lyapunov exponents: of a model (Benettin's method on the variational equations) and of a
-//! measured time series (Rosenstein's method).
+//! measured time series: [`rosenstein`] exactly as `nolds.lyap_r`, and [`estimate_series`], which
+//! chooses its parameters from the data, fits only the scaling region and adds Kantz's estimate
+//! and a verdict (the default of `undulate lyapunov`).
 //!
 //! ## Benettin
 //! The state `x` and `m` tangent vectors `u_1..u_m` are integrated together,

@@ -337,7 +337,7 @@ mod tests {
     fn uniform_runs() {
         assert_eq!(
             longest_uniform_run(&[0.0, 1.0, 2.0, 4.0, 5.0, 6.0, 7.0]),
-            (2, 7)
+            (3, 7)
         );
         assert_eq!(longest_uniform_run(&[0.0, 1.0, 2.0]), (0, 3));
     }

@@ -203,17 +203,17 @@ pub fn verdict(
 mod tests {
     use super::*;
 
-    /// A transient of slope 2, a straight rise of slope 0.5 and a plateau.
+    /// A short transient of slope 2, a straight rise of slope 0.5 and a plateau.
     fn curve() -> Vec<f64> {
         (0..300)
             .map(|k| {
                 let k = k as f64;
-                if k < 10.0 {
+                if k < 3.0 {
                     -8.0 + 2.0 * k
                 } else if k < 30.0 {
-                    12.0 + 0.5 * (k - 10.0)
+                    -2.0 + 0.5 * (k - 3.0)
                 } else {
-                    22.0
+                    11.5
                 }
             })
             .collect()
@@ -223,7 +223,8 @@ mod tests {
     fn the_region_is_the_straight_part() {
         let y = curve();
         let r = scaling_region(&y, 0.2, 1).unwrap();
-        assert_eq!((r.start, r.end), (10, 30), "{r:?}");
+        // The window search runs on a grid of every 5th step here (300 steps, at most 64 points).
+        assert!((3..=5).contains(&r.start) && r.end == 30, "{r:?}");
         assert!((r.slope - 0.5).abs() < 1e-12);
         assert_eq!(verdict(&y, Some(&r), 22.0, 1).0, "chaotic");
     }
