@@ -10,6 +10,7 @@
 //!   and an excitable alpha, cubic and piecewise-linear f overlaid, and a trajectory.
 //! * [`video`]: the moving worm, a thick body along the spline with the head marked, as GIF and
 //!   MP4; [`video::WormView`] fixes one frame of reference for a whole run.
+//! * [`divergence`]: the divergence curves of `undulate lyapunov --plot`, scaling regions marked.
 //! * [`diffraction`]: frames of the silhouette beside its log-scaled diffraction pattern.
 //! * [`chart`]: plain charts from plain data: the sweep's heat map and line plot
 //!   ([`chart::HeatMap`], [`chart::LinePlot`]) and the circuit experiments' stacked panels
@@ -34,6 +35,7 @@ pub mod chart;
 pub mod colors;
 pub mod dashboard;
 pub mod diffraction;
+pub mod divergence;
 pub mod figures;
 pub mod fit;
 pub mod font;
