@@ -139,6 +139,19 @@ impl CircuitNetwork {
     /// one a bare resistor; `D > 0` excitatory, `D < 0` inhibitory).
     pub fn from_model(model: &Model) -> Result<Self, undulate_core::model::Violation> {
         let net = Network::from_model(model)?;
+        // The op-amp unit is a FitzHugh-Nagumo-type neuron (Keener's piecewise-linear `f`); a
+        // class of another form has no circuit to map to.
+        if let Some(n) = net
+            .neurons
+            .iter()
+            .find(|n| n.params.model == undulate_core::neuron::ModelKind::MorrisLecar)
+        {
+            return Err(undulate_core::model::Violation {
+                key: format!("neurons.{}.model", n.class),
+                value: "\"morris_lecar\"".into(),
+                reason: "the analog circuit realises the FitzHugh-Nagumo-type neurons (\"fhn\", \"keener\") only".into(),
+            });
+        }
         let c = &model.circuit;
         let mut out = CircuitNetwork::empty(c);
         let map = crate::mapping::Mapping::new(&out.components);

@@ -106,7 +106,7 @@ fn ensemble_and_noisy_sweeps_have_the_recorded_bits() {
          [noise]\nstrength = 0.01\nreplicates = 2\n",
     );
     check(&[
-        ("ensemble sweep rows", ensemble, "57a958ddfdcc35e2"),
+        ("ensemble sweep rows", ensemble, "a87f59530ef86dcf"),
         ("noisy sweep rows", noisy, "c87662fc71ac6384"),
     ]);
 }

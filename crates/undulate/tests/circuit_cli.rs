@@ -155,4 +155,21 @@ fn bad_inputs_are_one_line_errors() {
         err.contains("circuit.c1") && err.contains("positive"),
         "{err}"
     );
+    // A neuron with no op-amp circuit is refused, naming the class's key.
+    let out = undulate()
+        .args([
+            "circuit",
+            "netlist",
+            "--set",
+            "neurons.body.model=morris_lecar",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("neurons.body.model") && err.contains("morris_lecar"),
+        "{err}"
+    );
 }
