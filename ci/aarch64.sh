@@ -33,8 +33,11 @@ sysroot=/usr/aarch64-linux-gnu
 
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_LINKER=aarch64-linux-gnu-gcc
 export CARGO_TARGET_AARCH64_UNKNOWN_LINUX_GNU_RUNNER="qemu-aarch64 -L $sysroot"
-# No debug information: the build is for running the tests once, and links much faster.
+# No debug information: the build is for running the tests once, and links much faster. The
+# dependencies (arrow, parquet, plotters, ...) are built at opt-level 1, which halves their build;
+# the workspace's own crates keep the release profile. Optimisation levels do not change results:
+# Rust neither fuses multiply-adds nor reassociates floating point at any level.
 export CARGO_PROFILE_RELEASE_DEBUG=0
 echo "aarch64 tests under $(qemu-aarch64 --version | head -1)"
-cargo test --release --target "$target" \
+cargo test --release --target "$target" --config 'profile.release.package."*".opt-level=1' \
   -p undulate-core -p undulate-analysis -p undulate-sweep --lib --tests -- "$@"
