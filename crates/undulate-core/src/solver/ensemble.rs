@@ -627,7 +627,7 @@ impl EnsembleSolver {
                 &mut slice_source(members),
                 false,
                 dim,
-                &mut |_| {},
+                None,
                 &mut |i, r| {
                     results[i] = Some(r);
                     None
@@ -649,7 +649,7 @@ impl EnsembleSolver {
     /// Runs the widest path this CPU has.
     fn dispatch(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
         let dim = 2 * self.structure.neurons;
-        self.dispatch_observed(Isa::detect(), source, columns, dim, &mut |_| {}, sink)
+        self.dispatch_observed(Isa::detect(), source, columns, dim, None, sink)
     }
 
     /// [`EnsembleSolver::dispatch`] on path `isa` (which this CPU must run), sampling only the
@@ -660,7 +660,7 @@ impl EnsembleSolver {
         source: &mut Source,
         columns: bool,
         width: usize,
-        observer: &mut Observer,
+        observer: Option<&mut Observer>,
         sink: &mut Sink,
     ) {
         let solver = self;
@@ -671,7 +671,7 @@ impl EnsembleSolver {
                 source: &mut Source<'_>,
                 columns: bool,
                 width: usize,
-                observer: &mut Observer<'_>,
+                observer: Option<&mut Observer<'_>>,
                 sink: &mut Sink<'_>
             )
         )
@@ -702,7 +702,7 @@ impl EnsembleSolver {
             "sampled width {width} exceeds the state dimension"
         );
         let isa = crate::isa::usable(isa);
-        self.dispatch_observed(isa, source, true, width, observer, &mut |i, r| {
+        self.dispatch_observed(isa, source, true, width, Some(observer), &mut |i, r| {
             f(
                 i,
                 r.map(|s| Columns {
@@ -726,7 +726,7 @@ impl EnsembleSolver {
         source: &mut Source,
         columns: bool,
         width: usize,
-        observer: &mut Observer,
+        mut observer: Option<&mut Observer>,
         sink: &mut Sink,
     ) {
         let s = &self.structure;
@@ -958,18 +958,21 @@ impl EnsembleSolver {
                 let ls = &mut lane[l];
                 let out = &mut outputs[l];
                 let t_new = t_new[l];
-                // The observer reads the step before the run can end (k[0] = f(y), and k[6] =
-                // f(y1), the FSAL stage).
-                observer(&LaneStep {
-                    lane: l,
-                    member: ls.member,
-                    t0: ls.t,
-                    t1: t_new,
-                    y0: y,
-                    y1,
-                    f0: &wk.k[0],
-                    f1: &wk.k[6],
-                });
+                // The observer, where there is one, reads the step before the run can end
+                // (k[0] = f(y), and k[6] = f(y1), the FSAL stage). Without one the step loop
+                // holds no call.
+                if let Some(o) = observer.as_mut() {
+                    o(&LaneStep {
+                        lane: l,
+                        member: ls.member,
+                        t0: ls.t,
+                        t1: t_new,
+                        y0: y,
+                        y1,
+                        f0: &wk.k[0],
+                        f1: &wk.k[6],
+                    });
+                }
                 // A non-finite y1 makes the error norm NaN (caught above), so accepted states are
                 // finite.
                 ls.t = t_new;
@@ -1071,7 +1074,7 @@ unsafe fn solve_lanes<V: Simd>(
     source: &mut Source<'_>,
     columns: bool,
     width: usize,
-    observer: &mut Observer<'_>,
+    observer: Option<&mut Observer<'_>>,
     sink: &mut Sink<'_>,
 ) {
     // SAFETY: the caller's promise.
