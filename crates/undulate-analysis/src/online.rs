@@ -24,12 +24,9 @@
 //! samples there) and refine on a cubic through exact slopes, so they find the same firings;
 //! the times differ by the two interpolants' errors: the sampled cubic spans 0.5 time units (the
 //! sweeps' metrics grid), the step's about 0.2, against a firing's upstroke of a few time units.
-//! Measured on the default network (`tests/online_metrics.rs`, and `undulate-sweep`'s
-//! `tests/online_rows.rs`): against the sampled detector on a 0.01 grid of the same run, the
-//! online firing times are within 7e-6 time units, the 0.5-grid sampled ones within 1.4e-4; the
-//! metrics of the two paths agree to 1e-5 relative (antiphase and lags, the most sensitive, to
-//! 1e-5; periods to 4e-7; the bending metrics, the sampled path's own computation fed the online
-//! period, to 3e-7), well inside the sweep-against-`analyze` test's tolerances.
+//! How close the two paths are is asserted by `tests/online_metrics.rs` (and `undulate-sweep`'s
+//! `tests/online_rows.rs`), within the sweep-against-`analyze` test's tolerances; the figures
+//! measured are in `docs/perf/2026-12-18-online-metrics.md`.
 //!
 //! ```
 //! use undulate_analysis::online::OnlineFirings;
