@@ -33,6 +33,34 @@ struct Band {
     d: Vec<f64>,
 }
 
+/// Consecutive rectified edges `j..j + len` whose `from` and `to` both step by one neuron (the
+/// chain's gap junctions): their switching functions `v_from - v_to` are one vector subtraction
+/// of two contiguous slices instead of `len` scattered ones.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SwitchRun {
+    first: usize,
+    from: usize,
+    to: usize,
+    len: usize,
+}
+
+/// The maximal [`SwitchRun`]s of `edges`, in edge order.
+fn switch_runs(edges: &[CompiledEdge]) -> Vec<SwitchRun> {
+    let mut runs: Vec<SwitchRun> = Vec::new();
+    for (j, e) in edges.iter().enumerate() {
+        match runs.last_mut() {
+            Some(r) if r.from + r.len == e.from && r.to + r.len == e.to => r.len += 1,
+            _ => runs.push(SwitchRun {
+                first: j,
+                from: e.from,
+                to: e.to,
+                len: 1,
+            }),
+        }
+    }
+    runs
+}
+
 /// Where `bands_of` put an edge: slot `i` of band `b`, or entry `r` of the rest.
 #[derive(Debug, Clone, Copy)]
 enum Slot {
@@ -118,7 +146,13 @@ pub struct NetworkSystem {
     /// Whether every neuron is of FitzHugh-Nagumo form (then one loop over all neurons adds
     /// `drive - w` and forms `dw`).
     all_fhn_form: bool,
+    /// The one model of a network whose neurons all share a smooth model of FitzHugh-Nagumo form
+    /// (the paper's): then [`NetworkSystem::membrane_pass`] forms `f(v) + drive - w` and `dw` in
+    /// one loop instead of two.
+    fused: Option<ModelKind>,
     rectified: Vec<CompiledEdge>,
+    /// The rectified edges as runs, for the switching functions.
+    switch_runs: Vec<SwitchRun>,
     plain: Vec<CompiledEdge>,
     /// The right-hand side's view of the edges: banded and scattered, rectified and plain.
     rect_bands: Vec<Band>,
@@ -218,6 +252,12 @@ impl NetworkSystem {
             next[e.to] += 1;
         }
         let all_fhn_form = runs.iter().all(|(_, m)| m.fhn_form());
+        let fused = match runs.as_slice() {
+            [(r, m)] if *r == (0..n) && m.fhn_form() && m.nonlinearity().corners().is_empty() => {
+                Some(*m)
+            }
+            _ => None,
+        };
         NetworkSystem {
             n,
             runs,
@@ -231,7 +271,9 @@ impl NetworkSystem {
             alpha: c.alpha,
             drive: c.drive,
             all_fhn_form,
+            fused,
             params: c.params,
+            switch_runs: switch_runs(&rectified),
             rectified,
             plain,
             corners: corner_neurons.iter().map(|&(i, _)| i).collect(),
@@ -449,40 +491,44 @@ impl NetworkSystem {
         let (v, w) = y.split_at(n);
         let (dv, dw) = dy.split_at_mut(n);
         let (w, dw) = (&w[..n], &mut dw[..n]);
-        for (r, m) in &self.runs {
-            if !m.fhn_form() {
-                continue;
-            }
-            let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
-            match mode {
-                Some(coef) if !m.nonlinearity().corners().is_empty() => {
-                    with_neuron_model!(*m, |nm| self.segment_mode(nm, r.start, vr, coef, o))
-                }
-                _ => with_neuron_model!(*m, |nm| nonlinearity(nm, vr, o)),
-            }
-        }
-        let (eps, gamma, alpha, drive) = (
-            &self.eps[..n],
-            &self.gamma[..n],
-            &self.alpha[..n],
-            &self.drive[..n],
-        );
-        if self.all_fhn_form {
-            for i in 0..n {
-                dv[i] += drive[i] - w[i];
-                dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
-            }
+        if let Some(kind) = self.fused {
+            with_neuron_model!(kind, |nm| self.membrane_pass(nm, v, w, dv, dw));
         } else {
             for (r, m) in &self.runs {
-                if m.fhn_form() {
-                    for i in r.clone() {
-                        dv[i] += drive[i] - w[i];
-                        dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+                if !m.fhn_form() {
+                    continue;
+                }
+                let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
+                match mode {
+                    Some(coef) if !m.nonlinearity().corners().is_empty() => {
+                        with_neuron_model!(*m, |nm| self.segment_mode(nm, r.start, vr, coef, o))
                     }
-                } else {
-                    with_neuron_model!(*m, |nm| {
-                        rates(nm, r.clone(), &self.params, drive, v, w, dv, dw)
-                    })
+                    _ => with_neuron_model!(*m, |nm| nonlinearity(nm, vr, o)),
+                }
+            }
+            let (eps, gamma, alpha, drive) = (
+                &self.eps[..n],
+                &self.gamma[..n],
+                &self.alpha[..n],
+                &self.drive[..n],
+            );
+            if self.all_fhn_form {
+                for i in 0..n {
+                    dv[i] += drive[i] - w[i];
+                    dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+                }
+            } else {
+                for (r, m) in &self.runs {
+                    if m.fhn_form() {
+                        for i in r.clone() {
+                            dv[i] += drive[i] - w[i];
+                            dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+                        }
+                    } else {
+                        with_neuron_model!(*m, |nm| {
+                            rates(nm, r.clone(), &self.params, drive, v, w, dv, dw)
+                        })
+                    }
                 }
             }
         }
@@ -531,6 +577,65 @@ impl NetworkSystem {
     #[inline(always)]
     fn rhs_mode_impl(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
         self.rhs_with(y, Some(coef), dy)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn switching_avx2(&self, y: &[f64], g: &mut [f64]) {
+        self.switching_impl(y, g)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn switching_avx512(&self, y: &[f64], g: &mut [f64]) {
+        self.switching_impl(y, g)
+    }
+
+    /// The switching functions: `v_from - v_to` of each rectified edge (run by run), then
+    /// `v - corner` of each piecewise-linear neuron's two corners. Each value is one subtraction,
+    /// so every path gives the same bits.
+    #[inline(always)]
+    fn switching_impl(&self, y: &[f64], g: &mut [f64]) {
+        let v = &y[..self.n];
+        let r = self.rectified.len();
+        for run in &self.switch_runs {
+            // In range by construction: the run's edges are edges of the network.
+            let out = &mut g[run.first..run.first + run.len];
+            let pre = &v[run.from..run.from + run.len];
+            let post = &v[run.to..run.to + run.len];
+            for i in 0..run.len {
+                out[i] = pre[i] - post[i];
+            }
+        }
+        for (j, (&i, ([hi, lo], _))) in self.corners.iter().zip(&self.corner_at).enumerate() {
+            g[r + 2 * j] = v[i] - hi;
+            g[r + 2 * j + 1] = v[i] - lo;
+        }
+    }
+
+    /// The membrane pass of a network whose neurons share one smooth model of FitzHugh-Nagumo
+    /// form ([`NetworkSystem::fused`]): `dv = f(v) + (drive - w)` and
+    /// `dw = eps (v - gamma w + alpha)` in one loop. Each value is the same expression, in the
+    /// same order, as the general layout's two passes form it, so both give the same bits.
+    #[inline(always)]
+    fn membrane_pass<M: NeuronModel>(
+        &self,
+        m: &M,
+        v: &[f64],
+        w: &[f64],
+        dv: &mut [f64],
+        dw: &mut [f64],
+    ) {
+        let n = self.n;
+        // Every slice cut to the neurons up front, so that the loop carries no bounds checks
+        // and vectorises.
+        let (v, w, drive) = (&v[..n], &w[..n], &self.drive[..n]);
+        let (eps, gamma, alpha) = (&self.eps[..n], &self.gamma[..n], &self.alpha[..n]);
+        let (dv, dw) = (&mut dv[..n], &mut dw[..n]);
+        for i in 0..n {
+            dv[i] = m.f(v[i]) + (drive[i] - w[i]);
+            dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+        }
     }
 
     /// The piecewise-linear `f` of the consecutive neurons from `first` (values `v`) on their
@@ -593,14 +698,15 @@ impl PiecewiseSmooth for NetworkSystem {
     }
 
     fn switching(&self, y: &[f64], g: &mut [f64]) {
-        let v = &y[..self.n];
-        let r = self.rectified.len();
-        for (gj, e) in g[..r].iter_mut().zip(&self.rectified) {
-            *gj = v[e.from] - v[e.to];
-        }
-        for (j, (&i, ([hi, lo], _))) in self.corners.iter().zip(&self.corner_at).enumerate() {
-            g[r + 2 * j] = v[i] - hi;
-            g[r + 2 * j + 1] = v[i] - lo;
+        match self.isa {
+            Isa::Baseline => self.switching_impl(y, g),
+            // SAFETY: `isa` comes from `Isa::detect`, so the CPU has these instructions.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.switching_avx2(y, g) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { self.switching_avx512(y, g) },
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => self.switching_impl(y, g),
         }
     }
 
@@ -758,6 +864,74 @@ rectified = false
         }
     }
 
+    /// The fused membrane pass gives the general layout's bits, with and without a mode, on
+    /// every path: the paper's chain, plain coupling, extra edges, inhibition and drive.
+    #[test]
+    fn the_fused_membrane_pass_gives_the_general_layouts_bits() {
+        for toml in [
+            "",
+            "[coupling]\nrectified = false\n",
+            "[coupling]\nbody_inhibition = -0.05\ndrive = 0.01\n[network]\npairs = 7\n",
+            "[network]\npairs = 6\n[[network.edges]]\nfrom = \"V4\"\nto = \"D1\"\nD = 0.02\n\
+             [[network.edges]]\nfrom = \"D5\"\nto = \"V5\"\nD = -0.03\nrectified = false\n",
+        ] {
+            let model = Model::from_toml_str(toml, "t", &[] as &[&str]).unwrap();
+            let net = Network::from_model(&model).unwrap();
+            for isa in Isa::available() {
+                let fused = NetworkSystem::new(&net).with_isa(isa).unwrap();
+                assert!(fused.fused.is_some(), "{toml}");
+                let general = NetworkSystem {
+                    fused: None,
+                    ..fused.clone()
+                };
+                let n = fused.neurons();
+                let mut positive = vec![false; fused.switching_count()];
+                let mut coef = vec![0.0; fused.mode_len()];
+                for k in 0..5 {
+                    let y: Vec<f64> = (0..2 * n)
+                        .map(|i| ((i * 37 + k * 11) % 23) as f64 * 0.13 - 1.4 + 0.001 * k as f64)
+                        .collect();
+                    let (mut a, mut b) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
+                    fused.rhs(0.0, &y, &mut a);
+                    general.rhs(0.0, &y, &mut b);
+                    assert_eq!(a, b, "{toml} on {}", isa.name());
+                    for (j, p) in positive.iter_mut().enumerate() {
+                        *p = (j + k) % 3 != 0;
+                    }
+                    fused.mode_coefficients(&positive, &mut coef);
+                    fused.rhs_mode(0.0, &y, &coef, &mut a);
+                    general.rhs_mode(0.0, &y, &coef, &mut b);
+                    assert_eq!(a, b, "{toml} on {} in a mode", isa.name());
+                }
+            }
+        }
+        // Piecewise-linear neurons (corners) take the general layout.
+        let keener =
+            Model::from_toml_str("[neurons.body]\nmodel = \"keener\"\n", "t", &[] as &[&str])
+                .unwrap();
+        assert!(
+            NetworkSystem::new(&Network::from_model(&keener).unwrap())
+                .fused
+                .is_none()
+        );
+    }
+
+    /// The paper's chain: the head's two edges, then the descending gap junctions as one run
+    /// (`V(k-1) -> Vk` and `D(k-1) -> Dk` interleave, so `from` and `to` step by one together).
+    #[test]
+    fn the_chains_switching_functions_are_one_run() {
+        let net = Network::from_model(&Model::paper()).unwrap();
+        let sys = NetworkSystem::new(&net);
+        let lens: Vec<usize> = sys.switch_runs.iter().map(|r| r.len).collect();
+        assert_eq!(lens.iter().sum::<usize>(), sys.rectified.len());
+        assert_eq!(
+            *lens.last().unwrap(),
+            sys.rectified.len() - 2,
+            "{:?}",
+            sys.switch_runs
+        );
+    }
+
     /// The switching functions are `v_from - v_to` of every rectified edge in
     /// the edge list's order, then `v -+ 1` of every piecewise-linear neuron.
     #[test]
@@ -765,6 +939,9 @@ rectified = false
         for toml in [
             "[network]\npairs = 6\n",
             "[coupling]\nbody_inhibition = -0.05\n[network]\npairs = 6\n[neurons.body]\nmodel = \"keener\"\n",
+            // Extra edges after the chain's, each a run of its own.
+            "[network]\npairs = 6\n[[network.edges]]\nfrom = \"V4\"\nto = \"D1\"\nD = 0.02\n\
+             [[network.edges]]\nfrom = \"D5\"\nto = \"V5\"\nD = 0.03\n",
         ] {
             let model = Model::from_toml_str(toml, "t", &[] as &[&str]).unwrap();
             let net = Network::from_model(&model).unwrap();
@@ -784,9 +961,12 @@ rectified = false
                     expected.extend([y[i] - 1.0, y[i] + 1.0]);
                 }
             }
-            let mut g = vec![f64::NAN; sys.switching_count()];
-            sys.switching(&y, &mut g);
-            assert_eq!(g, expected, "{toml}");
+            for isa in Isa::available() {
+                let sys = NetworkSystem::new(&net).with_isa(isa).unwrap();
+                let mut g = vec![f64::NAN; sys.switching_count()];
+                sys.switching(&y, &mut g);
+                assert_eq!(g, expected, "{toml} on {}", isa.name());
+            }
         }
     }
 
