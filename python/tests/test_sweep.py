@@ -77,6 +77,9 @@ INTERRUPT = """
 import glob, os, signal, sys, threading, time
 import undulate
 spec, out = sys.argv[1], sys.argv[2]
+# A process started as a background job inherits SIGINT ignored, and Python then leaves it
+# ignored; Ctrl-C in a terminal is what this stands for, so take Python's own handler.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 sent = []
 def interrupt():
     # Ctrl-C once the first batch is on disk, so that there is something to keep.
