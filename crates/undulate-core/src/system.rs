@@ -463,19 +463,35 @@ fn band(b: &Band, d: &[f64], v: &[f64], dv: &mut [f64], rectified: bool) {
     }
 }
 
+/// `$sys.$method(args)` on the system's instruction-set path: the method (`#[inline(always)]`)
+/// compiled once more inside an AVX-512 and an AVX2 function, so that its loops vectorise for
+/// that path; elsewhere, or on the baseline path, the plain call.
+macro_rules! on_its_isa {
+    ($sys:ident.$method:ident($($arg:ident: $ty:ty),*)) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            fn avx512(sys: &NetworkSystem, $($arg: $ty),*) {
+                sys.$method($($arg),*)
+            }
+            #[target_feature(enable = "avx2")]
+            fn avx2(sys: &NetworkSystem, $($arg: $ty),*) {
+                sys.$method($($arg),*)
+            }
+            match $sys.isa {
+                // SAFETY: `isa` comes from `Isa::detect` or `with_isa`, so the CPU has these
+                // instructions.
+                Isa::Avx512 => return unsafe { avx512($sys, $($arg),*) },
+                // SAFETY: as above.
+                Isa::Avx2 => return unsafe { avx2($sys, $($arg),*) },
+                Isa::Baseline => {}
+            }
+        }
+        $sys.$method($($arg),*)
+    }};
+}
+
 impl NetworkSystem {
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn rhs_avx2(&self, y: &[f64], dy: &mut [f64]) {
-        self.rhs_impl(y, dy)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn rhs_avx512(&self, y: &[f64], dy: &mut [f64]) {
-        self.rhs_impl(y, dy)
-    }
-
     #[inline(always)]
     fn rhs_impl(&self, y: &[f64], dy: &mut [f64]) {
         self.rhs_with(y, None, dy)
@@ -562,33 +578,9 @@ impl NetworkSystem {
 }
 
 impl NetworkSystem {
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn rhs_mode_avx2(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
-        self.rhs_mode_impl(y, coef, dy)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn rhs_mode_avx512(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
-        self.rhs_mode_impl(y, coef, dy)
-    }
-
     #[inline(always)]
     fn rhs_mode_impl(&self, y: &[f64], coef: &[f64], dy: &mut [f64]) {
         self.rhs_with(y, Some(coef), dy)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn switching_avx2(&self, y: &[f64], g: &mut [f64]) {
-        self.switching_impl(y, g)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f")]
-    fn switching_avx512(&self, y: &[f64], g: &mut [f64]) {
-        self.switching_impl(y, g)
     }
 
     /// The switching functions: `v_from - v_to` of each rectified edge (run by run), then
@@ -667,16 +659,7 @@ impl OdeRhs for NetworkSystem {
     }
 
     fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        match self.isa {
-            Isa::Baseline => self.rhs_impl(y, dy),
-            // SAFETY: `isa` comes from `Isa::detect`, so the CPU has these instructions.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { self.rhs_avx2(y, dy) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { self.rhs_avx512(y, dy) },
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => self.rhs_impl(y, dy),
-        }
+        on_its_isa!(self.rhs_impl(y: &[f64], dy: &mut [f64]))
     }
 
     fn piecewise(&self) -> Option<&dyn PiecewiseSmooth> {
@@ -698,16 +681,7 @@ impl PiecewiseSmooth for NetworkSystem {
     }
 
     fn switching(&self, y: &[f64], g: &mut [f64]) {
-        match self.isa {
-            Isa::Baseline => self.switching_impl(y, g),
-            // SAFETY: `isa` comes from `Isa::detect`, so the CPU has these instructions.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { self.switching_avx2(y, g) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { self.switching_avx512(y, g) },
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => self.switching_impl(y, g),
-        }
+        on_its_isa!(self.switching_impl(y: &[f64], g: &mut [f64]))
     }
 
     fn mode_len(&self) -> usize {
@@ -734,16 +708,7 @@ impl PiecewiseSmooth for NetworkSystem {
     }
 
     fn rhs_mode(&self, _t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
-        match self.isa {
-            Isa::Baseline => self.rhs_mode_impl(y, coef, dy),
-            // SAFETY: `isa` comes from `Isa::detect`, so the CPU has these instructions.
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { self.rhs_mode_avx2(y, coef, dy) },
-            #[cfg(target_arch = "x86_64")]
-            Isa::Avx512 => unsafe { self.rhs_mode_avx512(y, coef, dy) },
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => self.rhs_mode_impl(y, coef, dy),
-        }
+        on_its_isa!(self.rhs_mode_impl(y: &[f64], coef: &[f64], dy: &mut [f64]))
     }
 
     fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
