@@ -39,6 +39,7 @@
 //! assert!(m.pairs[0].locked);
 //! ```
 
+pub mod closed_loop;
 pub mod compare;
 pub mod dynamics;
 pub mod eigenworms;

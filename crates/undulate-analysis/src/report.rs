@@ -21,13 +21,12 @@
 
 use crate::compare::{ComparisonRow, DEFAULT_SECONDS_PER_TIME_UNIT, compare};
 use crate::eigenworms::{Basis, EigenwormSummary};
-use crate::lyapunov::{BenettinOptions, Spectrum, benettin};
+use crate::lyapunov::{BenettinOptions, Spectrum};
 use crate::wave::{WaveMetrics, WaveOptions};
 use serde::Serialize;
-use undulate_body::mechanics::MechanicalRun;
+use undulate_body::Simulated;
 use undulate_core::model::Model;
 use undulate_core::output::Provenance;
-use undulate_core::system::NetworkSystem;
 
 /// The longest Lyapunov measurement [`ReportOptions::check`] accepts, in model time units: 100
 /// times the default. The variational solve's cost is proportional to this time, so a much
@@ -110,6 +109,9 @@ pub enum ReportError {
     /// The postures could not be projected onto the eigenworm basis.
     #[error("{0}")]
     Eigenworms(#[from] crate::eigenworms::EigenwormError),
+    /// The closed loop of an elastic body could not be set up for its exponents.
+    #[error("{0}")]
+    Body(#[from] undulate_body::BodyError),
 }
 
 /// Eigenworm statistics without the per-frame series.
@@ -128,8 +130,11 @@ pub struct EigenwormRecord {
 /// The Lyapunov spectrum and how it was measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct LyapunovRecord {
-    /// Always `"benettin"`.
+    /// `"benettin"` for the network's variational equations; for an elastic body,
+    /// `"benettin (closed loop, finite-difference tangents)"`.
     pub method: &'static str,
+    /// The exponents per second at the report's time scale (`seconds_per_time_unit`).
+    pub per_second: Vec<f64>,
     /// Model time between re-orthonormalisations.
     pub interval: f64,
     /// Model time discarded before averaging.
@@ -161,63 +166,22 @@ pub struct LocomotionRecord {
     pub frames: usize,
 }
 
-/// The locomotion of `run` from `t_min` (`seconds_per_unit` seconds per model time unit) over a
+/// The locomotion of a run from `t_min` (`seconds_per_unit` seconds per model time unit) over a
 /// whole number of head periods when the period is known (so the net motion is not biased by a
 /// part cycle), from postures every `frame_step` time units (the eigenworms' step: 75 postures
-/// per head period by default, where the posture's rate of change is resolved to about 0.1 %).
-pub fn locomotion_of_run(
+/// per head period by default, where the posture's rate of change is resolved to about 0.1 %):
+/// resistive force theory on the drawn postures for a kinematic body, the closed loop's own
+/// track for an elastic one ([`Simulated::motion`]).
+pub fn locomotion_of(
     model: &Model,
-    run: &undulate_core::Run,
+    sim: &Simulated,
     metrics: &WaveMetrics,
     t_min: f64,
     seconds_per_unit: f64,
     frame_step: f64,
 ) -> Result<LocomotionRecord, undulate_body::BodyError> {
-    locomotion_of(
-        model,
-        run,
-        None,
-        metrics,
-        t_min,
-        seconds_per_unit,
-        frame_step,
-    )
-}
-
-/// [`locomotion_of_run`] for the elastic body: its own mechanical track (what `analyze` reports
-/// for `body.mechanics = "elastic"`).
-pub fn locomotion_of_body(
-    model: &Model,
-    body: &MechanicalRun,
-    metrics: &WaveMetrics,
-    t_min: f64,
-    seconds_per_unit: f64,
-    frame_step: f64,
-) -> Result<LocomotionRecord, undulate_body::BodyError> {
-    locomotion_of(
-        model,
-        &body.run,
-        Some(body),
-        metrics,
-        t_min,
-        seconds_per_unit,
-        frame_step,
-    )
-}
-
-/// [`locomotion_of_run`] for the kinematic body (`body` `None`: resistive force theory on the
-/// drawn postures) or the elastic one (its own mechanical track).
-fn locomotion_of(
-    model: &Model,
-    run: &undulate_core::Run,
-    body: Option<&MechanicalRun>,
-    metrics: &WaveMetrics,
-    t_min: f64,
-    seconds_per_unit: f64,
-    frame_step: f64,
-) -> Result<LocomotionRecord, undulate_body::BodyError> {
-    use undulate_body::locomotion::{Environment, of_run};
-    let traj = &run.trajectory;
+    use undulate_body::locomotion::Environment;
+    let traj = &sim.run.trajectory;
     let t_end = traj.t[traj.len() - 1];
     let to = match metrics.period.filter(|p| p.is_finite() && *p > 0.0) {
         Some(p) if t_end - t_min >= p => t_min + ((t_end - t_min) / p).floor() * p,
@@ -225,10 +189,7 @@ fn locomotion_of(
     };
     let frames = undulate_body::posture::frame_indices(&traj.t, t_min, to, frame_step);
     let env = Environment::from_config(&model.environment)?;
-    let track = match body {
-        Some(b) => b.track(&frames)?,
-        None => of_run(model, &run.network, traj, &frames)?.0,
-    };
+    let track = sim.motion(model, &frames)?.0;
     let secs = seconds_per_unit;
     let summary = track.summary(
         model.body.length,
@@ -276,28 +237,20 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
-/// Analyses a finished run of `model`. `provenance` is recorded in the report as given.
+/// Analyses a finished run of `model` ([`undulate_body::simulate`]'s, whatever its body).
+/// `provenance` is recorded in the report as given. With an elastic body the eigenworms and the
+/// locomotion come from the mechanical postures and track, the body's curvature wave is
+/// reported, and the Lyapunov exponents are those of the whole closed loop
+/// ([`crate::closed_loop`]).
 pub fn analyze(
     model: &Model,
     provenance: Provenance,
-    run: &undulate_core::Run,
-    opts: &ReportOptions,
-) -> Result<Report, ReportError> {
-    analyze_with_body(model, provenance, run, None, opts)
-}
-
-/// [`analyze`] with the elastic body's run where there is one (`body.mechanics = "elastic"`,
-/// [`undulate_body::mechanics::simulate`]): the eigenworms and the locomotion then come from the
-/// mechanical postures and track, and the Lyapunov exponents (of the network's equations alone)
-/// are not measured.
-pub fn analyze_with_body(
-    model: &Model,
-    provenance: Provenance,
-    run: &undulate_core::Run,
-    body: Option<&MechanicalRun>,
+    sim: &Simulated,
     opts: &ReportOptions,
 ) -> Result<Report, ReportError> {
     opts.check()?;
+    let run = &sim.run;
+    let body = sim.body.as_ref();
     let traj = &run.trajectory;
     let wave = WaveOptions {
         t_min: opts.t_min,
@@ -313,20 +266,19 @@ pub fn analyze_with_body(
         .min(traj.len().saturating_sub(1));
     let mut notes = Vec::new();
 
-    // Lyapunov exponents from the state at the start of the window (past the transient).
-    if body.is_some() && opts.lyapunov_time > 0.0 {
-        notes.push(
-            "no Lyapunov exponents: the elastic body's closed loop has no variational equations yet"
-                .into(),
-        );
-    }
-    let lyapunov = if opts.lyapunov_time > 0.0 && body.is_none() {
-        let sys = NetworkSystem::new(&run.network);
+    // Lyapunov exponents from the state at the start of the window (past the transient): of
+    // the network's equations, or of the whole closed loop with an elastic body.
+    let lyapunov = if opts.lyapunov_time > 0.0 {
         let n = traj.neurons();
         let x0: Vec<f64> = (0..n)
             .map(|k| traj.v(k)[start])
             .chain((0..n).map(|k| traj.w(k)[start]))
             .collect();
+        // The closed loop's body state at the window's start follows the network's.
+        let x0 = match body {
+            Some(b) => [x0.as_slice(), b.state(start)].concat(),
+            None => x0,
+        };
         let interval = 1.0;
         let bo = BenettinOptions {
             exponents: opts.exponents,
@@ -340,10 +292,15 @@ pub fn analyze_with_body(
             },
             ..BenettinOptions::default()
         };
-        let s = benettin(&sys, &x0, &bo, undulate_core::integrator_of(model))?;
+        let (s, method) = crate::closed_loop::model_spectrum(model, &run.network, &x0, &bo)?;
         metrics.lyapunov_max = s.exponents.first().copied();
         Some(LyapunovRecord {
-            method: "benettin",
+            method,
+            per_second: s
+                .exponents
+                .iter()
+                .map(|l| l / opts.seconds_per_unit)
+                .collect(),
             interval,
             transient: bo.transient,
             spectrum: s,
@@ -360,11 +317,7 @@ pub fn analyze_with_body(
         opts.frame_step,
     );
     let eigenworms = if frames.len() >= 3 {
-        let skeletons = match body {
-            Some(b) => b.skeletons(&frames),
-            None => undulate_body::skeletons_of_run(model, &run.network, traj, &frames)
-                .map(|(_, _, sk)| sk),
-        };
+        let skeletons = sim.motion(model, &frames).map(|(_, sk)| sk);
         match skeletons {
             Ok(sk) => {
                 let points: Vec<Vec<[f64; 2]>> = sk.into_iter().map(|s| s.points).collect();
@@ -392,8 +345,7 @@ pub fn analyze_with_body(
 
     let locomotion = match locomotion_of(
         model,
-        run,
-        body,
+        sim,
         &metrics,
         t_min,
         opts.seconds_per_unit,

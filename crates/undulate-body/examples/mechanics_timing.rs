@@ -3,7 +3,6 @@
 //! scale: `cargo run --release -p undulate-body --example mechanics_timing`.
 
 use std::time::Instant;
-use undulate_body::mechanics;
 use undulate_core::Model;
 use undulate_core::model::Mechanics;
 
@@ -33,7 +32,7 @@ fn main() {
         let mut m = base.clone();
         m.body.mechanics = Mechanics::Elastic;
         m.environment.medium = medium;
-        let (t, r) = best_of(3, || mechanics::simulate(&m).unwrap());
+        let (t, r) = best_of(3, || undulate_body::simulate(&m).unwrap());
         let s = r.run.trajectory.stats;
         println!(
             "elastic body, medium {medium}: {:.1} ms, {} steps, {} rhs evaluations ({:.2} us each), {:.0}x real time",

@@ -87,11 +87,11 @@
 use crate::BodyError;
 use crate::locomotion::{Environment, Track, Twist};
 use crate::posture::{Posture, Skeleton};
-use undulate_core::model::{Direction, Mechanics, Model};
+use undulate_core::model::{Direction, Model};
 use undulate_core::network::{Network, Side};
-use undulate_core::solver::{OdeRhs, PiecewiseSmooth, Samples, SolverSettings};
+use undulate_core::solver::{OdeRhs, PiecewiseSmooth, Samples};
 use undulate_core::system::NetworkSystem;
-use undulate_core::{Run, SimulateError, Trajectory};
+use undulate_core::{Run, Trajectory};
 
 /// The elastic rod's constants, lengths in body lengths and time in seconds (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -587,11 +587,12 @@ impl PiecewiseSmooth for ClosedLoop {
     }
 }
 
-/// A finished closed-loop run: the network's trajectory and the body's state on the same grid.
+/// The body's part of a finished closed-loop run: its state on the network trajectory's grid
+/// ([`crate::Simulated`] holds both).
 #[derive(Debug, Clone)]
 pub struct MechanicalRun {
-    /// The network and its trajectory, as [`undulate_core::simulate`] gives them.
-    pub run: Run,
+    /// The sample times (the trajectory's).
+    times: Vec<f64>,
     /// Muscle pairs.
     pub pairs: usize,
     /// Rod segments.
@@ -613,7 +614,14 @@ impl MechanicalRun {
 
     /// The sample times.
     pub fn times(&self) -> &[f64] {
-        &self.run.trajectory.t
+        &self.times
+    }
+
+    /// The body's whole state at sample `i`: the activations, `X`, `Y` and the angles, as they
+    /// follow the network's in [`ClosedLoop`]'s state.
+    pub fn state(&self, i: usize) -> &[f64] {
+        let s = self.stride();
+        &self.body[i * s..(i + 1) * s]
     }
 
     /// The muscle activations at sample `i`, head first.
@@ -715,37 +723,16 @@ impl MechanicalRun {
     }
 }
 
-/// Simulates `model` with the elastic body (whatever its `body.mechanics`): the neurons, the
-/// muscles and the rod in one system, integrated by the model's `[solver]`.
-pub fn simulate(model: &Model) -> Result<MechanicalRun, BodyError> {
-    let network = Network::from_model(model).map_err(SimulateError::Model)?;
-    let states = network.initial_states(model);
-    simulate_network(model, network, &states)
-}
-
-/// [`simulate`] for a given network (e.g. a lesioned one) starting from the neurons' `states`
-/// (`(v, w)` in network order) and a straight body at rest.
-pub fn simulate_network(
-    model: &Model,
-    network: Network,
-    states: &[(f64, f64)],
-) -> Result<MechanicalRun, BodyError> {
-    let sys = ClosedLoop::new(model, &network)?;
-    let y0 = sys.initial_state(states);
-    let settings = SolverSettings::from(&model.solver);
-    let integrator = undulate_core::integrator_of(model);
-    let grid = undulate_core::grid_of(model);
-    let samples = integrator
-        .solve(&sys, &y0, &grid, &settings)
-        .map_err(SimulateError::Solve)?;
-    let name = format!("{} (elastic body)", integrator.name(&settings));
-    Ok(sys.run_of(network, samples, name))
-}
-
 impl ClosedLoop {
     /// The finished run from the samples of this system's whole state (however they were
-    /// integrated: the model's integrator, or the sweep's noisy one), recording `integrator`.
-    pub fn run_of(&self, network: Network, samples: Samples, integrator: String) -> MechanicalRun {
+    /// integrated: the model's integrator, or the stochastic one), recording `integrator`: the
+    /// network's run and the body's.
+    pub fn run_of(
+        &self,
+        network: Network,
+        samples: Samples,
+        integrator: String,
+    ) -> (Run, MechanicalRun) {
         let dim = self.dim();
         let o = self.body_offset();
         let m = samples.grid.samples;
@@ -773,25 +760,22 @@ impl ClosedLoop {
         };
         let trajectory = Trajectory::from_samples(&network, &net_samples);
         let segments = self.rod.segments;
-        MechanicalRun {
-            run: Run {
-                network,
-                trajectory,
-                integrator,
-            },
+        let body = MechanicalRun {
+            times: trajectory.t.clone(),
             pairs: self.pairs,
             segments,
             segment_length: self.length / segments as f64,
             body,
             rates,
             curvatures,
-        }
+        };
+        let run = Run {
+            network,
+            trajectory,
+            integrator,
+        };
+        (run, body)
     }
-}
-
-/// Whether `model` asks for the elastic body.
-pub fn is_elastic(model: &Model) -> bool {
-    model.body.mechanics == Mechanics::Elastic
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! locked CPG crawling on agar at real speeds.
 
 use undulate_body::locomotion::{Environment, Locomotion};
-use undulate_body::mechanics::{self, DrivenRod, Rod};
+use undulate_body::mechanics::{DrivenRod, Rod};
 use undulate_body::posture::{Body, frame_indices};
 use undulate_core::model::{BodyConfig, Mechanics};
 use undulate_core::solver::{Integrator, NativeIntegrator, SolverSettings, TimeGrid};
@@ -262,10 +262,10 @@ fn locked_cpg_crawls_forward_on_agar_at_real_speeds() {
     };
     model.simulation.t_end = 1000.0;
     model.simulation.samples = 10001;
-    let run = mechanics::simulate(&model).unwrap();
+    let run = undulate_body::simulate(&model).unwrap();
     let period = 37.685;
     let frames = frame_indices(run.times(), 500.0, 500.0 + 12.0 * period, 0.0);
-    let track = run.track(&frames).unwrap();
+    let track = run.body.as_ref().unwrap().track(&frames).unwrap();
     let s = track.summary(
         model.body.length,
         model.body.length_mm,

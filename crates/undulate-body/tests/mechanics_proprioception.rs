@@ -3,7 +3,7 @@
 //! and the documented behaviour: with anterior same-side sensing, the head's wave reaches the
 //! tail at a gap-junction strength too weak to carry it alone.
 
-use undulate_body::mechanics::{self, ClosedLoop};
+use undulate_body::mechanics::ClosedLoop;
 use undulate_core::model::{Direction, Mechanics};
 use undulate_core::network::Side;
 use undulate_core::solver::OdeRhs;
@@ -23,20 +23,26 @@ fn zero_gain_gives_the_same_bits_as_no_feedback() {
     let mut off = base.clone();
     off.proprioception.reach = 3;
     off.proprioception.direction = Direction::Posterior;
-    let a = mechanics::simulate(&base).unwrap();
-    let b = mechanics::simulate(&off).unwrap();
+    let a = undulate_body::simulate(&base).unwrap();
+    let b = undulate_body::simulate(&off).unwrap();
     let (ta, tb) = (&a.run.trajectory, &b.run.trajectory);
     for k in 0..ta.neurons() {
         assert_eq!(ta.v(k), tb.v(k));
         assert_eq!(ta.w(k), tb.w(k));
     }
     let last = a.times().len() - 1;
-    assert_eq!(a.angles(last), b.angles(last));
+    assert_eq!(
+        a.body.as_ref().unwrap().angles(last),
+        b.body.as_ref().unwrap().angles(last)
+    );
     // ... and a small gain does change them.
     let mut on = base.clone();
     on.proprioception.gain = 1e-3;
-    let c = mechanics::simulate(&on).unwrap();
-    assert_ne!(a.angles(last), c.angles(last));
+    let c = undulate_body::simulate(&on).unwrap();
+    assert_ne!(
+        a.body.as_ref().unwrap().angles(last),
+        c.body.as_ref().unwrap().angles(last)
+    );
 }
 
 #[test]
@@ -83,7 +89,7 @@ fn a_bend_excites_its_own_side_in_the_sensing_pair() {
 }
 
 /// Upward crossings of 0 of pair `k`'s ventral neuron after `t_min`.
-fn firings(r: &mechanics::MechanicalRun, k: usize, t_min: f64) -> usize {
+fn firings(r: &undulate_body::Simulated, k: usize, t_min: f64) -> usize {
     let t = r.times();
     let v = r
         .run
@@ -100,9 +106,9 @@ fn feedback_carries_the_wave_where_the_gap_junctions_alone_do_not() {
     // junctions; with a small same-side (Wen-type) anterior feedback every pair fires.
     let mut m = elastic(400.0);
     m.coupling.gap = 0.02;
-    let alone = mechanics::simulate(&m).unwrap();
+    let alone = undulate_body::simulate(&m).unwrap();
     m.proprioception.gain = 0.05;
-    let fed = mechanics::simulate(&m).unwrap();
+    let fed = undulate_body::simulate(&m).unwrap();
     let head = firings(&fed, 0, 200.0);
     assert!(head >= 4, "the head CPG runs: {head} firings");
     for k in 1..12 {

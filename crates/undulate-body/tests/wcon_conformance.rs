@@ -580,14 +580,14 @@ fn what_the_exporter_writes_reads_back_to_the_same_skeletons() {
     let mut model = undulate_core::Model::paper();
     model.simulation.t_end = 120.0;
     model.simulation.samples = 1201;
-    let run = undulate_core::simulate(&model).unwrap();
+    let run = undulate_body::simulate(&model).unwrap();
     let p = undulate_core::output::Provenance::new(&model, "<test>", &[]);
     let opts = WconExport {
         frame_step: 2.0,
         from: Some(60.0),
         ..WconExport::default()
     };
-    let doc = export_run(&model, &p, &run.network, &run.trajectory, &opts).unwrap();
+    let doc = export_run(&model, &p, &run, &opts).unwrap();
     let d = tempfile::tempdir().unwrap();
     let path = d.path().join("worm.wcon");
     std::fs::write(&path, doc.to_json_string()).unwrap();

@@ -30,6 +30,7 @@ pub mod model;
 pub mod network;
 pub mod neuron;
 pub mod output;
+pub mod progress;
 pub mod simd;
 pub mod solver;
 pub mod suggest;
@@ -110,14 +111,31 @@ pub fn simulate(model: &Model) -> Result<Run, SimulateError> {
 ///
 /// This integrates the network alone: a model whose body is elastic (`body.mechanics =
 /// "elastic"`, a closed loop of neurons and body) is refused here, naming the key, rather than
-/// run without its body; `undulate_body::mechanics::simulate` runs it.
+/// run without its body; `undulate_body::simulate`, the one function that runs any model, runs it.
 pub fn simulate_with(model: &Model, integrator: &dyn Integrator) -> Result<Run, SimulateError> {
+    simulate_with_observed(model, integrator, &progress::Silent)
+}
+
+/// [`simulate`], reporting the solve's progress to `progress`, which may stop it.
+pub fn simulate_observed(
+    model: &Model,
+    progress: &dyn progress::Progress,
+) -> Result<Run, SimulateError> {
+    simulate_with_observed(model, integrator_of(model), progress)
+}
+
+/// [`simulate_with`], reporting the solve's progress to `progress`, which may stop it.
+pub fn simulate_with_observed(
+    model: &Model,
+    integrator: &dyn Integrator,
+    progress: &dyn progress::Progress,
+) -> Result<Run, SimulateError> {
     network_only(model)?;
     let network = Network::from_model(model).map_err(SimulateError::Model)?;
     let system = NetworkSystem::new(&network);
     let y0 = system.pack(&network.initial_states(model));
     let settings = SolverSettings::from(&model.solver);
-    let samples = integrator.solve(&system, &y0, &grid_of(model), &settings)?;
+    let samples = integrator.solve_observed(&system, &y0, &grid_of(model), &settings, progress)?;
     let trajectory = Trajectory::from_samples(&network, &samples);
     Ok(Run {
         network,

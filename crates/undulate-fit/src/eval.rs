@@ -22,6 +22,7 @@
 use crate::spec::{CIRCUIT_METRICS, FitSpec, TIME_SCALE_KEY, TargetKind, unit_component};
 use rayon::prelude::*;
 use undulate_analysis::report::{ReportOptions, analyze};
+use undulate_body::Simulated;
 use undulate_circuit::components::Components;
 use undulate_circuit::experiments::{self, ScopeSimulation, scope_setup, simulate_scope};
 use undulate_circuit::signal::interpolate;
@@ -80,7 +81,7 @@ pub fn model_at(spec: &FitSpec, x: &[f64]) -> Result<Model, String> {
 
 /// Whether the ensemble integrator takes `model` (module docs).
 pub fn ensemble_takes(model: &Model) -> bool {
-    model.solver.backend == Backend::Native
+    model.solver.backend == Backend::Native && undulate_body::simulate::fits_lanes(model, 0.0)
 }
 
 /// The integrator the evaluations of `spec` use, as `fit.json` records it (module docs).
@@ -141,8 +142,8 @@ struct Lane {
 
 /// Simulates every model (`Err` ones stay errors): the ensemble's models eight to an ensemble,
 /// grouped by structure and solver settings, the ensembles and the single runs in parallel.
-fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Run, String>> {
-    let mut out: Vec<Option<Result<Run, String>>> = (0..models.len()).map(|_| None).collect();
+fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Simulated, String>> {
+    let mut out: Vec<Option<Result<Simulated, String>>> = (0..models.len()).map(|_| None).collect();
     let mut singles = Vec::new();
     // Groups of one structure and solver key, in the order their first member appears.
     let mut groups: Vec<(usize, Vec<Lane>)> = Vec::new();
@@ -187,7 +188,7 @@ fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Run, String>> {
             chunks.push((g, std::mem::replace(&mut lanes, rest)));
         }
     }
-    let ensemble_runs: Vec<Vec<(usize, Result<Run, String>)>> = chunks
+    let ensemble_runs: Vec<Vec<(usize, Result<Simulated, String>)>> = chunks
         .into_par_iter()
         .map(|(g, lanes)| {
             let model = models[g].as_ref().expect("a model");
@@ -206,24 +207,27 @@ fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Run, String>> {
                 .into_iter()
                 .zip(lanes)
                 .map(|(res, lane)| {
-                    let run = res.map_err(|e| e.to_string()).map(|s| Run {
-                        trajectory: undulate_core::trajectory::Trajectory::from_samples(
-                            &lane.network,
-                            &s,
-                        ),
-                        network: lane.network,
-                        integrator: name.clone(),
+                    let run = res.map_err(|e| e.to_string()).map(|s| Simulated {
+                        run: Run {
+                            trajectory: undulate_core::trajectory::Trajectory::from_samples(
+                                &lane.network,
+                                &s,
+                            ),
+                            network: lane.network,
+                            integrator: name.clone(),
+                        },
+                        body: None,
                     });
                     (lane.index, run)
                 })
                 .collect()
         })
         .collect();
-    let single_runs: Vec<(usize, Result<Run, String>)> = singles
+    let single_runs: Vec<(usize, Result<Simulated, String>)> = singles
         .into_par_iter()
         .map(|i| {
             let model = models[i].as_ref().expect("a model");
-            (i, undulate_core::simulate(model).map_err(|e| e.to_string()))
+            (i, undulate_body::simulate(model).map_err(|e| e.to_string()))
         })
         .collect();
     for (i, r) in ensemble_runs.into_iter().flatten().chain(single_runs) {
@@ -331,7 +335,8 @@ fn cell_value(cells: &[(String, Cell)], name: &str, what: &str) -> Result<f64, S
 }
 
 /// Measures a model fit's run at `x` against every target, as `analyze` measures it.
-fn measure(spec: &FitSpec, x: &[f64], model: &Model, run: &Run) -> Result<Outcome, String> {
+fn measure(spec: &FitSpec, x: &[f64], model: &Model, sim: &Simulated) -> Result<Outcome, String> {
+    let run = &sim.run;
     let metrics = if spec
         .targets
         .iter()
@@ -350,7 +355,7 @@ fn measure(spec: &FitSpec, x: &[f64], model: &Model, run: &Run) -> Result<Outcom
             ..Default::default()
         };
         let prov = Provenance::new(model, &spec.model.origin(), &[]);
-        let report = analyze(model, prov, run, &opts).map_err(|e| e.to_string())?;
+        let report = analyze(model, prov, sim, &opts).map_err(|e| e.to_string())?;
         let json = serde_json::to_value(&report).map_err(|e| e.to_string())?;
         let mut cells = Vec::new();
         undulate_sweep::metrics::flatten("", &json, &mut cells);

@@ -287,12 +287,7 @@ impl FitSpec {
             }
         };
         let model = SpecModel::read(raw.model.as_deref(), dir).map_err(err)?;
-        let model_with = |sets: &[String]| -> Result<Model, String> {
-            let m = model.with(&raw.set, sets)?;
-            // Candidates are integrated as the network alone: an elastic body is refused.
-            undulate_core::network_only(&m).map_err(|e| e.to_string())?;
-            Ok(m)
-        };
+        let model_with = |sets: &[String]| -> Result<Model, String> { model.with(&raw.set, sets) };
         let base = model_with(&[]).map_err(err)?;
         let seconds_per_unit = raw
             .analysis

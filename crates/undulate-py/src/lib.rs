@@ -308,15 +308,21 @@ impl PyModel {
     /// Solves the model (GIL released) and returns the run.
     fn _simulate(&self, py: Python<'_>) -> PyResult<PyRun> {
         let model = self.model.clone();
-        let result = py.detach(|| undulate_core::simulate(&model));
+        let result = py.detach(|| undulate_body::simulate(&model));
         match result {
-            Ok(run) => Ok(PyRun {
+            Ok(sim) => Ok(PyRun {
                 model: self.clone(),
-                run,
+                sim,
             }),
-            Err(undulate_core::SimulateError::Model(v)) => Err(ModelError::new_err(format!(
-                "simulating {}: {}: {}: {}",
-                self.source, v.key, v.value, v.reason
+            Err(undulate_body::BodyError::Simulate(undulate_core::SimulateError::Model(v))) => {
+                Err(ModelError::new_err(format!(
+                    "simulating {}: {}: {}: {}",
+                    self.source, v.key, v.value, v.reason
+                )))
+            }
+            Err(e @ undulate_body::BodyError::Simulate(_)) => Err(SolveError::new_err(format!(
+                "simulating {}: {e}",
+                self.source
             ))),
             Err(e) => Err(SolveError::new_err(format!(
                 "simulating {}: {e}",
@@ -469,15 +475,15 @@ fn _read_scope(path: PathBuf) -> PyResult<(Vec<f64>, Vec<f64>)> {
 #[pyclass(module = "undulate", frozen, name = "_Run")]
 struct PyRun {
     model: PyModel,
-    run: undulate_core::Run,
+    sim: undulate_body::Simulated,
 }
 
 impl PyRun {
     fn index(&self, name: &str) -> PyResult<usize> {
-        self.run.trajectory.index_of(name).ok_or_else(|| {
+        self.sim.run.trajectory.index_of(name).ok_or_else(|| {
             PyKeyError::new_err(format!(
                 "no neuron {name:?} (the network has {})",
-                self.run.trajectory.names.join(", ")
+                self.sim.run.trajectory.names.join(", ")
             ))
         })
     }
@@ -504,40 +510,40 @@ impl PyRun {
     /// Sample times (read-only view of the solver's buffer).
     #[getter]
     fn t<'py>(this: &Bound<'py, Self>) -> Bound<'py, PyArray1<f64>> {
-        let data: &[f64] = &this.get().run.trajectory.t;
+        let data: &[f64] = &this.get().sim.run.trajectory.t;
         PyRun::view(this, data)
     }
 
     /// Neuron names in network order.
     #[getter]
     fn names(&self) -> Vec<String> {
-        self.run.trajectory.names.clone()
+        self.sim.run.trajectory.names.clone()
     }
 
     /// Column names of `states`, as in trajectory.csv after `t`: `V0_v, V0_w, D0_v, ...`.
     #[getter]
     fn columns(&self) -> Vec<String> {
-        self.run.trajectory.header()[1..].to_vec()
+        self.sim.run.trajectory.header()[1..].to_vec()
     }
 
     /// Membrane potential of a neuron (read-only view, no copy).
     fn v<'py>(this: &Bound<'py, Self>, name: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let r = this.get();
         let k = r.index(name)?;
-        Ok(PyRun::view(this, r.run.trajectory.v(k)))
+        Ok(PyRun::view(this, r.sim.run.trajectory.v(k)))
     }
 
     /// Gate variable of a neuron (read-only view, no copy).
     fn w<'py>(this: &Bound<'py, Self>, name: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let r = this.get();
         let k = r.index(name)?;
-        Ok(PyRun::view(this, r.run.trajectory.w(k)))
+        Ok(PyRun::view(this, r.sim.run.trajectory.w(k)))
     }
 
     /// The states, samples x 2n in the CSV's column order (built once per call, in Rust, and
     /// handed to numpy without a further copy).
     fn _states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let tr = &self.run.trajectory;
+        let tr = &self.sim.run.trajectory;
         let (m, n) = (tr.len(), tr.neurons());
         let mut out = vec![0.0; m * 2 * n];
         for k in 0..n {
@@ -558,7 +564,7 @@ impl PyRun {
         json(&RunRecord::new(
             &provenance,
             &self.model.model,
-            &self.run,
+            &self.sim.run,
             Vec::new(),
         ))
     }
@@ -593,10 +599,10 @@ impl PyRun {
             track: true,
             track_figure: false,
         };
-        let (model, run) = (&self.model.model, &self.run);
+        let (model, sim) = (&self.model.model, &self.sim);
         let provenance = self.model.provenance();
         let summary = py
-            .detach(|| undulate_render::render_run(model, &provenance, run, &opts, &dir))
+            .detach(|| undulate_render::render_run(model, &provenance, sim, &opts, &dir))
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let files = summary.files().into_iter().map(String::from).collect();
         Ok((files, summary.notes))
@@ -625,7 +631,7 @@ impl PyRun {
         let model = &self.model.model;
         let provenance = self.model.provenance();
         let report = py
-            .detach(|| analyze(model, provenance, &self.run, &opts))
+            .detach(|| analyze(model, provenance, &self.sim, &opts))
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok((json(&report)?, report.notes))
     }
@@ -633,8 +639,8 @@ impl PyRun {
     /// The muscle drive of each dorsal/ventral pair, samples x pairs (head first).
     fn muscles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let m = undulate_body::muscles::Muscles::from_trajectory(
-            &self.run.trajectory,
-            &self.run.network,
+            &self.sim.run.trajectory,
+            &self.sim.run.network,
             &self.model.model.muscles,
         )
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -675,11 +681,10 @@ impl PyRun {
             to: t_to,
             track: false,
         };
-        let (model, run) = (&self.model.model, &self.run);
+        let (model, sim) = (&self.model.model, &self.sim);
         let provenance = self.model.provenance();
         py.detach(|| -> Result<usize, String> {
-            let doc = export_run(model, &provenance, &run.network, &run.trajectory, &opts)
-                .map_err(|e| e.to_string())?;
+            let doc = export_run(model, &provenance, sim, &opts).map_err(|e| e.to_string())?;
             let frames = doc.data.first().map_or(0, |r| r.t.len());
             let text = doc.to_json_string();
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -700,7 +705,7 @@ impl PyRun {
     /// sample when `step <= 0`).
     #[pyo3(signature = (step = 0.5, t_min = None, t_max = None))]
     fn frame_indices(&self, step: f64, t_min: Option<f64>, t_max: Option<f64>) -> Vec<usize> {
-        let t = &self.run.trajectory.t;
+        let t = &self.sim.run.trajectory.t;
         if t.is_empty() {
             return Vec::new();
         }
@@ -723,13 +728,10 @@ impl PyRun {
         t_max: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let frames = self.frame_indices(step, t_min, t_max);
-        let (model, run) = (&self.model.model, &self.run);
+        let (model, sim) = (&self.model.model, &self.sim);
         let sk = py
-            .detach(|| {
-                undulate_body::skeletons_of_run(model, &run.network, &run.trajectory, &frames)
-            })
-            .map_err(|e| PyValueError::new_err(e.to_string()))?
-            .2;
+            .detach(|| sim.skeletons(model, &frames))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let points = undulate_body::posture::SKELETON_POINTS;
         let mut out = Vec::with_capacity(sk.len() * points * 2);
         for s in &sk {

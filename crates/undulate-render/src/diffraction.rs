@@ -7,11 +7,11 @@ use crate::video::{self, Mp4Pipe};
 use crate::{RenderError, colors, draw_err, font};
 use plotters::prelude::*;
 use std::path::Path;
+use undulate_body::Simulated;
 use undulate_body::diffraction::{Aperture, Diffractometer, Pattern};
-use undulate_body::muscles::Muscles;
-use undulate_body::posture::{Body, frame_indices, skeletons};
+use undulate_body::posture::frame_indices;
+use undulate_core::Model;
 use undulate_core::output::{Provenance, fmt_float, write_atomic, write_json};
-use undulate_core::{Model, Run};
 
 /// Height of the caption strip in pixels.
 pub const CAPTION: u32 = 28;
@@ -256,17 +256,16 @@ struct DiffractionRecord<'a> {
 pub fn render_diffraction(
     model: &Model,
     provenance: &Provenance,
-    run: &Run,
+    sim: &Simulated,
     opts: &DiffractionOptions,
     dir: &Path,
 ) -> Result<DiffractionSummary, RenderError> {
+    let run = &sim.run;
     opts.validate()?;
     crate::figures::check_frame_step(opts.frame_step, model.simulation.dt())?;
     let detectors = opts.detectors();
     let body_err = |what: &'static str| move |source| RenderError::Body { what, source };
-    let muscles = Muscles::from_trajectory(&run.trajectory, &run.network, &model.muscles)
-        .map_err(body_err("muscles"))?;
-    let body = Body::new(&model.body, muscles.pairs()).map_err(body_err("body"))?;
+    let length = model.body.length;
     let t = &run.trajectory.t;
     let (t0, t1) = (t[0], t[t.len() - 1]);
     let to = opts.to.unwrap_or(t1);
@@ -277,7 +276,9 @@ pub fn render_diffraction(
             "--from {from} --to {to}: no samples of the run (t = {t0} .. {t1}) in that span"
         )));
     }
-    let sk = skeletons(&muscles, &body, &frames)?;
+    // The body that moved (for an elastic body, its own postures in the world's orientation;
+    // a pattern's intensity does not depend on where the body is).
+    let sk = sim.skeletons(model, &frames).map_err(body_err("posture"))?;
     std::fs::create_dir_all(dir).map_err(|e| {
         RenderError::Input(format!(
             "cannot create output folder {}: {e}",
@@ -285,8 +286,8 @@ pub fn render_diffraction(
         ))
     })?;
     let n = opts.grid;
-    let field = opts.field * body.length;
-    let width = model.body.width * body.length;
+    let field = opts.field * length;
+    let width = model.body.width * length;
     let mut dm = Diffractometer::new(n);
     let mut rows: Vec<Vec<f64>> = Vec::with_capacity(sk.len());
     let mut touching = 0usize;

@@ -16,8 +16,9 @@ use crate::{RenderError, write_png, write_text};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use undulate_body::BodyError;
+use undulate_body::Simulated;
 use undulate_body::muscles::Muscles;
-use undulate_body::posture::{Body, Skeleton, frame_indices, skeletons};
+use undulate_body::posture::{Skeleton, frame_indices};
 use undulate_core::model::{NeuronSpec, Simulation, Topology};
 use undulate_core::network::Side;
 use undulate_core::neuron::{ModelKind, NeuronParams};
@@ -173,11 +174,22 @@ struct RenderRecord<'a> {
     mp4: String,
 }
 
-/// A run's muscle drive and body.
+/// A run and the model it is of: the body that moved comes from [`Simulated::skeletons`] and
+/// [`Simulated::motion`] (the kinematic postures and resistive force theory, or the elastic
+/// body's own).
 struct Worm<'a> {
+    model: &'a Model,
+    sim: &'a Simulated,
     run: &'a Run,
-    muscles: Muscles,
-    body: Body,
+}
+
+impl Worm<'_> {
+    /// The skeletons at `frames` in the body frame.
+    fn skeletons(&self, frames: &[usize]) -> Result<Vec<Skeleton>, RenderError> {
+        self.sim
+            .skeletons(self.model, frames)
+            .map_err(body_err("posture"))
+    }
 }
 
 fn body_err(what: &'static str) -> impl Fn(BodyError) -> RenderError {
@@ -193,16 +205,20 @@ fn body_err(what: &'static str) -> impl Fn(BodyError) -> RenderError {
 pub fn render_run(
     model: &Model,
     provenance: &Provenance,
-    run: &Run,
+    sim: &Simulated,
     opts: &RenderOptions,
     dir: &Path,
 ) -> Result<RenderSummary, RenderError> {
     opts.validate()?;
     check_frame_step(opts.frame_step, model.simulation.dt())?;
-    let muscles = Muscles::from_trajectory(&run.trajectory, &run.network, &model.muscles)
+    // A network without dorsal/ventral pairs has no muscles and no body: refuse it up front.
+    Muscles::from_trajectory(&sim.run.trajectory, &sim.run.network, &model.muscles)
         .map_err(body_err("muscles"))?;
-    let body = Body::new(&model.body, muscles.pairs()).map_err(body_err("body"))?;
-    let worm = Worm { run, muscles, body };
+    let worm = Worm {
+        model,
+        sim,
+        run: &sim.run,
+    };
     std::fs::create_dir_all(dir).map_err(|e| {
         RenderError::Input(format!(
             "cannot create output folder {}: {e}",
@@ -361,7 +377,7 @@ fn dashboard_of(
     let step = period / film as f64;
     let start = (t_end - step * (film - 1) as f64).max(traj.t[0]);
     let frames = frame_indices(&traj.t, start, t_end, step);
-    let sk = skeletons(&worm.muscles, &worm.body, &frames)?;
+    let sk = worm.skeletons(&frames)?;
     let film: Vec<(f64, Skeleton)> = frames.iter().map(|&i| traj.t[i]).zip(sk).collect();
     Ok(Dashboard {
         t: t.to_vec(),
@@ -459,24 +475,23 @@ pub fn phase_plane_of(model: &Model) -> Result<PhasePlane, RenderError> {
 
 /// Writes `worm.gif` (and `worm.mp4` through `ffmpeg`) for frames every `frame_step` over the
 /// whole run. Returns the frame count and the MP4's name when one was written.
-/// Places the skeletons `sk` (at samples `frames`) in the lab by resistive force theory, solved
-/// at every sample of the span, and returns the path of the body's centre at every sample.
+/// Places the skeletons `sk` (at samples `frames`) in the world on the body's track
+/// ([`Simulated::motion`] at every sample of the span: resistive force theory for the kinematic
+/// body, the elastic body's own position), and returns the path of the body's centre at every
+/// sample.
 fn moving_worm(
-    model: &Model,
     worm: &Worm<'_>,
     frames: &[usize],
     sk: &mut [Skeleton],
 ) -> Result<Vec<[f64; 2]>, RenderError> {
-    use undulate_body::locomotion::{Environment, Locomotion};
-    let env = Environment::from_config(&model.environment).map_err(body_err("environment"))?;
     let all: Vec<usize> = (frames[0]..=frames[frames.len() - 1]).collect();
     if all.len() < 2 {
         return Ok(sk.iter().map(|s| s.points[s.points.len() / 2]).collect());
     }
-    let every = skeletons(&worm.muscles, &worm.body, &all)?;
-    let points: Vec<Vec<[f64; 2]>> = every.into_iter().map(|s| s.points).collect();
-    let times: Vec<f64> = all.iter().map(|&i| worm.run.trajectory.t[i]).collect();
-    let track = Locomotion::solve(&points, &times, &env).map_err(body_err("locomotion"))?;
+    let (track, _) = worm
+        .sim
+        .motion(worm.model, &all)
+        .map_err(body_err("locomotion"))?;
     for (s, &i) in sk.iter_mut().zip(frames) {
         s.points = track.place(i - frames[0], &s.points);
     }
@@ -494,14 +509,14 @@ fn write_worm_video(
 ) -> Result<(usize, Option<&'static str>), RenderError> {
     let traj = &worm.run.trajectory;
     let frames = frame_indices(&traj.t, traj.t[0], traj.t[traj.len() - 1], opts.frame_step);
-    let mut sk = skeletons(&worm.muscles, &worm.body, &frames)?;
+    let mut sk = worm.skeletons(&frames)?;
     let (w, h) = opts.size;
     // The view is fitted to the body's own frame, so a moving worm is drawn at the same scale.
     let view = WormView::fit(&sk, body_width, w, h);
     let mut views = vec![view.clone(); sk.len()];
     let mut trails: Vec<Vec<[f64; 2]>> = vec![Vec::new(); sk.len()];
     if opts.track {
-        let moving = moving_worm(model, worm, &frames, &mut sk)?;
+        let moving = moving_worm(worm, &frames, &mut sk)?;
         // A view that holds the body in any orientation, at the body's scale.
         let l = 0.6 * model.body.length;
         let base = WormView::fit_points([[-l, -l], [l, l]], body_width, w, h);

@@ -17,6 +17,7 @@ use serde_json::json;
 use std::sync::Arc;
 use std::time::Instant;
 use tokio_stream::StreamExt as _;
+use undulate_core::progress::{Phase, Progress};
 
 /// An error answer: a status and the one-line message of `{"error": ...}`.
 #[derive(Debug, Clone, PartialEq)]
@@ -190,13 +191,76 @@ pub fn resolve(state: &AppState, req: &ModelRequest) -> Result<Resolved, ApiErro
     Ok(r)
 }
 
-/// Solves a resolved model; the errors as `PyModel._simulate` and the command line word them.
-pub fn simulate(r: &Resolved) -> Result<undulate_core::Run, ApiError> {
-    undulate_core::simulate(&r.model).map_err(|e| match e {
-        undulate_core::SimulateError::Model(v) => ApiError::unprocessable(format!(
-            "simulating {}: {}: {}: {}",
-            r.source, v.key, v.value, v.reason
-        )),
+/// Watches a job's solve ([`Progress`]): stops it once its ticket is cancelled (a newer request
+/// of the page, a client gone) or past the server's time budget
+/// ([`crate::limits::Limits::max_solve_seconds`]), and hands the progress to `report` (the
+/// streamed answer's progress lines).
+pub struct Watch<'a> {
+    ticket: &'a Ticket,
+    deadline: Instant,
+    budget: f64,
+    report: Option<&'a (dyn Fn(Phase, f64, f64) + Sync)>,
+}
+
+impl<'a> Watch<'a> {
+    /// A watch of `ticket` with `state`'s time budget from now.
+    pub fn new(state: &AppState, ticket: &'a Ticket) -> Self {
+        let budget = state.limits.max_solve_seconds;
+        Watch {
+            ticket,
+            deadline: Instant::now() + std::time::Duration::from_secs_f64(budget),
+            budget,
+            report: None,
+        }
+    }
+
+    /// Also reports the progress to `report`.
+    pub fn reporting(mut self, report: &'a (dyn Fn(Phase, f64, f64) + Sync)) -> Self {
+        self.report = Some(report);
+        self
+    }
+
+    fn past_budget(&self) -> bool {
+        Instant::now() >= self.deadline
+    }
+}
+
+impl Progress for Watch<'_> {
+    fn update(&self, phase: Phase, done: f64, total: f64) -> std::ops::ControlFlow<()> {
+        if self.ticket.cancelled() || self.past_budget() {
+            return std::ops::ControlFlow::Break(());
+        }
+        if let Some(report) = self.report {
+            report(phase, done, total);
+        }
+        std::ops::ControlFlow::Continue(())
+    }
+}
+
+/// Solves a resolved model, whatever its body ([`undulate_body::simulate`]); the errors as
+/// `PyModel._simulate` and the command line word them. A solve stopped by `watch` is 409
+/// cancelled when its ticket was, else 422 naming the time budget it passed.
+pub fn simulate(r: &Resolved, watch: &Watch) -> Result<undulate_body::Simulated, ApiError> {
+    use undulate_core::SimulateError;
+    use undulate_core::solver::SolveError;
+    undulate_body::simulate_observed(&r.model, watch).map_err(|e| match e {
+        undulate_body::BodyError::Simulate(SimulateError::Model(v)) => {
+            ApiError::unprocessable(format!(
+                "simulating {}: {}: {}: {}",
+                r.source, v.key, v.value, v.reason
+            ))
+        }
+        undulate_body::BodyError::Simulate(SimulateError::Solve(SolveError::Stopped { t })) => {
+            if watch.ticket.cancelled() {
+                ApiError::cancelled()
+            } else {
+                ApiError::unprocessable(format!(
+                    "simulating {}: stopped at t = {t}: past this server's time budget of {} s \
+                     for one solve (see docs/serve.md)",
+                    r.source, watch.budget
+                ))
+            }
+        }
         e => ApiError::unprocessable(format!("simulating {}: {e}", r.source)),
     })
 }
@@ -273,9 +337,10 @@ struct DrawingPart<'a> {
 
 fn drawing_part<'a>(
     r: &'a Resolved,
-    run: &undulate_core::Run,
+    sim: &undulate_body::Simulated,
     view: &'a View,
 ) -> Result<DrawingPart<'a>, ApiError> {
+    let run = &sim.run;
     Ok(DrawingPart {
         source: &r.source,
         overrides: &r.sets,
@@ -284,7 +349,7 @@ fn drawing_part<'a>(
         model: &r.model,
         solver: run.trajectory.stats,
         view,
-        drawing: draw::drawing(&r.model, run, view).map_err(ApiError::unprocessable)?,
+        drawing: draw::drawing(&r.model, sim, view).map_err(ApiError::unprocessable)?,
     })
 }
 
@@ -304,7 +369,7 @@ fn to_text(v: &impl serde::Serialize) -> Result<String, ApiError> {
 /// The metrics part: `analyze` of the run, as `analyze --json` with the view's Lyapunov time.
 fn metrics_part(
     r: &Resolved,
-    run: &undulate_core::Run,
+    run: &undulate_body::Simulated,
     view: &View,
 ) -> Result<serde_json::Map<String, serde_json::Value>, ApiError> {
     let opts = undulate_analysis::report::ReportOptions {
@@ -341,9 +406,10 @@ async fn simulate_route(
         return Ok(simulate_streamed(state.clone(), r, view, ticket, received));
     }
     let _guard = ticket.cancel_on_drop();
+    let st = state.clone();
     let job = state.pool.run(&ticket, move |t: &Ticket| {
         let started = Instant::now();
-        let run = simulate(&r)?;
+        let run = simulate(&r, &Watch::new(&st, t))?;
         let solved = Instant::now();
         t.check()?;
         let first = to_text(&drawing_part(&r, &run, &view)?)?;
@@ -380,6 +446,7 @@ fn simulate_streamed(
     let (tx, rx) = tokio::sync::mpsc::channel::<String>(4);
     let t = ticket.clone();
     let tx_err = tx.clone();
+    let st = state.clone();
     tokio::spawn(async move {
         let result = state
             .pool
@@ -394,7 +461,21 @@ fn simulate_streamed(
                     Ok(())
                 };
                 let started = Instant::now();
-                let run = simulate(&r)?;
+                // Progress lines at most every 100 ms, dropped while the client is behind.
+                let last = std::sync::Mutex::new(Instant::now());
+                let progress = |phase: Phase, done: f64, total: f64| {
+                    let Ok(mut last) = last.lock() else { return };
+                    if last.elapsed().as_millis() < 100 {
+                        return;
+                    }
+                    *last = Instant::now();
+                    let line = json!({
+                        "part": "progress", "phase": phase.name(), "done": done, "total": total,
+                    });
+                    let _ = tx.try_send(line.to_string() + "\n");
+                };
+                let watch = Watch::new(&st, t).reporting(&progress);
+                let run = simulate(&r, &watch)?;
                 let solved = Instant::now();
                 t.check()?;
                 let first = to_text(&drawing_part(&r, &run, &view)?)?;
@@ -453,11 +534,18 @@ pub const GIF_FPS: u32 = 25;
 
 /// The bytes of an export: the model (`toml`), the trajectory (`csv`), WCON (`wcon`) or the
 /// moving worm over the view's frames (`gif`).
-fn export_bytes(kind: &str, r: &Resolved, view: &View, t: &Ticket) -> Result<Vec<u8>, ApiError> {
+fn export_bytes(
+    state: &AppState,
+    kind: &str,
+    r: &Resolved,
+    view: &View,
+    t: &Ticket,
+) -> Result<Vec<u8>, ApiError> {
     if kind == "toml" {
         return Ok(r.model.to_toml().into_bytes());
     }
-    let run = simulate(r)?;
+    let sim = simulate(r, &Watch::new(state, t))?;
+    let run = &sim.run;
     t.check()?;
     match kind {
         "csv" => via_file("trajectory.csv", |p| {
@@ -467,8 +555,7 @@ fn export_bytes(kind: &str, r: &Resolved, view: &View, t: &Ticket) -> Result<Vec
             let doc = undulate_body::wcon::export_run(
                 &r.model,
                 &r.provenance(),
-                &run.network,
-                &run.trajectory,
+                &sim,
                 &undulate_body::wcon::WconExport::default(),
             )
             .map_err(|e| ApiError::unprocessable(e.to_string()))?;
@@ -480,8 +567,8 @@ fn export_bytes(kind: &str, r: &Resolved, view: &View, t: &Ticket) -> Result<Vec
             use undulate_render::video::{WormView, draw_worm_frame, write_video};
             let traj = &run.trajectory;
             let frames = draw::frames_of(&traj.t, view);
-            let (_, _, sk) = undulate_body::skeletons_of_run(&r.model, &run.network, traj, &frames)
-                .map_err(|e| ApiError::unprocessable(e.to_string()))?;
+            let (sk, _) = draw::skeletons_as_drawn(&r.model, &sim, &frames)
+                .map_err(ApiError::unprocessable)?;
             let width = draw::body_width(&r.model);
             let (w, h) = GIF_SIZE;
             let wv = WormView::fit(&sk, width, w, h);
@@ -530,8 +617,9 @@ async fn export_route(
     let ticket = state.pool.ticket(None);
     let _guard = ticket.cancel_on_drop();
     let kind2 = kind.clone();
+    let st = state.clone();
     let job = state.pool.run(&ticket, move |t: &Ticket| {
-        export_bytes(&kind2, &r, &view, t)
+        export_bytes(&st, &kind2, &r, &view, t)
     });
     let bytes = crate::peer::unless_gone(job, peer_of(&ext), &ticket).await?;
     Ok((

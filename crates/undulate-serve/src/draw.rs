@@ -56,6 +56,12 @@ pub struct Drawing {
     pub body_width: f64,
     /// The ventral traces.
     pub ventral: Ventral,
+    /// Whether the outlines are in the world frame (the elastic body crawling across the
+    /// canvas) rather than the body's own frame (head at the origin).
+    pub world: bool,
+    /// The body's centre at each frame in the world frame (`[x, y]`, body lengths): the track it
+    /// leaves; empty for the body's own frame.
+    pub track: Vec<[f32; 2]>,
 }
 
 /// A coordinate for the page: body lengths to 1e-4 (a tenth of a pixel on a 1000-pixel worm),
@@ -78,16 +84,43 @@ pub fn body_width(model: &undulate_core::Model) -> f64 {
     model.body.width * model.body.length
 }
 
-/// What the page draws of `run`.
+/// The skeletons the page and its GIF draw at `frames`, and the track of the body's centre
+/// (empty where the body is drawn in its own frame): the kinematic body with its head at the
+/// origin, the elastic body where it crawled.
+pub fn skeletons_as_drawn(
+    model: &undulate_core::Model,
+    sim: &undulate_body::Simulated,
+    frames: &[usize],
+) -> Result<(Vec<undulate_body::posture::Skeleton>, Vec<[f64; 2]>), String> {
+    if sim.body.is_none() {
+        let sk = sim.skeletons(model, frames).map_err(|e| e.to_string())?;
+        return Ok((sk, Vec::new()));
+    }
+    let (track, sk) = sim.motion(model, frames).map_err(|e| e.to_string())?;
+    let placed = sk
+        .into_iter()
+        .enumerate()
+        .map(|(f, s)| undulate_body::posture::Skeleton {
+            points: track.place(f, &s.points),
+            length: s.length,
+        })
+        .collect();
+    Ok((placed, track.centres))
+}
+
+/// What the page draws of a run: the kinematic body in its own frame (head at the origin), the
+/// elastic body where it crawled, with its track ([`undulate_body::Simulated::motion`]).
 pub fn drawing(
     model: &undulate_core::Model,
-    run: &undulate_core::Run,
+    sim: &undulate_body::Simulated,
     view: &View,
 ) -> Result<Drawing, String> {
+    let run = &sim.run;
     let traj = &run.trajectory;
     let frames = frames_of(&traj.t, view);
-    let (_, _, sk) = undulate_body::skeletons_of_run(model, &run.network, traj, &frames)
-        .map_err(|e| e.to_string())?;
+    let world = sim.body.is_some();
+    let (sk, track) = skeletons_as_drawn(model, sim, &frames)?;
+    let track = track.iter().map(|c| [px(c[0]), px(c[1])]).collect();
     let width = body_width(model);
     let mut bounds = [
         f32::INFINITY,
@@ -136,6 +169,8 @@ pub fn drawing(
         bounds,
         body_width: width,
         ventral,
+        world,
+        track,
     })
 }
 
@@ -148,7 +183,7 @@ mod tests {
         let mut model = undulate_core::Model::paper();
         model.simulation.t_end = 300.0;
         model.simulation.samples = 3001;
-        let run = undulate_core::simulate(&model).unwrap();
+        let run = undulate_body::simulate(&model).unwrap();
         let view = View {
             frame_step: 0.5,
             window: 100.0,

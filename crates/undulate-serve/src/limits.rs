@@ -30,6 +30,8 @@ pub struct Limits {
     pub max_sweep_runs: u64,
     /// Requests waiting for the pool beyond the ones running (503 beyond).
     pub max_queued: usize,
+    /// Wall-clock seconds one solve may take before it is stopped (422 naming the budget).
+    pub max_solve_seconds: f64,
 }
 
 impl Default for Limits {
@@ -43,6 +45,7 @@ impl Default for Limits {
             max_lyapunov_time: 5_000.0,
             max_sweep_runs: 441,
             max_queued: 256,
+            max_solve_seconds: 60.0,
         }
     }
 }

@@ -81,7 +81,7 @@ fn simulate_answers_the_analyze_json_and_the_frames() {
     // The analyze --json dict, field for field.
     let mut model = Model::paper();
     model.coupling.gap = 0.07;
-    let run = undulate_core::simulate(&model).unwrap();
+    let run = undulate_body::simulate(&model).unwrap();
     let sets = vec!["coupling.gap=0.07".to_string()];
     let prov = undulate_core::output::Provenance::new(&model, "<default model>", &sets);
     let opts = undulate_analysis::report::ReportOptions {

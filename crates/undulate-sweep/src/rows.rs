@@ -23,11 +23,10 @@ use crate::spec::{RunPoint, Spec, Value};
 use crate::table::{Cell, Kind, Table, column_order, union_schema};
 use undulate_analysis::gait::BodyWave;
 use undulate_analysis::wave::WaveMetrics;
-use undulate_body::mechanics::MechanicalRun;
+use undulate_body::Simulated;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
 use undulate_core::solver::{SolveError, SolveStats};
-use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
 
 /// The row of one run: `(column, value)` pairs, identity first.
@@ -119,24 +118,10 @@ impl RowSchema {
             "rejected_steps".into(),
             Cell::U64(stats.rejected_steps as u64),
         ));
-        if self.lyapunov && undulate_body::mechanics::is_elastic(model) {
-            cells.push((
-                "lyapunov_error".into(),
-                Cell::Str(
-                    "body.mechanics = \"elastic\": the closed loop has no variational equations yet"
-                        .into(),
-                ),
-            ));
-        } else if self.lyapunov {
-            let sys = NetworkSystem::new(network);
+        if self.lyapunov {
             let opts = undulate_analysis::lyapunov::BenettinOptions::default();
-            match undulate_analysis::lyapunov::benettin(
-                &sys,
-                y0,
-                &opts,
-                undulate_core::integrator_of(model),
-            ) {
-                Ok(s) => {
+            match undulate_analysis::closed_loop::model_spectrum(model, network, y0, &opts) {
+                Ok((s, _)) => {
                     m.lyapunov_max = s.exponents.first().copied();
                     cells.push((
                         "lyapunov_std_error".into(),
@@ -150,44 +135,47 @@ impl RowSchema {
         cells
     }
 
-    /// The row of a closed-loop run (`body.mechanics = "elastic"`,
-    /// [`undulate_body::mechanics`]), or why it failed: the wave metrics of its neurons as for a
-    /// network run (the same columns), then what `undulate analyze` reports of the body: the
-    /// `locomotion` object ([`report::locomotion_of_body`]) and the body's own curvature wave
-    /// ([`BodyWave`]), flattened to `locomotion.speed_mm_per_s`, `body_wave.frequency_hz`,
-    /// `body_wave.curvature_amplitude.3`, ... (seconds per unit: `environment.seconds_per_unit`).
+    /// The row of a run of [`undulate_body::Simulation`] (any body), or why it failed: the wave
+    /// metrics of its neurons as [`RowSchema::measured`] gives them, and for an elastic body what
+    /// `undulate analyze` reports of the body: the `locomotion` object
+    /// ([`report::locomotion_of`]) and the body's own curvature wave ([`BodyWave`]), flattened to
+    /// `locomotion.speed_mm_per_s`, `body_wave.frequency_hz`, `body_wave.curvature_amplitude.3`,
+    /// ... (seconds per unit: `environment.seconds_per_unit`).
     ///
-    /// [`report::locomotion_of_body`]: undulate_analysis::report::locomotion_of_body
-    pub fn elastic(
+    /// [`report::locomotion_of`]: undulate_analysis::report::locomotion_of
+    pub fn simulated(
         &self,
         spec: &Spec,
         point: &RunPoint,
         model: &Model,
         y0: &[f64],
-        result: Result<&MechanicalRun, String>,
+        result: Result<&Simulated, String>,
     ) -> Row {
-        let body = match result {
-            Ok(b) => b,
+        let sim = match result {
+            Ok(s) => s,
             Err(e) => {
                 let mut cells = self.identity(spec, point);
                 cells.push(("error".into(), Cell::Str(e)));
                 return cells;
             }
         };
-        let run = &body.run;
+        let run = &sim.run;
         let m = WaveMetrics::from_run(
             &run.trajectory,
             &run.network,
             &model.muscles,
             &spec.metrics.wave,
         );
+        let stats = run.trajectory.stats;
+        let Some(body) = &sim.body else {
+            return self.with_metrics(spec, point, model, &run.network, y0, Ok((stats, m)));
+        };
         let t_min = m.window[0];
         let secs = model.environment.seconds_per_unit;
         let frame_step = undulate_analysis::report::ReportOptions::default().frame_step;
         let locomotion =
-            undulate_analysis::report::locomotion_of_body(model, body, &m, t_min, secs, frame_step);
+            undulate_analysis::report::locomotion_of(model, sim, &m, t_min, secs, frame_step);
         let wave = BodyWave::of_run(body, t_min, secs);
-        let stats = run.trajectory.stats;
         let mut cells = self.with_metrics(spec, point, model, &run.network, y0, Ok((stats, m)));
         match locomotion.map(serde_json::to_value) {
             Ok(Ok(v)) => crate::metrics::flatten("locomotion", &v, &mut cells),

@@ -35,13 +35,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 use undulate_analysis::online::LaneFirings;
 use undulate_analysis::wave::{Potentials, WaveMetrics};
-use undulate_body::mechanics::{ClosedLoop, MechanicalRun, is_elastic};
+use undulate_body::simulate::{Noise, Simulation, fits_lanes};
 use undulate_core::isa::Isa;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
+use undulate_core::progress::Silent;
+use undulate_core::solver::SolveError;
 use undulate_core::solver::ensemble::StepLanes;
-use undulate_core::solver::{SolveError, SolverSettings};
-use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
 
 /// Where a sweep's ensemble runs get their wave metrics from.
@@ -210,78 +210,40 @@ pub fn solver_key(m: &Model) -> [u64; 7] {
     ]
 }
 
-/// Integrates one prepared run that does not go into an ensemble: a noisy run with the
-/// stochastic scheme, or any run with the model's own integrator (`engine = "single"`). Ensemble
-/// runs are integrated by [`stream_rows`]'s workers.
-fn integrate_one(spec: &Spec, r: &Prepared) -> Result<Trajectory, SolveError> {
-    let grid = undulate_core::grid_of(&r.model);
-    let sys = NetworkSystem::new(&r.lesioned.network);
-    let samples = if r.noise > 0.0 {
-        let neurons = spec
-            .noise
-            .neurons
-            .iter()
-            .filter_map(|n| r.lesioned.network.index_of(n))
-            .collect();
-        let settings = crate::noise::NoiseSettings {
+/// One prepared run that does not go into an ensemble, as [`undulate_body::Simulation`] (the
+/// one owner that runs any model: the network alone or the elastic body's closed loop, with the
+/// model's integrator or, for a noisy run, the stochastic scheme with the noise on the chosen
+/// neurons' potentials).
+fn simulation<'a>(spec: &Spec, r: &'a Prepared) -> Simulation<'a> {
+    let net = &r.lesioned.network;
+    let n = net.neurons.len();
+    let states = (0..n).map(|k| (r.y0[k], r.y0[n + k])).collect();
+    // None found among the names means every neuron (Noise's empty list).
+    let neurons = spec
+        .noise
+        .neurons
+        .iter()
+        .filter_map(|x| net.index_of(x))
+        .collect();
+    Simulation::of(&r.model)
+        .network(net.clone(), states)
+        .noise(Noise {
             strength: r.noise,
             dt: spec.noise.dt,
             neurons,
-        };
-        crate::noise::solve_noisy(&sys, &r.y0, &grid, &settings, r.point.seed)
-    } else {
-        let settings = SolverSettings::from(&r.model.solver);
-        undulate_core::integrator_of(&r.model).solve(&sys, &r.y0, &grid, &settings)
-    };
-    samples.map(|s| Trajectory::from_samples(&r.lesioned.network, &s))
+            seed: r.point.seed,
+        })
 }
 
-/// The row of one closed-loop run (`body.mechanics = "elastic"`): the network (lesions applied),
-/// the muscles and the elastic body integrated as one system by
-/// [`undulate_body::mechanics::ClosedLoop`], with the model's integrator or, for a noisy run,
-/// the stochastic scheme with the noise on the chosen neurons' potentials. Never in an
-/// ensemble: the lanes integrate the network alone.
-fn elastic_row(spec: &Spec, schema: &RowSchema, r: &Prepared) -> Row {
-    let net = &r.lesioned.network;
-    let run = || -> Result<MechanicalRun, String> {
-        let sys = ClosedLoop::new(&r.model, net).map_err(|e| e.to_string())?;
-        let n = net.neurons.len();
-        let states: Vec<(f64, f64)> = (0..n).map(|k| (r.y0[k], r.y0[n + k])).collect();
-        let y0 = sys.initial_state(&states);
-        let grid = undulate_core::grid_of(&r.model);
-        let (samples, name) = if r.noise > 0.0 {
-            let mut neurons: Vec<usize> = spec
-                .noise
-                .neurons
-                .iter()
-                .filter_map(|x| net.index_of(x))
-                .collect();
-            // As for the network alone: none found means every neuron.
-            if neurons.is_empty() {
-                neurons = (0..n).collect();
-            }
-            let settings = crate::noise::NoiseSettings {
-                strength: r.noise,
-                dt: spec.noise.dt,
-                neurons,
-            };
-            let s = crate::noise::solve_noisy(&sys, &y0, &grid, &settings, r.point.seed);
-            (s, "stochastic Heun (elastic body)".to_string())
-        } else {
-            let settings = SolverSettings::from(&r.model.solver);
-            let integrator = undulate_core::integrator_of(&r.model);
-            let name = format!("{} (elastic body)", integrator.name(&settings));
-            (integrator.solve(&sys, &y0, &grid, &settings), name)
-        };
-        Ok(sys.run_of(net.clone(), samples.map_err(|e| e.to_string())?, name))
-    };
-    let result = run();
-    schema.elastic(
+/// The row of one prepared run that does not go into an ensemble.
+fn single_row(spec: &Spec, schema: &RowSchema, r: &Prepared) -> Row {
+    let result = simulation(spec, r).run(&Silent);
+    schema.simulated(
         spec,
         &r.point,
         &r.model,
         &r.y0,
-        result.as_ref().map_err(Clone::clone),
+        result.as_ref().map_err(|e| e.to_string()),
     )
 }
 
@@ -340,7 +302,7 @@ pub fn compute_rows_on(spec: &Spec, indices: &[u64], path: MetricsPath) -> Vec<R
 
 /// Whether a prepared run goes into an ensemble, and which: its member and solver settings.
 fn ensemble_kind(spec: &Spec, p: &Prepared) -> Option<(Member, [u64; 7])> {
-    if p.noise > 0.0 || spec.engine != Engine::Ensemble || is_elastic(&p.model) {
+    if spec.engine != Engine::Ensemble || !fits_lanes(&p.model, p.noise) {
         return None;
     }
     let n = p.y0.len() / 2;
@@ -412,12 +374,7 @@ fn stream_rows(
                         break;
                     };
                     let Some((member, key)) = ensemble_kind(spec, &p) else {
-                        let row = if is_elastic(&p.model) {
-                            elastic_row(spec, schema, &p)
-                        } else {
-                            row_of(spec, schema, &p, &integrate_one(spec, &p))
-                        };
-                        send(j, row);
+                        send(j, single_row(spec, schema, &p));
                         continue;
                     };
                     let m = &p.model;
@@ -1179,7 +1136,7 @@ mod tests {
         let q = prepare(&spec, spec.run(1), &mut Cache::new()).ok().unwrap();
         let r = prepare(&spec, spec.run(2), &mut Cache::new()).ok().unwrap();
         let samples = |x: Prepared| {
-            let traj = integrate_one(&spec, &x).unwrap();
+            let traj = simulation(&spec, &x).run(&Silent).unwrap().run.trajectory;
             (0..traj.neurons())
                 .flat_map(|k| traj.v(k).iter().chain(traj.w(k)))
                 .copied()

@@ -4,7 +4,7 @@
 //! track and the body's curvature wave, bit for bit. Lesions, noise replicates and both engines
 //! work on it as on the network alone.
 
-use undulate_analysis::report::{ReportOptions, analyze_with_body};
+use undulate_analysis::report::{ReportOptions, analyze};
 use undulate_core::output::Provenance;
 use undulate_sweep::runner::compute_rows;
 use undulate_sweep::spec::Spec;
@@ -28,14 +28,14 @@ fn an_elastic_row_is_what_analyze_reports_of_the_same_model() {
     for (i, row) in rows.iter().enumerate() {
         assert_eq!(*cell(row, "error"), Cell::Null, "{row:?}");
         let model = spec.run_model(&spec.run(i as u64)).unwrap();
-        let body = undulate_body::mechanics::simulate(&model).unwrap();
+        let sim = undulate_body::simulate(&model).unwrap();
         let opts = ReportOptions {
             lyapunov_time: 0.0,
             seconds_per_unit: model.environment.seconds_per_unit,
             ..ReportOptions::default()
         };
         let prov = Provenance::new(&model, "<default model>", &[]);
-        let r = analyze_with_body(&model, prov, &body.run, Some(&body), &opts).unwrap();
+        let r = analyze(&model, prov, &sim, &opts).unwrap();
         let loco = r.locomotion.as_ref().expect("a locomotion record");
         let wave = r.body_wave.as_ref().expect("the body's wave");
         let f = |c: &Cell| c.as_f64();

@@ -317,14 +317,14 @@ mod tests {
         let mut model = undulate_core::Model::paper();
         model.simulation.t_end = 100.0;
         model.simulation.samples = 1001;
-        let run = undulate_core::simulate(&model).unwrap();
+        let run = crate::simulate(&model).unwrap();
         let p = undulate_core::output::Provenance::new(&model, "<test>", &[]);
         let opts = WconExport {
             frame_step: 2.0,
             from: Some(50.0),
             ..WconExport::default()
         };
-        let doc = export_run(&model, &p, &run.network, &run.trajectory, &opts).unwrap();
+        let doc = export_run(&model, &p, &run, &opts).unwrap();
         let rec = &doc.data[0];
         assert_eq!(rec.t.len(), 26);
         assert!((rec.t[0] - 2.5).abs() < 1e-12, "{}", rec.t[0]);
@@ -335,13 +335,13 @@ mod tests {
             frame_step: 0.0,
             ..WconExport::default()
         };
-        let e = export_run(&model, &p, &run.network, &run.trajectory, &bad).unwrap_err();
+        let e = export_run(&model, &p, &run, &bad).unwrap_err();
         assert_eq!(e.to_string(), "frame_step = 0: must be a positive number");
         let none = WconExport {
             from: Some(500.0),
             ..WconExport::default()
         };
-        let e = export_run(&model, &p, &run.network, &run.trajectory, &none).unwrap_err();
+        let e = export_run(&model, &p, &run, &none).unwrap_err();
         assert!(e.to_string().contains("no samples of the run"), "{e}");
     }
 
@@ -422,10 +422,10 @@ impl Default for WconExport {
 pub fn export_run(
     model: &undulate_core::Model,
     provenance: &undulate_core::output::Provenance,
-    network: &undulate_core::Network,
-    traj: &undulate_core::Trajectory,
+    sim: &crate::Simulated,
     opts: &WconExport,
 ) -> Result<Wcon, BodyError> {
+    let traj = &sim.run.trajectory;
     for (key, v) in [
         ("seconds_per_time_unit", opts.scale.seconds_per_time_unit),
         ("mm_per_body_length", opts.scale.mm_per_body_length),
@@ -453,25 +453,38 @@ pub fn export_run(
             t[t.len() - 1]
         )));
     }
-    let (_, body, mut sk) = crate::skeletons_of_run(model, network, traj, &frames)?;
     let times: Vec<f64> = frames.iter().map(|&i| t[i]).collect();
-    if opts.track {
-        // Every sample of the span, so the posture's rate of change is resolved finely.
+    // The elastic body's skeletons are always where it crawled: its position is part of its
+    // state. The kinematic body's are placed by resistive force theory with `track`.
+    let world = opts.track || sim.body.is_some();
+    let sk = if world {
+        // Every sample of the span, so the track resolves the posture's rate of change finely.
         let all: Vec<usize> = (frames[0]..=frames[frames.len() - 1]).collect();
         if all.len() < 2 {
             return Err(BodyError::Shape(
                 "a moving worm needs at least 2 samples in the exported span".into(),
             ));
         }
-        let (track, _) = crate::locomotion::of_run(model, network, traj, &all)?;
-        for (s, &i) in sk.iter_mut().zip(&frames) {
-            s.points = track.place(i - frames[0], &s.points);
-        }
-    }
-    let placement = if opts.track {
-        "moving by resistive force theory in [environment] (head at the origin at the first frame)"
+        let (track, sk) = sim.motion(model, &all)?;
+        frames
+            .iter()
+            .map(|&i| {
+                let f = i - frames[0];
+                crate::posture::Skeleton {
+                    points: track.place(f, &sk[f].points),
+                    length: sk[f].length,
+                }
+            })
+            .collect()
     } else {
-        "head fixed at the origin"
+        sim.motion(model, &frames)?.1
+    };
+    let placement = match (sim.body.is_some(), world) {
+        (true, _) => "the elastic body's own position and posture (closed loop in [environment])",
+        (false, true) => {
+            "moving by resistive force theory in [environment] (head at the origin at the first frame)"
+        }
+        (false, false) => "head fixed at the origin",
     };
     let scale = &opts.scale;
     let p = provenance;
@@ -498,7 +511,8 @@ pub fn export_run(
         "mm_per_body_length": scale.mm_per_body_length,
         "frame_step_time_units": opts.frame_step,
         "skeleton_points": crate::posture::SKELETON_POINTS,
-        "track": opts.track,
+        "track": world,
+        "body_mechanics": if sim.body.is_some() { "elastic" } else { "kinematic" },
     });
-    Wcon::from_skeletons(&times, &sk, body.length, scale, metadata, custom)
+    Wcon::from_skeletons(&times, &sk, model.body.length, scale, metadata, custom)
 }

@@ -93,6 +93,7 @@ pub(super) unsafe fn solve<V: Simd>(
     y0: &[f64],
     grid: &TimeGrid,
     settings: &SolverSettings,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<Samples, SolveError> {
     {
         let start = Instant::now();
@@ -141,6 +142,7 @@ pub(super) unsafe fn solve<V: Simd>(
         let mut kinks = Kinks::new(sw, flat(&w.y, n));
 
         loop {
+            super::report(progress, nstep, x, grid)?;
             if nstep >= settings.max_steps {
                 return Err(SolveError::MaxSteps { t: x, steps: nstep });
             }

@@ -367,6 +367,7 @@ pub(super) unsafe fn solve<V: Simd>(
     y0: &[f64],
     grid: &TimeGrid,
     settings: &SolverSettings,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<Samples, SolveError> {
     let start = Instant::now();
     let n = rhs.dim();
@@ -429,6 +430,7 @@ pub(super) unsafe fn solve<V: Simd>(
     // A step redone to end on a crossing: the step size the discarded attempt proposed.
     let mut redo_next: Option<f64> = None;
     loop {
+        super::report(progress, nstep, x, grid)?;
         if nstep >= settings.max_steps {
             return Err(SolveError::MaxSteps { t: x, steps: nstep });
         }

@@ -32,6 +32,7 @@ pub mod noise;
 pub use native::NativeIntegrator;
 
 use crate::model::{Method, SolverConfig};
+use crate::progress::{Phase, Progress, Silent};
 use differential_equations::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -363,6 +364,12 @@ pub enum SolveError {
     /// Anything else the backend reports.
     #[error("solver failed: {0}")]
     Backend(String),
+    /// The solve's observer ([`Progress`]) stopped it: cancelled, or past its time budget.
+    #[error("stopped at t = {t} (cancelled, or past its time budget)")]
+    Stopped {
+        /// Time reached.
+        t: f64,
+    },
 }
 
 /// An integrator: any way of producing [`Samples`] of an [`OdeRhs`] on a grid.
@@ -376,7 +383,42 @@ pub trait Integrator {
         y0: &[f64],
         grid: &TimeGrid,
         settings: &SolverSettings,
+    ) -> Result<Samples, SolveError> {
+        self.solve_observed(rhs, y0, grid, settings, &Silent)
+    }
+    /// [`Integrator::solve`], reporting the model time reached to `progress`
+    /// ([`Phase::Solve`], every 64 steps), which may stop the solve
+    /// ([`SolveError::Stopped`]). The observer only reads: the samples are the same bits.
+    fn solve_observed(
+        &self,
+        rhs: &dyn OdeRhs,
+        y0: &[f64],
+        grid: &TimeGrid,
+        settings: &SolverSettings,
+        progress: &dyn Progress,
     ) -> Result<Samples, SolveError>;
+}
+
+/// Steps between two reports of a solve to its [`Progress`].
+pub(crate) const PROGRESS_EVERY: usize = 64;
+
+/// Reports `x` to `progress` every [`PROGRESS_EVERY`] steps (`step` counts them), and turns a
+/// request to stop into [`SolveError::Stopped`].
+#[inline]
+pub(crate) fn report(
+    progress: &dyn Progress,
+    step: usize,
+    x: f64,
+    grid: &TimeGrid,
+) -> Result<(), SolveError> {
+    if step % PROGRESS_EVERY == 0
+        && progress
+            .update(Phase::Solve, x - grid.t_start, grid.t_end - grid.t_start)
+            .is_break()
+    {
+        return Err(SolveError::Stopped { t: x });
+    }
+    Ok(())
 }
 
 /// The explicit Runge-Kutta methods of the `differential-equations` crate.
@@ -401,6 +443,8 @@ struct GridSolout<'a> {
     out: &'a mut Vec<f64>,
     non_finite: &'a mut Option<(f64, usize)>,
     steps: &'a mut usize,
+    progress: &'a dyn Progress,
+    stopped: &'a mut Option<f64>,
 }
 
 impl Solout<f64, Vec<f64>> for GridSolout<'_> {
@@ -419,6 +463,10 @@ impl Solout<f64, Vec<f64>> for GridSolout<'_> {
         *self.steps += 1;
         if let Some(i) = y_curr.iter().position(|x| !x.is_finite()) {
             *self.non_finite = Some((t_curr, i));
+            return ControlFlag::Terminate;
+        }
+        if report(self.progress, *self.steps, t_curr, &self.grid).is_err() {
+            *self.stopped = Some(t_curr);
             return ControlFlag::Terminate;
         }
         while self.next < self.grid.samples {
@@ -465,12 +513,13 @@ impl Integrator for CrateIntegrator {
         format!("differential-equations {}", settings.method.name())
     }
 
-    fn solve(
+    fn solve_observed(
         &self,
         rhs: &dyn OdeRhs,
         y0: &[f64],
         grid: &TimeGrid,
         settings: &SolverSettings,
+        progress: &dyn Progress,
     ) -> Result<Samples, SolveError> {
         check_input(rhs, y0, grid)?;
         let start = Instant::now();
@@ -479,6 +528,7 @@ impl Integrator for CrateIntegrator {
         out.extend_from_slice(y0);
         let mut non_finite = None;
         let mut steps = 0usize;
+        let mut stopped = None;
         let adapter = Adapter { rhs };
         let solout = GridSolout {
             grid: *grid,
@@ -486,6 +536,8 @@ impl Integrator for CrateIntegrator {
             out: &mut out,
             non_finite: &mut non_finite,
             steps: &mut steps,
+            progress,
+            stopped: &mut stopped,
         };
         let h_max = if settings.max_step.is_finite() {
             settings.max_step
@@ -517,6 +569,9 @@ impl Integrator for CrateIntegrator {
                 t,
                 component: rhs.component_name(i),
             });
+        }
+        if let Some(t) = stopped {
+            return Err(SolveError::Stopped { t });
         }
         let solution = result.map_err(|e| match e {
             differential_equations::error::Error::MaxSteps { t, .. } => SolveError::MaxSteps {

@@ -13,6 +13,7 @@
 use super::{Integrator, OdeRhs, Samples, SolveError, SolverSettings, TimeGrid, check_input};
 use crate::isa::Isa;
 use crate::model::Method;
+use crate::progress::{Progress, Silent};
 use crate::simd::Simd;
 
 /// The native integrators (`solver.backend = "native"`): DOP853, and DOPRI5 for
@@ -25,14 +26,15 @@ impl Integrator for NativeIntegrator {
         format!("undulate native {}", settings.method.name())
     }
 
-    fn solve(
+    fn solve_observed(
         &self,
         rhs: &dyn OdeRhs,
         y0: &[f64],
         grid: &TimeGrid,
         settings: &SolverSettings,
+        progress: &dyn Progress,
     ) -> Result<Samples, SolveError> {
-        solve_with(Isa::detect(), rhs, y0, grid, settings)
+        solve_observed_with(Isa::detect(), rhs, y0, grid, settings, progress)
     }
 }
 
@@ -44,6 +46,18 @@ pub fn solve_with(
     y0: &[f64],
     grid: &TimeGrid,
     settings: &SolverSettings,
+) -> Result<Samples, SolveError> {
+    solve_observed_with(isa, rhs, y0, grid, settings, &Silent)
+}
+
+/// [`solve_with`], reporting to `progress` ([`Integrator::solve_observed`]).
+pub fn solve_observed_with(
+    isa: Isa,
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+    progress: &dyn Progress,
 ) -> Result<Samples, SolveError> {
     if !Isa::available().contains(&isa) {
         return Err(SolveError::BadInput(format!(
@@ -57,7 +71,8 @@ pub fn solve_with(
             rhs: &dyn OdeRhs,
             y0: &[f64],
             grid: &TimeGrid,
-            settings: &SolverSettings
+            settings: &SolverSettings,
+            progress: &dyn Progress
         ) -> Result<Samples, SolveError>
     )
 }
@@ -72,11 +87,12 @@ unsafe fn solve_impl<V: Simd>(
     y0: &[f64],
     grid: &TimeGrid,
     settings: &SolverSettings,
+    progress: &dyn Progress,
 ) -> Result<Samples, SolveError> {
     check_input(rhs, y0, grid)?;
     match settings.method {
-        Method::Dop853 => super::dop853::solve::<V>(rhs, y0, grid, settings),
-        Method::Dopri5 => super::dopri5::solve::<V>(rhs, y0, grid, settings),
+        Method::Dop853 => super::dop853::solve::<V>(rhs, y0, grid, settings, progress),
+        Method::Dopri5 => super::dopri5::solve::<V>(rhs, y0, grid, settings, progress),
         other => Err(SolveError::BadInput(format!(
             "the native backend implements dop853 and dopri5, not {} (use solver.backend = \"crate\")",
             other.name()

@@ -3,10 +3,10 @@
 //! comparison with real worms.
 
 use super::common::ModelArgs;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use undulate_analysis::compare::{DEFAULT_SECONDS_PER_TIME_UNIT, table};
-use undulate_analysis::report::{Report, ReportOptions, analyze, analyze_with_body};
+use undulate_analysis::report::{Report, ReportOptions, analyze};
 use undulate_core::output::write_json;
 
 /// Arguments of `analyze`.
@@ -86,15 +86,8 @@ pub fn run(args: Args) -> Result<()> {
             .unwrap_or(model.environment.seconds_per_unit),
         ..opts
     };
-    let record = if undulate_body::mechanics::is_elastic(model) {
-        let mech = undulate_body::mechanics::simulate(model)
-            .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
-        analyze_with_body(model, loaded.provenance, &mech.run, Some(&mech), &opts)?
-    } else {
-        let run = undulate_core::simulate(model)
-            .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
-        analyze(model, loaded.provenance, &run, &opts)?
-    };
+    let sim = super::common::simulate(&loaded)?;
+    let record = analyze(model, loaded.provenance, &sim, &opts)?;
     for note in &record.notes {
         eprintln!("note: {note}");
     }

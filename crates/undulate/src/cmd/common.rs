@@ -136,12 +136,19 @@ pub fn check_frame_step(step: f64, dt: f64) -> Result<()> {
 pub fn simulate_for_frames(
     model: &ModelArgs,
     frame_step: f64,
-) -> Result<(Loaded, undulate_core::Run)> {
+) -> Result<(Loaded, undulate_body::Simulated)> {
     let loaded = model.load()?;
     check_frame_step(frame_step, loaded.model.simulation.dt())?;
-    let run = undulate_core::simulate(&loaded.model)
-        .with_context(|| format!("simulating {}", loaded.provenance.model_source))?;
-    Ok((loaded, run))
+    let sim = simulate(&loaded)?;
+    Ok((loaded, sim))
+}
+
+/// Runs a loaded model, whatever its body ([`undulate_body::simulate`], the one owner), with
+/// the command line's progress bar on a terminal.
+pub fn simulate(loaded: &Loaded) -> Result<undulate_body::Simulated> {
+    let bar = super::progress::Bar::new("simulate");
+    undulate_body::simulate_observed(&loaded.model, &bar)
+        .with_context(|| format!("simulating {}", loaded.provenance.model_source))
 }
 
 /// Prints a library's notes for the user (ffmpeg not found, ...) on stderr.

@@ -79,8 +79,8 @@ pub fn run(args: Args) -> Result<()> {
         ffmpeg: None,
     };
     opts.validate()?;
-    let (loaded, run) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
-    let s = render_diffraction(&loaded.model, &loaded.provenance, &run, &opts, &args.out)?;
+    let (loaded, sim) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
+    let s = render_diffraction(&loaded.model, &loaded.provenance, &sim, &opts, &args.out)?;
     super::common::print_notes(&s.notes);
     if s.frames_touching_edge > 0 {
         eprintln!(

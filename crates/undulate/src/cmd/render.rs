@@ -2,9 +2,8 @@
 //! and MP4 when ffmpeg is on PATH), drawn and written by `undulate_render::render_run`.
 
 use super::common::{ModelArgs, count_in, positive};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
-use undulate_core::model::Mechanics;
 use undulate_render::{RenderOptions, render_run};
 
 /// Arguments of `render`.
@@ -66,24 +65,8 @@ pub fn run(args: Args) -> Result<()> {
         track_figure: args.track_figure,
     };
     opts.validate()?;
-    let loaded = args.model.load()?;
-    let elastic = loaded.model.body.mechanics == Mechanics::Elastic;
-    let run = if elastic {
-        // The closed loop's neurons; the figures draw the body from them as the kinematic body
-        // would (the mechanical postures are in `simulate`'s body.csv and `analyze`).
-        super::common::check_frame_step(args.frame_step, loaded.model.simulation.dt())?;
-        undulate_body::mechanics::simulate(&loaded.model)
-            .with_context(|| format!("simulating {}", loaded.provenance.model_source))?
-            .run
-    } else {
-        super::common::simulate_for_frames(&args.model, args.frame_step)?.1
-    };
-    let mut summary = render_run(&loaded.model, &loaded.provenance, &run, &opts, &args.out)?;
-    if elastic {
-        summary.notes.push(
-            "body.mechanics = \"elastic\": the neurons are the closed loop's; the drawn posture is the kinematic one of those neurons".into(),
-        );
-    }
+    let (loaded, sim) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
+    let summary = render_run(&loaded.model, &loaded.provenance, &sim, &opts, &args.out)?;
     super::common::print_notes(&summary.notes);
     eprintln!(
         "rendered {} -> {}",

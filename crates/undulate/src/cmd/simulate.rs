@@ -1,7 +1,7 @@
 //! `undulate simulate`: solve a model, write the trajectory and run.json.
 
 use super::common::ModelArgs;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use undulate_core::output::{OutputSet, RunRecord, write_csv, write_json, write_npz};
 
@@ -31,19 +31,8 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let loaded = args.model.load()?;
     let model = &loaded.model;
-    let mech = if undulate_body::mechanics::is_elastic(model) {
-        Some(
-            undulate_body::mechanics::simulate(model)
-                .with_context(|| format!("simulating {}", loaded.provenance.model_source))?,
-        )
-    } else {
-        None
-    };
-    let run = match &mech {
-        Some(m) => m.run.clone(),
-        None => undulate_core::simulate(model)
-            .with_context(|| format!("simulating {}", loaded.provenance.model_source))?,
-    };
+    let sim = super::common::simulate(&loaded)?;
+    let run = &sim.run;
     // The trajectory and run.json are committed together: run.json, when there is one, always
     // describes the trajectory beside it (output::OutputSet).
     let outputs = OutputSet::begin(&args.out)?;
@@ -56,7 +45,7 @@ pub fn run(args: Args) -> Result<()> {
         Format::Npz => write_npz(&outputs.path(file), &run.trajectory)?,
     }
     let mut files = vec![file];
-    if let Some(m) = &mech {
+    if let Some(m) = &sim.body {
         write_body_csv(&outputs.path(BODY_CSV), m)?;
         files.push(BODY_CSV);
     }
@@ -64,7 +53,7 @@ pub fn run(args: Args) -> Result<()> {
     let record = RunRecord::new(
         &loaded.provenance,
         model,
-        &run,
+        run,
         files.iter().map(|f| f.to_string()).collect(),
     );
     write_json(&outputs.path("run.json"), &record)?;

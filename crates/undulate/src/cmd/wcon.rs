@@ -115,7 +115,7 @@ pub struct Args {
 
 /// Runs `export wcon`.
 pub fn run(args: Args) -> Result<()> {
-    let (loaded, run) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
+    let (loaded, sim) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
     let model = &loaded.model;
     let scale = WconScale {
         seconds_per_time_unit: args.seconds_per_unit,
@@ -128,13 +128,7 @@ pub fn run(args: Args) -> Result<()> {
         to: args.to,
         track: args.track,
     };
-    let doc = export_run(
-        model,
-        &loaded.provenance,
-        &run.network,
-        &run.trajectory,
-        &opts,
-    )?;
+    let doc = export_run(model, &loaded.provenance, &sim, &opts)?;
     let times = &doc.data[0].t;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         super::common::ensure_dir(dir)?;
