@@ -46,13 +46,20 @@ impl BodyWave {
         let series: Vec<Vec<f64>> = (0..body.pairs)
             .map(|k| (0..t.len()).map(|i| body.curvatures(i)[k]).collect())
             .collect();
-        BodyWave::of_series(t, &series, t_min, seconds_per_unit)
+        BodyWave::of_series(
+            t,
+            body.curvature_positions(),
+            &series,
+            t_min,
+            seconds_per_unit,
+        )
     }
 
-    /// The wave of the curvature `series` (one per pair, head first, sampled at `t`) from
-    /// `t_min` to the end.
+    /// The wave of the curvature `series` (one per pair, head first, sampled at `t`; series `k`
+    /// measured at arc length `positions[k]` body lengths from the head) from `t_min` to the end.
     pub fn of_series(
         t: &[f64],
+        positions: &[f64],
         series: &[Vec<f64>],
         t_min: f64,
         seconds_per_unit: f64,
@@ -137,7 +144,7 @@ impl BodyWave {
                 ph = l + (ph - l - tau * ((ph - l) / tau).round());
             }
             last = Some(ph);
-            pts.push(((k as f64 + 0.5) / p as f64, ph));
+            pts.push((positions[k], ph));
         }
         if pts.len() < 3 {
             return out;
@@ -175,11 +182,16 @@ mod tests {
         (t, series)
     }
 
+    /// The pairs' middles, where `wave` samples the curvature.
+    fn middles() -> Vec<f64> {
+        (0..12).map(|k| (k as f64 + 0.5) / 12.0).collect()
+    }
+
     #[test]
     fn a_known_travelling_wave_is_measured() {
         for (period, lambda) in [(7.3, 0.65), (31.0, 1.5), (12.0, -0.9)] {
             let (t, s) = wave(period, lambda, |k| 2.0 + 0.5 * (k as f64 * 0.3).sin());
-            let w = BodyWave::of_series(&t, &s, 50.0, 0.05);
+            let w = BodyWave::of_series(&t, &middles(), &s, 50.0, 0.05);
             let p = w.period.unwrap();
             assert!((p - period).abs() < 1e-3 * period, "{p} vs {period}");
             let f = w.frequency_hz.unwrap();
@@ -197,12 +209,12 @@ mod tests {
     fn a_standing_or_still_body_has_no_wavelength() {
         // A still body: no period, no wavelength, zero amplitudes.
         let (t, s) = wave(10.0, 1.0, |_| 0.0);
-        let w = BodyWave::of_series(&t, &s, 0.0, 0.05);
+        let w = BodyWave::of_series(&t, &middles(), &s, 0.0, 0.05);
         assert_eq!((w.period, w.wavelength_body_lengths), (None, None));
         assert!(w.curvature_amplitude.iter().all(|&a| a == 0.0));
         // A standing wave (every pair in phase): an infinite wavelength is reported as none.
         let (t, s) = wave(10.0, f64::INFINITY, |_| 1.0);
-        let w = BodyWave::of_series(&t, &s, 0.0, 0.05);
+        let w = BodyWave::of_series(&t, &middles(), &s, 0.0, 0.05);
         assert!(w.period.is_some());
         assert!(
             w.wavelength_body_lengths.is_none_or(|l| l.abs() > 100.0),

@@ -96,6 +96,11 @@ pub struct RecordingReport {
     pub curvature_amplitude_profile: Vec<f64>,
     /// Mean body length, millimetres.
     pub body_length_mm: f64,
+    /// Mean speed of the body's centre (the arc-length weighted centroid of the skeleton) along
+    /// the direction the head points, mm/s: the net displacement from the first frame used to
+    /// the last over the time between them, positive head first, as `analyze`'s
+    /// `locomotion.speed_mm_per_s` of a run.
+    pub speed_mm_per_s: f64,
     /// Eigenworm statistics (as `analyze`).
     pub eigenworms: EigenwormRecord,
     /// Share of the posture variance in eigenworms 1-4.
@@ -141,6 +146,9 @@ pub fn analyze_recording(
     let mut angles: Vec<[f64; ANGLES]> = Vec::new();
     let mut t: Vec<f64> = Vec::new();
     let mut lengths = Vec::new();
+    // Each used frame's centroid and the direction from it to the head.
+    let mut centres: Vec<[f64; 2]> = Vec::new();
+    let mut heading = [0.0, 0.0];
     let mut skipped = 0;
     let mut any_points = false;
     for (f, (xs, ys)) in rec.x.iter().zip(&rec.y).enumerate() {
@@ -161,6 +169,14 @@ pub fn analyze_recording(
             Ok(a) => {
                 angles.push(a);
                 t.push(rec.t[f]);
+                let c = undulate_body::locomotion::centroid(&pts);
+                let (dx, dy) = (pts[0][0] - c[0], pts[0][1] - c[1]);
+                let l = dx.hypot(dy);
+                if l > 0.0 {
+                    heading[0] += dx / l;
+                    heading[1] += dy / l;
+                }
+                centres.push(c);
                 lengths.push(
                     pts.windows(2)
                         .map(|p| ((p[1][0] - p[0][0]).powi(2) + (p[1][1] - p[0][1]).powi(2)).sqrt())
@@ -186,6 +202,16 @@ pub fn analyze_recording(
             skipped
         )));
     }
+    let speed_mm_per_s = {
+        let (a, b) = (centres[0], centres[centres.len() - 1]);
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let sign = if d[0] * heading[0] + d[1] * heading[1] < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        sign * d[0].hypot(d[1]) / (t[t.len() - 1] - t[0])
+    };
     let summary = EigenwormSummary::from_angles(&basis, &angles, &t);
     let frequency = crossing_frequency(&angles, &t)
         .or_else(|| summary.phase_frequency.map(f64::abs).filter(|f| *f > 0.0));
@@ -203,24 +229,41 @@ pub fn analyze_recording(
                         })
                 })
                 .collect();
-            let mut phase: Vec<f64> = c.iter().map(|(re, im)| im.atan2(*re)).collect();
-            for j in 1..ANGLES {
-                while phase[j] - phase[j - 1] > std::f64::consts::PI {
-                    phase[j] -= std::f64::consts::TAU;
-                }
-                while phase[j] - phase[j - 1] < -std::f64::consts::PI {
-                    phase[j] += std::f64::consts::TAU;
-                }
-            }
-            // Angle j sits at arc length (j + 0.5) / ANGLES body lengths.
-            let s: Vec<f64> = (0..ANGLES)
-                .map(|j| (j as f64 + 0.5) / ANGLES as f64)
+            // The wave's phase along the body is the curvature's (neighbouring tangent angles'
+            // difference, at arc length (j + 1) / ANGLES), where it bends (at least a tenth of
+            // its largest amplitude), as `analyze` measures a run's body wave
+            // (`gait::BodyWave`).
+            let curvature: Vec<(f64, f64, f64)> = c
+                .windows(2)
+                .enumerate()
+                .map(|(j, w)| {
+                    let (dr, di) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+                    ((j as f64 + 1.0) / ANGLES as f64, di.atan2(dr), dr.hypot(di))
+                })
                 .collect();
-            let ms = s.iter().sum::<f64>() / ANGLES as f64;
-            let mp = phase.iter().sum::<f64>() / ANGLES as f64;
+            let top = curvature.iter().map(|x| x.2).fold(0.0, f64::max);
+            let mut s: Vec<f64> = Vec::new();
+            let mut phase: Vec<f64> = Vec::new();
+            for &(x, ph, a) in &curvature {
+                if a < 0.1 * top {
+                    continue;
+                }
+                let ph = match phase.last() {
+                    Some(&l) => {
+                        let tau = std::f64::consts::TAU;
+                        l + (ph - l - tau * ((ph - l) / tau).round())
+                    }
+                    None => ph,
+                };
+                s.push(x);
+                phase.push(ph);
+            }
+            let k = s.len().max(1) as f64;
+            let ms = s.iter().sum::<f64>() / k;
+            let mp = phase.iter().sum::<f64>() / k;
             let sxy: f64 = s.iter().zip(&phase).map(|(a, b)| (a - ms) * (b - mp)).sum();
             let sxx: f64 = s.iter().map(|a| (a - ms).powi(2)).sum();
-            let slope = sxy / sxx;
+            let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
             let wl = (slope.abs() > 1e-9).then(|| std::f64::consts::TAU / slope.abs());
             let dir = if slope < 0.0 {
                 "head_to_tail"
@@ -285,6 +328,7 @@ pub fn analyze_recording(
         wave_direction: direction,
         curvature_amplitude_profile: profile,
         body_length_mm: lengths.iter().sum::<f64>() / lengths.len() as f64,
+        speed_mm_per_s,
         eigenworm_variance_4: summary.eigenworm_variance_4,
         eigenworms: EigenwormRecord {
             frames: summary.frames,

@@ -427,7 +427,7 @@ fn midline_length(p: &[[f64; 2]]) -> f64 {
 }
 
 /// Arc-length weighted centroid of a polyline (its pieces' midpoints weighted by length).
-fn centroid(p: &[[f64; 2]]) -> [f64; 2] {
+pub fn centroid(p: &[[f64; 2]]) -> [f64; 2] {
     let (mut sx, mut sy, mut sl) = (0.0, 0.0, 0.0);
     for w in p.windows(2) {
         let l = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);

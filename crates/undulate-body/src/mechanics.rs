@@ -491,6 +491,24 @@ impl ClosedLoop {
         }
     }
 
+    /// The arc length (body lengths from the head) at which each pair's curvature is measured:
+    /// the mean position of the joints it is interpolated from, weighted as
+    /// [`ClosedLoop::curvatures`] weighs them (a pair's middle, except at the ends, whose
+    /// curvature comes from the one joint inside the body).
+    pub fn curvature_positions(&self) -> Vec<f64> {
+        let n = self.rod.segments as f64;
+        self.curvature_of_pair
+            .iter()
+            .map(|w| {
+                let total: f64 = w.iter().map(|&(_, wt)| wt).sum();
+                w.iter()
+                    .map(|&(j, wt)| wt * (j + 1) as f64 / n)
+                    .sum::<f64>()
+                    / total
+            })
+            .collect()
+    }
+
     /// Adds the proprioceptive currents to the network's rates and writes the body's.
     fn body_rhs(&self, y: &[f64], dy: &mut [f64]) {
         let o = self.body_offset();
@@ -605,6 +623,8 @@ pub struct MechanicalRun {
     rates: Vec<f64>,
     /// Per sample, each pair's dimensionless curvature ([`ClosedLoop::curvatures`]).
     curvatures: Vec<f64>,
+    /// Where each pair's curvature is measured ([`ClosedLoop::curvature_positions`]).
+    curvature_positions: Vec<f64>,
 }
 
 impl MechanicalRun {
@@ -628,6 +648,12 @@ impl MechanicalRun {
     pub fn activations(&self, i: usize) -> &[f64] {
         let s = self.stride();
         &self.body[i * s..i * s + self.pairs]
+    }
+
+    /// Where each pair's curvature is measured, body lengths from the head
+    /// ([`ClosedLoop::curvature_positions`]).
+    pub fn curvature_positions(&self) -> &[f64] {
+        &self.curvature_positions
     }
 
     /// Each pair's dimensionless curvature (curvature times body length, positive ventral) at
@@ -768,6 +794,7 @@ impl ClosedLoop {
             body,
             rates,
             curvatures,
+            curvature_positions: self.curvature_positions(),
         };
         let run = Run {
             network,

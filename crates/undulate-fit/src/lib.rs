@@ -75,6 +75,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use undulate_core::output::{OutputSet, Provenance, write_atomic, write_json};
+use undulate_core::progress::{Phase, Progress};
 use undulate_render::fit::{FitMetric, FitPanel, FitSeries, write_fit_png};
 
 /// The objective of a candidate that cannot be evaluated (the solve failed, a metric is
@@ -128,18 +129,15 @@ pub struct Options {
     /// Stop (checkpointed) after this many generations in this invocation, to continue later
     /// with `resume`.
     pub stop_after: Option<usize>,
-    /// Show a progress bar on stderr (hidden when stderr is not a terminal).
-    pub progress: bool,
 }
 
 impl Options {
-    /// Defaults: no resume, no stop, no progress bar.
+    /// Defaults: no resume, no stop.
     pub fn new(out: PathBuf) -> Self {
         Options {
             out,
             resume: false,
             stop_after: None,
-            progress: false,
         }
     }
 }
@@ -345,6 +343,17 @@ fn read_checkpoint(path: &Path, spec: &FitSpec) -> Result<Checkpoint, FitError> 
 
 /// Runs the fit described by `spec` into `opts.out`.
 pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
+    run_observed(spec, opts, &undulate_core::progress::Silent)
+}
+
+/// [`run`], reporting the generations done ([`Phase::Generations`]) to `progress` after each;
+/// a [`std::ops::ControlFlow::Break`] stops the fit after that generation, checkpointed, as
+/// [`Options::stop_after`] does.
+pub fn run_observed(
+    spec: &FitSpec,
+    opts: &Options,
+    progress: &dyn Progress,
+) -> Result<Summary, FitError> {
     let n = spec.free.len();
     let ck_path = opts.out.join(CHECKPOINT);
     // Every objective known, by the bits of its (unreflected) candidate.
@@ -396,19 +405,6 @@ pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
             .tol_x(1e-6)
             .build(&objective)
             .map_err(|e| FitError::Optimizer(format!("{e:?}")))
-    };
-
-    let bar = if opts.progress {
-        let pb = indicatif::ProgressBar::new(b.generations as u64);
-        pb.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} generations, {elapsed} ({eta} left) {msg}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        pb
-    } else {
-        indicatif::ProgressBar::hidden()
     };
 
     let write_checkpoint = |generations: usize| -> Result<(), FitError> {
@@ -466,18 +462,17 @@ pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
             m.values().copied().fold(f64::INFINITY, f64::min)
         };
         this_run += 1;
-        bar.set_position(g as u64);
-        bar.set_message(format!("chi2 {best:.4}"));
         write_checkpoint(g)?;
-        if opts.stop_after.is_some_and(|s| this_run >= s) {
-            bar.finish_and_clear();
+        let told_to_stop = progress
+            .update(Phase::Generations, g as f64, b.generations as f64)
+            .is_break();
+        if told_to_stop || opts.stop_after.is_some_and(|s| this_run >= s) {
             return Ok(Summary::Stopped {
                 generations: g,
                 best,
             });
         }
     };
-    bar.finish_and_clear();
     write_checkpoint(cma.generation())?;
     let reused = {
         let m = cache.lock().expect("cache");

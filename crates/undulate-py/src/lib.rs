@@ -7,6 +7,7 @@
 //! that their field names are the command line's by construction. Solves and sweeps run with the
 //! GIL released. The pure-Python half (`python/undulate/`) adds pandas, xarray and Dask.
 
+mod bar;
 use numpy::ndarray::{Array2, Array3, ArrayView1};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::create_exception;
@@ -602,7 +603,16 @@ impl PyRun {
         let (model, sim) = (&self.model.model, &self.sim);
         let provenance = self.model.provenance();
         let summary = py
-            .detach(|| undulate_render::render_run(model, &provenance, sim, &opts, &dir))
+            .detach(|| {
+                undulate_render::render_run(
+                    model,
+                    &provenance,
+                    sim,
+                    &opts,
+                    &dir,
+                    &undulate_core::progress::Silent,
+                )
+            })
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let files = summary.files().into_iter().map(String::from).collect();
         Ok((files, summary.notes))
@@ -835,7 +845,6 @@ fn _sweep(
         out: out.clone(),
         format: if csv { Format::Csv } else { Format::Parquet },
         shard,
-        progress,
         provenance,
         max_batches: None,
         force: false,
@@ -846,7 +855,12 @@ fn _sweep(
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-    let worker = std::thread::spawn(move || pool.install(|| runner::run(&spec, &opts)));
+    let worker = std::thread::spawn(move || {
+        let bar = bar::StderrBar::new("sweep");
+        let silent = undulate_core::progress::Silent;
+        let watch: &dyn undulate_core::progress::Progress = if progress { &bar } else { &silent };
+        pool.install(|| runner::run_observed(&spec, &opts, watch))
+    });
     while !worker.is_finished() {
         py.detach(|| std::thread::sleep(Duration::from_millis(20)));
         if let Err(e) = py.check_signals() {

@@ -259,6 +259,7 @@ pub fn render_diffraction(
     sim: &Simulated,
     opts: &DiffractionOptions,
     dir: &Path,
+    progress: &dyn undulate_core::progress::Progress,
 ) -> Result<DiffractionSummary, RenderError> {
     let run = &sim.run;
     opts.validate()?;
@@ -333,7 +334,7 @@ pub fn render_diffraction(
             opts.fps,
             sk.len(),
             mp4.as_mut(),
-            "diffraction",
+            progress,
             |i| {
                 let (a, pat) = frame(i, &mut dm);
                 diffraction_frame(

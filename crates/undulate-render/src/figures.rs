@@ -23,6 +23,7 @@ use undulate_core::model::{NeuronSpec, Simulation, Topology};
 use undulate_core::network::Side;
 use undulate_core::neuron::{ModelKind, NeuronParams};
 use undulate_core::output::{Provenance, write_json};
+use undulate_core::progress::Progress;
 use undulate_core::{Model, Run};
 
 /// How to render a run: the flags of `undulate render`, with its defaults.
@@ -181,6 +182,7 @@ struct Worm<'a> {
     model: &'a Model,
     sim: &'a Simulated,
     run: &'a Run,
+    progress: &'a dyn Progress,
 }
 
 impl Worm<'_> {
@@ -196,7 +198,7 @@ fn body_err(what: &'static str) -> impl Fn(BodyError) -> RenderError {
     move |source| RenderError::Body { what, source }
 }
 
-/// Renders `run` of `model` into `dir` (created if missing): `dashboard.png`, `dashboard.svg`,
+/// Renders `sim` (a run of `model`, [`undulate_body::simulate`]'s) into `dir` (created if missing): `dashboard.png`, `dashboard.svg`,
 /// `nullclines.png`, with `opts.video` also `worm.gif` (and `worm.mp4` when `opts.mp4` and an
 /// ffmpeg is found), and last `render.json`; every file atomically, with `provenance`.
 ///
@@ -208,6 +210,7 @@ pub fn render_run(
     sim: &Simulated,
     opts: &RenderOptions,
     dir: &Path,
+    progress: &dyn Progress,
 ) -> Result<RenderSummary, RenderError> {
     opts.validate()?;
     check_frame_step(opts.frame_step, model.simulation.dt())?;
@@ -218,6 +221,7 @@ pub fn render_run(
         model,
         sim,
         run: &sim.run,
+        progress,
     };
     std::fs::create_dir_all(dir).map_err(|e| {
         RenderError::Input(format!(
@@ -569,7 +573,7 @@ fn write_worm_video(
         opts.fps,
         sk.len(),
         mp4.as_mut(),
-        "worm",
+        worm.progress,
         |i| {
             video::draw_worm_frame_with_trail(
                 &views[i],
@@ -630,14 +634,22 @@ mod tests {
         let mut model = Model::paper();
         model.simulation.t_end = 200.0;
         model.simulation.samples = 401;
-        let run = undulate_core::simulate(&model).unwrap();
+        let run = undulate_body::simulate(&model).unwrap();
         let p = Provenance::new(&model, "<default model>", &[]);
         let dir = tempfile::tempdir().unwrap();
         let opts = RenderOptions {
             video: false,
             ..RenderOptions::default()
         };
-        let s = render_run(&model, &p, &run, &opts, dir.path()).unwrap();
+        let s = render_run(
+            &model,
+            &p,
+            &run,
+            &opts,
+            dir.path(),
+            &undulate_core::progress::Silent,
+        )
+        .unwrap();
         assert_eq!(
             s.files(),
             [

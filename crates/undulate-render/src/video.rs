@@ -6,13 +6,13 @@
 //! bodies of all frames, so the camera does not move and the worm stays inside the picture.
 
 use crate::{RenderError, colors, draw_err, font};
-use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use undulate_body::posture::Skeleton;
 use undulate_core::output::AtomicFile;
+use undulate_core::progress::{Phase, Progress};
 
 /// Body colour.
 pub const BODY: RGBColor = RGBColor(168, 120, 72);
@@ -414,18 +414,6 @@ impl Drop for Mp4Pipe {
     }
 }
 
-/// A progress bar on stderr for `n` frames (hidden when stderr is not a terminal).
-pub fn progress(n: usize, what: &str) -> ProgressBar {
-    let pb = ProgressBar::new(n as u64);
-    if let Ok(style) =
-        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} frames ({eta} left)")
-    {
-        pb.set_style(style.progress_chars("=> "));
-    }
-    pb.set_message(what.to_string());
-    pb
-}
-
 /// Frames at `fps` as an infinitely looping GIF, written atomically; each frame comes from
 /// `frame(i)` and, when `mp4` is given, goes to ffmpeg too. Returns the number of frames.
 pub fn write_video(
@@ -435,7 +423,7 @@ pub fn write_video(
     fps: u32,
     count: usize,
     mut mp4: Option<&mut Mp4Pipe>,
-    what: &str,
+    progress: &dyn Progress,
     mut frame: impl FnMut(usize) -> Result<Vec<u8>, RenderError>,
 ) -> Result<usize, RenderError> {
     if count == 0 {
@@ -446,7 +434,6 @@ pub fn write_video(
             "GIF frames are at most 65535 pixels wide, not {width}x{height}"
         )));
     }
-    let pb = progress(count, what);
     let palette = colors::gif_palette();
     let delay = (100.0 / fps.max(1) as f64).round().max(2.0) as u16; // centiseconds; browsers clamp < 2
     let mut failure: Option<RenderError> = None;
@@ -478,11 +465,16 @@ pub fn write_video(
                 ..Default::default()
             };
             enc.write_frame(&f).map_err(std::io::Error::other)?;
-            pb.inc(1);
+            if progress
+                .update(Phase::Frames, (i + 1) as f64, count as f64)
+                .is_break()
+            {
+                failure = Some(RenderError::Input("stopped".into()));
+                return Err(std::io::Error::other("stopped"));
+            }
         }
         Ok(())
     });
-    pb.finish_and_clear();
     if let Some(e) = failure {
         return Err(e);
     }

@@ -171,9 +171,16 @@ fn worm_stays_inside_the_frame_for_the_whole_default_run() {
 fn gif_has_every_frame() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("t.gif");
-    let n = video::write_video(&path, 32, 16, 10, 3, None, "test", |i| {
-        Ok(vec![(i * 100) as u8; 32 * 16 * 3])
-    })
+    let n = video::write_video(
+        &path,
+        32,
+        16,
+        10,
+        3,
+        None,
+        &undulate_core::progress::Silent,
+        |i| Ok(vec![(i * 100) as u8; 32 * 16 * 3]),
+    )
     .unwrap();
     assert_eq!(n, 3);
     let bytes = std::fs::read(&path).unwrap();

@@ -573,12 +573,26 @@ fn export_bytes(
             let (w, h) = GIF_SIZE;
             let wv = WormView::fit(&sk, width, w, h);
             via_file("worm.gif", |p| {
-                write_video(p, w, h, GIF_FPS, sk.len(), None, "worm", |i| {
-                    if t.cancelled() {
-                        return Err(undulate_render::RenderError::Input("cancelled".into()));
-                    }
-                    draw_worm_frame(&wv, &sk[i], width, &format!("t = {:.0}", traj.t[frames[i]]))
-                })
+                write_video(
+                    p,
+                    w,
+                    h,
+                    GIF_FPS,
+                    sk.len(),
+                    None,
+                    &Watch::new(state, t),
+                    |i| {
+                        if t.cancelled() {
+                            return Err(undulate_render::RenderError::Input("cancelled".into()));
+                        }
+                        draw_worm_frame(
+                            &wv,
+                            &sk[i],
+                            width,
+                            &format!("t = {:.0}", traj.t[frames[i]]),
+                        )
+                    },
+                )
                 .map(|_| ())
                 .map_err(|e| e.to_string())
             })

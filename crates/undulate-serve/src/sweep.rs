@@ -118,7 +118,6 @@ pub fn prepare(state: &AppState, req: &SweepRequest) -> Result<Prepared, ApiErro
         out: PathBuf::from("undulate-serve-sweep.parquet"),
         format: undulate_sweep::runner::Format::Parquet,
         shard: undulate_sweep::runner::Shard::default(),
-        progress: false,
         provenance: serde_json::Value::Null,
         max_batches: None,
         cancel: None,

@@ -39,7 +39,7 @@ use undulate_body::simulate::{Noise, Simulation, fits_lanes};
 use undulate_core::isa::Isa;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
-use undulate_core::progress::Silent;
+use undulate_core::progress::{Phase, Progress, Silent};
 use undulate_core::solver::SolveError;
 use undulate_core::solver::ensemble::StepLanes;
 use undulate_core::trajectory::Trajectory;
@@ -78,8 +78,6 @@ pub struct Options {
     pub format: Format,
     /// Which part of the runs.
     pub shard: Shard,
-    /// Show a progress bar (on stderr, only on a terminal).
-    pub progress: bool,
     /// JSON recorded in the output's metadata (program, version, spec and model provenance).
     pub provenance: serde_json::Value,
     /// Stop after this many batches (for tests of interruption); `None` runs to the end.
@@ -541,6 +539,17 @@ pub fn check(spec: &Spec, opts: &Options) -> Result<(), SweepError> {
 /// result is reported complete and left alone, and an `OUT` of anything else is refused, both
 /// unless [`Options::force`].
 pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
+    run_observed(spec, opts, &Silent)
+}
+
+/// [`run`], reporting the runs done ([`Phase::Runs`], the resumed ones included) to `progress`
+/// after each run; a [`std::ops::ControlFlow::Break`] stops the sweep as `opts.cancel` does,
+/// keeping the finished batches.
+pub fn run_observed(
+    spec: &Spec,
+    opts: &Options,
+    progress: &dyn Progress,
+) -> Result<Summary, SweepError> {
     let start = Instant::now();
     check(spec, opts)?;
     let total = spec.total_runs();
@@ -573,20 +582,8 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
     open_parts(spec, shard, &parts)?;
     let plan = Plan::new(spec, shard, |b| batch_path(&parts, b).exists());
     let resumed = plan.resumed();
-    let bar = if opts.progress {
-        indicatif::ProgressBar::new(count)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} runs  {per_sec}  ETA {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_position(resumed);
-    bar.tick();
+    let mut done = resumed;
+    let _ = progress.update(Phase::Runs, done as f64, count as f64);
     let mut computed = 0;
     let mut failed = 0;
     let mut written = 0;
@@ -612,11 +609,15 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
                 let size = (runs.end - runs.start) as usize;
                 let slots = pending.entry(b).or_insert_with(|| vec![None; size]);
                 slots[(j - runs.start) as usize] = Some(row);
-                bar.inc(1);
-                if opts
-                    .cancel
-                    .as_ref()
-                    .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+                done += 1;
+                let told_to_stop = progress
+                    .update(Phase::Runs, done as f64, count as f64)
+                    .is_break();
+                if told_to_stop
+                    || opts
+                        .cancel
+                        .as_ref()
+                        .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
                 {
                     stopped = true;
                     return Ok(false);
@@ -637,7 +638,6 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
         )?;
     }
     if stopped {
-        bar.abandon();
         return Ok(Summary {
             runs: count,
             resumed,
@@ -648,7 +648,6 @@ pub fn run(spec: &Spec, opts: &Options) -> Result<Summary, SweepError> {
             already_complete: false,
         });
     }
-    bar.finish_and_clear();
     // Every batch is there: join them into the output.
     let files: Vec<PathBuf> = (0..plan.batches()).map(|b| batch_path(&parts, b)).collect();
     let meta = metadata(spec, &opts.provenance, Some(shard), count);
@@ -680,7 +679,6 @@ mod tests {
             out: out.to_path_buf(),
             format: Format::Parquet,
             shard,
-            progress: false,
             provenance: serde_json::json!({}),
             max_batches: None,
             cancel: None,

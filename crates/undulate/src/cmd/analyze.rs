@@ -133,6 +133,10 @@ fn run_recording(args: &Args, path: &std::path::Path) -> Result<()> {
         r.wave_direction
     );
     println!("body length        {:.3} mm", r.body_length_mm);
+    println!(
+        "speed              {:.4} mm/s (head first > 0)",
+        r.speed_mm_per_s
+    );
     let profile: Vec<String> = r
         .curvature_amplitude_profile
         .iter()

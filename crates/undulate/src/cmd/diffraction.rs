@@ -80,7 +80,16 @@ pub fn run(args: Args) -> Result<()> {
     };
     opts.validate()?;
     let (loaded, sim) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
-    let s = render_diffraction(&loaded.model, &loaded.provenance, &sim, &opts, &args.out)?;
+    let bar = super::progress::Bar::new("diffraction");
+    let s = render_diffraction(
+        &loaded.model,
+        &loaded.provenance,
+        &sim,
+        &opts,
+        &args.out,
+        &bar,
+    )?;
+    drop(bar);
     super::common::print_notes(&s.notes);
     if s.frames_touching_edge > 0 {
         eprintln!(

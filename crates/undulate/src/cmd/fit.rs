@@ -37,10 +37,15 @@ pub fn run(a: Args) -> Result<()> {
         out: a.out.clone(),
         resume: a.resume,
         stop_after: a.stop_after,
-        progress: !a.quiet && !a.json,
     };
+    let bar = super::progress::Bar::new("fit");
+    let silent = undulate_core::progress::Silent;
+    let progress: &dyn undulate_core::progress::Progress =
+        if a.quiet || a.json { &silent } else { &bar };
     let t0 = std::time::Instant::now();
-    match undulate_fit::run(&spec, &opts)? {
+    let summary = undulate_fit::run_observed(&spec, &opts, progress)?;
+    drop(bar);
+    match summary {
         Summary::Stopped { generations, best } => {
             println!(
                 "stopped after generation {generations} (best chi2 {best:.6}); continue with --resume"

@@ -66,7 +66,16 @@ pub fn run(args: Args) -> Result<()> {
     };
     opts.validate()?;
     let (loaded, sim) = super::common::simulate_for_frames(&args.model, args.frame_step)?;
-    let summary = render_run(&loaded.model, &loaded.provenance, &sim, &opts, &args.out)?;
+    let bar = super::progress::Bar::new("render");
+    let summary = render_run(
+        &loaded.model,
+        &loaded.provenance,
+        &sim,
+        &opts,
+        &args.out,
+        &bar,
+    )?;
+    drop(bar);
     super::common::print_notes(&summary.notes);
     eprintln!(
         "rendered {} -> {}",

@@ -174,7 +174,6 @@ fn run_spec(a: RunArgs) -> Result<()> {
         out: a.out.clone(),
         format,
         shard,
-        progress: !a.quiet,
         provenance,
         max_batches: None,
         force: a.force,
@@ -198,7 +197,12 @@ fn run_spec(a: RunArgs) -> Result<()> {
         },
         a.out.display()
     );
-    let s = runner::run(&spec, &opts).with_context(|| format!("sweep {}", path.display()))?;
+    let bar = super::progress::Bar::new("sweep");
+    let silent = undulate_core::progress::Silent;
+    let progress: &dyn undulate_core::progress::Progress = if a.quiet { &silent } else { &bar };
+    let s = runner::run_observed(&spec, &opts, progress)
+        .with_context(|| format!("sweep {}", path.display()))?;
+    drop(bar);
     if s.already_complete {
         eprintln!(
             "{} already holds the finished results of this sweep ({} runs); nothing to do (--force recomputes it)",
