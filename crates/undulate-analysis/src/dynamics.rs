@@ -370,6 +370,11 @@ pub fn oscillation_boundary(params: &NeuronParams, lo: f64, hi: f64, tol: f64) -
     }
     while hi - lo > tol {
         let mid = 0.5 * (lo + hi);
+        // A tolerance below the spacing of doubles at the boundary ends where the interval
+        // cannot halve any more.
+        if mid <= lo || mid >= hi {
+            break;
+        }
         if osc(mid) {
             lo = mid;
         } else {

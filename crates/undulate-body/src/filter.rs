@@ -12,7 +12,12 @@
 //!   eight outputs at a time on the widest instruction-set path the CPU has (every path gives the
 //!   same bits). Kernels wider than [`FFT_RADIUS`] samples are applied by FFT convolution of the
 //!   reflected series instead, so that the cost does not grow with the kernel's width (the same
-//!   values to rounding, not the same bits).
+//!   values to rounding, not the same bits). A kernel at least as wide as the series is first
+//!   folded onto the reflection's period (`2n` samples: the reflected series repeats with it),
+//!   so that a short run with a wide filter costs what its length costs, not its kernel's.
+//! * The radius stops at [`MAX_RADIUS`] samples (`undulate_core::model::MAX_FILTER_REACH`): a
+//!   model whose filter reaches farther is refused at load time, and [`GaussianFilter::of_muscles`]
+//!   refuses it too.
 //!
 //! ```
 //! use undulate_body::filter::{GaussianFilter, gaussian_filter1d};
@@ -32,6 +37,10 @@ use undulate_core::simd::{Lane, Simd};
 /// Kernels of a larger radius (in samples) are applied by FFT convolution.
 pub const FFT_RADIUS: usize = 512;
 
+/// The largest radius a filter has, in samples: the model's limit on the muscle filter's reach
+/// (`undulate_core::model::MAX_FILTER_REACH`). A wider kernel is truncated there.
+pub const MAX_RADIUS: usize = undulate_core::model::MAX_FILTER_REACH as usize;
+
 /// A normalised, truncated Gaussian kernel and its application with reflecting ends.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GaussianFilter {
@@ -41,9 +50,9 @@ pub struct GaussianFilter {
 }
 
 impl GaussianFilter {
-    /// The filter of width `sigma` samples reaching `truncate` widths. A `sigma` that is not
-    /// positive and finite gives the identity (radius 0), as does a kernel whose weights do not
-    /// sum to a positive finite number.
+    /// The filter of width `sigma` samples reaching `truncate` widths (at most [`MAX_RADIUS`]
+    /// samples). A `sigma` that is not positive and finite gives the identity (radius 0), as
+    /// does a kernel whose weights do not sum to a positive finite number.
     pub fn new(sigma: f64, truncate: f64) -> Self {
         let identity = GaussianFilter {
             sigma: 0.0,
@@ -67,6 +76,17 @@ impl GaussianFilter {
     /// `dt`, after checking both keys.
     pub fn of_muscles(cfg: &MuscleConfig, dt: f64) -> Result<Self, BodyError> {
         check_muscles(cfg)?;
+        let reach = cfg.sigma * cfg.truncate / dt;
+        if !(reach <= MAX_RADIUS as f64) {
+            return Err(BodyError::Config {
+                key: "muscles.sigma",
+                value: cfg.sigma.to_string(),
+                reason: format!(
+                    "the filter reaches sigma * truncate / dt = {reach:.3e} samples (dt = {dt}), \
+                     at most {MAX_RADIUS}"
+                ),
+            });
+        }
         Ok(GaussianFilter::new(cfg.sigma / dt, cfg.truncate))
     }
 
@@ -110,7 +130,9 @@ impl GaussianFilter {
 
     /// The whole filtered series (empty for an empty input).
     pub fn apply(&self, x: &[f64]) -> Vec<f64> {
-        if self.radius() > FFT_RADIUS {
+        if self.radius() > FFT_RADIUS && self.radius() >= x.len() {
+            self.apply_folded(x)
+        } else if self.radius() > FFT_RADIUS {
             self.apply_fft(x)
         } else {
             self.apply_direct_on(Isa::detect(), x)
@@ -191,6 +213,42 @@ impl GaussianFilter {
         let scale = 1.0 / size as f64;
         // The full convolution's sample i + 2r is output i.
         (0..n).map(|i| e[i + 2 * r].re * scale).collect()
+    }
+
+    /// The whole filtered series with the kernel folded onto the reflection's period `P = 2n`:
+    /// the reflected series `e` repeats every `P` samples, so `y_i = sum_m W_m e_(i+m mod P)`
+    /// with `W_m` the sum of the weights `w_j`, `j = m mod P`, a circular convolution (`W` is
+    /// symmetric as `w` is) of length `P` by FFT. The values of
+    /// [`GaussianFilter::apply_direct_on`] to rounding, at `O(r + n log n)`.
+    pub fn apply_folded(&self, x: &[f64]) -> Vec<f64> {
+        use rustfft::{FftPlanner, num_complex::Complex};
+        let n = x.len();
+        if n == 0 {
+            return Vec::new();
+        }
+        let p = 2 * n;
+        let mut folded = vec![0.0; p];
+        for (j, &w) in self.half.iter().enumerate() {
+            folded[j % p] += w;
+            if j > 0 {
+                folded[(p - j % p) % p] += w;
+            }
+        }
+        let ni = n as i64;
+        let mut e: Vec<Complex<f64>> = (0..p)
+            .map(|k| Complex::new(x[reflect(k as i64, ni)], 0.0))
+            .collect();
+        let mut k: Vec<Complex<f64>> = folded.iter().map(|&w| Complex::new(w, 0.0)).collect();
+        let mut planner = FftPlanner::new();
+        let forward = planner.plan_fft_forward(p);
+        forward.process(&mut e);
+        forward.process(&mut k);
+        for (a, b) in e.iter_mut().zip(&k) {
+            *a *= b;
+        }
+        planner.plan_fft_inverse(p).process(&mut e);
+        let scale = 1.0 / p as f64;
+        (0..n).map(|i| e[i].re * scale).collect()
     }
 
     /// The filter's gain on a sinusoid of `theta` radians per sample, away from the ends:
@@ -278,7 +336,7 @@ pub fn gaussian_kernel(sigma: f64, truncate: f64) -> Vec<f64> {
 
 /// The kernel radius in samples: `int(truncate * sigma + 0.5)` (Python's `int` truncates).
 pub fn kernel_radius(sigma: f64, truncate: f64) -> usize {
-    (truncate * sigma + 0.5).max(0.0) as usize
+    ((truncate * sigma + 0.5).max(0.0) as usize).min(MAX_RADIUS)
 }
 
 /// Index of sample `i` (which may lie outside `0..n`) under half-sample-symmetric reflection.
@@ -424,14 +482,56 @@ mod tests {
             assert!(f.radius() > FFT_RADIUS);
             let direct = f.apply_direct_on(Isa::Baseline, &x);
             let fft = f.apply_fft(&x);
-            let worst = direct
-                .iter()
-                .zip(&fft)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            assert!(worst < 1e-13, "n {n} sigma {sigma}: {worst}");
-            assert_eq!(f.apply(&x), fft);
+            let folded = f.apply_folded(&x);
+            for (path, y) in [("fft", &fft), ("folded", &folded)] {
+                let worst = direct
+                    .iter()
+                    .zip(y)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(worst < 1e-13, "{path} n {n} sigma {sigma}: {worst}");
+            }
+            let picked = if f.radius() >= n { folded } else { fft };
+            assert_eq!(f.apply(&x), picked);
         }
+    }
+
+    #[test]
+    fn a_kernel_far_wider_than_the_series_costs_the_series_length() {
+        // A 1-unit run on the default grid (dt 5e-5) with the default filter: radius 320000
+        // over 20001 samples, folded onto 40002. Against the direct sum on a shorter series.
+        let x = noise(20001, 5);
+        let f = GaussianFilter::new(4.0 / 5e-5, 4.0);
+        assert_eq!(f.radius(), 320_000);
+        let y = f.apply(&x);
+        assert_eq!(y.len(), x.len());
+        let short = noise(700, 9);
+        let g = GaussianFilter::new(3000.0, 4.0);
+        let direct = g.apply_direct_on(Isa::Baseline, &short);
+        let folded = g.apply(&short);
+        let worst = direct
+            .iter()
+            .zip(&folded)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-13, "{worst}");
+    }
+
+    #[test]
+    fn an_unbounded_reach_stops_at_the_limit_and_the_muscles_refuse_it() {
+        // sigma 1e20 samples: no allocation of 1e21 weights, no panic.
+        let f = GaussianFilter::new(1e20, 4.0);
+        assert_eq!(f.radius(), MAX_RADIUS);
+        let e = GaussianFilter::of_muscles(
+            &MuscleConfig {
+                sigma: 1e9,
+                truncate: 4.0,
+            },
+            0.1,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("muscles.sigma"), "{e}");
+        assert!(e.to_string().contains("at most 10000000"), "{e}");
     }
 
     #[test]

@@ -149,9 +149,15 @@ impl Network {
                 }
             }
         }
+        let index: std::collections::HashMap<&str, usize> = net
+            .neurons
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (x.name.as_str(), i))
+            .collect();
         for e in &n.edges {
-            let from = net.index_of(&e.from).expect("validated");
-            let to = net.index_of(&e.to).expect("validated");
+            let from = *index.get(e.from.as_str()).expect("validated");
+            let to = *index.get(e.to.as_str()).expect("validated");
             net.edges.push(Edge {
                 from,
                 to,
@@ -191,24 +197,28 @@ impl Network {
         // Neurons with the same parameters and drive (every body neuron of the chain) share one
         // resting state, computed once: the root search costs ~10 us per neuron, which sweeps of
         // millions of short runs notice.
-        let mut known: Vec<(crate::neuron::NeuronParams, u64, (f64, f64))> = Vec::new();
+        // Keyed by the bits of every parameter and the drive, so that a network of many
+        // different neurons costs one look-up per neuron.
+        let mut known: std::collections::HashMap<[u64; 5], (f64, f64)> = Default::default();
         self.neurons
             .iter()
             .map(|n| match model.initial.get(&n.name) {
                 Some([v, w]) => (*v, *w),
                 None => {
-                    let key = n.drive.to_bits();
-                    if let Some((_, _, s)) =
-                        known.iter().find(|(p, d, _)| *p == n.params && *d == key)
-                    {
-                        return *s;
-                    }
-                    let eq = n
-                        .params
-                        .resting_state(n.drive)
-                        .expect("gamma > 0 always has a fixed point");
-                    known.push((n.params, key, (eq.v, eq.w)));
-                    (eq.v, eq.w)
+                    let p = &n.params;
+                    let key = [
+                        p.model_key(),
+                        p.epsilon.to_bits(),
+                        p.gamma.to_bits(),
+                        p.alpha.to_bits(),
+                        n.drive.to_bits(),
+                    ];
+                    *known.entry(key).or_insert_with(|| {
+                        let eq = p
+                            .resting_state(n.drive)
+                            .expect("gamma > 0 always has a fixed point");
+                        (eq.v, eq.w)
+                    })
                 }
             })
             .collect()

@@ -204,12 +204,7 @@ impl PyModel {
     #[staticmethod]
     fn load(path: PathBuf) -> PyResult<Self> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            model_error(undulate_core::model::ModelError::Io {
-                path: source.clone(),
-                source: e,
-            })
-        })?;
+        let text = undulate_core::model::read_model_file(&path).map_err(model_error)?;
         PyModel::resolve(text, source, Vec::new())
     }
 

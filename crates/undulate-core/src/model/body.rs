@@ -156,3 +156,27 @@ impl Default for BodyConfig {
         }
     }
 }
+
+/// The ranges of the numeric keys of `[muscles]` and `[body]` (see [`super::ranges`]); the
+/// filter's reach on the output grid and the elastic body's fastest relaxation are checked
+/// against the rest of the model in [`super::Model::validate`].
+pub const RANGES: &[(&str, super::ranges::Range)] = {
+    use super::ranges::{closed, positive};
+    &[
+        ("muscles.sigma", positive(1e4, "time units")),
+        ("muscles.truncate", positive(100.0, "widths")),
+        ("body.length", positive(1e6, "")),
+        // More than 100 radians of turn per unit of drive winds a segment into 16 turns.
+        (
+            "body.kappa",
+            closed(-100.0, 100.0, "radians per unit of drive"),
+        ),
+        ("body.segments", closed(0.0, 1000.0, "segments")),
+        ("body.width", positive(1.0, "body lengths")),
+        ("body.length_mm", positive(1e3, "millimetres")),
+        // Soft gels (1 Pa) to bone (1e10 Pa); the worm: 3.8e3 to 1e5 Pa.
+        ("body.young_modulus", closed(1.0, 1e10, "Pa")),
+        ("body.tissue_viscosity", closed(1e-3, 1e8, "Pa s")),
+        ("body.radius_mm", positive(10.0, "millimetres")),
+    ]
+};

@@ -313,3 +313,35 @@ impl CircuitConfig {
         Ok(())
     }
 }
+
+/// The ranges of the numeric keys of `[circuit]` (see [`super::ranges`]): parts one can buy
+/// and a bench supply (1 ohm to 1 Gohm, 1 pF to 10 mF, up to 100 V), diodes from the
+/// Schottky to the rectifier.
+pub const RANGES: &[(&str, super::ranges::Range)] = {
+    use super::ranges::{closed, positive};
+    const OHMS: super::ranges::Range = closed(1.0, 1e9, "ohm");
+    const FARADS: super::ranges::Range = closed(1e-12, 1e-2, "F");
+    &[
+        ("circuit.breadboard_factor", closed(1e-3, 1e4, "")),
+        ("circuit.c1", FARADS),
+        ("circuit.c2", FARADS),
+        ("circuit.r1", OHMS),
+        ("circuit.r3", OHMS),
+        ("circuit.r4", OHMS),
+        ("circuit.rf", OHMS),
+        ("circuit.rg", OHMS),
+        ("circuit.supply", closed(0.1, 100.0, "V")),
+        ("circuit.vsat", positive(100.0, "V")),
+        ("circuit.vb_head", closed(-100.0, 100.0, "V")),
+        ("circuit.vb_body", closed(-100.0, 100.0, "V")),
+        ("circuit.r_gap", OHMS),
+        ("circuit.r_head", OHMS),
+        ("circuit.r_body", OHMS),
+        ("circuit.diode_is", closed(1e-18, 1e-3, "A")),
+        ("circuit.diode_n", closed(0.5, 10.0, "")),
+        ("circuit.diode_rs", closed(0.0, 1e6, "ohm")),
+        ("circuit.diode_vt", closed(1e-3, 1.0, "V")),
+        ("circuit.t_stop", closed(0.0, 1e4, "s")),
+        ("circuit.samples", closed(2.0, 1e7, "samples")),
+    ]
+};

@@ -92,3 +92,16 @@ impl EnvironmentConfig {
         Ok(())
     }
 }
+
+/// The ranges of the numeric keys of `[environment]` (see [`super::ranges`]). The drag
+/// coefficients span water (3.3e-6 kg/s) to well past agar (0.128 kg/s); 0 for both takes them
+/// from `medium`.
+pub const RANGES: &[(&str, super::ranges::Range)] = {
+    use super::ranges::closed;
+    &[
+        ("environment.medium", closed(0.0, 1.0, "")),
+        ("environment.c_tangential", closed(0.0, 10.0, "kg/s")),
+        ("environment.c_normal", closed(0.0, 10.0, "kg/s")),
+        ("environment.seconds_per_unit", closed(1e-6, 1e3, "seconds")),
+    ]
+};

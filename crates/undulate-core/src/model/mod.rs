@@ -29,6 +29,7 @@ mod docs;
 mod environment;
 mod memory;
 mod proprioception;
+pub mod ranges;
 mod sections;
 mod spec_model;
 
@@ -237,10 +238,7 @@ impl Model {
         match path {
             None => Model::from_toml_str("", DEFAULT_ORIGIN, sets),
             Some(p) => {
-                let text = std::fs::read_to_string(p).map_err(|source| ModelError::Io {
-                    path: p.display().to_string(),
-                    source,
-                })?;
+                let text = read_model_file(p)?;
                 Model::from_toml_str(&text, &p.display().to_string(), sets)
             }
         }
@@ -252,7 +250,9 @@ impl Model {
         origin: &str,
         sets: &[impl AsRef<str>],
     ) -> Result<Model, ModelError> {
-        let spans =
+        // The text is parsed once; the spans of its keys (a second parse, which keeps them) are
+        // read only for an error's line.
+        let spans_of = |text: &str| {
             toml_edit::Document::parse(text.to_string()).map_err(|e| ModelError::Syntax {
                 at: match e.span() {
                     Some(s) => Location::Line {
@@ -264,13 +264,21 @@ impl Model {
                     },
                 },
                 message: first_line(e.message()),
-            })?;
-        let user: toml::Table = toml::from_str(text).map_err(|e| ModelError::Syntax {
-            at: Location::File {
-                origin: origin.to_string(),
-            },
-            message: first_line(e.message()),
-        })?;
+            })
+        };
+        let user: toml::Table = match toml::from_str(text) {
+            Ok(t) => t,
+            Err(e) => {
+                spans_of(text)?;
+                return Err(ModelError::Syntax {
+                    at: Location::File {
+                        origin: origin.to_string(),
+                    },
+                    message: first_line(e.message()),
+                });
+            }
+        };
+        let spans = std::cell::OnceCell::new();
         let mut merged = Model::default().to_table();
         let user_initial = user.get("initial").cloned();
         merge_user(&mut merged, user);
@@ -302,7 +310,8 @@ impl Model {
                     return Location::Set { arg: arg.clone() };
                 }
             }
-            match line_of_key(text, &spans, key) {
+            let doc = spans.get_or_init(|| spans_of(text).ok());
+            match doc.as_ref().and_then(|d| line_of_key(text, d, key)) {
                 Some(line) => Location::Line {
                     origin: origin.to_string(),
                     line,
@@ -537,7 +546,10 @@ impl Model {
                 }
             }
         }
+        // Names in order, and by their lower case (names differ ignoring case): loading is linear
+        // in the network's size.
         let mut names: Vec<String> = Vec::new();
+        let mut by_lower: std::collections::HashMap<String, usize> = Default::default();
         match n.topology {
             Topology::Chain => {
                 for k in 0..n.pairs {
@@ -560,10 +572,7 @@ impl Model {
                              XPPAUT variables)",
                         ));
                     }
-                    if let Some(j) = names
-                        .iter()
-                        .position(|o| o.eq_ignore_ascii_case(&spec.name))
-                    {
+                    if let Some(&j) = by_lower.get(&spec.name.to_ascii_lowercase()) {
                         let why = if names[j] == spec.name {
                             format!("names must be unique (neuron {j} has it too)")
                         } else {
@@ -583,13 +592,15 @@ impl Model {
                         ));
                     }
                     finite(&format!("network.neurons.{i}.drive"), spec.drive)?;
+                    by_lower.insert(spec.name.to_ascii_lowercase(), names.len());
                     names.push(spec.name.clone());
                 }
             }
         }
+        let known: std::collections::HashSet<&str> = names.iter().map(String::as_str).collect();
         for (i, e) in n.edges.iter().enumerate() {
             for (field, name) in [("from", &e.from), ("to", &e.to)] {
-                if !names.contains(name) {
+                if !known.contains(name.as_str()) {
                     return Err(violation(
                         format!("network.edges.{i}.{field}"),
                         format!("{name:?}"),
@@ -610,7 +621,7 @@ impl Model {
             finite(&format!("network.edges.{i}.D"), e.d)?;
         }
         for (name, state) in &self.initial {
-            if !names.contains(name) {
+            if !known.contains(name.as_str()) {
                 return Err(violation(
                     format!("initial.{name}"),
                     format!("[{}, {}]", state[0], state[1]),
@@ -709,9 +720,72 @@ impl Model {
                 "needs body.mechanics = \"elastic\" (the kinematic body has no mechanics to sense)",
             ));
         }
+        ranges::check_table(&self.to_table())?;
+        self.validate_scales()
+    }
+
+    /// The checks that join keys of several sections: the output grid resolvable in double
+    /// precision, the muscle filter's reach on that grid, the elastic body's fastest relaxation
+    /// per model time unit.
+    fn validate_scales(&self) -> Result<(), Violation> {
+        let s = &self.simulation;
+        let dt = s.dt();
+        let t_max = s.t_start.abs().max(s.t_end.abs());
+        if !(dt > 64.0 * f64::EPSILON * t_max) {
+            return Err(violation(
+                "simulation.samples",
+                s.samples,
+                format!(
+                    "the grid's spacing ({}) is below what double precision resolves at t = {}; \
+                     use fewer samples or a span nearer 0",
+                    fmt_f(dt),
+                    fmt_f(t_max)
+                ),
+            ));
+        }
+        let m = &self.muscles;
+        let reach = m.sigma * m.truncate / dt;
+        if !(reach <= MAX_FILTER_REACH) {
+            return Err(violation(
+                "muscles.sigma",
+                fmt_f(m.sigma),
+                format!(
+                    "the muscle filter reaches muscles.sigma * muscles.truncate / dt = {reach:.3e} \
+                     samples of the output grid (dt = {}), at most {MAX_FILTER_REACH:e}; lower \
+                     muscles.sigma or muscles.truncate, or simulation.samples",
+                    fmt_f(dt)
+                ),
+            ));
+        }
+        let b = &self.body;
+        if b.mechanics == Mechanics::Elastic {
+            let rate = b.young_modulus / b.tissue_viscosity * self.environment.seconds_per_unit;
+            if !(rate <= MAX_RELAXATION_RATE) {
+                return Err(violation(
+                    "body.young_modulus",
+                    fmt_f(b.young_modulus),
+                    format!(
+                        "the elastic body relaxes at young_modulus / tissue_viscosity * \
+                         environment.seconds_per_unit = {rate:.3e} per time unit, at most \
+                         {MAX_RELAXATION_RATE:e} (a faster body is rigid: every step of the \
+                         solve would resolve it); lower body.young_modulus or raise \
+                         body.tissue_viscosity"
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 }
+
+/// The farthest the muscle filter may reach, in samples of the output grid: its weights are
+/// computed one by one (the filter folds a kernel wider than the series onto the series'
+/// reflection period, so that applying it costs no more than the series' length).
+pub const MAX_FILTER_REACH: f64 = 1e7;
+
+/// The fastest relaxation of the elastic body, per model time unit: the default body relaxes
+/// at 0.5 per unit, and the explicit solvers take steps of about 3 over this rate.
+pub const MAX_RELAXATION_RATE: f64 = 1e3;
 
 /// A neuron name that every output can carry unquoted: ASCII letters, digits and `_`, not
 /// starting with a digit.
@@ -721,6 +795,52 @@ pub fn is_identifier(name: &str) -> bool {
         .next()
         .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// The largest model file read, in bytes: a network of 10^5 neurons and 10^5 edges is about
+/// 7 MB, and parsing holds a few times the file's size.
+pub const MAX_MODEL_FILE: u64 = 64 << 20;
+
+/// Reads a model file: a regular file of at most [`MAX_MODEL_FILE`] bytes (a FIFO, a device
+/// such as `/dev/zero` or a folder is refused before anything is read, and a file that grows
+/// while it is read is cut at the limit and refused).
+pub fn read_model_file(path: &Path) -> Result<String, ModelError> {
+    use std::io::Read;
+    let io = |source: std::io::Error| ModelError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let refuse = |why: String| io(std::io::Error::new(std::io::ErrorKind::InvalidInput, why));
+    // The type is checked on the path before opening it: opening a FIFO blocks until a writer
+    // comes.
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a folder"
+        } else {
+            "not a regular file (a FIFO, socket or device)"
+        };
+        return Err(refuse(format!(
+            "{kind}; a model file must be a regular file"
+        )));
+    }
+    if meta.len() > MAX_MODEL_FILE {
+        return Err(refuse(format!(
+            "{} bytes, more than the {MAX_MODEL_FILE} a model file may have",
+            meta.len()
+        )));
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    let mut text = String::new();
+    file.take(MAX_MODEL_FILE + 1)
+        .read_to_string(&mut text)
+        .map_err(io)?;
+    if text.len() as u64 > MAX_MODEL_FILE {
+        return Err(refuse(format!(
+            "more than the {MAX_MODEL_FILE} bytes a model file may have"
+        )));
+    }
+    Ok(text)
 }
 
 fn fmt_f(x: f64) -> String {
@@ -890,37 +1010,71 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 fn parse_set(arg: &str) -> Result<(String, toml::Value), ModelError> {
-    let Some((key, raw)) = arg.split_once('=') else {
-        return Err(ModelError::BadSet {
-            arg: arg.to_string(),
-            reason: "expected section.key=value".into(),
-        });
+    let bad = |reason: String| ModelError::BadSet {
+        arg: arg.to_string(),
+        reason,
     };
-    let key = key.trim();
-    if key.is_empty() || key.split('.').any(|p| p.trim().is_empty()) {
-        return Err(ModelError::BadSet {
-            arg: arg.to_string(),
-            reason: "the key must be dotted names like coupling.gap".into(),
-        });
+    // A control character (a newline, NUL) would let one value carry further TOML lines, and
+    // no model value holds one.
+    if let Some(c) = arg.chars().find(|c| c.is_control()) {
+        return Err(bad(format!(
+            "a --set argument may not hold control characters (found {c:?})"
+        )));
     }
+    // The key is a TOML key path (`coupling.gap`, `coupling."gap"`, `"coupling.gap"`): the
+    // first `=` whose left side parses as one ends it.
+    let mut split = None;
+    for (at, _) in arg.match_indices('=') {
+        if let Ok(parts) = toml_edit::Key::parse(arg[..at].trim()) {
+            split = Some((parts, &arg[at + 1..]));
+            break;
+        }
+    }
+    let Some((parts, raw)) = split else {
+        return Err(bad(if arg.contains('=') {
+            "the key must be dotted names like coupling.gap".into()
+        } else {
+            "expected section.key=value".into()
+        }));
+    };
+    // A quoted part with dots (`"coupling.gap"`) names the same key as the dotted path: no
+    // model key has a dot in its name.
+    let names: Vec<&str> = parts.iter().flat_map(|k| k.get().split('.')).collect();
+    if names.iter().any(|p| p.trim().is_empty() || p.trim() != *p) {
+        return Err(bad("the key must be dotted names like coupling.gap".into()));
+    }
+    let key = names.join(".");
     let raw = raw.trim();
     // A TOML value if it parses as one, else a bare string (so `--set solver.method=dopri5` works),
     // except a number TOML cannot hold, which is out of range rather than a string.
     let value = match toml::from_str::<toml::Table>(&format!("x = {raw}")) {
-        Ok(mut t) => t
+        Ok(mut t) if t.len() == 1 => t
             .remove("x")
             .unwrap_or(toml::Value::String(raw.to_string())),
+        Ok(_) => toml::Value::String(raw.to_string()),
         Err(_) => {
             if let Some(why) = number_out_of_range(raw) {
-                return Err(ModelError::BadSet {
-                    arg: arg.to_string(),
-                    reason: format!("{key} = {}: {why}", clip(raw)),
-                });
+                return Err(bad(format!("{key} = {}: {why}", clip(raw))));
             }
             toml::Value::String(raw.to_string())
         }
     };
-    Ok((key.to_string(), value))
+    // TOML reads `0x10` as 16 and `1_000` as 1000; on a command line these are more likely
+    // slips than meant, and a value must say what it is.
+    if matches!(value, toml::Value::Integer(_) | toml::Value::Float(_)) {
+        let digits = raw.strip_prefix(['+', '-']).unwrap_or(raw);
+        let radix = ["0x", "0o", "0b"]
+            .into_iter()
+            .find(|p| digits.to_ascii_lowercase().starts_with(p));
+        if radix.is_some() || raw.contains('_') {
+            return Err(bad(format!(
+                "{key} = {}: write the number in plain decimal (TOML would read it as {})",
+                clip(raw),
+                value
+            )));
+        }
+    }
+    Ok((key, value))
 }
 
 /// Why `raw`, which TOML rejected, is a number out of range; `None` if it is no number.

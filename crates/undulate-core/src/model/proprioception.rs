@@ -69,3 +69,12 @@ impl ProprioceptionConfig {
         Ok(())
     }
 }
+
+/// The ranges of the numeric keys of `[proprioception]` (see [`super::ranges`]).
+pub const RANGES: &[(&str, super::ranges::Range)] = {
+    use super::ranges::closed;
+    &[
+        ("proprioception.gain", closed(-100.0, 100.0, "")),
+        ("proprioception.reach", closed(0.0, 1000.0, "pairs")),
+    ]
+};

@@ -254,3 +254,40 @@ pub fn default_initial() -> InitialStates {
         ("D0".to_string(), [1.0, -0.51]),
     ])
 }
+
+/// The ranges of the numeric keys of these sections (see [`super::ranges`]). Times are in model
+/// time units (the paper's head period is 37.7); potentials and gates of the FitzHugh-Nagumo
+/// form are of order 1, Morris-Lecar's in mV (their own ranges: `neuron::morris_lecar`).
+pub const RANGES: &[(&str, super::ranges::Range)] = {
+    use super::ranges::{closed, positive};
+    &[
+        ("simulation.t_start", closed(-1e9, 1e9, "time units")),
+        ("simulation.t_end", closed(-1e9, 1e9, "time units")),
+        ("simulation.samples", closed(2.0, 1e12, "samples")),
+        ("solver.rtol", closed(1e-14, 1.0, "")),
+        ("solver.atol", closed(1e-15, 1e3, "")),
+        ("solver.max_step", positive(f64::INFINITY, "time units")),
+        ("solver.max_steps", closed(1.0, 1e12, "steps")),
+        // The slow time scale and the gate's decay: beyond 100 the slow variable is the fast
+        // one (a stiff system no explicit step resolves within the budget); below 1e-6 it
+        // never moves in any run the budget allows.
+        ("neurons.*.epsilon", closed(1e-6, 100.0, "")),
+        ("neurons.*.gamma", closed(1e-6, 100.0, "")),
+        ("neurons.*.alpha", closed(-100.0, 100.0, "")),
+        (
+            "network.pairs",
+            closed(1.0, super::MAX_PAIRS as f64, "pairs"),
+        ),
+        (
+            "network.neurons.*.pair",
+            closed(0.0, super::MAX_PAIRS as f64, ""),
+        ),
+        ("network.neurons.*.drive", closed(-100.0, 100.0, "")),
+        ("network.edges.*.D", closed(-100.0, 100.0, "")),
+        ("coupling.head_inhibition", closed(-100.0, 100.0, "")),
+        ("coupling.body_inhibition", closed(-100.0, 100.0, "")),
+        ("coupling.gap", closed(-100.0, 100.0, "")),
+        ("coupling.drive", closed(-100.0, 100.0, "")),
+        ("initial.*", closed(-1e3, 1e3, "")),
+    ]
+};

@@ -40,9 +40,13 @@ impl SpecModel {
             Some(d) if p.is_relative() => d.join(p),
             _ => p,
         };
-        let text = std::fs::read_to_string(&path).map_err(|e| {
+        let text = super::read_model_file(&path).map_err(|e| {
+            let why = match e {
+                super::ModelError::Io { source, .. } => source.to_string(),
+                other => other.to_string(),
+            };
             format!(
-                "model = {:?}: cannot read it: {e}",
+                "model = {:?}: cannot read it: {why}",
                 path.display().to_string()
             )
         })?;

@@ -404,3 +404,123 @@ fn mechanics_and_proprioception_keys_load_and_check_their_ranges() {
         "{e}"
     );
 }
+
+#[test]
+fn set_values_that_toml_reads_otherwise_are_refused() {
+    for (arg, shown) in [
+        ("coupling.gap=0x10", "as 16"),
+        ("coupling.gap=0o7", "as 7"),
+        ("network.pairs=1_000", "as 1000"),
+        ("coupling.gap=0.0_5", "as 0.05"),
+    ] {
+        let e = err("", &[arg]);
+        assert!(
+            e.starts_with(&format!("--set {arg}: "))
+                && e.contains("plain decimal")
+                && e.contains(shown),
+            "{arg}: {e}"
+        );
+    }
+    // A control character cannot carry a second key in.
+    for arg in [
+        "coupling.gap=0.06\nsimulation.t_end = 7",
+        "coupling.gap=0.06\rx=1",
+        "coupling.gap=0.06\0",
+        "solver.method=dop853\u{7f}",
+    ] {
+        let e = err("", &[arg]);
+        assert!(e.contains("control characters"), "{arg:?}: {e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+    // Strings and decimal numbers still read as they did.
+    let m =
+        Model::from_toml_str("", "m.toml", &["coupling.gap=0.5", "solver.method=dopri5"]).unwrap();
+    assert_eq!(m.coupling.gap, 0.5);
+}
+
+#[test]
+fn quoted_keys_name_the_same_key() {
+    for arg in [
+        "\"coupling.gap\"=0.06",
+        "coupling.\"gap\"=0.06",
+        "'coupling'.'gap' = 0.06",
+        " coupling . gap =0.06",
+    ] {
+        let m = Model::from_toml_str("", "m.toml", &[arg]).unwrap_or_else(|e| panic!("{arg}: {e}"));
+        assert_eq!(m.coupling.gap, 0.06, "{arg}");
+    }
+    assert!(err("", &["coupling..gap=1"]).contains("dotted names"));
+    assert!(err("", &["=1"]).contains("dotted names"));
+}
+
+#[test]
+fn special_and_oversized_files_are_refused_before_reading() {
+    let e = Model::load(Some(std::path::Path::new("/dev/zero")), &[] as &[&str])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("cannot read model file /dev/zero: not a regular file"),
+        "{e}"
+    );
+    let dir = std::env::temp_dir().join(format!("undulate-model-files-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let e = Model::load(Some(&dir), &[] as &[&str])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("a folder"), "{e}");
+    #[cfg(unix)]
+    {
+        // A FIFO with no writer: opening it would block.
+        let fifo = dir.join("model.fifo");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            let e = Model::load(Some(&fifo), &[] as &[&str])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("not a regular file"), "{e}");
+        }
+    }
+    let big = dir.join("big.toml");
+    let f = std::fs::File::create(&big).unwrap();
+    f.set_len(super::MAX_MODEL_FILE + 1).unwrap();
+    let e = Model::load(Some(&big), &[] as &[&str])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("more than the"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn loading_a_large_custom_network_is_linear() {
+    // 20000 neurons and 20000 edges: quadratic look-ups would take 4e8 comparisons.
+    let n = 20_000;
+    let mut text = String::from("[network]\ntopology = \"custom\"\n");
+    for i in 0..n {
+        text.push_str(&format!(
+            "[[network.neurons]]\nname = \"N{i}\"\ndrive = {}\n",
+            i as f64 * 1e-6
+        ));
+    }
+    for i in 0..n {
+        text.push_str(&format!(
+            "[[network.edges]]\nfrom = \"N{i}\"\nto = \"N{}\"\nD = 0.01\n",
+            (i + 1) % n
+        ));
+    }
+    let start = std::time::Instant::now();
+    let m = Model::from_toml_str(&text, "big.toml", &[] as &[&str]).unwrap();
+    let net = crate::Network::from_model(&m).unwrap();
+    assert_eq!(net.initial_states(&m).len(), n);
+    assert_eq!(net.edges.len(), n);
+    // Generous for a loaded machine; the quadratic version took minutes at 10^5.
+    assert!(start.elapsed().as_secs() < 30, "{:?}", start.elapsed());
+}
+
+#[test]
+fn a_subnormal_alpha_has_its_resting_state() {
+    // h(0) = -5e-324 / 0.8: the product of two such values underflows, the signs do not.
+    let m = Model::from_toml_str("", "m.toml", &["neurons.body.alpha=5e-324"]).unwrap();
+    let net = crate::Network::from_model(&m).unwrap();
+    let states = net.initial_states(&m);
+    assert!(states.iter().all(|(v, w)| v.is_finite() && w.is_finite()));
+}

@@ -38,6 +38,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 mod morris_lecar;
+pub(crate) use morris_lecar::RANGES as MORRIS_LECAR_RANGES;
 pub use morris_lecar::{MorrisLecar, MorrisLecarParams};
 
 /// A neuron model: the rates of one neuron's membrane potential `v` and slow variable `w`, and
@@ -224,7 +225,9 @@ pub fn bracket_roots(h: impl Fn(f64) -> f64, lo: f64, hi: f64) -> Vec<f64> {
         let hb = h(b);
         if ha == 0.0 {
             roots.push(a);
-        } else if ha * hb < 0.0 {
+        } else if hb != 0.0 && (ha < 0.0) != (hb < 0.0) {
+            // Signs compared, not the product: the product of two tiny values underflows to 0
+            // and would hide the root (alpha = 5e-324 puts h(0) at -5e-324).
             let (mut lo, mut hi, mut hlo) = (a, b, ha);
             for _ in 0..200 {
                 let mid = 0.5 * (lo + hi);

@@ -224,6 +224,31 @@ impl NeuronModel for MorrisLecar {
     }
 }
 
+/// The ranges of the Morris-Lecar keys (`neurons.*.morris_lecar.*`; see
+/// `undulate_core::model::ranges`), in the model's units (mV, ms, uF/cm^2, mS/cm^2,
+/// uA/cm^2): membranes of real cells, and potentials within a few hundred mV. A gate's slope
+/// `v2`, `v4` below 0.1 mV is a step no explicit solver resolves within its budget.
+pub const RANGES: &[(&str, crate::model::ranges::Range)] = {
+    use crate::model::ranges::closed;
+    const MV: crate::model::ranges::Range = closed(-500.0, 500.0, "mV");
+    const MS_CM2: crate::model::ranges::Range = closed(0.0, 1e3, "mS/cm^2");
+    &[
+        ("neurons.*.morris_lecar.c", closed(0.1, 1e4, "uF/cm^2")),
+        ("neurons.*.morris_lecar.g_l", closed(1e-3, 1e3, "mS/cm^2")),
+        ("neurons.*.morris_lecar.g_ca", MS_CM2),
+        ("neurons.*.morris_lecar.g_k", MS_CM2),
+        ("neurons.*.morris_lecar.v_l", MV),
+        ("neurons.*.morris_lecar.v_ca", MV),
+        ("neurons.*.morris_lecar.v_k", MV),
+        ("neurons.*.morris_lecar.v1", MV),
+        ("neurons.*.morris_lecar.v2", closed(0.1, 500.0, "mV")),
+        ("neurons.*.morris_lecar.v3", MV),
+        ("neurons.*.morris_lecar.v4", closed(0.1, 500.0, "mV")),
+        ("neurons.*.morris_lecar.phi", closed(1e-4, 10.0, "1/ms")),
+        ("neurons.*.morris_lecar.i_app", closed(-1e4, 1e4, "uA/cm^2")),
+    ]
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -110,6 +110,14 @@ pub enum NormKind {
     Mean,
 }
 
+/// The smallest step a single-run method takes at time `t` of a run spanning `span`: ten
+/// units in the last place of the larger of `|t|` and the span. Below it the step no longer
+/// moves `t` on the run's scale (near `t = 0` it could shrink through the subnormals for
+/// millions of steps), so the solve stops with [`super::SolveError::StepSize`].
+pub fn step_floor(t: f64, span: f64) -> f64 {
+    10.0 * f64::EPSILON * t.abs().max(span.abs())
+}
+
 /// Hairer's initial step heuristic (`hinit`) for a method of order `order`.
 ///
 /// The caller has reduced, over its own layout, `dnf = sum (f0_i / sk_i)^2` and

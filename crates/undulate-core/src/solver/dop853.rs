@@ -15,7 +15,7 @@
 //! moves the worst deviations by up to 2x: compare variants over several tolerances, never at
 //! one. The measurements behind these choices are in `docs/perf/`.)
 
-use super::control::{GridCursor, PiController, initial_step};
+use super::control::{GridCursor, PiController, initial_step, step_floor};
 use super::dop853_tableau::*;
 use super::kernels::{Chunk, W, combine, flat, flat_mut, sum};
 use super::kinks::Kinks;
@@ -144,8 +144,9 @@ pub(super) unsafe fn solve<V: Simd>(
             if nstep >= settings.max_steps {
                 return Err(SolveError::MaxSteps { t: x, steps: nstep });
             }
-            if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
-                return Err(SolveError::StepSize { t: x });
+            let h_min = step_floor(x, x_end - grid.t_start);
+            if h.abs() <= h_min {
+                return Err(SolveError::StepSize { t: x, h_min });
             }
             // End the step on the next kink, if one is predicted within it.
             h = kinks.predict::<V>(sw, flat(&w.k[1], n), x, h);

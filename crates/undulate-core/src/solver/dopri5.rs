@@ -44,7 +44,7 @@
 //! seen; the kink prediction makes that rare, and its error is bounded by the step's tolerance
 //! only through the prediction.
 
-use super::control::{GridCursor, PiController, initial_step};
+use super::control::{GridCursor, PiController, initial_step, step_floor};
 use super::dopri5_tableau::*;
 use super::kernels::{Chunk, W, combine, dopri5_dense, dopri5_error_sum, flat, flat_mut};
 use super::kinks::{KINK_THETA_MIN, Kinks};
@@ -432,8 +432,9 @@ pub(super) unsafe fn solve<V: Simd>(
         if nstep >= settings.max_steps {
             return Err(SolveError::MaxSteps { t: x, steps: nstep });
         }
-        if 0.1 * h.abs() <= f64::EPSILON * x.abs() {
-            return Err(SolveError::StepSize { t: x });
+        let h_min = step_floor(x, x_end - grid.t_start);
+        if h.abs() <= h_min {
+            return Err(SolveError::StepSize { t: x, h_min });
         }
         if !started {
             started = true;

@@ -948,7 +948,8 @@ impl EnsembleSolver {
                     ls.member = usize::MAX;
                     accepted[l] = false;
                 } else if !accepted[l] && ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
-                    sink(ls.member, Err(SolveError::StepSize { t: ls.t }));
+                    let h_min = 1e-14 * ls.t.abs().max(1.0);
+                    sink(ls.member, Err(SolveError::StepSize { t: ls.t, h_min }));
                     ls.member = usize::MAX;
                 }
             }

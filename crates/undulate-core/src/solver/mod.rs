@@ -343,7 +343,7 @@ pub enum SolveError {
     },
     /// The step budget ran out.
     #[error(
-        "gave up at t = {t} after {steps} steps (raise solver.max_steps or loosen the tolerances)"
+        "the step count budget of {steps} steps was exceeded at t = {t} (raise solver.max_steps or loosen the tolerances)"
     )]
     MaxSteps {
         /// Time reached.
@@ -351,11 +351,15 @@ pub enum SolveError {
         /// Steps taken.
         steps: usize,
     },
-    /// The step size fell below what double precision resolves.
-    #[error("step size underflow at t = {t} (the tolerances cannot be met)")]
+    /// The step size fell below what double precision resolves on the run's span.
+    #[error(
+        "the step size fell below {h_min:e} at t = {t}, the tolerances cannot be met (loosen solver.rtol and solver.atol; a system this stiff is beyond an explicit method)"
+    )]
     StepSize {
         /// Time reached.
         t: f64,
+        /// The smallest step allowed there ([`control::step_floor`] for the single-run methods).
+        h_min: f64,
     },
     /// The initial state has the wrong length or is not finite, or the grid is bad.
     #[error("bad input: {0}")]
@@ -529,7 +533,10 @@ impl Integrator for CrateIntegrator {
                         t,
                         component: rhs.component_name(i),
                     },
-                    None => SolveError::StepSize { t },
+                    None => SolveError::StepSize {
+                        t,
+                        h_min: control::step_floor(t, grid.t_end - grid.t_start),
+                    },
                 }
             }
             other => SolveError::Backend(format!("{other:?}")),

@@ -153,7 +153,9 @@ mod tests {
                     assert!((0.99..=1.01).contains(&t), "t = {t}");
                     assert_eq!(component, "x");
                 }
-                Err(SolveError::StepSize { t }) => assert!((0.99..=1.01).contains(&t), "t = {t}"),
+                Err(SolveError::StepSize { t, .. }) => {
+                    assert!((0.99..=1.01).contains(&t), "t = {t}")
+                }
                 other => panic!("expected a blow-up error, got {other:?}"),
             }
         }
