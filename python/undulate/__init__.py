@@ -135,13 +135,17 @@ class Model:
         """The fingerprint of the resolved model recorded in every output."""
         return self._m.fingerprint
 
-    def simulate(self) -> "Run":
-        """Solves the model (the GIL is released) and returns the :class:`Run`.
+    def simulate(self, allow_large: bool = False) -> "Run":
+        """Solves the model (the GIL is released; Ctrl-C raises KeyboardInterrupt) and returns
+        the :class:`Run`.
 
-        Raises :class:`SolveError` naming the time and the first non-finite state when the
-        solve fails, :class:`ModelError` when the model cannot be built into a network.
+        Raises :class:`ModelError` when the run needs more memory than the machine has
+        available (as ``undulate simulate`` refuses it; ``allow_large=True`` is its
+        ``--allow-large``) or the model cannot be built into a network, :class:`SolveError`
+        naming the time and the first non-finite state, or the step budget, when the solve
+        fails.
         """
-        return Run(self._m._simulate())
+        return Run(self._m._simulate(allow_large))
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("models are immutable: use m.set(key, value), which returns a new one")
@@ -272,7 +276,8 @@ class Run:
     def frame_indices(
         self, step: float = 0.5, t_min: Optional[float] = None, t_max: Optional[float] = None
     ) -> np.ndarray:
-        """Sample indices of the frames every ``step`` time units (every sample if ``step <= 0``)."""
+        """Sample indices of the frames every ``step`` time units; ``step`` is checked as
+        ``--frame-step`` is (positive and at least the sampling interval, else ValueError)."""
         return np.asarray(self._r.frame_indices(step, t_min, t_max), dtype=np.intp)
 
     def posture(

@@ -1121,16 +1121,25 @@ fn direct_bending(
                 }
                 i += 1;
             }
+        } else if filter.radius() > undulate_body::filter::FFT_RADIUS {
+            // A kernel this wide (a short run on a fine grid) costs O(radius) a sample summed
+            // directly: the whole series by the filter's FFT path instead, then every sample.
+            let whole = filter.apply(&x);
+            for (i, &v) in whole.iter().enumerate().skip(lo) {
+                visit(i, v);
+            }
         } else {
             for i in (lo..n).step_by(stride).chain(std::iter::once(n - 1)) {
                 visit(i, filter.at(&x, i));
             }
         }
-        for i in imin.saturating_sub(stride).max(lo)..(imin + stride + 1).min(n) {
-            vmin = vmin.min(filter.at(&x, i));
-        }
-        for i in imax.saturating_sub(stride).max(lo)..(imax + stride + 1).min(n) {
-            vmax = vmax.max(filter.at(&x, i));
+        if filter.radius() <= undulate_body::filter::FFT_RADIUS {
+            for i in imin.saturating_sub(stride).max(lo)..(imin + stride + 1).min(n) {
+                vmin = vmin.min(filter.at(&x, i));
+            }
+            for i in imax.saturating_sub(stride).max(lo)..(imax + stride + 1).min(n) {
+                vmax = vmax.max(filter.at(&x, i));
+            }
         }
         if vmax >= vmin {
             out[k].bending_amplitude = Some(0.5 * (vmax - vmin));

@@ -154,6 +154,34 @@ fn json<T: Serialize>(value: &T) -> PyResult<String> {
     serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
+/// Runs `work` in a thread of its own while this one, GIL released, waits in slices of 20 ms
+/// and checks for signals between them, as `_sweep` does: Ctrl-C raises KeyboardInterrupt
+/// within one slice. The single-run stages take no cancel flag, so abandoned work runs on to
+/// its end in the background and its result is dropped.
+fn interruptible<T: Send + 'static>(
+    py: Python<'_>,
+    work: impl FnOnce() -> T + Send + 'static,
+) -> PyResult<T> {
+    let worker = std::thread::spawn(work);
+    while !worker.is_finished() {
+        py.detach(|| std::thread::sleep(Duration::from_millis(20)));
+        py.check_signals()?;
+    }
+    match py.detach(|| worker.join()) {
+        Ok(v) => Ok(v),
+        Err(_) => Err(PyRuntimeError::new_err(
+            "the computation panicked (a defect: please report it with the model)",
+        )),
+    }
+}
+
+/// The one check of a frame step that the command line's `--frame-step` has: positive, finite
+/// and at least the run's sampling interval (`undulate_render::figures::check_frame_step`).
+fn check_step(name: &str, step: f64, dt: f64) -> PyResult<()> {
+    undulate_render::figures::check_frame_step(step, dt)
+        .map_err(|e| PyValueError::new_err(e.to_string().replacen("--frame-step", name, 1)))
+}
+
 // ---------------------------------------------------------------------------------------------
 // Model
 
@@ -300,14 +328,22 @@ impl PyModel {
         }
     }
 
-    /// Solves the model (GIL released) and returns the run.
-    fn _simulate(&self, py: Python<'_>) -> PyResult<PyRun> {
+    /// Solves the model (GIL released, Ctrl-C honoured) and returns the run. A model whose run
+    /// needs more memory than the machine has available is refused first, as `undulate
+    /// simulate` refuses it, unless `allow_large`.
+    #[pyo3(signature = (allow_large = false))]
+    fn _simulate(&self, py: Python<'_>, allow_large: bool) -> PyResult<PyRun> {
+        if !allow_large {
+            self.model
+                .check_memory(undulate_core::model::MachineMemory::read())
+                .map_err(|e| ModelError::new_err(format!("{}: {e}", self.source)))?;
+        }
         let model = self.model.clone();
-        let result = py.detach(|| undulate_core::simulate(&model));
+        let result = interruptible(py, move || undulate_core::simulate(&model))?;
         match result {
             Ok(run) => Ok(PyRun {
                 model: self.clone(),
-                run,
+                run: Arc::new(run),
             }),
             Err(undulate_core::SimulateError::Model(v)) => Err(ModelError::new_err(format!(
                 "simulating {}: {}: {}: {}",
@@ -324,6 +360,7 @@ impl PyModel {
     #[pyo3(signature = (class_name = "body", neuron_model = None, tol = 1e-6))]
     fn _dynamics(
         &self,
+        py: Python<'_>,
         class_name: &str,
         neuron_model: Option<&str>,
         tol: f64,
@@ -358,10 +395,12 @@ impl PyModel {
             #[serde(flatten)]
             report: undulate_analysis::dynamics::DynamicsReport,
         }
+        let report =
+            interruptible(py, move || undulate_analysis::dynamics::report(&params, tol))?;
         json(&Record {
             provenance: self.provenance(),
             class: class_name,
-            report: undulate_analysis::dynamics::report(&params, tol),
+            report,
         })
     }
 
@@ -464,7 +503,7 @@ fn _read_scope(path: PathBuf) -> PyResult<(Vec<f64>, Vec<f64>)> {
 #[pyclass(module = "undulate", frozen, name = "_Run")]
 struct PyRun {
     model: PyModel,
-    run: undulate_core::Run,
+    run: Arc<undulate_core::Run>,
 }
 
 impl PyRun {
@@ -588,11 +627,12 @@ impl PyRun {
             track: true,
             track_figure: false,
         };
-        let (model, run) = (&self.model.model, &self.run);
+        let (model, run) = (self.model.model.clone(), self.run.clone());
         let provenance = self.model.provenance();
-        let summary = py
-            .detach(|| undulate_render::render_run(model, &provenance, run, &opts, &dir))
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let summary = interruptible(py, move || {
+            undulate_render::render_run(&model, &provenance, &run, &opts, &dir)
+        })?
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let files = summary.files().into_iter().map(String::from).collect();
         Ok((files, summary.notes))
     }
@@ -617,10 +657,10 @@ impl PyRun {
             seconds_per_unit: seconds_per_unit.unwrap_or(d.seconds_per_unit),
             frame_step,
         };
-        let model = &self.model.model;
+        check_step("frame_step", frame_step, self.model.model.simulation.dt())?;
+        let (model, run) = (self.model.model.clone(), self.run.clone());
         let provenance = self.model.provenance();
-        let report = py
-            .detach(|| analyze(model, provenance, &self.run, &opts))
+        let report = interruptible(py, move || analyze(&model, provenance, &run, &opts))?
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok((json(&report)?, report.notes))
     }
@@ -691,20 +731,26 @@ impl PyRun {
         .map_err(PyValueError::new_err)
     }
 
-    /// Sample indices of the frames every `step` time units from `t_min` to `t_max` (every
-    /// sample when `step <= 0`).
+    /// Sample indices of the frames every `step` time units from `t_min` to `t_max`; `step`
+    /// is checked as `--frame-step` is (positive, at least the sampling interval).
     #[pyo3(signature = (step = 0.5, t_min = None, t_max = None))]
-    fn frame_indices(&self, step: f64, t_min: Option<f64>, t_max: Option<f64>) -> Vec<usize> {
+    fn frame_indices(
+        &self,
+        step: f64,
+        t_min: Option<f64>,
+        t_max: Option<f64>,
+    ) -> PyResult<Vec<usize>> {
+        check_step("step", step, self.model.model.simulation.dt())?;
         let t = &self.run.trajectory.t;
         if t.is_empty() {
-            return Vec::new();
+            return Ok(Vec::new());
         }
-        undulate_body::posture::frame_indices(
+        Ok(undulate_body::posture::frame_indices(
             t,
             t_min.unwrap_or(t[0]),
             t_max.unwrap_or(t[t.len() - 1]),
             step,
-        )
+        ))
     }
 
     /// The 49-point skeletons (head first) of the frames `frame_indices(step, t_min, t_max)`
@@ -717,14 +763,13 @@ impl PyRun {
         t_min: Option<f64>,
         t_max: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let frames = self.frame_indices(step, t_min, t_max);
-        let (model, run) = (&self.model.model, &self.run);
-        let sk = py
-            .detach(|| {
-                undulate_body::skeletons_of_run(model, &run.network, &run.trajectory, &frames)
-            })
-            .map_err(|e| PyValueError::new_err(e.to_string()))?
-            .2;
+        let frames = self.frame_indices(step, t_min, t_max)?;
+        let (model, run) = (self.model.model.clone(), self.run.clone());
+        let sk = interruptible(py, move || {
+            undulate_body::skeletons_of_run(&model, &run.network, &run.trajectory, &frames)
+        })?
+        .map_err(|e| PyValueError::new_err(e.to_string()))?
+        .2;
         let points = undulate_body::posture::SKELETON_POINTS;
         let mut out = Vec::with_capacity(sk.len() * points * 2);
         for s in &sk {
@@ -835,8 +880,12 @@ fn _sweep(
         max_runs: runner::DEFAULT_MAX_RUNS,
         cancel: Some(cancel.clone()),
     };
+    let threads = match threads {
+        Some(n) => undulate_sweep::runner::check_threads(n).map_err(PyValueError::new_err)?,
+        None => 0,
+    };
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
+        .num_threads(threads)
         .build()
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let worker = std::thread::spawn(move || pool.install(|| runner::run(&spec, &opts)));

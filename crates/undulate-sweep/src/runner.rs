@@ -69,6 +69,21 @@ pub use crate::store::{
 };
 pub use crate::table::Format;
 
+/// The most worker threads a sweep may be given: a thread per run in a batch of every core's
+/// ensembles is already far more than any machine runs at once, and each thread holds a stack.
+pub const MAX_THREADS: usize = 1024;
+
+/// Checks a requested worker count (the Python `threads=`): 1 to [`MAX_THREADS`].
+pub fn check_threads(threads: usize) -> Result<usize, String> {
+    if (1..=MAX_THREADS).contains(&threads) {
+        Ok(threads)
+    } else {
+        Err(format!(
+            "threads {threads}: must be between 1 and {MAX_THREADS}"
+        ))
+    }
+}
+
 /// How to run a sweep.
 #[derive(Debug, Clone)]
 pub struct Options {

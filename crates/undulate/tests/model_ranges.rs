@@ -1,0 +1,212 @@
+//! Every numeric model key at its extremes: `model check` and `simulate` agree (a value the
+//! check refuses, `simulate` refuses with the same line; a value it accepts, `simulate` runs
+//! within the budget, to its end or to a one-line solver error), and nothing panics. The keys
+//! and their ranges come from the library (`undulate_core::model::ranges`), so a new key is
+//! tested as soon as it has a range. The runs are short (20 time units, 201 samples).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+use undulate_core::model::ranges::{Range, all_ranges};
+
+/// The most a run may take here, on a loaded machine; the short runs take a fraction of it.
+const BUDGET: Duration = Duration::from_secs(60);
+
+fn undulate() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_undulate"))
+}
+
+struct Outcome {
+    ok: bool,
+    stderr: String,
+    took: Duration,
+}
+
+fn run(args: &[String]) -> Outcome {
+    let mut child = undulate()
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > BUDGET {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            panic!("past the budget of {BUDGET:?}: undulate {}", args.join(" "));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let out = child.wait_with_output().unwrap();
+    Outcome {
+        ok: out.status.success(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        took: start.elapsed(),
+    }
+}
+
+/// A model file in which the generic key exists, and the concrete key for it.
+fn place(generic: &str, dir: &Path) -> (PathBuf, String) {
+    let custom = "[network]\ntopology = \"custom\"\n\
+        [[network.neurons]]\nname = \"V0\"\nclass = \"head\"\ndrive = 0.0\npair = 0\n\
+        [[network.neurons]]\nname = \"D0\"\nclass = \"head\"\npair = 0\n\
+        [[network.edges]]\nfrom = \"V0\"\nto = \"D0\"\nD = -0.2\n\
+        [[network.edges]]\nfrom = \"D0\"\nto = \"V0\"\nD = -0.2\n\
+        [initial]\nV0 = [1.0, -0.49]\nD0 = [1.0, -0.51]\n";
+    let ml = "[neurons.head]\nmodel = \"morris_lecar\"\n[neurons.body]\nmodel = \"morris_lecar\"\n";
+    let elastic = "[body]\nmechanics = \"elastic\"\n[proprioception]\ngain = 0.1\n";
+    let (name, text) = if generic.starts_with("network.neurons.") || generic.starts_with("network.edges.") {
+        ("custom.toml", custom)
+    } else if generic.contains(".morris_lecar.") {
+        ("ml.toml", ml)
+    } else if generic.starts_with("body.") || generic.starts_with("proprioception.") || generic.starts_with("environment.") {
+        ("elastic.toml", elastic)
+    } else {
+        ("default.toml", "")
+    };
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    let key = generic
+        .replacen("neurons.*.", "neurons.head.", 1)
+        .replace(".*.", ".0.");
+    (path, key)
+}
+
+/// The values tried: both bounds, just outside both, the middle, and the extremes of f64.
+fn values(r: &Range, integer: bool) -> Vec<String> {
+    let mut v: Vec<f64> = vec![r.max, 1e308, -1e308, 1e20, 5e-324, 0.0, -1.0];
+    if !r.min_open {
+        v.push(r.min);
+    } else {
+        v.push(r.min + (r.max.min(1.0) - r.min) * 1e-9);
+    }
+    if r.max.is_finite() {
+        v.push(r.max * (1.0 + 1e-9) + 1e-9);
+        v.push(0.5 * (r.min + r.max));
+    }
+    v.push(r.min - 1e-9 * r.min.abs().max(1.0));
+    let mut out: Vec<String> = v
+        .into_iter()
+        .filter(|x| x.is_finite())
+        .map(|x| {
+            if integer {
+                let i = x.round().clamp(-9.2e18, 9.2e18) as i64;
+                i.to_string()
+            } else {
+                format!("{x:e}")
+            }
+        })
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}
+
+fn is_integer(generic: &str) -> bool {
+    matches!(
+        generic,
+        "simulation.samples"
+            | "solver.max_steps"
+            | "network.pairs"
+            | "network.neurons.*.pair"
+            | "body.segments"
+            | "proprioception.reach"
+            | "circuit.samples"
+    )
+}
+
+#[test]
+fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let mut cases = Vec::new();
+    for (generic, range) in all_ranges() {
+        // The circuit keys are read by the circuit commands, below; the time span by the
+        // short runs themselves.
+        if generic.starts_with("circuit.") {
+            continue;
+        }
+        let (file, key) = place(generic, dir.path());
+        for value in values(&range, is_integer(generic)) {
+            cases.push((file.clone(), key.clone(), value));
+        }
+    }
+    assert!(cases.len() > 300, "{}", cases.len());
+    let mut slowest = Duration::ZERO;
+    for (file, key, value) in &cases {
+        let mut sets: Vec<String> = Vec::new();
+        if !key.starts_with("simulation.") {
+            sets.extend(["simulation.t_end=20".into(), "simulation.samples=201".into()]);
+        } else if key != "simulation.samples" {
+            sets.push("simulation.samples=201".into());
+        }
+        // The key under test comes last, so it is the one an error names.
+        sets.push(format!("{key}={value}"));
+        let set_args: Vec<String> = sets.iter().flat_map(|s| ["--set".into(), s.clone()]).collect();
+        let mut check = vec!["model".into(), "check".into(), file.display().to_string()];
+        check.extend(set_args.iter().cloned());
+        let c = run(&check);
+        assert!(!c.stderr.contains("panicked"), "model check {key}={value}: {}", c.stderr);
+        let mut sim = vec![
+            "simulate".into(),
+            file.display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+        ];
+        sim.extend(set_args.iter().cloned());
+        let s = run(&sim);
+        slowest = slowest.max(s.took);
+        assert!(!s.stderr.contains("panicked"), "simulate {key}={value}: {}", s.stderr);
+        assert_eq!(
+            s.stderr.trim().lines().count() <= 1,
+            true,
+            "simulate {key}={value}: more than one line: {}",
+            s.stderr
+        );
+        if c.ok {
+            assert!(
+                s.ok || s.stderr.contains("step"),
+                "model check accepts {key}={value}, simulate fails otherwise than on the step budget: {}",
+                s.stderr
+            );
+        } else {
+            let line = c.stderr.trim();
+            assert!(!s.ok, "model check refuses {key}={value} ({line}), simulate accepts it");
+            // The same refusal (the check's line may carry the file name in front).
+            let reason = line.rsplit_once(": ").map_or(line, |(_, r)| r);
+            assert!(
+                s.stderr.contains(reason),
+                "{key}={value}: model check says {line:?}, simulate {:?}",
+                s.stderr.trim()
+            );
+        }
+    }
+    eprintln!("{} cases, slowest simulate {slowest:?}", cases.len());
+}
+
+#[test]
+fn circuit_experiments_at_the_range_bounds_end_within_the_budget() {
+    // Every circuit part at both of its bounds, one at a time, in the head experiment (the one
+    // that hung at 1e308, 5e-324 and 1e20): an error is one line, never a hang or a panic.
+    let mut tried = 0;
+    for (generic, range) in all_ranges() {
+        if !generic.starts_with("circuit.") || generic == "circuit.samples" {
+            continue;
+        }
+        for x in [range.min, range.max, 1e308, 5e-324, 1e20] {
+            if !x.is_finite() || (range.min_open && x == range.min) {
+                continue;
+            }
+            let set = format!("{generic}={x:e}");
+            let c = run(&["circuit".into(), "experiment".into(), "head".into(), "--set".into(), set.clone()]);
+            assert!(!c.stderr.contains("panicked"), "{set}: {}", c.stderr);
+            assert!(c.stderr.trim().lines().count() <= 1, "{set}: {}", c.stderr);
+            if !range.contains(x) {
+                assert!(!c.ok && c.stderr.contains(generic), "{set}: {}", c.stderr);
+            }
+            tried += 1;
+        }
+    }
+    assert!(tried > 40, "{tried}");
+}
