@@ -395,8 +395,9 @@ impl PyModel {
             #[serde(flatten)]
             report: undulate_analysis::dynamics::DynamicsReport,
         }
-        let report =
-            interruptible(py, move || undulate_analysis::dynamics::report(&params, tol))?;
+        let report = interruptible(py, move || {
+            undulate_analysis::dynamics::report(&params, tol)
+        })?;
         json(&Record {
             provenance: self.provenance(),
             class: class_name,

@@ -51,7 +51,14 @@ fn short_runs_on_the_default_grid_cost_what_their_length_costs() {
     // series; it is folded onto the series, not convolved at its own width.
     let dir = tempfile::tempdir().unwrap();
     let (ok, _, err) = run_within(
-        &["analyze", "--set", "simulation.t_end=1", "--lyapunov-time", "0", "--json"],
+        &[
+            "analyze",
+            "--set",
+            "simulation.t_end=1",
+            "--lyapunov-time",
+            "0",
+            "--json",
+        ],
         LIMIT,
     );
     assert!(ok, "{err}");
@@ -83,7 +90,10 @@ fn filters_past_their_reach_are_refused_at_load_time() {
             let mut args = cmd.to_vec();
             args.extend(["--set", set]);
             let (ok, _, err) = run_within(&args, LIMIT);
-            assert!(!ok && err.contains(what) && !err.contains("panicked"), "{args:?}: {err}");
+            assert!(
+                !ok && err.contains(what) && !err.contains("panicked"),
+                "{args:?}: {err}"
+            );
             assert_eq!(err.trim().lines().count(), 1, "{err}");
         }
     }
@@ -91,11 +101,19 @@ fn filters_past_their_reach_are_refused_at_load_time() {
 
 #[test]
 fn set_values_toml_would_read_otherwise_are_refused_and_quoted_keys_accepted() {
-    for set in ["coupling.gap=0x10", "network.pairs=1_000", "coupling.gap=0.06\nsimulation.t_end=7", "coupling.gap=0.06\0"] {
+    for set in [
+        "coupling.gap=0x10",
+        "network.pairs=1_000",
+        "coupling.gap=0.06\nsimulation.t_end=7",
+        "coupling.gap=0.06\0",
+    ] {
         let (ok, _, err) = run_within(&["model", "check", EMPTY.as_str(), "--set", set], LIMIT);
         assert!(!ok, "{set:?} accepted");
         assert_eq!(err.trim().lines().count(), 1, "{err}");
-        assert!(err.contains("--set coupling.gap") || err.contains("--set network.pairs"), "{err}");
+        assert!(
+            err.contains("--set coupling.gap") || err.contains("--set network.pairs"),
+            "{err}"
+        );
     }
     for set in ["\"coupling.gap\"=0.06", "coupling.\"gap\"=0.06"] {
         let (ok, out, err) = run_within(&["model", "check", EMPTY.as_str(), "--set", set], LIMIT);
@@ -109,7 +127,11 @@ fn special_files_are_refused_at_once() {
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("model.fifo");
     let mut paths = vec!["/dev/zero".to_string()];
-    if Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success()) {
+    if Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .is_ok_and(|s| s.success())
+    {
         paths.push(fifo.display().to_string());
     } else {
         eprintln!("SKIPPED the FIFO: mkfifo is not available");
@@ -122,7 +144,10 @@ fn special_files_are_refused_at_once() {
 
 #[test]
 fn a_tolerance_below_double_precision_ends() {
-    let (ok, _, err) = run_within(&["dynamics", "--tol", "1e-17", "--json"], Duration::from_secs(120));
+    let (ok, _, err) = run_within(
+        &["dynamics", "--tol", "1e-17", "--json"],
+        Duration::from_secs(120),
+    );
     assert!(ok, "{err}");
 }
 
@@ -139,7 +164,10 @@ fn range_errors_name_the_key() {
     ] {
         let key = set.split('=').next().unwrap();
         let (ok, _, err) = run_within(&["model", "check", EMPTY.as_str(), "--set", set], LIMIT);
-        assert!(!ok && err.contains(&format!("{key} = ")) && err.contains("must be"), "{set}: {err}");
+        assert!(
+            !ok && err.contains(&format!("{key} = ")) && err.contains("must be"),
+            "{set}: {err}"
+        );
     }
 }
 

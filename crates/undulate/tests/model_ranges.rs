@@ -56,15 +56,19 @@ fn place(generic: &str, dir: &Path) -> (PathBuf, String) {
         [initial]\nV0 = [1.0, -0.49]\nD0 = [1.0, -0.51]\n";
     let ml = "[neurons.head]\nmodel = \"morris_lecar\"\n[neurons.body]\nmodel = \"morris_lecar\"\n";
     let elastic = "[body]\nmechanics = \"elastic\"\n[proprioception]\ngain = 0.1\n";
-    let (name, text) = if generic.starts_with("network.neurons.") || generic.starts_with("network.edges.") {
-        ("custom.toml", custom)
-    } else if generic.contains(".morris_lecar.") {
-        ("ml.toml", ml)
-    } else if generic.starts_with("body.") || generic.starts_with("proprioception.") || generic.starts_with("environment.") {
-        ("elastic.toml", elastic)
-    } else {
-        ("default.toml", "")
-    };
+    let (name, text) =
+        if generic.starts_with("network.neurons.") || generic.starts_with("network.edges.") {
+            ("custom.toml", custom)
+        } else if generic.contains(".morris_lecar.") {
+            ("ml.toml", ml)
+        } else if generic.starts_with("body.")
+            || generic.starts_with("proprioception.")
+            || generic.starts_with("environment.")
+        {
+            ("elastic.toml", elastic)
+        } else {
+            ("default.toml", "")
+        };
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
     let key = generic
@@ -137,17 +141,27 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
     for (file, key, value) in &cases {
         let mut sets: Vec<String> = Vec::new();
         if !key.starts_with("simulation.") {
-            sets.extend(["simulation.t_end=20".into(), "simulation.samples=201".into()]);
+            sets.extend([
+                "simulation.t_end=20".into(),
+                "simulation.samples=201".into(),
+            ]);
         } else if key != "simulation.samples" {
             sets.push("simulation.samples=201".into());
         }
         // The key under test comes last, so it is the one an error names.
         sets.push(format!("{key}={value}"));
-        let set_args: Vec<String> = sets.iter().flat_map(|s| ["--set".into(), s.clone()]).collect();
+        let set_args: Vec<String> = sets
+            .iter()
+            .flat_map(|s| ["--set".into(), s.clone()])
+            .collect();
         let mut check = vec!["model".into(), "check".into(), file.display().to_string()];
         check.extend(set_args.iter().cloned());
         let c = run(&check);
-        assert!(!c.stderr.contains("panicked"), "model check {key}={value}: {}", c.stderr);
+        assert!(
+            !c.stderr.contains("panicked"),
+            "model check {key}={value}: {}",
+            c.stderr
+        );
         let mut sim = vec![
             "simulate".into(),
             file.display().to_string(),
@@ -157,7 +171,11 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
         sim.extend(set_args.iter().cloned());
         let s = run(&sim);
         slowest = slowest.max(s.took);
-        assert!(!s.stderr.contains("panicked"), "simulate {key}={value}: {}", s.stderr);
+        assert!(
+            !s.stderr.contains("panicked"),
+            "simulate {key}={value}: {}",
+            s.stderr
+        );
         assert_eq!(
             s.stderr.trim().lines().count() <= 1,
             true,
@@ -172,7 +190,10 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
             );
         } else {
             let line = c.stderr.trim();
-            assert!(!s.ok, "model check refuses {key}={value} ({line}), simulate accepts it");
+            assert!(
+                !s.ok,
+                "model check refuses {key}={value} ({line}), simulate accepts it"
+            );
             // The same refusal (the check's line may carry the file name in front).
             let reason = line.rsplit_once(": ").map_or(line, |(_, r)| r);
             assert!(
@@ -199,7 +220,13 @@ fn circuit_experiments_at_the_range_bounds_end_within_the_budget() {
                 continue;
             }
             let set = format!("{generic}={x:e}");
-            let c = run(&["circuit".into(), "experiment".into(), "head".into(), "--set".into(), set.clone()]);
+            let c = run(&[
+                "circuit".into(),
+                "experiment".into(),
+                "head".into(),
+                "--set".into(),
+                set.clone(),
+            ]);
             assert!(!c.stderr.contains("panicked"), "{set}: {}", c.stderr);
             assert!(c.stderr.trim().lines().count() <= 1, "{set}: {}", c.stderr);
             if !range.contains(x) {

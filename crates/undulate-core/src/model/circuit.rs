@@ -310,9 +310,61 @@ impl CircuitConfig {
                 "must be at least 2",
             ));
         }
+        self.validate_time_scales()
+    }
+
+    /// The circuit's time scales (docs/circuit.md): the fast time `T = (2/3) C1 R3 / (gain - 1)`
+    /// against the slow `R4 C2` that the experiments run 40 of, and the rates `T / (C1 R)` of
+    /// the resistors into the membrane. Past these ratios a transient takes more steps than
+    /// the solver's budget (the breadboard factor scales both sides alike).
+    fn validate_time_scales(&self) -> Result<(), Violation> {
+        let gain = 1.0 + self.rf / self.rg;
+        let t = (2.0 / 3.0) * self.c1 * self.r3 / (gain - 1.0);
+        let ratio = self.r4 * self.c2 / t;
+        if !(ratio <= MAX_SLOW_OVER_FAST) {
+            return Err(violation(
+                "circuit.c2",
+                self.c2,
+                format!(
+                    "the slow time R4 C2 is {ratio:.3e} times the fast time (2/3) C1 R3 / (gain - 1) \
+                     (gain = 1 + rf/rg), at most {MAX_SLOW_OVER_FAST:e}: raise circuit.c1 or \
+                     circuit.r3, or lower circuit.r4 or circuit.c2"
+                ),
+            ));
+        }
+        let scale = match self.scale {
+            CircuitScale::Schematic => 1.0,
+            CircuitScale::Breadboard => self.breadboard_factor,
+        };
+        for (key, r, scaled) in [
+            ("circuit.r1", self.r1, true),
+            ("circuit.r_gap", self.r_gap, false),
+            ("circuit.r_head", self.r_head, false),
+            ("circuit.r_body", self.r_body, false),
+        ] {
+            let rate = t * scale / (self.c1 * r * if scaled { scale } else { 1.0 });
+            if !(rate <= MAX_MEMBRANE_RATE) {
+                return Err(violation(
+                    key,
+                    r,
+                    format!(
+                        "charges C1 at T / (C1 R) = {rate:.3e} per fast time, at most \
+                         {MAX_MEMBRANE_RATE:e} (a stiffer circuit takes more steps than the \
+                         solver's budget)"
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 }
+
+/// The most the circuit's slow time `R4 C2` may be of its fast time (the schematic's: 320).
+pub const MAX_SLOW_OVER_FAST: f64 = 1e4;
+
+/// The fastest a resistor into the membrane may charge `C1`, per fast time (the schematic's
+/// `R1`: 1.5).
+pub const MAX_MEMBRANE_RATE: f64 = 100.0;
 
 /// The ranges of the numeric keys of `[circuit]` (see [`super::ranges`]): parts one can buy
 /// and a bench supply (1 ohm to 1 Gohm, 1 pF to 10 mF, up to 100 V), diodes from the

@@ -524,3 +524,19 @@ fn a_subnormal_alpha_has_its_resting_state() {
     let states = net.initial_states(&m);
     assert!(states.iter().all(|(v, w)| v.is_finite() && w.is_finite()));
 }
+
+#[test]
+fn circuits_whose_time_scales_outrun_the_budget_are_refused() {
+    // In range one by one, but the slow time 3e6 fast times (or R1 charging C1 in 1e-3 of one).
+    for (set, key) in [
+        ("circuit.c1=1e-12", "circuit.c2"),
+        ("circuit.c2=1e-2", "circuit.c2"),
+        ("circuit.r4=1e9", "circuit.c2"),
+        ("circuit.r1=1", "circuit.r1"),
+    ] {
+        let e = err("", &[set]);
+        assert!(e.contains(&format!("{key} = ")), "{set}: {e}");
+    }
+    // The schematic and the breadboard build pass.
+    Model::from_toml_str("", "m.toml", &["circuit.scale=breadboard"]).unwrap();
+}
