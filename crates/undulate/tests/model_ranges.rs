@@ -46,35 +46,44 @@ fn run(args: &[String]) -> Outcome {
     }
 }
 
-/// A model file in which the generic key exists, and the concrete key for it.
-fn place(generic: &str, dir: &Path) -> (PathBuf, String) {
-    let custom = "[network]\ntopology = \"custom\"\n\
-        [[network.neurons]]\nname = \"V0\"\nclass = \"head\"\ndrive = 0.0\npair = 0\n\
-        [[network.neurons]]\nname = \"D0\"\nclass = \"head\"\npair = 0\n\
-        [[network.edges]]\nfrom = \"V0\"\nto = \"D0\"\nD = -0.2\n\
-        [[network.edges]]\nfrom = \"D0\"\nto = \"V0\"\nD = -0.2\n\
-        [initial]\nV0 = [1.0, -0.49]\nD0 = [1.0, -0.51]\n";
+/// A model file in which the generic key exists, and the `--set` for `value` (`None` where the
+/// value is written into the file: array entries cannot be set one by one).
+fn place(generic: &str, value: &str, dir: &Path, n: usize) -> (PathBuf, Option<String>) {
+    let custom = |drive: &str, pair: &str, d: &str| {
+        format!(
+            "[network]\ntopology = \"custom\"\n\
+             [[network.neurons]]\nname = \"V0\"\nclass = \"head\"\ndrive = {drive}\npair = {pair}\n\
+             [[network.neurons]]\nname = \"D0\"\nclass = \"head\"\npair = 0\n\
+             [[network.edges]]\nfrom = \"V0\"\nto = \"D0\"\nD = {d}\n\
+             [[network.edges]]\nfrom = \"D0\"\nto = \"V0\"\nD = -0.2\n\
+             [initial]\nV0 = [1.0, -0.49]\nD0 = [1.0, -0.51]\n"
+        )
+    };
     let ml = "[neurons.head]\nmodel = \"morris_lecar\"\n[neurons.body]\nmodel = \"morris_lecar\"\n";
     let elastic = "[body]\nmechanics = \"elastic\"\n[proprioception]\ngain = 0.1\n";
-    let (name, text) =
-        if generic.starts_with("network.neurons.") || generic.starts_with("network.edges.") {
-            ("custom.toml", custom)
-        } else if generic.contains(".morris_lecar.") {
-            ("ml.toml", ml)
-        } else if generic.starts_with("body.")
-            || generic.starts_with("proprioception.")
-            || generic.starts_with("environment.")
-        {
-            ("elastic.toml", elastic)
-        } else {
-            ("default.toml", "")
-        };
-    let path = dir.join(name);
+    let (text, set) = match generic {
+        "network.neurons.*.drive" => (custom(value, "0", "-0.2"), None),
+        "network.neurons.*.pair" => (custom("0.0", value, "-0.2"), None),
+        "network.edges.*.D" => (custom("0.0", "0", value), None),
+        "initial.*" => (String::new(), Some(format!("initial.V0=[{value}, -0.49]"))),
+        g => {
+            let text = if g.contains(".morris_lecar.") {
+                ml
+            } else if g.starts_with("body.")
+                || g.starts_with("proprioception.")
+                || g.starts_with("environment.")
+            {
+                elastic
+            } else {
+                ""
+            };
+            let key = g.replacen("neurons.*.", "neurons.head.", 1);
+            (text.to_string(), Some(format!("{key}={value}")))
+        }
+    };
+    let path = dir.join(format!("case{n}.toml"));
     std::fs::write(&path, text).unwrap();
-    let key = generic
-        .replacen("neurons.*.", "neurons.head.", 1)
-        .replace(".*.", ".0.");
-    (path, key)
+    (path, set)
 }
 
 /// The values tried: both bounds, just outside both, the middle, and the extremes of f64.
@@ -126,40 +135,43 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
     let out = dir.path().join("out");
     let mut cases = Vec::new();
     for (generic, range) in all_ranges() {
-        // The circuit keys are read by the circuit commands, below; the time span by the
-        // short runs themselves.
+        // The circuit keys are read by the circuit commands, below.
         if generic.starts_with("circuit.") {
             continue;
         }
-        let (file, key) = place(generic, dir.path());
         for value in values(&range, is_integer(generic)) {
-            cases.push((file.clone(), key.clone(), value));
+            let (file, set) = place(generic, &value, dir.path(), cases.len());
+            cases.push((generic, value, file, set));
         }
     }
     assert!(cases.len() > 300, "{}", cases.len());
     let mut slowest = Duration::ZERO;
-    for (file, key, value) in &cases {
+    for (generic, value, file, set) in &cases {
+        // Short runs, and a step budget that a short run cannot need (the default, 1e7 steps,
+        // is minutes of a run that will not finish).
         let mut sets: Vec<String> = Vec::new();
-        if !key.starts_with("simulation.") {
-            sets.extend([
-                "simulation.t_end=20".into(),
-                "simulation.samples=201".into(),
-            ]);
-        } else if key != "simulation.samples" {
+        if !generic.starts_with("simulation.") {
+            sets.push("simulation.t_end=20".into());
+        }
+        if *generic != "simulation.samples" {
             sets.push("simulation.samples=201".into());
         }
+        if *generic != "solver.max_steps" {
+            sets.push("solver.max_steps=200000".into());
+        }
         // The key under test comes last, so it is the one an error names.
-        sets.push(format!("{key}={value}"));
+        sets.extend(set.iter().cloned());
         let set_args: Vec<String> = sets
             .iter()
             .flat_map(|s| ["--set".into(), s.clone()])
             .collect();
+        let case = format!("{generic} = {value}");
         let mut check = vec!["model".into(), "check".into(), file.display().to_string()];
         check.extend(set_args.iter().cloned());
         let c = run(&check);
         assert!(
             !c.stderr.contains("panicked"),
-            "model check {key}={value}: {}",
+            "model check {case}: {}",
             c.stderr
         );
         let mut sim = vec![
@@ -173,32 +185,28 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
         slowest = slowest.max(s.took);
         assert!(
             !s.stderr.contains("panicked"),
-            "simulate {key}={value}: {}",
-            s.stderr
-        );
-        assert_eq!(
-            s.stderr.trim().lines().count() <= 1,
-            true,
-            "simulate {key}={value}: more than one line: {}",
+            "simulate {case}: {}",
             s.stderr
         );
         if c.ok {
             assert!(
                 s.ok || s.stderr.contains("step"),
-                "model check accepts {key}={value}, simulate fails otherwise than on the step budget: {}",
+                "model check accepts {case}, simulate fails otherwise than on the step budget: {}",
                 s.stderr
             );
         } else {
             let line = c.stderr.trim();
+            assert_eq!(line.lines().count(), 1, "{case}: {line}");
             assert!(
                 !s.ok,
-                "model check refuses {key}={value} ({line}), simulate accepts it"
+                "model check refuses {case} ({line}), simulate accepts it"
             );
+            assert_eq!(s.stderr.trim().lines().count(), 1, "{case}: {}", s.stderr);
             // The same refusal (the check's line may carry the file name in front).
             let reason = line.rsplit_once(": ").map_or(line, |(_, r)| r);
             assert!(
                 s.stderr.contains(reason),
-                "{key}={value}: model check says {line:?}, simulate {:?}",
+                "{case}: model check says {line:?}, simulate {:?}",
                 s.stderr.trim()
             );
         }
@@ -228,7 +236,9 @@ fn circuit_experiments_at_the_range_bounds_end_within_the_budget() {
                 set.clone(),
             ]);
             assert!(!c.stderr.contains("panicked"), "{set}: {}", c.stderr);
-            assert!(c.stderr.trim().lines().count() <= 1, "{set}: {}", c.stderr);
+            if !c.ok {
+                assert_eq!(c.stderr.trim().lines().count(), 1, "{set}: {}", c.stderr);
+            }
             if !range.contains(x) {
                 assert!(!c.ok && c.stderr.contains(generic), "{set}: {}", c.stderr);
             }
