@@ -79,7 +79,7 @@ fn bad_environment_values_are_one_line_errors() {
         ),
         (
             "environment.c_normal=0.1",
-            "environment.c_tangential = 0.0: must be positive",
+            "environment.c_normal = 0.1: needs environment.c_tangential too",
         ),
         (
             "environment.seconds_per_unit=0",

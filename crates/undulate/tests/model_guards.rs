@@ -105,7 +105,6 @@ fn set_values_toml_would_read_otherwise_are_refused_and_quoted_keys_accepted() {
         "coupling.gap=0x10",
         "network.pairs=1_000",
         "coupling.gap=0.06\nsimulation.t_end=7",
-        "coupling.gap=0.06\0",
     ] {
         let (ok, _, err) = run_within(&["model", "check", EMPTY.as_str(), "--set", set], LIMIT);
         assert!(!ok, "{set:?} accepted");

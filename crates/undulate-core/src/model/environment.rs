@@ -67,17 +67,29 @@ impl EnvironmentConfig {
                 "must be between 0 (water) and 1 (agar)",
             ));
         }
+        let pair = [
+            ("environment.c_tangential", self.c_tangential),
+            ("environment.c_normal", self.c_normal),
+        ];
+        // Each coefficient against its range first, so that the error names the one given.
+        for (k, v) in pair {
+            let (_, r) = RANGES
+                .iter()
+                .find(|(key, _)| *key == k)
+                .expect("both coefficients have a range");
+            super::ranges::check(k, v, r)?;
+        }
         let from_medium = self.c_tangential == 0.0 && self.c_normal == 0.0;
         if !from_medium {
-            for (k, v) in [
-                ("environment.c_tangential", self.c_tangential),
-                ("environment.c_normal", self.c_normal),
-            ] {
-                if !(v.is_finite() && v > 0.0) {
+            for (i, (k, v)) in pair.into_iter().enumerate() {
+                let (given, x) = pair[1 - i];
+                if !(v > 0.0) {
                     return Err(super::violation(
-                        k,
-                        super::fmt_f(v),
-                        "must be positive and finite (set both coefficients, or both to 0 to take them from environment.medium)",
+                        given,
+                        super::fmt_f(x),
+                        format!(
+                            "needs {k} too (set both coefficients, or both to 0 to take them from environment.medium)"
+                        ),
                     ));
                 }
             }
