@@ -162,7 +162,19 @@ fn range_errors_name_the_key() {
         "circuit.c1=5e-324",
     ] {
         let key = set.split('=').next().unwrap();
-        let (ok, _, err) = run_within(&["model", "check", EMPTY.as_str(), "--set", set], LIMIT);
+        // The head a Morris-Lecar class, so that its keys are read (the others do not mind).
+        let (ok, _, err) = run_within(
+            &[
+                "model",
+                "check",
+                EMPTY.as_str(),
+                "--set",
+                "neurons.head.model=morris_lecar",
+                "--set",
+                set,
+            ],
+            LIMIT,
+        );
         assert!(
             !ok && err.contains(&format!("{key} = ")) && err.contains("must be"),
             "{set}: {err}"

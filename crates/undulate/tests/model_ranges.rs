@@ -189,11 +189,16 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
             s.stderr
         );
         if c.ok {
+            // A solve may still fail, but only as a solver fails: on its step budget, or with
+            // a state that blew up under a loose error control; in one line.
             assert!(
-                s.ok || s.stderr.contains("step"),
-                "model check accepts {case}, simulate fails otherwise than on the step budget: {}",
+                s.ok || s.stderr.contains("step") || s.stderr.contains("non-finite"),
+                "model check accepts {case}, simulate fails otherwise than a solver fails: {}",
                 s.stderr
             );
+            if !s.ok {
+                assert_eq!(s.stderr.trim().lines().count(), 1, "{case}: {}", s.stderr);
+            }
         } else {
             let line = c.stderr.trim();
             assert_eq!(line.lines().count(), 1, "{case}: {line}");

@@ -318,6 +318,25 @@ impl CircuitConfig {
     /// the resistors into the membrane. Past these ratios a transient takes more steps than
     /// the solver's budget (the breadboard factor scales both sides alike).
     fn validate_time_scales(&self) -> Result<(), Violation> {
+        // The parts these ratios read, against their own ranges first: the error names the
+        // part out of range rather than the ratio it spoils.
+        for (k, x) in [
+            ("circuit.c1", self.c1),
+            ("circuit.c2", self.c2),
+            ("circuit.r1", self.r1),
+            ("circuit.r3", self.r3),
+            ("circuit.r4", self.r4),
+            ("circuit.rf", self.rf),
+            ("circuit.rg", self.rg),
+            ("circuit.r_gap", self.r_gap),
+            ("circuit.r_head", self.r_head),
+            ("circuit.r_body", self.r_body),
+            ("circuit.breadboard_factor", self.breadboard_factor),
+        ] {
+            if let Some((_, r)) = RANGES.iter().find(|(key, _)| *key == k) {
+                super::ranges::check(k, x, r)?;
+            }
+        }
         let gain = 1.0 + self.rf / self.rg;
         let t = (2.0 / 3.0) * self.c1 * self.r3 / (gain - 1.0);
         let ratio = self.r4 * self.c2 / t;

@@ -265,7 +265,7 @@ pub const RANGES: &[(&str, super::ranges::Range)] = {
         ("simulation.t_end", closed(-1e9, 1e9, "time units")),
         ("simulation.samples", closed(2.0, 1e12, "samples")),
         ("solver.rtol", closed(1e-14, 1.0, "")),
-        ("solver.atol", closed(1e-15, 1e3, "")),
+        ("solver.atol", closed(1e-15, 1.0, "")),
         ("solver.max_step", positive(f64::INFINITY, "time units")),
         ("solver.max_steps", closed(1.0, 1e12, "steps")),
         // The slow time scale and the gate's decay: beyond 100 the slow variable is the fast
