@@ -140,6 +140,13 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
             continue;
         }
         for value in values(&range, is_integer(generic)) {
+            // A chain of 10^6 pairs passes the memory check on a large machine and then runs
+            // for minutes: its bound is the run's wall-time deadline, not a model range (and
+            // not this test's to wait for).
+            if generic == "network.pairs" && value.parse::<f64>().is_ok_and(|x| x > 1e4 && x <= 1e6)
+            {
+                continue;
+            }
             let (file, set) = place(generic, &value, dir.path(), cases.len());
             cases.push((generic, value, file, set));
         }

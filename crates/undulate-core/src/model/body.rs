@@ -171,7 +171,7 @@ pub const RANGES: &[(&str, super::ranges::Range)] = {
             "body.kappa",
             closed(-100.0, 100.0, "radians per unit of drive"),
         ),
-        ("body.segments", closed(0.0, 1000.0, "segments")),
+        ("body.segments", closed(0.0, 100.0, "segments")),
         ("body.width", positive(1.0, "body lengths")),
         ("body.length_mm", positive(1e3, "millimetres")),
         // Soft gels (1 Pa) to bone (1e10 Pa); the worm: 3.8e3 to 1e5 Pa.
