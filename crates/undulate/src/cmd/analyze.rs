@@ -86,6 +86,7 @@ pub fn run(args: Args) -> Result<()> {
             .unwrap_or(model.environment.seconds_per_unit),
         ..opts
     };
+    super::common::check_frame_step(args.frame_step, model.simulation.dt())?;
     let sim = super::common::simulate(&loaded)?;
     let record = analyze(model, loaded.provenance, &sim, &opts)?;
     for note in &record.notes {
