@@ -245,6 +245,40 @@ const LEGACY_TEMPORARIES: [&str; 3] = ["trajectory.csv", "trajectory.npz", "run.
 /// when the process is interrupted.
 static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
 
+/// Held through every [`OutputSet::commit`] and by [`remove_pending_outputs`], so that a signal
+/// handler waits for a commit under way to finish (the new pair) instead of removing its staging
+/// folder half-way, after the old descriptor is gone (no pair at all).
+static COMMITTING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Set by [`remove_pending_outputs`]: no staging folder is made, and no commit starts, after it.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn interrupted() -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::Interrupted, "interrupted by a signal")
+}
+
+/// Environment variable that makes [`OutputSet::commit`] announce each of its steps on stderr
+/// (`undulate: commit step K: WHAT`) and pause that many milliseconds before it, so that a test
+/// can interrupt a commit at every step. Unset, a commit neither prints nor waits.
+pub const COMMIT_PAUSE_ENV: &str = "UNDULATE_TEST_COMMIT_PAUSE_MS";
+
+/// The pause of [`COMMIT_PAUSE_ENV`], when set.
+fn commit_pause() -> Option<std::time::Duration> {
+    std::env::var(COMMIT_PAUSE_ENV)
+        .ok()?
+        .parse::<u64>()
+        .ok()
+        .map(std::time::Duration::from_millis)
+}
+
+/// One step of a commit for [`COMMIT_PAUSE_ENV`].
+fn commit_step(pause: Option<std::time::Duration>, k: usize, what: &str) {
+    if let Some(d) = pause {
+        eprintln!("undulate: commit step {k}: {what}");
+        std::thread::sleep(d);
+    }
+}
+
 /// A run's output files, committed together into a destination folder.
 ///
 /// Every file is written into a staging folder inside the destination (same file system), each
@@ -255,7 +289,10 @@ static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new(
 /// old one with the old files, or the new one with the new files, or there is none); no file in
 /// the destination is half-written. An interrupted run leaves either its staging folder, which
 /// [`remove_pending_outputs`] removes on SIGINT/SIGTERM and the next [`OutputSet::begin`] in that
-/// destination removes after a kill -9, or new data files without a descriptor.
+/// destination removes after a kill -9, or new data files without a descriptor. A signal handler
+/// that calls [`remove_pending_outputs`] never interrupts a commit: a signal before the commit
+/// leaves the old pair intact (the commit then refuses to start), one during it waits for the new
+/// pair.
 pub struct OutputSet {
     dest: PathBuf,
     staging: Option<tempfile::TempDir>,
@@ -271,12 +308,19 @@ impl OutputSet {
         };
         std::fs::create_dir_all(dest).map_err(err)?;
         remove_stale(dest);
+        // Made and registered under the lock that a signal handler takes before it removes the
+        // registered folders, so that none is made between the two.
+        let mut pending = lock_pending();
+        if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+            return Err(err(interrupted()));
+        }
         let staging = tempfile::Builder::new()
             .prefix(&format!("{STAGING_PREFIX}{}.", std::process::id()))
             .suffix(".tmp")
             .tempdir_in(dest)
             .map_err(err)?;
-        lock_pending().push(staging.path().to_path_buf());
+        pending.push(staging.path().to_path_buf());
+        drop(pending);
         Ok(OutputSet {
             dest: dest.to_path_buf(),
             staging: Some(staging),
@@ -304,21 +348,33 @@ impl OutputSet {
         };
         let at = |path: PathBuf| move |source| OutputError { path, source };
         let stage = staging.path().to_path_buf();
+        let pause = commit_pause();
+        commit_step(pause, 0, "sync the staging folder");
+        let committing = COMMITTING.lock().unwrap_or_else(|e| e.into_inner());
+        if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) || !lock_pending().contains(&stage)
+        {
+            // A signal handler has removed the staging folder: the old pair stays as it is.
+            return Err(at(stage)(interrupted()));
+        }
         sync_dir(&stage).map_err(at(stage.clone()))?;
         let old = self.dest.join(descriptor);
+        commit_step(pause, 1, "remove the old descriptor");
         match std::fs::remove_file(&old) {
             Ok(()) => sync_dir(&self.dest).map_err(at(self.dest.clone()))?,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
             Err(e) => return Err(at(old)(e)),
         }
-        for name in files.iter().chain(std::iter::once(&descriptor)) {
+        for (k, name) in files.iter().chain(std::iter::once(&descriptor)).enumerate() {
+            commit_step(pause, k + 2, &format!("move {name}"));
             let to = self.dest.join(name);
             std::fs::rename(stage.join(name), &to).map_err(at(to.clone()))?;
             sync_dir(&self.dest).map_err(at(self.dest.clone()))?;
         }
+        commit_step(pause, files.len() + 2, "remove the staging folder");
         lock_pending().retain(|p| *p != stage);
-        staging.close().map_err(at(stage))?;
-        Ok(())
+        let closed = staging.close().map_err(at(stage));
+        drop(committing);
+        closed
     }
 }
 
@@ -337,11 +393,43 @@ fn lock_pending() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
 }
 
 /// Removes the staging folders of this process's runs in progress: for a signal handler, just
-/// before the process ends (their files would otherwise outlive it).
+/// before the process ends (their files would otherwise outlive it). It waits for a commit under
+/// way to finish, and no staging folder is made and no commit starts after it: the lock it takes
+/// stays taken, for the process is about to end ([`wait_if_interrupted`] waits for that).
 pub fn remove_pending_outputs() {
+    let committing = COMMITTING.lock().unwrap_or_else(|e| e.into_inner());
+    std::mem::forget(committing);
+    INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
     let pending = std::mem::take(&mut *lock_pending());
     for p in pending {
-        let _ = std::fs::remove_dir_all(p);
+        // The run may still be writing into the folder: renamed first, it takes no new file
+        // (a writer creates its files by the old path), and the removal is repeated while a
+        // file created just before the rename appears in it.
+        let gone = p.with_extension("gone.tmp");
+        let target = if std::fs::rename(&p, &gone).is_ok() {
+            gone
+        } else {
+            p
+        };
+        for _ in 0..100 {
+            match std::fs::remove_dir_all(&target) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => continue,
+                _ => break,
+            }
+        }
+    }
+}
+
+/// Once [`remove_pending_outputs`] has started (a signal is being handled), blocks until the
+/// handler ends the process, so that the run does not end first with the error that the removal
+/// of its files caused (or with the success of a commit that the signal waited for). Returns at
+/// once otherwise. For the end of `main`.
+pub fn wait_if_interrupted() {
+    if INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+        let _held_by_the_handler = COMMITTING.lock();
+        loop {
+            std::thread::park();
+        }
     }
 }
 

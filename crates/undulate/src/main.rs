@@ -120,6 +120,8 @@ fn main() -> ExitCode {
         Command::Fit(a) => cmd::fit::run(a),
         Command::Serve(a) => cmd::serve::run(a),
     };
+    // A signal being handled ends the process as the signal does, not with this result.
+    undulate_core::output::wait_if_interrupted();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
