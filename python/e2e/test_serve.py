@@ -259,3 +259,90 @@ def test_a_sweep_runs_with_progress_and_a_cell_loads_its_model(page, tmp_path):
     settle(page)
     assert page.locator('#sliders input[type=number][name="coupling.gap"]').input_value() == "0.09"
     assert page.locator('#sliders input[type=number][name="coupling.head_inhibition"]').input_value() == "-0.1"
+
+
+def raw_request(url, path, method="GET", headers=None, body=None):
+    """(status, body) of one request with exactly these headers (urllib would add its own Host)."""
+    import http.client
+    from urllib.parse import urlsplit
+
+    u = urlsplit(url)
+    c = http.client.HTTPConnection(u.hostname, u.port, timeout=60)
+    c.putrequest(method, path, skip_host=True, skip_accept_encoding=True)
+    for k, v in (headers or {}).items():
+        c.putheader(k, v)
+    data = body.encode() if body is not None else None
+    if data is not None:
+        c.putheader("Content-Length", str(len(data)))
+    c.endheaders(data)
+    r = c.getresponse()
+    out = (r.status, r.read())
+    c.close()
+    return out
+
+
+def test_the_door_refuses_foreign_hosts_origins_and_plain_text(server):
+    url = server["url"]
+    host = url.split("//", 1)[1].rstrip("/")
+    body = json.dumps({"set": {"network.pairs": 2, "simulation.t_end": 2, "simulation.samples": 50}})
+    status, text = raw_request(url, "/api/model", headers={"Host": "evil.example"})
+    assert status == 403 and b"Host" in text, text
+    status, text = raw_request(url, "/api/simulate", "POST",
+                               {"Host": host, "Content-Type": "text/plain"}, body)
+    assert status == 415, text
+    status, text = raw_request(url, "/api/simulate", "POST",
+                               {"Host": host, "Content-Type": "application/json",
+                                "Origin": "http://evil.example"}, body)
+    assert status == 403 and b"Origin" in text, text
+    status, _ = raw_request(url, "/api/simulate", "POST",
+                            {"Host": host, "Content-Type": "application/json",
+                             "Origin": f"http://{host}"}, body)
+    assert status == 200
+    alive(server)
+
+
+@pytest.fixture(scope="module")
+def token_server(tmp_path_factory):
+    err_path = tmp_path_factory.mktemp("serve-token") / "stderr.txt"
+    err = open(err_path, "w")
+    proc = subprocess.Popen(
+        [BIN, "serve", "--port", "0", "--token", "e2e-token-42"],
+        stdout=subprocess.PIPE,
+        stderr=err,
+        text=True,
+    )
+    line = proc.stdout.readline().strip()
+    assert line.startswith("serving http://127.0.0.1:") and line.endswith("/?token=e2e-token-42"), (
+        line, err_path.read_text())
+    url = line.split(" ", 1)[1]
+    yield {"url": url, "base": url.split("?", 1)[0], "proc": proc, "stderr": err_path}
+    proc.terminate()
+    proc.wait(timeout=10)
+    err.close()
+
+
+def test_with_a_token_the_page_works_from_the_printed_url_and_nothing_without_it(browser, token_server):
+    base = token_server["base"]
+    for path in ["/", "/api/model", "/assets/app.js"]:
+        status, _ = raw_request(base, path, headers={"Host": base.split("//", 1)[1].rstrip("/")})
+        assert status == 401, path
+    # The printed URL: the page, its assets and its API requests all carry the token's cookie.
+    ctx = browser.new_context(viewport={"width": 1500, "height": 1250}, bypass_csp=True)
+    pg = ctx.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(token_server["url"])
+    pg.wait_for_function("document.body.dataset.drawnGeneration !== undefined", timeout=TIMEOUT_MS)
+    settle(pg)
+    assert float(metric(pg, "period")) == pytest.approx(37.7, abs=0.3)
+    set_number(pg, "coupling.gap", 0.06)
+    settle(pg)
+    assert errors == [], errors
+    ctx.close()
+    # A page opened without the token gets nothing.
+    ctx = browser.new_context()
+    pg = ctx.new_page()
+    resp = pg.goto(base)
+    assert resp.status == 401
+    ctx.close()
+    assert token_server["proc"].poll() is None, token_server["stderr"].read_text()

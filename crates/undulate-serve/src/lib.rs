@@ -22,6 +22,11 @@
 //! | `POST /api/export/{toml,csv,wcon,gif}` | the same body: the model or the run as a file |
 //! | `POST /api/sweep` | a one- or two-parameter grid, progress as server-sent events |
 //!
+//! Every request passes the door first ([`guard`]): its `Host` must name this server (DNS
+//! rebinding), its `Origin`, when sent, must be this server's, a `POST` must be
+//! `application/json`, and beyond loopback (or with `--token`) it must carry the token; a panic
+//! in a handler answers 500 and the server goes on.
+//!
 //! Abuse is refused before any work: a body over [`Limits::max_body_bytes`] answers 413, a model
 //! beyond the limits (pairs, samples, time span, frames) or a sweep beyond
 //! [`Limits::max_sweep_runs`] answers 422, always with `{"error": "<one line>"}`, the line the
@@ -34,6 +39,7 @@
 pub mod api;
 pub mod assets;
 pub mod draw;
+pub mod guard;
 pub mod limits;
 pub mod peer;
 pub mod pool;
@@ -114,12 +120,29 @@ pub fn router(state: Arc<AppState>) -> axum::Router {
     api::routes(state.clone()).merge(assets::routes())
 }
 
-/// Serves `state` on `listener` until the process ends. Each connection's socket is recorded
-/// ([`peer::Peer`]) so that a request whose client goes away stops its work.
+/// Serves `state` on `listener` until the process ends, behind the guard of its address
+/// without a token ([`guard::Guard::new`]; beyond loopback use [`serve_guarded`], whose caller
+/// knows the token).
 pub async fn serve(listener: tokio::net::TcpListener, state: Arc<AppState>) -> std::io::Result<()> {
+    let guard = guard::Guard::new(listener.local_addr()?, None).map_err(std::io::Error::other)?;
+    serve_guarded(listener, state, guard).await
+}
+
+/// Serves `state` on `listener` until the process ends, every request through `guard` (Host,
+/// Origin, content type, token; a handler's panic answered as a 500). Each connection's socket
+/// is recorded ([`peer::Peer`]) so that a request whose client goes away stops its work.
+pub async fn serve_guarded(
+    listener: tokio::net::TcpListener,
+    state: Arc<AppState>,
+    guard: guard::Guard,
+) -> std::io::Result<()> {
+    let app = router(state).layer(axum::middleware::from_fn_with_state(
+        Arc::new(guard),
+        guard::door,
+    ));
     axum::serve(
         listener,
-        router(state).into_make_service_with_connect_info::<peer::Peer>(),
+        app.into_make_service_with_connect_info::<peer::Peer>(),
     )
     .await
 }

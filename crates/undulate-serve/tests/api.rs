@@ -231,7 +231,7 @@ fn a_body_over_the_limit_answers_413_before_reading_it() {
     }
     // Declared too large: refused on the header alone.
     let head = format!(
-        "POST /api/simulate HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
+        "POST /api/simulate HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n",
         50 * 1024 * 1024
     );
     let a = raw(s.addr, head.as_bytes());
@@ -242,7 +242,7 @@ fn a_body_over_the_limit_answers_413_before_reading_it() {
     );
     // Without a declared length: cut at the limit as it is read.
     let chunked = format!(
-        "POST /api/simulate HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n{:x}\r\n{big}\r\n0\r\n\r\n",
+        "POST /api/simulate HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n{:x}\r\n{big}\r\n0\r\n\r\n",
         big.len()
     );
     let a = raw(s.addr, chunked.as_bytes());
@@ -378,7 +378,7 @@ fn a_client_that_disconnects_frees_its_work() {
         let mut c = std::net::TcpStream::connect(s.addr).unwrap();
         write!(
             c,
-            "POST /api/simulate HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+            "POST /api/simulate HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
             body.len()
         )
         .unwrap();

@@ -538,7 +538,7 @@ fn the_server_outlives_clients_that_hang_up_mid_answer() {
     // Twenty pipelined requests, then the socket closed before the answers are read: the
     // server's later writes meet a connection the client has reset (EPIPE), as when a page
     // cancels its requests.
-    let requests = "GET /assets/app.js HTTP/1.1\r\nHost: test\r\n\r\n".repeat(20);
+    let requests = "GET /assets/app.js HTTP/1.1\r\nHost: localhost\r\n\r\n".repeat(20);
     for _ in 0..30 {
         let Ok(mut s) = TcpStream::connect(&addr) else {
             break;
@@ -550,7 +550,7 @@ fn the_server_outlives_clients_that_hang_up_mid_answer() {
     std::thread::sleep(Duration::from_millis(300));
     let gone = child.try_wait().unwrap();
     let answer = TcpStream::connect(&addr).and_then(|mut s| {
-        s.write_all(b"GET /api/model HTTP/1.1\r\nHost: test\r\nConnection: close\r\n\r\n")?;
+        s.write_all(b"GET /api/model HTTP/1.1\r\nHost: localhost\r\nConnection: close\r\n\r\n")?;
         let mut text = String::new();
         s.read_to_string(&mut text)?;
         Ok(text)

@@ -1,7 +1,8 @@
 //! `undulate serve`: the model live in the browser. Starts the HTTP server of `undulate-serve`
 //! (the page and its JSON API; docs/serve.md) on `--host:--port` and prints
 //! `serving http://HOST:PORT/` as the first line of standard output (the port the system gave
-//! for `--port 0`).
+//! for `--port 0`; with `?token=...` when requests need the token: beyond loopback, or with
+//! `--token`).
 
 use anyhow::{Context, Result};
 use std::io::Write as _;
@@ -23,6 +24,11 @@ pub struct Args {
     /// Solves at a time (0: one per core).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub workers: usize,
+    /// A token every request must carry (`?token=` in the URL printed, which sets a cookie for
+    /// the page, or `Authorization: token ...`). Beyond loopback one is required, and drawn at
+    /// random when not given.
+    #[arg(long, value_name = "TOKEN")]
+    pub token: Option<String>,
 }
 
 /// Runs `serve` until the process is stopped.
@@ -44,17 +50,21 @@ pub fn run(args: Args) -> Result<()> {
         let addr = listener
             .local_addr()
             .context("cannot read the address listened on")?;
-        let host = if addr.is_ipv6() {
-            format!("[{}]", addr.ip())
-        } else {
-            addr.ip().to_string()
-        };
+        let guard = undulate_serve::guard::Guard::new(addr, args.token)?;
+        if guard.beyond_loopback() {
+            eprintln!(
+                "warning: serving {} beyond this machine: the server has no authentication but \
+                 its token, over plain HTTP, so anyone who can read the URL or the traffic can \
+                 run models here (--host 127.0.0.1 serves this machine only)",
+                addr.ip()
+            );
+        }
         {
             let mut out = std::io::stdout().lock();
-            writeln!(out, "serving http://{host}:{}/", addr.port())?;
+            writeln!(out, "serving {}", guard.url())?;
             out.flush()?;
         }
-        undulate_serve::serve(listener, state)
+        undulate_serve::serve_guarded(listener, state, guard)
             .await
             .context("the server stopped")
     })
