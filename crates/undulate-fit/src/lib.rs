@@ -88,6 +88,16 @@ pub const CURVATURE_RISE: f64 = 4.0;
 /// The checkpoint's file name in the output folder.
 pub const CHECKPOINT: &str = "fit.checkpoint.json";
 
+/// Every file a fit writes into its folder, the descriptor (`fit.json`) first: the order in which
+/// `--force` removes another spec's fit.
+pub const FIT_FILES: [&str; 4] = ["fit.json", "model.toml", "fit.png", CHECKPOINT];
+
+/// The head of a checkpoint file: `{"fnv1a":"HASH","checkpoint":BODY}` where HASH is
+/// [`undulate_core::fingerprint::fnv1a_hex`] of BODY's exact bytes, so that any change to the
+/// file (a truncation, an edited objective) is found before its numbers are used.
+const CHECKSUM_HEAD: &str = "{\"fnv1a\":\"";
+const CHECKSUM_SEP: &str = "\",\"checkpoint\":";
+
 /// Why a fit stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
@@ -105,6 +115,14 @@ pub enum FitError {
         /// The checkpoint file.
         path: String,
         /// What is wrong.
+        message: String,
+    },
+    /// The output folder holds the fit of another spec (or one whose spec cannot be told).
+    #[error("{path}: {message}; choose another folder with -o, or pass --force to replace it")]
+    Folder {
+        /// The folder.
+        path: String,
+        /// Whose fit it holds.
         message: String,
     },
     /// The optimiser refused its options.
@@ -130,6 +148,8 @@ pub struct Options {
     pub stop_after: Option<usize>,
     /// Show a progress bar on stderr (hidden when stderr is not a terminal).
     pub progress: bool,
+    /// Replace the fit of another spec found in the folder (its files are removed first).
+    pub force: bool,
 }
 
 impl Options {
@@ -140,13 +160,18 @@ impl Options {
             resume: false,
             stop_after: None,
             progress: false,
+            force: false,
         }
     }
 }
 
 #[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Checkpoint {
     spec_fingerprint: String,
+    /// The spec file, for the message that refuses another spec's folder.
+    #[serde(default)]
+    spec: String,
     seed: u64,
     generations: usize,
     /// `(scaled candidate, objective)`, sorted by the candidate's bits.
@@ -319,14 +344,61 @@ fn objectives_at(spec: &FitSpec, rs: &[Vec<f64>]) -> Vec<f64> {
         .collect()
 }
 
-fn read_checkpoint(path: &Path, spec: &FitSpec) -> Result<Checkpoint, FitError> {
+/// The text of a checkpoint file: the checksum, then the body.
+fn checkpoint_text(c: &Checkpoint) -> std::io::Result<String> {
+    let body = serde_json::to_string(c).map_err(std::io::Error::other)?;
+    let hash = undulate_core::fingerprint::fnv1a_hex(body.bytes());
+    Ok(format!("{CHECKSUM_HEAD}{hash}{CHECKSUM_SEP}{body}}}\n"))
+}
+
+/// Reads a checkpoint file, checks its checksum and its numbers; every error is one line that
+/// names the file.
+fn read_checkpoint_file(path: &Path) -> Result<Checkpoint, FitError> {
     let bad = |message: String| FitError::Checkpoint {
         path: path.display().to_string(),
         message,
     };
     let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-    let c: Checkpoint =
-        serde_json::from_str(&text).map_err(|e| bad(format!("not a fit checkpoint: {e}")))?;
+    let damaged = |why: &str| {
+        bad(format!(
+            "damaged ({why}): not a checkpoint that undulate fit wrote, or changed since; remove it, or start afresh without --resume"
+        ))
+    };
+    if text.trim().is_empty() {
+        return Err(damaged("empty"));
+    }
+    let rest = text
+        .strip_prefix(CHECKSUM_HEAD)
+        .ok_or_else(|| damaged("no checksum at its start"))?;
+    let (hash, rest) = rest
+        .split_once(CHECKSUM_SEP)
+        .ok_or_else(|| damaged("no checksum at its start"))?;
+    let body = rest
+        .strip_suffix('\n')
+        .unwrap_or(rest)
+        .strip_suffix('}')
+        .ok_or_else(|| damaged("truncated"))?;
+    if undulate_core::fingerprint::fnv1a_hex(body.bytes()) != hash {
+        return Err(damaged("its checksum does not match its contents"));
+    }
+    let c: Checkpoint = serde_json::from_str(body)
+        .map_err(|e| damaged(&format!("not a fit checkpoint: {e}").replace('\n', " ")))?;
+    if let Some((u, f)) = c.evaluations.iter().find(|(u, f)| {
+        !(f.is_finite() && *f >= 0.0 && *f <= FAILED_OBJECTIVE) || u.iter().any(|x| !x.is_finite())
+    }) {
+        return Err(damaged(&format!(
+            "candidate {u:?} has objective {f:e}: a chi-square is between 0 and {FAILED_OBJECTIVE:e}"
+        )));
+    }
+    Ok(c)
+}
+
+fn read_checkpoint(path: &Path, spec: &FitSpec) -> Result<Checkpoint, FitError> {
+    let bad = |message: String| FitError::Checkpoint {
+        path: path.display().to_string(),
+        message,
+    };
+    let c = read_checkpoint_file(path)?;
     if c.spec_fingerprint != spec.fingerprint() {
         return Err(bad(format!(
             "written for another spec or model (fingerprint {}, this spec's {}): start afresh without --resume",
@@ -343,10 +415,79 @@ fn read_checkpoint(path: &Path, spec: &FitSpec) -> Result<Checkpoint, FitError> 
     Ok(c)
 }
 
+/// Whose fit `out` holds: the spec fingerprint and file of its `fit.json`, else of its
+/// checkpoint; `None` for a folder without either. A file that cannot be read answers
+/// `Err(why)`, since the folder's owner cannot then be told.
+fn folder_owner(out: &Path) -> Result<Option<(String, String)>, String> {
+    let json = out.join("fit.json");
+    if json.exists() {
+        let text = std::fs::read_to_string(&json)
+            .map_err(|e| format!("{}: cannot read: {e}", json.display()))?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a fit.json: {e}", json.display()))?;
+        let fp = v["spec_fingerprint"].as_str();
+        let spec = v["spec"].as_str().unwrap_or("?");
+        return match fp {
+            Some(fp) => Ok(Some((fp.to_string(), spec.to_string()))),
+            None => Err(format!("{}: names no spec_fingerprint", json.display())),
+        };
+    }
+    let ck = out.join(CHECKPOINT);
+    if ck.exists() {
+        let c = read_checkpoint_file(&ck).map_err(|e| e.to_string())?;
+        let spec = if c.spec.is_empty() {
+            "?".into()
+        } else {
+            c.spec
+        };
+        return Ok(Some((c.spec_fingerprint, spec)));
+    }
+    Ok(None)
+}
+
+/// Makes `opts.out` this spec's folder: one holding no fit, or this spec's, is taken as it is;
+/// one holding another spec's fit (or a fit whose spec cannot be told) is refused unless
+/// `opts.force`, which removes that fit's files first, so that no result of the old spec is
+/// left beside the new one's checkpoint.
+fn claim_folder(spec: &FitSpec, opts: &Options) -> Result<(), FitError> {
+    let owner = folder_owner(&opts.out);
+    let message = match owner {
+        Ok(None) => return Ok(()),
+        Ok(Some((fp, _))) if fp == spec.fingerprint() => return Ok(()),
+        Ok(Some((fp, other))) => format!(
+            "holds the fit of another spec ({other}, fingerprint {fp}; this spec {} is {})",
+            spec.origin,
+            spec.fingerprint()
+        ),
+        Err(why) => format!("holds a fit whose spec cannot be told ({why})"),
+    };
+    if !opts.force {
+        return Err(FitError::Folder {
+            path: opts.out.display().to_string(),
+            message,
+        });
+    }
+    for f in FIT_FILES {
+        let p = opts.out.join(f);
+        match std::fs::remove_file(&p) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(FitError::Output(undulate_core::output::OutputError {
+                    path: p,
+                    source,
+                }));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Runs the fit described by `spec` into `opts.out`.
 pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
     let n = spec.free.len();
     let ck_path = opts.out.join(CHECKPOINT);
+    claim_folder(spec, opts)?;
     // Every objective known, by the bits of its (unreflected) candidate.
     let cache: Mutex<HashMap<Vec<u64>, f64>> = Mutex::new(HashMap::new());
     let mut from_checkpoint = std::collections::HashSet::new();
@@ -421,14 +562,12 @@ pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
         all.sort_by(|a, b| bits(&a.0).cmp(&bits(&b.0)));
         let ck = Checkpoint {
             spec_fingerprint: spec.fingerprint(),
+            spec: spec.origin.clone(),
             seed: spec.seed,
             generations,
             evaluations: all,
         };
-        write_atomic(&ck_path, |w| {
-            serde_json::to_writer(&mut *w, &ck).map_err(std::io::Error::other)?;
-            writeln!(w)
-        })?;
+        write_atomic(&ck_path, |w| w.write_all(checkpoint_text(&ck)?.as_bytes()))?;
         Ok(())
     };
 
@@ -714,7 +853,7 @@ pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
     let mut toml = format!(
         "# Fitted by undulate fit {} from {} (chi2 {}).\n",
         undulate_core::VERSION,
-        spec.origin,
+        undulate_core::foreign::comment_line(&spec.origin),
         undulate_core::output::fmt_float(fitted.chi2)
     );
     if spec.circuit.is_some() {

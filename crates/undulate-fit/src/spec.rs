@@ -30,6 +30,18 @@ pub const UNIT_COMPONENTS: [&str; 5] = ["c1", "c2", "r1", "r3", "r4"];
 /// real worms: not a model key, an option of the analysis.
 pub const TIME_SCALE_KEY: &str = "analysis.seconds_per_unit";
 
+/// The largest `optimizer.population`: CMA-ES's default for ten parameters is 10, and
+/// populations beyond a few hundred only slow a generation down.
+pub const MAX_POPULATION: usize = 1000;
+
+/// The largest `optimizer.generations`.
+pub const MAX_GENERATIONS: usize = 100_000;
+
+/// The most candidates a fit may evaluate (`generations x population`): each is a simulation,
+/// and the checkpoint records every one (a million candidates of ten parameters are about 250 MB
+/// of JSON).
+pub const MAX_EVALUATIONS: u64 = 1_000_000;
+
 /// The units of the scope setup.
 pub const UNITS: [&str; 2] = ["CH1", "CH2"];
 
@@ -316,11 +328,27 @@ impl FitSpec {
                         fmt_num(window)
                     )));
                 }
-                let recordings = [c.ch1, c.ch2]
-                    .into_iter()
-                    .flatten()
-                    .map(|s| resolve(&s))
-                    .collect();
+                let mut recordings = Vec::new();
+                for (key, file) in [("circuit.ch1", c.ch1), ("circuit.ch2", c.ch2)] {
+                    let Some(file) = file else { continue };
+                    let path = resolve(&file);
+                    match std::fs::metadata(&path) {
+                        Ok(m) if m.is_file() => {}
+                        Ok(_) => {
+                            return Err(err(format!(
+                                "{key} = {file:?}: {} is not a file",
+                                path.display()
+                            )));
+                        }
+                        Err(e) => {
+                            return Err(err(format!(
+                                "{key} = {file:?}: cannot read {}: {e}",
+                                path.display()
+                            )));
+                        }
+                    }
+                    recordings.push(path);
+                }
                 Ok(CircuitSetup {
                     r_c,
                     window,
@@ -358,6 +386,12 @@ impl FitSpec {
                             "{at}: unknown unit component `{comp}`{} (a unit's components: {})",
                             did_you_mean(comp, UNIT_COMPONENTS),
                             UNIT_COMPONENTS.join(", ")
+                        )));
+                    }
+                    if model_key_is_integer(&base, &f.key) {
+                        return Err(err(format!(
+                            "{at}: a whole-number key cannot be free: the search moves every free key continuously; \
+                             fix it with `set` (one fit per value to compare several)"
                         )));
                     }
                     model_value(&base, &f.key).ok_or_else(|| {
@@ -506,6 +540,13 @@ impl FitSpec {
                     let path = resolve(file);
                     let s = undulate_analysis::series::read_series(&path, &column)
                         .map_err(|e| err(format!("{at}: {e}")))?;
+                    if let Some((i, v)) = s.x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                        return Err(err(format!(
+                            "{at}: {}: column {column:?}, sample {}: {v} is not a finite number (a trace target compares every sample)",
+                            path.display(),
+                            i + 1
+                        )));
+                    }
                     let tt = s.t.ok_or_else(|| {
                         err(format!(
                             "{at}: {}: no `t` column: a trace target needs sample times",
@@ -556,13 +597,24 @@ impl FitSpec {
             step: o.step.unwrap_or(0.25),
             hessian_step: o.hessian_step.unwrap_or(0.01),
         };
-        if budget.generations == 0 {
-            return Err(err("optimizer.generations = 0: must be at least 1".into()));
-        }
-        if budget.population < 2 {
+        if !(1..=MAX_GENERATIONS).contains(&budget.generations) {
             return Err(err(format!(
-                "optimizer.population = {}: must be at least 2",
+                "optimizer.generations = {}: must be between 1 and {MAX_GENERATIONS}",
+                budget.generations
+            )));
+        }
+        if !(2..=MAX_POPULATION).contains(&budget.population) {
+            return Err(err(format!(
+                "optimizer.population = {}: must be between 2 and {MAX_POPULATION}",
                 budget.population
+            )));
+        }
+        let evaluations = budget.generations as u64 * budget.population as u64;
+        if evaluations > MAX_EVALUATIONS {
+            return Err(err(format!(
+                "optimizer.generations x population = {} x {} = {evaluations} candidates: at most {MAX_EVALUATIONS} \
+                 (each is a simulation; the checkpoint keeps them all)",
+                budget.generations, budget.population
             )));
         }
         for (k, v, hi) in [
@@ -646,16 +698,26 @@ pub fn component_of(model: &Model, comp: &str) -> f64 {
 
 /// The numeric value of a dotted model key in the resolved model, if it is one.
 pub fn model_value(model: &Model, key: &str) -> Option<f64> {
+    match model_leaf(model, key)? {
+        toml::Value::Float(x) => Some(x),
+        toml::Value::Integer(i) => Some(i as f64),
+        _ => None,
+    }
+}
+
+/// Whether `key` is one of the model's whole-number keys (`network.pairs`, `simulation.samples`,
+/// ...), which a continuous search cannot set.
+pub fn model_key_is_integer(model: &Model, key: &str) -> bool {
+    matches!(model_leaf(model, key), Some(toml::Value::Integer(_)))
+}
+
+fn model_leaf(model: &Model, key: &str) -> Option<toml::Value> {
     let table = model.to_table();
     let mut cur: &toml::Value = table.get(key.split('.').next()?)?;
     for part in key.split('.').skip(1) {
         cur = cur.as_table()?.get(part)?;
     }
-    match cur {
-        toml::Value::Float(x) => Some(*x),
-        toml::Value::Integer(i) => Some(*i as f64),
-        _ => None,
-    }
+    Some(cur.clone())
 }
 
 /// Every numeric dotted key of the resolved model (for suggestions).

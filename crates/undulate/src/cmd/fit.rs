@@ -28,6 +28,10 @@ pub struct Args {
     /// Print fit.json on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Replace the fit of another spec in DIR (its fit.json, model.toml, fit.png and checkpoint
+    /// are removed first); without it such a folder is refused.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `fit`.
@@ -38,6 +42,7 @@ pub fn run(a: Args) -> Result<()> {
         resume: a.resume,
         stop_after: a.stop_after,
         progress: !a.quiet && !a.json,
+        force: a.force,
     };
     let t0 = std::time::Instant::now();
     match undulate_fit::run(&spec, &opts)? {
