@@ -62,8 +62,9 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# XPPAUT model of an undulate network, written by undulate {} from {source}",
-        undulate_core::VERSION
+        "# XPPAUT model of an undulate network, written by undulate {} from {}",
+        undulate_core::VERSION,
+        undulate_core::foreign::comment_line(source)
     );
     let _ = writeln!(
         s,

@@ -11,6 +11,7 @@
 //! the diode.
 
 use crate::network::{CircuitNetwork, StageKind};
+use undulate_core::foreign::{check_word, comment_line};
 use undulate_core::model::InhibitoryDiode;
 use undulate_core::output::fmt_float;
 
@@ -48,14 +49,18 @@ fn num(x: f64) -> String {
     fmt_float(x)
 }
 
-/// The netlist text. `title` becomes the first line (ngspice ignores it as a title).
-pub fn netlist(net: &CircuitNetwork, tr: &Transient, title: &str) -> String {
+/// The netlist text. `title` becomes the first line (ngspice ignores it as a title), with every
+/// line break and control character made a space; the data file, a word of ngspice's control
+/// language (`wrdata FILE`), must pass [`check_data_file`], so that no string can add a line (an
+/// ngspice command such as `shell`) to the netlist.
+pub fn netlist(net: &CircuitNetwork, tr: &Transient, title: &str) -> Result<String, SpiceError> {
+    check_data_file(&tr.data_file)?;
     let c = &net.components;
     let n = net.units.len();
     let vs = num(c.vsat);
     let clip = |expr: String| format!("V = min(max({expr}, -{vs}), {vs})");
     let mut s = String::new();
-    s.push_str(&format!("* {}\n", title.replace('\n', " ")));
+    s.push_str(&format!("* {}\n", comment_line(title)));
     s.push_str(&format!(
         "* {} Keener op-amp neuron unit(s), {} coupling stage(s). Op-amps: ideal closed-loop behavioural sources\n\
          * clipped at +-{} V (supply +-{} V). U1 gain G = {} (divider rf/rg).\n",
@@ -150,7 +155,17 @@ pub fn netlist(net: &CircuitNetwork, tr: &Transient, title: &str) -> String {
         .collect();
     s.push_str(&format!("wrdata {} {}\n", tr.data_file, vecs.join(" ")));
     s.push_str("quit\n.endc\n.end\n");
-    s
+    Ok(s)
+}
+
+/// Checks the file that ngspice's `wrdata` is to write ([`undulate_core::foreign::check_word`]):
+/// the error names it and says why it is refused.
+pub fn check_data_file(name: &str) -> Result<(), SpiceError> {
+    check_word(name).map_err(|reason| SpiceError::Unsafe {
+        what: "the data file",
+        value: name.to_string(),
+        reason,
+    })
 }
 
 /// Node voltages that ngspice wrote: a time column and one column per unit.
@@ -180,6 +195,16 @@ pub enum SpiceError {
         status: String,
         /// The end of its output.
         tail: String,
+    },
+    /// A string cannot be written into a netlist as it is.
+    #[error("{what} {value:?} cannot go into a netlist: {reason}")]
+    Unsafe {
+        /// What the string is.
+        what: &'static str,
+        /// The string.
+        value: String,
+        /// Why.
+        reason: String,
     },
     /// The data file has an unexpected shape.
     #[error("{file}:{line}: {reason}")]
@@ -211,7 +236,7 @@ pub fn run_ngspice(
     let mut tr = tr.clone();
     tr.data_file = "undulate_circuit.data".into();
     let cir = dir.join("undulate_circuit.cir");
-    std::fs::write(&cir, netlist(net, &tr, "undulate cross-check"))
+    std::fs::write(&cir, netlist(net, &tr, "undulate cross-check")?)
         .map_err(|e| SpiceError::Io(format!("cannot write {}: {e}", cir.display())))?;
     let out = std::process::Command::new(exe)
         .arg("-b")

@@ -25,6 +25,7 @@
 
 pub mod coupling;
 pub mod fingerprint;
+pub mod foreign;
 pub mod isa;
 pub mod model;
 pub mod network;

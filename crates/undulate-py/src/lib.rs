@@ -381,7 +381,7 @@ impl PyModel {
             "undulate {} circuit netlist of {} (model {})",
             p.version, p.model_source, p.model_fingerprint
         );
-        Ok(netlist(&net, &tr, &title))
+        netlist(&net, &tr, &title).map_err(|e| ModelError::new_err(e.to_string()))
     }
 
     /// A circuit experiment (`single`, `pair` or `head`) as `undulate circuit experiment --json`

@@ -363,8 +363,8 @@ pub fn render_diffraction(
             "# {} {} model {} overrides [{}] fingerprint {}; intensity relative to the centre (zero frequency)",
             p.program,
             p.version,
-            p.model_source,
-            p.overrides.join(" "),
+            undulate_core::foreign::comment_line(&p.model_source),
+            undulate_core::foreign::comment_line(&p.overrides.join(" ")),
             p.model_fingerprint
         )?;
         let head: Vec<String> = ["t".to_string(), "frame".to_string()]

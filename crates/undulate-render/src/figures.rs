@@ -301,10 +301,10 @@ pub fn png_provenance(p: &Provenance) -> Vec<(&'static str, String)> {
     ]
 }
 
-/// Inserts a provenance comment after an SVG's XML declaration (`--` inside the comment is
-/// broken up, as XML comments cannot hold it).
+/// Inserts a provenance comment after an SVG's XML declaration (its text through
+/// [`undulate_core::foreign::xml_comment`], as XML comments cannot hold `--`).
 pub fn svg_with_provenance(svg: String, p: &Provenance) -> String {
-    let esc = |s: &str| s.replace("--", "- -");
+    let esc = undulate_core::foreign::xml_comment;
     let comment = format!(
         "<!-- {} {} | model {} | overrides [{}] | fingerprint {} -->\n",
         p.program,

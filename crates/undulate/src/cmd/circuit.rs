@@ -30,9 +30,17 @@ pub struct NetlistArgs {
     /// Netlist file (written atomically); stdout without it.
     #[arg(long, short, value_name = "FILE")]
     pub out: Option<PathBuf>,
-    /// File that ngspice's wrdata writes the node voltages to.
-    #[arg(long, value_name = "FILE", default_value = "undulate_circuit.data")]
+    /// File that ngspice's wrdata writes the node voltages to (letters, digits and `._/+-:~,@%=`:
+    /// it is a word of ngspice's command language).
+    #[arg(long, value_name = "FILE", default_value = "undulate_circuit.data", value_parser = data_file)]
     pub data: String,
+}
+
+/// `--data`: a word that ngspice reads as one file name.
+fn data_file(s: &str) -> Result<String, String> {
+    undulate_circuit::netlist::check_data_file(s)
+        .map(|()| s.to_string())
+        .map_err(|e| e.to_string())
 }
 
 /// Which experiment.
@@ -144,7 +152,7 @@ pub fn run(cmd: CircuitCommand) -> Result<()> {
                 loaded.provenance.model_source,
                 loaded.provenance.model_fingerprint
             );
-            let text = netlist(&net, &tr, &title);
+            let text = netlist(&net, &tr, &title)?;
             match a.out {
                 Some(p) => write_atomic(&p, |w| w.write_all(text.as_bytes()))?,
                 None => print!("{text}"),
