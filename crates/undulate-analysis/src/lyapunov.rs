@@ -1282,6 +1282,14 @@ pub fn estimate_series(
         scaling_region: kregion,
         divergence: kdiv,
     };
+    if !per_sample.is_finite() {
+        return Err(LyapunovError::Input(
+            "the neighbours coincide with their reference points at every step, so there is no \
+             divergence to measure: the series repeats exactly (a periodic signal sampled in step \
+             with its period?), and the data do not define an exponent (a periodic orbit's is 0)"
+                .into(),
+        ));
+    }
     let (a, b) = (per_sample / dt, kantz.lyapunov_max);
     let estimators_agree = (a - b).abs() <= opts.agreement_tolerance * a.abs().max(b.abs());
     Ok(SeriesEstimate {

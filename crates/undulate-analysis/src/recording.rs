@@ -30,6 +30,11 @@ pub const PROFILE_POINTS: usize = 12;
 /// Fewest usable frames.
 pub const MIN_FRAMES: usize = 20;
 
+/// The largest change of posture (the standard deviation over time of a tangent angle, radians)
+/// of a worm that does not move: a body that bends by less has no undulation to measure (its
+/// frequency would be rounding error).
+pub const STILL_RADIANS: f64 = 1e-3;
+
 /// Why a recording could not be analysed. `Display` is one line naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
@@ -105,6 +110,10 @@ pub struct RecordingReport {
     pub lyapunov_max: Option<f64>,
     /// The estimates for `a1..a4`.
     pub eigenworm_lyapunov: Vec<ModeLyapunov>,
+    /// Why `frequency`, `period` and `wavelength_body_lengths` are `None`, when they are: the
+    /// worm does not move (posture changing by less than [`STILL_RADIANS`]), or the recording
+    /// holds less than one bending cycle.
+    pub note: Option<String>,
 }
 
 /// Reads `path` and analyses worm `worm` (the first when `None`).
@@ -187,8 +196,27 @@ pub fn analyze_recording(
         )));
     }
     let summary = EigenwormSummary::from_angles(&basis, &angles, &t);
-    let frequency = crossing_frequency(&angles, &t)
-        .or_else(|| summary.phase_frequency.map(f64::abs).filter(|f| *f > 0.0));
+    let motion = posture_motion(&angles);
+    let duration = t[t.len() - 1] - t[0];
+    // A frequency needs a body that bends, and at least one whole cycle inside the recording.
+    let frequency = if motion < STILL_RADIANS {
+        None
+    } else {
+        crossing_frequency(&angles, &t)
+            .or_else(|| summary.phase_frequency.map(f64::abs).filter(|f| *f > 0.0))
+            .filter(|f| f * duration >= 1.0)
+    };
+    let note = if motion < STILL_RADIANS {
+        Some(format!(
+            "no undulation: the worm does not move (its tangent angles vary by at most {motion:.1e} rad over the recording)"
+        ))
+    } else if frequency.is_none() {
+        Some(format!(
+            "no undulation measured: not one whole bending cycle in the {duration} s recorded"
+        ))
+    } else {
+        None
+    };
     // Demodulate each tangent angle at the frequency.
     let (wavelength, direction, profile) = match frequency {
         Some(f) => {
@@ -294,7 +322,20 @@ pub fn analyze_recording(
         },
         lyapunov_max: modes.iter().find(|m| m.mode == 2).map(|m| m.lyapunov_max),
         eigenworm_lyapunov: modes,
+        note,
     })
+}
+
+/// The largest standard deviation over time of any tangent angle (radians): how much the
+/// posture changes.
+fn posture_motion(angles: &[[f64; ANGLES]]) -> f64 {
+    let n = angles.len() as f64;
+    (0..ANGLES)
+        .map(|j| {
+            let mean = angles.iter().map(|a| a[j]).sum::<f64>() / n;
+            (angles.iter().map(|a| (a[j] - mean).powi(2)).sum::<f64>() / n).sqrt()
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Cycles per second of the mid-body tangent angle: upward crossings of its mean (hysteresis a
@@ -340,5 +381,65 @@ mod tests {
             (3, 7)
         );
         assert_eq!(longest_uniform_run(&[0.0, 1.0, 2.0]), (0, 3));
+    }
+
+    /// A WCON file of one worm whose 49-point skeleton at frame `k` (time `k dt`) is a sine of
+    /// amplitude `amp` travelling head to tail at `freq` Hz.
+    fn worm_file(name: &str, frames: usize, dt: f64, amp: f64, freq: f64) -> std::path::PathBuf {
+        let (mut xs, mut ys, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..frames {
+            let t = k as f64 * dt;
+            let (x, y): (Vec<f64>, Vec<f64>) = (0..49)
+                .map(|i| {
+                    let s = i as f64 / 48.0;
+                    let phase = std::f64::consts::TAU * (s / 0.65 - freq * t);
+                    (s, amp * phase.sin())
+                })
+                .unzip();
+            ts.push(t);
+            xs.push(x);
+            ys.push(y);
+        }
+        let text = serde_json::json!({
+            "units": {"t": "s", "x": "mm", "y": "mm"},
+            "data": [{"id": "1", "t": ts, "x": xs, "y": ys}],
+        })
+        .to_string();
+        let p = std::env::temp_dir().join(format!("undulate-{}-{name}.wcon", std::process::id()));
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn a_worm_that_never_moves_has_no_undulation() {
+        let still = worm_file("still", 200, 0.04, 0.05, 0.0);
+        let r = analyze_recording_path(&still, None).unwrap();
+        assert_eq!(r.frequency, None);
+        assert_eq!(r.period, None);
+        assert_eq!(r.wavelength_body_lengths, None);
+        assert_eq!(r.wave_direction, "none");
+        assert!(
+            r.note.as_deref().unwrap().contains("does not move"),
+            "{:?}",
+            r.note
+        );
+        // Moving, but less than one cycle in the recording: no frequency either.
+        let slow = worm_file("slow", 200, 0.04, 0.05, 0.05);
+        let r = analyze_recording_path(&slow, None).unwrap();
+        assert_eq!(r.frequency, None, "{:?}", r.frequency);
+        assert!(
+            r.note.as_deref().unwrap().contains("not one whole"),
+            "{:?}",
+            r.note
+        );
+        // A crawling worm: its frequency, and no note.
+        let crawl = worm_file("crawl", 200, 0.04, 0.05, 0.5);
+        let r = analyze_recording_path(&crawl, None).unwrap();
+        let f = r.frequency.unwrap();
+        assert!((f - 0.5).abs() < 0.02, "{f}");
+        assert_eq!(r.note, None);
+        for p in [still, slow, crawl] {
+            let _ = std::fs::remove_file(p);
+        }
     }
 }

@@ -70,8 +70,9 @@ pub fn read_series(path: &Path, column: &str) -> Result<Series, SeriesError> {
 }
 
 /// Reads column `name` (and `t` or `time`, if present) of CSV text with a header line. A UTF-8
-/// byte order mark, blank lines and `#` comment lines are allowed; every cell of the two columns
-/// must be a number. `origin` names the input in errors.
+/// byte order mark, blank lines and `#` comment lines are allowed; every row has as many fields
+/// as the header, no column name is given twice, and every cell of the two columns must be a
+/// finite number. `origin` names the input in errors (with the line).
 pub fn read_csv_series<R: Read>(input: R, origin: &str, name: &str) -> Result<Series, SeriesError> {
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
@@ -94,6 +95,21 @@ pub fn read_csv_series<R: Read>(input: R, origin: &str, name: &str) -> Result<Se
     if cols.iter().all(|c| c.is_empty()) {
         return Err(SeriesError::Invalid(format!("{origin}: empty file")));
     }
+    let header_line = reader
+        .headers()
+        .ok()
+        .and_then(|h| h.position())
+        .map_or(1, |p| p.line());
+    for (j, h) in cols.iter().enumerate() {
+        if let Some(i) = cols[..j].iter().position(|g| g == h) {
+            return Err(SeriesError::Invalid(format!(
+                "{origin}:{header_line}: column {} is named twice (fields {} and {}): which one is meant cannot be told",
+                quote(h),
+                i + 1,
+                j + 1
+            )));
+        }
+    }
     let Some(c) = cols.iter().position(|h| *h == name) else {
         return Err(SeriesError::Invalid(format!(
             "{origin}: no column {} (columns: {})",
@@ -106,15 +122,27 @@ pub fn read_csv_series<R: Read>(input: R, origin: &str, name: &str) -> Result<Se
     let mut record = csv::StringRecord::new();
     while reader.read_record(&mut record).map_err(csv_error)? {
         let line = record.position().map(|p| p.line()).unwrap_or(0);
+        if record.len() != cols.len() {
+            return Err(SeriesError::Invalid(format!(
+                "{origin}:{line}: {} fields, but the header has {} (a stray or missing comma?)",
+                record.len(),
+                cols.len()
+            )));
+        }
         let get = |i: usize| -> Result<f64, SeriesError> {
             let s = record.get(i).unwrap_or("");
-            s.parse::<f64>().map_err(|_| {
+            let bad = |what: &str| {
                 SeriesError::Invalid(format!(
-                    "{origin}:{line}: column {:?}: {} is not a number",
+                    "{origin}:{line}: column {:?}: {} is not a {what}",
                     cols[i],
                     quote(s)
                 ))
-            })
+            };
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                Ok(_) => Err(bad("finite number")),
+                Err(_) => Err(bad("number")),
+            }
         };
         x.push(get(c)?);
         if let Some(tc) = tc {

@@ -120,6 +120,14 @@ pub enum SweepError {
         /// The JSON error.
         source: serde_json::Error,
     },
+    /// A `sweep merge` whose output is one of its inputs.
+    #[error("merge: --out {} is the input {} (or shares its sidecar): write the merge to a new file", path.display(), input.display())]
+    OutputIsInput {
+        /// The output.
+        path: PathBuf,
+        /// The input it is.
+        input: PathBuf,
+    },
     /// `sweep merge` without inputs.
     #[error("merge: no input files")]
     NoInputs,

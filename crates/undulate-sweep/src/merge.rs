@@ -47,6 +47,17 @@ fn merge_inputs(
     if inputs.is_empty() {
         return Err(SweepError::NoInputs);
     }
+    // The output replaces its file only at the end, but an input read while it is replaced,
+    // or replaced by the merge of itself, would be lost: an output that is an input is refused.
+    let out_sidecar = crate::store::sidecar(out);
+    for p in inputs {
+        if same_file(p, out) || same_file(&crate::store::sidecar(p), &out_sidecar) {
+            return Err(SweepError::OutputIsInput {
+                path: out.to_path_buf(),
+                input: p.clone(),
+            });
+        }
+    }
     let metas: Vec<serde_json::Value> = inputs
         .iter()
         .map(|p| input_meta(p))
@@ -186,29 +197,24 @@ fn merge_inputs(
         .position(|c| c.0 == "run")
         .ok_or(SweepError::NoRunColumn)?;
 
-    // A k-way merge on `run`: every input is in run order; memory holds one chunk per input.
-    struct Cursor {
-        chunks: Box<dyn Iterator<Item = Result<Table, crate::table::TableError>>>,
-        rows: std::collections::VecDeque<Vec<Cell>>,
-    }
-    let mut cursors: Vec<Cursor> = Vec::new();
-    for (p, t) in inputs.iter().zip(csv_tables) {
-        let chunks: Box<dyn Iterator<Item = _>> = if let Some(t) = t {
-            Box::new(std::iter::once(Ok(t)))
-        } else {
-            let mut m = BTreeMap::new();
-            Box::new(ParquetChunks::open(p, &mut m)?)
-        };
-        cursors.push(Cursor {
-            chunks,
-            rows: Default::default(),
-        });
-    }
     let run_of = |r: &Vec<Cell>| match r[run_col] {
         Cell::U64(x) => Some(x),
         Cell::I64(x) if x >= 0 => Some(x as u64),
         _ => None,
     };
+    // CSV inputs are whole in memory: in run order from the start (a stable sort keeps a
+    // duplicated run's rows side by side, where the merge finds them; rows without a run come
+    // first, where it refuses them).
+    for t in csv_tables.iter_mut().flatten() {
+        let col = t.columns.iter().position(|c| c.0 == "run");
+        if let Some(col) = col {
+            t.rows.sort_by_key(|r| match r[col] {
+                Cell::U64(x) => Some(x),
+                Cell::I64(x) if x >= 0 => Some(x as u64),
+                _ => None,
+            });
+        }
+    }
     let meta = serde_json::json!({
         "provenance": metas[0]["provenance"],
         "spec_fingerprint": fp,
@@ -219,61 +225,25 @@ fn merge_inputs(
         "parameters": params,
         "integrator": metas[0]["integrator"],
     });
-    let mut sink = Output::create(out, format, &schema, &meta)?;
-    let mut per_input = vec![0u64; inputs.len()];
-    let mut pending = Table {
-        columns: schema.clone(),
-        rows: Vec::new(),
+    // A k-way merge on `run`, memory holding one chunk per input, for inputs in run order (as
+    // sweeps write them). A Parquet input found out of order is read whole and sorted instead,
+    // and the merge starts again (the output is only committed at the end).
+    let mut whole = vec![false; inputs.len()];
+    let (sink, rows, per_input) = loop {
+        match merge_pass(
+            inputs,
+            &csv_tables,
+            &whole,
+            &schema,
+            &run_of,
+            out,
+            format,
+            &meta,
+        )? {
+            Pass::Done(sink, rows, per_input) => break (sink, rows, per_input),
+            Pass::Unsorted(i) => whole[i] = true,
+        }
     };
-    let mut rows = 0u64;
-    let mut last: Option<(u64, usize)> = None;
-    loop {
-        for (ci, c) in cursors.iter_mut().enumerate() {
-            while c.rows.is_empty() {
-                match c.chunks.next() {
-                    None => break,
-                    Some(t) => {
-                        let mut t = t?;
-                        t.conform(&schema);
-                        c.rows.extend(t.rows);
-                    }
-                }
-            }
-            if let Some(r) = c.rows.front()
-                && run_of(r).is_none()
-            {
-                return Err(SweepError::RowWithoutRun {
-                    path: inputs[ci].clone(),
-                });
-            }
-        }
-        let best = cursors
-            .iter()
-            .enumerate()
-            .filter_map(|(i, c)| c.rows.front().and_then(run_of).map(|r| (r, i)))
-            .min();
-        let Some((run, i)) = best else { break };
-        if let Some((prev, pi)) = last
-            && prev == run
-        {
-            return Err(SweepError::DuplicateRun {
-                run,
-                first: inputs[pi].clone(),
-                second: inputs[i].clone(),
-            });
-        }
-        last = Some((run, i));
-        per_input[i] += 1;
-        pending
-            .rows
-            .push(cursors[i].rows.pop_front().expect("front exists"));
-        rows += 1;
-        if pending.rows.len() >= 4096 {
-            sink.write(&pending)?;
-            pending.rows.clear();
-        }
-    }
-    sink.write(&pending)?;
     for ((p, m), n) in inputs.iter().zip(&metas).zip(&per_input) {
         if let Some(want) = m["runs_in_file"].as_u64()
             && *n != want
@@ -293,4 +263,224 @@ fn merge_inputs(
         rows,
         missing: total.saturating_sub(rows),
     })
+}
+
+/// How one merge pass ended.
+enum Pass {
+    /// Every row written: the output (not yet finished), rows in all and from each input.
+    Done(Output, u64, Vec<u64>),
+    /// This input's rows are out of run order.
+    Unsorted(usize),
+}
+
+/// One k-way merge of `inputs` (CSV ones from `csv_tables`; Parquet ones read chunk by chunk, or
+/// whole and sorted where `whole` says) into a new output.
+#[allow(clippy::too_many_arguments)]
+fn merge_pass(
+    inputs: &[PathBuf],
+    csv_tables: &[Option<Table>],
+    whole: &[bool],
+    schema: &[(String, Kind)],
+    run_of: &dyn Fn(&Vec<Cell>) -> Option<u64>,
+    out: &Path,
+    format: Format,
+    meta: &serde_json::Value,
+) -> Result<Pass, SweepError> {
+    struct Cursor {
+        chunks: Box<dyn Iterator<Item = Result<Table, crate::table::TableError>>>,
+        rows: std::collections::VecDeque<Vec<Cell>>,
+        /// The run of the last row taken from this input.
+        last: Option<u64>,
+    }
+    let mut cursors: Vec<Cursor> = Vec::new();
+    for (i, (p, t)) in inputs.iter().zip(csv_tables).enumerate() {
+        let chunks: Box<dyn Iterator<Item = _>> = if let Some(t) = t {
+            Box::new(std::iter::once(Ok(t.clone())))
+        } else {
+            let mut m = BTreeMap::new();
+            let chunks = ParquetChunks::open(p, &mut m)?;
+            if whole[i] {
+                let mut all = Table {
+                    columns: schema.to_vec(),
+                    rows: Vec::new(),
+                };
+                for t in chunks {
+                    let mut t = t?;
+                    t.conform(schema);
+                    all.rows.extend(t.rows);
+                }
+                all.rows.sort_by_key(|r| run_of(r));
+                Box::new(std::iter::once(Ok(all)))
+            } else {
+                Box::new(chunks)
+            }
+        };
+        cursors.push(Cursor {
+            chunks,
+            rows: Default::default(),
+            last: None,
+        });
+    }
+    let mut sink = Output::create(out, format, schema, meta)?;
+    let mut per_input = vec![0u64; inputs.len()];
+    let mut pending = Table {
+        columns: schema.to_vec(),
+        rows: Vec::new(),
+    };
+    let mut rows = 0u64;
+    let mut last: Option<(u64, usize)> = None;
+    loop {
+        for (ci, c) in cursors.iter_mut().enumerate() {
+            while c.rows.is_empty() {
+                match c.chunks.next() {
+                    None => break,
+                    Some(t) => {
+                        let mut t = t?;
+                        t.conform(schema);
+                        c.rows.extend(t.rows);
+                    }
+                }
+            }
+            if let Some(r) = c.rows.front() {
+                let Some(run) = run_of(r) else {
+                    return Err(SweepError::RowWithoutRun {
+                        path: inputs[ci].clone(),
+                    });
+                };
+                if c.last.is_some_and(|l| run < l) {
+                    return Ok(Pass::Unsorted(ci));
+                }
+            }
+        }
+        let best = cursors
+            .iter()
+            .enumerate()
+            .filter_map(|(i, c)| c.rows.front().and_then(run_of).map(|r| (r, i)))
+            .min();
+        let Some((run, i)) = best else { break };
+        if let Some((prev, pi)) = last
+            && prev == run
+        {
+            return Err(SweepError::DuplicateRun {
+                run,
+                first: inputs[pi].clone(),
+                second: inputs[i].clone(),
+            });
+        }
+        last = Some((run, i));
+        cursors[i].last = Some(run);
+        per_input[i] += 1;
+        pending
+            .rows
+            .push(cursors[i].rows.pop_front().expect("front exists"));
+        rows += 1;
+        if pending.rows.len() >= 4096 {
+            sink.write(&pending)?;
+            pending.rows.clear();
+        }
+    }
+    sink.write(&pending)?;
+    Ok(Pass::Done(sink, rows, per_input))
+}
+
+/// Whether `a` and `b` name the same file (the same device and inode where the system tells;
+/// else the same canonical path).
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A shard file holding `runs` in the given order.
+    fn shard(dir: &Path, name: &str, k: u64, runs: &[u64]) -> PathBuf {
+        let p = dir.join(name);
+        let columns = vec![("run".to_string(), Kind::U64), ("x".to_string(), Kind::F64)];
+        let meta = serde_json::json!({
+            "spec_fingerprint": "f00d",
+            "total_runs": 6,
+            "shard": format!("{k}/2"),
+            "runs_in_file": runs.len(),
+            "parameters": ["x"],
+        });
+        let mut o = Output::create(&p, Format::Parquet, &columns, &meta).unwrap();
+        let t = Table {
+            columns,
+            rows: runs
+                .iter()
+                .map(|&r| vec![Cell::U64(r), Cell::F64(r as f64 / 10.0)])
+                .collect(),
+        };
+        o.write(&t).unwrap();
+        o.finish().unwrap();
+        p
+    }
+
+    #[test]
+    fn rows_come_out_in_run_order_whatever_the_order_of_the_shards_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = shard(dir.path(), "a.parquet", 1, &[4, 0, 2]);
+        let b = shard(dir.path(), "b.parquet", 2, &[5, 3, 1]);
+        let out = dir.path().join("m.parquet");
+        let s = merge(&[a.clone(), b.clone()], &out, Format::Parquet).unwrap();
+        assert_eq!(s.rows, 6);
+        let (t, _) = Table::read(&out).unwrap();
+        let run = t.column("run").unwrap();
+        let x = t.column("x").unwrap();
+        let runs: Vec<Cell> = t.rows.iter().map(|r| r[run].clone()).collect();
+        assert_eq!(runs, (0..6).map(Cell::U64).collect::<Vec<_>>());
+        // Each row keeps its own values.
+        for r in &t.rows {
+            let Cell::U64(k) = r[run] else { panic!() };
+            assert_eq!(r[x], Cell::F64(k as f64 / 10.0));
+        }
+        // A run twice, out of order in one shard, is still found.
+        let c = shard(dir.path(), "c.parquet", 2, &[5, 3, 4]);
+        let e = merge(
+            &[a.clone(), c],
+            &dir.path().join("n.parquet"),
+            Format::Parquet,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("run 4 is in both"), "{e}");
+        assert!(!dir.path().join("n.parquet").exists());
+    }
+
+    #[test]
+    fn an_output_that_is_one_of_the_inputs_is_refused_before_anything_is_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = shard(dir.path(), "a.parquet", 1, &[0, 2, 4]);
+        let b = shard(dir.path(), "b.parquet", 2, &[1, 3, 5]);
+        let before = std::fs::read(&a).unwrap();
+        // The same file under another name too.
+        let alias = dir.path().join("sub/../a.parquet");
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        for out in [a.clone(), alias] {
+            let e = merge(&[a.clone(), b.clone()], &out, Format::Parquet).unwrap_err();
+            assert!(matches!(e, SweepError::OutputIsInput { .. }), "{e}");
+            assert!(e.to_string().contains("a.parquet"), "{e}");
+        }
+        assert_eq!(std::fs::read(&a).unwrap(), before);
+        #[cfg(unix)]
+        {
+            let link = dir.path().join("link.parquet");
+            std::os::unix::fs::symlink(&b, &link).unwrap();
+            assert!(matches!(
+                merge(&[a.clone(), b.clone()], &link, Format::Parquet),
+                Err(SweepError::OutputIsInput { .. })
+            ));
+        }
+    }
 }

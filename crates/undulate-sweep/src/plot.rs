@@ -37,6 +37,25 @@ fn column(t: &Table, name: &str) -> Result<usize, String> {
     })
 }
 
+/// The column `name`, which must hold numbers (or booleans, plotted as fractions): a column of
+/// words (`wave_direction`, `lesion`) cannot be averaged onto an axis or a colour.
+fn numeric_column(t: &Table, name: &str, role: &str) -> Result<usize, String> {
+    let j = column(t, name)?;
+    if t.columns[j].1 == crate::table::Kind::Str {
+        let numeric: Vec<&str> = t
+            .columns
+            .iter()
+            .filter(|c| c.1 != crate::table::Kind::Str)
+            .map(|c| c.0.as_str())
+            .collect();
+        return Err(format!(
+            "{role} `{name}` is a column of words, not numbers, so it cannot be plotted (numeric columns: {})",
+            numeric.join(", ")
+        ));
+    }
+    Ok(j)
+}
+
 /// Checks that `out` names a figure format [`plot`] writes (before any work).
 pub fn check_out(out: &Path) -> Result<(), String> {
     Format::from_path(out)
@@ -56,12 +75,12 @@ pub enum Figure {
 /// Aggregates the table into the chart `spec` asks for. Errors name the missing column (with a
 /// did-you-mean) or say that no row has the plotted values.
 pub fn figure(t: &Table, spec: &PlotSpec) -> Result<Figure, String> {
-    let m = column(t, &spec.metric)?;
-    let x = column(t, &spec.x)?;
+    let m = numeric_column(t, &spec.metric, "metric")?;
+    let x = numeric_column(t, &spec.x, "x")?;
     let num = |c: &Cell| c.as_f64().filter(|v| v.is_finite());
     match &spec.y {
         Some(yname) => {
-            let y = column(t, yname)?;
+            let y = numeric_column(t, yname, "y")?;
             let mut acc: Acc = BTreeMap::new();
             for r in &t.rows {
                 let (Some(xv), Some(yv)) = (num(&r[x]), num(&r[y])) else {

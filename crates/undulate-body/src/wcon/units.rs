@@ -330,7 +330,7 @@ fn short_name(w: &str) -> Option<Parsed> {
     Some(match w {
         "s" | "sec" => (1.0, Dimension::TIME, None),
         "min" => (60.0, Dimension::TIME, None),
-        "h" => (3600.0, Dimension::TIME, None),
+        "h" | "hr" => (3600.0, Dimension::TIME, None),
         "d" => (86400.0, Dimension::TIME, None),
         "m" => (1000.0, Dimension::LENGTH, None),
         "in" => (25.4, Dimension::LENGTH, None),
@@ -344,6 +344,14 @@ fn short_name(w: &str) -> Option<Parsed> {
         _ => return None,
     })
 }
+
+/// The abbreviations that take a short prefix: every one that the format's reference readers
+/// prefix (the Python reader `wcon` prefixes every unit, the Scala reader `s`, `sec`, `m`,
+/// `min`, `h` and `d`), besides the angles of this reader. A word is first looked up whole, so
+/// `min` is a minute, not a milli-inch.
+const PREFIXED_SHORT: [&str; 13] = [
+    "s", "sec", "m", "min", "h", "hr", "d", "in", "r", "rad", "K", "C", "F",
+];
 
 /// Units that take a prefix (the prefix scales the size; prefixed temperatures have no zero).
 fn word(w: &str) -> Result<Parsed, String> {
@@ -359,8 +367,7 @@ fn word(w: &str) -> Result<Parsed, String> {
     }
     for (pre, k) in SHORT_PREFIXES {
         if let Some(rest) = w.strip_prefix(pre)
-            && let Some((f, d, _)) =
-                short_name(rest).filter(|_| matches!(rest, "s" | "sec" | "m" | "r" | "rad" | "K"))
+            && let Some((f, d, _)) = short_name(rest).filter(|_| PREFIXED_SHORT.contains(&rest))
         {
             return Ok((f * k, d, None));
         }
@@ -423,6 +430,88 @@ mod tests {
             (t("mrad").to_standard(785.398_163_397_448_3) - std::f64::consts::FRAC_PI_4).abs()
                 < 1e-15
         );
+    }
+
+    /// The spellings of the format's two reference readers: the Python package `wcon`
+    /// (`measurement_unit.py`: every unit word, a short prefix on an abbreviation, a long one on a
+    /// full name) and the Scala reader (`Units.scala`: `NamedUnits`).
+    #[test]
+    fn every_spelling_the_reference_readers_accept_is_read() {
+        let (t, l) = (Dimension::TIME, Dimension::LENGTH);
+        let bases: [(&str, f64, Dimension); 27] = [
+            ("s", 1.0, t),
+            ("sec", 1.0, t),
+            ("second", 1.0, t),
+            ("seconds", 1.0, t),
+            ("min", 60.0, t),
+            ("minute", 60.0, t),
+            ("minutes", 60.0, t),
+            ("h", 3600.0, t),
+            ("hr", 3600.0, t),
+            ("hour", 3600.0, t),
+            ("hours", 3600.0, t),
+            ("d", 86400.0, t),
+            ("day", 86400.0, t),
+            ("days", 86400.0, t),
+            ("in", 25.4, l),
+            ("inch", 25.4, l),
+            ("inches", 25.4, l),
+            ("m", 1000.0, l),
+            ("metre", 1000.0, l),
+            ("meter", 1000.0, l),
+            ("metres", 1000.0, l),
+            ("meters", 1000.0, l),
+            ("micron", 1e-3, l),
+            ("microns", 1e-3, l),
+            ("foot", 304.8, l),
+            ("feet", 304.8, l),
+            ("ft", 304.8, l),
+        ];
+        let check = |s: &str, f: f64, d: Dimension| {
+            let u = Unit::parse(s).unwrap_or_else(|e| panic!("{s:?} refused: {e}"));
+            assert_eq!(u.dimension, d, "{s}");
+            assert!(
+                (u.factor - f).abs() <= 1e-12 * f,
+                "{s}: {} != {f}",
+                u.factor
+            );
+        };
+        let mut n = 0;
+        for (b, f, d) in bases {
+            check(b, f, d);
+            n += 1;
+            let full = b.len() > 3 || b == "day";
+            let prefixes: &[(&str, f64)] = if full {
+                &FULL_PREFIXES
+            } else if b == "ft" {
+                &[]
+            } else {
+                &SHORT_PREFIXES
+            };
+            for (p, k) in prefixes {
+                let w = format!("{p}{b}");
+                if bases.iter().any(|x| x.0 == w) {
+                    continue; // `m` + `in` is the minute
+                }
+                check(&w, f * k, d);
+                n += 1;
+            }
+        }
+        assert!(n > 200, "{n}");
+        let c = |s: &str, x: f64| Unit::parse(s).unwrap().to_standard(x);
+        for s in ["C", "celsius", "Celsius", "centigrade", "Centigrade"] {
+            assert!((c(s, 20.0) - 20.0).abs() < 1e-12, "{s}");
+        }
+        for s in ["F", "fahrenheit", "Fahrenheit"] {
+            assert!((c(s, 68.0) - 20.0).abs() < 1e-12, "{s}");
+        }
+        for s in ["K", "kelvin"] {
+            assert!((c(s, 293.15) - 20.0).abs() < 1e-12, "{s}");
+        }
+        for s in ["%", "percent"] {
+            assert_eq!(c(s, 50.0), 0.5, "{s}");
+        }
+        assert_eq!(c("", 3.0), 3.0);
     }
 
     #[test]
