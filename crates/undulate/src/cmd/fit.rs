@@ -28,6 +28,10 @@ pub struct Args {
     /// Print fit.json on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Replace the fit of another spec in DIR (its fit.json, model.toml, fit.png and checkpoint
+    /// are removed first); without it such a folder is refused.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Runs `fit`.
@@ -37,6 +41,7 @@ pub fn run(a: Args) -> Result<()> {
         out: a.out.clone(),
         resume: a.resume,
         stop_after: a.stop_after,
+        force: a.force,
     };
     let bar = super::progress::Bar::new("fit");
     let silent = undulate_core::progress::Silent;
