@@ -30,6 +30,7 @@ from . import _undulate
 from ._undulate import ModelError, SolveError, SweepError, __version__
 
 __all__ = [
+    "chaos",
     "Model",
     "Run",
     "ModelError",
@@ -432,6 +433,15 @@ def lyapunov(
     ``nolds.lyap_r``): the dict of ``undulate lyapunov --json`` without the file fields."""
     x = np.asarray(series, dtype=np.float64).ravel()
     return json.loads(_undulate._lyapunov(x.tolist(), dt, emb_dim, lag, min_tsep, trajectory_len))
+
+
+def chaos(series: Any, dt: float, surrogates: int = 39, seed: int = 29) -> Dict[str, Any]:
+    """Every marker of chaos of a series sampled every ``dt``: the dict of ``undulate chaos
+    --json`` without the file fields (``lyapunov_max``, ``lyapunov_spectrum``,
+    ``kaplan_yorke_dimension``, ``correlation_dimension``, ``surrogates``, ``zero_one``,
+    ``recurrence``, ``verdict``, ``reason``; docs/chaos.md)."""
+    x = np.asarray(series, dtype=np.float64).ravel()
+    return json.loads(_undulate._chaos(x.tolist(), dt, surrogates, seed))
 
 
 from . import circuit  # noqa: E402  (uses Model)

@@ -14,15 +14,21 @@
 //! [`MAX_REFERENCES`] reference points (evenly spaced) and the [`MAX_NEIGHBOURS`] nearest
 //! neighbours of each are used.
 
-use crate::lyapunov::{DelayTree, TREE_MAX_DIM, dist};
+use crate::lyapunov::{DelayTree, TREE_MAX_DIM, aligned_dist, alignment, dist};
 
 /// Reference points averaged over (evenly spaced through the series).
 pub const MAX_REFERENCES: usize = 20_000;
 /// Neighbours kept per reference point (the nearest ones within `epsilon`).
 pub const MAX_NEIGHBOURS: usize = 32;
+/// Most distances (references x neighbours x steps) a curve is averaged over.
+pub const KANTZ_WORK: usize = 100_000_000;
 
 /// Kantz's divergence curve `S(k)`, `k = 0..len`, of the delay vectors `(emb, lag)` of the first
-/// `m` points of `x`, and the number of reference points that had a neighbour.
+/// `m` points of `x`, and the number of reference points that had a neighbour. With `aligned`
+/// each neighbour's orbit is followed from its closest approach between samples
+/// ([`crate::lyapunov::alignment`]: a sampled flow's neighbours on another pass are offset along
+/// the orbit by up to half a sample, a separation the flow does not stretch).
+#[allow(clippy::too_many_arguments)]
 pub fn kantz_curve(
     x: &[f64],
     emb: usize,
@@ -31,13 +37,18 @@ pub fn kantz_curve(
     min_tsep: usize,
     epsilon: f64,
     len: usize,
+    aligned: bool,
 ) -> (Vec<f64>, usize) {
     let tree = (emb <= TREE_MAX_DIM).then(|| DelayTree::new(x, emb, lag, m));
-    let step = m.div_ceil(MAX_REFERENCES).max(1);
+    // Long curves follow fewer references, so that the work (references x neighbours x steps)
+    // stays below KANTZ_WORK: the mean over a thousand references is already smooth.
+    let refs = (KANTZ_WORK / (len.max(1) * MAX_NEIGHBOURS)).clamp(1000, MAX_REFERENCES);
+    let step = m.div_ceil(refs).max(1);
     let mut sums = vec![0.0; len];
     let mut counts = vec![0usize; len];
     let mut used = 0;
     let mut found = Vec::new();
+    let mut taus = Vec::new();
     for i in (0..m).step_by(step) {
         found.clear();
         match &tree {
@@ -63,14 +74,22 @@ pub fn kantz_curve(
             found.truncate(MAX_NEIGHBOURS);
         }
         used += 1;
+        taus.clear();
+        taus.extend(found.iter().map(|&(_, j)| {
+            if aligned {
+                alignment(x, i, j, emb, lag)
+            } else {
+                0.0
+            }
+        }));
         for k in 0..len {
             if i + k >= m {
                 break;
             }
             let (mut s, mut c) = (0.0, 0usize);
-            for &(_, j) in &found {
+            for (&(_, j), &tau) in found.iter().zip(&taus) {
                 if j + k < m {
-                    s += dist(x, i + k, j + k, emb, lag);
+                    s += aligned_dist(x, i + k, j + k, tau, emb, lag);
                     c += 1;
                 }
             }

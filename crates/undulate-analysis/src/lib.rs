@@ -14,6 +14,9 @@
 //!   (as `nolds.lyap_r`), validated on Lorenz, a limit cycle, the logistic map and nolds itself,
 //!   and [`lyapunov::estimate_series`], right by default: parameters from the data
 //!   ([`embedding`]), the fit in the scaling region ([`scaling`]), [`kantz`] beside it, a verdict.
+//! * [`chaos`]: every marker of chaos of a series (largest exponent, correlation dimension,
+//!   spectrum and Kaplan-Yorke dimension, surrogates, the 0-1 test, recurrence quantification)
+//!   and one verdict, [`chaos::analyze`].
 //! * [`recording`]: `analyze`'s metrics from a tracked worm's WCON skeletons.
 //! * [`online`]: the same firings found in the integrator's own steps (the sweep's path: no
 //!   sample grid for the crossings), fed to [`wave::WaveMetrics::from_firings_on`].
@@ -39,6 +42,7 @@
 //! assert!(m.pairs[0].locked);
 //! ```
 
+pub mod chaos;
 pub mod compare;
 pub mod dynamics;
 pub mod eigenworms;

@@ -405,6 +405,73 @@ pub(crate) fn dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64
     s.sqrt()
 }
 
+/// `x` at the fractional index `s` (clamped to the series): cubic Lagrange interpolation through
+/// the four samples around it, linear next to the ends.
+#[inline]
+fn interpolate(x: &[f64], s: f64) -> f64 {
+    let n = x.len();
+    let s = s.clamp(0.0, (n - 1) as f64);
+    let f = (s.floor() as usize).min(n - 1);
+    let t = s - f as f64;
+    if t == 0.0 {
+        return x[f];
+    }
+    if f >= 1 && f + 2 < n {
+        let (a, b, c, d) = (x[f - 1], x[f], x[f + 1], x[f + 2]);
+        -t * (t - 1.0) * (t - 2.0) / 6.0 * a + (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0 * b
+            - (t + 1.0) * t * (t - 2.0) / 2.0 * c
+            + (t + 1.0) * t * (t - 1.0) / 6.0 * d
+    } else {
+        x[f] + t * (x[(f + 1).min(n - 1)] - x[f])
+    }
+}
+
+/// The distance of delay vector `i` to the neighbour's orbit `tau` samples after its point `j`
+/// ([`interpolate`]d; `tau = 0` is [`dist`]).
+#[inline]
+pub(crate) fn aligned_dist(x: &[f64], i: usize, j: usize, tau: f64, emb: usize, lag: usize) -> f64 {
+    if tau == 0.0 {
+        return dist(x, i, j, emb, lag);
+    }
+    let mut s = 0.0;
+    for k in 0..emb {
+        let d = x[i + k * lag] - interpolate(x, (j + k * lag) as f64 + tau);
+        s += d * d;
+    }
+    s.sqrt()
+}
+
+/// The time shift `tau` in `[-1, 1]` samples of the neighbour `j`'s orbit that brings it closest
+/// to point `i` (golden-section search on the interpolated orbit). On a sampled flow the nearest
+/// sample of another pass lies up to half a sample along the orbit: an offset in phase, which
+/// the flow does not stretch (its zero exponent) and which on weak chaos (Rössler) outweighs the
+/// separation across the orbit that it does stretch. Following the neighbour's orbit from its
+/// closest point measures the stretching from the true separation.
+pub(crate) fn alignment(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64 {
+    let g = |tau: f64| aligned_dist(x, i, j, tau, emb, lag);
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (-1.0f64, 1.0f64);
+    let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
+    let (mut gc, mut gd) = (g(c), g(d));
+    for _ in 0..30 {
+        if gc < gd {
+            b = d;
+            d = c;
+            gd = gc;
+            c = b - r * (b - a);
+            gc = g(c);
+        } else {
+            a = c;
+            c = d;
+            gc = gd;
+            d = a + r * (b - a);
+            gd = g(d);
+        }
+    }
+    let tau = 0.5 * (a + b);
+    if g(tau) < g(0.0) { tau } else { 0.0 }
+}
+
 /// A k-d tree over the delay vectors `(x[j], x[j + lag], ..., x[j + (emb - 1) lag])` of the first
 /// `m` points of a series, for exact nearest-neighbour queries outside a temporal window.
 ///
@@ -998,12 +1065,35 @@ fn rosenstein_curve(
     nb: &[usize],
     len: usize,
 ) -> Vec<f64> {
+    divergence_curve(x, emb, lag, m, refs, nb, len, false)
+}
+
+/// [`rosenstein_curve`], each neighbour's orbit shifted by its [`alignment`] when `aligned`.
+#[allow(clippy::too_many_arguments)]
+fn divergence_curve(
+    x: &[f64],
+    emb: usize,
+    lag: usize,
+    m: usize,
+    refs: &[usize],
+    nb: &[usize],
+    len: usize,
+    aligned: bool,
+) -> Vec<f64> {
+    let taus: Vec<f64> = if aligned {
+        refs.iter()
+            .zip(nb)
+            .map(|(&i, &j)| alignment(x, i, j, emb, lag))
+            .collect()
+    } else {
+        vec![0.0; refs.len()]
+    };
     (0..len)
         .map(|k| {
             let (mut s, mut c) = (0.0, 0usize);
-            for (&i, &j) in refs.iter().zip(nb) {
+            for ((&i, &j), &tau) in refs.iter().zip(nb).zip(&taus) {
                 if i + k < m && j + k < m {
-                    let d = dist(x, i + k, j + k, emb, lag);
+                    let d = aligned_dist(x, i + k, j + k, tau, emb, lag);
                     if d > 0.0 {
                         s += d.ln();
                         c += 1;
@@ -1028,6 +1118,34 @@ fn random_pair_level(x: &[f64], emb: usize, lag: usize, m: usize) -> f64 {
         let d = dist(x, i, (i + shift) % m, emb, lag);
         if d > 0.0 {
             s += d.ln();
+            c += 1;
+        }
+    }
+    if c > 0 {
+        s / c as f64
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// Mean log distance of each reference point to the nearest of the points one mean period
+/// (`period` samples) long, a third of the series away: unrelated in time but at the same phase
+/// of the oscillation. Phase-coherent chaos (Rössler) mixes neighbours across the band of its
+/// orbit while their phases stay together for many turns, so its divergence levels off here,
+/// not at [`random_pair_level`], which also counts the distance across the orbit between
+/// different phases.
+fn phase_matched_level(x: &[f64], emb: usize, lag: usize, m: usize, period: usize) -> f64 {
+    let shift = (m / 3).max(1);
+    let period = period.clamp(1, m / 3 + 1);
+    let (mut s, mut c) = (0.0, 0usize);
+    for i in (0..m).step_by(m.div_ceil(2000).max(1)) {
+        let mut best = f64::INFINITY;
+        for k in 0..period {
+            let d = dist(x, i, (i + shift + k) % m, emb, lag);
+            best = best.min(d);
+        }
+        if best > 0.0 && best.is_finite() {
+            s += best.ln();
             c += 1;
         }
     }
@@ -1188,7 +1306,13 @@ pub fn estimate_series(
     // point's nearest neighbour at least that far away, which start above the floor and grow
     // from the first steps (module docs).
     let fresh = (emb - 1) * lag + 1;
-    let min_separation = rosenstein_curve(x, emb, lag, m, &refs, &nb, fresh + 1)[fresh].exp();
+    // With a delay above one sample, one step on already replaces every coordinate by a sample
+    // the neighbours were not chosen on (the coordinates are `lag` apart); with delay 1 that
+    // takes `fresh` steps. Measuring the floor at the first such step keeps a clean flow's pairs
+    // near their own nearest-neighbour distance instead of where they have drifted to after
+    // `(emb - 1) lag` steps, which on weak chaos (Rössler) leaves too little of the linear range.
+    let floor_at = if lag > 1 { 1 } else { fresh };
+    let min_separation = rosenstein_curve(x, emb, lag, m, &refs, &nb, floor_at + 1)[floor_at].exp();
     let min_separation = if min_separation.is_finite() {
         min_separation
     } else {
@@ -1216,12 +1340,19 @@ pub fn estimate_series(
              min_tsep = {min_tsep}"
         )));
     }
+    // A sampled flow (delay above one sample): each neighbour's orbit is followed from its
+    // closest approach between samples ([`alignment`]).
+    let aligned = lag > 1;
     let (traj_len, traj_from, divergence) = match opts.trajectory_len {
-        Some(t) => (t, "given", rosenstein_curve(x, emb, lag, m, &refs, &nb, t)),
+        Some(t) => (
+            t,
+            "given",
+            divergence_curve(x, emb, lag, m, &refs, &nb, t, aligned),
+        ),
         None => {
             let mut len = 64.min(max_len);
             loop {
-                let curve = rosenstein_curve(x, emb, lag, m, &refs, &nb, len);
+                let curve = divergence_curve(x, emb, lag, m, &refs, &nb, len, aligned);
                 if saturated(&curve) {
                     break (len, "saturated", curve);
                 }
@@ -1239,8 +1370,14 @@ pub fn estimate_series(
     let span = if lag > 1 { SPAN_DELAYS * lag } else { lag };
     let region = crate::scaling::scaling_region(&divergence, opts.slope_tolerance, span);
     let random_level = random_pair_level(x, emb, lag, m);
-    let (verdict, verdict_reason) =
-        crate::scaling::verdict(&divergence, region.as_ref(), random_level, fresh);
+    let phase_level = phase_matched_level(x, emb, lag, m, min_tsep);
+    let (verdict, verdict_reason) = crate::scaling::verdict(
+        &divergence,
+        region.as_ref(),
+        random_level,
+        phase_level,
+        fresh,
+    );
     let (per_sample, se) = region_slope(&divergence, region.as_ref());
     // Kantz on the same embedding.
     let (epsilon, epsilon_from) = match opts.kantz_epsilon {
@@ -1252,7 +1389,8 @@ pub fn estimate_series(
             (2.0 * med, "2 x median nearest-neighbour distance")
         }
     };
-    let (kdiv, references) = crate::kantz::kantz_curve(x, emb, lag, m, min_tsep, epsilon, traj_len);
+    let (kdiv, references) =
+        crate::kantz::kantz_curve(x, emb, lag, m, min_tsep, epsilon, traj_len, aligned);
     // Kantz's curve wiggles more (a mean of distances is ruled by the largest), so its local
     // slopes are allowed twice the spread, over the same span as Rosenstein's.
     // Its transient ends when Rosenstein's does: the search starts where his straight part does.

@@ -20,7 +20,8 @@
 //!   (`(emb - 1) lag + 1` steps), neighbours are within one e-folding of the mean log distance
 //!   of unrelated points (white noise: nothing deterministic to follow);
 //! * `"chaotic"`: otherwise, a scaling region spanning at least [`MIN_RISE`] e-foldings, the
-//!   curve reaching within [`MIXING_GAP`] of the level of unrelated points (chaos mixes
+//!   curve reaching within [`MIXING_GAP`] of the level of unrelated points, or of unrelated
+//!   points at the same phase of the oscillation where that is lower (chaos mixes
 //!   neighbours until they are as far apart as any two points; neighbours on a cycle or torus
 //!   that drift apart slowly level off far below it);
 //! * `"periodic / not chaotic"`: otherwise (no exponential stretch: neighbours on a limit cycle
@@ -149,13 +150,16 @@ pub fn scaling_region(y: &[f64], tolerance: f64, step: usize) -> Option<ScalingR
 }
 
 /// What a divergence curve shows (module docs). `random_level` is the mean log distance of
-/// pairs of points chosen without regard to nearness (the level of unrelated points); `fresh` the
+/// pairs of points chosen without regard to nearness (the level of unrelated points),
+/// `phase_level` that of unrelated points at the same phase (phase-coherent chaos mixes
+/// neighbours only up to it); `fresh` the
 /// first step at which no coordinate of the delay vectors is one the neighbours were chosen on
 /// (`(emb - 1) lag + 1`).
 pub fn verdict(
     y: &[f64],
     region: Option<&ScalingRegion>,
     random_level: f64,
+    phase_level: f64,
     fresh: usize,
 ) -> (&'static str, String) {
     let finite: Vec<f64> = y.iter().copied().take_while(|v| v.is_finite()).collect();
@@ -182,14 +186,18 @@ pub fn verdict(
         .copied()
         .fold(f64::NEG_INFINITY, f64::max);
     let rise = top - finite[1];
+    // Mixed means as far apart as unrelated points, or (phase-coherent chaos) as unrelated points
+    // at the same phase.
+    let mixed_level = random_level.min(phase_level);
     match region {
-        Some(r) if r.slope > 0.0 && top < random_level - MIXING_GAP => (
+        Some(r) if r.slope > 0.0 && top < mixed_level - MIXING_GAP => (
             "periodic / not chaotic",
             format!(
                 "the separation of neighbours rises by {:.2} e-foldings over steps {}..{} but \
                  levels off at a mean log distance of {top:.2}, more than {MIXING_GAP} below \
-                 that of unrelated points ({random_level:.2}): neighbours stay closer than \
-                 unrelated points (a cycle or torus; chaos mixes them)",
+                 that of unrelated points ({random_level:.2}; at the same phase \
+                 {phase_level:.2}): neighbours stay closer than unrelated points (a cycle or \
+                 torus; chaos mixes them)",
                 r.rise, r.start, r.end
             ),
         ),
@@ -245,9 +253,12 @@ mod tests {
         assert!((3..=5).contains(&r.start) && r.end == 30, "{r:?}");
         assert!((r.slope - 0.5).abs() < 1e-12);
         // The plateau (11.5) is the level of unrelated points: mixed, chaos.
-        assert_eq!(verdict(&y, Some(&r), 12.0, 1).0, "chaotic");
+        assert_eq!(verdict(&y, Some(&r), 12.0, 12.0, 1).0, "chaotic");
         // Levelling off far below it, the neighbours stay close: not chaos.
-        assert_eq!(verdict(&y, Some(&r), 22.0, 1).0, "periodic / not chaotic");
+        assert_eq!(
+            verdict(&y, Some(&r), 22.0, 22.0, 1).0,
+            "periodic / not chaotic"
+        );
     }
 
     #[test]
@@ -255,14 +266,14 @@ mod tests {
         let flat: Vec<f64> = (0..200).map(|k| -3.0 + 0.1 * (k as f64).sin()).collect();
         let r = scaling_region(&flat, 0.2, 1);
         assert_eq!(
-            verdict(&flat, r.as_ref(), 0.0, 1).0,
+            verdict(&flat, r.as_ref(), 0.0, 0.0, 1).0,
             "periodic / not chaotic"
         );
         let jump: Vec<f64> = (0..200).map(|k| if k == 0 { -5.0 } else { 0.0 }).collect();
         let r = scaling_region(&jump, 0.2, 1);
         assert!(r.is_none());
         assert_eq!(
-            verdict(&jump, r.as_ref(), 0.1, 1).0,
+            verdict(&jump, r.as_ref(), 0.1, 0.1, 1).0,
             "noise / no scaling region"
         );
     }

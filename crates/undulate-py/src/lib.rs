@@ -7,6 +7,7 @@
 //! that their field names are the command line's by construction. Solves and sweeps run with the
 //! GIL released. The pure-Python half (`python/undulate/`) adds pandas, xarray and Dask.
 
+mod chaos;
 use numpy::ndarray::{Array2, Array3, ArrayView1};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::create_exception;
@@ -955,6 +956,7 @@ fn _undulate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(_merge, m)?)?;
     m.add_function(wrap_pyfunction!(_lyapunov, m)?)?;
+    m.add_function(wrap_pyfunction!(chaos::_chaos, m)?)?;
     m.add_function(wrap_pyfunction!(_parts_dir, m)?)?;
     m.add_function(wrap_pyfunction!(_read_scope, m)?)?;
     Ok(())

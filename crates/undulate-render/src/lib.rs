@@ -31,6 +31,7 @@
 //! assert!(rgb.iter().any(|&c| c < 128)); // something was drawn
 //! ```
 
+pub mod chaos;
 pub mod chart;
 pub mod colors;
 pub mod dashboard;

@@ -39,6 +39,8 @@ enum Command {
     Dynamics(cmd::dynamics::Args),
     /// Largest Lyapunov exponent of a measured time series (Rosenstein).
     Lyapunov(cmd::lyapunov::Args),
+    /// Markers of chaos of a measured series: exponents, dimensions, surrogates, 0-1 test, RQA.
+    Chaos(cmd::chaos::Args),
     /// The analog (Keener op-amp) implementation: netlists, experiments, oscilloscope data.
     #[command(subcommand)]
     Circuit(cmd::circuit::CircuitCommand),
@@ -115,6 +117,7 @@ fn main() -> ExitCode {
         Command::Analyze(a) => cmd::analyze::run(a),
         Command::Dynamics(a) => cmd::dynamics::run(a),
         Command::Lyapunov(a) => cmd::lyapunov::run(a),
+        Command::Chaos(a) => cmd::chaos::run(a),
         Command::Circuit(c) => cmd::circuit::run(c),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Fit(a) => cmd::fit::run(a),

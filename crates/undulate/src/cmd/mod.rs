@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod analyze;
+pub mod chaos;
 pub mod circuit;
 pub mod common;
 pub mod diffraction;
