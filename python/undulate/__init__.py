@@ -435,7 +435,7 @@ def lyapunov(
     return json.loads(_undulate._lyapunov(x.tolist(), dt, emb_dim, lag, min_tsep, trajectory_len))
 
 
-def chaos(series: Any, dt: float, surrogates: int = 39, seed: int = 29) -> Dict[str, Any]:
+def chaos(series: Any, dt: float, surrogates: int = 19, seed: int = 29) -> Dict[str, Any]:
     """Every marker of chaos of a series sampled every ``dt``: the dict of ``undulate chaos
     --json`` without the file fields (``lyapunov_max``, ``lyapunov_spectrum``,
     ``kaplan_yorke_dimension``, ``correlation_dimension``, ``surrogates``, ``zero_one``,

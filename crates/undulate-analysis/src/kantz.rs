@@ -14,7 +14,7 @@
 //! [`MAX_REFERENCES`] reference points (evenly spaced) and the [`MAX_NEIGHBOURS`] nearest
 //! neighbours of each are used.
 
-use crate::lyapunov::{DelayTree, TREE_MAX_DIM, aligned_dist, alignment, dist};
+use crate::lyapunov::{DelayTree, Separation, TREE_MAX_DIM, alignment, dist, separation};
 
 /// Reference points averaged over (evenly spaced through the series).
 pub const MAX_REFERENCES: usize = 20_000;
@@ -24,12 +24,10 @@ pub const MAX_NEIGHBOURS: usize = 32;
 pub const KANTZ_WORK: usize = 100_000_000;
 
 /// Kantz's divergence curve `S(k)`, `k = 0..len`, of the delay vectors `(emb, lag)` of the first
-/// `m` points of `x`, and the number of reference points that had a neighbour. With `aligned`
-/// each neighbour's orbit is followed from its closest approach between samples
-/// ([`crate::lyapunov::alignment`]: a sampled flow's neighbours on another pass are offset along
-/// the orbit by up to half a sample, a separation the flow does not stretch).
+/// `m` points of `x`, and the number of reference points that had a neighbour; the separations
+/// measured as `sep` says (as Rosenstein's curve of [`crate::lyapunov::estimate_series`]).
 #[allow(clippy::too_many_arguments)]
-pub fn kantz_curve(
+pub(crate) fn kantz_curve(
     x: &[f64],
     emb: usize,
     lag: usize,
@@ -37,7 +35,7 @@ pub fn kantz_curve(
     min_tsep: usize,
     epsilon: f64,
     len: usize,
-    aligned: bool,
+    sep: Separation,
 ) -> (Vec<f64>, usize) {
     let tree = (emb <= TREE_MAX_DIM).then(|| DelayTree::new(x, emb, lag, m));
     // Long curves follow fewer references, so that the work (references x neighbours x steps)
@@ -76,7 +74,7 @@ pub fn kantz_curve(
         used += 1;
         taus.clear();
         taus.extend(found.iter().map(|&(_, j)| {
-            if aligned {
+            if sep == Separation::Aligned {
                 alignment(x, i, j, emb, lag)
             } else {
                 0.0
@@ -89,7 +87,7 @@ pub fn kantz_curve(
             let (mut s, mut c) = (0.0, 0usize);
             for (&(_, j), &tau) in found.iter().zip(&taus) {
                 if j + k < m {
-                    s += aligned_dist(x, i + k, j + k, tau, emb, lag);
+                    s += separation(sep, x, i + k, j + k, tau, emb, lag, m);
                     c += 1;
                 }
             }

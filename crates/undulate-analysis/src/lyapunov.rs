@@ -405,6 +405,78 @@ pub(crate) fn dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64
     s.sqrt()
 }
 
+/// How the separation of a pair is measured along the divergence curves of
+/// [`estimate_series`] (reported as `separation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Separation {
+    /// The distance of the delay vectors (a map).
+    Plain,
+    /// From the neighbour's closest approach between samples ([`alignment`]; a sampled flow).
+    Aligned,
+    /// Across the flow only ([`transverse_dist`]; phase-coherent oscillations).
+    Transverse,
+}
+
+impl Separation {
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Separation::Plain => "plain",
+            Separation::Aligned => "aligned",
+            Separation::Transverse => "transverse",
+        }
+    }
+}
+
+/// The distance of delay vectors `i` and `j` across the flow at `i`: the component of
+/// `y(j) - y(i)` orthogonal to the orbit's direction there (the central difference
+/// `y(i + 1) - y(i - 1)`, one-sided at the ends of the `m` embedded points). In a phase-coherent
+/// oscillation the phase offset of neighbours (along the orbit) grows only by shear, linearly,
+/// and would bend the start of the curve; across the orbit only the stretching is left.
+#[inline]
+pub(crate) fn transverse_dist(
+    x: &[f64],
+    i: usize,
+    j: usize,
+    emb: usize,
+    lag: usize,
+    m: usize,
+) -> f64 {
+    let (a, b) = (i.saturating_sub(1), (i + 1).min(m - 1));
+    let (mut dd, mut vv, mut dv) = (0.0, 0.0, 0.0);
+    for k in 0..emb {
+        let d = x[j + k * lag] - x[i + k * lag];
+        let v = x[b + k * lag] - x[a + k * lag];
+        dd += d * d;
+        vv += v * v;
+        dv += d * v;
+    }
+    if vv > 0.0 {
+        (dd - dv * dv / vv).max(0.0).sqrt()
+    } else {
+        dd.sqrt()
+    }
+}
+
+/// The separation of pair `(i, j)` after it was shifted by `tau` samples, as `sep` measures it.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn separation(
+    sep: Separation,
+    x: &[f64],
+    i: usize,
+    j: usize,
+    tau: f64,
+    emb: usize,
+    lag: usize,
+    m: usize,
+) -> f64 {
+    match sep {
+        Separation::Plain => dist(x, i, j, emb, lag),
+        Separation::Aligned => aligned_dist(x, i, j, tau, emb, lag),
+        Separation::Transverse => transverse_dist(x, i, j, emb, lag, m),
+    }
+}
+
 /// `x` at the fractional index `s` (clamped to the series): cubic Lagrange interpolation through
 /// the four samples around it, linear next to the ends.
 #[inline]
@@ -1043,6 +1115,10 @@ pub struct SeriesEstimate {
     /// the noise floor). Each reference point is paired with its nearest neighbour at least this
     /// far away.
     pub min_separation: f64,
+    /// How separations were measured: `"plain"` (a map), `"aligned"` (a sampled flow: each
+    /// neighbour followed from its closest approach between samples) or `"transverse"` (a
+    /// phase-coherent oscillation: across the orbit only).
+    pub separation: &'static str,
     /// Kantz's estimate on the same embedding.
     pub kantz: KantzEstimate,
     /// Whether the two estimates are within `agreement_tolerance` of each other (relative to the
@@ -1065,10 +1141,10 @@ fn rosenstein_curve(
     nb: &[usize],
     len: usize,
 ) -> Vec<f64> {
-    divergence_curve(x, emb, lag, m, refs, nb, len, false)
+    divergence_curve(x, emb, lag, m, refs, nb, len, Separation::Plain)
 }
 
-/// [`rosenstein_curve`], each neighbour's orbit shifted by its [`alignment`] when `aligned`.
+/// [`rosenstein_curve`] with the separations measured as `sep` says.
 #[allow(clippy::too_many_arguments)]
 fn divergence_curve(
     x: &[f64],
@@ -1078,9 +1154,9 @@ fn divergence_curve(
     refs: &[usize],
     nb: &[usize],
     len: usize,
-    aligned: bool,
+    sep: Separation,
 ) -> Vec<f64> {
-    let taus: Vec<f64> = if aligned {
+    let taus: Vec<f64> = if sep == Separation::Aligned {
         refs.iter()
             .zip(nb)
             .map(|(&i, &j)| alignment(x, i, j, emb, lag))
@@ -1093,7 +1169,7 @@ fn divergence_curve(
             let (mut s, mut c) = (0.0, 0usize);
             for ((&i, &j), &tau) in refs.iter().zip(nb).zip(&taus) {
                 if i + k < m && j + k < m {
-                    let d = aligned_dist(x, i + k, j + k, tau, emb, lag);
+                    let d = separation(sep, x, i + k, j + k, tau, emb, lag, m);
                     if d > 0.0 {
                         s += d.ln();
                         c += 1;
@@ -1342,17 +1418,16 @@ pub fn estimate_series(
     }
     // A sampled flow (delay above one sample): each neighbour's orbit is followed from its
     // closest approach between samples ([`alignment`]).
-    let aligned = lag > 1;
-    let (traj_len, traj_from, divergence) = match opts.trajectory_len {
+    let follow = |sep: Separation| match opts.trajectory_len {
         Some(t) => (
             t,
             "given",
-            divergence_curve(x, emb, lag, m, &refs, &nb, t, aligned),
+            divergence_curve(x, emb, lag, m, &refs, &nb, t, sep),
         ),
         None => {
             let mut len = 64.min(max_len);
             loop {
-                let curve = divergence_curve(x, emb, lag, m, &refs, &nb, len, aligned);
+                let curve = divergence_curve(x, emb, lag, m, &refs, &nb, len, sep);
                 if saturated(&curve) {
                     break (len, "saturated", curve);
                 }
@@ -1363,14 +1438,35 @@ pub fn estimate_series(
             }
         }
     };
+    let mut sep = if lag > 1 {
+        Separation::Aligned
+    } else {
+        Separation::Plain
+    };
+    let (mut traj_len, mut traj_from, mut divergence) = follow(sep);
+    let random_level = random_pair_level(x, emb, lag, m);
+    let phase_level = phase_matched_level(x, emb, lag, m, min_tsep);
+    // Phase-coherent oscillation: the curve levels off short of unrelated points but where
+    // unrelated points at the same phase are. Its neighbours' phases drift apart only by
+    // shear, which bends the start of the curve; measured across the orbit only the
+    // stretching is left ([`transverse_dist`]).
+    let top = divergence
+        .iter()
+        .skip(1)
+        .copied()
+        .take_while(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    let gap = crate::scaling::MIXING_GAP;
+    if lag > 1 && top < random_level - gap && top >= phase_level - gap {
+        sep = Separation::Transverse;
+        (traj_len, traj_from, divergence) = follow(sep);
+    }
     // On a sampled flow both curves oscillate with the orbit's rotation (Lorenz x at dt 0.01:
     // local slopes over one delay swing by +-35% about the straight rise), so there local
     // slopes are taken over SPAN_DELAYS delays, about one period of that rotation (the first
     // minimum of the mutual information falls near a quarter of it); a map (delay 1) keeps one.
     let span = if lag > 1 { SPAN_DELAYS * lag } else { lag };
     let region = crate::scaling::scaling_region(&divergence, opts.slope_tolerance, span);
-    let random_level = random_pair_level(x, emb, lag, m);
-    let phase_level = phase_matched_level(x, emb, lag, m, min_tsep);
     let (verdict, verdict_reason) = crate::scaling::verdict(
         &divergence,
         region.as_ref(),
@@ -1390,7 +1486,7 @@ pub fn estimate_series(
         }
     };
     let (kdiv, references) =
-        crate::kantz::kantz_curve(x, emb, lag, m, min_tsep, epsilon, traj_len, aligned);
+        crate::kantz::kantz_curve(x, emb, lag, m, min_tsep, epsilon, traj_len, sep);
     // Kantz's curve wiggles more (a mean of distances is ruled by the largest), so its local
     // slopes are allowed twice the spread, over the same span as Rosenstein's.
     // Its transient ends when Rosenstein's does: the search starts where his straight part does.
@@ -1442,6 +1538,7 @@ pub fn estimate_series(
         divergence,
         trajectories: refs.len(),
         min_separation,
+        separation: sep.name(),
         kantz,
         estimators_agree,
         agreement_tolerance: opts.agreement_tolerance,

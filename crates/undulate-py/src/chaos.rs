@@ -7,7 +7,7 @@ use serde::Serialize;
 
 /// Every marker of chaos of a series sampled every `dt` (JSON text; GIL released).
 #[pyfunction]
-#[pyo3(signature = (series, dt, surrogates = 39, seed = 29))]
+#[pyo3(signature = (series, dt, surrogates = 19, seed = 29))]
 pub fn _chaos(
     py: Python<'_>,
     series: Vec<f64>,

@@ -239,16 +239,14 @@ fn draw<DB: DrawingBackend>(
             .disable_mesh()
             .draw()
             .map_err(&e)?;
-        // At most 400 x 400 cells: a cell is drawn where any of its pairs recurs.
-        let cells = n.min(400);
-        let per = n.div_ceil(cells);
+        // At most 500 x 500 cells: every `per`-th point of the matrix.
+        let per = n.div_ceil(500).max(1);
+        let cells = n / per;
         let h = (per * rec.stride) as f64 * dt;
         let mut dots = Vec::new();
         for a in 0..cells {
             for b in 0..cells {
-                let hit = (a * per..((a + 1) * per).min(n))
-                    .any(|i| (b * per..((b + 1) * per).min(n)).any(|j| rec.matrix[i * n + j]));
-                if hit {
+                if rec.matrix[a * per * n + b * per] {
                     let (x, y) = (a as f64 * h, b as f64 * h);
                     dots.push(Rectangle::new([(x, y), (x + h, y + h)], BLACK.filled()));
                 }

@@ -55,7 +55,7 @@ impl Default for ChaosOptions {
     fn default() -> Self {
         ChaosOptions {
             series: SeriesOptions::default(),
-            surrogates: 39,
+            surrogates: 19,
             alpha: 0.05,
             seed: 29,
             dimension_tolerance: 0.1,

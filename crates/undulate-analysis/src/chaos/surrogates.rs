@@ -26,9 +26,9 @@ use rustfft::{FftPlanner, num_complex::Complex};
 use serde::Serialize;
 
 /// Most IAAFT passes per surrogate.
-pub const MAX_ITERATIONS: usize = 200;
+pub const MAX_ITERATIONS: usize = 100;
 /// Longest stretch of the series the test uses.
-pub const MAX_LENGTH: usize = 16_384;
+pub const MAX_LENGTH: usize = 8192;
 /// Most reference points of the prediction error.
 pub const MAX_PREDICTIONS: usize = 2000;
 
@@ -70,8 +70,8 @@ pub fn iaaft(x: &[f64], rng: &mut ChaCha8Rng) -> Vec<f64> {
         let j = (rng.next_u64() % (i as u64 + 1)) as usize;
         s.swap(i, j);
     }
-    let mut ranks: Vec<usize> = Vec::new();
-    let mut idx: Vec<usize> = (0..n).collect();
+    let mut ranks: Vec<u32> = Vec::new();
+    let mut order: Vec<(f64, u32)> = Vec::with_capacity(n);
     for _ in 0..MAX_ITERATIONS {
         for (b, &v) in buf.iter_mut().zip(&s) {
             *b = Complex::new(v, 0.0);
@@ -86,15 +86,18 @@ pub fn iaaft(x: &[f64], rng: &mut ChaCha8Rng) -> Vec<f64> {
             };
         }
         inv.process(&mut buf);
-        idx.sort_by(|&a, &b| buf[a].re.total_cmp(&buf[b].re).then(a.cmp(&b)));
-        let changed = ranks.is_empty() || idx.iter().zip(&ranks).any(|(a, b)| a != b);
-        for (rank, &i) in idx.iter().enumerate() {
-            s[i] = sorted[rank];
+        order.clear();
+        order.extend(buf.iter().enumerate().map(|(i, c)| (c.re, i as u32)));
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let changed = ranks.is_empty() || order.iter().zip(&ranks).any(|(a, b)| a.1 != *b);
+        for (rank, &(_, i)) in order.iter().enumerate() {
+            s[i as usize] = sorted[rank];
         }
         if !changed {
             break;
         }
-        ranks.clone_from(&idx);
+        ranks.clear();
+        ranks.extend(order.iter().map(|p| p.1));
     }
     s
 }
