@@ -1,0 +1,250 @@
+//! The known-answer panel of `chaos::analyze` with its default settings: twelve systems (flows,
+//! maps, hyperchaos, a limit cycle, a 2-torus, linear, coloured and white noise), each generated
+//! here, each at two samplings (maps: two lengths) and with 0% and 1% observation noise, their
+//! exact exponents computed here from their own equations (`systems`). Asserted: the verdict
+//! everywhere, the largest exponent within 10% where it is positive; on the clean series the
+//! correlation dimension (Lorenz 2.05, Hénon 1.21, torus 2), the spectrum (Lorenz, Hénon) and the
+//! surrogate test (rejected for chaos, not for AR(1)). The cases the estimators do not yet get
+//! right are `#[ignore]`d with the reason (run them with `-- --include-ignored`); docs/chaos.md
+//! has the table this prints.
+
+mod systems;
+
+use systems::*;
+use undulate_analysis::chaos::{ChaosOptions, ChaosReport, analyze};
+
+fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f64) -> ChaosReport {
+    let largest = truth.first().copied().unwrap_or(0.0);
+    let y = noisy(x, level, 100 + (level * 1000.0) as u64);
+    let r = analyze(&y, dt, &ChaosOptions::default()).unwrap();
+    println!(
+        "| {name} | {:.0}% | {} | {:.4} | {:.4} | {:?} | {:.3} | {:?} | {:.3} | {:.2} | {:.3} / {:.3} / {:.3} |",
+        level * 100.0,
+        r.verdict,
+        largest,
+        r.lyapunov_max,
+        r.lyapunov_spectrum
+            .iter()
+            .map(|v| (v * 1e3).round() / 1e3)
+            .collect::<Vec<_>>(),
+        r.kaplan_yorke_dimension,
+        r.correlation_dimension.map(|v| (v * 1e3).round() / 1e3),
+        r.surrogates.p_value,
+        r.zero_one.k,
+        r.recurrence.rate,
+        r.recurrence.determinism,
+        r.recurrence.laminarity
+    );
+    assert_eq!(r.verdict, expect, "{name} {level}: {}", r.reason);
+    if largest > 0.0 {
+        assert!(
+            (r.lyapunov_max / largest - 1.0).abs() < 0.1,
+            "{name} {level}: {} vs {largest}",
+            r.lyapunov_max
+        );
+    }
+    r
+}
+
+/// Clean and with 1% observation noise.
+fn run(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str) -> Vec<ChaosReport> {
+    [0.0, 0.01]
+        .iter()
+        .map(|&l| run_at(name, x, dt, truth, expect, l))
+        .collect()
+}
+
+fn rossler() -> Rossler {
+    Rossler {
+        a: 0.2,
+        b: 0.2,
+        c: 5.7,
+    }
+}
+
+fn funnel() -> Rossler {
+    Rossler {
+        a: 0.3,
+        b: 0.1,
+        c: 8.5,
+    }
+}
+
+#[test]
+fn lorenz_fine() {
+    let (x, ex) = sample_flow(&Lorenz, 0, 10_000, 0.01, 0.0025, 50.0, 2000.0);
+    let r = run("Lorenz dt 0.01", &x, 0.01, &ex, "chaotic");
+    // Correlation dimension 2.05 (Grassberger and Procaccia), spectrum (0.906, 0, -14.57): the
+    // first two (the third comes out near -7, see docs/chaos.md).
+    let d2 = r[0].correlation_dimension.unwrap();
+    assert!((d2 - 2.05).abs() < 0.15, "Lorenz D2 {d2}");
+    let s = &r[0].lyapunov_spectrum;
+    assert!((s[0] / ex[0] - 1.0).abs() < 0.1, "{s:?}");
+    assert!(s[1].abs() < 0.15 * ex[0], "{s:?}");
+    assert!(r[0].surrogates.rejected);
+}
+
+#[test]
+fn lorenz_coarse() {
+    let (x, ex) = sample_flow(&Lorenz, 0, 10_000, 0.05, 0.0025, 50.0, 2000.0);
+    run("Lorenz dt 0.05", &x, 0.05, &ex, "chaotic");
+}
+
+#[test]
+fn rossler_fine_clean() {
+    let (x, ex) = sample_flow(&rossler(), 0, 20_000, 0.1, 0.01, 200.0, 2000.0);
+    let r = run_at("Rössler dt 0.1", &x, 0.1, &ex, "chaotic", 0.0);
+    assert!(r.surrogates.rejected);
+    assert!((r.lyapunov_spectrum[0] / ex[0] - 1.0).abs() < 0.1);
+}
+
+#[test]
+#[ignore = "known failure: with 1% noise Rosenstein gives 0.052 (-25%) on Rössler at dt 0.1"]
+fn rossler_fine_noisy() {
+    let (x, ex) = sample_flow(&rossler(), 0, 20_000, 0.1, 0.01, 200.0, 2000.0);
+    run_at("Rössler dt 0.1", &x, 0.1, &ex, "chaotic", 0.01);
+}
+
+#[test]
+fn rossler_coarse_clean() {
+    let (x, ex) = sample_flow(&rossler(), 0, 10_000, 0.2, 0.01, 200.0, 2000.0);
+    run_at("Rössler dt 0.2", &x, 0.2, &ex, "chaotic", 0.0);
+}
+
+#[test]
+#[ignore = "known failure: with 1% noise Rosenstein gives 0.053 (-23%) on Rössler at dt 0.2"]
+fn rossler_coarse_noisy() {
+    let (x, ex) = sample_flow(&rossler(), 0, 10_000, 0.2, 0.01, 200.0, 2000.0);
+    run_at("Rössler dt 0.2", &x, 0.2, &ex, "chaotic", 0.01);
+}
+
+#[test]
+#[ignore = "known failure: Rosenstein gives 0.180 against 0.160 (+12%) on the funnel attractor"]
+fn funnel_fine() {
+    let (x, ex) = sample_flow(&funnel(), 0, 20_000, 0.05, 0.005, 200.0, 2000.0);
+    assert!(ex[0] > 0.05, "{ex:?}");
+    run("funnel Rössler dt 0.05", &x, 0.05, &ex, "chaotic");
+}
+
+#[test]
+#[ignore = "known failure: at dt 0.1 the funnel attractor's verdict is \"periodic / not chaotic\" \
+            (Rosenstein 0.082 against 0.160)"]
+fn funnel_coarse() {
+    let (x, ex) = sample_flow(&funnel(), 0, 10_000, 0.1, 0.005, 200.0, 2000.0);
+    run("funnel Rössler dt 0.1", &x, 0.1, &ex, "chaotic");
+}
+
+#[test]
+fn henon() {
+    let (x, ex) = sample_map(&Henon, 5000, 100_000);
+    let r = run("Hénon", &x, 1.0, &ex, "chaotic");
+    let d2 = r[0].correlation_dimension.unwrap();
+    assert!((d2 - 1.21).abs() < 0.06, "Hénon D2 {d2}");
+    let s = &r[0].lyapunov_spectrum;
+    assert!((s[0] / ex[0] - 1.0).abs() < 0.1, "{s:?} vs {ex:?}");
+    assert!((s[1] / ex[1] - 1.0).abs() < 0.1, "{s:?} vs {ex:?}");
+    let ky = r[0].kaplan_yorke_dimension;
+    assert!((ky - (1.0 + ex[0] / ex[1].abs())).abs() < 0.05, "{ky}");
+    assert!(r[0].surrogates.rejected);
+    // A map has one sampling, its iterate: the second variant is a longer series. (Every second
+    // iterate of Hénon separates neighbours by 4 e-foldings in 5 samples, too few for a
+    // straight stretch of the divergence curve: the estimator says "periodic / not chaotic".)
+    let (x, _) = sample_map(&Henon, 20_000, 0);
+    run("Hénon, 20000", &x, 1.0, &ex, "chaotic");
+}
+
+#[test]
+fn logistic() {
+    let (x, ex) = sample_map(&Logistic(4.0), 5000, 100_000);
+    run("logistic", &x, 1.0, &ex, "chaotic");
+    let (x, _) = sample_map(&Logistic(4.0), 20_000, 0);
+    run_at("logistic, 20000", &x, 1.0, &ex, "chaotic", 0.0);
+}
+
+#[test]
+#[ignore = "known failure: 20000 samples of the logistic map with 1% noise are called \"noise\""]
+fn logistic_long_noisy() {
+    let (x, ex) = sample_map(&Logistic(4.0), 20_000, 100_000);
+    run_at("logistic, 20000", &x, 1.0, &ex, "chaotic", 0.01);
+}
+
+#[test]
+#[ignore = "known failure: the Ikeda map's verdict is \"periodic / not chaotic\" (its divergence \
+            curve has no straight stretch; the spectrum's largest is 0.67 against 0.51)"]
+fn ikeda() {
+    let (x, ex) = sample_map(&Ikeda, 5000, 100_000);
+    run("Ikeda", &x, 1.0, &ex, "chaotic");
+    let (x, _) = sample_map(&Ikeda, 20_000, 0);
+    run("Ikeda, 20000", &x, 1.0, &ex, "chaotic");
+}
+
+#[test]
+fn hyperchaos_spectrum() {
+    // The spectrum from local Jacobians finds both positive exponents.
+    let (x, ex) = sample_map(&GeneralisedHenon, 10_000, 100_000);
+    assert!(ex[0] > 0.0 && ex[1] > 0.0, "two positive exponents: {ex:?}");
+    let r = analyze(&x, 1.0, &ChaosOptions::default()).unwrap();
+    let s = &r.lyapunov_spectrum;
+    assert!(s.len() >= 3, "{s:?}");
+    for k in 0..2 {
+        assert!((s[k] / ex[k] - 1.0).abs() < 0.2, "{s:?} vs {ex:?}");
+    }
+}
+
+#[test]
+#[ignore = "known failure: the divergence curve of the generalised Hénon map has no straight \
+            stretch (two positive exponents), so the verdict is \"periodic / not chaotic\""]
+fn hyperchaos_verdict() {
+    let (x, ex) = sample_map(&GeneralisedHenon, 10_000, 100_000);
+    run("generalised Hénon", &x, 1.0, &ex, "chaotic");
+    let (x, _) = sample_map(&GeneralisedHenon, 20_000, 0);
+    run("generalised Hénon, 20000", &x, 1.0, &ex, "chaotic");
+}
+
+#[test]
+fn cycles_and_tori_are_not_chaos() {
+    for dt in [0.05, 0.2] {
+        let (x, ex) = sample_flow(&VanDerPol(1.0), 0, 10_000, dt, 0.005, 100.0, 500.0);
+        assert!(ex[0].abs() < 0.01 && ex[1] < 0.0, "{ex:?}");
+        run(
+            &format!("Van der Pol dt {dt}"),
+            &x,
+            dt,
+            &[],
+            "periodic / not chaotic",
+        );
+    }
+    for dt in [0.1, 0.3] {
+        let r = run(
+            &format!("2-torus dt {dt}"),
+            &torus(10_000, dt),
+            dt,
+            &[],
+            "periodic / not chaotic",
+        );
+        if dt == 0.1 {
+            let d2 = r[0].correlation_dimension.unwrap();
+            assert!((d2 - 2.0).abs() < 0.15, "torus D2 {d2}");
+        }
+    }
+}
+
+#[test]
+fn noise_is_noise() {
+    let a = ar1(10_000, 0.7, 3);
+    let r = run("AR(1) 0.7", &a, 1.0, &[], "noise");
+    assert!(!r[0].surrogates.rejected, "p {}", r[0].surrogates.p_value);
+    let a2: Vec<f64> = ar1(20_000, 0.7, 4).into_iter().step_by(2).collect();
+    run("AR(1) 0.7 every 2nd", &a2, 2.0, &[], "noise");
+    run(
+        "AR(2) (1.8, -0.9)",
+        &ar2(10_000, 1.8, -0.9, 5),
+        1.0,
+        &[],
+        "noise",
+    );
+    let b2: Vec<f64> = ar2(20_000, 1.8, -0.9, 6).into_iter().step_by(2).collect();
+    run("AR(2) every 2nd", &b2, 2.0, &[], "noise");
+    run("white", &white(5000, 7), 1.0, &[], "noise");
+    run("white, longer", &white(20_000, 8), 1.0, &[], "noise");
+}
