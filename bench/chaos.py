@@ -4,7 +4,8 @@
 1. `undulate chaos` on 100,000 samples of the Lorenz x coordinate (dt 0.01), pinned to one core.
 2. `undulate lyapunov --fit nolds` against `nolds.lyap_r` at equal settings (emb_dim, lag,
    min_tsep, trajectory_len) on the same series, and `undulate chaos` (the whole pipeline,
-   correlation dimension included) against `nolds.corr_dim` alone at the same embedding.
+   correlation dimension included) against `nolds.corr_dim` alone at the same embedding
+   dimension, delay and radii (nolds has no Theiler window).
 
 Usage: python3 bench/chaos.py [--undulate target/release/undulate] [--n 5000]
 """
@@ -44,7 +45,7 @@ def write_csv(path: str, x: np.ndarray, dt: float) -> None:
     with open(path, "w") as f:
         f.write("t,x\n")
         for i, v in enumerate(x):
-            f.write(f"{i * dt!r},{v!r}\n")
+            f.write(f"{i * dt!r},{float(v)!r}\n")
 
 
 def timed(cmd: list[str]) -> tuple[float, str]:
@@ -93,7 +94,7 @@ def main() -> None:
         reg = r["dimension"]["region"]
         rvals = np.exp(np.linspace(np.log(reg[0]), np.log(reg[1]), 10)) if reg else None
         t0 = time.perf_counter()
-        d_n = nolds.corr_dim(xs[::lg] if lg > 1 else xs, m, rvals=rvals)
+        d_n = nolds.corr_dim(xs, m, lag=lg, rvals=rvals, fit="poly")
         t_n = time.perf_counter() - t0
         print(f"corr_dim, {a.n} samples: undulate chaos (whole pipeline) {t_c:.3f} s "
               f"(D2 {r['correlation_dimension']}), nolds.corr_dim alone {t_n:.3f} s ({d_n:.3f}): "
