@@ -1285,11 +1285,18 @@ pub const SPAN_DELAYS: usize = 4;
 /// with noise of 1% of the standard deviation, 0.86-0.90 of the true exponent at every
 /// embedding dimension). So each reference point is paired instead with its nearest neighbour
 /// at least `min_separation` away, the mean distance of the nearest neighbours once every delay
-/// coordinate is new (`(emb - 1) lag + 1` steps on): by then the noise the neighbours were
+/// coordinate is new (one step on when the delay exceeds one sample, since the coordinates are
+/// `lag` apart; `(emb - 1) lag + 1` steps on with delay 1): by then the noise the neighbours were
 /// chosen on has been replaced by fresh noise, so on noisy data this is at least the noise
 /// floor, and pairs that start above it grow from the first steps (Kantz and Schreiber's advice
 /// for Kantz's method, neighbourhoods larger than the noise level, applied to Rosenstein's
 /// pairs). On clean data it only starts the pairs a few steps further up the same curve.
+///
+/// **Sampled flows.** How each pair's separation is measured along the curves (`separation`)
+/// is module-level: each neighbour's orbit is followed from its closest approach between
+/// samples ([`alignment`]), and on a phase-coherent oscillation (the curve levels off short of
+/// unrelated points but at the level of unrelated points at the same phase) only across the
+/// orbit ([`transverse_dist`]).
 ///
 /// ```
 /// use undulate_analysis::lyapunov::{estimate_series, SeriesOptions};
