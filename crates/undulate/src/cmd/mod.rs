@@ -9,6 +9,7 @@ pub mod export;
 pub mod fit;
 pub mod lyapunov;
 pub mod model;
+pub mod neuroml;
 pub mod render;
 pub mod serve;
 pub mod simulate;

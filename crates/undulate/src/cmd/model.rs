@@ -1,4 +1,4 @@
-//! `undulate model show|check`.
+//! `undulate model show|check|import`.
 
 use super::common::{ModelArgs, check_memory};
 use anyhow::Result;
@@ -12,6 +12,9 @@ pub enum ModelCommand {
     /// Validate a model file: exit 0 and a summary if it is good, else one line naming the key, its
     /// line and value.
     Check(CheckArgs),
+    /// Read a NeuroML network written by `export neuroml` (or uncoupled fitzHughNagumo1969Cells)
+    /// as a model file: printed as `model show` prints, or written with --out.
+    Import(super::neuroml::ImportArgs),
 }
 
 /// Arguments of `model check`.
@@ -36,6 +39,7 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
             print!("{}", loaded.model.to_commented_toml());
             Ok(())
         }
+        ModelCommand::Import(args) => super::neuroml::import(args),
         ModelCommand::Check(args) => {
             let loaded = ModelArgs {
                 model: Some(args.file.clone()),

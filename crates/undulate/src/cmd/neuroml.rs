@@ -1,0 +1,111 @@
+//! `undulate export neuroml` and `undulate model import`: the network as NeuroML2/LEMS and back
+//! (docs/neuroml.md).
+
+use super::common::ModelArgs;
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use undulate_core::output::write_atomic;
+use undulate_neuroml::{ExportOptions, export as export_model, import_path};
+
+/// Arguments of `export neuroml`.
+#[derive(clap::Args, Debug)]
+pub struct ExportArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Output folder: DIR/NAME.net.nml, DIR/undulate_types.xml and DIR/LEMS_NAME.xml.
+    #[arg(long, short, value_name = "DIR")]
+    pub out: PathBuf,
+    /// NAME of the files and of the NeuroML document (default: the model file's name, `paper`
+    /// for the embedded default).
+    #[arg(long, value_name = "NAME")]
+    pub name: Option<String>,
+    /// The engines' fixed time step in model time units, written as ms (default: the model's
+    /// output grid spacing, (t_end - t_start) / (samples - 1)).
+    #[arg(long, value_name = "DT", value_parser = super::common::positive)]
+    pub step: Option<f64>,
+}
+
+/// The default NAME: the model file's stem with every character that is not a letter, digit or
+/// `_` replaced by `_` (and a leading digit prefixed), `paper` for the embedded default.
+fn default_name(model: &Option<PathBuf>) -> String {
+    let Some(path) = model else {
+        return "paper".into();
+    };
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut name: String = stem
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if !name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+        name.insert(0, '_');
+    }
+    name
+}
+
+/// Runs `export neuroml`.
+pub fn export(args: ExportArgs) -> Result<()> {
+    let loaded = args.model.load_unchecked()?;
+    let p = &loaded.provenance;
+    let source = if p.overrides.is_empty() {
+        p.model_source.clone()
+    } else {
+        format!(
+            "{} with --set {}",
+            p.model_source,
+            p.overrides.join(" --set ")
+        )
+    };
+    let options = ExportOptions {
+        name: args.name.unwrap_or_else(|| default_name(&args.model.model)),
+        step: args.step,
+        source,
+    };
+    // Every refusal comes before the first file is written.
+    let files = export_model(&loaded.model, &options)?;
+    let written = files.write(&args.out)?;
+    let lems = &written[2];
+    eprintln!(
+        "wrote {}; run it with: jnml {} (jLEMS), pynml {} -neuron -run (NEURON)",
+        written
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        lems.display(),
+        lems.display()
+    );
+    Ok(())
+}
+
+/// Arguments of `model import`.
+#[derive(clap::Args, Debug)]
+pub struct ImportArgs {
+    /// The NeuroML network (NAME.net.nml; the components of undulate's types are read from the
+    /// LEMS_NAME.xml beside it).
+    #[arg(value_name = "FILE.net.nml")]
+    pub file: PathBuf,
+    /// Write the model file here instead of printing it.
+    #[arg(long, short, value_name = "MODEL.toml")]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `model import`.
+pub fn import(args: ImportArgs) -> Result<()> {
+    let model = import_path(&args.file)?;
+    let text = model.to_commented_toml();
+    match args.out {
+        None => print!("{text}"),
+        Some(out) => {
+            if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+                super::common::ensure_dir(dir)?;
+            }
+            write_atomic(&out, |w| w.write_all(text.as_bytes()))
+                .with_context(|| format!("writing {}", out.display()))?;
+            eprintln!("wrote {}", out.display());
+        }
+    }
+    Ok(())
+}
