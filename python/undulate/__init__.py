@@ -112,6 +112,25 @@ class Model:
         """Every key of the resolved model (those of ``undulate model show``), in file order."""
         return self._m.keys()
 
+    @classmethod
+    def from_neuroml(cls, path: PathLike) -> "Model":
+        """Reads a NeuroML network written by :meth:`to_neuroml` (``NAME.net.nml``, with the
+        ``LEMS_NAME.xml`` beside it), or uncoupled ``fitzHughNagumo1969Cell``\ s, as
+        ``undulate model import`` does: simulating it gives the exported model's trajectory bit
+        for bit. Raises :class:`ModelError` naming the file, line and element it cannot map."""
+        return cls._wrap(_undulate._from_neuroml(os.fspath(path)))
+
+    def to_neuroml(
+        self, dir: PathLike, name: Optional[str] = None, step: Optional[float] = None
+    ) -> List[str]:
+        """Writes the network as NeuroML2/LEMS, as ``undulate export neuroml --out DIR`` does:
+        ``DIR/NAME.net.nml``, ``DIR/undulate_types.xml`` and ``DIR/LEMS_NAME.xml`` (docs/neuroml.md);
+        returns their paths. ``name`` defaults to the model file's name (``paper`` for the
+        default model), ``step`` (the engines' fixed step) to the output grid spacing. Raises
+        :class:`ModelError` naming the key for what NeuroML cannot hold (the elastic body,
+        Morris-Lecar neurons)."""
+        return [os.fspath(p) for p in _undulate._to_neuroml(self._m, os.fspath(dir), name, step)]
+
     def to_toml(self) -> str:
         """The resolved model as TOML, every key, floats that read back exactly."""
         return self._m.to_toml()

@@ -197,6 +197,27 @@ fn is_nml_id(name: &str) -> bool {
     undulate_core::model::is_identifier(name)
 }
 
+/// The default `NAME` of a model read from `model` (`None`: the embedded default, `paper`): the
+/// file's stem with every character that is not an ASCII letter, digit or `_` replaced by `_`,
+/// and `_` before a leading digit.
+pub fn default_name(model: Option<&Path>) -> String {
+    let Some(path) = model else {
+        return "paper".into();
+    };
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut name: String = stem
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if !name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+        name.insert(0, '_');
+    }
+    name
+}
+
 /// Writes a model's network as NeuroML2 and LEMS (nothing is written to disk: see
 /// [`Export::write`]).
 pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlError> {
@@ -267,6 +288,32 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
         }
     };
 
+    // Cell components: one per distinct set of numbers (every body neuron of the chain shares
+    // one), so that NEURON compiles one mechanism for each.
+    let mut cells: Vec<String> = Vec::new();
+    let mut cell_of = Vec::new();
+    for (n, (v0, w0)) in network.neurons.iter().zip(&initial) {
+        let p = &n.params;
+        let line = format!(
+            "<{} id=\"CELL_ID\" C=\"1pF\" epsilon=\"{}\" gamma=\"{}\" alpha=\"{}\" I=\"{}\" v0=\"{}mV\" w0=\"{}\"/>",
+            cell_type(p.model),
+            num(p.epsilon),
+            num(p.gamma),
+            num(p.alpha),
+            num(n.drive),
+            num(*v0),
+            num(*w0)
+        );
+        let k = match cells.iter().position(|c| *c == line) {
+            Some(k) => k,
+            None => {
+                cells.push(line);
+                cells.len() - 1
+            }
+        };
+        cell_of.push(k);
+    }
+
     // NAME.net.nml
     let mut net = String::new();
     let _ = writeln!(net, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
@@ -313,21 +360,19 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
             "        <property tag=\"{PROPERTY_PREFIX}{key}\" value=\"{value}\"/>"
         );
     }
+    // Each neuron's class and body place, as properties of the network (jLEMS does not build
+    // populations that have property children).
     for n in &network.neurons {
+        let name = &n.name;
         let _ = writeln!(
             net,
-            "        <population id=\"{0}\" component=\"{0}_cell\" size=\"1\" type=\"population\">",
-            n.name
-        );
-        let _ = writeln!(
-            net,
-            "            <property tag=\"{PROPERTY_PREFIX}class\" value=\"{}\"/>",
+            "        <property tag=\"{PROPERTY_PREFIX}class.{name}\" value=\"{}\"/>",
             escape(&n.class)
         );
         if let Some(pair) = n.pair {
             let _ = writeln!(
                 net,
-                "            <property tag=\"{PROPERTY_PREFIX}pair\" value=\"{pair}\"/>"
+                "        <property tag=\"{PROPERTY_PREFIX}pair.{name}\" value=\"{pair}\"/>"
             );
         }
         if let Some(side) = n.side {
@@ -337,10 +382,16 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
             };
             let _ = writeln!(
                 net,
-                "            <property tag=\"{PROPERTY_PREFIX}side\" value=\"{side}\"/>"
+                "        <property tag=\"{PROPERTY_PREFIX}side.{name}\" value=\"{side}\"/>"
             );
         }
-        let _ = writeln!(net, "        </population>");
+    }
+    for (n, k) in network.neurons.iter().zip(&cell_of) {
+        let _ = writeln!(
+            net,
+            "        <population id=\"{}\" component=\"cell_{k}\" size=\"1\" type=\"population\"/>",
+            n.name
+        );
     }
     for (j, (e, k)) in edge_component.iter().enumerate() {
         let (from, to) = (&network.neurons[e.from].name, &network.neurons[e.to].name);
@@ -378,19 +429,11 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
     }
     let _ = writeln!(lems, "    <Include file=\"{TYPES_FILE}\"/>");
     let _ = writeln!(lems, "    <Include file=\"{name}.net.nml\"/>");
-    for (n, (v0, w0)) in network.neurons.iter().zip(&initial) {
-        let p = &n.params;
+    for (k, line) in cells.iter().enumerate() {
         let _ = writeln!(
             lems,
-            "    <{} id=\"{}_cell\" C=\"1pF\" epsilon=\"{}\" gamma=\"{}\" alpha=\"{}\" I=\"{}\" v0=\"{}mV\" w0=\"{}\"/>",
-            cell_type(p.model),
-            n.name,
-            num(p.epsilon),
-            num(p.gamma),
-            num(p.alpha),
-            num(n.drive),
-            num(*v0),
-            num(*w0)
+            "    {}",
+            line.replace("CELL_ID", &format!("cell_{k}"))
         );
     }
     for (k, (r, bits)) in couplings.iter().enumerate() {
@@ -408,7 +451,16 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
         num(length),
         num(step)
     );
+    // jLEMS integrates with RK4 at the fixed step; NEURON with CVODE at the model's tolerances
+    // (its fixed-step method would take its first step from its own initial potential, -65 mV,
+    // before the cells set theirs).
     let _ = writeln!(lems, "        <Meta for=\"jlems\" method=\"rk4\"/>");
+    let _ = writeln!(
+        lems,
+        "        <Meta for=\"neuron\" method=\"cvode\" abs_tolerance=\"{}\" rel_tolerance=\"{}\"/>",
+        num(model.solver.atol),
+        num(model.solver.rtol)
+    );
     let _ = writeln!(
         lems,
         "        <OutputFile id=\"potentials\" fileName=\"{name}.v.dat\">"
@@ -446,6 +498,16 @@ mod tests {
     }
 
     #[test]
+    fn default_names_are_identifiers() {
+        assert_eq!(default_name(None), "paper");
+        assert_eq!(
+            default_name(Some(Path::new("examples/gait-cpg.toml"))),
+            "gait_cpg"
+        );
+        assert_eq!(default_name(Some(Path::new("2x.toml"))), "_2x");
+    }
+
+    #[test]
     fn escape_keeps_comments_and_attributes_well_formed() {
         assert_eq!(
             escape("a<b & \"c\" --x"),
@@ -473,6 +535,8 @@ mod tests {
         );
         assert!(e.lems.contains("length=\"2000ms\" step=\"0.1ms\""));
         assert!(e.lems.contains("v0=\"1mV\" w0=\"-0.49\""));
+        // The head pair's two starts and one shared cell for the 22 body neurons at rest.
+        assert_eq!(e.lems.matches("<undulateFhnCell ").count(), 3);
         assert_eq!(e.types, TYPES_XML);
     }
 }

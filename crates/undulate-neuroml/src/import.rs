@@ -275,6 +275,7 @@ pub fn import_str(
     };
 
     let mut settings: Vec<String> = Vec::new();
+    let mut neuron_props: BTreeMap<(String, String), String> = BTreeMap::new();
     let mut neurons: Vec<Neuron> = Vec::new();
     let mut pop_index: BTreeMap<String, (usize, usize)> = BTreeMap::new();
     let mut edges: Vec<(usize, usize, Rectification, f64)> = Vec::new();
@@ -287,15 +288,23 @@ pub fn import_str(
                 let Some(key) = tag.strip_prefix(PROPERTY_PREFIX) else {
                     continue;
                 };
-                if !(key.starts_with("simulation.") || key.starts_with("solver.")) {
+                if key.starts_with("simulation.") || key.starts_with("solver.") {
+                    settings.push(format!("{key}={value}"));
+                    continue;
+                }
+                let Some((what, neuron)) = key
+                    .split_once('.')
+                    .filter(|(w, _)| ["class", "pair", "side"].contains(w))
+                else {
                     return Err(src.error(
                         child,
                         format!(
-                            "tag=\"{tag}\": undulate reads its simulation.* and solver.* keys here"
+                            "tag=\"{tag}\": undulate reads simulation.*, solver.*, class.NEURON, \
+                             pair.NEURON and side.NEURON here"
                         ),
                     ));
-                }
-                settings.push(format!("{key}={value}"));
+                };
+                neuron_props.insert((what.to_string(), neuron.to_string()), value.to_string());
             }
             "population" => {
                 let id = src.attr(child, "id")?;
@@ -422,6 +431,19 @@ pub fn import_str(
     }
     if neurons.is_empty() {
         return Err(src.error(network, "has no population"));
+    }
+    for ((what, name), value) in neuron_props {
+        let Some(n) = neurons.iter_mut().find(|n| n.name == name) else {
+            return Err(src.error(
+                network,
+                format!("property {PROPERTY_PREFIX}{what}.{name}: no neuron is called {name:?}"),
+            ));
+        };
+        match what.as_str() {
+            "class" => n.class = Some(value),
+            "pair" => n.pair = Some(value),
+            _ => n.side = Some(value),
+        }
     }
     if !edges.is_empty() && neurons.iter().any(|n| n.class.is_none()) {
         // Core FitzHugh-Nagumo cells have no synaptic input in their equations.

@@ -25,7 +25,7 @@
 mod export;
 mod import;
 
-pub use export::{Export, ExportOptions, TYPES_FILE, export};
+pub use export::{Export, ExportOptions, TYPES_FILE, default_name, export};
 pub use import::{import_path, import_str};
 
 /// Why a model could not be exported or a file imported. `Display` is one line.

@@ -3,7 +3,9 @@
      text for every model). Time is in units of 1 ms and membrane potentials in units of 1 mV: the
      dimensionless model's v is v/1mV and its t is t/1ms. The cells extend NeuroML's
      baseCellMembPotCap with a capacitance C of 1 pF, so that a dimensionless current x is the
-     current x * 1 pA and C dv/dt = iMemb is the model's dv/dt = f(v) - w + I + I_syn. -->
+     current x * 1 pA and C dv/dt = iMemb is the model's dv/dt = f(v) - w + I + I_syn. The
+     dimensionless potential is named vn, not V, since XPPAUT (jnml -xpp) does not tell case
+     apart. -->
 <Lems>
 
     <ComponentType name="undulateFhnCell" extends="baseCellMembPotCap"
@@ -23,10 +25,10 @@
             <StateVariable name="v" dimension="voltage" exposure="v"/>
             <StateVariable name="w" dimension="none" exposure="w"/>
             <DerivedVariable name="iSyn" dimension="current" exposure="iSyn" select="synapses[*]/i" reduce="add"/>
-            <DerivedVariable name="V" dimension="none" value="v / MVOLT"/>
-            <DerivedVariable name="iMemb" dimension="current" exposure="iMemb" value="PAMP * (V - V^3 / 3 - w + I) + iSyn"/>
+            <DerivedVariable name="vn" dimension="none" value="v / MVOLT"/>
+            <DerivedVariable name="iMemb" dimension="current" exposure="iMemb" value="PAMP * (vn - vn^3 / 3 - w + I) + iSyn"/>
             <TimeDerivative variable="v" value="iMemb / C"/>
-            <TimeDerivative variable="w" value="epsilon * (V - gamma * w + alpha) / MSEC"/>
+            <TimeDerivative variable="w" value="epsilon * (vn - gamma * w + alpha) / MSEC"/>
             <OnStart>
                 <StateAssignment variable="v" value="v0"/>
                 <StateAssignment variable="w" value="w0"/>
@@ -51,10 +53,10 @@
             <StateVariable name="v" dimension="voltage" exposure="v"/>
             <StateVariable name="w" dimension="none" exposure="w"/>
             <DerivedVariable name="iSyn" dimension="current" exposure="iSyn" select="synapses[*]/i" reduce="add"/>
-            <DerivedVariable name="V" dimension="none" value="v / MVOLT"/>
-            <DerivedVariable name="iMemb" dimension="current" exposure="iMemb" value="PAMP * ((2 / 3) * (abs(V + 1) - abs(V - 1) - V) - w + I) + iSyn"/>
+            <DerivedVariable name="vn" dimension="none" value="v / MVOLT"/>
+            <DerivedVariable name="iMemb" dimension="current" exposure="iMemb" value="PAMP * ((2 / 3) * (abs(vn + 1) - abs(vn - 1) - vn) - w + I) + iSyn"/>
             <TimeDerivative variable="v" value="iMemb / C"/>
-            <TimeDerivative variable="w" value="epsilon * (V - gamma * w + alpha) / MSEC"/>
+            <TimeDerivative variable="w" value="epsilon * (vn - gamma * w + alpha) / MSEC"/>
             <OnStart>
                 <StateAssignment variable="v" value="v0"/>
                 <StateAssignment variable="w" value="w0"/>

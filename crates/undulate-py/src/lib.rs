@@ -20,6 +20,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use undulate_core::output::{Provenance, RunRecord};
 
+mod neuroml;
+
 create_exception!(
     undulate,
     ModelError,
@@ -957,5 +959,7 @@ fn _undulate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_lyapunov, m)?)?;
     m.add_function(wrap_pyfunction!(_parts_dir, m)?)?;
     m.add_function(wrap_pyfunction!(_read_scope, m)?)?;
+    m.add_function(wrap_pyfunction!(neuroml::_to_neuroml, m)?)?;
+    m.add_function(wrap_pyfunction!(neuroml::_from_neuroml, m)?)?;
     Ok(())
 }

@@ -5,7 +5,7 @@ use super::common::ModelArgs;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use undulate_core::output::write_atomic;
-use undulate_neuroml::{ExportOptions, export as export_model, import_path};
+use undulate_neuroml::{ExportOptions, default_name, export as export_model, import_path};
 
 /// Arguments of `export neuroml`.
 #[derive(clap::Args, Debug)]
@@ -25,26 +25,6 @@ pub struct ExportArgs {
     pub step: Option<f64>,
 }
 
-/// The default NAME: the model file's stem with every character that is not a letter, digit or
-/// `_` replaced by `_` (and a leading digit prefixed), `paper` for the embedded default.
-fn default_name(model: &Option<PathBuf>) -> String {
-    let Some(path) = model else {
-        return "paper".into();
-    };
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mut name: String = stem
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    if !name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
-        name.insert(0, '_');
-    }
-    name
-}
-
 /// Runs `export neuroml`.
 pub fn export(args: ExportArgs) -> Result<()> {
     let loaded = args.model.load_unchecked()?;
@@ -59,7 +39,9 @@ pub fn export(args: ExportArgs) -> Result<()> {
         )
     };
     let options = ExportOptions {
-        name: args.name.unwrap_or_else(|| default_name(&args.model.model)),
+        name: args
+            .name
+            .unwrap_or_else(|| default_name(args.model.model.as_deref())),
         step: args.step,
         source,
     };
