@@ -17,6 +17,9 @@ on this machine, in one invocation, so that the ratios compare like with like wh
    `undulate sweep` on a spec with the same gap values (engine "ensemble", metrics included, all
    cores; timed as the whole process) and `examples/profile_ensemble` (the ensemble integrator
    alone, one thread, 64 runs with 2 and with 4001 samples: the cost of the steps and of the samples).
+3. The NeuroML engines (bench/_neuroml.py): the default model exported by `undulate export neuroml`
+   and run by jNeuroML (jLEMS, RK4) and NEURON (CVODE) beside `undulate simulate`; skipped, with a
+   note, without them. `python3 bench/_neuroml.py` runs this part alone.
 
 Every timing is reported as wall time and as CPU time (user + system of the process or of its
 threads). On a shared machine the wall time moves with the load and the CPU time much less, so both
@@ -423,6 +426,9 @@ def main():
     s1 = part1(args, peers, out)
     out("")
     s2 = part2(args, peers, threads, out)
+    out("")
+    from _neuroml import part as part3
+    s2 += part3(BINARIES["undulate"][0], timed_process, out)
     out("")
     out("## Ratios, side by side in this run")
     out("")

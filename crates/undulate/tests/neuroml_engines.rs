@@ -233,12 +233,15 @@ fn jneuroml_runs_the_default_model_with_undulates_period_and_lags() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    // RK4 at a fixed step of 0.01 time units (200 000 steps).
-    export(dir.path(), &["--step", "0.01"]);
+    // jLEMS's RK4 converges at first order in the step on this network (halving the step
+    // halves the error of the lags, as if each cell saw the others' potentials from the start
+    // of the step): the lag of pair 2 is 4% short at step 0.01, 1.5% at 0.005 and 0.7% at
+    // 0.0025, the step used here (800 000 steps, about a minute, a 270 MB .dat).
+    export(dir.path(), &["--step", "0.0025"]);
     run_in(dir.path(), "jnml", &["LEMS_paper.xml", "-nogui"], &[]);
     let (t, cols) = engine_columns(&dir.path().join("paper.v.dat"));
     let got = period_and_lags(&t, &cols, 12, T_MIN);
-    compare("jLEMS (RK4, step 0.01)", got, &reference(T_MIN));
+    compare("jLEMS (RK4, step 0.0025)", got, &reference(T_MIN));
 }
 
 #[test]
