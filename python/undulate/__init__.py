@@ -115,7 +115,7 @@ class Model:
     @classmethod
     def from_neuroml(cls, path: PathLike) -> "Model":
         """Reads a NeuroML network written by :meth:`to_neuroml` (``NAME.net.nml``, with the
-        ``LEMS_NAME.xml`` beside it), or uncoupled ``fitzHughNagumo1969Cell``\ s, as
+        ``LEMS_NAME.xml`` beside it), or uncoupled ``fitzHughNagumo1969Cell`` cells, as
         ``undulate model import`` does: simulating it gives the exported model's trajectory bit
         for bit. Raises :class:`ModelError` naming the file, line and element it cannot map."""
         return cls._wrap(_undulate._from_neuroml(os.fspath(path)))
