@@ -385,6 +385,15 @@ fn refusals_name_the_key_and_write_nothing() {
     );
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(!dir.path().join("x").exists());
+    // A step out of range is clap's error (exit status 2), before anything is read.
+    let out = Command::new(BIN)
+        .args(["export", "neuroml", "--step", "0", "--out"])
+        .arg(dir.path().join("y"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--step"));
+    assert!(!dir.path().join("y").exists());
     let out = Command::new(BIN)
         .args(["model", "import"])
         .arg(dir.path().join("missing.net.nml"))
