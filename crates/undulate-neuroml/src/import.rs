@@ -530,6 +530,6 @@ pub fn import_str(
     }
     Model::from_toml_str(&m, origin, &settings).map_err(|source| NeuromlError::Invalid {
         path: origin.to_string(),
-        source,
+        source: Box::new(source),
     })
 }
