@@ -98,9 +98,17 @@ fn end_quietly_on_broken_pipe() {}
 #[cfg(not(unix))]
 fn keep_serving_on_broken_pipe() {}
 
-fn main() -> ExitCode {
+/// The command line: parses `args` (the program name first, as `std::env::args_os` gives them),
+/// runs the subcommand and returns the exit status. The binary's `main` and the Python package's
+/// `undulate` entry point (the same source, compiled into the library as `undulate::main_from`)
+/// both call it, so that either gives the same command line and the same version.
+pub fn main_from<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
     end_quietly_on_broken_pipe();
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(args);
     if matches!(cli.command, Command::Serve(_)) {
         keep_serving_on_broken_pipe();
     }
@@ -127,4 +135,9 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+#[allow(dead_code)] // in the library (src/lib.rs), which offers main_from only
+fn main() -> ExitCode {
+    main_from(std::env::args_os())
 }
