@@ -43,7 +43,16 @@ def part(undulate, timed_process, out):
         jl = os.path.join(d, "jlems")
         timed_process([undulate, "export", "neuroml", "--step", str(JLEMS_STEP), "--out", jl])
         lems = os.path.join(jl, "LEMS_paper.xml")
-        wall, cpu, p = timed_process(["jnml", lems, "-nogui"])
+        # jLEMS writes the .dat relative to its working folder: run it in the export's.
+        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        w0 = time.perf_counter()
+        p = subprocess.run(["jnml", lems, "-nogui"], capture_output=True, text=True, cwd=jl)
+        wall = time.perf_counter() - w0
+        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (r1.ru_utime + r1.ru_stime) - (r0.ru_utime + r0.ru_stime)
+        if p.returncode != 0:
+            out(f"- jNeuroML: failed ({p.returncode})")
+            return summary
         m = re.search(r"Finished (\d+) steps in ([0-9.]+) seconds", p.stdout + p.stderr)
         own = f"; its integration {float(m.group(2)):.2f} s for {m.group(1)} steps" if m else ""
         out(f"- jNeuroML (jLEMS, RK4, step {JLEMS_STEP}): {wall:.2f} s wall, {cpu:.2f} s CPU{own}")
