@@ -20,6 +20,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use undulate_core::output::{Provenance, RunRecord};
 
+mod cli;
 mod neuroml;
 
 create_exception!(
@@ -961,5 +962,6 @@ fn _undulate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_read_scope, m)?)?;
     m.add_function(wrap_pyfunction!(neuroml::_to_neuroml, m)?)?;
     m.add_function(wrap_pyfunction!(neuroml::_from_neuroml, m)?)?;
+    m.add_function(wrap_pyfunction!(cli::_main, m)?)?;
     Ok(())
 }

@@ -48,16 +48,15 @@ pub fn export(args: ExportArgs) -> Result<()> {
     // Every refusal comes before the first file is written.
     let files = export_model(&loaded.model, &options)?;
     let written = files.write(&args.out)?;
-    let lems = &written[2];
+    let lems = files.file_names()[2].clone();
     eprintln!(
-        "wrote {}; run it with: jnml {} (jLEMS), pynml {} -neuron -run (NEURON)",
+        "wrote {}; run it in {} with: jnml {lems} -nogui (jLEMS), pynml {lems} -neuron -run -nogui (NEURON)",
         written
             .iter()
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
             .join(", "),
-        lems.display(),
-        lems.display()
+        args.out.display(),
     );
     Ok(())
 }
