@@ -22,6 +22,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use undulate_core::output::{Provenance, RunRecord};
 
+mod cli;
+mod neuroml;
+
 create_exception!(
     undulate,
     ModelError,
@@ -1018,5 +1021,8 @@ fn _undulate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(chaos::_chaos, m)?)?;
     m.add_function(wrap_pyfunction!(_parts_dir, m)?)?;
     m.add_function(wrap_pyfunction!(_read_scope, m)?)?;
+    m.add_function(wrap_pyfunction!(neuroml::_to_neuroml, m)?)?;
+    m.add_function(wrap_pyfunction!(neuroml::_from_neuroml, m)?)?;
+    m.add_function(wrap_pyfunction!(cli::_main, m)?)?;
     Ok(())
 }

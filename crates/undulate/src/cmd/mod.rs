@@ -10,6 +10,7 @@ pub mod export;
 pub mod fit;
 pub mod lyapunov;
 pub mod model;
+pub mod neuroml;
 pub mod progress;
 pub mod render;
 pub mod serve;
