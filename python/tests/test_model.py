@@ -308,11 +308,3 @@ def test_docstrings():
             if not name.startswith("_"):
                 doc = obj.__doc__ if not isinstance(obj, property) else obj.fget.__doc__
                 assert doc, f"{cls.__name__}.{name} has no docstring"
-
-
-def test_an_elastic_body_is_refused_not_dropped():
-    """The package integrates the network alone: a model with an elastic body (a closed loop of
-    neurons and body, `undulate simulate` runs it) raises ModelError naming the key."""
-    m = undulate.Model().set("body.mechanics", "elastic")
-    with pytest.raises(undulate.ModelError, match="body.mechanics"):
-        m.simulate()

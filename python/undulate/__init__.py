@@ -21,8 +21,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import sys
 import tempfile
-from typing import Any, Dict, Iterator, List, Mapping, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
@@ -32,6 +33,7 @@ from ._undulate import ModelError, SolveError, SweepError, __version__
 __all__ = [
     "Model",
     "Run",
+    "Body",
     "ModelError",
     "SweepError",
     "SolveError",
@@ -135,13 +137,29 @@ class Model:
         """The fingerprint of the resolved model recorded in every output."""
         return self._m.fingerprint
 
-    def simulate(self) -> "Run":
-        """Solves the model (the GIL is released) and returns the :class:`Run`.
+    def simulate(self, progress: Union[None, bool, Callable[[str, float, float], Any]] = None) -> "Run":
+        """Solves the model (the GIL is released) and returns the :class:`Run`: the network
+        alone for a kinematic body, the closed loop of network, elastic body, environment and
+        proprioception for ``body.mechanics = "elastic"`` (then ``run.body`` holds the body).
+
+        ``progress`` is a callable ``f(phase, done, total)`` (``phase`` is ``"solve"``, ``done``
+        and ``total`` in model time units from ``simulation.t_start``), called at the start, at
+        most ten times a second during the solve (holding the GIL only for the call) and once at
+        the end with ``done == total``; returning ``False`` stops the solve with
+        :class:`SolveError`, and an exception it raises stops the solve and propagates.
+        ``progress=True`` draws a bar on stderr. Ctrl-C stops the solve (KeyboardInterrupt)
+        within a tenth of a second either way.
 
         Raises :class:`SolveError` naming the time and the first non-finite state when the
         solve fails, :class:`ModelError` when the model cannot be built into a network.
         """
-        return Run(self._m._simulate())
+        if progress is True:
+            progress = _Bar()
+        elif progress is False:
+            progress = None
+        elif progress is not None and not callable(progress):
+            raise TypeError(f"progress is a callable f(phase, done, total) or True, not {progress!r}")
+        return Run(self._m._simulate(progress))
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError("models are immutable: use m.set(key, value), which returns a new one")
@@ -170,7 +188,9 @@ class Run:
     ``columns``, ``v(name)`` / ``w(name)``, ``to_pandas()``, ``to_xarray()``, ``info`` (the dict
     of run.json), ``analyze()`` (the dict of ``undulate analyze --json``), ``muscles()``,
     ``posture()``, ``render(dir)`` and ``to_wcon(path)``. ``t``, ``v`` and ``w`` are read-only
-    views of the solver's memory (no copy); ``states`` is transposed once from it.
+    views of the solver's memory (no copy); ``states`` is transposed once from it. ``body`` is
+    the elastic body's :class:`Body` (``None`` for a kinematic body); the posture, the WCON
+    export, the video and ``analyze()``'s locomotion are then those of the body that crawled.
     """
 
     __slots__ = ("_r", "_states", "_info")
@@ -189,6 +209,13 @@ class Run:
     def t(self) -> np.ndarray:
         """Sample times (1-D float64, read-only, no copy)."""
         return self._r.t
+
+    @property
+    def body(self) -> Optional["Body"]:
+        """The elastic body's state on the run's grid (``body.csv`` of ``undulate simulate``),
+        or ``None`` for a kinematic body (``body.mechanics = "kinematic"``)."""
+        b = self._r.body
+        return None if b is None else Body(b)
 
     @property
     def names(self) -> List[str]:
@@ -346,6 +373,103 @@ class Run:
 
     def __repr__(self) -> str:
         return f"<undulate.Run of {self.model!r}: {len(self.names)} neurons, {len(self.t)} samples>"
+
+
+class Body:
+    """The elastic body of a closed-loop run, on the run's grid: the columns of ``body.csv``
+    that ``undulate simulate`` writes, the same bits.
+
+    ``t`` (samples), ``activations`` (samples x pairs, head first: ``a0..``), ``x`` and ``y``
+    (the head's position in ``body.length`` units: ``X``, ``Y``), ``theta`` (the segment angles
+    in the lab in radians, samples x segments, head first: ``theta0..``), ``pairs``,
+    ``segments``, ``columns`` and ``to_pandas()``. Arrays are read-only.
+    """
+
+    __slots__ = ("_b", "_cache")
+
+    def __init__(self, native: "_undulate._Body") -> None:
+        self._b = native
+        self._cache: Dict[str, np.ndarray] = {}
+
+    def _get(self, name: str) -> np.ndarray:
+        a = self._cache.get(name)
+        if a is None:
+            a = getattr(self._b, name)()
+            a.flags.writeable = False
+            self._cache[name] = a
+        return a
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times, the run's (1-D float64, read-only, no copy)."""
+        return self._b.t
+
+    @property
+    def pairs(self) -> int:
+        """Muscle pairs."""
+        return self._b.pairs
+
+    @property
+    def segments(self) -> int:
+        """Rod segments."""
+        return self._b.segments
+
+    @property
+    def activations(self) -> np.ndarray:
+        """The muscle activations, samples x pairs, head first (``body.csv``'s ``a0..``)."""
+        return self._get("activations")
+
+    @property
+    def x(self) -> np.ndarray:
+        """The head's ``X`` in ``body.length`` units, per sample."""
+        return self._get("x")
+
+    @property
+    def y(self) -> np.ndarray:
+        """The head's ``Y`` in ``body.length`` units, per sample."""
+        return self._get("y")
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The segment angles in the lab (radians), samples x segments, head first
+        (``theta0..``)."""
+        return self._get("theta")
+
+    @property
+    def columns(self) -> List[str]:
+        """``body.csv``'s columns after ``t``: ``a0.., X, Y, theta0..``."""
+        return self._b.columns
+
+    def to_pandas(self):
+        """``body.csv`` as a pandas DataFrame indexed by ``t`` (as ``Run.to_pandas``), columns
+        ``a0.., X, Y, theta0..``: the file's values, bit for bit."""
+        import pandas as pd
+
+        index = pd.Index(self.t, name="t")
+        return pd.DataFrame(self._get("_table"), index=index, columns=self.columns, copy=False)
+
+    def __repr__(self) -> str:
+        return f"<undulate.Body: {self.pairs} pairs, {self.segments} segments, {len(self.t)} samples>"
+
+
+class _Bar:
+    """``progress=True``: a bar on stderr in the command line's style, cleared when done."""
+
+    def __init__(self, label: str = "simulate") -> None:
+        self.label = label
+
+    def __call__(self, phase: str, done: float, total: float) -> None:
+        units = {"solve": "time units"}.get(phase, phase)
+        frac = 0.0 if total <= 0 else min(max(done / total, 0.0), 1.0)
+        filled = int(frac * 40)
+        bar = "=" * filled + (">" if filled < 40 else "") + " " * max(39 - filled, 0)
+        line = f"{self.label:>12} [{bar}] {int(max(done, 0))}/{int(-(-total // 1))} {units}"
+        stream = sys.stderr
+        if frac >= 1.0:
+            stream.write("\r" + " " * len(line) + "\r")
+        else:
+            stream.write("\r" + line)
+        stream.flush()
 
 
 def _spec_source(spec: SpecLike) -> Tuple[str, str, Optional[str]]:

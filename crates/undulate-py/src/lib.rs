@@ -20,6 +20,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use undulate_core::output::{Provenance, RunRecord};
 
+mod body;
+
 create_exception!(
     undulate,
     ModelError,
@@ -305,26 +307,36 @@ impl PyModel {
         }
     }
 
-    /// Solves the model (GIL released) and returns the run.
-    fn _simulate(&self, py: Python<'_>) -> PyResult<PyRun> {
+    /// Solves the model (GIL released) and returns the run: the network alone, or the closed
+    /// loop of network and elastic body (`undulate_body::simulate_observed`). `progress`, when
+    /// given, is called as `progress(phase, done, total)` (see [`body::PyProgress`]); returning
+    /// `False` stops the solve. Ctrl-C stops it either way.
+    #[pyo3(signature = (progress = None))]
+    fn _simulate(&self, py: Python<'_>, progress: Option<Py<PyAny>>) -> PyResult<PyRun> {
         let model = self.model.clone();
-        let result = py.detach(|| undulate_body::simulate(&model));
-        match result {
-            Ok(sim) => Ok(PyRun {
-                model: self.clone(),
-                sim,
-            }),
-            Err(undulate_body::BodyError::Simulate(undulate_core::SimulateError::Model(v))) => {
+        let watch = body::PyProgress::new(progress);
+        let result = py.detach(|| undulate_body::simulate_observed(&model, &watch));
+        let e = match result {
+            Ok(sim) => {
+                watch.finish(py, model.simulation.t_end - model.simulation.t_start)?;
+                return Ok(PyRun {
+                    model: self.clone(),
+                    sim,
+                });
+            }
+            Err(e) => e,
+        };
+        if let Some(err) = watch.stopped(&self.source, &e) {
+            return Err(err);
+        }
+        match e {
+            undulate_body::BodyError::Simulate(undulate_core::SimulateError::Model(v)) => {
                 Err(ModelError::new_err(format!(
                     "simulating {}: {}: {}: {}",
                     self.source, v.key, v.value, v.reason
                 )))
             }
-            Err(e @ undulate_body::BodyError::Simulate(_)) => Err(SolveError::new_err(format!(
-                "simulating {}: {e}",
-                self.source
-            ))),
-            Err(e) => Err(SolveError::new_err(format!(
+            e => Err(SolveError::new_err(format!(
                 "simulating {}: {e}",
                 self.source
             ))),
@@ -505,6 +517,12 @@ impl PyRun {
     #[getter]
     fn model(&self) -> PyModel {
         self.model.clone()
+    }
+
+    /// The elastic body's state (`body.csv`), or `None` for a kinematic body.
+    #[getter]
+    fn body(this: &Bound<'_, Self>) -> Option<body::PyBody> {
+        body::PyBody::of(this)
     }
 
     /// Sample times (read-only view of the solver's buffer).
@@ -951,6 +969,7 @@ fn _undulate(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolveError", py.get_type::<SolveError>())?;
     m.add_class::<PyModel>()?;
     m.add_class::<PyRun>()?;
+    m.add_class::<body::PyBody>()?;
     m.add_function(wrap_pyfunction!(_toml_of_dict, m)?)?;
     m.add_function(wrap_pyfunction!(_spec_info, m)?)?;
     m.add_function(wrap_pyfunction!(_read_spec, m)?)?;
