@@ -79,6 +79,11 @@ pub fn model_at(spec: &FitSpec, x: &[f64]) -> Result<Model, String> {
     spec.model_with(&sets_of(spec, x))
 }
 
+/// The resolved model at `x` under condition `c` (`None`: the spec's model alone).
+pub fn model_under(spec: &FitSpec, c: Option<usize>, x: &[f64]) -> Result<Model, String> {
+    spec.model_under(c, &sets_of(spec, x))
+}
+
 /// Whether the ensemble integrator takes `model` (module docs).
 pub fn ensemble_takes(model: &Model) -> bool {
     model.solver.backend == Backend::Native && undulate_body::simulate::fits_lanes(model, 0.0)
@@ -120,15 +125,53 @@ pub fn evaluate_many(spec: &FitSpec, xs: &[Vec<f64>]) -> Vec<Result<Outcome, Str
     if spec.circuit.is_some() {
         return xs.par_iter().map(|x| evaluate_circuit(spec, x)).collect();
     }
-    let models: Vec<Result<Model, String>> = xs.iter().map(|x| model_at(spec, x)).collect();
+    // Every candidate under every condition its targets name, all simulated together.
+    let used = spec.conditions_used();
+    let jobs: Vec<(usize, Option<usize>)> = (0..xs.len())
+        .flat_map(|i| used.iter().map(move |&c| (i, c)))
+        .collect();
+    let models: Vec<Result<Model, String>> = jobs
+        .iter()
+        .map(|&(i, c)| model_under(spec, c, &xs[i]))
+        .collect();
     let runs = simulate_many(&models);
-    models
+    let measured: Vec<Result<Vec<(usize, Prediction)>, String>> = models
         .par_iter()
         .zip(runs.into_par_iter())
-        .zip(xs.par_iter())
-        .map(|((m, run), x)| {
+        .zip(jobs.par_iter())
+        .map(|((m, run), &(i, c))| {
             let model = m.as_ref().map_err(|e| e.clone())?;
-            measure(spec, x, model, &run?)
+            measure(spec, c, &xs[i], model, &run?)
+        })
+        .collect();
+    let mut measured = measured.into_iter();
+    (0..xs.len())
+        .map(|_| {
+            let mut found: Vec<(usize, Prediction)> = Vec::with_capacity(spec.targets.len());
+            let mut first_err = None;
+            for &c in &used {
+                match measured.next().expect("one result per job") {
+                    Ok(p) => found.extend(p),
+                    Err(e) if first_err.is_none() => {
+                        first_err = Some(match c {
+                            None => e,
+                            Some(_) => format!("condition {:?}: {e}", spec.condition_name(c)),
+                        })
+                    }
+                    Err(_) => {}
+                }
+            }
+            if let Some(e) = first_err {
+                return Err(e);
+            }
+            found.sort_by_key(|p| p.0);
+            let predictions: Vec<Prediction> = found.into_iter().map(|p| p.1).collect();
+            let chi2 = chi2_of(spec, &predictions);
+            Ok(Outcome {
+                predictions,
+                chi2,
+                scope: None,
+            })
         })
         .collect()
 }
@@ -334,14 +377,23 @@ fn cell_value(cells: &[(String, Cell)], name: &str, what: &str) -> Result<f64, S
         .ok_or_else(|| format!("metric {name:?} is undefined here"))
 }
 
-/// Measures a model fit's run at `x` against every target, as `analyze` measures it.
-fn measure(spec: &FitSpec, x: &[f64], model: &Model, sim: &Simulated) -> Result<Outcome, String> {
+/// Measures a model fit's run at `x` under condition `c` against the targets of that
+/// condition, as `analyze` measures it: each prediction with its target's index.
+fn measure(
+    spec: &FitSpec,
+    c: Option<usize>,
+    x: &[f64],
+    model: &Model,
+    sim: &Simulated,
+) -> Result<Vec<(usize, Prediction)>, String> {
     let run = &sim.run;
-    let metrics = if spec
-        .targets
-        .iter()
-        .any(|t| matches!(t.kind, TargetKind::Metric { .. }))
-    {
+    let targets = || {
+        spec.targets
+            .iter()
+            .enumerate()
+            .filter(move |(_, t)| t.condition == c)
+    };
+    let metrics = if targets().any(|(_, t)| matches!(t.kind, TargetKind::Metric { .. })) {
         let seconds_per_unit = spec
             .free
             .iter()
@@ -363,27 +415,25 @@ fn measure(spec: &FitSpec, x: &[f64], model: &Model, sim: &Simulated) -> Result<
     } else {
         Vec::new()
     };
-    let mut predictions = Vec::with_capacity(spec.targets.len());
-    for t in &spec.targets {
-        predictions.push(match &t.kind {
-            TargetKind::Metric { name, .. } => {
-                Prediction::Metric(cell_value(&metrics, name, "analyze's report")?)
-            }
-            TargetKind::Trace { channel, t: ts, .. } => {
-                let traj = &run.trajectory;
-                let col = traj
-                    .column(channel)
-                    .ok_or_else(|| format!("channel {channel:?}: no such column"))?;
-                Prediction::Trace(ts.iter().map(|&s| interpolate(&traj.t, col, s)).collect())
-            }
-        });
+    let mut predictions = Vec::new();
+    for (i, t) in targets() {
+        predictions.push((
+            i,
+            match &t.kind {
+                TargetKind::Metric { name, .. } => {
+                    Prediction::Metric(cell_value(&metrics, name, "analyze's report")?)
+                }
+                TargetKind::Trace { channel, t: ts, .. } => {
+                    let traj = &run.trajectory;
+                    let col = traj
+                        .column(channel)
+                        .ok_or_else(|| format!("channel {channel:?}: no such column"))?;
+                    Prediction::Trace(ts.iter().map(|&s| interpolate(&traj.t, col, s)).collect())
+                }
+            },
+        ));
     }
-    let chi2 = chi2_of(spec, &predictions);
-    Ok(Outcome {
-        predictions,
-        chi2,
-        scope: None,
-    })
+    Ok(predictions)
 }
 
 /// The normalised residuals `(predicted - measured) / uncertainty`, targets in order, every

@@ -195,6 +195,27 @@ pub struct TargetRecord {
     pub chi2: f64,
     /// Samples compared (traces: the trace's length; metrics: 1).
     pub samples: usize,
+    /// The condition it is measured under (absent: the spec's model alone).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub condition: Option<String>,
+}
+
+/// One condition of a multi-condition fit in `fit.json`: its overrides and the fitted model's
+/// predictions under it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConditionRecord {
+    /// Its name.
+    pub name: String,
+    /// Its overrides (after the spec's `set`, before the fitted keys).
+    pub set: Vec<String>,
+    /// The fingerprint of the fitted model under it.
+    pub model_fingerprint: String,
+    /// chi-square of its targets at the fit.
+    pub chi2: f64,
+    /// Its metric targets' predictions at the fit (metric name: value).
+    pub predictions: serde_json::Map<String, serde_json::Value>,
+    /// Its metric targets' predictions at the start.
+    pub start: serde_json::Map<String, serde_json::Value>,
 }
 
 /// The optimiser's record in `fit.json`.
@@ -264,6 +285,9 @@ pub struct FitRecord {
     pub uncertainty_note: Option<String>,
     /// Each target against the fit.
     pub targets: Vec<TargetRecord>,
+    /// The conditions of a multi-condition fit (absent when the spec has none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub conditions: Vec<ConditionRecord>,
     /// The optimiser.
     pub optimizer: OptimizerRecord,
     /// Files written into the folder.
@@ -689,6 +713,7 @@ pub fn run(spec: &FitSpec, opts: &Options) -> Result<Summary, FitError> {
         covariance_hessian: hessian_cov,
         uncertainty_note: note,
         targets,
+        conditions: condition_records(spec, &x_best, &start, &fitted)?,
         optimizer: OptimizerRecord {
             method: "CMA-ES (cmaes crate 0.2)",
             integrator: eval::integrator_of(spec, &fitted_model),
@@ -864,6 +889,7 @@ fn target_records(spec: &FitSpec, start: &Outcome, fitted: &Outcome) -> Vec<Targ
                     fitted: metric(fitted),
                     chi2: one(fitted),
                     samples: 1,
+                    condition: t.condition.map(|c| spec.conditions[c].name.clone()),
                 },
                 TargetKind::Trace { x, .. } => TargetRecord {
                     kind: "trace",
@@ -874,8 +900,71 @@ fn target_records(spec: &FitSpec, start: &Outcome, fitted: &Outcome) -> Vec<Targ
                     fitted: None,
                     chi2: one(fitted),
                     samples: x.len(),
+                    condition: t.condition.map(|c| spec.conditions[c].name.clone()),
                 },
             }
+        })
+        .collect()
+}
+
+fn condition_records(
+    spec: &FitSpec,
+    x_best: &[f64],
+    start: &Outcome,
+    fitted: &Outcome,
+) -> Result<Vec<ConditionRecord>, FitError> {
+    let residuals = eval::residuals_of(spec, &fitted.predictions);
+    // Each target's first residual's index (a trace has one per sample).
+    let mut offsets = Vec::with_capacity(spec.targets.len());
+    let mut at = 0;
+    for t in &spec.targets {
+        offsets.push(at);
+        at += match &t.kind {
+            TargetKind::Metric { .. } => 1,
+            TargetKind::Trace { x, .. } => x.len(),
+        };
+    }
+    spec.conditions
+        .iter()
+        .enumerate()
+        .map(|(c, cond)| {
+            let model =
+                eval::model_under(spec, Some(c), x_best).map_err(|message| FitError::Start {
+                    origin: spec.origin.clone(),
+                    message: format!("condition {:?}: {message}", cond.name),
+                })?;
+            let mut chi2 = 0.0;
+            let mut predictions = serde_json::Map::new();
+            let mut starts = serde_json::Map::new();
+            for (i, t) in spec.targets.iter().enumerate() {
+                if t.condition != Some(c) {
+                    continue;
+                }
+                let n = match &t.kind {
+                    TargetKind::Metric { .. } => 1,
+                    TargetKind::Trace { x, .. } => x.len(),
+                };
+                chi2 += residuals[offsets[i]..offsets[i] + n]
+                    .iter()
+                    .map(|r| r * r)
+                    .sum::<f64>();
+                if let (TargetKind::Metric { name, .. }, Prediction::Metric(v)) =
+                    (&t.kind, &fitted.predictions[i])
+                {
+                    predictions.insert(name.clone(), serde_json::json!(v));
+                    if let Prediction::Metric(s) = &start.predictions[i] {
+                        starts.insert(name.clone(), serde_json::json!(s));
+                    }
+                }
+            }
+            Ok(ConditionRecord {
+                name: cond.name.clone(),
+                set: cond.set.clone(),
+                model_fingerprint: model.fingerprint(),
+                chi2,
+                predictions,
+                start: starts,
+            })
         })
         .collect()
 }
@@ -887,7 +976,10 @@ fn figure_panels(spec: &FitSpec, start: &Outcome, fitted: &Outcome) -> Vec<FitPa
         match (&t.kind, &fitted.predictions[i]) {
             (TargetKind::Metric { name, value }, Prediction::Metric(v)) => {
                 metrics.push(FitMetric {
-                    label: name.clone(),
+                    label: match t.condition {
+                        Some(c) => format!("{}: {name}", spec.conditions[c].name),
+                        None => name.clone(),
+                    },
                     value: *value,
                     uncertainty: t.uncertainty,
                     start: match start.predictions[i] {

@@ -65,6 +65,16 @@ struct RawSpec {
     circuit: Option<RawCircuit>,
     #[serde(default)]
     analysis: RawAnalysis,
+    #[serde(default)]
+    condition: Vec<RawCondition>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCondition {
+    name: String,
+    #[serde(default)]
+    set: Vec<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -86,6 +96,7 @@ struct RawTarget {
     trace: Option<String>,
     column: Option<String>,
     channel: Option<String>,
+    condition: Option<String>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -163,6 +174,20 @@ pub struct Target {
     pub kind: TargetKind,
     /// Its uncertainty.
     pub uncertainty: f64,
+    /// The condition it is measured under (an index into [`FitSpec::conditions`]); `None`:
+    /// the model with the spec's `set` alone.
+    pub condition: Option<usize>,
+}
+
+/// A condition of a multi-condition fit: overrides applied after the spec's `set` (and before
+/// the free keys) for the targets that name it, so that one candidate is run once per
+/// condition and chi-square sums over all of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Condition {
+    /// Its name, as targets name it.
+    pub name: String,
+    /// Its overrides (`environment.medium=1`).
+    pub set: Vec<String>,
 }
 
 impl Target {
@@ -229,6 +254,8 @@ pub struct FitSpec {
     pub lyapunov_time: f64,
     /// Seconds per model time unit of the comparison with real worms (unless it is free).
     pub seconds_per_unit: f64,
+    /// The conditions targets are measured under (empty: one condition, the spec's model).
+    pub conditions: Vec<Condition>,
 }
 
 fn unknown_field(msg: &str) -> Option<String> {
@@ -289,6 +316,25 @@ impl FitSpec {
         let model = SpecModel::read(raw.model.as_deref(), dir).map_err(err)?;
         let model_with = |sets: &[String]| -> Result<Model, String> { model.with(&raw.set, sets) };
         let base = model_with(&[]).map_err(err)?;
+        let conditions = check_conditions(&raw, &model, circuit_given(&raw)).map_err(err)?;
+        let cond_sets = |c: Option<usize>, sets: &[String]| -> Vec<String> {
+            c.map_or(&[][..], |c| &conditions[c].set[..])
+                .iter()
+                .chain(sets)
+                .cloned()
+                .collect()
+        };
+        // Every condition the targets are measured under (`None`: the spec's model alone).
+        let mut used: Vec<Option<usize>> = Vec::new();
+        for t in &raw.target {
+            let c = t
+                .condition
+                .as_ref()
+                .and_then(|n| conditions.iter().position(|c| &c.name == n));
+            if !used.contains(&c) {
+                used.push(c);
+            }
+        }
         let seconds_per_unit = raw
             .analysis
             .seconds_per_unit
@@ -414,10 +460,26 @@ impl FitSpec {
                     )));
                 }
             } else if unit_component(&f.key).is_none() {
+                if let Some(c) = conditions
+                    .iter()
+                    .find(|c| c.set.iter().any(|s| set_key(s) == f.key))
+                {
+                    return Err(err(format!(
+                        "{at}: condition {:?} sets the free key: a free key is the same under \
+                         every condition",
+                        c.name
+                    )));
+                }
                 for x in [min, max] {
                     let set = format!("{}={}", f.key, crate::eval::toml_float(x));
-                    model_with(std::slice::from_ref(&set))
-                        .map_err(|e| err(format!("{at}: bound {}: {e}", fmt_num(x))))?;
+                    for &c in &used {
+                        model_with(&cond_sets(c, std::slice::from_ref(&set))).map_err(|e| {
+                            let under = c.map_or(String::new(), |c| {
+                                format!(" (condition {:?})", conditions[c].name)
+                            });
+                            err(format!("{at}: bound {}{under}: {e}", fmt_num(x)))
+                        })?;
+                    }
                 }
             } else if min <= 0.0 {
                 return Err(err(format!(
@@ -442,6 +504,23 @@ impl FitSpec {
         let mut targets = Vec::new();
         for (i, t) in raw.target.iter().enumerate() {
             let at = format!("target[{i}]");
+            let condition =
+                match &t.condition {
+                    None => None,
+                    Some(n) => Some(conditions.iter().position(|c| &c.name == n).ok_or_else(
+                        || {
+                            err(format!(
+                                "{at}: condition = {n:?}: no [[condition]] of that name{}",
+                                did_you_mean(n, conditions.iter().map(|c| c.name.as_str()))
+                            ))
+                        },
+                    )?),
+                };
+            // The model this target is measured on.
+            let base = match condition {
+                None => base.clone(),
+                Some(c) => model_with(&conditions[c].set).map_err(err)?,
+            };
             if !(t.uncertainty.is_finite() && t.uncertainty > 0.0) {
                 return Err(err(format!(
                     "{at}: uncertainty = {}: must be a positive number",
@@ -539,6 +618,7 @@ impl FitSpec {
             targets.push(Target {
                 kind,
                 uncertainty: t.uncertainty,
+                condition,
             });
         }
 
@@ -586,6 +666,16 @@ impl FitSpec {
             ..Default::default()
         };
         opts.check().map_err(|e| err(format!("analysis: {e}")))?;
+        if let Some((i, c)) = conditions
+            .iter()
+            .enumerate()
+            .find(|(i, _)| !targets.iter().any(|t| t.condition == Some(*i)))
+        {
+            return Err(err(format!(
+                "condition[{i}] (name = {:?}): no [[target]] names it (give a target `condition = {:?}`)",
+                c.name, c.name
+            )));
+        }
 
         Ok(FitSpec {
             origin: origin.to_string(),
@@ -600,7 +690,37 @@ impl FitSpec {
             t_min: raw.analysis.t_min,
             lyapunov_time,
             seconds_per_unit,
+            conditions,
         })
+    }
+
+    /// The model under condition `c` (`None`: the spec's model alone) with the free keys'
+    /// overrides `sets`: the fixed overrides, the condition's, then `sets`.
+    pub fn model_under(&self, c: Option<usize>, sets: &[String]) -> Result<Model, String> {
+        let all: Vec<String> = c
+            .map_or(&[][..], |c| &self.conditions[c].set[..])
+            .iter()
+            .chain(sets)
+            .cloned()
+            .collect();
+        self.model.with(&self.fixed, &all)
+    }
+
+    /// The conditions the targets are measured under, each once, in the order targets first
+    /// name them (`None`: the spec's model alone).
+    pub fn conditions_used(&self) -> Vec<Option<usize>> {
+        let mut used = Vec::new();
+        for t in &self.targets {
+            if !used.contains(&t.condition) {
+                used.push(t.condition);
+            }
+        }
+        used
+    }
+
+    /// The name of condition `c` (`None`: the spec's model alone, named "").
+    pub fn condition_name(&self, c: Option<usize>) -> &str {
+        c.map_or("", |c| self.conditions[c].name.as_str())
     }
 
     /// The model with the fixed overrides and then `sets`; errors as one line.
@@ -614,6 +734,52 @@ impl FitSpec {
             format!("{}\u{0}{}", self.text, self.model.text).bytes(),
         )
     }
+}
+
+fn circuit_given(raw: &RawSpec) -> bool {
+    raw.circuit.is_some()
+}
+
+/// The key of a `KEY=VALUE` override.
+fn set_key(set: &str) -> &str {
+    set.split_once('=').map_or(set, |p| p.0).trim()
+}
+
+/// Checks the `[[condition]]` tables: named, each name once, overrides that the model takes
+/// (model fits only).
+fn check_conditions(
+    raw: &RawSpec,
+    model: &SpecModel,
+    circuit: bool,
+) -> Result<Vec<Condition>, String> {
+    let mut out: Vec<Condition> = Vec::new();
+    for (i, c) in raw.condition.iter().enumerate() {
+        let at = format!("condition[{i}] (name = {:?})", c.name);
+        if circuit {
+            return Err(format!(
+                "{at}: conditions belong to model fits, not to a [circuit] fit"
+            ));
+        }
+        if c.name.trim().is_empty() {
+            return Err(format!("condition[{i}]: name must not be empty"));
+        }
+        if out.iter().any(|d| d.name == c.name) {
+            return Err(format!("{at}: two conditions of that name"));
+        }
+        if c.set.is_empty() {
+            return Err(format!(
+                "{at}: no `set`: a condition's overrides (set = [\"environment.medium=1\"])"
+            ));
+        }
+        model
+            .with(&raw.set, &c.set)
+            .map_err(|e| format!("{at}: {e}"))?;
+        out.push(Condition {
+            name: c.name.clone(),
+            set: c.set.clone(),
+        });
+    }
+    Ok(out)
 }
 
 /// `CH2.c2` -> `(1, "c2")`.

@@ -79,14 +79,18 @@ pub fn run(a: Args) -> Result<()> {
                 );
             }
             for t in &record.targets {
+                let under = t
+                    .condition
+                    .as_ref()
+                    .map_or(String::new(), |c| format!(" ({c})"));
                 if let (Some(v), Some(f)) = (t.value, t.fitted) {
                     println!(
-                        "  target {}: measured {:.6} +- {:.3e}, fit {:.6}",
+                        "  target {}{under}: measured {:.6} +- {:.3e}, fit {:.6}",
                         t.name, v, t.uncertainty, f
                     );
                 } else {
                     println!(
-                        "  target {}: chi2 {:.4} over {} samples",
+                        "  target {}{under}: chi2 {:.4} over {} samples",
                         t.name, t.chi2, t.samples
                     );
                 }
