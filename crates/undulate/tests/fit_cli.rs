@@ -146,3 +146,70 @@ fn a_metric_fit_writes_a_model_that_passes_model_check() {
         String::from_utf8_lossy(&check.stderr)
     );
 }
+
+#[test]
+fn an_elastic_model_is_fitted_under_two_media_and_its_predictions_are_analyze_s() {
+    // The closed loop (elastic body in water and on agar) is accepted by `undulate fit`, and
+    // fit.json's per-condition predictions are what `undulate analyze` measures on the fitted
+    // model under each condition.
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("media.toml");
+    std::fs::write(
+        &spec,
+        "set = [\"body.mechanics=\\\"elastic\\\"\", \"simulation.t_end=150\"]\n\
+         [[condition]]\nname = \"water\"\nset = [\"environment.medium=0\"]\n\
+         [[condition]]\nname = \"agar\"\nset = [\"environment.medium=1\"]\n\
+         [[free]]\nkey = \"body.kappa\"\ntolerance = 0.2\n\
+         [[target]]\nmetric = \"locomotion.speed_mm_per_s\"\nvalue = 0.02\nuncertainty = 0.01\ncondition = \"water\"\n\
+         [[target]]\nmetric = \"locomotion.speed_mm_per_s\"\nvalue = 0.1\nuncertainty = 0.01\ncondition = \"agar\"\n\
+         [optimizer]\ngenerations = 2\npopulation = 4\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = undulate()
+        .arg("fit")
+        .arg(&spec)
+        .arg("-o")
+        .arg(&out)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+    assert!(
+        rec["optimizer"]["integrator"]
+            .as_str()
+            .is_some_and(|s| !s.contains("ensemble")),
+        "{}",
+        rec["optimizer"]["integrator"]
+    );
+    let conds = rec["conditions"].as_array().unwrap();
+    assert_eq!(conds.len(), 2);
+    for (c, medium) in conds.iter().zip(["0", "1"]) {
+        let predicted = c["predictions"]["locomotion.speed_mm_per_s"]
+            .as_f64()
+            .unwrap();
+        let a = undulate()
+            .arg("analyze")
+            .arg(out.join("model.toml"))
+            .args(["--set", &format!("environment.medium={medium}")])
+            .args(["--lyapunov-time", "0", "--json"])
+            .output()
+            .unwrap();
+        assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+        let report: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
+        let speed = report["locomotion"]["speed_mm_per_s"].as_f64().unwrap();
+        // The same simulator and measurement: the same bits.
+        assert_eq!(predicted, speed, "{}", c["name"]);
+    }
+    let (water, agar) = (
+        conds[0]["predictions"]["locomotion.speed_mm_per_s"]
+            .as_f64()
+            .unwrap(),
+        conds[1]["predictions"]["locomotion.speed_mm_per_s"]
+            .as_f64()
+            .unwrap(),
+    );
+    assert!(agar > 2.0 * water, "water {water}, agar {agar}");
+}
