@@ -4,7 +4,9 @@ Starts the real binary on a free port (`--port 0`, reading the `serving http://H
 opens the page and uses it as a person would: the worm moves, a coupling locks the chain, a bad
 value shows the command line's message, the downloaded model passes `undulate model check`, the
 server survives 200 rapid slider changes, and the page's own timing (performance.now(), from
-the change to the new worm drawn) is printed as the median of 20 changes.
+the change to the new worm drawn) is printed as the median of 20 changes. With the elastic body
+the worm crawls in the world frame and leaves a track, the solve's progress shows, the medium
+slider (water .. agar) changes the speed shown, and the median of 20 elastic changes is printed.
 
 Environment: UNDULATE_BIN (default target/release/undulate), CHROMIUM (default
 /usr/bin/chromium), UNDULATE_SCREENSHOTS (a folder for docs/serve*.png; default: pytest's
@@ -135,6 +137,8 @@ def test_the_worm_is_drawn_and_moves(page, tmp_path):
                 "muscles.sigma", "simulation.t_end"]:
         assert page.locator(f'input[type=range][name="{key}"]').count() == 1
         assert page.locator(f'input[type=number][name="{key}"]').count() == 1
+    assert page.locator('#sliders select[name="body.mechanics"]').input_value() == "kinematic"
+    assert page.locator('input[type=range][name="environment.medium"]').count() == 1
     assert float(metric(page, "period")) == pytest.approx(37.7, abs=0.3)
     page.screenshot(path=str(screenshots(tmp_path) / "serve.png"), full_page=True)
 
@@ -259,3 +263,85 @@ def test_a_sweep_runs_with_progress_and_a_cell_loads_its_model(page, tmp_path):
     settle(page)
     assert page.locator('#sliders input[type=number][name="coupling.gap"]').input_value() == "0.09"
     assert page.locator('#sliders input[type=number][name="coupling.head_inhibition"]').input_value() == "-0.1"
+
+
+ELASTIC_TIMEOUT_MS = 180_000
+
+# The track's colour (draw.js TRACK): nothing else on the worm canvas is drawn in it.
+TRACK_PIXELS = """() => {
+  const c = document.querySelector('#worm');
+  const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  let n = 0;
+  for (let p = 0; p < d.length; p += 4) if (d[p] === 40 && d[p + 1] === 110 && d[p + 2] === 200) n++;
+  return n;
+}"""
+
+
+def show_last_frame(page):
+    """Pauses the animation on its last frame (the whole track drawn)."""
+    if page.locator("#play").text_content() == "Pause":
+        page.click("#play")
+    page.evaluate("""() => {
+      const s = document.querySelector('#scrub');
+      s.value = s.max;
+      s.dispatchEvent(new Event('input'));
+    }""")
+
+
+def slide(page, key, value):
+    page.evaluate(
+        """([k, v]) => {
+          const r = document.querySelector(`#sliders input[type=range][name="${k}"]`);
+          r.value = String(v);
+          r.dispatchEvent(new Event('input'));
+        }""",
+        [key, value],
+    )
+
+
+def test_the_elastic_body_crawls_leaves_a_track_and_the_medium_changes_its_speed(page, tmp_path):
+    # The kinematic body: its own frame, no track, no locomotion.
+    show_last_frame(page)
+    assert page.evaluate(TRACK_PIXELS) == 0
+    page.click("#play")
+    page.select_option('#sliders select[name="body.mechanics"]', "elastic")
+    set_number(page, "environment.medium", 1)
+    settle(page, timeout=ELASTIC_TIMEOUT_MS)
+    gen = page.evaluate("window.undulate.state.gen")
+    # The closed-loop solve streamed its progress to the page's bar.
+    assert page.evaluate("document.body.dataset.progressGeneration") == str(gen)
+    assert page.locator("#solve-progress").is_hidden()
+    assert page.evaluate("window.undulate.state.result.drawing.world") is True
+    agar = float(metric(page, "locomotion.speed_mm_per_s"))
+    assert float(metric(page, "body_wave.frequency_hz")) > 0
+    float(metric(page, "body_wave.wavelength_body_lengths"))
+    float(metric(page, "locomotion.speed_body_lengths_per_cycle"))
+    speed_row = page.locator("#locomotion tbody tr").first
+    assert speed_row.locator(".crawling").text_content() == "0.1 – 0.3"
+    # The canvas shows the track the centre left.
+    show_last_frame(page)
+    page.wait_for_timeout(100)
+    assert page.evaluate(TRACK_PIXELS) > 50
+    page.locator("#view").screenshot(path=str(screenshots(tmp_path) / "serve-elastic.png"))
+    page.click("#play")
+    # The medium slider to water: the speed shown changes (a swimmer slips).
+    slide(page, "environment.medium", 0)
+    settle(page, timeout=ELASTIC_TIMEOUT_MS)
+    water = float(metric(page, "locomotion.speed_mm_per_s"))
+    assert water != agar
+    assert agar > 2 * water, (agar, water)
+    assert page.locator('[role="alert"]').is_hidden()
+
+
+def test_median_latency_of_20_elastic_changes(page):
+    page.select_option('#sliders select[name="body.mechanics"]', "elastic")
+    settle(page, timeout=ELASTIC_TIMEOUT_MS)
+    latencies = []
+    for i in range(20):
+        slide(page, "environment.medium", round(0.5 + 0.025 * i, 3))
+        settle(page, timeout=ELASTIC_TIMEOUT_MS)
+        assert page.evaluate("window.undulate.state.result.drawing.world") is True
+        latencies.append(float(page.evaluate("document.body.dataset.latencyMs")))
+    med = statistics.median(latencies)
+    print(f"\nelastic change -> new worm drawn: median {med:.1f} ms over 20 changes "
+          f"(min {min(latencies):.1f}, max {max(latencies):.1f})")

@@ -279,8 +279,9 @@ fn json_response(text: String) -> Response {
     r
 }
 
-/// The ten keys the page has sliders for (docs/serve.md).
-pub const CONTROLS: [&str; 10] = [
+/// The twelve keys the page has controls for (docs/serve.md): a choice for `body.mechanics`,
+/// sliders for the others.
+pub const CONTROLS: [&str; 12] = [
     "coupling.gap",
     "coupling.head_inhibition",
     "coupling.body_inhibition",
@@ -291,6 +292,8 @@ pub const CONTROLS: [&str; 10] = [
     "body.kappa",
     "muscles.sigma",
     "simulation.t_end",
+    "body.mechanics",
+    "environment.medium",
 ];
 
 async fn model(State(state): State<Arc<AppState>>) -> Result<Response, ApiError> {

@@ -63,7 +63,7 @@ fn the_model_route_gives_the_resolved_model_the_keys_and_the_limits() {
         .map(|k| k["key"].as_str().unwrap())
         .collect();
     assert!(keys.contains(&"coupling.gap"));
-    assert_eq!(j["controls"].as_array().unwrap().len(), 10);
+    assert_eq!(j["controls"].as_array().unwrap().len(), 12);
     assert_eq!(j["limits"]["max_pairs"], 48);
 }
 

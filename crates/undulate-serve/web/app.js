@@ -21,7 +21,13 @@ const RANGES = {
   "body.kappa": [0, 2, 0.01],
   "muscles.sigma": [0.5, 20, 0.1],
   "simulation.t_end": [100, 10000, 10],
+  "environment.medium": [0, 1, 0.01],
 };
+/** Controls that are a choice among words rather than a number. */
+const CHOICES = { "body.mechanics": ["kinematic", "elastic"] };
+/** Real worms' speed of crawling on agar, mm/s: the one band the analysis's comparison does not
+ *  carry (its frequency and wavelength bands are shown beside the body wave). */
+const CRAWLING_SPEED_MM_PER_S = { low: 0.1, high: 0.3, note: "", sources: "Fang-Yen et al. 2010, PNAS 107:20323; Pierce-Shimomura et al. 2008, PNAS 105:20982" };
 const INTEGER_KEYS = new Set(["network.pairs"]);
 const FPS = 25;
 
@@ -96,6 +102,16 @@ function buildControls(controls, model) {
     const label = document.createElement("label");
     label.textContent = key;
     label.htmlFor = `range-${key}`;
+    if (CHOICES[key]) {
+      const select = document.createElement("select");
+      Object.assign(select, { name: key, id: `range-${key}` });
+      for (const c of CHOICES[key]) select.append(new Option(c, c));
+      select.value = value;
+      select.addEventListener("change", () => change(key, select.value));
+      row.append(label, select);
+      form.append(row);
+      continue;
+    }
     const range = document.createElement("input");
     Object.assign(range, { type: "range", name: key, id: `range-${key}`, min, max, step, value });
     const num = document.createElement("input");
@@ -119,7 +135,7 @@ function syncControls(model) {
   for (const key of state.start.controls) {
     const v = lookup(model, key);
     if (v === undefined) continue;
-    for (const input of document.querySelectorAll(`input[name="${key}"]`)) input.value = v;
+    for (const input of document.querySelectorAll(`#sliders [name="${key}"]`)) input.value = v;
   }
 }
 
@@ -157,13 +173,27 @@ function frameStep() {
   return Math.max(0.5, dt);
 }
 
+/** The body the next request solves: the control's choice, else the model's. */
+function mechanics() {
+  const m = state.toml !== null && state.result ? state.result.model : state.start.model;
+  return state.sets["body.mechanics"] ?? lookup(m, "body.mechanics");
+}
+
+/** The Lyapunov time of the metrics: the server's default, except for the elastic body, whose
+ *  closed-loop exponent (tangents of the whole coupled system) costs many times its solve and is
+ *  measured only when its box is ticked. */
+function lyapunovTime() {
+  if (mechanics() === "elastic" && !$("#closed-loop-lyapunov").checked) return 0;
+  return state.start.view.lyapunov_time;
+}
+
 async function run() {
   const gen = ++state.gen;
   const t0 = performance.now();
   setStatus("solving…");
   const body = {
     ...modelBody(), frame_step: frameStep(), window: 200,
-    lyapunov_time: state.start.view.lyapunov_time, stream: true,
+    lyapunov_time: lyapunovTime(), stream: true,
   };
   // A newer change aborts the older request: the browser frees its connection at once (it keeps
   // only a few per server) and the server, told by the same session, stops the older solve.
@@ -214,13 +244,26 @@ async function run() {
 function part(gen, t0, p) {
   if (gen !== state.gen) return;
   if (p.error !== undefined) {
+    $("#solve-progress").hidden = true;
     if (p.status !== 409) {
       showAlert(p.error);
       setStatus("refused (the last good result stays)");
     }
     return;
   }
+  if (p.part === "progress") {
+    // The solve's progress (a closed loop takes seconds): a bar and the share done.
+    const bar = $("#solve-progress");
+    bar.hidden = false;
+    bar.max = p.total;
+    bar.value = p.done;
+    const pct = p.total > 0 ? Math.round((100 * p.done) / p.total) : 0;
+    setStatus(`${p.phase === "solve" ? "solving" : p.phase}… ${pct}%`);
+    document.body.dataset.progressGeneration = String(gen);
+    return;
+  }
   if (p.part === "drawing") {
+    $("#solve-progress").hidden = true;
     clearAlert();
     state.pending = { gen, t0 };
     state.drawnTiming = p.timing_ms;
@@ -252,8 +295,8 @@ function show(r) {
 }
 
 function showMetrics(m) {
-  for (const el of document.querySelectorAll("#metrics [data-metric]")) {
-    el.textContent = fmt(m[el.dataset.metric]);
+  for (const el of document.querySelectorAll("#metrics [data-metric], #locomotion [data-metric]")) {
+    el.textContent = fmt(lookup(m, el.dataset.metric));
   }
   const pairs = $("#pairs tbody");
   pairs.textContent = "";
@@ -271,16 +314,40 @@ function showMetrics(m) {
   }
   const comp = $("#comparison tbody");
   comp.textContent = "";
-  const pub = (p) => p.low === null && p.high === null ? (p.note || "–")
-    : p.low === p.high || p.high === null ? fmt(p.low) : `${fmt(p.low)} – ${fmt(p.high)}`;
   for (const row of m.comparison || []) {
     const tr = document.createElement("tr");
-    for (const text of [`${row.quantity}${row.unit ? " (" + row.unit + ")" : ""}`, fmt(row.model), pub(row.crawling), pub(row.swimming)]) {
+    for (const text of [`${row.quantity}${row.unit ? " (" + row.unit + ")" : ""}`, fmt(row.model), band(row.crawling), band(row.swimming)]) {
       const td = document.createElement("td");
       td.textContent = text;
       tr.append(td);
     }
     comp.append(tr);
+  }
+  showLocomotion(m);
+}
+
+/** A real-worm band as text. */
+function band(p) {
+  if (!p) return "–";
+  return p.low === null && p.high === null ? (p.note || "–")
+    : p.low === p.high || p.high === null ? fmt(p.low) : `${fmt(p.low)} – ${fmt(p.high)}`;
+}
+
+/** The locomotion table: speed and body wave beside the real-worm bands (the analysis's
+ *  comparison rows for frequency and wavelength). The body wave is the elastic body's alone. */
+function showLocomotion(m) {
+  const row = (q) => (m.comparison || []).find((r) => r.quantity === q);
+  const freq = row("undulation frequency"), wave = row("wavelength");
+  const bands = {
+    "locomotion.speed_mm_per_s": [CRAWLING_SPEED_MM_PER_S, null],
+    "locomotion.speed_body_lengths_per_cycle": [null, null],
+    "body_wave.frequency_hz": [freq && freq.crawling, freq && freq.swimming],
+    "body_wave.wavelength_body_lengths": [wave && wave.crawling, wave && wave.swimming],
+  };
+  for (const tr of document.querySelectorAll("#locomotion tbody tr")) {
+    const [crawl, swim] = bands[tr.querySelector("[data-metric]").dataset.metric] || [null, null];
+    tr.querySelector(".crawling").textContent = band(crawl);
+    tr.querySelector(".swimming").textContent = band(swim);
   }
 }
 
@@ -448,7 +515,7 @@ function loadCell(ev) {
     state.sets[key] = parseValue(key, s.slice(i + 1));
   }
   for (const [k, v] of Object.entries(state.sets)) {
-    for (const input of document.querySelectorAll(`#sliders input[name="${k}"]`)) input.value = v;
+    for (const input of document.querySelectorAll(`#sliders [name="${k}"]`)) input.value = v;
   }
   run();
 }
@@ -466,7 +533,7 @@ async function init() {
   $("#source").textContent = start.source;
   for (const sel of [$("#sweep-form [name=x_key]"), $("#sweep-form [name=y_key]")]) {
     if (sel.name === "y_key") sel.append(new Option("(none)", ""));
-    for (const k of start.controls) sel.append(new Option(k, k));
+    for (const k of start.controls) if (!CHOICES[k]) sel.append(new Option(k, k));
   }
   $("#sweep-form [name=x_key]").value = "coupling.gap";
   $("#sweep-form [name=y_key]").value = "coupling.head_inhibition";
@@ -496,6 +563,7 @@ async function init() {
   for (const b of document.querySelectorAll("[data-export]")) {
     b.addEventListener("click", () => download(b.dataset.export));
   }
+  $("#closed-loop-lyapunov").addEventListener("change", () => { if (mechanics() === "elastic") run(); });
   $("#sweep-form").addEventListener("submit", runSweep);
   $("#sweep-stop").addEventListener("click", () => { if (state.sweepAbort) state.sweepAbort.abort(); });
   $("#heatmap").addEventListener("click", loadCell);

@@ -1,11 +1,14 @@
 // The page's drawings on <canvas>: the worm (outlines computed by the server from the library's
-// postures), the kymograph and stacked traces of the ventral potentials, and the sweep heat map.
+// postures; the elastic body in the world frame with its track), the kymograph and stacked traces
+// of the ventral potentials, and the sweep heat map.
 // Nothing here computes a model quantity: it only maps numbers the API returned to pixels.
 
 const BG = "rgb(246, 244, 238)";
 const BODY = "rgb(196, 142, 110)";
 const EDGE = "rgb(120, 78, 54)";
 const HEAD = "rgb(90, 50, 30)";
+/** The track the elastic body's centre leaves (a colour nothing else on the canvas uses). */
+export const TRACK = [40, 110, 200];
 
 /** Viridis-like colour for u in [0, 1] as [r, g, b]: the anchors of `undulate sweep plot`. */
 export function rgb(u) {
@@ -42,6 +45,18 @@ export function drawWorm(canvas, d, view, i) {
   ctx.fillStyle = BG;
   ctx.fillRect(0, 0, w, h);
   if (!d || d.outlines.length === 0) return;
+  if (d.world && d.track.length > 1) {
+    // In the world frame: the path of the body's centre up to this frame, under the body.
+    ctx.beginPath();
+    ctx.moveTo(view.px(d.track[0][0]), view.py(d.track[0][1]));
+    for (let k = 1; k <= Math.min(i, d.track.length - 1); k++) {
+      ctx.lineTo(view.px(d.track[k][0]), view.py(d.track[k][1]));
+    }
+    ctx.strokeStyle = `rgb(${TRACK.join(", ")})`;
+    ctx.lineWidth = 3;
+    ctx.lineJoin = "round";
+    ctx.stroke();
+  }
   const o = d.outlines[i];
   ctx.beginPath();
   ctx.moveTo(view.px(o[0]), view.py(o[1]));
@@ -64,6 +79,7 @@ export function drawWorm(canvas, d, view, i) {
   ctx.fillRect(10, h - 13, bar, 2);
   ctx.font = "12px sans-serif";
   ctx.fillText("L/4", 14 + bar, h - 8);
+  if (d.world) ctx.fillText("world frame: the body crawls, its centre leaves the blue track", 8, 36);
 }
 
 function range(rows) {
