@@ -101,9 +101,23 @@ pub fn integrator_of(model: &Model) -> &'static dyn Integrator {
     }
 }
 
-/// Simulates a model with the integrator its `[solver]` names.
+/// Simulates a model with the integrator its `[solver]` names, block by block where its
+/// `solver.path` calls for the cascade ([`solver::cascade::of_model`]).
 pub fn simulate(model: &Model) -> Result<Run, SimulateError> {
-    simulate_with(model, integrator_of(model))
+    network_only(model)?;
+    let network = Network::from_model(model).map_err(SimulateError::Model)?;
+    let Some(cascade) = solver::cascade::of_model(model, &network) else {
+        return simulate_with(model, integrator_of(model));
+    };
+    let y0 = NetworkSystem::new(&network).pack(&network.initial_states(model));
+    let settings = SolverSettings::from(&model.solver);
+    let samples = cascade.solve(&y0, &grid_of(model), &settings)?;
+    let trajectory = Trajectory::from_samples(&network, &samples);
+    Ok(Run {
+        network,
+        trajectory,
+        integrator: cascade.name(),
+    })
 }
 
 /// Simulates a model with a given integrator (to compare integrators on the same model).

@@ -272,6 +272,13 @@ pub struct Compiled {
     pub d_rectified: Vec<f64>,
     /// The strength of each plain coupling of [`Structure::plain`].
     pub d_plain: Vec<f64>,
+    /// The condensation of the coupling graph ([`condensation`] of the non-zero couplings):
+    /// its strongly connected components, each a *block* of neurons in ascending order, in a
+    /// topological order, so that every coupling into a block comes from the block itself or
+    /// from an earlier one. One block for a network whose neurons all reach each other (a
+    /// ring); the paper's chain is the head pair, then each body neuron alone (each body pair
+    /// with body inhibition). What [`crate::solver::cascade`] integrates block by block.
+    pub blocks: Vec<Vec<usize>>,
 }
 
 impl Network {
@@ -302,6 +309,8 @@ impl Network {
             }
         }
         let per_neuron = |f: fn(&Neuron) -> f64| self.neurons.iter().map(f).collect();
+        let coupled: Vec<(usize, usize)> = rectified.iter().chain(&plain).copied().collect();
+        let blocks = condensation(self.neurons.len(), &coupled);
         Compiled {
             structure: Structure {
                 neurons: self.neurons.len(),
@@ -316,6 +325,202 @@ impl Network {
             params: self.neurons.iter().map(|x| x.params).collect(),
             d_rectified,
             d_plain,
+            blocks,
+        }
+    }
+}
+
+/// The strongly connected components of the directed graph on nodes `0..n` with `edges`
+/// (`(from, to)`), each in ascending order, listed in a topological order of the condensation:
+/// a component comes after every component with an edge into it. Among the components ready at
+/// each point, the one with the smallest node comes first, so the order is fixed by the graph
+/// alone (the paper's chain: the head pair, then V1, D1, V2, ...).
+///
+/// Tarjan's algorithm, written without recursion so that a chain of thousands of neurons cannot
+/// overflow the stack; then Kahn's ordering of the components. (About sixty lines, against a
+/// graph crate and its dependencies for one function.)
+///
+/// ```
+/// use undulate_core::network::condensation;
+/// // 0 <-> 1 feed 2, which feeds 3; 4 stands alone.
+/// let blocks = condensation(5, &[(0, 1), (1, 0), (1, 2), (2, 3)]);
+/// assert_eq!(blocks, vec![vec![0, 1], vec![2], vec![3], vec![4]]);
+/// ```
+pub fn condensation(n: usize, edges: &[(usize, usize)]) -> Vec<Vec<usize>> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    // Successors in edge order (a counting sort by source).
+    let mut start = vec![0usize; n + 1];
+    for &(f, _) in edges {
+        start[f + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut adj = vec![0usize; edges.len()];
+    let mut fill = start.clone();
+    for &(f, t) in edges {
+        adj[fill[f]] = t;
+        fill[f] += 1;
+    }
+    const UNSEEN: usize = usize::MAX;
+    let (mut index, mut low) = (vec![UNSEEN; n], vec![0usize; n]);
+    let mut on_stack = vec![false; n];
+    let mut comp = vec![UNSEEN; n];
+    let (mut stack, mut calls): (Vec<usize>, Vec<(usize, usize)>) = (Vec::new(), Vec::new());
+    let (mut next, mut components) = (0usize, 0usize);
+    for root in 0..n {
+        if index[root] != UNSEEN {
+            continue;
+        }
+        index[root] = next;
+        low[root] = next;
+        next += 1;
+        stack.push(root);
+        on_stack[root] = true;
+        calls.push((root, start[root]));
+        while let Some(top) = calls.len().checked_sub(1) {
+            let (v, e) = calls[top];
+            if e < start[v + 1] {
+                calls[top].1 += 1;
+                let w = adj[e];
+                if index[w] == UNSEEN {
+                    index[w] = next;
+                    low[w] = next;
+                    next += 1;
+                    stack.push(w);
+                    on_stack[w] = true;
+                    calls.push((w, start[w]));
+                } else if on_stack[w] {
+                    low[v] = low[v].min(index[w]);
+                }
+            } else {
+                calls.pop();
+                if let Some(&(u, _)) = calls.last() {
+                    low[u] = low[u].min(low[v]);
+                }
+                if low[v] == index[v] {
+                    while let Some(w) = stack.pop() {
+                        on_stack[w] = false;
+                        comp[w] = components;
+                        if w == v {
+                            break;
+                        }
+                    }
+                    components += 1;
+                }
+            }
+        }
+    }
+    let mut members = vec![Vec::new(); components];
+    for (i, &c) in comp.iter().enumerate() {
+        members[c].push(i);
+    }
+    let mut indegree = vec![0usize; components];
+    let mut successors = vec![Vec::new(); components];
+    for &(f, t) in edges {
+        let (a, b) = (comp[f], comp[t]);
+        if a != b {
+            successors[a].push(b);
+            indegree[b] += 1;
+        }
+    }
+    let mut ready: BinaryHeap<Reverse<(usize, usize)>> = (0..components)
+        .filter(|&c| indegree[c] == 0)
+        .map(|c| Reverse((members[c][0], c)))
+        .collect();
+    let mut order = Vec::with_capacity(components);
+    while let Some(Reverse((_, c))) = ready.pop() {
+        for &s in &successors[c] {
+            indegree[s] -= 1;
+            if indegree[s] == 0 {
+                ready.push(Reverse((members[s][0], s)));
+            }
+        }
+        order.push(std::mem::take(&mut members[c]));
+    }
+    order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn blocks_of(sets: &[&str], extra: &str) -> Vec<Vec<usize>> {
+        let model = Model::from_toml_str(extra, "t", sets).unwrap();
+        Network::from_model(&model).unwrap().compile().blocks
+    }
+
+    /// The paper's chain: the head pair, then V1, D1, V2, ...; with body inhibition a block per
+    /// pair; coupled back from tail to head, one block.
+    #[test]
+    fn the_chain_condenses_into_the_head_and_its_descendants() {
+        let paper = blocks_of(&[], "");
+        let mut want = vec![vec![0, 1]];
+        want.extend((2..24).map(|i| vec![i]));
+        assert_eq!(paper, want);
+        let pairs = blocks_of(&["coupling.body_inhibition=-0.05"], "");
+        let want: Vec<Vec<usize>> = (0..12).map(|k| vec![2 * k, 2 * k + 1]).collect();
+        assert_eq!(pairs, want);
+        let ring = blocks_of(
+            &["coupling.body_inhibition=-0.05"],
+            "[[network.edges]]\nfrom = \"V11\"\nto = \"V0\"\nD = 0.01\n\
+             [[network.edges]]\nfrom = \"D11\"\nto = \"D0\"\nD = 0.01\n",
+        );
+        assert_eq!(ring, vec![(0..24).collect::<Vec<_>>()]);
+    }
+
+    /// On random graphs: every node in one block, blocks ascending, every edge within a block or
+    /// from an earlier block to a later one, and each block strongly connected (its first node
+    /// reaches all of it, and all of it reaches its first node).
+    #[test]
+    fn condensations_of_random_graphs_are_ordered_strong_components() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move |m: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m as u64) as usize
+        };
+        for _ in 0..300 {
+            let n = 1 + next(30);
+            let count = next(3 * n + 1);
+            let edges: Vec<(usize, usize)> = (0..count).map(|_| (next(n), next(n))).collect();
+            let blocks = condensation(n, &edges);
+            let mut place = vec![usize::MAX; n];
+            for (b, block) in blocks.iter().enumerate() {
+                assert!(block.windows(2).all(|w| w[0] < w[1]));
+                for &i in block {
+                    assert_eq!(place[i], usize::MAX, "node {i} in two blocks");
+                    place[i] = b;
+                }
+            }
+            assert!(place.iter().all(|&p| p != usize::MAX));
+            for &(f, t) in &edges {
+                assert!(place[f] <= place[t], "edge {f} -> {t} runs backwards");
+            }
+            let reach = |from: usize, forward: bool| {
+                let mut seen = vec![false; n];
+                let mut todo = vec![from];
+                seen[from] = true;
+                while let Some(v) = todo.pop() {
+                    for &(f, t) in &edges {
+                        let (a, b) = if forward { (f, t) } else { (t, f) };
+                        if a == v && place[b] == place[v] && !seen[b] {
+                            seen[b] = true;
+                            todo.push(b);
+                        }
+                    }
+                }
+                seen
+            };
+            for block in &blocks {
+                let (out, back) = (reach(block[0], true), reach(block[0], false));
+                assert!(
+                    block.iter().all(|&i| out[i] && back[i]),
+                    "block {block:?} is not strongly connected"
+                );
+            }
         }
     }
 }

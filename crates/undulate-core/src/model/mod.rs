@@ -435,6 +435,15 @@ impl Model {
                 "the native backend implements dop853 and dopri5; set solver.backend = \"crate\" for other methods",
             ));
         }
+        if v.path == SolverPath::Cascade
+            && (v.backend, v.method) != (Backend::Native, Method::Dopri5)
+        {
+            return Err(violation(
+                "solver.path",
+                "\"cascade\"",
+                "the cascade integrates with the native dopri5: set solver.method = \"dopri5\" and solver.backend = \"native\" (or solver.path = \"whole\")",
+            ));
+        }
         if !(v.max_step > 0.0) {
             return Err(violation(
                 "solver.max_step",

@@ -87,6 +87,40 @@ pub struct SolverConfig {
     pub max_step: f64,
     /// Give up after this many steps.
     pub max_steps: usize,
+    /// The network whole or block by block ([`crate::solver::cascade`]). Left out of the
+    /// model's TOML when `auto`, so that models without the key keep their fingerprints.
+    #[serde(default, skip_serializing_if = "SolverPath::is_auto")]
+    pub path: SolverPath,
+}
+
+/// How the network is integrated (`[solver] path`): whole, block by block along its dependency
+/// graph (the cascade), or whichever the network calls for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverPath {
+    /// The cascade where it pays ([`crate::solver::cascade::pays`]), else the whole system.
+    #[default]
+    Auto,
+    /// Block by block (native dopri5 only); a network of one block is integrated whole.
+    Cascade,
+    /// The whole network as one system.
+    Whole,
+}
+
+impl SolverPath {
+    /// Whether this is the default, `auto`.
+    pub fn is_auto(&self) -> bool {
+        *self == SolverPath::Auto
+    }
+
+    /// The model-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverPath::Auto => "auto",
+            SolverPath::Cascade => "cascade",
+            SolverPath::Whole => "whole",
+        }
+    }
 }
 
 impl Default for SolverConfig {
@@ -98,6 +132,7 @@ impl Default for SolverConfig {
             atol: 1e-9,
             max_step: f64::INFINITY,
             max_steps: 10_000_000,
+            path: SolverPath::Auto,
         }
     }
 }

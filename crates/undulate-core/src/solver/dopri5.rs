@@ -44,6 +44,7 @@
 //! seen; the kink prediction makes that rare, and its error is bounded by the step's tolerance
 //! only through the prediction.
 
+use super::cascade::StepRecord;
 use super::control::{GridCursor, PiController, initial_step};
 use super::dopri5_tableau::*;
 use super::kernels::{Chunk, W, combine, dopri5_dense, dopri5_error_sum, flat, flat_mut};
@@ -368,6 +369,23 @@ pub(super) unsafe fn solve<V: Simd>(
     grid: &TimeGrid,
     settings: &SolverSettings,
 ) -> Result<Samples, SolveError> {
+    solve_recording::<V>(rhs, y0, grid, settings, None)
+}
+
+/// [`solve`], also handing every accepted step to `record` (the dense output a cascade's
+/// downstream blocks read, [`super::cascade`]). Recording only reads the step: the samples are
+/// the same bits with or without it.
+/// # Safety
+/// The CPU must run `V`'s instructions (see [`Simd`]).
+#[allow(unsafe_op_in_unsafe_fn)]
+#[inline(always)]
+pub(super) unsafe fn solve_recording<V: Simd>(
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+    mut record: Option<&mut StepRecord>,
+) -> Result<Samples, SolveError> {
     let start = Instant::now();
     let n = rhs.dim();
     let c = n.div_ceil(W);
@@ -428,6 +446,8 @@ pub(super) unsafe fn solve<V: Simd>(
     let mut uncut: Option<f64> = None;
     // A step redone to end on a crossing: the step size the discarded attempt proposed.
     let mut redo_next: Option<f64> = None;
+    // Modes switched at the current step's start so far ([`Crossings::AtStart`]).
+    let mut switches_at_start = 0usize;
     loop {
         if nstep >= settings.max_steps {
             return Err(SolveError::MaxSteps { t: x, steps: nstep });
@@ -547,7 +567,13 @@ pub(super) unsafe fn solve<V: Simd>(
                         last = false;
                         continue;
                     }
-                    Crossings::AtStart => {
+                    // A function that sits on zero (two potentials equal to rounding, as an
+                    // input copied into a cascade's block and a resting neuron can be) may
+                    // call for a switch at the start again and again, each undoing the last:
+                    // after as many switches at one start as there are functions, the step is
+                    // kept, and they switch at its end.
+                    Crossings::AtStart if switches_at_start < m.nsw => {
+                        switches_at_start += 1;
                         stats.rejected_steps += 1;
                         m.apply_switch(sw);
                         sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
@@ -555,8 +581,10 @@ pub(super) unsafe fn solve<V: Simd>(
                         last = false;
                         continue;
                     }
+                    Crossings::AtStart => {}
                 }
             }
+            switches_at_start = 0;
             facold_beta = facold_beta_next;
             stats.steps += 1;
             let xph = x + h;
@@ -606,6 +634,11 @@ pub(super) unsafe fn solve<V: Simd>(
                     out.set_len(row + n);
                 }
                 next.advance(grid);
+            }
+            if let Some(r) = record.as_deref_mut() {
+                let [_, k1, _, k3, k4, k5, k6, k7] = &k;
+                let ks = [k1, k3, k4, k5, k6, k7].map(|k| flat(k, n));
+                r.push(x, h, flat(&y, n), flat(&ynew, n), ks);
             }
             k.swap(1, 7);
             std::mem::swap(&mut y, &mut ynew);

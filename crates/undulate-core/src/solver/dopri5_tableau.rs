@@ -71,3 +71,58 @@ pub fn dense_weights(theta: f64, h: f64) -> (f64, [f64; 6]) {
         ],
     )
 }
+
+/// The time derivative of [`dense_weights`]' interpolant at `theta`:
+/// `y'(x + theta h) = cy (y1 - y0) / h + sum_i w_i k_i` over k1, k3, k4, k5, k6, k7. It is k1 at
+/// `theta = 0` and k7 at `theta = 1`, so the interpolant's derivative is continuous from step to
+/// step. Returns `(cy, [w_1, w_3, w_4, w_5, w_6, w_7])`.
+#[inline(always)]
+pub fn dense_rates(theta: f64) -> (f64, [f64; 6]) {
+    let (t, t1) = (theta, 1.0 - theta);
+    let cy = 6.0 * t * t1;
+    let cd = 2.0 * t * t1 * (1.0 - 2.0 * t);
+    let c1 = t1 * (1.0 - 3.0 * t);
+    let c7 = -t * (2.0 - 3.0 * t);
+    (
+        cy,
+        [
+            c1 + cd * D1,
+            cd * D3,
+            cd * D4,
+            cd * D5,
+            cd * D6,
+            c7 + cd * D7,
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`dense_rates`] is the derivative of [`dense_weights`] (central differences), and k1, k7
+    /// at the ends.
+    #[test]
+    fn dense_rates_differentiate_the_dense_weights() {
+        let h = 0.37;
+        let eps = 1e-6;
+        for i in 0..=20 {
+            let theta = i as f64 / 20.0;
+            let (a, wa) = dense_weights(theta + eps, h);
+            let (b, wb) = dense_weights(theta - eps, h);
+            let (cy, w) = dense_rates(theta);
+            let dt = 2.0 * eps * h;
+            assert!(((a - b) / dt - cy / h).abs() < 1e-7, "theta {theta}");
+            for j in 0..6 {
+                assert!(
+                    ((wa[j] - wb[j]) / dt - w[j]).abs() < 1e-7,
+                    "theta {theta} w{j}"
+                );
+            }
+        }
+        let ends = |theta| dense_rates(theta).1;
+        assert!(ends(0.0) == [1.0, 0.0, 0.0, 0.0, 0.0, 0.0] && dense_rates(0.0).0 == 0.0);
+        let one = ends(1.0);
+        assert!(one[..5].iter().all(|w| w.abs() < 1e-15) && (one[5] - 1.0).abs() < 1e-15);
+    }
+}

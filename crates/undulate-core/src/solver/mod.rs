@@ -18,6 +18,7 @@
 //! assert!((s.state(10)[0] - (-1.0f64).exp()).abs() < 1e-10);
 //! ```
 
+pub mod cascade;
 pub mod control;
 mod dop853;
 mod dop853_tableau;
@@ -217,6 +218,32 @@ pub struct SolveStats {
     pub rhs_evaluations: usize,
     /// Wall time of the solve in seconds.
     pub wall_s: f64,
+    /// How the network was integrated: `whole` (one system) or `cascade` (block by block,
+    /// [`cascade`]); `solver.path` in `run.json`. In a cascade the counts above are summed over
+    /// the blocks, each block's evaluation covering only its own neurons and inputs.
+    #[serde(default)]
+    pub path: SolvePath,
+}
+
+/// Which path integrated a network ([`SolveStats::path`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolvePath {
+    /// The whole network as one system.
+    #[default]
+    Whole,
+    /// Block by block along the dependency graph ([`cascade`]).
+    Cascade,
+}
+
+impl SolvePath {
+    /// The `run.json` spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolvePath::Whole => "whole",
+            SolvePath::Cascade => "cascade",
+        }
+    }
 }
 
 /// An empty buffer with room for `len` output values.
@@ -543,6 +570,7 @@ impl Integrator for CrateIntegrator {
                 rejected_steps: solution.steps.rejected,
                 rhs_evaluations: solution.evals.function,
                 wall_s,
+                path: SolvePath::Whole,
             },
         )
     }
