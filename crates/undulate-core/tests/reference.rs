@@ -47,6 +47,18 @@ fn native_dopri5_matches_scipy_reference() {
     ]);
 }
 
+/// The cascade (the network block by block, `solver.path = "cascade"`) against the same
+/// reference: at rtol 1e-11 its worst deviation is 2.8e-5 over the grid and 8.5e-7 at t = 2000.
+#[test]
+fn the_cascade_matches_scipy_reference() {
+    matches_reference(&[
+        "solver.method=dopri5",
+        "solver.path=cascade",
+        "solver.rtol=1e-11",
+        "solver.atol=1e-14",
+    ]);
+}
+
 /// At the tolerance the speed benchmark (`bench/compare_scipy.py`) picks for it, the native DOPRI5
 /// is at least as close to the reference as the paper's odeint pipeline, whose worst deviation is
 /// 6.35e-5 (measured by the benchmark). Its modes keep its accuracy falling steadily with the

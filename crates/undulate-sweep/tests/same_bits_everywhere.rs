@@ -75,7 +75,11 @@ fn check(cases: &[(&str, String, &str)]) {
 fn single_runs_and_their_metrics_have_the_recorded_bits() {
     let short = "simulation.t_end=600";
     let (dop853, dop853_m) = run_fingerprints(&[short, "coupling.gap=0.07"]);
-    let (dopri5, dopri5_m) = run_fingerprints(&[short, "solver.method=dopri5"]);
+    // Pinned to the whole-system path, whichever `solver.path = "auto"` picks.
+    let (dopri5, dopri5_m) =
+        run_fingerprints(&[short, "solver.method=dopri5", "solver.path=whole"]);
+    let (cascade, cascade_m) =
+        run_fingerprints(&[short, "solver.method=dopri5", "solver.path=cascade"]);
     let (keener, keener_m) = run_fingerprints(&[
         short,
         "neurons.head.model=keener",
@@ -86,6 +90,8 @@ fn single_runs_and_their_metrics_have_the_recorded_bits() {
         ("DOP853 metrics", dop853_m, "f1fdbae422f4dc15"),
         ("DOPRI5 trajectory", dopri5, "b5dc382af3ea960d"),
         ("DOPRI5 metrics", dopri5_m, "dddd41f230b1c10e"),
+        ("DOPRI5 cascade trajectory", cascade, "148256b55725bda3"),
+        ("DOPRI5 cascade metrics", cascade_m, "38fe9ba9be9a2e78"),
         ("Keener trajectory", keener, "47f20e88ac748d64"),
         ("Keener metrics", keener_m, "61e89874ffe89842"),
     ]);
