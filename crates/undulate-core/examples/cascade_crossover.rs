@@ -4,7 +4,7 @@
 //! their own schedules), whole against cascade at one tolerance, side by side, best of five.
 //! Prints steps, evaluations times states, and the time ratio.
 //!
-//! `cargo run --release -p undulate-core --example cascade_crossover -- [RTOL]`
+//! `cargo run --release -p undulate-core --example cascade_crossover -- [RTOL [SAMPLES]]`
 
 use std::time::Instant;
 use undulate_core::coupling::{EdgeRole, Rectification};
@@ -85,10 +85,13 @@ fn main() {
         atol: rtol * 1e-2,
         ..SolverSettings::tight()
     };
-    let grid = TimeGrid::new(0.0, 500.0, 5001);
-    println!("rtol {rtol:e}, t 0..500");
-    for blocks in [2, 4] {
-        for m in [1, 2, 4, 8, 16, 32] {
+    let samples: usize = std::env::args()
+        .nth(2)
+        .map_or(5001, |r| r.parse().expect("a count"));
+    let grid = TimeGrid::new(0.0, 2000.0, samples);
+    println!("rtol {rtol:e}, t 0..2000, {samples} samples");
+    for blocks in [2, 4, 8] {
+        for m in [1, 4, 16, 64] {
             let (net, states) = chain_of_rings(blocks, m);
             let sys = NetworkSystem::new(&net);
             let y0 = sys.pack(&states);

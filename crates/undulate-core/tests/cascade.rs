@@ -233,3 +233,38 @@ fn the_cascade_with_another_method_is_refused() {
     let err = Model::from_toml_str(SHORT, "t", &["solver.path=sideways"]).unwrap_err();
     assert!(err.to_string().contains("solver.path"), "{err}");
 }
+
+/// `solver.path = "auto"` (the default) takes the cascade only for at least four blocks, no two
+/// alike: a chain of four neurons of four time scales, not the paper's chain (whose body blocks
+/// are alike) nor a chain of two.
+#[test]
+fn auto_takes_the_cascade_for_distinct_blocks_only() {
+    let chain = |classes: usize| {
+        let mut toml = format!("{SHORT}[network]\ntopology = \"custom\"\n");
+        for c in 0..classes {
+            toml.push_str(&format!(
+                "[neurons.c{c}]\nepsilon = {}\nalpha = 0.4\n[[network.neurons]]\nname = \"N{c}\"\nclass = \"c{c}\"\n",
+                0.08 * (1.0 + 0.37 * c as f64)
+            ));
+            if c > 0 {
+                toml.push_str(&format!(
+                    "[[network.edges]]\nfrom = \"N{}\"\nto = \"N{c}\"\nD = 0.02\n",
+                    c - 1
+                ));
+            }
+        }
+        toml.push_str("[initial]\nN0 = [1.0, 0.0]\n");
+        model(&toml, &["solver.method=dopri5"])
+    };
+    let path = |m: &Model| simulate(m).unwrap().trajectory.stats.path;
+    assert_eq!(path(&chain(4)), SolvePath::Cascade);
+    assert_eq!(path(&chain(2)), SolvePath::Whole);
+    assert_eq!(
+        path(&model(SHORT, &["solver.method=dopri5"])),
+        SolvePath::Whole
+    );
+    // The default method is DOP853, which the cascade does not use.
+    assert_eq!(path(&model(SHORT, &[])), SolvePath::Whole);
+    let paper = Network::from_model(&model(SHORT, &[])).unwrap();
+    assert!(!undulate_core::solver::cascade::pays(&Cascade::new(&paper)));
+}

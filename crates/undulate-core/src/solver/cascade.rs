@@ -120,6 +120,8 @@ struct Block {
 pub struct Cascade {
     neurons: usize,
     blocks: Vec<Block>,
+    /// Each neuron's parameters and drive, for telling blocks apart ([`pays`]).
+    params: Vec<(crate::neuron::NeuronParams, u64)>,
 }
 
 impl Cascade {
@@ -195,7 +197,21 @@ impl Cascade {
         Cascade {
             neurons: n,
             blocks: out,
+            params: net
+                .neurons
+                .iter()
+                .map(|x| (x.params, x.drive.to_bits()))
+                .collect(),
         }
+    }
+
+    /// Whether blocks `i` and `j` have the same neurons (parameters and drives, in order).
+    fn alike(&self, i: usize, j: usize) -> bool {
+        let (a, b) = (&self.blocks[i].own, &self.blocks[j].own);
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(&x, &y)| self.params[x] == self.params[y])
     }
 
     /// The integrator's name as outputs record it.
@@ -295,11 +311,30 @@ pub fn of_model(model: &crate::Model, network: &Network) -> Option<Cascade> {
     (cascade.blocks() > 1 && chosen).then_some(cascade)
 }
 
-/// Whether the cascade is expected to be faster than the whole-system path on this network.
+/// Whether the cascade is expected to be faster than the whole-system path on this network
+/// (what `solver.path = "auto"` asks): at least [`MIN_BLOCKS`] blocks, no two of them alike
+/// (the same neurons' parameters and drives, in order).
+///
+/// The cascade pays where its blocks keep their own schedules, so that each takes a small share
+/// of the whole system's steps; it loses where they keep one rhythm. Measured
+/// (`docs/perf/2026-12-24-cascade.md`, `examples/cascade_crossover.rs`): chains of rings of
+/// oscillators, each ring with its own time scale, run 2-4.5x faster as a cascade with 8 rings
+/// (each ring 12-21% of the whole system's steps), 0.8-1.5x with 4, 0.7-1.0x with 2; the
+/// paper's chain, whose body neurons all follow the head's rhythm (each block 42% of the whole
+/// system's steps, 23 blocks), runs 20x slower as a cascade. A network's steps are not known
+/// before it is solved; blocks of identical neurons are the structural sign of a shared rhythm
+/// (a chain driven by one oscillator), distinct ones of the independent schedules the cascade
+/// needs.
 pub fn pays(cascade: &Cascade) -> bool {
-    let _ = cascade;
-    false
+    let b = &cascade.blocks;
+    if b.len() < MIN_BLOCKS {
+        return false;
+    }
+    (0..b.len()).all(|i| (0..i).all(|j| !cascade.alike(i, j)))
 }
+
+/// The fewest blocks for which `solver.path = "auto"` takes the cascade ([`pays`]).
+pub const MIN_BLOCKS: usize = 4;
 
 /// One block's right-hand side: its system's, with each input's potential moving at the rate
 /// of its upstream block's dense output.
