@@ -1,5 +1,7 @@
 //! The cascade against the whole-system DOPRI5 on one model: steps, evaluations, best-of-five
-//! wall time and the worst deviation from a DOP853 rtol 1e-12 solve, at several tolerances.
+//! wall time and the worst deviation from a DOP853 rtol 1e-12 solve, at several tolerances
+//! (atol = rtol / 100; `PAIRS="3.2e-7:1e-11"` gives the whole system and the cascade each its
+//! own rtol).
 //!
 //! `cargo run --release -p undulate-core --example cascade_compare -- [--set KEY=VALUE ...]`
 
@@ -64,11 +66,29 @@ fn main() {
             println!("{k}: {:.2e} at t {}", worst.0, grid.time(worst.1));
         }
     }
-    for rtol in [1e-5, 1e-6, 1e-7, 1e-8, 1e-9] {
+    // Pairs `RTOL_WHOLE:RTOL_CASCADE` (atol = rtol / 100) in `PAIRS`, else equal tolerances.
+    let pairs: Vec<(f64, f64)> = std::env::var("PAIRS").map_or_else(
+        |_| [1e-5, 1e-6, 1e-7, 1e-8, 1e-9].map(|r| (r, r)).to_vec(),
+        |p| {
+            p.split_whitespace()
+                .map(|x| {
+                    let (a, b) = x.split_once(':').expect("RTOL_WHOLE:RTOL_CASCADE");
+                    (a.parse().unwrap(), b.parse().unwrap())
+                })
+                .collect()
+        },
+    );
+    for (rtol, rtol_cascade) in pairs {
+        let cascade_settings = SolverSettings {
+            method: Method::Dopri5,
+            rtol: rtol_cascade,
+            atol: rtol_cascade * 1e-2,
+            ..SolverSettings::from(&model.solver)
+        };
         let settings = SolverSettings {
             method: Method::Dopri5,
             rtol,
-            atol: rtol * 1e-3,
+            atol: rtol * 1e-2,
             ..SolverSettings::from(&model.solver)
         };
         let best = |f: &dyn Fn() -> Samples| {
@@ -83,9 +103,9 @@ fn main() {
             (t, last.unwrap())
         };
         let (tw, w) = best(&|| NativeIntegrator.solve(&sys, &y0, &grid, &settings).unwrap());
-        let (tc, c) = best(&|| cascade.solve(&y0, &grid, &settings).unwrap());
+        let (tc, c) = best(&|| cascade.solve(&y0, &grid, &cascade_settings).unwrap());
         println!(
-            "rtol {rtol:e}: whole {:8.2} ms {:6} steps {:7} evals dev {:.2e} | cascade {:8.2} ms {:6} steps {:7} evals dev {:.2e} | whole/cascade time {:.2}",
+            "rtol {rtol:e} / {rtol_cascade:e}: whole {:8.2} ms {:6} steps {:7} evals dev {:.2e} | cascade {:8.2} ms {:6} steps {:7} evals dev {:.2e} | whole/cascade time {:.2}",
             tw * 1e3,
             w.stats.steps,
             w.stats.rhs_evaluations,

@@ -62,7 +62,7 @@ fn the_paper_network_agrees_with_the_whole_system() {
     let (d, _, blocks, _) = cascade_against_whole(&m, &net);
     // The head pair, then each body neuron alone.
     assert_eq!(blocks, 23);
-    assert!(d < 1e-6, "cascade vs whole: {d:e}");
+    assert!(d < 1e-7, "cascade vs whole: {d:e}");
 }
 
 /// Body inhibition couples each pair both ways (a block per pair); Keener neurons add the
@@ -133,7 +133,7 @@ fn a_custom_network_agrees_with_the_whole_system() {
         vec![vec![0, 1], vec![2], vec![3], vec![4], vec![5, 6], vec![7]]
     );
     let (d, _, _, c) = cascade_against_whole(&m, &net);
-    assert!(d < 1e-6, "cascade vs whole: {d:e}");
+    assert!(d < 1e-7, "cascade vs whole: {d:e}");
     // The chain moved (the comparison is not between two resting states).
     let e = net.index_of("G").unwrap();
     let span = (0..c.grid.samples).map(|i| c.state(i)[e]);
@@ -158,7 +158,7 @@ fn a_lesioned_network_agrees_with_the_whole_system() {
     }
     let (d, _, blocks, _) = cascade_against_whole(&m, &net);
     assert_eq!(blocks, 23);
-    assert!(d < 1e-6, "cascade vs whole: {d:e}");
+    assert!(d < 1e-7, "cascade vs whole: {d:e}");
 }
 
 /// Every instruction-set path gives the cascade the same bits, on a network whose blocks are

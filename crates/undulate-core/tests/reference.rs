@@ -48,7 +48,7 @@ fn native_dopri5_matches_scipy_reference() {
 }
 
 /// The cascade (the network block by block, `solver.path = "cascade"`) against the same
-/// reference: at rtol 1e-11 its worst deviation is 2.8e-5 over the grid and 8.5e-7 at t = 2000.
+/// reference: at rtol 1e-11 its worst deviation is 3.2e-7 over the grid and 3.6e-8 at t = 2000.
 #[test]
 fn the_cascade_matches_scipy_reference() {
     matches_reference(&[

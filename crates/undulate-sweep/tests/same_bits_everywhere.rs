@@ -90,8 +90,8 @@ fn single_runs_and_their_metrics_have_the_recorded_bits() {
         ("DOP853 metrics", dop853_m, "f1fdbae422f4dc15"),
         ("DOPRI5 trajectory", dopri5, "b5dc382af3ea960d"),
         ("DOPRI5 metrics", dopri5_m, "dddd41f230b1c10e"),
-        ("DOPRI5 cascade trajectory", cascade, "148256b55725bda3"),
-        ("DOPRI5 cascade metrics", cascade_m, "38fe9ba9be9a2e78"),
+        ("DOPRI5 cascade trajectory", cascade, "7ba22befaaae6686"),
+        ("DOPRI5 cascade metrics", cascade_m, "a3f4e37a45edec37"),
         ("Keener trajectory", keener, "47f20e88ac748d64"),
         ("Keener metrics", keener_m, "61e89874ffe89842"),
     ]);

@@ -23,7 +23,7 @@
 //!
 //! A network of one block keeps the whole-system path.
 
-use super::dopri5_tableau::dense_rates;
+use super::dopri5_tableau::{dense_rates, dense_weights};
 use super::{
     OdeRhs, PiecewiseSmooth, Samples, SolveError, SolvePath, SolveStats, SolverSettings, TimeGrid,
 };
@@ -67,9 +67,10 @@ impl StepRecord {
         }
     }
 
-    /// The dense output's derivative of component `c` at `t`, found from the step `cursor`
-    /// last pointed at (the stages of a block's step move a little forward and back in time).
-    fn rate(&self, t: f64, c: usize, cursor: &Cell<usize>) -> f64 {
+    /// The dense output of component `c` at `t` and its derivative, found from the step
+    /// `cursor` last pointed at (the stages of a block's step move a little forward and back in
+    /// time).
+    fn value_and_rate(&self, t: f64, c: usize, cursor: &Cell<usize>) -> (f64, f64) {
         let last = self.x.len() - 1;
         let mut j = cursor.get().min(last);
         while j > 0 && t < self.x[j] {
@@ -81,15 +82,20 @@ impl StepRecord {
         cursor.set(j);
         let h = self.h[j];
         let theta = ((t - self.x[j]) / h).clamp(0.0, 1.0);
-        let (cy, w) = dense_rates(theta);
         let d = &self.data[(j * self.components + c) * 8..][..8];
-        cy * (d[1] - d[0]) / h
+        let (cy, w) = dense_weights(theta, h);
+        let value = d[0]
+            + cy * (d[1] - d[0])
+            + (w[0] * d[2] + w[1] * d[3] + w[2] * d[4] + w[3] * d[5] + w[4] * d[6] + w[5] * d[7]);
+        let (cy, w) = dense_rates(theta);
+        let rate = cy * (d[1] - d[0]) / h
             + w[0] * d[2]
             + w[1] * d[3]
             + w[2] * d[4]
             + w[3] * d[5]
             + w[4] * d[6]
-            + w[5] * d[7]
+            + w[5] * d[7];
+        (value, rate)
     }
 }
 
@@ -336,6 +342,13 @@ pub fn pays(cascade: &Cascade) -> bool {
 /// The fewest blocks for which `solver.path = "auto"` takes the cascade ([`pays`]).
 pub const MIN_BLOCKS: usize = 4;
 
+/// The time over which an input's copy is drawn back to the upstream's dense output: its
+/// rate is `u'(t) + (u(t) - copy) / INPUT_RELAXATION`, so the copy's own integration errors
+/// decay instead of accumulating over the run (a phase-locked chain turns an input's drift into
+/// a phase error downstream), while on the exact copy the term is 0. Slow next to the steps, so
+/// it adds no stiffness.
+const INPUT_RELAXATION: f64 = 1.0;
+
 /// One block's right-hand side: its system's, with each input's potential moving at the rate
 /// of its upstream block's dense output.
 struct BlockRhs<'a> {
@@ -346,11 +359,12 @@ struct BlockRhs<'a> {
 
 impl BlockRhs<'_> {
     #[inline]
-    fn inputs(&self, t: f64, dy: &mut [f64]) {
+    fn inputs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         let m = self.block.own.len();
         let nn = m + self.block.inputs.len();
         for (q, (record, c, cursor)) in self.upstream.iter().enumerate() {
-            dy[m + q] = record.rate(t, *c, cursor);
+            let (u, rate) = record.value_and_rate(t, *c, cursor);
+            dy[m + q] = rate + (u - y[m + q]) * (1.0 / INPUT_RELAXATION);
             dy[nn + m + q] = 0.0;
         }
     }
@@ -362,7 +376,7 @@ impl OdeRhs for BlockRhs<'_> {
     }
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         self.block.sys.rhs(t, y, dy);
-        self.inputs(t, dy);
+        self.inputs(t, y, dy);
     }
     fn component_name(&self, i: usize) -> String {
         self.block.sys.component_name(i)
@@ -387,7 +401,7 @@ impl PiecewiseSmooth for BlockRhs<'_> {
     }
     fn rhs_mode(&self, t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
         self.block.sys.rhs_mode(t, y, coef, dy);
-        self.inputs(t, dy);
+        self.inputs(t, y, dy);
     }
     fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
         self.block.sys.kink_sizes(size, component)
