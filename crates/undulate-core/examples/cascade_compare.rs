@@ -25,6 +25,23 @@ fn main() {
         cascade.blocks(),
         sizes
     );
+    // `ONCE=whole` or `ONCE=cascade` with `RTOL`: one solve and nothing else, for instruction
+    // counts (`valgrind --tool=callgrind --toggle-collect='*solve_with*'`).
+    if let Ok(path) = std::env::var("ONCE") {
+        let rtol: f64 = std::env::var("RTOL").map_or(1e-8, |r| r.parse().unwrap());
+        let settings = SolverSettings {
+            method: Method::Dopri5,
+            rtol,
+            atol: rtol * 1e-2,
+            ..SolverSettings::from(&model.solver)
+        };
+        let s = match path.as_str() {
+            "whole" => NativeIntegrator.solve(&sys, &y0, &grid, &settings).unwrap(),
+            _ => cascade.solve(&y0, &grid, &settings).unwrap(),
+        };
+        println!("{path} rtol {rtol:e}: {:?}", s.stats);
+        return;
+    }
     let reference = NativeIntegrator
         .solve(
             &sys,

@@ -234,11 +234,13 @@ fn the_cascade_with_another_method_is_refused() {
     assert!(err.to_string().contains("solver.path"), "{err}");
 }
 
-/// `solver.path = "auto"` (the default) takes the cascade only for at least four blocks, no two
-/// alike: a chain of four neurons of four time scales, not the paper's chain (whose body blocks
-/// are alike) nor a chain of two.
+/// `solver.path = "auto"` (the default) takes the cascade only for at least eight blocks of at
+/// least 64 neurons, no two alike: not for a chain of four neurons of four time scales, nor the
+/// paper's chain (whose body blocks are alike), nor with the default DOP853.
 #[test]
-fn auto_takes_the_cascade_for_distinct_blocks_only() {
+fn auto_takes_the_cascade_only_for_many_large_distinct_blocks() {
+    use undulate_core::coupling::{EdgeRole, Rectification};
+    use undulate_core::network::{Edge, Neuron};
     let chain = |classes: usize| {
         let mut toml = format!("{SHORT}[network]\ntopology = \"custom\"\n");
         for c in 0..classes {
@@ -257,14 +259,54 @@ fn auto_takes_the_cascade_for_distinct_blocks_only() {
         model(&toml, &["solver.method=dopri5"])
     };
     let path = |m: &Model| simulate(m).unwrap().trajectory.stats.path;
-    assert_eq!(path(&chain(4)), SolvePath::Cascade);
-    assert_eq!(path(&chain(2)), SolvePath::Whole);
+    assert_eq!(path(&chain(4)), SolvePath::Whole);
     assert_eq!(
         path(&model(SHORT, &["solver.method=dopri5"])),
         SolvePath::Whole
     );
-    // The default method is DOP853, which the cascade does not use.
     assert_eq!(path(&model(SHORT, &[])), SolvePath::Whole);
-    let paper = Network::from_model(&model(SHORT, &[])).unwrap();
-    assert!(!undulate_core::solver::cascade::pays(&Cascade::new(&paper)));
+    // Rings of `m` neurons, each ring its own time scale, each driving the next.
+    let rings = |count: usize, m: usize, distinct: bool| {
+        let paper = Network::from_model(&model(SHORT, &[])).unwrap();
+        let mut net = Network {
+            neurons: Vec::new(),
+            edges: Vec::new(),
+        };
+        for b in 0..count {
+            for i in 0..m {
+                let mut n: Neuron = paper.neurons[0].clone();
+                n.name = format!("R{b}_{i}");
+                if distinct {
+                    n.params.epsilon *= 1.0 + 0.37 * b as f64;
+                }
+                net.neurons.push(n);
+                let edge = |from, to, rectification| Edge {
+                    from,
+                    to,
+                    strength: 0.05,
+                    rectification,
+                    role: EdgeRole::Custom,
+                };
+                net.edges
+                    .push(edge(b * m + i, b * m + (i + 1) % m, Rectification::Plain));
+                net.edges
+                    .push(edge(b * m + (i + 1) % m, b * m + i, Rectification::Plain));
+            }
+            if b > 0 {
+                net.edges.push(Edge {
+                    from: (b - 1) * m,
+                    to: b * m,
+                    strength: 0.02,
+                    rectification: Rectification::Rectified,
+                    role: EdgeRole::Custom,
+                });
+            }
+        }
+        Cascade::new(&net)
+    };
+    let pays = undulate_core::solver::cascade::pays;
+    assert!(pays(&rings(8, 64, true)));
+    assert!(!pays(&rings(8, 64, false)));
+    assert!(!pays(&rings(8, 16, true)));
+    assert!(!pays(&rings(4, 64, true)));
 }

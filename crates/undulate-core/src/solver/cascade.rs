@@ -318,29 +318,32 @@ pub fn of_model(model: &crate::Model, network: &Network) -> Option<Cascade> {
 }
 
 /// Whether the cascade is expected to be faster than the whole-system path on this network
-/// (what `solver.path = "auto"` asks): at least [`MIN_BLOCKS`] blocks, no two of them alike
-/// (the same neurons' parameters and drives, in order).
+/// (what `solver.path = "auto"` asks): at least [`MIN_BLOCKS`] blocks of at least
+/// [`MIN_BLOCK_NEURONS`] neurons each, no two of them alike (the same neurons' parameters and
+/// drives, in order).
 ///
-/// The cascade pays where its blocks keep their own schedules, so that each takes a small share
-/// of the whole system's steps; it loses where they keep one rhythm. Measured
-/// (`docs/perf/2026-12-24-cascade.md`, `examples/cascade_crossover.rs`): chains of rings of
-/// oscillators, each ring with its own time scale, run 2-4.5x faster as a cascade with 8 rings
-/// (each ring 12-21% of the whole system's steps), 0.8-1.5x with 4, 0.7-1.0x with 2; the
-/// paper's chain, whose body neurons all follow the head's rhythm (each block 42% of the whole
-/// system's steps, 23 blocks), runs 20x slower as a cascade. A network's steps are not known
-/// before it is solved; blocks of identical neurons are the structural sign of a shared rhythm
-/// (a chain driven by one oscillator), distinct ones of the independent schedules the cascade
-/// needs.
+/// The cascade pays only where its blocks keep their own schedules, so that each takes a small
+/// share of the whole system's steps, and are large enough that a block's step costs a small
+/// share of a whole step. Measured (`docs/perf/2026-12-24-cascade.md`,
+/// `examples/cascade_crossover.rs`, chains of rings of oscillators, each ring with its own time
+/// scale): 2.2x faster as a cascade with 8 rings of 64, 0.2-0.8x with fewer or smaller rings;
+/// the paper's chain, whose 23 blocks all follow the head's rhythm, runs about 30x slower as a
+/// cascade at equal accuracy. A network's steps are not known before it is solved; blocks of
+/// identical neurons are the structural sign of a shared rhythm (a chain driven by one
+/// oscillator), distinct ones of the independent schedules the cascade needs.
 pub fn pays(cascade: &Cascade) -> bool {
     let b = &cascade.blocks;
-    if b.len() < MIN_BLOCKS {
-        return false;
-    }
-    (0..b.len()).all(|i| (0..i).all(|j| !cascade.alike(i, j)))
+    b.len() >= MIN_BLOCKS
+        && b.iter().all(|x| x.own.len() >= MIN_BLOCK_NEURONS)
+        && (0..b.len()).all(|i| (0..i).all(|j| !cascade.alike(i, j)))
 }
 
 /// The fewest blocks for which `solver.path = "auto"` takes the cascade ([`pays`]).
-pub const MIN_BLOCKS: usize = 4;
+pub const MIN_BLOCKS: usize = 8;
+
+/// The fewest neurons in every block for which `solver.path = "auto"` takes the cascade
+/// ([`pays`]).
+pub const MIN_BLOCK_NEURONS: usize = 64;
 
 /// The time over which an input's copy is drawn back to the upstream's dense output: its
 /// rate is `u'(t) + (u(t) - copy) / INPUT_RELAXATION`, so the copy's own integration errors
