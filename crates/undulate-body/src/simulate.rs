@@ -116,7 +116,22 @@ impl<'a> Simulation<'a> {
             Mechanics::Kinematic => {
                 let sys = NetworkSystem::new(&network);
                 let y0 = sys.pack(&states);
-                let (samples, integrator) = integrate(model, &sys, &y0, noise, None, progress)?;
+                // Block by block where `solver.path` calls for the cascade (noiseless runs).
+                let cascade = noise
+                    .is_none()
+                    .then(|| undulate_core::solver::cascade::of_model(model, &network))
+                    .flatten();
+                let (samples, integrator) = match cascade {
+                    Some(c) => {
+                        let settings = SolverSettings::from(&model.solver);
+                        let grid = undulate_core::grid_of(model);
+                        let samples = c
+                            .solve(&y0, &grid, &settings)
+                            .map_err(|e| BodyError::Simulate(SimulateError::Solve(e)))?;
+                        (samples, c.name())
+                    }
+                    None => integrate(model, &sys, &y0, noise, None, progress)?,
+                };
                 let trajectory = Trajectory::from_samples(&network, &samples);
                 Ok(Simulated {
                     run: Run {
