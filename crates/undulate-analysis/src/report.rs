@@ -11,7 +11,7 @@
 //! let mut model = undulate_core::Model::paper();
 //! model.simulation.t_end = 1000.0;
 //! model.simulation.samples = 5001;
-//! let run = undulate_core::simulate(&model).unwrap();
+//! let run = undulate_body::simulate(&model).unwrap();
 //! let provenance = Provenance::new(&model, "<default model>", &[]);
 //! let opts = ReportOptions { lyapunov_time: 0.0, ..ReportOptions::default() };
 //! let report = analyze(&model, provenance, &run, &opts).unwrap();

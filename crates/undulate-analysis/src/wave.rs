@@ -1052,6 +1052,12 @@ fn harmonic_bending(
     }
 }
 
+/// Kernels wider than this (in samples) are applied to the whole series at once (the filter's
+/// FFT path) rather than summed directly at the sampled points. Narrower ones keep the direct
+/// sums, whose bits are the same on every architecture (the fingerprints of
+/// `crates/undulate-sweep/tests/same_bits_everywhere.rs` hold under qemu on aarch64 too).
+const WIDE_KERNEL: usize = 16 * undulate_body::filter::FFT_RADIUS;
+
 /// For an unlocked chain: the bending amplitude of the filtered drive in the window, directly. No
 /// sinusoidality or phase: a pair that skips beats has no single fundamental (projected on its
 /// mean firing rate, a 37.7/75 alternation shows almost no power), so they stay undefined.
@@ -1121,7 +1127,7 @@ fn direct_bending(
                 }
                 i += 1;
             }
-        } else if filter.radius() > undulate_body::filter::FFT_RADIUS {
+        } else if filter.radius() > WIDE_KERNEL {
             // A kernel this wide (a short run on a fine grid) costs O(radius) a sample summed
             // directly: the whole series by the filter's FFT path instead, then every sample.
             let whole = filter.apply(&x);
@@ -1133,7 +1139,7 @@ fn direct_bending(
                 visit(i, filter.at(&x, i));
             }
         }
-        if filter.radius() <= undulate_body::filter::FFT_RADIUS {
+        if filter.radius() <= WIDE_KERNEL {
             for i in imin.saturating_sub(stride).max(lo)..(imin + stride + 1).min(n) {
                 vmin = vmin.min(filter.at(&x, i));
             }

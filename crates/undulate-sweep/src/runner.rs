@@ -1168,7 +1168,7 @@ mod tests {
         let rows = compute_rows(&spec, &[0]);
         let e = rows[0].iter().find(|c| c.0 == "error").unwrap();
         assert!(
-            matches!(&e.1, Cell::Str(s) if s.contains("gave up")),
+            matches!(&e.1, Cell::Str(s) if s.contains("step count budget of 20 steps")),
             "{e:?}"
         );
     }

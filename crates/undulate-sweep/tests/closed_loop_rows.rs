@@ -108,12 +108,17 @@ fn lesions_noise_and_engines_work_on_the_closed_loop() {
     let a = Spec::parse(&quiet, "a.toml", None).unwrap();
     let b = Spec::parse(&format!("engine = \"single\"\n{quiet}"), "b.toml", None).unwrap();
     assert_eq!(compute_rows(&a, &[0]), compute_rows(&b, &[0]));
-    // The Lyapunov exponent of the network's equations is not the closed loop's: an error cell.
+    // The Lyapunov exponent is the whole closed loop's (finite-difference tangents).
     let lyap = Spec::parse(
         &format!("{quiet}[metrics]\nlyapunov = true\n"),
         "l.toml",
         None,
     );
     let row = &compute_rows(&lyap.unwrap(), &[0])[0];
-    assert!(matches!(cell(row, "lyapunov_error"), Cell::Str(s) if s.contains("elastic")));
+    assert!(
+        cell(row, "lyapunov_max")
+            .as_f64()
+            .is_some_and(f64::is_finite),
+        "{row:?}"
+    );
 }

@@ -53,6 +53,8 @@ fn analyze_json_reports_the_mechanical_track() {
     let o = undulate(&[
         "analyze",
         "--json",
+        "--lyapunov-time",
+        "100",
         "--set",
         ELASTIC,
         "--set",
@@ -66,9 +68,11 @@ fn analyze_json_reports_the_mechanical_track() {
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let speed = j["locomotion"]["speed_mm_per_s"].as_f64().unwrap();
     assert!((0.1..=0.3).contains(&speed), "{}", j["locomotion"]);
-    // The network's variational equations are not the closed loop's: not measured, and said.
-    assert!(j["lyapunov"].is_null());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("no Lyapunov exponents"));
+    // The exponent is the whole closed loop's (tests/closed_loop_everywhere.rs checks it further).
+    assert_eq!(
+        j["lyapunov"]["method"],
+        "benettin (closed loop, finite-difference tangents)"
+    );
 }
 
 #[test]
@@ -90,7 +94,7 @@ fn render_runs_the_closed_loop() {
         "10",
     ]);
     ok(&o);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("elastic"));
+    assert!(out.join("dashboard.png").is_file() && out.join("render.json").is_file());
 }
 
 #[test]
@@ -108,25 +112,25 @@ fn bad_mechanics_keys_are_one_line_errors() {
     }
 }
 
-/// The commands that integrate the network alone (exports of the kinematic posture) refuse an
-/// elastic body with one line naming the key, instead of dropping the body. (`undulate sweep`
-/// runs it through the closed loop: tests/gait_cli.rs.)
+/// `export wcon`, which once refused an elastic body, writes the crawling worm
+/// (tests/closed_loop_everywhere.rs reads it back).
 #[test]
-fn network_only_commands_refuse_the_elastic_body() {
+fn export_wcon_writes_the_elastic_body() {
     let dir = tempfile::tempdir().unwrap();
     let wcon = dir.path().join("w.wcon");
-    let args = [
+    let o = undulate(&[
         "export",
         "wcon",
         "--set",
         ELASTIC,
+        "--set",
+        "simulation.t_end=100",
+        "--set",
+        "simulation.samples=1001",
         "--out",
         wcon.to_str().unwrap(),
-    ];
-    let o = undulate(&args);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "{args:?} accepted an elastic body");
-    assert!(err.contains("body.mechanics"), "{args:?}: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-    assert!(!wcon.exists());
+    ]);
+    ok(&o);
+    let text = std::fs::read_to_string(&wcon).unwrap();
+    assert!(text.contains("elastic"), "{}", &text[..text.len().min(400)]);
 }

@@ -451,7 +451,14 @@ unsafe fn solve_impl<V: Simd>(
         }
         super::check_input(&rhs, &by0, grid)?;
         let mut record = block.read.then(|| StepRecord::new(m));
-        let s = super::dopri5::solve_recording::<V>(&rhs, &by0, grid, settings, &crate::progress::Silent, record.as_mut())?;
+        let s = super::dopri5::solve_recording::<V>(
+            &rhs,
+            &by0,
+            grid,
+            settings,
+            &crate::progress::Silent,
+            record.as_mut(),
+        )?;
         for i in 0..grid.samples {
             let (row, src) = (&mut out[i * dim..(i + 1) * dim], s.state(i));
             for (l, &g) in block.own.iter().enumerate() {
