@@ -186,14 +186,14 @@ def test_failed_solve_names_time_and_neuron(cli):
     msg = str(e.value)
     assert msg == cli_error(cli, "simulate", "--set", "solver.max_steps=50", "--out", "/tmp/undulate-never")
     assert "t = " in msg
-    # A state that blows up names the first non-finite component.
-    sets = ("neurons.body.epsilon", 1e6, "solver.method", "dopri5", "solver.rtol", 1e-1, "solver.atol", 1e-1)
-    try:
-        undulate.Model().set(*sets).simulate()
-    except undulate.SolveError as e2:
-        args = ["--set", "neurons.body.epsilon=1000000.0", "--set", "solver.method=dopri5",
-                "--set", "solver.rtol=0.1", "--set", "solver.atol=0.1"]
-        assert str(e2) == cli_error(cli, "simulate", *args, "--out", "/tmp/undulate-never")
+    # A value outside its key's range (here one that made the state blow up) is refused when
+    # it is set, with the command line's message (the non-finite state's own message, naming
+    # the component and the time, is tested in the Rust solver's tests).
+    with pytest.raises(undulate.ModelError) as e2:
+        undulate.Model().set("neurons.body.epsilon", 1e6)
+    assert str(e2.value) == cli_error(
+        cli, "simulate", "--set", "neurons.body.epsilon=1000000.0", "--out", "/tmp/undulate-never"
+    )
 
 
 def test_analyze_equals_cli(cli):
