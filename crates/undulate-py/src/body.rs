@@ -148,6 +148,8 @@ pub(crate) struct PyProgress {
     error: Mutex<Option<PyErr>>,
     /// The callable returned `False`.
     refused: AtomicBool,
+    /// Python gave up on the solve (Ctrl-C while waiting for it): stop at the next report.
+    abandoned: AtomicBool,
 }
 
 impl PyProgress {
@@ -157,7 +159,13 @@ impl PyProgress {
             last: Mutex::new(None),
             error: Mutex::new(None),
             refused: AtomicBool::new(false),
+            abandoned: AtomicBool::new(false),
         }
+    }
+
+    /// Stops the solve at its next report (its caller has stopped waiting for it).
+    pub(crate) fn abandon(&self) {
+        self.abandoned.store(true, Ordering::Relaxed);
     }
 
     /// Whether a call is due now (and records it).
@@ -204,6 +212,9 @@ impl PyProgress {
 
 impl Progress for PyProgress {
     fn update(&self, phase: Phase, done: f64, total: f64) -> ControlFlow<()> {
+        if self.abandoned.load(Ordering::Relaxed) {
+            return ControlFlow::Break(());
+        }
         if !self.due() {
             return ControlFlow::Continue(());
         }

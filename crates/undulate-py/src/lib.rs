@@ -353,8 +353,18 @@ impl PyModel {
                 .map_err(|e| ModelError::new_err(format!("{}: {e}", self.source)))?;
         }
         let model = self.model.clone();
-        let watch = body::PyProgress::new(progress);
-        let result = py.detach(|| undulate_body::simulate_observed(&model, &watch));
+        // Solved on a worker thread, so that Ctrl-C returns at once however long the solve's
+        // setup takes; an abandoned solve stops at its next report.
+        let watch = Arc::new(body::PyProgress::new(progress));
+        let w = watch.clone();
+        let m = model.clone();
+        let result = match interruptible(py, move || undulate_body::simulate_observed(&m, &*w)) {
+            Ok(r) => r,
+            Err(e) => {
+                watch.abandon();
+                return Err(e);
+            }
+        };
         let e = match result {
             Ok(sim) => {
                 watch.finish(py, model.simulation.t_end - model.simulation.t_start)?;
