@@ -62,4 +62,11 @@ if [ "${1:-}" = --no-run ]; then
   exit 0
 fi
 echo "aarch64 tests under $(qemu-aarch64 --version | head -1)"
-"${build[@]}" -- "$@"
+# The chaos toolkit's known-answer panel (tests/chaos_panel.rs) checks accuracy, not bits, and
+# takes minutes natively: it runs on x86-64 only, not again under emulation.
+panel=(lorenz_fine lorenz_coarse rossler_fine_clean rossler_fine_noisy rossler_coarse_clean
+  rossler_coarse_noisy funnel_fine funnel_coarse henon logistic logistic_long_noisy ikeda
+  hyperchaos_spectrum hyperchaos_verdict cycles_and_tori_are_not_chaos noise_is_noise)
+skips=()
+for t in "${panel[@]}"; do skips+=(--skip "$t"); done
+"${build[@]}" -- --exact "${skips[@]}" "$@"
