@@ -7,7 +7,6 @@
 //! that their field names are the command line's by construction. Solves and sweeps run with the
 //! GIL released. The pure-Python half (`python/undulate/`) adds pandas, xarray and Dask.
 
-mod bar;
 mod chaos;
 use numpy::ndarray::{Array2, Array3, ArrayView1};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
@@ -934,7 +933,7 @@ fn _sweep(
         .build()
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let worker = std::thread::spawn(move || {
-        let bar = bar::StderrBar::new("sweep");
+        let bar = undulate::ProgressBar::new("sweep");
         let silent = undulate_core::progress::Silent;
         let watch: &dyn undulate_core::progress::Progress = if progress { &bar } else { &silent };
         pool.install(|| runner::run_observed(&spec, &opts, watch))

@@ -8,4 +8,5 @@
 #[path = "main.rs"]
 mod app;
 
+pub use app::cmd::progress::Bar as ProgressBar;
 pub use app::main_from;

@@ -1,7 +1,7 @@
 //! `undulate`: the command-line interface. A thin layer: each subcommand parses its arguments,
 //! calls the library and writes files.
 
-mod cmd;
+pub mod cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
