@@ -100,3 +100,37 @@ def test_ctrl_c_interrupts_a_long_simulate():
     # latency (about 5 ms alone on this machine; seconds when abandoned work of earlier tests
     # still holds the cores) is printed, not asserted: no timing assertions in tests.
     print("Ctrl-C latency", latency[0], "s")
+
+
+INTERRUPT_ANALYZE = """
+import os, signal, sys, threading, time
+import undulate
+signal.signal(signal.SIGINT, signal.default_int_handler)
+def threads():
+    return len(os.listdir("/proc/self/task"))
+run = undulate.Model().set("simulation.t_end", 400.0).set("simulation.samples", 4001).simulate()
+before = threads()
+def interrupt():
+    time.sleep(1.0)
+    os.kill(os.getpid(), signal.SIGINT)
+threading.Thread(target=interrupt, daemon=True).start()
+try:
+    # A Lyapunov estimate over 1e5 time units: minutes of work.
+    run.analyze(lyapunov_time=100000.0)
+    print("finished")
+except KeyboardInterrupt:
+    # The abandoned estimate stops at its next report: its worker thread ends.
+    deadline = time.monotonic() + 60
+    while threads() > before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    print("interrupted", "stopped" if threads() <= before else "still-running")
+os._exit(0)
+"""
+
+
+def test_ctrl_c_stops_a_long_analysis_and_its_worker():
+    r = subprocess.run(
+        [sys.executable, "-c", INTERRUPT_ANALYZE], capture_output=True, text=True, timeout=300
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["interrupted", "stopped"], r.stdout

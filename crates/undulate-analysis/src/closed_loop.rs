@@ -147,15 +147,19 @@ pub fn model_spectrum(
     network: &undulate_core::Network,
     x0: &[f64],
     opts: &crate::lyapunov::BenettinOptions,
+    progress: &dyn undulate_core::progress::Progress,
 ) -> Result<(crate::lyapunov::Spectrum, &'static str), crate::lyapunov::LyapunovError> {
-    use crate::lyapunov::{LyapunovError, benettin};
+    use crate::lyapunov::{LyapunovError, benettin_observed as benettin};
+    // The estimate has the wall-time budget of one run of the model.
+    let budget = undulate_core::progress::Cancel::for_model(model, progress);
+    let progress: &dyn undulate_core::progress::Progress = &budget;
     use undulate_body::mechanics::ClosedLoop;
     use undulate_core::model::Mechanics;
     let integrator = undulate_core::integrator_of(model);
     match model.body.mechanics {
         Mechanics::Kinematic => {
             let sys = undulate_core::system::NetworkSystem::new(network);
-            Ok((benettin(&sys, x0, opts, integrator)?, "benettin"))
+            Ok((benettin(&sys, x0, opts, integrator, progress)?, "benettin"))
         }
         Mechanics::Elastic => {
             let sys =
@@ -166,7 +170,7 @@ pub fn model_spectrum(
             }
             let tangent = FiniteTangent::new(sys);
             Ok((
-                benettin(&tangent, &y, opts, integrator)?,
+                benettin(&tangent, &y, opts, integrator, progress)?,
                 "benettin (closed loop, finite-difference tangents)",
             ))
         }

@@ -23,6 +23,9 @@
 //! the first with under 1% false nearest neighbours (Kennel et al. 1992).
 
 use serde::Serialize;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicU64, Ordering};
+use undulate_core::progress::{Phase, Progress, Silent};
 use undulate_core::solver::{Integrator, OdeRhs, SolveError, SolverSettings, TimeGrid};
 use undulate_core::system::NetworkSystem;
 
@@ -231,10 +234,35 @@ fn advance(
     h: f64,
     integrator: &dyn Integrator,
     settings: &SolverSettings,
+    progress: &dyn Progress,
 ) -> Result<(), SolveError> {
-    let s = integrator.solve(rhs, y, &TimeGrid::new(t, t + h, 2), settings)?;
+    let s = integrator.solve_observed(rhs, y, &TimeGrid::new(t, t + h, 2), settings, progress)?;
     y.copy_from_slice(s.state(1));
     Ok(())
+}
+
+/// Passes the reports of one interval's solve on as [`Phase::Lyapunov`] time of the whole
+/// estimate (from `offset`, of `total`), so that a watcher sees one advancing count and can stop
+/// the estimate inside an interval.
+struct Intervals<'a> {
+    inner: &'a dyn Progress,
+    /// The interval's start, as `f64` bits (`Progress` is `Sync`).
+    offset: AtomicU64,
+    total: f64,
+}
+
+impl Progress for Intervals<'_> {
+    fn update(&self, phase: Phase, done: f64, _total: f64) -> ControlFlow<()> {
+        let done = match phase {
+            Phase::Solve => f64::from_bits(self.offset.load(Ordering::Relaxed)) + done,
+            _ => done,
+        };
+        self.inner.update(Phase::Lyapunov, done, self.total)
+    }
+
+    fn stopped(&self, t: f64) -> SolveError {
+        self.inner.stopped(t)
+    }
 }
 
 /// The leading Lyapunov spectrum of `sys` from `x0` (Benettin et al. 1980).
@@ -251,6 +279,18 @@ pub fn benettin(
     x0: &[f64],
     opts: &BenettinOptions,
     integrator: &dyn Integrator,
+) -> Result<Spectrum, LyapunovError> {
+    benettin_observed(sys, x0, opts, integrator, &Silent)
+}
+
+/// [`benettin`], reporting the model time integrated (the transient included) to `progress` as
+/// [`Phase::Lyapunov`], which may stop the estimate (also inside one renormalisation interval).
+pub fn benettin_observed(
+    sys: &dyn Variational,
+    x0: &[f64],
+    opts: &BenettinOptions,
+    integrator: &dyn Integrator,
+    progress: &dyn Progress,
 ) -> Result<Spectrum, LyapunovError> {
     let d = sys.dim();
     let m = opts.exponents;
@@ -282,12 +322,34 @@ pub fn benettin(
     // Transient: the state and the vectors together, so the vectors align too.
     let mut t = 0.0;
     let n_transient = (opts.transient / opts.interval).ceil() as usize;
+    let intervals = (opts.time / opts.interval).round().max(1.0) as usize;
+    let watch = Intervals {
+        inner: progress,
+        offset: AtomicU64::new(0),
+        total: (n_transient + intervals) as f64 * opts.interval,
+    };
+    let step = |y: &mut [f64], t: f64| -> Result<(), SolveError> {
+        watch.offset.store(t.to_bits(), Ordering::Relaxed);
+        advance(
+            &ext,
+            y,
+            t,
+            opts.interval,
+            integrator,
+            &opts.settings,
+            &watch,
+        )?;
+        let done = t + opts.interval;
+        if watch.update(Phase::Lyapunov, done, watch.total).is_break() {
+            return Err(watch.stopped(done));
+        }
+        Ok(())
+    };
     for _ in 0..n_transient {
-        advance(&ext, &mut y, t, opts.interval, integrator, &opts.settings)?;
+        step(&mut y, t)?;
         orthonormalise(&mut y[d..], d, m);
         t += opts.interval;
     }
-    let intervals = (opts.time / opts.interval).round().max(1.0) as usize;
     let blocks = opts.blocks.clamp(1, intervals);
     let mut sums = vec![0.0; m];
     let mut block_sums = vec![vec![0.0; m]; blocks];
@@ -295,7 +357,7 @@ pub fn benettin(
     let every = (intervals / opts.running_points.max(1)).max(1);
     let mut running = Vec::new();
     for k in 0..intervals {
-        advance(&ext, &mut y, t, opts.interval, integrator, &opts.settings)?;
+        step(&mut y, t)?;
         t += opts.interval;
         let r = orthonormalise(&mut y[d..], d, m);
         let b = k * blocks / intervals;

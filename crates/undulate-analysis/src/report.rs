@@ -248,6 +248,25 @@ pub fn analyze(
     sim: &Simulated,
     opts: &ReportOptions,
 ) -> Result<Report, ReportError> {
+    analyze_observed(
+        model,
+        provenance,
+        sim,
+        opts,
+        &undulate_core::progress::Silent,
+    )
+}
+
+/// [`analyze`], reporting the Lyapunov estimate's progress to `progress`
+/// ([`undulate_core::progress::Phase::Lyapunov`]), which may stop it. The estimate has the
+/// model's wall-time budget (`solver.max_wall_seconds`).
+pub fn analyze_observed(
+    model: &Model,
+    provenance: Provenance,
+    sim: &Simulated,
+    opts: &ReportOptions,
+    progress: &dyn undulate_core::progress::Progress,
+) -> Result<Report, ReportError> {
     opts.check()?;
     let run = &sim.run;
     let body = sim.body.as_ref();
@@ -292,7 +311,8 @@ pub fn analyze(
             },
             ..BenettinOptions::default()
         };
-        let (s, method) = crate::closed_loop::model_spectrum(model, &run.network, &x0, &bo)?;
+        let (s, method) =
+            crate::closed_loop::model_spectrum(model, &run.network, &x0, &bo, progress)?;
         metrics.lyapunov_max = s.exponents.first().copied();
         Some(LyapunovRecord {
             method,

@@ -64,8 +64,9 @@ pub fn read_series(path: &Path, column: &str) -> Result<Series, SeriesError> {
         let w = read_path(path)?;
         return wcon_series(&w, &origin, column);
     }
-    let file = std::fs::File::open(path)
-        .map_err(|e| SeriesError::Invalid(format!("cannot read {origin}: {e}")))?;
+    // The columns read hold 8 bytes per number of about as many characters of text.
+    let file = undulate_core::input::open(path, undulate_core::input::memory_limit(16 << 30, 2))
+        .map_err(|e| SeriesError::Invalid(format!("cannot read {origin}: {}", e.reason)))?;
     read_csv_series(std::io::BufReader::new(file), &origin, column)
 }
 

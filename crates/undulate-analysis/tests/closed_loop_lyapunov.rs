@@ -81,7 +81,14 @@ fn the_two_methods_agree_on_a_small_closed_loop() {
     let states = network.initial_states(&model);
     let sys = ClosedLoop::new(&model, &network).unwrap();
     let y0 = sys.initial_state(&states);
-    let (tangent, method) = model_spectrum(&model, &network, &y0, &opts).unwrap();
+    let (tangent, method) = model_spectrum(
+        &model,
+        &network,
+        &y0,
+        &opts,
+        &undulate_core::progress::Silent,
+    )
+    .unwrap();
     assert_eq!(method, "benettin (closed loop, finite-difference tangents)");
     let two = benettin(
         &Separation::new(sys, 1e-7),

@@ -34,7 +34,7 @@ use crate::posture::Skeleton;
 use undulate_core::model::{Mechanics, Model};
 use undulate_core::network::Network;
 use undulate_core::progress::{Progress, Silent};
-use undulate_core::solver::noise::{NoiseSettings, solve_noisy};
+use undulate_core::solver::noise::{NoiseSettings, solve_noisy_observed};
 use undulate_core::solver::{OdeRhs, Samples, SolveError, SolverSettings};
 use undulate_core::system::NetworkSystem;
 use undulate_core::{Run, SimulateError, Trajectory};
@@ -103,6 +103,9 @@ impl<'a> Simulation<'a> {
     /// Runs it, reporting the solve's progress to `progress` (which may stop it).
     pub fn run(self, progress: &dyn Progress) -> Result<Simulated, BodyError> {
         let model = self.model;
+        // Every solve of the run is under the model's wall-time budget.
+        let budget = undulate_core::progress::Cancel::for_model(model, progress);
+        let progress: &dyn Progress = &budget;
         let (network, states) = match self.network {
             Some(given) => given,
             None => {
@@ -126,7 +129,7 @@ impl<'a> Simulation<'a> {
                         let settings = SolverSettings::from(&model.solver);
                         let grid = undulate_core::grid_of(model);
                         let samples = c
-                            .solve(&y0, &grid, &settings)
+                            .solve_observed(&y0, &grid, &settings, progress)
                             .map_err(|e| BodyError::Simulate(SimulateError::Solve(e)))?;
                         (samples, c.name())
                     }
@@ -191,7 +194,7 @@ fn integrate(
                 dt: n.dt,
                 neurons,
             };
-            solve_noisy(sys, y0, &grid, &settings, n.seed)
+            solve_noisy_observed(sys, y0, &grid, &settings, n.seed, progress)
                 .map(|s| (s, "stochastic Heun".to_string()))
         }
         None => {

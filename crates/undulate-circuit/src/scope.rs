@@ -72,9 +72,10 @@ pub enum ScopeError {
 
 /// Reads a TBS1000-series CSV file.
 pub fn read_tektronix(path: &Path) -> Result<ScopeTrace, ScopeError> {
-    let bytes = std::fs::read(path).map_err(|source| ScopeError::Io {
-        path: path.display().to_string(),
-        source,
+    // A TBS1000 capture is 2500 points (about 100 kB); 256 MiB is far beyond any export.
+    let bytes = undulate_core::input::read_bytes(path, 256 << 20).map_err(|e| ScopeError::Io {
+        path: e.path.clone(),
+        source: e.into_io(),
     })?;
     let text = String::from_utf8_lossy(&bytes);
     parse_tektronix(&text, &path.display().to_string())

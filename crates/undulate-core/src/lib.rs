@@ -26,6 +26,7 @@
 pub mod coupling;
 pub mod fingerprint;
 pub mod foreign;
+pub mod input;
 pub mod isa;
 pub mod model;
 pub mod network;
@@ -113,7 +114,8 @@ pub fn simulate(model: &Model) -> Result<Run, SimulateError> {
     };
     let y0 = NetworkSystem::new(&network).pack(&network.initial_states(model));
     let settings = SolverSettings::from(&model.solver);
-    let samples = cascade.solve(&y0, &grid_of(model), &settings)?;
+    let budget = progress::Cancel::for_model(model, &progress::Silent);
+    let samples = cascade.solve_observed(&y0, &grid_of(model), &settings, &budget)?;
     let trajectory = Trajectory::from_samples(&network, &samples);
     Ok(Run {
         network,
@@ -150,7 +152,8 @@ pub fn simulate_with_observed(
     let system = NetworkSystem::new(&network);
     let y0 = system.pack(&network.initial_states(model));
     let settings = SolverSettings::from(&model.solver);
-    let samples = integrator.solve_observed(&system, &y0, &grid_of(model), &settings, progress)?;
+    let budget = progress::Cancel::for_model(model, progress);
+    let samples = integrator.solve_observed(&system, &y0, &grid_of(model), &settings, &budget)?;
     let trajectory = Trajectory::from_samples(&network, &samples);
     Ok(Run {
         network,

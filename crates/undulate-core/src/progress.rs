@@ -29,6 +29,7 @@
 //! assert!(watch.0.load(Ordering::Relaxed) > 1);
 //! ```
 
+use crate::solver::SolveError;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -44,6 +45,9 @@ pub enum Phase {
     Generations,
     /// Video frames drawn.
     Frames,
+    /// Model time integrated by a Lyapunov estimate (the state with its tangent vectors, its
+    /// transient included).
+    Lyapunov,
 }
 
 impl Phase {
@@ -54,6 +58,7 @@ impl Phase {
             Phase::Runs => "runs",
             Phase::Generations => "generations",
             Phase::Frames => "frames",
+            Phase::Lyapunov => "lyapunov",
         }
     }
 
@@ -64,6 +69,7 @@ impl Phase {
             Phase::Runs => "runs",
             Phase::Generations => "generations",
             Phase::Frames => "frames",
+            Phase::Lyapunov => "time units",
         }
     }
 }
@@ -75,6 +81,13 @@ impl Phase {
 pub trait Progress: Sync {
     /// `done` of `total` units of `phase` are finished.
     fn update(&self, phase: Phase, done: f64, total: f64) -> ControlFlow<()>;
+
+    /// The error a solve stopped by this observer at model time `t` ends with: by default
+    /// [`SolveError::Stopped`]; an observer with a named time budget says which
+    /// ([`Cancel::with_named_budget`]).
+    fn stopped(&self, t: f64) -> SolveError {
+        SolveError::Stopped { t }
+    }
 }
 
 /// Watches nothing and never stops anything.
@@ -95,6 +108,8 @@ pub struct Cancel<'a> {
     cancelled: AtomicBool,
     deadline: Option<Instant>,
     budget: Option<Duration>,
+    /// The model key or setting the budget comes from, named in the error.
+    budget_key: Option<&'static str>,
 }
 
 impl<'a> Cancel<'a> {
@@ -105,14 +120,30 @@ impl<'a> Cancel<'a> {
             cancelled: AtomicBool::new(false),
             deadline: None,
             budget: None,
+            budget_key: None,
         }
     }
 
     /// Also stops the work once `budget` has passed from now.
     pub fn with_budget(mut self, budget: Duration) -> Self {
-        self.deadline = Some(Instant::now() + budget);
+        // A budget too long to add to now is no budget.
+        self.deadline = Instant::now().checked_add(budget);
         self.budget = Some(budget);
         self
+    }
+
+    /// Also stops the work once `budget` has passed from now, and ends a stopped solve with
+    /// [`SolveError::WallTime`] naming `key` (the setting a user raises to allow more).
+    pub fn with_named_budget(mut self, budget: Duration, key: &'static str) -> Self {
+        self = self.with_budget(budget);
+        self.budget_key = Some(key);
+        self
+    }
+
+    /// Reports go to `inner`, under the wall-time budget of `model`'s `solver.max_wall_seconds`
+    /// from now: what every run of a model is given.
+    pub fn for_model(model: &crate::Model, inner: &'a dyn Progress) -> Self {
+        Cancel::new(inner).with_named_budget(model.solver.wall_budget(), "solver.max_wall_seconds")
     }
 
     /// Asks the work to stop at its next report.
@@ -146,6 +177,17 @@ impl Progress for Cancel<'_> {
         }
         self.inner.update(phase, done, total)
     }
+
+    fn stopped(&self, t: f64) -> SolveError {
+        match (self.budget_key, self.budget) {
+            (Some(key), Some(budget)) if self.past_budget() => SolveError::WallTime {
+                t,
+                seconds: budget.as_secs_f64(),
+                key: key.to_string(),
+            },
+            _ => self.inner.stopped(t),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -170,5 +212,14 @@ mod tests {
         let spent = Cancel::new(&Silent).with_budget(Duration::ZERO);
         assert!(spent.update(Phase::Solve, 0.0, 1.0).is_break());
         assert!(spent.is_cancelled());
+        assert_eq!(spent.stopped(1.0), SolveError::Stopped { t: 1.0 });
+        let named =
+            Cancel::new(&Silent).with_named_budget(Duration::ZERO, "solver.max_wall_seconds");
+        assert!(named.update(Phase::Solve, 0.0, 1.0).is_break());
+        let e = named.stopped(2.5).to_string();
+        assert!(
+            e.contains("solver.max_wall_seconds") && e.contains("t = 2.5"),
+            "{e}"
+        );
     }
 }

@@ -380,7 +380,9 @@ fn read_checkpoint_file(path: &Path) -> Result<Checkpoint, FitError> {
         path: path.display().to_string(),
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let text =
+        undulate_core::input::read_text(path, undulate_core::input::memory_limit(1 << 30, 8))
+            .map_err(|e| bad(format!("cannot read: {}", e.reason)))?;
     let damaged = |why: &str| {
         bad(format!(
             "damaged ({why}): not a checkpoint that undulate fit wrote, or changed since; remove it, or start afresh without --resume"
@@ -443,8 +445,9 @@ fn read_checkpoint(path: &Path, spec: &FitSpec) -> Result<Checkpoint, FitError> 
 fn folder_owner(out: &Path) -> Result<Option<(String, String)>, String> {
     let json = out.join("fit.json");
     if json.exists() {
-        let text = std::fs::read_to_string(&json)
-            .map_err(|e| format!("{}: cannot read: {e}", json.display()))?;
+        let text =
+            undulate_core::input::read_text(&json, undulate_core::input::memory_limit(1 << 30, 8))
+                .map_err(|e| format!("{}: cannot read: {}", json.display(), e.reason))?;
         let v: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| format!("{}: not a fit.json: {e}", json.display()))?;
         let fp = v["spec_fingerprint"].as_str();

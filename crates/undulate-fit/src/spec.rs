@@ -289,10 +289,11 @@ impl FitSpec {
     /// Reads and checks a spec file; relative paths in it are resolved against its folder.
     pub fn load(path: &Path) -> Result<FitSpec, SpecError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
-            origin: origin.clone(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = undulate_core::input::read_text(path, undulate_core::model::MAX_MODEL_FILE)
+            .map_err(|e| SpecError {
+                origin: origin.clone(),
+                message: format!("cannot read: {}", e.reason),
+            })?;
         FitSpec::parse(&text, &origin, path.parent())
     }
 

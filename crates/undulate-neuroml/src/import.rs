@@ -170,13 +170,27 @@ impl Source<'_> {
     }
 }
 
+/// The most XML text one document may have (a network of 10^5 neurons is tens of MB; the
+/// parsed tree holds a few times the text).
+const MAX_DOCUMENT_BYTES: u64 = 512 << 20;
+
+/// The text of one NeuroML or LEMS document: a regular file within [`MAX_DOCUMENT_BYTES`] and
+/// the machine's memory.
+fn read_document(path: &Path) -> Result<String, NeuromlError> {
+    undulate_core::input::read_text(
+        path,
+        undulate_core::input::memory_limit(MAX_DOCUMENT_BYTES, 8),
+    )
+    .map_err(|e| NeuromlError::Io {
+        path: e.path.clone(),
+        source: e.into_io(),
+    })
+}
+
 /// Reads a `.net.nml` file (and the `LEMS_NAME.xml` beside it, which holds the components of
 /// undulate's types) as a model.
 pub fn import_path(path: &Path) -> Result<Model, NeuromlError> {
-    let text = std::fs::read_to_string(path).map_err(|source| NeuromlError::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
+    let text = read_document(path)?;
     let file = path
         .file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -187,10 +201,7 @@ pub fn import_path(path: &Path) -> Result<Model, NeuromlError> {
         .unwrap_or(&file);
     let lems_path = path.with_file_name(format!("LEMS_{stem}.xml"));
     let lems = if lems_path.is_file() {
-        let t = std::fs::read_to_string(&lems_path).map_err(|source| NeuromlError::Io {
-            path: lems_path.display().to_string(),
-            source,
-        })?;
+        let t = read_document(&lems_path)?;
         Some((lems_path.display().to_string(), t))
     } else {
         None

@@ -161,8 +161,8 @@ fn json<T: Serialize>(value: &T) -> PyResult<String> {
 
 /// Runs `work` in a thread of its own while this one, GIL released, waits in slices of 20 ms
 /// and checks for signals between them, as `_sweep` does: Ctrl-C raises KeyboardInterrupt
-/// within one slice. The single-run stages take no cancel flag, so abandoned work runs on to
-/// its end in the background and its result is dropped.
+/// within one slice. Work that takes no observer runs on to its end in the background and its
+/// result is dropped; [`interruptible_observed`] stops work that takes one.
 fn interruptible<T: Send + 'static>(
     py: Python<'_>,
     work: impl FnOnce() -> T + Send + 'static,
@@ -178,6 +178,19 @@ fn interruptible<T: Send + 'static>(
             "the computation panicked (a defect: please report it with the model)",
         )),
     }
+}
+
+/// [`interruptible`] for work that takes an observer: on Ctrl-C the work is also asked to stop
+/// ([`undulate_core::progress::Cancel`]) and ends at its next report (a video's next frame, a
+/// Lyapunov estimate's next steps) instead of running on in the background.
+fn interruptible_observed<T: Send + 'static>(
+    py: Python<'_>,
+    work: impl FnOnce(&dyn undulate_core::progress::Progress) -> T + Send + 'static,
+) -> PyResult<T> {
+    use undulate_core::progress::{Cancel, Silent};
+    let cancel: std::sync::Arc<Cancel<'static>> = std::sync::Arc::new(Cancel::new(&Silent));
+    let watch = cancel.clone();
+    interruptible(py, move || work(&*watch)).inspect_err(|_| cancel.cancel())
 }
 
 /// The one check of a frame step that the command line's `--frame-step` has: positive, finite
@@ -671,15 +684,8 @@ impl PyRun {
         };
         let (model, sim) = (self.model.model.clone(), self.sim.clone());
         let provenance = self.model.provenance();
-        let summary = interruptible(py, move || {
-            undulate_render::render_run(
-                &model,
-                &provenance,
-                &sim,
-                &opts,
-                &dir,
-                &undulate_core::progress::Silent,
-            )
+        let summary = interruptible_observed(py, move |progress| {
+            undulate_render::render_run(&model, &provenance, &sim, &opts, &dir, progress)
         })?
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let files = summary.files().into_iter().map(String::from).collect();
@@ -697,7 +703,7 @@ impl PyRun {
         seconds_per_unit: Option<f64>,
         frame_step: f64,
     ) -> PyResult<(String, Vec<String>)> {
-        use undulate_analysis::report::{ReportOptions, analyze};
+        use undulate_analysis::report::{ReportOptions, analyze_observed};
         let d = ReportOptions::default();
         let opts = ReportOptions {
             t_min,
@@ -709,8 +715,10 @@ impl PyRun {
         check_step("frame_step", frame_step, self.model.model.simulation.dt())?;
         let (model, run) = (self.model.model.clone(), self.sim.clone());
         let provenance = self.model.provenance();
-        let report = interruptible(py, move || analyze(&model, provenance, &run, &opts))?
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let report = interruptible_observed(py, move |progress| {
+            analyze_observed(&model, provenance, &run, &opts, progress)
+        })?
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok((json(&report)?, report.notes))
     }
 
@@ -857,10 +865,10 @@ fn _toml_of_dict(d: &Bound<'_, PyDict>) -> PyResult<String> {
 /// The text of a spec file; a file that cannot be read is refused as `undulate sweep` refuses it.
 #[pyfunction]
 fn _read_spec(path: PathBuf) -> PyResult<String> {
-    std::fs::read_to_string(&path).map_err(|e| {
+    undulate_core::input::read_text(&path, undulate_core::model::MAX_MODEL_FILE).map_err(|e| {
         sweep_error(undulate_sweep::spec::SpecError {
             origin: path.display().to_string(),
-            message: format!("cannot read: {e}"),
+            message: format!("cannot read: {}", e.reason),
         })
     })
 }

@@ -73,13 +73,7 @@ impl BaseModel {
     /// command line's one line.
     pub fn load(path: &std::path::Path) -> Result<BaseModel, String> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            undulate_core::model::ModelError::Io {
-                path: source.clone(),
-                source: e,
-            }
-            .to_string()
-        })?;
+        let text = undulate_core::model::read_model_file(path).map_err(|e| e.to_string())?;
         undulate_core::Model::from_toml_str(&text, &source, &[] as &[&str])
             .map_err(|e| e.to_string())?;
         Ok(BaseModel { text, source })

@@ -124,10 +124,10 @@ fn merge_inputs(
         }
         let cols = recorded_columns(m);
         let t = Table::read_csv(p, cols.as_deref())?;
-        let bytes = std::fs::read(p).map_err(|source| SweepError::Io {
+        let bytes = undulate_core::input::read_bytes(p, u64::MAX).map_err(|e| SweepError::Io {
             action: "",
             path: p.clone(),
-            source,
+            source: e.into_io(),
         })?;
         if bytes.last().is_some_and(|&b| b != b'\n') {
             return Err(SweepError::TruncatedCsv { path: p.clone() });

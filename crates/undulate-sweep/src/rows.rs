@@ -120,7 +120,13 @@ impl RowSchema {
         ));
         if self.lyapunov {
             let opts = undulate_analysis::lyapunov::BenettinOptions::default();
-            match undulate_analysis::closed_loop::model_spectrum(model, network, y0, &opts) {
+            match undulate_analysis::closed_loop::model_spectrum(
+                model,
+                network,
+                y0,
+                &opts,
+                &undulate_core::progress::Silent,
+            ) {
                 Ok((s, _)) => {
                     m.lyapunov_max = s.exponents.first().copied();
                     cells.push((

@@ -423,10 +423,11 @@ impl Spec {
     /// Reads and checks a spec file.
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
-            origin: origin.clone(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = undulate_core::input::read_text(path, undulate_core::model::MAX_MODEL_FILE)
+            .map_err(|e| SpecError {
+                origin: origin.clone(),
+                message: format!("cannot read: {}", e.reason),
+            })?;
         Spec::parse(&text, &origin, path.parent())
     }
 

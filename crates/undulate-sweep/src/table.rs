@@ -285,6 +285,17 @@ pub enum TableError {
     Output(OutputError),
 }
 
+/// Opens a results file after the input check ([`undulate_core::input::check_file`]): a FIFO
+/// or a device is refused before it is opened.
+fn open_input(path: &Path) -> Result<std::fs::File, TableError> {
+    let io = |source: std::io::Error| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    undulate_core::input::check_file(path, u64::MAX).map_err(|e| io(e.into_io()))?;
+    std::fs::File::open(path).map_err(io)
+}
+
 impl TableError {
     fn format(path: &Path, message: impl std::fmt::Display) -> TableError {
         TableError::Format {
@@ -514,10 +525,7 @@ impl Table {
             let (t, m) = Table::read(path)?;
             return Ok((t.columns, m));
         }
-        let file = std::fs::File::open(path).map_err(|e| TableError::Io {
-            path: path.display().to_string(),
-            source: e,
-        })?;
+        let file = open_input(path)?;
         let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt(e.to_string()))?;
         let meta = kv_of(b.metadata().file_metadata().key_value_metadata());
         let cols = column_kinds(b.schema()).map_err(fmt)?;
@@ -629,8 +637,7 @@ impl Table {
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(false)
-            .from_path(path)
-            .map_err(csv_err)?;
+            .from_reader(std::io::BufReader::new(open_input(path)?));
         let header: Vec<String> = rdr
             .headers()
             .map_err(csv_err)?
@@ -885,10 +892,7 @@ impl ParquetChunks {
             path: p.clone(),
             message: m,
         };
-        let file = std::fs::File::open(path).map_err(|e| TableError::Io {
-            path: p.clone(),
-            source: e,
-        })?;
+        let file = open_input(path)?;
         let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt(e.to_string()))?;
         *meta = kv_of(b.metadata().file_metadata().key_value_metadata());
         let columns = column_kinds(b.schema()).map_err(fmt)?;

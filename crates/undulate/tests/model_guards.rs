@@ -198,3 +198,58 @@ fn stiff_elastic_bodies_are_refused_with_the_rate() {
     );
     assert!(!ok && err.contains("relaxes at"), "{err}");
 }
+
+#[test]
+fn every_run_ends_within_its_wall_time_budget_and_says_where_it_got_to() {
+    // A long network run, a long closed loop and a stiff Lyapunov estimate (a
+    // Morris-Lecar head with the largest leak its range allows), each with a budget of 1 s: each
+    // ends within seconds with the budget's key and the time it reached, and writes nothing.
+    let dir = tempfile::tempdir().unwrap();
+    let morris_lecar = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/morris_lecar.toml"
+    );
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["simulate", EMPTY.as_str(), "--set", "simulation.t_end=1e8"],
+        vec![
+            "simulate",
+            EMPTY.as_str(),
+            "--set",
+            "body.mechanics=elastic",
+            "--set",
+            "simulation.t_end=1e7",
+        ],
+        vec![
+            "analyze",
+            morris_lecar,
+            "--set",
+            "neurons.head.morris_lecar.g_l=1000",
+            "--json",
+        ],
+    ];
+    for (i, case) in cases.iter().enumerate() {
+        let out = dir.path().join(format!("out{i}"));
+        let mut args = case.clone();
+        args.extend(["--set", "solver.max_wall_seconds=1"]);
+        let out_s = out.display().to_string();
+        if case[0] == "simulate" {
+            args.extend(["--set", "simulation.samples=1001", "-o", out_s.as_str()]);
+        }
+        let (ok, _, err) = run_within(&args, LIMIT);
+        assert!(
+            !ok && err.contains("wall-time budget of 1 s at t = ")
+                && err.contains("solver.max_wall_seconds"),
+            "{case:?}: {err}"
+        );
+        assert!(!out.join("run.json").exists(), "{case:?} wrote run.json");
+    }
+}
+
+#[test]
+fn a_wall_time_budget_out_of_range_is_refused_at_load_time() {
+    for v in ["0", "-1", "1e10", "nan"] {
+        let set = format!("solver.max_wall_seconds={v}");
+        let (ok, _, err) = run_within(&["model", "check", EMPTY.as_str(), "--set", &set], LIMIT);
+        assert!(!ok && err.contains("solver.max_wall_seconds"), "{v}: {err}");
+    }
+}

@@ -25,8 +25,14 @@ use serde_json::{Map, Value};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-/// The largest WCON text read (uncompressed), a guard against zip bombs: 2 GiB.
+/// The most WCON text one read takes in, over all its chunks (uncompressed: a guard against zip
+/// bombs), on a machine with the memory for it: 2 GiB.
 pub const MAX_TEXT_BYTES: u64 = 2 << 30;
+
+/// About how many bytes of memory a byte of WCON text takes while it is parsed and merged (the
+/// JSON tree, then the points): the text one read takes in is at most the machine's available
+/// memory over this ([`undulate_core::input::memory_limit`]).
+pub const MEMORY_PER_TEXT_BYTE: u64 = 16;
 
 /// The most chunks one `files` chain may link.
 pub const MAX_CHUNKS: usize = 10_000;
@@ -181,15 +187,28 @@ impl WconFile {
 
 /// Reads a WCON file: `.wcon`/`.json` text, or a `.zip` archive of `.wcon` files.
 pub fn read_path(path: &Path) -> Result<WconFile, WconError> {
+    read_path_within(
+        path,
+        undulate_core::input::memory_limit(MAX_TEXT_BYTES, MEMORY_PER_TEXT_BYTE),
+    )
+}
+
+/// [`read_path`], taking in at most `limit` bytes of text over all chunks (uncompressed);
+/// more is refused before it is read where the sizes are known (a file's length, a zip entry's
+/// declared size), and as soon as it is reached otherwise.
+pub fn read_path_within(path: &Path, limit: u64) -> Result<WconFile, WconError> {
     let name = path.display().to_string();
     let is_zip = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("zip"));
     let mut source = if is_zip {
-        Source::zip(path)?
+        Source::zip(path, limit)?
     } else {
-        Source::Dir(path.parent().map(Path::to_path_buf).unwrap_or_default())
+        Source::Dir {
+            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            left: Budget::new(limit),
+        }
     };
     let first = if is_zip {
         source.first_entry()?
@@ -202,7 +221,7 @@ pub fn read_path(path: &Path) -> Result<WconFile, WconError> {
     let text = if is_zip {
         source.load(&first, &name)?
     } else {
-        read_text(path, &name)?
+        source.read_file(path)?
     };
     let display_first = if is_zip {
         format!("{name}!{first}")
@@ -243,28 +262,6 @@ pub fn read_str(text: &str, origin: &str) -> Result<WconFile, WconError> {
     reader.finish()
 }
 
-fn read_text(path: &Path, name: &str) -> Result<String, WconError> {
-    use std::io::Read as _;
-    let f = std::fs::File::open(path).map_err(|e| WconError::Io {
-        file: name.to_string(),
-        reason: e.to_string(),
-    })?;
-    let mut text = String::new();
-    f.take(MAX_TEXT_BYTES + 1)
-        .read_to_string(&mut text)
-        .map_err(|e| WconError::Io {
-            file: name.to_string(),
-            reason: e.to_string(),
-        })?;
-    if text.len() as u64 > MAX_TEXT_BYTES {
-        return Err(WconError::Io {
-            file: name.to_string(),
-            reason: format!("larger than {MAX_TEXT_BYTES} bytes"),
-        });
-    }
-    Ok(text)
-}
-
 fn parse_json(text: &str, origin: &str) -> Result<Value, WconError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     serde_json::from_str(text).map_err(|e| WconError::Json {
@@ -273,17 +270,50 @@ fn parse_json(text: &str, origin: &str) -> Result<Value, WconError> {
     })
 }
 
+/// Where the chunks come from, and how much text may still be taken in (`left` bytes).
 enum Source {
-    Dir(std::path::PathBuf),
+    Dir {
+        dir: std::path::PathBuf,
+        left: Budget,
+    },
     Zip {
         archive: zip::ZipArchive<std::io::BufReader<std::fs::File>>,
         names: Vec<String>,
+        left: Budget,
     },
 }
 
+/// The text a read may still take in, of its whole budget.
+#[derive(Debug, Clone, Copy)]
+struct Budget {
+    left: u64,
+    total: u64,
+}
+
+impl Budget {
+    fn new(total: u64) -> Self {
+        Budget { left: total, total }
+    }
+}
+
+/// The refusal of text past the read's budget.
+fn too_much(file: String, what: &str, limit: u64) -> WconError {
+    WconError::Io {
+        file,
+        reason: format!(
+            "{what}: more WCON text in all than the {limit} bytes one read may take in (at most \
+             {MAX_TEXT_BYTES}, and 1/{MEMORY_PER_TEXT_BYTE} of this machine's available memory)"
+        ),
+    }
+}
+
 impl Source {
-    fn zip(path: &Path) -> Result<Source, WconError> {
+    fn zip(path: &Path, limit: u64) -> Result<Source, WconError> {
         let name = path.display().to_string();
+        undulate_core::input::check_file(path, u64::MAX).map_err(|e| WconError::Io {
+            file: name.clone(),
+            reason: e.reason,
+        })?;
         let f = std::fs::File::open(path).map_err(|e| WconError::Io {
             file: name.clone(),
             reason: e.to_string(),
@@ -322,13 +352,37 @@ impl Source {
                 ),
             });
         }
-        Ok(Source::Zip { archive, names })
+        Ok(Source::Zip {
+            archive,
+            names,
+            left: Budget::new(limit),
+        })
+    }
+
+    /// The text of a chunk file (not in an archive), counted against the budget.
+    fn read_file(&mut self, path: &Path) -> Result<String, WconError> {
+        let shown = path.display().to_string();
+        let left = match self {
+            Source::Dir { left, .. } | Source::Zip { left, .. } => left,
+        };
+        let text = undulate_core::input::read_text(path, left.left).map_err(|e| {
+            if e.kind == undulate_core::input::InputErrorKind::TooLarge {
+                too_much(shown.clone(), &e.reason, left.total)
+            } else {
+                WconError::Io {
+                    file: shown.clone(),
+                    reason: e.reason,
+                }
+            }
+        })?;
+        left.left -= text.len() as u64;
+        Ok(text)
     }
 
     fn first_entry(&self) -> Result<String, WconError> {
         match self {
             Source::Zip { names, .. } => Ok(names[0].clone()),
-            Source::Dir(_) => unreachable!("only archives have entries"),
+            Source::Dir { .. } => unreachable!("only archives have entries"),
         }
     }
 
@@ -336,38 +390,56 @@ impl Source {
     fn load(&mut self, name: &str, archive_name: &str) -> Result<String, WconError> {
         use std::io::Read as _;
         match self {
-            Source::Dir(dir) => {
+            Source::Dir { dir, .. } => {
                 let p = dir.join(name);
-                read_text(&p, &p.display().to_string())
+                self.read_file(&p)
             }
-            Source::Zip { archive, .. } => {
+            Source::Zip { archive, left, .. } => {
                 let shown = format!("{archive_name}!{name}");
                 let entry = archive.by_name(name).map_err(|e| WconError::Archive {
                     file: shown.clone(),
                     reason: format!("cannot open: {e}"),
                 })?;
-                let mut text = String::new();
+                // The declared size first (nothing is inflated for a bomb that says what it
+                // is), then the inflated bytes themselves (a declared size may lie).
+                let declared = entry.size();
+                if declared > left.left {
+                    return Err(too_much(
+                        shown,
+                        &format!("expands to {declared} bytes"),
+                        left.total,
+                    ));
+                }
+                let mut bytes = Vec::new();
                 entry
-                    .take(MAX_TEXT_BYTES + 1)
-                    .read_to_string(&mut text)
+                    .take(left.left + 1)
+                    .read_to_end(&mut bytes)
                     .map_err(|e| WconError::Io {
                         file: shown.clone(),
                         reason: e.to_string(),
                     })?;
-                if text.len() as u64 > MAX_TEXT_BYTES {
-                    return Err(WconError::Io {
-                        file: shown,
-                        reason: format!("larger than {MAX_TEXT_BYTES} bytes uncompressed"),
-                    });
+                if bytes.len() as u64 > left.left {
+                    return Err(too_much(
+                        shown,
+                        "expands past its declared size",
+                        left.total,
+                    ));
                 }
-                Ok(text)
+                left.left -= bytes.len() as u64;
+                String::from_utf8(bytes).map_err(|e| WconError::Io {
+                    file: shown,
+                    reason: format!(
+                        "not UTF-8 text (invalid byte at offset {})",
+                        e.utf8_error().valid_up_to()
+                    ),
+                })
             }
         }
     }
 
     fn shown(&self, name: &str, archive_name: &str) -> String {
         match self {
-            Source::Dir(dir) => dir.join(name).display().to_string(),
+            Source::Dir { dir, .. } => dir.join(name).display().to_string(),
             Source::Zip { .. } => format!("{archive_name}!{name}"),
         }
     }
@@ -1281,4 +1353,80 @@ pub(crate) fn raw_record(i: usize, r: &Value) -> Result<RawRecord, Fault> {
         head: labels("head")?,
         ventral: labels("ventral")?,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = r#"{"units": {"t": "s", "x": "mm", "y": "mm"}, "data": [{"id": "1", "t": [0], "x": [1], "y": [1]}]}"#;
+
+    fn zip_of(path: &Path, files: &[(&str, &[u8])]) {
+        use std::io::Write as _;
+        let f = std::fs::File::create(path).unwrap();
+        let mut z = zip::ZipWriter::new(f);
+        for (name, bytes) in files {
+            z.start_file(*name, zip::write::SimpleFileOptions::default())
+                .unwrap();
+            z.write_all(bytes).unwrap();
+        }
+        z.finish().unwrap();
+    }
+
+    #[test]
+    fn text_past_the_budget_is_refused_before_it_is_inflated_or_read() {
+        let d = tempfile::tempdir().unwrap();
+        // One entry of a megabyte of spaces: a few kB compressed.
+        let mut big = OK.as_bytes().to_vec();
+        big.extend(std::iter::repeat_n(b' ', 1 << 20));
+        let bomb = d.path().join("bomb.zip");
+        zip_of(&bomb, &[("a.wcon", &big)]);
+        assert!(std::fs::metadata(&bomb).unwrap().len() < 100_000);
+        let e = read_path_within(&bomb, 100_000).unwrap_err().to_string();
+        assert!(
+            e.contains("bomb.zip!a.wcon") && e.contains("expands to 1048") && !e.contains('\n'),
+            "{e}"
+        );
+        assert!(read_path_within(&bomb, 2 << 20).is_ok());
+        // The budget is over all chunks: two entries of 60 kB each within 100 kB refuse the
+        // second.
+        let mut half = OK.replace("\"data\"", "\"files\": {\"current\": \"a.wcon\", \"next\": [\"b.wcon\"], \"prev\": []}, \"data\"").into_bytes();
+        half.extend(std::iter::repeat_n(b' ', 60_000));
+        let mut second = OK.replace("\"t\": [0]", "\"t\": [1]").replace("\"data\"", "\"files\": {\"current\": \"b.wcon\", \"next\": [], \"prev\": [\"a.wcon\"]}, \"data\"").into_bytes();
+        second.extend(std::iter::repeat_n(b' ', 60_000));
+        let two = d.path().join("two.zip");
+        zip_of(&two, &[("a.wcon", &half), ("b.wcon", &second)]);
+        let e = read_path_within(&two, 100_000).unwrap_err().to_string();
+        assert!(
+            e.contains("two.zip!b.wcon") && e.contains("100000 bytes"),
+            "{e}"
+        );
+        assert!(read_path_within(&two, 200_000).is_ok());
+        // A plain file past the budget, a FIFO and a folder.
+        let plain = d.path().join("big.wcon");
+        std::fs::write(&plain, &big).unwrap();
+        let e = read_path_within(&plain, 100_000).unwrap_err().to_string();
+        assert!(e.contains("big.wcon") && e.contains("may take in"), "{e}");
+        let e = read_path(d.path()).unwrap_err().to_string();
+        assert!(e.contains("folder"), "{e}");
+        #[cfg(unix)]
+        {
+            let fifo = d.path().join("f.wcon");
+            if std::process::Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .is_ok_and(|s| s.success())
+            {
+                let e = read_path(&fifo).unwrap_err().to_string();
+                assert!(e.contains("not a regular file"), "{e}");
+                let z = d.path().join("f.zip");
+                std::process::Command::new("mkfifo")
+                    .arg(&z)
+                    .status()
+                    .unwrap();
+                let e = read_path(&z).unwrap_err().to_string();
+                assert!(e.contains("not a regular file"), "{e}");
+            }
+        }
+    }
 }

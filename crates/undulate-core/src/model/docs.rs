@@ -43,6 +43,10 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ),
     ("solver.max_steps", "Give up after this many steps."),
     (
+        "solver.max_wall_seconds",
+        "Wall-time budget of a run's solves, seconds (default 3600): past it the run ends with an error naming the model time it reached (the network's solve, the closed loop's and an analysis's Lyapunov solve each get the budget).",
+    ),
+    (
         "solver.path",
         "How the network is integrated (default \"auto\"): \"whole\" as one system; \"cascade\" block by block along its dependency graph (its strongly connected components in topological order, each block with its own steps, reading its upstream blocks' dense output; native dopri5 only; a network of one block is integrated whole); \"auto\" the cascade where it pays (dopri5, at least eight blocks of at least 64 neurons, no two alike), else whole. run.json's solver.path records which ran.",
     ),

@@ -814,42 +814,10 @@ pub const MAX_MODEL_FILE: u64 = 64 << 20;
 /// such as `/dev/zero` or a folder is refused before anything is read, and a file that grows
 /// while it is read is cut at the limit and refused).
 pub fn read_model_file(path: &Path) -> Result<String, ModelError> {
-    use std::io::Read;
-    let io = |source: std::io::Error| ModelError::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    let refuse = |why: String| io(std::io::Error::new(std::io::ErrorKind::InvalidInput, why));
-    // The type is checked on the path before opening it: opening a FIFO blocks until a writer
-    // comes.
-    let meta = std::fs::metadata(path).map_err(io)?;
-    if !meta.is_file() {
-        let kind = if meta.is_dir() {
-            "a folder"
-        } else {
-            "not a regular file (a FIFO, socket or device)"
-        };
-        return Err(refuse(format!(
-            "{kind}; a model file must be a regular file"
-        )));
-    }
-    if meta.len() > MAX_MODEL_FILE {
-        return Err(refuse(format!(
-            "{} bytes, more than the {MAX_MODEL_FILE} a model file may have",
-            meta.len()
-        )));
-    }
-    let file = std::fs::File::open(path).map_err(io)?;
-    let mut text = String::new();
-    file.take(MAX_MODEL_FILE + 1)
-        .read_to_string(&mut text)
-        .map_err(io)?;
-    if text.len() as u64 > MAX_MODEL_FILE {
-        return Err(refuse(format!(
-            "more than the {MAX_MODEL_FILE} bytes a model file may have"
-        )));
-    }
-    Ok(text)
+    crate::input::read_text(path, MAX_MODEL_FILE).map_err(|e| ModelError::Io {
+        path: e.path.clone(),
+        source: e.into_io(),
+    })
 }
 
 fn fmt_f(x: f64) -> String {

@@ -91,6 +91,15 @@ pub struct SolverConfig {
     /// model's TOML when `auto`, so that models without the key keep their fingerprints.
     #[serde(default, skip_serializing_if = "SolverPath::is_auto")]
     pub path: SolverPath,
+    /// Wall-time budget of a run's solves in seconds (the network's, the closed loop's and an
+    /// analysis's Lyapunov solve each get it): past it the run ends with an error that says
+    /// where it got to. Left out of the model's TOML at its default, so that models without the
+    /// key keep their fingerprints.
+    #[serde(
+        default = "SolverConfig::default_max_wall_seconds",
+        skip_serializing_if = "SolverConfig::is_default_max_wall_seconds"
+    )]
+    pub max_wall_seconds: f64,
 }
 
 /// How the network is integrated (`[solver] path`): whole, block by block along its dependency
@@ -133,7 +142,27 @@ impl Default for SolverConfig {
             max_step: f64::INFINITY,
             max_steps: 10_000_000,
             path: SolverPath::Auto,
+            max_wall_seconds: SolverConfig::DEFAULT_MAX_WALL_SECONDS,
         }
+    }
+}
+
+impl SolverConfig {
+    /// The default of `solver.max_wall_seconds`: an hour.
+    pub const DEFAULT_MAX_WALL_SECONDS: f64 = 3600.0;
+
+    fn default_max_wall_seconds() -> f64 {
+        Self::DEFAULT_MAX_WALL_SECONDS
+    }
+
+    fn is_default_max_wall_seconds(x: &f64) -> bool {
+        *x == Self::DEFAULT_MAX_WALL_SECONDS
+    }
+
+    /// `solver.max_wall_seconds` as a duration (a value too large for one is no budget).
+    pub fn wall_budget(&self) -> std::time::Duration {
+        std::time::Duration::try_from_secs_f64(self.max_wall_seconds)
+            .unwrap_or(std::time::Duration::MAX)
     }
 }
 
@@ -303,6 +332,7 @@ pub const RANGES: &[(&str, super::ranges::Range)] = {
         ("solver.atol", closed(1e-15, 1.0, "")),
         ("solver.max_step", positive(f64::INFINITY, "time units")),
         ("solver.max_steps", closed(1.0, 1e12, "steps")),
+        ("solver.max_wall_seconds", closed(1e-3, 1e9, "seconds")),
         // The slow time scale and the gate's decay: beyond 100 the slow variable is the fast
         // one (a stiff system no explicit step resolves within the budget); below 1e-6 it
         // never moves in any run the budget allows.

@@ -540,3 +540,31 @@ fn circuits_whose_time_scales_outrun_the_budget_are_refused() {
     // The schematic and the breadboard build pass.
     Model::from_toml_str("", "m.toml", &["circuit.scale=breadboard"]).unwrap();
 }
+
+#[test]
+fn the_wall_time_budget_is_left_out_of_the_toml_at_its_default_and_bounds_every_path() {
+    let m = Model::paper();
+    assert!(!m.to_toml().contains("max_wall_seconds"));
+    let set = load(
+        "",
+        &["solver.max_wall_seconds=0.001", "simulation.t_end=1e9"],
+    )
+    .unwrap();
+    assert!(set.to_toml().contains("max_wall_seconds"));
+    assert_ne!(set.solver.wall_budget(), m.solver.wall_budget());
+    // The whole-system path and the cascade both stop with the budget's key.
+    for path in ["whole", "cascade"] {
+        let mut sets = vec!["solver.max_wall_seconds=0.001", "simulation.t_end=1e9"];
+        let p = format!("solver.path={path}");
+        sets.push(&p);
+        if path == "cascade" {
+            sets.push("solver.method=dopri5");
+        }
+        let model = load("", &sets).unwrap();
+        let e = crate::simulate(&model).unwrap_err().to_string();
+        assert!(
+            e.contains("wall-time budget") && e.contains("solver.max_wall_seconds"),
+            "{path}: {e}"
+        );
+    }
+}

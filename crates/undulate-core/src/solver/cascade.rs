@@ -255,7 +255,19 @@ impl Cascade {
         grid: &TimeGrid,
         settings: &SolverSettings,
     ) -> Result<Samples, SolveError> {
-        self.solve_with(Isa::detect(), y0, grid, settings)
+        self.solve_observed(y0, grid, settings, &crate::progress::Silent)
+    }
+
+    /// [`Cascade::solve`], reporting each block's model time to `progress` (every 64 steps),
+    /// which may stop the solve.
+    pub fn solve_observed(
+        &self,
+        y0: &[f64],
+        grid: &TimeGrid,
+        settings: &SolverSettings,
+        progress: &dyn crate::progress::Progress,
+    ) -> Result<Samples, SolveError> {
+        self.solve_with_observed(Isa::detect(), y0, grid, settings, progress)
     }
 
     /// [`Cascade::solve`] on a chosen instruction-set path.
@@ -265,6 +277,17 @@ impl Cascade {
         y0: &[f64],
         grid: &TimeGrid,
         settings: &SolverSettings,
+    ) -> Result<Samples, SolveError> {
+        self.solve_with_observed(isa, y0, grid, settings, &crate::progress::Silent)
+    }
+
+    fn solve_with_observed(
+        &self,
+        isa: Isa,
+        y0: &[f64],
+        grid: &TimeGrid,
+        settings: &SolverSettings,
+        progress: &dyn crate::progress::Progress,
     ) -> Result<Samples, SolveError> {
         if !Isa::available().contains(&isa) {
             return Err(SolveError::BadInput(format!(
@@ -293,7 +316,8 @@ impl Cascade {
                 cascade: &Cascade,
                 y0: &[f64],
                 grid: &TimeGrid,
-                settings: &SolverSettings
+                settings: &SolverSettings,
+                progress: &dyn crate::progress::Progress
             ) -> Result<Samples, SolveError>
         )
     }
@@ -422,6 +446,7 @@ unsafe fn solve_impl<V: Simd>(
     y0: &[f64],
     grid: &TimeGrid,
     settings: &SolverSettings,
+    progress: &dyn crate::progress::Progress,
 ) -> Result<Samples, SolveError> {
     let start = Instant::now();
     let n = cascade.neurons;
@@ -456,7 +481,7 @@ unsafe fn solve_impl<V: Simd>(
             &by0,
             grid,
             settings,
-            &crate::progress::Silent,
+            progress,
             record.as_mut(),
         )?;
         for i in 0..grid.samples {

@@ -395,6 +395,19 @@ pub enum SolveError {
     /// Anything else the backend reports.
     #[error("solver failed: {0}")]
     Backend(String),
+    /// The run passed its wall-time budget (`key`: the setting that gives it, e.g.
+    /// `solver.max_wall_seconds`).
+    #[error(
+        "the run passed its wall-time budget of {seconds} s at t = {t} (raise {key}, shorten the run or loosen the tolerances)"
+    )]
+    WallTime {
+        /// Time reached.
+        t: f64,
+        /// The budget in seconds.
+        seconds: f64,
+        /// The setting that gives the budget.
+        key: String,
+    },
     /// The solve's observer ([`Progress`]) stopped it: cancelled, or past its time budget.
     #[error("stopped at t = {t} (cancelled, or past its time budget)")]
     Stopped {
@@ -447,7 +460,7 @@ pub(crate) fn report(
             .update(Phase::Solve, x - grid.t_start, grid.t_end - grid.t_start)
             .is_break()
     {
-        return Err(SolveError::Stopped { t: x });
+        return Err(progress.stopped(x));
     }
     Ok(())
 }
@@ -602,7 +615,7 @@ impl Integrator for CrateIntegrator {
             });
         }
         if let Some(t) = stopped {
-            return Err(SolveError::Stopped { t });
+            return Err(progress.stopped(t));
         }
         let solution = result.map_err(|e| match e {
             differential_equations::error::Error::MaxSteps { t, .. } => SolveError::MaxSteps {

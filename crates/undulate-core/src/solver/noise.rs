@@ -90,6 +90,19 @@ pub fn solve_noisy(
     noise: &NoiseSettings,
     seed: u64,
 ) -> Result<Samples, SolveError> {
+    solve_noisy_observed(rhs, y0, grid, noise, seed, &crate::progress::Silent)
+}
+
+/// [`solve_noisy`], reporting the model time reached to `progress` (every 64 steps), which may
+/// stop the solve. The observer only reads: the samples are the same bits.
+pub fn solve_noisy_observed(
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    noise: &NoiseSettings,
+    seed: u64,
+    progress: &dyn crate::progress::Progress,
+) -> Result<Samples, SolveError> {
     let start = Instant::now();
     let dim = rhs.dim();
     if y0.len() != dim || (noise.neurons.is_empty() && !dim.is_multiple_of(2)) {
@@ -144,6 +157,7 @@ pub fn solve_noisy(
             }
             stats.steps += 1;
             stats.rhs_evaluations += 2;
+            super::report(progress, stats.steps, t + h, grid)?;
         }
         if let Some(i) = y.iter().position(|x| !x.is_finite()) {
             return Err(SolveError::NonFinite {
@@ -211,6 +225,25 @@ mod tests {
         let c = solve_noisy(&Ou, &[0.0, 0.0], &grid, &noise, 6).unwrap();
         assert_eq!(a.y, b.y);
         assert_ne!(a.y, c.y);
+    }
+
+    #[test]
+    fn a_watched_noisy_solve_is_the_same_bits_and_stops_at_its_budget() {
+        use crate::progress::{Cancel, Silent};
+        let grid = TimeGrid::new(0.0, 10.0, 11);
+        let noise = NoiseSettings {
+            strength: 0.3,
+            dt: 0.01,
+            neurons: vec![],
+        };
+        let plain = solve_noisy(&Ou, &[0.0, 0.0], &grid, &noise, 5).unwrap();
+        let watch = Cancel::new(&Silent);
+        let watched = solve_noisy_observed(&Ou, &[0.0, 0.0], &grid, &noise, 5, &watch).unwrap();
+        assert_eq!(plain.y, watched.y);
+        let spent = Cancel::new(&Silent)
+            .with_named_budget(std::time::Duration::ZERO, "solver.max_wall_seconds");
+        let e = solve_noisy_observed(&Ou, &[0.0, 0.0], &grid, &noise, 5, &spent).unwrap_err();
+        assert!(matches!(e, SolveError::WallTime { .. }), "{e}");
     }
 
     #[test]

@@ -6,7 +6,7 @@ use super::common::ModelArgs;
 use anyhow::Result;
 use std::path::PathBuf;
 use undulate_analysis::compare::{DEFAULT_SECONDS_PER_TIME_UNIT, table};
-use undulate_analysis::report::{Report, ReportOptions, analyze};
+use undulate_analysis::report::{Report, ReportOptions, analyze_observed};
 use undulate_core::output::write_json;
 
 /// Arguments of `analyze`.
@@ -88,7 +88,9 @@ pub fn run(args: Args) -> Result<()> {
     };
     super::common::check_frame_step(args.frame_step, model.simulation.dt())?;
     let sim = super::common::simulate(&loaded)?;
-    let record = analyze(model, loaded.provenance, &sim, &opts)?;
+    let bar = super::progress::Bar::new("lyapunov");
+    let record = analyze_observed(model, loaded.provenance, &sim, &opts, &bar)?;
+    drop(bar);
     for note in &record.notes {
         eprintln!("note: {note}");
     }
