@@ -870,7 +870,7 @@ pub fn false_neighbour_fraction(
 
 /// The checks every series estimate makes first: finite samples, `dt > 0`, at least ten
 /// samples, not constant. Returns the series' range `(lo, hi)`.
-fn check_series(x: &[f64], dt: f64) -> Result<(f64, f64), LyapunovError> {
+pub(crate) fn check_series(x: &[f64], dt: f64) -> Result<(f64, f64), LyapunovError> {
     let n = x.len();
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Err(LyapunovError::Input(format!(
@@ -1312,7 +1312,6 @@ pub fn estimate_series(
     dt: f64,
     opts: &SeriesOptions,
 ) -> Result<SeriesEstimate, LyapunovError> {
-    let n = x.len();
     let (lo, hi) = check_series(x, dt)?;
     if let Some(t) = opts.trajectory_len.filter(|&t| t < 2) {
         return Err(LyapunovError::Input(format!(
@@ -1355,6 +1354,66 @@ pub fn estimate_series(
         Some(e) => (e, "given", Vec::new()),
         None => crate::embedding::choose_emb_dim(x, lag, min_tsep),
     };
+    let fresh = (emb - 1) * lag + 1;
+    estimate_embedded(
+        x,
+        dt,
+        opts,
+        (lo, hi),
+        Chosen {
+            emb,
+            emb_from,
+            false_neighbours,
+            lag,
+            lag_from,
+            min_tsep,
+            min_tsep_from,
+            step: lag,
+            fresh,
+        },
+    )
+}
+
+/// The embedding [`estimate_embedded`] works on, each choice with the rule that made it.
+pub(crate) struct Chosen {
+    /// Coordinates of a point.
+    pub emb: usize,
+    pub emb_from: &'static str,
+    pub false_neighbours: Vec<f64>,
+    /// Index distance between the coordinates of a point (for a scalar series its delay; for
+    /// the column-major points of [`crate::chaos::multivariate`] the number of points).
+    pub lag: usize,
+    pub lag_from: &'static str,
+    pub min_tsep: usize,
+    pub min_tsep_from: &'static str,
+    /// The delay in time steps (samples) between a point's coordinates: above one, the series
+    /// is a sampled flow (separations aligned, local slopes over [`SPAN_DELAYS`] delays).
+    pub step: usize,
+    /// The first step at which no coordinate is one the neighbours were chosen on.
+    pub fresh: usize,
+}
+
+/// [`estimate_series`] after the embedding is chosen: point `i` has the coordinates
+/// `x[i + d lag]`, `d < emb`, and point `i + 1` is one sample later.
+pub(crate) fn estimate_embedded(
+    x: &[f64],
+    dt: f64,
+    opts: &SeriesOptions,
+    (lo, hi): (f64, f64),
+    c: Chosen,
+) -> Result<SeriesEstimate, LyapunovError> {
+    let Chosen {
+        emb,
+        emb_from,
+        false_neighbours,
+        lag,
+        lag_from,
+        min_tsep,
+        min_tsep_from,
+        step: delay_step,
+        fresh,
+    } = c;
+    let n = x.len();
     let m = embed_len(n, emb, lag).ok_or_else(|| {
         LyapunovError::Input(format!(
             "{n} samples cannot be embedded with emb_dim {emb} and lag {lag}"
@@ -1388,13 +1447,12 @@ pub fn estimate_series(
     // replaced, so this is at least the noise floor; Rosenstein's pairs are then each reference
     // point's nearest neighbour at least that far away, which start above the floor and grow
     // from the first steps (module docs).
-    let fresh = (emb - 1) * lag + 1;
     // With a delay above one sample, one step on already replaces every coordinate by a sample
     // the neighbours were not chosen on (the coordinates are `lag` apart); with delay 1 that
     // takes `fresh` steps. Measuring the floor at the first such step keeps a clean flow's pairs
     // near their own nearest-neighbour distance instead of where they have drifted to after
     // `(emb - 1) lag` steps, which on weak chaos (Rössler) leaves too little of the linear range.
-    let floor_at = if lag > 1 { 1 } else { fresh };
+    let floor_at = if delay_step > 1 { 1 } else { fresh };
     let min_separation = rosenstein_curve(x, emb, lag, m, &refs, &nb, floor_at + 1)[floor_at].exp();
     let min_separation = if min_separation.is_finite() {
         min_separation
@@ -1445,7 +1503,7 @@ pub fn estimate_series(
             }
         }
     };
-    let mut sep = if lag > 1 {
+    let mut sep = if delay_step > 1 {
         Separation::Aligned
     } else {
         Separation::Plain
@@ -1464,7 +1522,7 @@ pub fn estimate_series(
         .take_while(|v| v.is_finite())
         .fold(f64::NEG_INFINITY, f64::max);
     let gap = crate::scaling::MIXING_GAP;
-    if lag > 1 && top < random_level - gap && top >= phase_level - gap {
+    if delay_step > 1 && top < random_level - gap && top >= phase_level - gap {
         sep = Separation::Transverse;
         (traj_len, traj_from, divergence) = follow(sep);
     }
@@ -1472,7 +1530,11 @@ pub fn estimate_series(
     // local slopes over one delay swing by +-35% about the straight rise), so there local
     // slopes are taken over SPAN_DELAYS delays, about one period of that rotation (the first
     // minimum of the mutual information falls near a quarter of it); a map (delay 1) keeps one.
-    let span = if lag > 1 { SPAN_DELAYS * lag } else { lag };
+    let span = if delay_step > 1 {
+        SPAN_DELAYS * delay_step
+    } else {
+        delay_step
+    };
     let region = crate::scaling::scaling_region(&divergence, opts.slope_tolerance, span);
     let (verdict, verdict_reason) = crate::scaling::verdict(
         &divergence,

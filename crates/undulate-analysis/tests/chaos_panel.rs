@@ -5,8 +5,10 @@
 //! everywhere, the largest exponent within 10% where it is positive; on the clean series the
 //! correlation dimension (Lorenz 2.05, Hénon 1.21, torus 2), the spectrum (Lorenz, Hénon) and the
 //! surrogate test (rejected for chaos, not for AR(1)). The cases the estimators do not yet get
-//! right are `#[ignore]`d with the reason (run them with `-- --include-ignored`); docs/chaos.md
-//! has the table this prints.
+//! right are `#[ignore]`d with the reason (run them with `-- --include-ignored`), among them
+//! 5% observation noise; docs/chaos.md has the table this prints (its last columns: the
+//! estimated noise level, the noise-reduction passes, the level left, and Kantz's estimate with
+//! whether his curve has a scaling region).
 
 mod systems;
 
@@ -18,7 +20,7 @@ fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f6
     let y = noisy(x, level, 100 + (level * 1000.0) as u64);
     let r = analyze(&y, dt, &ChaosOptions::default()).unwrap();
     println!(
-        "| {name} | {:.0}% | {} | {:.4} | {:.4} | {:?} | {:.3} | {:?} | {:.3} | {:.2} | {:.3} / {:.3} / {:.3} |",
+        "| {name} | {:.0}% | {} | {:.4} | {:.4} | {:?} | {:.3} | {:?} | {:.3} | {:.2} | {:.3} / {:.3} / {:.3} | {:.2}% ({}) {:.2}% | {:.4} {} |",
         level * 100.0,
         r.verdict,
         largest,
@@ -33,7 +35,12 @@ fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f6
         r.zero_one.k,
         r.recurrence.rate,
         r.recurrence.determinism,
-        r.recurrence.laminarity
+        r.recurrence.laminarity,
+        100.0 * r.noise.level,
+        r.noise.passes,
+        100.0 * r.noise.residual_level,
+        r.largest.kantz.lyapunov_max,
+        r.largest.kantz.scaling_region.is_some()
     );
     assert_eq!(r.verdict, expect, "{name} {level}: {}", r.reason);
     if largest > 0.0 {
@@ -99,7 +106,9 @@ fn rossler_fine_clean() {
 }
 
 #[test]
-#[ignore = "known failure: with 1% noise Rosenstein gives 0.052 (-25%) on Rössler at dt 0.1"]
+#[ignore = "known failure: with 1% noise (0.95% estimated, two passes of noise reduction) \
+            Rosenstein's curve has no straight stretch and Kantz gives 0.0606 (-12%) on Rössler \
+            at dt 0.1"]
 fn rossler_fine_noisy() {
     let (x, ex) = sample_flow(&rossler(), 0, 20_000, 0.1, 0.01, 200.0, 2000.0);
     run_at("Rössler dt 0.1", &x, 0.1, &ex, "chaotic", 0.01);
@@ -112,7 +121,9 @@ fn rossler_coarse_clean() {
 }
 
 #[test]
-#[ignore = "known failure: with 1% noise Rosenstein gives 0.053 (-23%) on Rössler at dt 0.2"]
+#[ignore = "known failure: with 1% noise (0.93% estimated, two passes of noise reduction) \
+            Rosenstein's curve has no straight stretch and Kantz gives 0.0559 (-19%) on Rössler \
+            at dt 0.2"]
 fn rossler_coarse_noisy() {
     let (x, ex) = sample_flow(&rossler(), 0, 10_000, 0.2, 0.01, 200.0, 2000.0);
     run_at("Rössler dt 0.2", &x, 0.2, &ex, "chaotic", 0.01);
@@ -127,8 +138,9 @@ fn funnel_fine() {
 }
 
 #[test]
-#[ignore = "known failure: at dt 0.1 the funnel attractor's verdict is \"periodic / not chaotic\" \
-            (Rosenstein 0.082 against 0.160)"]
+#[ignore = "known failure: at dt 0.1 the funnel attractor is called chaotic (0-1 test and \
+            surrogates; Rosenstein's curve has no straight stretch) but Kantz gives 0.188 against \
+            0.160 (+18%) on the clean series (0.168 with 1% noise)"]
 fn funnel_coarse() {
     let (x, ex) = sample_flow(&funnel(), 0, 10_000, 0.1, 0.005, 200.0, 2000.0);
     run("funnel Rössler dt 0.1", &x, 0.1, &ex, "chaotic");
@@ -162,15 +174,15 @@ fn logistic() {
 }
 
 #[test]
-#[ignore = "known failure: 20000 samples of the logistic map with 1% noise are called \"noise\""]
 fn logistic_long_noisy() {
     let (x, ex) = sample_map(&Logistic(4.0), 20_000, 100_000);
     run_at("logistic, 20000", &x, 1.0, &ex, "chaotic", 0.01);
 }
 
 #[test]
-#[ignore = "known failure: the Ikeda map's verdict is \"periodic / not chaotic\" (its divergence \
-            curve has no straight stretch; the spectrum's largest is 0.67 against 0.51)"]
+#[ignore = "known failure: 20000 samples of the Ikeda map with 1% noise give 0.450 against 0.505 \
+            (-10.9%); the other three variants pass (clean: Kantz 0.462 and Rosenstein 0.473, \
+            the spectrum's largest 0.67; 5000 with 1% noise 0.527)"]
 fn ikeda() {
     let (x, ex) = sample_map(&Ikeda, 5000, 100_000);
     run("Ikeda", &x, 1.0, &ex, "chaotic");
@@ -192,8 +204,6 @@ fn hyperchaos_spectrum() {
 }
 
 #[test]
-#[ignore = "known failure: the divergence curve of the generalised Hénon map has no straight \
-            stretch (two positive exponents), so the verdict is \"periodic / not chaotic\""]
 fn hyperchaos_verdict() {
     let (x, ex) = sample_map(&GeneralisedHenon, 10_000, 100_000);
     run("generalised Hénon", &x, 1.0, &ex, "chaotic");
@@ -247,4 +257,30 @@ fn noise_is_noise() {
     run("AR(2) every 2nd", &b2, 2.0, &[], "noise");
     run("white", &white(5000, 7), 1.0, &[], "noise");
     run("white, longer", &white(20_000, 8), 1.0, &[], "noise");
+}
+
+#[test]
+#[ignore = "known failure: with 5% noise Lorenz dt 0.05 (0.839, -7%) and Hénon (0.383, -9%) \
+            pass; Lorenz dt 0.01 gives 0.788 (-13%), Rössler dt 0.1 0.048 (-30%), and the \
+            logistic map is called noise (noise level estimated 3.6-4.3%, two passes of noise \
+            reduction)"]
+fn five_percent_noise() {
+    let mut bad = Vec::new();
+    let mut check = |name: &str, x: &[f64], dt: f64, ex: &[f64]| {
+        let r = std::panic::catch_unwind(|| run_at(name, x, dt, ex, "chaotic", 0.05));
+        if r.is_err() {
+            bad.push(name.to_string());
+        }
+    };
+    let (x, ex) = sample_flow(&Lorenz, 0, 10_000, 0.01, 0.0025, 50.0, 2000.0);
+    check("Lorenz dt 0.01", &x, 0.01, &ex);
+    let (x, ex) = sample_flow(&Lorenz, 0, 10_000, 0.05, 0.0025, 50.0, 2000.0);
+    check("Lorenz dt 0.05", &x, 0.05, &ex);
+    let (x, ex) = sample_flow(&rossler(), 0, 20_000, 0.1, 0.01, 200.0, 2000.0);
+    check("Rössler dt 0.1", &x, 0.1, &ex);
+    let (x, ex) = sample_map(&Henon, 5000, 100_000);
+    check("Hénon", &x, 1.0, &ex);
+    let (x, ex) = sample_map(&Logistic(4.0), 5000, 100_000);
+    check("logistic", &x, 1.0, &ex);
+    assert!(bad.is_empty(), "{bad:?}");
 }

@@ -21,6 +21,8 @@
 //! and the reason says where they disagree.
 
 pub mod dimension;
+pub mod multivariate;
+pub mod noise;
 pub mod recurrence;
 pub mod spectrum;
 pub mod surrogates;
@@ -30,10 +32,15 @@ use crate::lyapunov::{LyapunovError, SeriesEstimate, SeriesOptions, estimate_ser
 use serde::Serialize;
 
 pub use dimension::CorrelationDimension;
+pub use multivariate::{JointReport, analyze_joint};
+pub use noise::NoiseReduction;
 pub use recurrence::Recurrence;
 pub use spectrum::SpectrumEstimate;
 pub use surrogates::SurrogateTest;
 pub use zero_one::ZeroOne;
+
+/// The 0-1 test's `K` above which a series is called not regular.
+pub const ZERO_ONE_CHAOS: f64 = 0.8;
 
 /// Settings of [`analyze`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -66,8 +73,14 @@ impl Default for ChaosOptions {
 /// The whole report: the JSON of `undulate chaos --json` and of `undulate.chaos` in Python.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ChaosReport {
-    /// Largest exponent per time unit (Rosenstein in the scaling region).
+    /// Largest exponent per time unit (Rosenstein in the scaling region; see
+    /// `lyapunov_max_from`).
     pub lyapunov_max: f64,
+    /// Which estimate `lyapunov_max` is: `"rosenstein"` (his curve's scaling region), or, where
+    /// that curve has no straight stretch but the 0-1 test and the surrogates say chaos,
+    /// `"kantz"` (Kantz's curve's scaling region) or, where that has none, `"spectrum"` (the
+    /// spectrum's largest).
+    pub lyapunov_max_from: &'static str,
     /// The spectrum from local Jacobians, per time unit, largest first.
     pub lyapunov_spectrum: Vec<f64>,
     /// Kaplan-Yorke dimension of that spectrum.
@@ -88,6 +101,9 @@ pub struct ChaosReport {
     pub dt: f64,
     /// Samples analysed.
     pub samples: usize,
+    /// The observation-noise level and the noise reduction applied before estimating
+    /// ([`noise`]).
+    pub noise: NoiseReduction,
     /// The largest exponent's estimate in full (embedding, curves, Kantz).
     pub largest: SeriesEstimate,
     /// The correlation sum in full.
@@ -116,10 +132,27 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
             opts.dimension_tolerance
         )));
     }
-    let largest = estimate_series(x, dt, &opts.series)?;
+    crate::lyapunov::check_series(x, dt)?;
+    // The noise level is read on the embedding the series as given asks for.
+    let so = &opts.series;
+    let tsep0 = so
+        .min_tsep
+        .unwrap_or_else(|| crate::embedding::choose_min_tsep(x).0);
+    let lag0 = so
+        .lag
+        .filter(|&l| l > 0)
+        .unwrap_or_else(|| crate::embedding::choose_lag(x).0);
+    let emb0 = so
+        .emb_dim
+        .filter(|&e| e > 0)
+        .unwrap_or_else(|| crate::embedding::choose_emb_dim(x, lag0, tsep0).0);
+    let (clean, noise) = noise::reduce(x, emb0, lag0, tsep0);
+    let y = &clean[..];
+    let largest = estimate_series(y, dt, &opts.series)?;
     let (emb, lag, tsep) = (largest.emb_dim, largest.lag, largest.min_tsep);
-    let dimension = dimension::correlation_dimension(x, emb, lag, tsep, opts.dimension_tolerance);
-    let spec = spectrum::spectrum(x, dt, emb, lag, tsep, None);
+    let dimension = dimension::correlation_dimension(y, emb, lag, tsep, opts.dimension_tolerance);
+    let spec = spectrum::spectrum(y, dt, emb, lag, tsep, None);
+    // The surrogate test is of the data as measured.
     let surrogates = surrogates::surrogate_test(
         x,
         emb,
@@ -130,14 +163,20 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
         opts.alpha,
         opts.seed,
     );
-    let zero_one = zero_one::zero_one(x, lag, opts.seed);
+    let zero_one = zero_one::zero_one(y, lag, opts.seed);
     let recurrence =
-        recurrence::recurrence(x, emb, lag, lag.div_ceil(4), tsep).ok_or_else(|| {
+        recurrence::recurrence(y, emb, lag, lag.div_ceil(4), tsep).ok_or_else(|| {
             LyapunovError::Input(format!(
                 "{} samples are too few for a recurrence plot",
                 x.len()
             ))
         })?;
+    let spectrum_max = spec
+        .as_ref()
+        .and_then(|s| s.exponents.first().copied())
+        .unwrap_or(f64::NAN);
+    let mut lyapunov_max = largest.lyapunov_max;
+    let mut lyapunov_max_from = "rosenstein";
     let (verdict, reason) = match largest.verdict {
         "noise / no scaling region" => ("noise", largest.verdict_reason.clone()),
         "chaotic" if !surrogates.rejected => (
@@ -156,6 +195,37 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
                 largest.verdict_reason, surrogates.p_value, zero_one.k
             ),
         ),
+        // No straight stretch of Rosenstein's curve: with two positive exponents, or a map whose
+        // neighbours mix within a few steps, its rise bends from the start. The independent
+        // markers decide: the 0-1 test says the series is not regular, the surrogates that it is
+        // not linear noise. The exponent is Kantz's in his curve's scaling region (averaging a
+        // neighbourhood, his curve bends less), else the spectrum's largest (local Jacobians
+        // need no straight stretch, but noise inflates them more).
+        _ if largest.scaling_region.is_none()
+            && zero_one.k > ZERO_ONE_CHAOS
+            && surrogates.rejected
+            && (largest.kantz.scaling_region.is_some_and(|r| r.slope > 0.0)
+                || spectrum_max > 0.0) =>
+        {
+            let how = if largest.kantz.scaling_region.is_some_and(|r| r.slope > 0.0) {
+                lyapunov_max = largest.kantz.lyapunov_max;
+                lyapunov_max_from = "kantz";
+                "Kantz's curve in its scaling region"
+            } else {
+                lyapunov_max = spectrum_max;
+                lyapunov_max_from = "spectrum";
+                "the largest exponent of the spectrum from local Jacobians"
+            };
+            (
+                "chaotic",
+                format!(
+                    "{}; but the 0-1 test says not regular (K = {:.2} > {ZERO_ONE_CHAOS}) and \
+                     the linear surrogates are rejected (p = {:.3}): chaotic, the exponent \
+                     from {how}",
+                    largest.verdict_reason, zero_one.k, surrogates.p_value
+                ),
+            )
+        }
         _ => (
             "periodic / not chaotic",
             format!("{}; 0-1 test K = {:.2}", largest.verdict_reason, zero_one.k),
@@ -166,7 +236,8 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
         None => (Vec::new(), f64::NAN),
     };
     Ok(ChaosReport {
-        lyapunov_max: largest.lyapunov_max,
+        lyapunov_max,
+        lyapunov_max_from,
         lyapunov_spectrum,
         kaplan_yorke_dimension,
         correlation_dimension: dimension.as_ref().and_then(|d| d.dimension),
@@ -177,6 +248,7 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
         reason,
         dt,
         samples: x.len(),
+        noise,
         largest,
         dimension,
         spectrum: spec,
