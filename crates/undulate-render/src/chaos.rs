@@ -87,7 +87,10 @@ fn draw<DB: DrawingBackend>(
         }
         c.draw_series(LineSeries::new(ros, ROSENSTEIN.stroke_width(2)))
             .map_err(&e)?
-            .label(format!("Rosenstein: {:.4} per time unit", r.lyapunov_max))
+            .label(format!(
+                "Rosenstein: {:.4} per time unit",
+                r.largest.lyapunov_max
+            ))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], ROSENSTEIN));
         if kan.len() >= 2 {
             c.draw_series(LineSeries::new(kan, KANTZ.stroke_width(2)))

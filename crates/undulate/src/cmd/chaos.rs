@@ -7,7 +7,7 @@
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use undulate_analysis::chaos::{ChaosOptions, ChaosReport, analyze};
+use undulate_analysis::chaos::{ChaosOptions, ChaosReport, JointReport, analyze, analyze_joint};
 use undulate_analysis::series::{Series, read_series, uniform_dt, wcon_series};
 
 /// Arguments of `chaos`.
@@ -21,9 +21,15 @@ pub struct Args {
         required_unless_present = "recording"
     )]
     pub series: Option<PathBuf>,
-    /// A tracked worm's WCON file: its eigenworm amplitude --column (default a2) of --worm.
+    /// A tracked worm's WCON file: its eigenworm amplitudes a1..a(--modes) of --worm embedded
+    /// jointly (each with its delays), or with --column that one quantity.
     #[arg(long, value_name = "FILE.wcon")]
     pub recording: Option<PathBuf>,
+    /// With --recording and no --column: the eigenworm amplitudes a1..aK embedded jointly.
+    #[arg(long, value_name = "K", default_value_t = 4, requires = "recording",
+          value_parser = clap::builder::TypedValueParser::map(
+              clap::value_parser!(u64).range(1..=6), |v| v as usize))]
+    pub modes: usize,
     /// With --recording: the id of the worm (default: the first in the file).
     #[arg(long, value_name = "ID", requires = "recording")]
     pub worm: Option<String>,
@@ -83,14 +89,87 @@ fn recording_series(path: &Path, id: Option<&str>, column: &str) -> Result<Serie
     Ok(wcon_series(&w, &path.display().to_string(), column)?)
 }
 
+/// The JSON record of the joint embedding: the input, then the report's fields.
+#[derive(Serialize)]
+struct JointRecord<'a> {
+    program: &'static str,
+    version: &'static str,
+    /// No model: the input recording.
+    model: Option<String>,
+    recording: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    worm: Option<&'a str>,
+    #[serde(flatten)]
+    report: &'a JointReport,
+}
+
+/// `--recording` without `--column`: eigenworm amplitudes a1..aK embedded jointly.
+fn run_joint(args: &Args, path: &Path) -> Result<()> {
+    if let Some(plot) = &args.plot {
+        bail!(
+            "--plot {}: the figure is of one series; give --column (e.g. a2) with --recording",
+            plot.display()
+        );
+    }
+    let mut channels = Vec::new();
+    let mut times: Option<Vec<f64>> = None;
+    for k in 1..=args.modes {
+        let name = format!("a{k}");
+        let s = recording_series(path, args.worm.as_deref(), &name)?;
+        if times.is_none() {
+            times = s.t.clone();
+        }
+        channels.push((name, s.x));
+    }
+    let dt = match (args.dt, &times) {
+        (Some(dt), _) => dt,
+        (None, Some(t)) => uniform_dt(t, &path.display().to_string())?,
+        (None, None) => bail!("{}: no frame times; give --dt", path.display()),
+    };
+    let r = analyze_joint(
+        &channels,
+        dt,
+        &ChaosOptions::default().series,
+        ChaosOptions::default().dimension_tolerance,
+    )
+    .with_context(|| format!("{} amplitudes a1..a{}", path.display(), args.modes))?;
+    if args.json {
+        let rec = JointRecord {
+            program: "undulate",
+            version: undulate_core::VERSION,
+            model: None,
+            recording: path.display().to_string(),
+            worm: args.worm.as_deref(),
+            report: &r,
+        };
+        println!("{}", serde_json::to_string_pretty(&rec)?);
+    } else {
+        println!(
+            "{}: {} embedded jointly ({} delays each, lags {:?} frames, {} coordinates), {} \
+             frames every {} s",
+            path.display(),
+            r.channels.join(", "),
+            r.delays_per_channel,
+            r.lags,
+            r.emb_dim,
+            r.samples,
+            r.dt
+        );
+        println!("verdict: {} ({})", r.verdict, r.reason);
+        println!("lyapunov_max: {:.4} per time unit", r.lyapunov_max);
+        println!("correlation_dimension: {}", opt(r.correlation_dimension));
+    }
+    Ok(())
+}
+
 /// Runs `chaos`.
 pub fn run(args: Args) -> Result<()> {
     let (path, column) = match (&args.series, &args.recording) {
         (Some(p), _) => (p.clone(), args.column.clone().unwrap_or_default()),
-        (None, Some(p)) => (
-            p.clone(),
-            args.column.clone().unwrap_or_else(|| "a2".into()),
-        ),
+        (None, Some(p)) => match &args.column {
+            Some(c) => (p.clone(), c.clone()),
+            None => return run_joint(&args, p),
+        },
         (None, None) => bail!("give --series FILE --column NAME or --recording FILE.wcon"),
     };
     let series = match &args.recording {
@@ -149,9 +228,10 @@ fn print_report(origin: &str, column: &str, r: &ChaosReport) {
         "embedding              dimension {} ({}), delay {} samples ({}), Theiler window {}",
         l.emb_dim, l.emb_dim_from, l.lag, l.lag_from, l.min_tsep
     );
+    println!("noise                  {}", r.noise.reason);
     println!(
-        "lyapunov_max           {:.4} per time unit (Rosenstein; Kantz {:.4})",
-        r.lyapunov_max, l.kantz.lyapunov_max
+        "lyapunov_max           {:.4} per time unit (from {}; Rosenstein {:.4}, Kantz {:.4})",
+        r.lyapunov_max, r.lyapunov_max_from, l.lyapunov_max, l.kantz.lyapunov_max
     );
     let spec: Vec<String> = r
         .lyapunov_spectrum
