@@ -6,8 +6,15 @@
    min_tsep, trajectory_len) on the same series, and `undulate chaos` (the whole pipeline,
    correlation dimension included) against `nolds.corr_dim` alone at the same embedding
    dimension, delay and radii (nolds has no Theiler window).
+3. The correlation sum alone at equal settings: `chaos::dimension::correlation_dimension` (the
+   example `corr_dim`, Theiler window 0 as nolds has none) against `nolds.corr_dim` on the same
+   series, embedding dimension and delay, at 2000 samples (both use every pair: undulate pairs
+   at most 2000 reference points with every point) and at --n samples (undulate then pairs 2000
+   references with every point, nolds every pair). Each call is timed in its own process (the
+   Rust one without reading the file).
 
 Usage: python3 bench/chaos.py [--undulate target/release/undulate] [--n 5000]
+       [--corr-dim target/release/examples/corr_dim]
 """
 
 from __future__ import annotations
@@ -58,7 +65,15 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--undulate", default="target/release/undulate")
     ap.add_argument("--n", type=int, default=5000, help="samples of the side-by-side runs")
+    ap.add_argument("--corr-dim", default="target/release/examples/corr_dim",
+                    help="the corr_dim example (cargo build --release -p undulate-analysis "
+                         "--example corr_dim)")
+    ap.add_argument("--only-corr-dim", action="store_true",
+                    help="run part 3 only")
     a = ap.parse_args()
+    if a.only_corr_dim:
+        corr_dim_side_by_side(a)
+        return
     one_core = ["taskset", "-c", "0"] if shutil_which("taskset") else []
     with tempfile.TemporaryDirectory() as d:
         big = os.path.join(d, "big.csv")
@@ -99,6 +114,31 @@ def main() -> None:
         print(f"corr_dim, {a.n} samples: undulate chaos (whole pipeline) {t_c:.3f} s "
               f"(D2 {r['correlation_dimension']}), nolds.corr_dim alone {t_n:.3f} s ({d_n:.3f}): "
               f"{t_n / t_c:.1f}x")
+    corr_dim_side_by_side(a)
+
+
+def corr_dim_side_by_side(a: argparse.Namespace) -> None:
+    """Part 3: the correlation sum alone, undulate and nolds, equal settings."""
+    import nolds
+
+    one_core = ["taskset", "-c", "0"] if shutil_which("taskset") else []
+    x = lorenz_x(max(a.n, 2000))
+    emb, lag = 3, 17
+    with tempfile.TemporaryDirectory() as d:
+        for n in sorted({2000, a.n}):
+            xs = x[:n]
+            path = os.path.join(d, f"x{n}.txt")
+            with open(path, "w") as f:
+                f.write("\n".join(repr(float(v)) for v in xs))
+            out = subprocess.run(one_core + [a.corr_dim, path, str(emb), str(lag), "0"],
+                                 check=True, capture_output=True, text=True).stdout
+            r = json.loads(out)
+            t0 = time.perf_counter()
+            d_n = nolds.corr_dim(xs, emb, lag=lag, fit="poly")
+            t_n = time.perf_counter() - t0
+            print(f"corr_dim alone, {n} samples, emb {emb}, lag {lag}: undulate "
+                  f"{r['seconds']:.4f} s (D2 {r['dimension']}), nolds {t_n:.4f} s "
+                  f"(D2 {d_n:.3f}, its own radii): {t_n / r['seconds']:.1f}x")
 
 
 def shutil_which(name: str) -> bool:

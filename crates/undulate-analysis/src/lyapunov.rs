@@ -1115,6 +1115,12 @@ pub struct SeriesEstimate {
     /// the noise floor). Each reference point is paired with its nearest neighbour at least this
     /// far away.
     pub min_separation: f64,
+    /// Mean log distance of unrelated points (pairs a third of the series apart): the level a
+    /// chaotic curve mixes up to.
+    pub random_level: f64,
+    /// The same at the same phase of the oscillation (phase-coherent chaos mixes only up to
+    /// it).
+    pub phase_level: f64,
     /// How separations were measured: `"plain"` (a map), `"aligned"` (a sampled flow: each
     /// neighbour followed from its closest approach between samples) or `"transverse"` (a
     /// phase-coherent oscillation: across the orbit only).
@@ -1615,6 +1621,8 @@ pub(crate) fn estimate_embedded(
         divergence,
         trajectories: refs.len(),
         min_separation,
+        random_level,
+        phase_level,
         separation: sep.name(),
         kantz,
         estimators_agree,

@@ -20,7 +20,7 @@ fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f6
     let y = noisy(x, level, 100 + (level * 1000.0) as u64);
     let r = analyze(&y, dt, &ChaosOptions::default()).unwrap();
     println!(
-        "| {name} | {:.0}% | {} | {:.4} | {:.4} | {:?} | {:.3} | {:?} | {:.3} | {:.2} | {:.3} / {:.3} / {:.3} | {:.2}% ({}) {:.2}% | {:.4} {} |",
+        "| {name} | {:.0}% | {} | {:.4} | {:.4} | {:?} | {:.3} | {:?} | {:.3} | {:.2} | {:.3} / {:.3} / {:.3} | {:.2}% ({}) {:.2}% | {:.4} {} | top {:.2} mixed {:.2} |",
         level * 100.0,
         r.verdict,
         largest,
@@ -40,7 +40,15 @@ fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f6
         r.noise.passes,
         100.0 * r.noise.residual_level,
         r.largest.kantz.lyapunov_max,
-        r.largest.kantz.scaling_region.is_some()
+        r.largest.kantz.scaling_region.is_some(),
+        r.largest
+            .divergence
+            .iter()
+            .skip(1)
+            .copied()
+            .take_while(|v| v.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max),
+        r.largest.random_level.min(r.largest.phase_level)
     );
     assert_eq!(r.verdict, expect, "{name} {level}: {}", r.reason);
     if largest > 0.0 {

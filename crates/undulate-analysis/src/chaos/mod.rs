@@ -42,6 +42,32 @@ pub use zero_one::ZeroOne;
 /// The 0-1 test's `K` above which a series is called not regular.
 pub const ZERO_ONE_CHAOS: f64 = 0.8;
 
+/// The rise (e-foldings after the first step) a divergence curve without a straight stretch
+/// needs before the 0-1 test and the surrogates may call it chaos: the panel's maps without
+/// one rise by 2.7-4.6, the model's jittery periodic detector series by 0.3-1.9.
+pub const FALLBACK_RISE: f64 = 2.0;
+
+/// Whether Rosenstein's curve rises by [`FALLBACK_RISE`] e-foldings after its first step and
+/// reaches within [`crate::scaling::MIXING_GAP`] of the level of unrelated points (or of
+/// unrelated points at the same phase, where lower).
+fn mixes(l: &SeriesEstimate) -> bool {
+    let finite: Vec<f64> = l
+        .divergence
+        .iter()
+        .copied()
+        .take_while(|v| v.is_finite())
+        .collect();
+    if finite.len() < 2 {
+        return false;
+    }
+    let top = finite[1..]
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    top - finite[1] >= FALLBACK_RISE
+        && top >= l.random_level.min(l.phase_level) - crate::scaling::MIXING_GAP
+}
+
 /// Settings of [`analyze`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ChaosOptions {
@@ -196,12 +222,14 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
             ),
         ),
         // No straight stretch of Rosenstein's curve: with two positive exponents, or a map whose
-        // neighbours mix within a few steps, its rise bends from the start. The independent
-        // markers decide: the 0-1 test says the series is not regular, the surrogates that it is
+        // neighbours mix within a few steps, its rise bends from the start. If it still rises by
+        // FALLBACK_RISE e-foldings to where unrelated points are (a periodic signal with jitter
+        // or phase noise stays below one or the other), the independent markers decide: the 0-1 test says the series is not regular, the surrogates that it is
         // not linear noise. The exponent is Kantz's in his curve's scaling region (averaging a
         // neighbourhood, his curve bends less), else the spectrum's largest (local Jacobians
         // need no straight stretch, but noise inflates them more).
         _ if largest.scaling_region.is_none()
+            && mixes(&largest)
             && zero_one.k > ZERO_ONE_CHAOS
             && surrogates.rejected
             && (largest.kantz.scaling_region.is_some_and(|r| r.slope > 0.0)
