@@ -292,3 +292,46 @@ fn five_percent_noise() {
     check("logistic", &x, 1.0, &ex);
     assert!(bad.is_empty(), "{bad:?}");
 }
+
+/// The Van der Pol cycle (mu 1) driven by dynamical noise `sigma dW` on its velocity
+/// (Euler-Maruyama, steps of 0.001), sampled every `dt`: a limit cycle whose phase diffuses.
+fn noisy_van_der_pol(n: usize, dt: f64, sigma: f64, seed: u64) -> Vec<f64> {
+    let mut rng = Rng(seed);
+    let sub = (dt / 0.001).round() as usize;
+    let h = dt / sub as f64;
+    let (mut x, mut v) = (2.0f64, 0.0f64);
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n + 2000 {
+        if i >= 2000 {
+            out.push(x);
+        }
+        for _ in 0..sub {
+            let a = (1.0 - x * x) * v - x;
+            x += h * v;
+            v += h * a + sigma * h.sqrt() * rng.gauss();
+        }
+    }
+    out
+}
+
+#[test]
+#[ignore = "known failure: Van der Pol with dynamical (phase-diffusing) noise, sigma 0.3, is \
+            periodic at dt 0.05 but at dt 0.2 called chaotic by the fallback verdict (0.125 from \
+            the spectrum: no straight stretch, a rise of 2.07 e-foldings to the mixed level, \
+            K = 0.80, surrogates rejected); the model's noisy CPG posture does the same"]
+fn a_cycle_with_dynamical_noise_is_not_chaos() {
+    for dt in [0.05, 0.2] {
+        let x = noisy_van_der_pol(10_000, dt, 0.3, 11);
+        let r = analyze(&x, dt, &ChaosOptions::default()).unwrap();
+        println!(
+            "| Van der Pol, dynamical noise 0.3, dt {dt} | {} | {:.4} ({}) | K {:.2} | p {:.3} | {} |",
+            r.verdict,
+            r.lyapunov_max,
+            r.lyapunov_max_from,
+            r.zero_one.k,
+            r.surrogates.p_value,
+            r.reason
+        );
+        assert_ne!(r.verdict, "chaotic", "dt {dt}: {}", r.reason);
+    }
+}

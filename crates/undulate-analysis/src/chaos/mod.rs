@@ -16,9 +16,13 @@
 //! vectors are new (the estimator's noise verdict), or when the series cannot be told from its
 //! linear surrogates (a straight divergence of neighbours in coloured noise is not chaos);
 //! `"periodic / not chaotic"` when the divergence curve shows no exponential separation that
-//! mixes neighbours (a cycle or torus); `"chaotic"` when it does and the surrogates are rejected.
-//! The 0-1 test, the dimension, the spectrum and the recurrence measures are reported beside it,
-//! and the reason says where they disagree.
+//! mixes neighbours (a cycle or torus); `"chaotic"` when it does and the surrogates are rejected,
+//! and also where the curve has no straight stretch at all but rises [`FALLBACK_RISE`]
+//! e-foldings to the level of unrelated points, the 0-1 test says not regular and the surrogates
+//! are rejected (the exponent then Kantz's, else the spectrum's: `lyapunov_max_from`). The
+//! dimension, the spectrum and the recurrence measures are reported beside it, and the reason
+//! says where they disagree. Before any of it the observation noise is estimated and, where it
+//! is high enough, reduced ([`noise`]); the surrogate test is of the series as given.
 
 pub mod dimension;
 pub mod multivariate;
