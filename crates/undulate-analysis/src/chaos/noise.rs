@@ -29,7 +29,7 @@
 //! `sigma sqrt(2 m)` of two noisy copies of one point. The pass is repeated with the level
 //! re-estimated, at most [`MAX_PASSES`] times, until the level is below [`MIN_LEVEL`].
 
-use crate::lyapunov::{DelayTree, TREE_MAX_DIM, dist, embed_len};
+use crate::lyapunov::{DelayTree, TREE_MAX_DIM, embed_len};
 use serde::Serialize;
 
 /// Reference points whose local fits estimate the level.
@@ -201,7 +201,6 @@ pub fn reduce_pass(x: &[f64], emb: usize, lag: usize, theiler: usize, r: f64) ->
         let s: f64 = found.iter().map(|&(_, j)| x[j + mid * lag]).sum::<f64>() + x[i + mid * lag];
         out[i + mid * lag] = s / (found.len() + 1) as f64;
     }
-    debug_assert!(dist(x, 0, 0, emb, lag) == 0.0);
     out
 }
 
