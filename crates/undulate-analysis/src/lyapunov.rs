@@ -932,7 +932,7 @@ pub fn false_neighbour_fraction(
 
 /// The checks every series estimate makes first: finite samples, `dt > 0`, at least ten
 /// samples, not constant. Returns the series' range `(lo, hi)`.
-fn check_series(x: &[f64], dt: f64) -> Result<(f64, f64), LyapunovError> {
+pub(crate) fn check_series(x: &[f64], dt: f64) -> Result<(f64, f64), LyapunovError> {
     let n = x.len();
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Err(LyapunovError::Input(format!(
@@ -1177,6 +1177,12 @@ pub struct SeriesEstimate {
     /// the noise floor). Each reference point is paired with its nearest neighbour at least this
     /// far away.
     pub min_separation: f64,
+    /// Mean log distance of unrelated points (pairs a third of the series apart): the level a
+    /// chaotic curve mixes up to.
+    pub random_level: f64,
+    /// The same at the same phase of the oscillation (phase-coherent chaos mixes only up to
+    /// it).
+    pub phase_level: f64,
     /// How separations were measured: `"plain"` (a map), `"aligned"` (a sampled flow: each
     /// neighbour followed from its closest approach between samples) or `"transverse"` (a
     /// phase-coherent oscillation: across the orbit only).
@@ -1374,7 +1380,6 @@ pub fn estimate_series(
     dt: f64,
     opts: &SeriesOptions,
 ) -> Result<SeriesEstimate, LyapunovError> {
-    let n = x.len();
     let (lo, hi) = check_series(x, dt)?;
     if let Some(t) = opts.trajectory_len.filter(|&t| t < 2) {
         return Err(LyapunovError::Input(format!(
@@ -1417,6 +1422,66 @@ pub fn estimate_series(
         Some(e) => (e, "given", Vec::new()),
         None => crate::embedding::choose_emb_dim(x, lag, min_tsep),
     };
+    let fresh = (emb - 1) * lag + 1;
+    estimate_embedded(
+        x,
+        dt,
+        opts,
+        (lo, hi),
+        Chosen {
+            emb,
+            emb_from,
+            false_neighbours,
+            lag,
+            lag_from,
+            min_tsep,
+            min_tsep_from,
+            step: lag,
+            fresh,
+        },
+    )
+}
+
+/// The embedding [`estimate_embedded`] works on, each choice with the rule that made it.
+pub(crate) struct Chosen {
+    /// Coordinates of a point.
+    pub emb: usize,
+    pub emb_from: &'static str,
+    pub false_neighbours: Vec<f64>,
+    /// Index distance between the coordinates of a point (for a scalar series its delay; for
+    /// the column-major points of [`crate::chaos::multivariate`] the number of points).
+    pub lag: usize,
+    pub lag_from: &'static str,
+    pub min_tsep: usize,
+    pub min_tsep_from: &'static str,
+    /// The delay in time steps (samples) between a point's coordinates: above one, the series
+    /// is a sampled flow (separations aligned, local slopes over [`SPAN_DELAYS`] delays).
+    pub step: usize,
+    /// The first step at which no coordinate is one the neighbours were chosen on.
+    pub fresh: usize,
+}
+
+/// [`estimate_series`] after the embedding is chosen: point `i` has the coordinates
+/// `x[i + d lag]`, `d < emb`, and point `i + 1` is one sample later.
+pub(crate) fn estimate_embedded(
+    x: &[f64],
+    dt: f64,
+    opts: &SeriesOptions,
+    (lo, hi): (f64, f64),
+    c: Chosen,
+) -> Result<SeriesEstimate, LyapunovError> {
+    let Chosen {
+        emb,
+        emb_from,
+        false_neighbours,
+        lag,
+        lag_from,
+        min_tsep,
+        min_tsep_from,
+        step: delay_step,
+        fresh,
+    } = c;
+    let n = x.len();
     let m = embed_len(n, emb, lag).ok_or_else(|| {
         LyapunovError::Input(format!(
             "{n} samples cannot be embedded with emb_dim {emb} and lag {lag}"
@@ -1450,13 +1515,12 @@ pub fn estimate_series(
     // replaced, so this is at least the noise floor; Rosenstein's pairs are then each reference
     // point's nearest neighbour at least that far away, which start above the floor and grow
     // from the first steps (module docs).
-    let fresh = (emb - 1) * lag + 1;
     // With a delay above one sample, one step on already replaces every coordinate by a sample
     // the neighbours were not chosen on (the coordinates are `lag` apart); with delay 1 that
     // takes `fresh` steps. Measuring the floor at the first such step keeps a clean flow's pairs
     // near their own nearest-neighbour distance instead of where they have drifted to after
     // `(emb - 1) lag` steps, which on weak chaos (Rössler) leaves too little of the linear range.
-    let floor_at = if lag > 1 { 1 } else { fresh };
+    let floor_at = if delay_step > 1 { 1 } else { fresh };
     let min_separation = rosenstein_curve(x, emb, lag, m, &refs, &nb, floor_at + 1)[floor_at].exp();
     let min_separation = if min_separation.is_finite() {
         min_separation
@@ -1507,7 +1571,7 @@ pub fn estimate_series(
             }
         }
     };
-    let mut sep = if lag > 1 {
+    let mut sep = if delay_step > 1 {
         Separation::Aligned
     } else {
         Separation::Plain
@@ -1526,7 +1590,7 @@ pub fn estimate_series(
         .take_while(|v| v.is_finite())
         .fold(f64::NEG_INFINITY, f64::max);
     let gap = crate::scaling::MIXING_GAP;
-    if lag > 1 && top < random_level - gap && top >= phase_level - gap {
+    if delay_step > 1 && top < random_level - gap && top >= phase_level - gap {
         sep = Separation::Transverse;
         (traj_len, traj_from, divergence) = follow(sep);
     }
@@ -1534,7 +1598,11 @@ pub fn estimate_series(
     // local slopes over one delay swing by +-35% about the straight rise), so there local
     // slopes are taken over SPAN_DELAYS delays, about one period of that rotation (the first
     // minimum of the mutual information falls near a quarter of it); a map (delay 1) keeps one.
-    let span = if lag > 1 { SPAN_DELAYS * lag } else { lag };
+    let span = if delay_step > 1 {
+        SPAN_DELAYS * delay_step
+    } else {
+        delay_step
+    };
     let region = crate::scaling::scaling_region(&divergence, opts.slope_tolerance, span);
     let (verdict, verdict_reason) = crate::scaling::verdict(
         &divergence,
@@ -1615,6 +1683,8 @@ pub fn estimate_series(
         divergence,
         trajectories: refs.len(),
         min_separation,
+        random_level,
+        phase_level,
         separation: sep.name(),
         kantz,
         estimators_agree,
