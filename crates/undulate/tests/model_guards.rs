@@ -139,6 +139,40 @@ fn special_files_are_refused_at_once() {
         let (ok, _, err) = run_within(&["model", "check", p], Duration::from_secs(20));
         assert!(!ok && err.contains("not a regular file"), "{p}: {err}");
     }
+    // Every other input a command reads goes through the same check: a recording, a series, a
+    // sweep or fit spec, an oscilloscope capture, a NeuroML document.
+    let fifo_as = |ext: &str| {
+        let p = dir.path().join(format!("input.{ext}"));
+        let made = Command::new("mkfifo").arg(&p).status();
+        made.is_ok_and(|s| s.success())
+            .then(|| p.display().to_string())
+    };
+    let (wcon, zip, csv, toml, nml) = (
+        fifo_as("wcon"),
+        fifo_as("zip"),
+        fifo_as("csv"),
+        fifo_as("toml"),
+        fifo_as("net.nml"),
+    );
+    let (Some(wcon), Some(zip), Some(csv), Some(toml), Some(nml)) = (wcon, zip, csv, toml, nml)
+    else {
+        eprintln!("SKIPPED the other inputs: mkfifo is not available");
+        return;
+    };
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["analyze", "--recording", &wcon],
+        vec!["analyze", "--recording", &zip],
+        vec!["lyapunov", "--series", &csv, "--column", "x"],
+        vec!["chaos", "--series", &csv, "--column", "x"],
+        vec!["lyapunov", "--series", "/dev/zero", "--column", "x"],
+        vec!["sweep", &toml],
+        vec!["fit", &toml],
+        vec!["model", "import", &nml],
+    ];
+    for case in &cases {
+        let (ok, _, err) = run_within(case, Duration::from_secs(20));
+        assert!(!ok && err.contains("not a regular file"), "{case:?}: {err}");
+    }
 }
 
 #[test]
