@@ -166,6 +166,11 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
         if *generic != "solver.max_steps" {
             sets.push("solver.max_steps=200000".into());
         }
+        // The model's own wall-time budget, within this test's: a run the step budget does not
+        // end must end on it, with its error.
+        if *generic != "solver.max_wall_seconds" {
+            sets.push("solver.max_wall_seconds=30".into());
+        }
         // The key under test comes last, so it is the one an error names.
         sets.extend(set.iter().cloned());
         let set_args: Vec<String> = sets
@@ -196,10 +201,12 @@ fn model_check_and_simulate_agree_on_every_key_at_its_extremes() {
             s.stderr
         );
         if c.ok {
-            // A solve may still fail, but only as a solver fails: on its step budget, or with
-            // a state that blew up under a loose error control; in one line.
+            // A solve may still fail, but only as a solver fails: on its step or wall-time
+            // budget, or with a state that blew up under a loose error control; in one line.
             assert!(
-                s.ok || s.stderr.contains("step") || s.stderr.contains("non-finite"),
+                s.ok || s.stderr.contains("step")
+                    || s.stderr.contains("wall-time budget")
+                    || s.stderr.contains("non-finite"),
                 "model check accepts {case}, simulate fails otherwise than a solver fails: {}",
                 s.stderr
             );
