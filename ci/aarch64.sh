@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The bit-identity claim on a second architecture: builds the tests of undulate-core,
 # undulate-analysis and undulate-sweep for aarch64 (Linux, glibc) and runs them under qemu-user,
-# the fixed fingerprints of crates/undulate-sweep/tests/same_bits_everywhere.rs included.
+# the fixed fingerprints of crates/undulate-sweep/tests/it/same_bits_everywhere.rs included.
 #
 # Needs rustup's aarch64-unknown-linux-gnu target (added here when missing), Debian's
 # gcc-aarch64-linux-gnu and libc6-dev-arm64-cross (the linker and the target's C library) and
@@ -62,11 +62,11 @@ if [ "${1:-}" = --no-run ]; then
   exit 0
 fi
 echo "aarch64 tests under $(qemu-aarch64 --version | head -1)"
-# The chaos toolkit's known-answer panel (tests/chaos_panel.rs) checks accuracy, not bits, and
+# The chaos toolkit's known-answer panel (tests/it/chaos_panel.rs) checks accuracy, not bits, and
 # takes minutes natively: it runs on x86-64 only, not again under emulation.
 panel=(lorenz_fine lorenz_coarse rossler_fine_clean rossler_fine_noisy rossler_coarse_clean
   rossler_coarse_noisy funnel_fine funnel_coarse henon logistic logistic_long_noisy ikeda
   hyperchaos_spectrum hyperchaos_verdict cycles_and_tori_are_not_chaos noise_is_noise)
 skips=()
-for t in "${panel[@]}"; do skips+=(--skip "$t"); done
+for t in "${panel[@]}"; do skips+=(--skip "chaos_panel::$t"); done
 "${build[@]}" -- --exact "${skips[@]}" "$@"

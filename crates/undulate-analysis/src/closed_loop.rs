@@ -13,7 +13,7 @@
 //!   second trajectory's motion written relative to the first; [`benettin`]'s renormalisation
 //!   of `u` to unit length is the rescaling of the separation.
 //!
-//! The two agree where the exponent is well defined; `tests/closed_loop_lyapunov.rs` checks them
+//! The two agree where the exponent is well defined; `tests/it/closed_loop_lyapunov.rs` checks them
 //! against each other on a small closed loop and against the Lorenz system's known exponent.
 //!
 //! [`benettin`]: crate::lyapunov::benettin

@@ -24,8 +24,8 @@
 //! samples there) and refine on a cubic through exact slopes, so they find the same firings;
 //! the times differ by the two interpolants' errors: the sampled cubic spans 0.5 time units (the
 //! sweeps' metrics grid), the step's about 0.2, against a firing's upstroke of a few time units.
-//! How close the two paths are is asserted by `tests/online_metrics.rs` (and `undulate-sweep`'s
-//! `tests/online_rows.rs`), within the sweep-against-`analyze` test's tolerances; the figures
+//! How close the two paths are is asserted by `tests/it/online_metrics.rs` (and `undulate-sweep`'s
+//! `tests/it/online_rows.rs`), within the sweep-against-`analyze` test's tolerances; the figures
 //! measured are in `docs/perf/2026-12-18-online-metrics.md`.
 //!
 //! ```

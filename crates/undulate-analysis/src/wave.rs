@@ -1055,7 +1055,7 @@ fn harmonic_bending(
 /// Kernels wider than this (in samples) are applied to the whole series at once (the filter's
 /// FFT path) rather than summed directly at the sampled points. Narrower ones keep the direct
 /// sums, whose bits are the same on every architecture (the fingerprints of
-/// `crates/undulate-sweep/tests/same_bits_everywhere.rs` hold under qemu on aarch64 too).
+/// `crates/undulate-sweep/tests/it/same_bits_everywhere.rs` hold under qemu on aarch64 too).
 const WIDE_KERNEL: usize = 16 * undulate_body::filter::FFT_RADIUS;
 
 /// For an unlocked chain: the bending amplitude of the filtered drive in the window, directly. No

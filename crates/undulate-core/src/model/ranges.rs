@@ -5,7 +5,7 @@
 //! numeric key without a range cannot slip through (a unit test walks models of every kind and
 //! fails on a number whose key has none). The bounds are physical: a value outside is no
 //! worm, neuron or circuit anyone builds, and the extremes of the ranges still solve within the
-//! solver's step budget (the property test `tests/model_ranges.rs` of the `undulate` crate runs
+//! solver's step budget (the property test `tests/it/model_ranges.rs` of the `undulate` crate runs
 //! them). A range is one line of the error: key, value and range.
 
 use super::{Violation, fmt_f, violation};

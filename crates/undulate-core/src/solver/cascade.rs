@@ -18,7 +18,7 @@
 //! potentials cross), and puts the input's error under the block's own error control.
 //!
 //! The result is the same model to the tolerance, not the same bits as the whole-system path
-//! (`tests/cascade.rs` compares both with the SciPy reference). Every instruction-set path gives
+//! (`tests/it/cascade.rs` compares both with the SciPy reference). Every instruction-set path gives
 //! the same bits, as the whole-system path does.
 //!
 //! A network of one block keeps the whole-system path.

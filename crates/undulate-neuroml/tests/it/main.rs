@@ -1,0 +1,4 @@
+//! The NeuroML crate's integration tests: one binary (the crate graph is linked once), one module per
+//! subject.
+
+mod roundtrip;
