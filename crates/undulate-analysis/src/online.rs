@@ -90,6 +90,10 @@ impl OnlineFirings {
     /// hysteresis` arms, and an armed `x0 < threshold <= x1` is a firing, refined on the step's
     /// cubic Hermite interpolant and counted from `t_min` on.
     #[inline]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "one step's ends: times, values and slopes"
+    )]
     pub fn step_neuron(&mut self, k: usize, t0: f64, t1: f64, x0: f64, x1: f64, m0: f64, m1: f64) {
         let armed = u32::from(self.armed[k]);
         let (finite, low, cross) = Levels::of(self.threshold, self.low).bits(x0, x1);

@@ -106,14 +106,14 @@ impl WaveOptions {
                 return bad(key, value, "must not be negative");
             }
         }
-        if let Some(t) = self.t_min {
-            if !(t.is_finite() && t >= t_start && t < t_end) {
-                return bad(
-                    "t_min",
-                    t,
-                    &format!("must lie in the run, {t_start} <= t_min < {t_end}"),
-                );
-            }
+        if let Some(t) = self.t_min
+            && !(t.is_finite() && t >= t_start && t < t_end)
+        {
+            return bad(
+                "t_min",
+                t,
+                &format!("must lie in the run, {t_start} <= t_min < {t_end}"),
+            );
         }
         Ok(())
     }
@@ -730,6 +730,10 @@ impl WaveMetrics {
     ///
     /// The bending metrics read the potentials (the filtered drive needs the waveform, not only
     /// its firings). Never panics. `isa` as in [`WaveMetrics::from_run_on`].
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "a run's parts, as `from_run_on` unpacks them"
+    )]
     pub fn from_firings_on(
         isa: Isa,
         names: &[String],
@@ -748,7 +752,7 @@ impl WaveMetrics {
             .collect();
         let neurons: Vec<NeuronPeriod> = (0..n)
             .map(|k| {
-                let (period, jitter) = period_of(&fire[k]);
+                let (period, jitter) = period_of(fire[k]);
                 NeuronPeriod {
                     name: names[k].clone(),
                     firings: fire[k].len(),
@@ -792,7 +796,7 @@ impl WaveMetrics {
             let (rv, rd) = (ratio(iv), ratio(id));
             let antiphase = match (iv, id, iv.and_then(|i| out.neurons[i].period)) {
                 (Some(a), Some(b), Some(p)) => {
-                    relative_phase(&fire[a], &fire[b], p).map(|(m, _)| m.rem_euclid(1.0))
+                    relative_phase(fire[a], fire[b], p).map(|(m, _)| m.rem_euclid(1.0))
                 }
                 _ => None,
             };
@@ -801,7 +805,7 @@ impl WaveMetrics {
             let (segment, jitter) = match (k, iv, period) {
                 (0, Some(_), Some(_)) => (Some(0.0), Some(0.0)),
                 (_, Some(a), Some(p)) if k > 0 => match pairs_idx[k - 1].0 {
-                    Some(prev) => relative_phase(&fire[prev], &fire[a], p)
+                    Some(prev) => relative_phase(fire[prev], fire[a], p)
                         .map_or((None, None), |(m, s)| (Some(m * p), Some(s))),
                     None => (None, None),
                 },
@@ -810,7 +814,7 @@ impl WaveMetrics {
             let near_one =
                 |r: Option<f64>| r.is_some_and(|r| (r - 1.0).abs() <= opts.lock_tolerance);
             let dorsal_steady = match (iv, id, period) {
-                (Some(a), Some(b), Some(p)) => relative_phase(&fire[a], &fire[b], p)
+                (Some(a), Some(b), Some(p)) => relative_phase(fire[a], fire[b], p)
                     .is_some_and(|(_, s)| s <= opts.jitter_tolerance),
                 _ => false,
             };
@@ -849,18 +853,18 @@ impl WaveMetrics {
                 .iter()
                 .map(|p| p.lag.unwrap_or(f64::NAN))
                 .collect();
-            if n_pairs >= 2 && lags.iter().all(|l| l.is_finite()) {
-                if let Some(s) = slope_of(&pos, &lags) {
-                    if s != 0.0 {
-                        out.wave_direction = if s > 0.0 {
-                            WaveDirection::HeadToTail
-                        } else {
-                            WaveDirection::TailToHead
-                        };
-                        out.wave_speed = Some(1.0 / s.abs());
-                        out.neural_wavelength_body_lengths = Some(p / s.abs());
-                    }
-                }
+            if n_pairs >= 2
+                && lags.iter().all(|l| l.is_finite())
+                && let Some(s) = slope_of(&pos, &lags)
+                && s != 0.0
+            {
+                out.wave_direction = if s > 0.0 {
+                    WaveDirection::HeadToTail
+                } else {
+                    WaveDirection::TailToHead
+                };
+                out.wave_speed = Some(1.0 / s.abs());
+                out.neural_wavelength_body_lengths = Some(p / s.abs());
             }
             harmonic_bending(
                 isa,

@@ -120,6 +120,10 @@ impl GaussianFilter {
             }
         } else {
             let (ii, ni) = (i as i64, n as i64);
+            #[allow(
+                clippy::needless_range_loop,
+                reason = "`j` is the offset as well as the index of `w`"
+            )]
             for j in 1..=r {
                 let j64 = j as i64;
                 acc += (x[reflect(ii + j64, ni)] + x[reflect(ii - j64, ni)]) * w[j];

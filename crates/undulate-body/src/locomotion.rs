@@ -647,7 +647,7 @@ mod tests {
             let mut p = vec![[0.0, 0.0]];
             for i in 0..60 {
                 let x = i as f64 / 60.0;
-                th = s * (0.4 + 1.2 * (2.0 * PI * (1.3 * x - t)).cos()) / 60.0 + th;
+                th += s * (0.4 + 1.2 * (2.0 * PI * (1.3 * x - t)).cos()) / 60.0;
                 let q = p[i];
                 p.push([q[0] + th.cos() / 60.0, q[1] + th.sin() / 60.0]);
             }
@@ -695,8 +695,10 @@ mod tests {
         assert!((w.ratio() - 5.2 / 3.3).abs() < 1e-12);
         let h = Environment::from_medium(0.5);
         assert!((h.c_normal - 0.5 * (128e-3 + 5.2e-6)).abs() < 1e-15);
-        let mut cfg = EnvironmentConfig::default();
-        cfg.medium = 1.5;
+        let mut cfg = EnvironmentConfig {
+            medium: 1.5,
+            ..Default::default()
+        };
         assert!(
             Environment::from_config(&cfg)
                 .unwrap_err()

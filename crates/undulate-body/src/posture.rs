@@ -238,6 +238,7 @@ impl Skeleton {
         let r = self.half_widths(width);
         let mut left = Vec::with_capacity(n);
         let mut right = Vec::with_capacity(n);
+        #[allow(clippy::needless_range_loop, reason = "`i` indexes its neighbours too")]
         for i in 0..n {
             let a = self.points[i.saturating_sub(1)];
             let b = self.points[(i + 1).min(n - 1)];
@@ -376,14 +377,18 @@ mod tests {
         let b = body(3);
         let th = b.angles(&[1.0, 2.0, -1.0]).unwrap();
         assert_eq!(th, vec![0.5, 1.5, 1.0]);
-        let mut cfg = BodyConfig::default();
-        cfg.remove_heading = true;
+        let cfg = BodyConfig {
+            remove_heading: true,
+            ..Default::default()
+        };
         let b = Body::new(&cfg, 3).unwrap();
         let th = b.angles(&[1.0, 2.0, -1.0]).unwrap();
         assert!(th.iter().sum::<f64>().abs() < 1e-15);
         // resampled resolution: twice the segments, same total turn
-        let mut cfg = BodyConfig::default();
-        cfg.segments = 6;
+        let cfg = BodyConfig {
+            segments: 6,
+            ..Default::default()
+        };
         let b = Body::new(&cfg, 3).unwrap();
         let th = b.angles(&[1.0, 2.0, -1.0]).unwrap();
         assert_eq!(th.len(), 6);

@@ -148,6 +148,7 @@ fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
         b.swap(c, p);
         for r in c + 1..3 {
             let f = a[r][c] / a[c][c];
+            #[allow(clippy::needless_range_loop, reason = "`k` indexes two rows")]
             for k in c..3 {
                 a[r][k] -= f * a[c][k];
             }

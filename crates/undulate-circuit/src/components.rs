@@ -174,6 +174,6 @@ mod tests {
                 "v = {v}: {i} vs {shockley}"
             );
         }
-        assert_eq!(d.current(0.0).abs() < 1e-20, true);
+        assert!(d.current(0.0).abs() < 1e-20);
     }
 }

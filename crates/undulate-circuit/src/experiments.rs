@@ -56,7 +56,7 @@ fn run(
     )
 }
 
-fn tail<'a>(tr: &'a CircuitTrace, k: usize, from: f64) -> (&'a [f64], &'a [f64]) {
+fn tail(tr: &CircuitTrace, k: usize, from: f64) -> (&[f64], &[f64]) {
     let i = tr.t.partition_point(|&t| t < from);
     (&tr.t[i..], &tr.v[k][i..])
 }
@@ -618,6 +618,7 @@ pub fn head(
                 .zip(&tr.v[0])
                 .zip(&tr.v[1])
                 .filter(|((x, _), _)| **x <= 3.0 * p0.period_s);
+        #[allow(clippy::type_complexity, reason = "two channels' (time, volts) points")]
         let (s0, s1): (Vec<(f64, f64)>, Vec<(f64, f64)>) = start
             .map(|((x, a), b)| ((x * 1e3, *a), (x * 1e3, *b)))
             .unzip();

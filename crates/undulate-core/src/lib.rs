@@ -63,7 +63,7 @@ pub struct Run {
 #[derive(Debug, thiserror::Error)]
 pub enum SimulateError {
     /// The model is inconsistent.
-    #[error("{}: {}: {}", .0.key, .0.value, .0.reason)]
+    #[error(transparent)]
     Model(model::Violation),
     /// The solve failed.
     #[error(transparent)]

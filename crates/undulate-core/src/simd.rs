@@ -393,42 +393,45 @@ mod tests {
         let b: Lane = [1.5, 0.0, -0.0, 2.0, -1e-300, 1.0 / 3.0, 1e-10, -5.5];
         /// # Safety
         /// The CPU must run `V`.
-        #[allow(unsafe_op_in_unsafe_fn)]
         unsafe fn run<V: Simd>(a: &Lane, b: &Lane) -> Vec<Lane> {
-            let (x, y) = (V::load(a), V::load(b));
-            let ops = [
-                x.add(y),
-                x.sub(y),
-                x.mul(y),
-                x.div(y),
-                x.max(y),
-                x.min(y),
-                x.abs(),
-                V::splat(0.1).mul(x).add(y),
-                V::select(
-                    V::load(&[0.0, 1.0, -0.0, f64::NAN, 2.0, 0.0, 1.0, 0.0]),
-                    x,
-                    y,
-                ),
-            ];
-            let mut out: Vec<Lane> = ops
-                .iter()
-                .map(|v| {
-                    let mut o = [0.0; LANES];
-                    v.store(&mut o);
-                    o
-                })
-                .collect();
-            let nan = V::load(&[f64::NAN, 0.0, 1.0, 0.0, f64::NAN, -1.0, 0.0, 0.0]);
-            for m in [
-                x.not_greater(y),
-                y.not_greater(x),
-                x.not_greater(nan),
-                nan.not_greater(y),
-            ] {
-                out.push(std::array::from_fn(|l| ((m >> l) & 1) as f64));
+            // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+            // unsafe calls below require.
+            unsafe {
+                let (x, y) = (V::load(a), V::load(b));
+                let ops = [
+                    x.add(y),
+                    x.sub(y),
+                    x.mul(y),
+                    x.div(y),
+                    x.max(y),
+                    x.min(y),
+                    x.abs(),
+                    V::splat(0.1).mul(x).add(y),
+                    V::select(
+                        V::load(&[0.0, 1.0, -0.0, f64::NAN, 2.0, 0.0, 1.0, 0.0]),
+                        x,
+                        y,
+                    ),
+                ];
+                let mut out: Vec<Lane> = ops
+                    .iter()
+                    .map(|v| {
+                        let mut o = [0.0; LANES];
+                        v.store(&mut o);
+                        o
+                    })
+                    .collect();
+                let nan = V::load(&[f64::NAN, 0.0, 1.0, 0.0, f64::NAN, -1.0, 0.0, 0.0]);
+                for m in [
+                    x.not_greater(y),
+                    y.not_greater(x),
+                    x.not_greater(nan),
+                    nan.not_greater(y),
+                ] {
+                    out.push(std::array::from_fn(|l| ((m >> l) & 1) as f64));
+                }
+                out
             }
-            out
         }
         // Bit for bit, except that NaN payloads (which the hardware and constant folding choose
         // differently, and which nothing reads) count as one value.

@@ -798,6 +798,10 @@ rectified = false
         for trial in 0..200 {
             let ym: Vec<f64> = (0..2 * m)
                 .map(|i| {
+                    #[allow(
+                        clippy::approx_constant,
+                        reason = "an arbitrary multiplier, not 1/sqrt(2)"
+                    )]
                     let x = ((i * 31 + trial * 17) as f64 * 0.7071).sin();
                     if i == 2 { -1.5 + 0.1 * x } else { x }
                 })

@@ -205,7 +205,7 @@ fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Simulated, Stri
         let network = match Network::from_model(model) {
             Ok(n) => n,
             Err(v) => {
-                out[i] = Some(Err(format!("{}: {}: {}", v.key, v.value, v.reason)));
+                out[i] = Some(Err(v.to_string()));
                 continue;
             }
         };

@@ -579,7 +579,7 @@ pub fn run_observed(
             .iter()
             .map(|(k, f)| (k.iter().map(|b| f64::from_bits(*b)).collect(), *f))
             .collect();
-        all.sort_by(|a, b| bits(&a.0).cmp(&bits(&b.0)));
+        all.sort_by_key(|a| bits(&a.0));
         let ck = Checkpoint {
             spec_fingerprint: spec.fingerprint(),
             spec: spec.origin.clone(),

@@ -903,8 +903,7 @@ pub fn numeric_keys(model: &Model) -> Vec<String> {
 }
 
 fn check_channel(model: &Model, channel: &str) -> Result<(), String> {
-    let net = undulate_core::Network::from_model(model)
-        .map_err(|v| format!("{}: {}: {}", v.key, v.value, v.reason))?;
+    let net = undulate_core::Network::from_model(model).map_err(|v| v.to_string())?;
     let names: Vec<String> = net
         .neurons
         .iter()

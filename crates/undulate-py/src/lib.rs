@@ -378,12 +378,9 @@ impl PyModel {
             return Err(err);
         }
         match e {
-            undulate_body::BodyError::Simulate(undulate_core::SimulateError::Model(v)) => {
-                Err(ModelError::new_err(format!(
-                    "simulating {}: {}: {}: {}",
-                    self.source, v.key, v.value, v.reason
-                )))
-            }
+            undulate_body::BodyError::Simulate(undulate_core::SimulateError::Model(v)) => Err(
+                ModelError::new_err(format!("simulating {}: {v}", self.source)),
+            ),
             e => Err(SolveError::new_err(format!(
                 "simulating {}: {e}",
                 self.source
@@ -444,7 +441,7 @@ impl PyModel {
     fn _circuit_netlist(&self) -> PyResult<String> {
         use undulate_circuit::netlist::{model_transient, netlist};
         let net = undulate_circuit::network::CircuitNetwork::from_model(&self.model)
-            .map_err(|v| ModelError::new_err(format!("{}: {}: {}", v.key, v.value, v.reason)))?;
+            .map_err(|v| ModelError::new_err(v.to_string()))?;
         let tr = model_transient(&net, &self.model, "undulate_circuit.data");
         let p = self.provenance();
         let title = format!(

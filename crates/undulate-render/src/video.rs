@@ -416,6 +416,10 @@ impl Drop for Mp4Pipe {
 
 /// Frames at `fps` as an infinitely looping GIF, written atomically; each frame comes from
 /// `frame(i)` and, when `mp4` is given, goes to ffmpeg too. Returns the number of frames.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the two outputs and the frames' size, count and rate"
+)]
 pub fn write_video(
     gif_path: &Path,
     width: u32,

@@ -245,10 +245,7 @@ pub fn simulate(r: &Resolved, watch: &Watch) -> Result<undulate_body::Simulated,
     use undulate_core::solver::SolveError;
     undulate_body::simulate_observed(&r.model, watch).map_err(|e| match e {
         undulate_body::BodyError::Simulate(SimulateError::Model(v)) => {
-            ApiError::unprocessable(format!(
-                "simulating {}: {}: {}: {}",
-                r.source, v.key, v.value, v.reason
-            ))
+            ApiError::unprocessable(format!("simulating {}: {v}", r.source))
         }
         undulate_body::BodyError::Simulate(SimulateError::Solve(SolveError::Stopped { t })) => {
             if watch.ticket.cancelled() {

@@ -178,7 +178,7 @@ fn prepare(
     };
     let net = match Network::from_model(&model) {
         Ok(n) => n,
-        Err(v) => return Err((point, format!("{}: {}: {}", v.key, v.value, v.reason))),
+        Err(v) => return Err((point, v.to_string())),
     };
     let lesioned = match point.lesion {
         None => Lesioned {
@@ -382,10 +382,7 @@ fn stream_rows(
                     }
                 };
                 let mut aside: std::collections::VecDeque<(usize, Prepared)> = Default::default();
-                loop {
-                    let Some((j, p)) = aside.pop_front().or_else(|| pull(&mut cache)) else {
-                        break;
-                    };
+                while let Some((j, p)) = aside.pop_front().or_else(|| pull(&mut cache)) {
                     let Some((member, key)) = ensemble_kind(spec, &p) else {
                         send(j, single_row(spec, schema, &p));
                         continue;
@@ -442,6 +439,10 @@ fn stream_rows(
                                     let t = std::mem::take(&mut times);
                                     let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
                                     send(j, row_of(spec, schema, &p, &traj));
+                                    #[allow(
+                                        clippy::unnecessary_literal_unwrap,
+                                        reason = "`row_of` takes the solve's result, here a success"
+                                    )]
                                     let (t, columns) = traj.expect("ok").into_parts();
                                     times = t;
                                     Some(columns)

@@ -733,8 +733,7 @@ impl Spec {
                 }
             }
         }
-        let net = undulate_core::Network::from_model(&base)
-            .map_err(|v| cx.err(format!("{}: {}: {}", v.key, v.value, v.reason)))?;
+        let net = undulate_core::Network::from_model(&base).map_err(|v| cx.err(v.to_string()))?;
         for l in &self.lesions {
             l.apply(&net).map_err(|e| cx.err(e))?;
         }

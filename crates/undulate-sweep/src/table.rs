@@ -503,6 +503,10 @@ impl Table {
     }
 
     /// The schema of a Parquet file without reading its rows.
+    #[allow(
+        clippy::type_complexity,
+        reason = "the columns and the metadata, read together"
+    )]
     pub fn read_schema(
         path: &Path,
     ) -> Result<(Vec<(String, Kind)>, BTreeMap<String, String>), TableError> {

@@ -222,6 +222,7 @@ mod tests {
     #[test]
     fn points_on_a_circle_are_one_dimensional() {
         // An irrational rotation fills the circle uniformly: D2 = 1 in any embedding.
+        #[allow(clippy::approx_constant, reason = "an arbitrary rotation, not 2 pi")]
         let x: Vec<f64> = (0..8000)
             .map(|i| (i as f64 * 0.618_034 * 6.283).sin())
             .collect();

@@ -319,6 +319,7 @@ fn the_lane_detector_gives_each_run_the_scalar_detectors_bits() {
         let mut fired = 0;
         for (j, f) in from_lanes.iter().enumerate() {
             assert_eq!(f.len(), n);
+            #[allow(clippy::needless_range_loop, reason = "`k` indexes both runs' neurons")]
             for k in 0..n {
                 let (a, b) = (&f[k], &scalar[j].firings()[k]);
                 assert_eq!(a.len(), b.len(), "{isa:?} run {j} neuron {k}");

@@ -375,6 +375,10 @@ impl Source {
 
 /// One time point of one worm, in standard units, before merging.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(
+    clippy::type_complexity,
+    reason = "x and y coordinates side by side, as WCON lays them out"
+)]
 struct Point {
     t: f64,
     x: Vec<Option<f64>>,
@@ -1060,6 +1064,10 @@ impl UnitTable {
 
 /// A data record as written, in the file's units: the shapes checked.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(
+    clippy::type_complexity,
+    reason = "x and y coordinates side by side, as WCON lays them out"
+)]
 pub(crate) struct RawRecord {
     pub id: String,
     pub t: Vec<f64>,
@@ -1207,6 +1215,10 @@ pub(crate) fn raw_record(i: usize, r: &Value) -> Result<RawRecord, Fault> {
         }
         Ok(vals)
     };
+    #[allow(
+        clippy::type_complexity,
+        reason = "x and y coordinates side by side, as WCON lays them out"
+    )]
     let pair = |a: &str, b: &str| -> Result<Option<(Vec<Option<f64>>, Vec<Option<f64>>)>, Fault> {
         match (o.get(a), o.get(b)) {
             (None, None) => Ok(None),

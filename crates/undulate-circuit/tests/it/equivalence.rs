@@ -69,8 +69,10 @@ fn single_neuron_circuit_equals_mapped_model() {
 
 #[test]
 fn driven_pair_with_diode_equals_mapped_model() {
-    let mut cfg = CircuitConfig::default();
-    cfg.scale = CircuitScale::Breadboard;
+    let cfg = CircuitConfig {
+        scale: CircuitScale::Breadboard,
+        ..Default::default()
+    };
     let mut net = CircuitNetwork::empty(&cfg);
     net.add_unit("V0", 0.0);
     net.add_unit("V1", -3.2);
@@ -81,8 +83,10 @@ fn driven_pair_with_diode_equals_mapped_model() {
 #[test]
 fn inhibitory_pair_equals_mapped_model_both_diode_orientations() {
     for orientation in [InhibitoryDiode::OutOfDriven, InhibitoryDiode::IntoDriven] {
-        let mut cfg = CircuitConfig::default();
-        cfg.inhibitory_diode = orientation;
+        let cfg = CircuitConfig {
+            inhibitory_diode: orientation,
+            ..Default::default()
+        };
         let mut net = CircuitNetwork::empty(&cfg);
         net.add_unit("V0", 0.0);
         net.add_unit("D0", 0.0);

@@ -96,8 +96,10 @@ fn diode_coupled_pair_matches_ngspice() {
     if !have_ngspice() {
         return;
     }
-    let mut cfg = CircuitConfig::default();
-    cfg.scale = CircuitScale::Breadboard;
+    let cfg = CircuitConfig {
+        scale: CircuitScale::Breadboard,
+        ..Default::default()
+    };
     let mut net = CircuitNetwork::empty(&cfg);
     net.add_unit("V0", 0.0);
     net.add_unit("V1", -3.2);

@@ -101,11 +101,22 @@ impl Default for Model {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Location {
     /// A line of a model file.
-    Line { origin: String, line: usize },
+    Line {
+        /// The file, as named to the user.
+        origin: String,
+        /// Its line, from 1.
+        line: usize,
+    },
     /// A model file, line unknown.
-    File { origin: String },
+    File {
+        /// The file, as named to the user.
+        origin: String,
+    },
     /// A `--set` argument.
-    Set { arg: String },
+    Set {
+        /// The argument as given.
+        arg: String,
+    },
 }
 
 impl fmt::Display for Location {
@@ -204,7 +215,9 @@ fn clip_to(text: &str, keep: usize) -> std::borrow::Cow<'_, str> {
 }
 
 /// A range or reference problem found by [`Model::validate`], before it is given a [`Location`].
-#[derive(Debug, Clone, PartialEq)]
+/// Displays as `key: value: reason`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{key}: {value}: {reason}")]
 pub struct Violation {
     /// The dotted key.
     pub key: String,
@@ -715,7 +728,7 @@ impl Model {
                 return Err(violation(
                     key,
                     fmt_f(v),
-                    &format!("must be a positive number of {what}"),
+                    format!("must be a positive number of {what}"),
                 ));
             }
         }
@@ -886,7 +899,7 @@ fn unknown_key(key: &str, at: Location) -> ModelError {
             (p == generic_parent).then_some(l)
         })
         .collect();
-    let suggestion = closest(&leaf, siblings.into_iter()).map(|l| {
+    let suggestion = closest(&leaf, siblings).map(|l| {
         if parent.is_empty() {
             l.to_string()
         } else {

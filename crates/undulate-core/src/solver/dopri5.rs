@@ -154,7 +154,6 @@ impl Modes {
     /// (then `k1` must be evaluated again). Leaves `g(k1)` in `self.scratch`.
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
-    #[allow(unsafe_op_in_unsafe_fn)]
     #[inline(always)]
     unsafe fn switch_at_start<V: Simd>(
         &mut self,
@@ -164,61 +163,65 @@ impl Modes {
         atol: f64,
         rtol: f64,
     ) -> bool {
-        let nsw = self.nsw;
-        sw.switching(k1, flat_mut(&mut self.scratch, nsw));
-        // A bound on every kinked component's error scale, from the largest |y|: the vector test
-        // below uses it, and only the functions it cannot rule out get their own scale (a
-        // gather of the components at every step was 4% of a solve).
-        let mut y_max = V::splat(0.0);
-        for c in y {
-            y_max = y_max.max(V::load(c).abs());
-        }
-        let mut lanes = [0.0; W];
-        y_max.store(&mut lanes);
-        let bound = atol + rtol * lanes.iter().fold(0.0f64, |a, &b| a.max(b));
-        let y = flat(y, y.len() * W);
-        let (zero, twice) = (V::splat(0.0), V::splat(2.0 * SNAP_FRACTION));
-        let twice_bound = twice.mul(V::splat(bound));
-        let mut any = false;
-        for i in 0..self.sign.len() {
-            // With the mode's sign s: s r < 0 is moving towards (or further past) zero, which it
-            // reaches after s g / |r|: near if size (s g)^2 <= 2 SNAP_FRACTION scale |r|.
-            let r = V::load(&self.scratch[i]).sub(V::load(&self.g_zero[i]));
-            let s = V::load(&self.sign[i]);
-            let (sg, sr) = (s.mul(V::load(&self.g0[i])), s.mul(r));
-            let not_moving = zero.not_greater(sr);
-            let past = sg.not_greater(zero);
-            let may_be_near = V::load(&self.size[i])
-                .mul(sg)
-                .mul(sg)
-                .not_greater(twice_bound.mul(r.abs()));
-            let mut candidates = !not_moving & (past | may_be_near);
-            while candidates != 0 {
-                let l = candidates.trailing_zeros() as usize;
-                candidates &= candidates - 1;
-                let j = i * W + l;
-                let g = flat(&self.g0, nsw)[j];
-                let r = flat(&self.scratch, nsw)[j] - flat(&self.g_zero, nsw)[j];
-                let sg = if self.positive[j] { g } else { -g };
-                let scale = atol + rtol * y[self.component[j]].abs();
-                let size = flat(&self.size, nsw)[j];
-                if !(sg > 0.0) || size * sg * sg <= 2.0 * SNAP_FRACTION * scale * r.abs() {
-                    self.set(j, !self.positive[j]);
-                    any = true;
+        // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+        // unsafe calls below require.
+        unsafe {
+            let nsw = self.nsw;
+            sw.switching(k1, flat_mut(&mut self.scratch, nsw));
+            // A bound on every kinked component's error scale, from the largest |y|: the vector test
+            // below uses it, and only the functions it cannot rule out get their own scale (a
+            // gather of the components at every step was 4% of a solve).
+            let mut y_max = V::splat(0.0);
+            for c in y {
+                y_max = y_max.max(V::load(c).abs());
+            }
+            let mut lanes = [0.0; W];
+            y_max.store(&mut lanes);
+            let bound = atol + rtol * lanes.iter().fold(0.0f64, |a, &b| a.max(b));
+            let y = flat(y, y.len() * W);
+            let (zero, twice) = (V::splat(0.0), V::splat(2.0 * SNAP_FRACTION));
+            let twice_bound = twice.mul(V::splat(bound));
+            let mut any = false;
+            for i in 0..self.sign.len() {
+                // With the mode's sign s: s r < 0 is moving towards (or further past) zero, which it
+                // reaches after s g / |r|: near if size (s g)^2 <= 2 SNAP_FRACTION scale |r|.
+                let r = V::load(&self.scratch[i]).sub(V::load(&self.g_zero[i]));
+                let s = V::load(&self.sign[i]);
+                let (sg, sr) = (s.mul(V::load(&self.g0[i])), s.mul(r));
+                let not_moving = zero.not_greater(sr);
+                let past = sg.not_greater(zero);
+                let may_be_near = V::load(&self.size[i])
+                    .mul(sg)
+                    .mul(sg)
+                    .not_greater(twice_bound.mul(r.abs()));
+                let mut candidates = !not_moving & (past | may_be_near);
+                while candidates != 0 {
+                    let l = candidates.trailing_zeros() as usize;
+                    candidates &= candidates - 1;
+                    let j = i * W + l;
+                    let g = flat(&self.g0, nsw)[j];
+                    let r = flat(&self.scratch, nsw)[j] - flat(&self.g_zero, nsw)[j];
+                    let sg = if self.positive[j] { g } else { -g };
+                    let scale = atol + rtol * y[self.component[j]].abs();
+                    let size = flat(&self.size, nsw)[j];
+                    if !(sg > 0.0) || size * sg * sg <= 2.0 * SNAP_FRACTION * scale * r.abs() {
+                        self.set(j, !self.positive[j]);
+                        any = true;
+                    }
                 }
             }
+            if any {
+                sw.mode_coefficients(&self.positive, &mut self.coef);
+            }
+            any
         }
-        if any {
-            sw.mode_coefficients(&self.positive, &mut self.coef);
-        }
-        any
     }
 
     /// After a step from `y` to `ynew` with stages `k` passed the error test: where the
     /// switching functions crossed zero inside it, and what to do.
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
-    #[allow(unsafe_op_in_unsafe_fn, clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     unsafe fn crossings<V: Simd>(
         &mut self,
@@ -230,98 +233,103 @@ impl Modes {
         atol: f64,
         rtol: f64,
     ) -> Crossings {
-        let nsw = self.nsw;
-        sw.switching(ynew, flat_mut(&mut self.g1, nsw));
-        self.switch.fill(false);
-        self.theta.fill(1.0);
-        let mut first = 1.0f64;
-        let (mut end_rates_known, mut rates_known) = (false, false);
-        let zero = V::splat(0.0);
-        for i in 0..self.sign.len() {
-            // Crossed: the end is on the far side of zero for the mode (s g1 < 0).
-            let far = V::load(&self.sign[i]).mul(V::load(&self.g1[i]));
-            let mut crossed = !zero.not_greater(far);
-            while crossed != 0 {
-                let j = i * W + crossed.trailing_zeros() as usize;
-                crossed &= crossed - 1;
-                let (g0, g1) = (flat(&self.g0, nsw)[j], flat(&self.g1, nsw)[j]);
-                let positive = self.positive[j];
-                let start_side = |g: f64| if positive { g >= 0.0 } else { g <= 0.0 };
-                // Crossed just before the end (on the tangent at the end, `|g1| / |rate|` back):
-                // the mode switches there if that errs by at most SNAP_FRACTION of the scale.
-                if !end_rates_known {
-                    end_rates_known = true;
-                    sw.switching(flat(&k[7], n), flat_mut(&mut self.end_rates, nsw));
-                }
-                let r = flat(&self.end_rates, nsw)[j] - flat(&self.g_zero, nsw)[j];
-                let towards = if positive { r < 0.0 } else { r > 0.0 };
-                let scale = atol + rtol * ynew[self.component[j]].abs();
-                if towards
-                    && start_side(g0)
-                    && g1.abs() <= r.abs() * h
-                    && flat(&self.size, nsw)[j] * g1 * g1 <= 2.0 * SNAP_FRACTION * scale * r.abs()
-                {
-                    self.switch[j] = true;
-                    continue;
-                }
-                // Otherwise the step is redone to end on the first crossing, found on the dense
-                // output. A function already on the far side at the start (a switch due there
-                // was missed) is wrong all along.
-                let theta = if !start_side(g0) {
-                    0.0
-                } else {
-                    if !rates_known {
-                        rates_known = true;
-                        for (q, s) in [1usize, 3, 4, 5, 6, 7].into_iter().enumerate() {
-                            sw.switching(flat(&k[s], n), flat_mut(&mut self.scratch, nsw));
-                            let (g, z) = (flat(&self.scratch, nsw), flat(&self.g_zero, nsw));
-                            for jj in 0..nsw {
-                                self.stage_rates[jj][q] = g[jj] - z[jj];
+        // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+        // unsafe calls below require.
+        unsafe {
+            let nsw = self.nsw;
+            sw.switching(ynew, flat_mut(&mut self.g1, nsw));
+            self.switch.fill(false);
+            self.theta.fill(1.0);
+            let mut first = 1.0f64;
+            let (mut end_rates_known, mut rates_known) = (false, false);
+            let zero = V::splat(0.0);
+            for i in 0..self.sign.len() {
+                // Crossed: the end is on the far side of zero for the mode (s g1 < 0).
+                let far = V::load(&self.sign[i]).mul(V::load(&self.g1[i]));
+                let mut crossed = !zero.not_greater(far);
+                while crossed != 0 {
+                    let j = i * W + crossed.trailing_zeros() as usize;
+                    crossed &= crossed - 1;
+                    let (g0, g1) = (flat(&self.g0, nsw)[j], flat(&self.g1, nsw)[j]);
+                    let positive = self.positive[j];
+                    let start_side = |g: f64| if positive { g >= 0.0 } else { g <= 0.0 };
+                    // Crossed just before the end (on the tangent at the end, `|g1| / |rate|` back):
+                    // the mode switches there if that errs by at most SNAP_FRACTION of the scale.
+                    if !end_rates_known {
+                        end_rates_known = true;
+                        sw.switching(flat(&k[7], n), flat_mut(&mut self.end_rates, nsw));
+                    }
+                    let r = flat(&self.end_rates, nsw)[j] - flat(&self.g_zero, nsw)[j];
+                    let towards = if positive { r < 0.0 } else { r > 0.0 };
+                    let scale = atol + rtol * ynew[self.component[j]].abs();
+                    if towards
+                        && start_side(g0)
+                        && g1.abs() <= r.abs() * h
+                        && flat(&self.size, nsw)[j] * g1 * g1
+                            <= 2.0 * SNAP_FRACTION * scale * r.abs()
+                    {
+                        self.switch[j] = true;
+                        continue;
+                    }
+                    // Otherwise the step is redone to end on the first crossing, found on the dense
+                    // output. A function already on the far side at the start (a switch due there
+                    // was missed) is wrong all along.
+                    let theta = if !start_side(g0) {
+                        0.0
+                    } else {
+                        if !rates_known {
+                            rates_known = true;
+                            for (q, s) in [1usize, 3, 4, 5, 6, 7].into_iter().enumerate() {
+                                sw.switching(flat(&k[s], n), flat_mut(&mut self.scratch, nsw));
+                                let (g, z) = (flat(&self.scratch, nsw), flat(&self.g_zero, nsw));
+                                for jj in 0..nsw {
+                                    self.stage_rates[jj][q] = g[jj] - z[jj];
+                                }
                             }
                         }
-                    }
-                    let rates = self.stage_rates[j];
-                    // g is affine, so g(y(theta)) is the interpolant's weights applied to g's
-                    // values and rates.
-                    let at = |theta: f64| {
-                        let (cy, w) = dense_weights(theta, h);
-                        let mut g = g0 + cy * (g1 - g0);
-                        for q in 0..6 {
-                            g += w[q] * rates[q];
+                        let rates = self.stage_rates[j];
+                        // g is affine, so g(y(theta)) is the interpolant's weights applied to g's
+                        // values and rates.
+                        let at = |theta: f64| {
+                            let (cy, w) = dense_weights(theta, h);
+                            let mut g = g0 + cy * (g1 - g0);
+                            for q in 0..6 {
+                                g += w[q] * rates[q];
+                            }
+                            g
+                        };
+                        // Bisection to a millionth of the step: the redone step ends on the
+                        // bracket's far end, just past the crossing.
+                        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+                        while hi - lo > 1e-6 {
+                            let mid = 0.5 * (lo + hi);
+                            if start_side(at(mid)) {
+                                lo = mid;
+                            } else {
+                                hi = mid;
+                            }
                         }
-                        g
+                        hi
                     };
-                    // Bisection to a millionth of the step: the redone step ends on the
-                    // bracket's far end, just past the crossing.
-                    let (mut lo, mut hi) = (0.0f64, 1.0f64);
-                    while hi - lo > 1e-6 {
-                        let mid = 0.5 * (lo + hi);
-                        if start_side(at(mid)) {
-                            lo = mid;
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                    hi
-                };
-                self.theta[j] = theta;
-                first = first.min(theta);
+                    self.theta[j] = theta;
+                    first = first.min(theta);
+                }
             }
-        }
-        if first >= 1.0 {
-            return Crossings::Keep;
-        }
-        if first < KINK_THETA_MIN {
-            // The step is retried from its start: switch there only the functions that cross
-            // right at it.
-            for j in 0..nsw {
-                self.switch[j] = self.theta[j] < KINK_THETA_MIN;
+            if first >= 1.0 {
+                return Crossings::Keep;
             }
-            return Crossings::AtStart;
+            if first < KINK_THETA_MIN {
+                // The step is retried from its start: switch there only the functions that cross
+                // right at it.
+                for j in 0..nsw {
+                    self.switch[j] = self.theta[j] < KINK_THETA_MIN;
+                }
+                return Crossings::AtStart;
+            }
+            // Just past the crossing, so that the redone step ends on the far side and switches
+            // there.
+            Crossings::Redo(first * h)
         }
-        // Just past the crossing, so that the redone step ends on the far side and switches
-        // there.
-        Crossings::Redo(first * h)
     }
 
     /// Switches the modes marked in `switch`. Whether any switched.
@@ -361,7 +369,6 @@ fn eval(
 /// input checks).
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
 pub(super) unsafe fn solve<V: Simd>(
     rhs: &dyn OdeRhs,
@@ -370,7 +377,9 @@ pub(super) unsafe fn solve<V: Simd>(
     settings: &SolverSettings,
     progress: &dyn crate::progress::Progress,
 ) -> Result<Samples, SolveError> {
-    solve_recording::<V>(rhs, y0, grid, settings, progress, None)
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe { solve_recording::<V>(rhs, y0, grid, settings, progress, None) }
 }
 
 /// [`solve`], also handing every accepted step to `record` (the dense output a cascade's
@@ -378,7 +387,6 @@ pub(super) unsafe fn solve<V: Simd>(
 /// the same bits with or without it.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
 pub(super) unsafe fn solve_recording<V: Simd>(
     rhs: &dyn OdeRhs,
@@ -388,311 +396,316 @@ pub(super) unsafe fn solve_recording<V: Simd>(
     progress: &dyn crate::progress::Progress,
     mut record: Option<&mut StepRecord>,
 ) -> Result<Samples, SolveError> {
-    let start = Instant::now();
-    let n = rhs.dim();
-    let c = n.div_ceil(W);
-    let zeros = || vec![Chunk::default(); c];
-    let mut out = super::output_buffer(n * grid.samples);
-    out.extend_from_slice(y0);
-    let mut next = GridCursor::at(grid, 1);
-    // The stages k[1..=7], 1-based as in the literature (k[0] is unused); k[7] = f(y_new) is the
-    // next step's k[1] (FSAL).
-    let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
-    let (mut y, mut yt, mut ynew) = (zeros(), zeros(), zeros());
-    let mut tail: Lane = [0.0; W];
-    // 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
-    let mut pad = zeros();
-    for i in n..c * W {
-        pad[i / W][i % W] = 1.0;
-    }
-    flat_mut(&mut y, n).copy_from_slice(y0);
-    let mut x = grid.t_start;
-    let x_end = grid.t_end;
-    let hmax = if settings.max_step.is_finite() {
-        settings.max_step
-    } else {
-        x_end - x
-    };
-    let (rtol, atol) = (settings.rtol, settings.atol);
-    let mut stats = SolveStats::default();
-    let sw = Switching::of(rhs);
-    let mut modes = Modes::new(sw, y0);
-    eval(rhs, sw, &modes, x, flat(&y, n), flat_mut(&mut k[1], n));
-    stats.rhs_evaluations += 1;
-    let mut h = {
-        let [_, k1, k2, ..] = &mut k;
-        let h = initial_step(
-            5.0,
-            rhs,
-            x,
-            flat(&y, n),
-            flat(k1, n),
-            settings,
-            hmax,
-            flat_mut(&mut yt, n),
-            flat_mut(k2, n),
-        );
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        let start = Instant::now();
+        let n = rhs.dim();
+        let c = n.div_ceil(W);
+        let zeros = || vec![Chunk::default(); c];
+        let mut out = super::output_buffer(n * grid.samples);
+        out.extend_from_slice(y0);
+        let mut next = GridCursor::at(grid, 1);
+        // The stages k[1..=7], 1-based as in the literature (k[0] is unused); k[7] = f(y_new) is the
+        // next step's k[1] (FSAL).
+        let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
+        let (mut y, mut yt, mut ynew) = (zeros(), zeros(), zeros());
+        let mut tail: Lane = [0.0; W];
+        // 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
+        let mut pad = zeros();
+        for i in n..c * W {
+            pad[i / W][i % W] = 1.0;
+        }
+        flat_mut(&mut y, n).copy_from_slice(y0);
+        let mut x = grid.t_start;
+        let x_end = grid.t_end;
+        let hmax = if settings.max_step.is_finite() {
+            settings.max_step
+        } else {
+            x_end - x
+        };
+        let (rtol, atol) = (settings.rtol, settings.atol);
+        let mut stats = SolveStats::default();
+        let sw = Switching::of(rhs);
+        let mut modes = Modes::new(sw, y0);
+        eval(rhs, sw, &modes, x, flat(&y, n), flat_mut(&mut k[1], n));
         stats.rhs_evaluations += 1;
-        h
-    };
-    let control = PiController::DOPRI5;
-    // `facold^beta`, computed once per accepted step rather than for every attempt.
-    let mut facold_beta = control.initial_facold_beta();
-    let mut reject = false;
-    let mut last = false;
-    let mut nstep = 0usize;
-    let mut kinks = Kinks::new(sw, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
-    // Whether this step's start has been looked at (modes switched there, kink predicted).
-    let mut started = false;
-    // A step cut to end on a predicted kink: the step size it was cut from.
-    let mut uncut: Option<f64> = None;
-    // A step redone to end on a crossing: the step size the discarded attempt proposed.
-    let mut redo_next: Option<f64> = None;
-    // Modes switched at the current step's start so far ([`Crossings::AtStart`]).
-    let mut switches_at_start = 0usize;
-    loop {
-        super::report(progress, nstep, x, grid)?;
-        if nstep >= settings.max_steps {
-            return Err(SolveError::MaxSteps { t: x, steps: nstep });
-        }
-        let h_min = step_floor(x, x_end - grid.t_start);
-        if h.abs() <= h_min {
-            return Err(SolveError::StepSize { t: x, h_min });
-        }
-        if !started {
-            started = true;
-            if let Some(m) = modes.as_mut() {
-                if m.switch_at_start::<V>(sw, &y, flat(&k[1], n), atol, rtol) {
-                    sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
-                    stats.rhs_evaluations += 1;
-                } else {
-                    kinks.given_rates(flat(&m.scratch, m.nsw));
-                }
+        let mut h = {
+            let [_, k1, k2, ..] = &mut k;
+            let h = initial_step(
+                5.0,
+                rhs,
+                x,
+                flat(&y, n),
+                flat(k1, n),
+                settings,
+                hmax,
+                flat_mut(&mut yt, n),
+                flat_mut(k2, n),
+            );
+            stats.rhs_evaluations += 1;
+            h
+        };
+        let control = PiController::DOPRI5;
+        // `facold^beta`, computed once per accepted step rather than for every attempt.
+        let mut facold_beta = control.initial_facold_beta();
+        let mut reject = false;
+        let mut last = false;
+        let mut nstep = 0usize;
+        let mut kinks = Kinks::new(sw, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
+        // Whether this step's start has been looked at (modes switched there, kink predicted).
+        let mut started = false;
+        // A step cut to end on a predicted kink: the step size it was cut from.
+        let mut uncut: Option<f64> = None;
+        // A step redone to end on a crossing: the step size the discarded attempt proposed.
+        let mut redo_next: Option<f64> = None;
+        // Modes switched at the current step's start so far ([`Crossings::AtStart`]).
+        let mut switches_at_start = 0usize;
+        loop {
+            super::report(progress, nstep, x, grid)?;
+            if nstep >= settings.max_steps {
+                return Err(SolveError::MaxSteps { t: x, steps: nstep });
             }
-            if modes.is_some() {
-                let h_pre = h;
-                h = kinks.predict::<V>(sw, flat(&k[1], n), x, h).min(h_pre);
-                uncut = (h < h_pre).then_some(h_pre);
+            let h_min = step_floor(x, x_end - grid.t_start);
+            if h.abs() <= h_min {
+                return Err(SolveError::StepSize { t: x, h_min });
             }
-        }
-        // A step redone to end on a kink keeps its end, even close to `t_end`: stretched to
-        // `t_end` it would cross the kink again and be redone forever.
-        if redo_next.is_none() && (x + 1.01 * h - x_end) > 0.0 {
-            h = x_end - x;
-            last = true;
-        }
-        nstep += 1;
-        {
-            let [_, k1, k2, k3, k4, k5, k6, _] = &mut k;
-            let m = &modes;
-            combine::<V, 1>(&mut yt, &y, h, [(A21, &k1[..])]);
-            eval(rhs, sw, m, x + C2 * h, flat(&yt, n), flat_mut(k2, n));
-            combine::<V, 2>(&mut yt, &y, h, [(A31, &k1[..]), (A32, &k2[..])]);
-            eval(rhs, sw, m, x + C3 * h, flat(&yt, n), flat_mut(k3, n));
-            combine::<V, 3>(
-                &mut yt,
-                &y,
-                h,
-                [(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])],
-            );
-            eval(rhs, sw, m, x + C4 * h, flat(&yt, n), flat_mut(k4, n));
-            combine::<V, 4>(
-                &mut yt,
-                &y,
-                h,
-                [
-                    (A51, &k1[..]),
-                    (A52, &k2[..]),
-                    (A53, &k3[..]),
-                    (A54, &k4[..]),
-                ],
-            );
-            eval(rhs, sw, m, x + C5 * h, flat(&yt, n), flat_mut(k5, n));
-            combine::<V, 5>(
-                &mut yt,
-                &y,
-                h,
-                [
-                    (A61, &k1[..]),
-                    (A62, &k2[..]),
-                    (A63, &k3[..]),
-                    (A64, &k4[..]),
-                    (A65, &k5[..]),
-                ],
-            );
-            eval(rhs, sw, m, x + h, flat(&yt, n), flat_mut(k6, n));
-            combine::<V, 5>(
-                &mut ynew,
-                &y,
-                h,
-                [
-                    (A71, &k1[..]),
-                    (A73, &k3[..]),
-                    (A74, &k4[..]),
-                    (A75, &k5[..]),
-                    (A76, &k6[..]),
-                ],
-            );
-        }
-        {
-            let [_, _, _, _, _, _, _, k7] = &mut k;
-            eval(rhs, sw, &modes, x + h, flat(&ynew, n), flat_mut(k7, n));
-        }
-        stats.rhs_evaluations += 6;
-        let mut err_l = [0.0; W];
-        {
-            let [_, k1, _, k3, k4, k5, k6, k7] = &k;
-            let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
-            dopri5_error_sum(V::splat(h), &y, &ynew, ks, Some(&pad), rtol, atol).store(&mut err_l);
-        }
-        let err = (err_l.iter().sum::<f64>() / n as f64).sqrt();
-        // A non-finite trial state stops the run with its time and component; a non-finite norm
-        // from finite states (an overflow) is rejected by the controller like any large error.
-        if !err.is_finite()
-            && let Some(i) = flat(&ynew, n).iter().position(|v| !v.is_finite())
-        {
-            return Err(SolveError::NonFinite {
-                t: x + h,
-                component: rhs.component_name(i),
-            });
-        }
-        let (fac11, facold_beta_next) = control.powers(err);
-        let mut hnew = control.proposal(h, fac11, facold_beta);
-        if err <= 1.0 {
-            // Kinks inside the step: keep it, redo it ending on the first, or switch at its start.
-            if let Some(m) = modes.as_mut() {
-                match m.crossings::<V>(sw, n, flat(&ynew, n), &k, h, atol, rtol) {
-                    Crossings::Keep => {}
-                    Crossings::Redo(h_kink) => {
-                        // The discarded attempt counts as rejected: it was tried and not kept.
-                        stats.rejected_steps += 1;
-                        redo_next = Some(redo_next.unwrap_or(hnew.min(hmax)));
-                        h = h_kink;
-                        last = false;
-                        continue;
-                    }
-                    // A function that sits on zero (two potentials equal to rounding, as an
-                    // input copied into a cascade's block and a resting neuron can be) may
-                    // call for a switch at the start again and again, each undoing the last:
-                    // after as many switches at one start as there are functions, the step is
-                    // kept, and they switch at its end.
-                    Crossings::AtStart if switches_at_start < m.nsw => {
-                        switches_at_start += 1;
-                        stats.rejected_steps += 1;
-                        m.apply_switch(sw);
+            if !started {
+                started = true;
+                if let Some(m) = modes.as_mut() {
+                    if m.switch_at_start::<V>(sw, &y, flat(&k[1], n), atol, rtol) {
                         sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
                         stats.rhs_evaluations += 1;
-                        last = false;
-                        continue;
+                    } else {
+                        kinks.given_rates(flat(&m.scratch, m.nsw));
                     }
-                    Crossings::AtStart => {}
+                }
+                if modes.is_some() {
+                    let h_pre = h;
+                    h = kinks.predict::<V>(sw, flat(&k[1], n), x, h).min(h_pre);
+                    uncut = (h < h_pre).then_some(h_pre);
                 }
             }
-            switches_at_start = 0;
-            facold_beta = facold_beta_next;
-            stats.steps += 1;
-            let xph = x + h;
-            // Grid samples inside (x, xph], from Hairer's 4th-order interpolant written as
-            // weights of the stages: y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i w_i k_i. At
-            // about one sample per step this reads less than forming dopri5.f's five
-            // coefficient vectors first.
-            while next.time <= xph {
-                let t = next.time;
-                if t == xph {
-                    out.extend_from_slice(flat(&ynew, n));
-                } else {
-                    let (cy, wl) = dense_weights((t - x) / h, h);
-                    // No `array::map` (an out-of-line call: see `dopri5_error_sum`).
-                    let w = [
-                        V::splat(wl[0]),
-                        V::splat(wl[1]),
-                        V::splat(wl[2]),
-                        V::splat(wl[3]),
-                        V::splat(wl[4]),
-                        V::splat(wl[5]),
-                    ];
-                    let cy = V::splat(cy);
-                    let [_, k1, _, k3, k4, k5, k6, k7] = &k;
-                    // Cut to the `c` chunks up front: the loop below carries no bounds checks.
-                    let ks = [&k1[..c], &k3[..c], &k4[..c], &k5[..c], &k6[..c], &k7[..c]];
-                    let (y, ynew) = (&y[..c], &ynew[..c]);
-                    // Stored straight into the output's next row (no staging copy): whole
-                    // chunks directly, a partial last chunk through `tail`.
-                    out.reserve(n);
-                    let row = out.len();
-                    let dst = out.spare_capacity_mut().as_mut_ptr().cast::<f64>();
-                    for i in 0..c {
-                        let v = dopri5_dense(cy, &w, y, ynew, ks, i);
-                        if (i + 1) * W <= n {
-                            // SAFETY: lanes i*W..(i+1)*W of the row lie within the reserved
-                            // spare capacity.
-                            v.store_raw(dst.add(i * W));
-                        } else {
-                            v.store(&mut tail);
-                            let rest = n - i * W;
-                            // SAFETY: as above, for the row's last `rest` values.
-                            std::ptr::copy_nonoverlapping(tail.as_ptr(), dst.add(i * W), rest);
-                        }
-                    }
-                    // SAFETY: all n values of the row were written above.
-                    out.set_len(row + n);
-                }
-                next.advance(grid);
+            // A step redone to end on a kink keeps its end, even close to `t_end`: stretched to
+            // `t_end` it would cross the kink again and be redone forever.
+            if redo_next.is_none() && (x + 1.01 * h - x_end) > 0.0 {
+                h = x_end - x;
+                last = true;
             }
-            if let Some(r) = record.as_deref_mut() {
+            nstep += 1;
+            {
+                let [_, k1, k2, k3, k4, k5, k6, _] = &mut k;
+                let m = &modes;
+                combine::<V, 1>(&mut yt, &y, h, [(A21, &k1[..])]);
+                eval(rhs, sw, m, x + C2 * h, flat(&yt, n), flat_mut(k2, n));
+                combine::<V, 2>(&mut yt, &y, h, [(A31, &k1[..]), (A32, &k2[..])]);
+                eval(rhs, sw, m, x + C3 * h, flat(&yt, n), flat_mut(k3, n));
+                combine::<V, 3>(
+                    &mut yt,
+                    &y,
+                    h,
+                    [(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])],
+                );
+                eval(rhs, sw, m, x + C4 * h, flat(&yt, n), flat_mut(k4, n));
+                combine::<V, 4>(
+                    &mut yt,
+                    &y,
+                    h,
+                    [
+                        (A51, &k1[..]),
+                        (A52, &k2[..]),
+                        (A53, &k3[..]),
+                        (A54, &k4[..]),
+                    ],
+                );
+                eval(rhs, sw, m, x + C5 * h, flat(&yt, n), flat_mut(k5, n));
+                combine::<V, 5>(
+                    &mut yt,
+                    &y,
+                    h,
+                    [
+                        (A61, &k1[..]),
+                        (A62, &k2[..]),
+                        (A63, &k3[..]),
+                        (A64, &k4[..]),
+                        (A65, &k5[..]),
+                    ],
+                );
+                eval(rhs, sw, m, x + h, flat(&yt, n), flat_mut(k6, n));
+                combine::<V, 5>(
+                    &mut ynew,
+                    &y,
+                    h,
+                    [
+                        (A71, &k1[..]),
+                        (A73, &k3[..]),
+                        (A74, &k4[..]),
+                        (A75, &k5[..]),
+                        (A76, &k6[..]),
+                    ],
+                );
+            }
+            {
+                let [_, _, _, _, _, _, _, k7] = &mut k;
+                eval(rhs, sw, &modes, x + h, flat(&ynew, n), flat_mut(k7, n));
+            }
+            stats.rhs_evaluations += 6;
+            let mut err_l = [0.0; W];
+            {
                 let [_, k1, _, k3, k4, k5, k6, k7] = &k;
-                let ks = [k1, k3, k4, k5, k6, k7].map(|k| flat(k, n));
-                r.push(x, h, flat(&y, n), flat(&ynew, n), ks);
+                let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
+                dopri5_error_sum(V::splat(h), &y, &ynew, ks, Some(&pad), rtol, atol)
+                    .store(&mut err_l);
             }
-            k.swap(1, 7);
-            std::mem::swap(&mut y, &mut ynew);
-            x = xph;
-            if hnew.abs() > hmax {
-                hnew = hmax;
+            let err = (err_l.iter().sum::<f64>() / n as f64).sqrt();
+            // A non-finite trial state stops the run with its time and component; a non-finite norm
+            // from finite states (an overflow) is rejected by the controller like any large error.
+            if !err.is_finite()
+                && let Some(i) = flat(&ynew, n).iter().position(|v| !v.is_finite())
+            {
+                return Err(SolveError::NonFinite {
+                    t: x + h,
+                    component: rhs.component_name(i),
+                });
             }
-            if let Some(m) = modes.as_mut() {
-                std::mem::swap(&mut m.g0, &mut m.g1);
-                if m.apply_switch(sw) {
-                    // The mode changed: the FSAL stage belongs to the old one.
-                    sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
-                    stats.rhs_evaluations += 1;
+            let (fac11, facold_beta_next) = control.powers(err);
+            let mut hnew = control.proposal(h, fac11, facold_beta);
+            if err <= 1.0 {
+                // Kinks inside the step: keep it, redo it ending on the first, or switch at its start.
+                if let Some(m) = modes.as_mut() {
+                    match m.crossings::<V>(sw, n, flat(&ynew, n), &k, h, atol, rtol) {
+                        Crossings::Keep => {}
+                        Crossings::Redo(h_kink) => {
+                            // The discarded attempt counts as rejected: it was tried and not kept.
+                            stats.rejected_steps += 1;
+                            redo_next = Some(redo_next.unwrap_or(hnew.min(hmax)));
+                            h = h_kink;
+                            last = false;
+                            continue;
+                        }
+                        // A function that sits on zero (two potentials equal to rounding, as an
+                        // input copied into a cascade's block and a resting neuron can be) may
+                        // call for a switch at the start again and again, each undoing the last:
+                        // after as many switches at one start as there are functions, the step is
+                        // kept, and they switch at its end.
+                        Crossings::AtStart if switches_at_start < m.nsw => {
+                            switches_at_start += 1;
+                            stats.rejected_steps += 1;
+                            m.apply_switch(sw);
+                            sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                            stats.rhs_evaluations += 1;
+                            last = false;
+                            continue;
+                        }
+                        Crossings::AtStart => {}
+                    }
                 }
-                if let Some(h_next) = redo_next.take() {
-                    hnew = h_next;
-                } else if let Some(h_pre) = uncut {
-                    // The field is smooth on both sides of the kink: resume the step size it
-                    // was cut from.
-                    hnew = hnew.max(h_pre).min(hmax);
+                switches_at_start = 0;
+                facold_beta = facold_beta_next;
+                stats.steps += 1;
+                let xph = x + h;
+                // Grid samples inside (x, xph], from Hairer's 4th-order interpolant written as
+                // weights of the stages: y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i w_i k_i. At
+                // about one sample per step this reads less than forming dopri5.f's five
+                // coefficient vectors first.
+                while next.time <= xph {
+                    let t = next.time;
+                    if t == xph {
+                        out.extend_from_slice(flat(&ynew, n));
+                    } else {
+                        let (cy, wl) = dense_weights((t - x) / h, h);
+                        // No `array::map` (an out-of-line call: see `dopri5_error_sum`).
+                        let w = [
+                            V::splat(wl[0]),
+                            V::splat(wl[1]),
+                            V::splat(wl[2]),
+                            V::splat(wl[3]),
+                            V::splat(wl[4]),
+                            V::splat(wl[5]),
+                        ];
+                        let cy = V::splat(cy);
+                        let [_, k1, _, k3, k4, k5, k6, k7] = &k;
+                        // Cut to the `c` chunks up front: the loop below carries no bounds checks.
+                        let ks = [&k1[..c], &k3[..c], &k4[..c], &k5[..c], &k6[..c], &k7[..c]];
+                        let (y, ynew) = (&y[..c], &ynew[..c]);
+                        // Stored straight into the output's next row (no staging copy): whole
+                        // chunks directly, a partial last chunk through `tail`.
+                        out.reserve(n);
+                        let row = out.len();
+                        let dst = out.spare_capacity_mut().as_mut_ptr().cast::<f64>();
+                        for i in 0..c {
+                            let v = dopri5_dense(cy, &w, y, ynew, ks, i);
+                            if (i + 1) * W <= n {
+                                // SAFETY: lanes i*W..(i+1)*W of the row lie within the reserved
+                                // spare capacity.
+                                v.store_raw(dst.add(i * W));
+                            } else {
+                                v.store(&mut tail);
+                                let rest = n - i * W;
+                                // SAFETY: as above, for the row's last `rest` values.
+                                std::ptr::copy_nonoverlapping(tail.as_ptr(), dst.add(i * W), rest);
+                            }
+                        }
+                        // SAFETY: all n values of the row were written above.
+                        out.set_len(row + n);
+                    }
+                    next.advance(grid);
+                }
+                if let Some(r) = record.as_deref_mut() {
+                    let [_, k1, _, k3, k4, k5, k6, k7] = &k;
+                    let ks = [k1, k3, k4, k5, k6, k7].map(|k| flat(k, n));
+                    r.push(x, h, flat(&y, n), flat(&ynew, n), ks);
+                }
+                k.swap(1, 7);
+                std::mem::swap(&mut y, &mut ynew);
+                x = xph;
+                if hnew.abs() > hmax {
+                    hnew = hmax;
+                }
+                if let Some(m) = modes.as_mut() {
+                    std::mem::swap(&mut m.g0, &mut m.g1);
+                    if m.apply_switch(sw) {
+                        // The mode changed: the FSAL stage belongs to the old one.
+                        sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
+                        stats.rhs_evaluations += 1;
+                    }
+                    if let Some(h_next) = redo_next.take() {
+                        hnew = h_next;
+                    } else if let Some(h_pre) = uncut {
+                        // The field is smooth on both sides of the kink: resume the step size it
+                        // was cut from.
+                        hnew = hnew.max(h_pre).min(hmax);
+                    } else if reject {
+                        hnew = hnew.abs().min(h.abs());
+                    }
+                    kinks.landing = false;
+                    kinks.accepted_at(flat(&m.g0, m.nsw));
                 } else if reject {
                     hnew = hnew.abs().min(h.abs());
                 }
-                kinks.landing = false;
-                kinks.accepted_at(flat(&m.g0, m.nsw));
-            } else if reject {
-                hnew = hnew.abs().min(h.abs());
+                uncut = None;
+                started = false;
+                reject = false;
+                if last {
+                    break;
+                }
+            } else {
+                hnew = control.after_rejection(h, fac11);
+                reject = true;
+                redo_next = None;
+                // A cut step that failed the error test is no reason to resume the size it was cut
+                // from.
+                uncut = None;
+                if stats.steps >= 1 {
+                    stats.rejected_steps += 1;
+                }
+                last = false;
             }
-            uncut = None;
-            started = false;
-            reject = false;
-            if last {
-                break;
-            }
-        } else {
-            hnew = control.after_rejection(h, fac11);
-            reject = true;
-            redo_next = None;
-            // A cut step that failed the error test is no reason to resume the size it was cut
-            // from.
-            uncut = None;
-            if stats.steps >= 1 {
-                stats.rejected_steps += 1;
-            }
-            last = false;
+            h = hnew;
         }
-        h = hnew;
+        stats.wall_s = start.elapsed().as_secs_f64();
+        Samples::complete(grid, n, out, stats)
     }
-    stats.wall_s = start.elapsed().as_secs_f64();
-    Samples::complete(grid, n, out, stats)
 }
 
 #[cfg(test)]

@@ -185,7 +185,7 @@ fn exp_series(y: f64) -> f64 {
 /// Whether the series apply to `x`: positive, normal and finite.
 #[inline(always)]
 fn series_apply(x: f64) -> bool {
-    x >= f64::MIN_POSITIVE && x < f64::INFINITY
+    (f64::MIN_POSITIVE..f64::INFINITY).contains(&x)
 }
 
 /// `x^a` for every lane (`x > 0`, `0 < a < 1`), for the step-size controller.
@@ -355,63 +355,66 @@ struct LaneState {
 #[inline(always)]
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 unsafe fn rhs<V: Simd, const RATES: bool>(
     s: &Structure,
     p: &Params,
     y: &[Aligned],
     dy: &mut [Aligned],
 ) {
-    let n = s.neurons;
-    let (v, w) = y.split_at(n);
-    let (dv, dw) = dy.split_at_mut(n);
-    let (v, w, dv, dw) = (&v[..n], &w[..n], &mut dv[..n], &mut dw[..n]);
-    let (eps, gamma, alpha, drive) = (&p.eps[..n], &p.gamma[..n], &p.alpha[..n], &p.drive[..n]);
-    // A parameter with one value over every neuron and lane stays in a register.
-    let param = |u: Option<f64>, x: &Aligned| match u {
-        Some(c) => V::splat(c),
-        None => V::load(x),
-    };
-    let [ue, ug, ua, ud] = p.uniform;
-    for &(a, b, kind) in &s.kinds {
-        with_neuron_model!(kind, |m| {
-            if m.fhn_form() {
-                for i in a..b.min(n) {
-                    let (x, g) = (V::load(&v[i]), V::load(&w[i]));
-                    let f = m.f_vector(x);
-                    let (e, ga) = (param(ue, &eps[i]), param(ug, &gamma[i]));
-                    let (al, dr) = (param(ua, &alpha[i]), param(ud, &drive[i]));
-                    f.add(dr.sub(g)).store(&mut dv[i]);
-                    e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
-                }
-            } else if !RATES {
-                unreachable!("a structure with a model of another form runs with RATES");
-            } else {
-                // No vector form: lane by lane through the model's scalar rates, the same
-                // operations as the single-run system's, so each lane gets its bits.
-                for i in a..b.min(n) {
-                    for l in 0..LANES {
-                        let q = &p.lane_params[l][i];
-                        (dv[i][l], dw[i][l]) = m.rates(q, v[i][l], w[i][l], drive[i][l]);
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        let n = s.neurons;
+        let (v, w) = y.split_at(n);
+        let (dv, dw) = dy.split_at_mut(n);
+        let (v, w, dv, dw) = (&v[..n], &w[..n], &mut dv[..n], &mut dw[..n]);
+        let (eps, gamma, alpha, drive) = (&p.eps[..n], &p.gamma[..n], &p.alpha[..n], &p.drive[..n]);
+        // A parameter with one value over every neuron and lane stays in a register.
+        let param = |u: Option<f64>, x: &Aligned| match u {
+            Some(c) => V::splat(c),
+            None => V::load(x),
+        };
+        let [ue, ug, ua, ud] = p.uniform;
+        for &(a, b, kind) in &s.kinds {
+            with_neuron_model!(kind, |m| {
+                if m.fhn_form() {
+                    for i in a..b.min(n) {
+                        let (x, g) = (V::load(&v[i]), V::load(&w[i]));
+                        let f = m.f_vector(x);
+                        let (e, ga) = (param(ue, &eps[i]), param(ug, &gamma[i]));
+                        let (al, dr) = (param(ua, &alpha[i]), param(ud, &drive[i]));
+                        f.add(dr.sub(g)).store(&mut dv[i]);
+                        e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
+                    }
+                } else if !RATES {
+                    unreachable!("a structure with a model of another form runs with RATES");
+                } else {
+                    // No vector form: lane by lane through the model's scalar rates, the same
+                    // operations as the single-run system's, so each lane gets its bits.
+                    for i in a..b.min(n) {
+                        for l in 0..LANES {
+                            let q = &p.lane_params[l][i];
+                            (dv[i][l], dw[i][l]) = m.rates(q, v[i][l], w[i][l], drive[i][l]);
+                        }
                     }
                 }
-            }
-        })
-    }
-    let zero = V::splat(0.0);
-    // Consecutive edges of one strength in every lane (a chain's gap junctions) load it once.
-    for &(start, end) in &p.rect_runs {
-        let d = V::load(&p.d_rect[start]);
-        for &(from, to) in &s.rectified[start..end] {
-            let (a, b) = (V::load(&v[from]), V::load(&v[to]));
-            let o = V::load(&dv[to]);
-            o.add(d.mul(a.sub(b).max(zero))).store(&mut dv[to]);
+            })
         }
-    }
-    for (e, &(from, to)) in s.plain.iter().enumerate() {
-        let (a, b, d) = (V::load(&v[from]), V::load(&v[to]), V::load(&p.d_plain[e]));
-        let o = V::load(&dv[to]);
-        o.add(d.mul(a.sub(b))).store(&mut dv[to]);
+        let zero = V::splat(0.0);
+        // Consecutive edges of one strength in every lane (a chain's gap junctions) load it once.
+        for &(start, end) in &p.rect_runs {
+            let d = V::load(&p.d_rect[start]);
+            for &(from, to) in &s.rectified[start..end] {
+                let (a, b) = (V::load(&v[from]), V::load(&v[to]));
+                let o = V::load(&dv[to]);
+                o.add(d.mul(a.sub(b).max(zero))).store(&mut dv[to]);
+            }
+        }
+        for (e, &(from, to)) in s.plain.iter().enumerate() {
+            let (a, b, d) = (V::load(&v[from]), V::load(&v[to]), V::load(&p.d_plain[e]));
+            let o = V::load(&dv[to]);
+            o.add(d.mul(a.sub(b))).store(&mut dv[to]);
+        }
     }
 }
 
@@ -420,7 +423,6 @@ unsafe fn rhs<V: Simd, const RATES: bool>(
 #[inline(always)]
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 unsafe fn combine<V: Simd, const S: usize>(
     out: &mut [Aligned],
     y: &[Aligned],
@@ -428,24 +430,28 @@ unsafe fn combine<V: Simd, const S: usize>(
     a: [f64; S],
     k: [&[Aligned]; S],
 ) {
-    let n = out.len();
-    let y = &y[..n];
-    assert!(k.iter().all(|x| x.len() >= n));
-    let h = V::load(h);
-    let mut av = [V::splat(0.0); S];
-    for j in 0..S {
-        av[j] = V::splat(a[j]);
-    }
-    let a = av;
-    for i in 0..n {
-        // SAFETY: i < n <= k[s].len() (asserted above).
-        let term = |s: usize| a[s].mul(V::load(unsafe { k[s].get_unchecked(i) }));
-        // From the first term, not from zero: one addition fewer per component and stage.
-        let mut acc = term(0);
-        for s in 1..S {
-            acc = acc.add(term(s));
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        let n = out.len();
+        let y = &y[..n];
+        assert!(k.iter().all(|x| x.len() >= n));
+        let h = V::load(h);
+        let mut av = [V::splat(0.0); S];
+        for j in 0..S {
+            av[j] = V::splat(a[j]);
         }
-        V::load(&y[i]).add(h.mul(acc)).store(&mut out[i]);
+        let a = av;
+        for i in 0..n {
+            // SAFETY (of the unchecked index): i < n <= k[s].len() (asserted above).
+            let term = |s: usize| a[s].mul(V::load(k[s].get_unchecked(i)));
+            // From the first term, not from zero: one addition fewer per component and stage.
+            let mut acc = term(0);
+            for s in 1..S {
+                acc = acc.add(term(s));
+            }
+            V::load(&y[i]).add(h.mul(acc)).store(&mut out[i]);
+        }
     }
 }
 
@@ -455,7 +461,6 @@ unsafe fn combine<V: Simd, const S: usize>(
 #[allow(clippy::too_many_arguments)]
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 unsafe fn stages<V: Simd, const RATES: bool>(
     s: &Structure,
     p: &Params,
@@ -467,24 +472,28 @@ unsafe fn stages<V: Simd, const RATES: bool>(
     rtol: f64,
     atol: f64,
 ) -> Lane {
-    let [k1, k2, k3, k4, k5, k6, k7] = k;
-    combine::<V, 1>(yt, y, h, [A21], [k1]);
-    rhs::<V, RATES>(s, p, yt, k2);
-    combine::<V, 2>(yt, y, h, [A31, A32], [k1, k2]);
-    rhs::<V, RATES>(s, p, yt, k3);
-    combine::<V, 3>(yt, y, h, [A41, A42, A43], [k1, k2, k3]);
-    rhs::<V, RATES>(s, p, yt, k4);
-    combine::<V, 4>(yt, y, h, [A51, A52, A53, A54], [k1, k2, k3, k4]);
-    rhs::<V, RATES>(s, p, yt, k5);
-    combine::<V, 5>(yt, y, h, [A61, A62, A63, A64, A65], [k1, k2, k3, k4, k5]);
-    rhs::<V, RATES>(s, p, yt, k6);
-    combine::<V, 5>(y1, y, h, [A71, A73, A74, A75, A76], [k1, k3, k4, k5, k6]);
-    rhs::<V, RATES>(s, p, y1, k7);
-    let [k1, _, k3, k4, k5, k6, k7] = &*k;
-    let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
-    let mut out = [0.0; LANES];
-    dopri5_error_sum(V::load(h), y, y1, ks, None, rtol, atol).store(&mut out);
-    out
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        let [k1, k2, k3, k4, k5, k6, k7] = k;
+        combine::<V, 1>(yt, y, h, [A21], [k1]);
+        rhs::<V, RATES>(s, p, yt, k2);
+        combine::<V, 2>(yt, y, h, [A31, A32], [k1, k2]);
+        rhs::<V, RATES>(s, p, yt, k3);
+        combine::<V, 3>(yt, y, h, [A41, A42, A43], [k1, k2, k3]);
+        rhs::<V, RATES>(s, p, yt, k4);
+        combine::<V, 4>(yt, y, h, [A51, A52, A53, A54], [k1, k2, k3, k4]);
+        rhs::<V, RATES>(s, p, yt, k5);
+        combine::<V, 5>(yt, y, h, [A61, A62, A63, A64, A65], [k1, k2, k3, k4, k5]);
+        rhs::<V, RATES>(s, p, yt, k6);
+        combine::<V, 5>(y1, y, h, [A71, A73, A74, A75, A76], [k1, k3, k4, k5, k6]);
+        rhs::<V, RATES>(s, p, y1, k7);
+        let [k1, _, k3, k4, k5, k6, k7] = &*k;
+        let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
+        let mut out = [0.0; LANES];
+        dopri5_error_sum(V::load(h), y, y1, ks, None, rtol, atol).store(&mut out);
+        out
+    }
 }
 
 /// The dense output of every lane at its own `theta` (fraction of its step) into `out`: Hairer's
@@ -493,7 +502,6 @@ unsafe fn stages<V: Simd, const RATES: bool>(
 /// `y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i w_i(theta) k_i`.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
 unsafe fn interpolate<V: Simd>(
     theta: &Lane,
@@ -503,32 +511,40 @@ unsafe fn interpolate<V: Simd>(
     k: &[Vec<Aligned>; 7],
     out: &mut [Aligned],
 ) {
-    let n = out.len();
-    // Every slice cut to `n` up front, so that the loop below carries no bounds checks.
-    let [k1, _, k3, k4, k5, k6, k7] = k;
-    let ks = [&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]];
-    let (y, y1) = (&y[..n], &y1[..n]);
-    // Per lane: the weight of y1 - y0 and of each stage (times h).
-    let mut cy = [0.0; LANES];
-    let mut w = [[0.0; LANES]; 6];
-    for l in 0..LANES {
-        let (c, wl) = dense_weights(theta[l], h[l]);
-        cy[l] = c;
-        for j in 0..6 {
-            w[j][l] = wl[j];
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        let n = out.len();
+        // Every slice cut to `n` up front, so that the loop below carries no bounds checks.
+        let [k1, _, k3, k4, k5, k6, k7] = k;
+        let ks = [&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n], &k7[..n]];
+        let (y, y1) = (&y[..n], &y1[..n]);
+        // Per lane: the weight of y1 - y0 and of each stage (times h).
+        let mut cy = [0.0; LANES];
+        let mut w = [[0.0; LANES]; 6];
+        for l in 0..LANES {
+            let (c, wl) = dense_weights(theta[l], h[l]);
+            cy[l] = c;
+            for j in 0..6 {
+                w[j][l] = wl[j];
+            }
         }
-    }
-    let cy = V::load(&cy);
-    let w = [
-        V::load(&w[0]),
-        V::load(&w[1]),
-        V::load(&w[2]),
-        V::load(&w[3]),
-        V::load(&w[4]),
-        V::load(&w[5]),
-    ];
-    for i in 0..n {
-        dopri5_dense(cy, &w, y, y1, ks, i).store(&mut out[i]);
+        let cy = V::load(&cy);
+        let w = [
+            V::load(&w[0]),
+            V::load(&w[1]),
+            V::load(&w[2]),
+            V::load(&w[3]),
+            V::load(&w[4]),
+            V::load(&w[5]),
+        ];
+        #[allow(
+            clippy::needless_range_loop,
+            reason = "`i` indexes the stages as well as `out`"
+        )]
+        for i in 0..n {
+            dopri5_dense(cy, &w, y, y1, ks, i).store(&mut out[i]);
+        }
     }
 }
 
@@ -770,7 +786,6 @@ impl EnsembleSolver {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    #[allow(unsafe_op_in_unsafe_fn)]
     unsafe fn solve_inner<V: Simd, const RATES: bool>(
         &self,
         source: &mut Source,
@@ -779,282 +794,287 @@ impl EnsembleSolver {
         mut observer: Option<&mut Observer>,
         sink: &mut Sink,
     ) {
-        let s = &self.structure;
-        let n = s.neurons;
-        let dim = 2 * n;
-        let grid = self.grid;
-        let zero = [0.0; LANES];
-        let lanes_of = |len: usize| vec![Aligned::default(); len];
-        let mut p = Params::new(s);
-        let mut wk = Work {
-            y: lanes_of(dim),
-            y1: lanes_of(dim),
-            yt: lanes_of(dim),
-            k: std::array::from_fn(|_| lanes_of(dim)),
-        };
-        let mut outputs: [Vec<f64>; LANES] = std::array::from_fn(|_| Vec::new());
-        let mut lane = [LaneState {
-            member: usize::MAX,
-            ..Default::default()
-        }; LANES];
-        let mut exhausted = false;
-        let span = grid.t_end - grid.t_start;
-        let h_max = if self.max_step.is_finite() {
-            self.max_step.min(span)
-        } else {
-            span
-        };
+        // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+        // unsafe calls below require.
+        unsafe {
+            let s = &self.structure;
+            let n = s.neurons;
+            let dim = 2 * n;
+            let grid = self.grid;
+            let zero = [0.0; LANES];
+            let lanes_of = |len: usize| vec![Aligned::default(); len];
+            let mut p = Params::new(s);
+            let mut wk = Work {
+                y: lanes_of(dim),
+                y1: lanes_of(dim),
+                yt: lanes_of(dim),
+                k: std::array::from_fn(|_| lanes_of(dim)),
+            };
+            let mut outputs: [Vec<f64>; LANES] = std::array::from_fn(|_| Vec::new());
+            let mut lane = [LaneState {
+                member: usize::MAX,
+                ..Default::default()
+            }; LANES];
+            let mut exhausted = false;
+            let span = grid.t_end - grid.t_start;
+            let h_max = if self.max_step.is_finite() {
+                self.max_step.min(span)
+            } else {
+                span
+            };
 
-        loop {
-            // Refill idle lanes.
-            let mut active = 0;
-            for l in 0..LANES {
-                if lane[l].member == usize::MAX && !exhausted {
-                    let Some((id, m)) = source() else {
-                        exhausted = true;
-                        continue;
-                    };
-                    assert_eq!(
-                        m.structure, self.structure,
-                        "ensemble members must share one structure"
-                    );
-                    p.set_lane(l, &m);
-                    for i in 0..dim {
-                        wk.y[i][l] = m.y0[i];
-                    }
-                    let mut out = std::mem::take(&mut outputs[l]);
-                    if columns {
-                        // Every element is written before the run is handed out: a lent buffer
-                        // of the right length is not cleared.
-                        if out.len() != width * grid.samples {
-                            out.clear();
-                            out.resize(width * grid.samples, 0.0);
-                        }
-                        for (i, &y) in m.y0[..width].iter().enumerate() {
-                            out[i * grid.samples] = y;
-                        }
-                    } else {
-                        out.clear();
-                        if out.capacity() < width * grid.samples {
-                            out = crate::solver::output_buffer_busy(width * grid.samples);
-                        }
-                        out.extend_from_slice(&m.y0[..width]);
-                    }
-                    outputs[l] = out;
-                    lane[l] = LaneState {
-                        member: id,
-                        t: grid.t_start,
-                        h: 0.0,
-                        facold_beta: CONTROL.initial_facold_beta(),
-                        rejected_last: false,
-                        next: GridCursor::at(&grid, 1),
-                        stats: SolveStats::default(),
-                    };
-                    if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
-                        sink(
-                            id,
-                            Err(SolveError::NonFinite {
-                                t: grid.t_start,
-                                component: format!("y[{i}]"),
-                            }),
+            loop {
+                // Refill idle lanes.
+                let mut active = 0;
+                for l in 0..LANES {
+                    if lane[l].member == usize::MAX && !exhausted {
+                        let Some((id, m)) = source() else {
+                            exhausted = true;
+                            continue;
+                        };
+                        assert_eq!(
+                            m.structure, self.structure,
+                            "ensemble members must share one structure"
                         );
-                        lane[l].member = usize::MAX;
+                        p.set_lane(l, &m);
+                        for i in 0..dim {
+                            wk.y[i][l] = m.y0[i];
+                        }
+                        let mut out = std::mem::take(&mut outputs[l]);
+                        if columns {
+                            // Every element is written before the run is handed out: a lent buffer
+                            // of the right length is not cleared.
+                            if out.len() != width * grid.samples {
+                                out.clear();
+                                out.resize(width * grid.samples, 0.0);
+                            }
+                            for (i, &y) in m.y0[..width].iter().enumerate() {
+                                out[i * grid.samples] = y;
+                            }
+                        } else {
+                            out.clear();
+                            if out.capacity() < width * grid.samples {
+                                out = crate::solver::output_buffer_busy(width * grid.samples);
+                            }
+                            out.extend_from_slice(&m.y0[..width]);
+                        }
+                        outputs[l] = out;
+                        lane[l] = LaneState {
+                            member: id,
+                            t: grid.t_start,
+                            h: 0.0,
+                            facold_beta: CONTROL.initial_facold_beta(),
+                            rejected_last: false,
+                            next: GridCursor::at(&grid, 1),
+                            stats: SolveStats::default(),
+                        };
+                        if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
+                            sink(
+                                id,
+                                Err(SolveError::NonFinite {
+                                    t: grid.t_start,
+                                    component: format!("y[{i}]"),
+                                }),
+                            );
+                            lane[l].member = usize::MAX;
+                            continue;
+                        }
+                        // k1 = f(y0) for the new lane (the other lanes' k1 are recomputed identically).
+                        rhs::<V, RATES>(s, &p, &wk.y, &mut wk.k[0]);
+                        lane[l].h = self.initial_step::<V, RATES>(s, &p, &mut wk, l, h_max);
+                        lane[l].stats.rhs_evaluations += 2;
+                    }
+                    if lane[l].member != usize::MAX {
+                        active += 1;
+                    }
+                }
+                if active == 0 {
+                    break;
+                }
+                // One step of every active lane, each with its own h (idle lanes take h = 0).
+                let mut h: Lane = zero;
+                for l in 0..LANES {
+                    if lane[l].member != usize::MAX {
+                        let left = grid.t_end - lane[l].t;
+                        let hl = lane[l].h.min(h_max);
+                        // Finish exactly at t_end, and avoid a sliver of a last step.
+                        h[l] = if hl >= left || 1.01 * hl >= left {
+                            left
+                        } else {
+                            hl
+                        };
+                    }
+                }
+                let err2 = stages::<V, RATES>(
+                    s, &p, &h, &wk.y, &mut wk.k, &mut wk.yt, &mut wk.y1, self.rtol, self.atol,
+                );
+                let (y, y1) = (&wk.y, &wk.y1);
+                let mut accepted = [false; LANES];
+                // The controller's powers for all lanes at once (idle lanes have err 0).
+                let errs: Lane = std::array::from_fn(|l| (err2[l] / dim as f64).sqrt());
+                let (fac11, facold_beta) = powf2_lanes(&errs, CONTROL.expo1, CONTROL.beta, 1e-4);
+                for l in 0..LANES {
+                    let ls = &mut lane[l];
+                    if ls.member == usize::MAX {
                         continue;
                     }
-                    // k1 = f(y0) for the new lane (the other lanes' k1 are recomputed identically).
-                    rhs::<V, RATES>(s, &p, &wk.y, &mut wk.k[0]);
-                    lane[l].h = self.initial_step::<V, RATES>(s, &p, &mut wk, l, h_max);
-                    lane[l].stats.rhs_evaluations += 2;
-                }
-                if lane[l].member != usize::MAX {
-                    active += 1;
-                }
-            }
-            if active == 0 {
-                break;
-            }
-            // One step of every active lane, each with its own h (idle lanes take h = 0).
-            let mut h: Lane = zero;
-            for l in 0..LANES {
-                if lane[l].member != usize::MAX {
-                    let left = grid.t_end - lane[l].t;
-                    let hl = lane[l].h.min(h_max);
-                    // Finish exactly at t_end, and avoid a sliver of a last step.
-                    h[l] = if hl >= left || 1.01 * hl >= left {
-                        left
+                    ls.stats.rhs_evaluations += 6;
+                    let err = errs[l];
+                    if !err.is_finite() {
+                        // A non-finite trial state: shrink hard and retry (as a rejection), unless the
+                        // step is already at the resolution limit.
+                        ls.stats.rejected_steps += 1;
+                        ls.h = h[l] * 0.1;
+                        ls.rejected_last = true;
+                        if ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
+                            let i = (0..dim).find(|&i| !y1[i][l].is_finite()).unwrap_or(0);
+                            sink(
+                                ls.member,
+                                Err(SolveError::NonFinite {
+                                    t: ls.t + h[l],
+                                    component: component_name(n, i),
+                                }),
+                            );
+                            ls.member = usize::MAX;
+                        }
+                        continue;
+                    }
+                    let fac11 = fac11[l];
+                    let mut hnew = CONTROL.proposal(h[l], fac11, ls.facold_beta);
+                    if err <= 1.0 {
+                        ls.facold_beta = facold_beta[l];
+                        if ls.rejected_last {
+                            hnew = hnew.min(h[l]);
+                        }
+                        ls.rejected_last = false;
+                        ls.stats.steps += 1;
+                        accepted[l] = true;
+                        ls.h = hnew;
                     } else {
-                        hl
-                    };
-                }
-            }
-            let err2 = stages::<V, RATES>(
-                s, &p, &h, &wk.y, &mut wk.k, &mut wk.yt, &mut wk.y1, self.rtol, self.atol,
-            );
-            let (y, y1) = (&wk.y, &wk.y1);
-            let mut accepted = [false; LANES];
-            // The controller's powers for all lanes at once (idle lanes have err 0).
-            let errs: Lane = std::array::from_fn(|l| (err2[l] / dim as f64).sqrt());
-            let (fac11, facold_beta) = powf2_lanes(&errs, CONTROL.expo1, CONTROL.beta, 1e-4);
-            for l in 0..LANES {
-                let ls = &mut lane[l];
-                if ls.member == usize::MAX {
-                    continue;
-                }
-                ls.stats.rhs_evaluations += 6;
-                let err = errs[l];
-                if !err.is_finite() {
-                    // A non-finite trial state: shrink hard and retry (as a rejection), unless the
-                    // step is already at the resolution limit.
-                    ls.stats.rejected_steps += 1;
-                    ls.h = h[l] * 0.1;
-                    ls.rejected_last = true;
-                    if ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
-                        let i = (0..dim).find(|&i| !y1[i][l].is_finite()).unwrap_or(0);
+                        ls.stats.rejected_steps += 1;
+                        ls.rejected_last = true;
+                        ls.h = CONTROL.after_rejection(h[l], fac11);
+                    }
+                    if ls.stats.steps + ls.stats.rejected_steps >= self.max_steps {
                         sink(
                             ls.member,
-                            Err(SolveError::NonFinite {
-                                t: ls.t + h[l],
-                                component: component_name(n, i),
+                            Err(SolveError::MaxSteps {
+                                t: ls.t,
+                                steps: self.max_steps,
                             }),
                         );
                         ls.member = usize::MAX;
+                        accepted[l] = false;
+                    } else if !accepted[l] && ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
+                        let h_min = 1e-14 * ls.t.abs().max(1.0);
+                        sink(ls.member, Err(SolveError::StepSize { t: ls.t, h_min }));
+                        ls.member = usize::MAX;
                     }
-                    continue;
                 }
-                let fac11 = fac11[l];
-                let mut hnew = CONTROL.proposal(h[l], fac11, ls.facold_beta);
-                if err <= 1.0 {
-                    ls.facold_beta = facold_beta[l];
-                    if ls.rejected_last {
-                        hnew = hnew.min(h[l]);
+                // Grid samples inside the accepted steps, in rounds: each round interpolates the next
+                // sample of every lane that has one, all lanes in one vector pass.
+                let t_new: [f64; LANES] = std::array::from_fn(|l| {
+                    if h[l] == grid.t_end - lane[l].t {
+                        grid.t_end
+                    } else {
+                        lane[l].t + h[l]
                     }
-                    ls.rejected_last = false;
-                    ls.stats.steps += 1;
-                    accepted[l] = true;
-                    ls.h = hnew;
-                } else {
-                    ls.stats.rejected_steps += 1;
-                    ls.rejected_last = true;
-                    ls.h = CONTROL.after_rejection(h[l], fac11);
+                });
+                // Round r takes the r-th sample inside the step of every lane that has one; the test
+                // is branch-free per lane (which lanes sample is close to random, and mispredicted
+                // branches cost more than the arithmetic). A sample at the step's end is y1 itself.
+                loop {
+                    let mut theta = [0.0; LANES];
+                    let mut take = [false; LANES];
+                    let mut at_end = [false; LANES];
+                    for l in 0..LANES {
+                        let ts = lane[l].next.time;
+                        let tk = accepted[l] & (ts <= t_new[l]);
+                        take[l] = tk;
+                        at_end[l] = ts == t_new[l];
+                        theta[l] = if tk { (ts - lane[l].t) / h[l] } else { 0.0 };
+                    }
+                    if !take.iter().any(|&x| x) {
+                        break;
+                    }
+                    if (0..LANES).any(|l| take[l] & !at_end[l]) {
+                        interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt[..width]);
+                    }
+                    for l in 0..LANES {
+                        if take[l] {
+                            let ls = &mut lane[l];
+                            let state: &[Aligned] = if at_end[l] {
+                                &y1[..width]
+                            } else {
+                                &wk.yt[..width]
+                            };
+                            write_sample(
+                                &mut outputs[l],
+                                columns,
+                                grid.samples,
+                                ls.next.index,
+                                state,
+                                l,
+                            );
+                            ls.next.advance(&grid);
+                        }
+                    }
                 }
-                if ls.stats.steps + ls.stats.rejected_steps >= self.max_steps {
-                    sink(
-                        ls.member,
-                        Err(SolveError::MaxSteps {
-                            t: ls.t,
-                            steps: self.max_steps,
-                        }),
-                    );
-                    ls.member = usize::MAX;
-                    accepted[l] = false;
-                } else if !accepted[l] && ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
-                    let h_min = 1e-14 * ls.t.abs().max(1.0);
-                    sink(ls.member, Err(SolveError::StepSize { t: ls.t, h_min }));
-                    ls.member = usize::MAX;
+                // The observer, where there is one, reads the step of every lane at once, before
+                // any run can end (k[0] = f(y), and k[6] = f(y1), the FSAL stage). Without one the
+                // step loop holds no call.
+                if let Some(o) = observer.as_mut() {
+                    let mask = (0..LANES).fold(0u32, |m, l| m | (u32::from(accepted[l]) << l));
+                    if mask != 0 {
+                        o(&StepLanes {
+                            accepted: mask,
+                            members: std::array::from_fn(|l| lane[l].member),
+                            t0: std::array::from_fn(|l| lane[l].t),
+                            t1: t_new,
+                            y0: y,
+                            y1,
+                            f0: &wk.k[0],
+                            f1: &wk.k[6],
+                        });
+                    }
                 }
-            }
-            // Grid samples inside the accepted steps, in rounds: each round interpolates the next
-            // sample of every lane that has one, all lanes in one vector pass.
-            let t_new: [f64; LANES] = std::array::from_fn(|l| {
-                if h[l] == grid.t_end - lane[l].t {
-                    grid.t_end
-                } else {
-                    lane[l].t + h[l]
-                }
-            });
-            // Round r takes the r-th sample inside the step of every lane that has one; the test
-            // is branch-free per lane (which lanes sample is close to random, and mispredicted
-            // branches cost more than the arithmetic). A sample at the step's end is y1 itself.
-            loop {
-                let mut theta = [0.0; LANES];
-                let mut take = [false; LANES];
-                let mut at_end = [false; LANES];
                 for l in 0..LANES {
-                    let ts = lane[l].next.time;
-                    let tk = accepted[l] & (ts <= t_new[l]);
-                    take[l] = tk;
-                    at_end[l] = ts == t_new[l];
-                    theta[l] = if tk { (ts - lane[l].t) / h[l] } else { 0.0 };
-                }
-                if !take.iter().any(|&x| x) {
-                    break;
-                }
-                if (0..LANES).any(|l| take[l] & !at_end[l]) {
-                    interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt[..width]);
-                }
-                for l in 0..LANES {
-                    if take[l] {
-                        let ls = &mut lane[l];
-                        let state: &[Aligned] = if at_end[l] {
-                            &y1[..width]
-                        } else {
-                            &wk.yt[..width]
+                    if !accepted[l] {
+                        continue;
+                    }
+                    let ls = &mut lane[l];
+                    let out = &mut outputs[l];
+                    let t_new = t_new[l];
+                    // A non-finite y1 makes the error norm NaN (caught above), so accepted states are
+                    // finite.
+                    ls.t = t_new;
+                    if ls.t >= grid.t_end {
+                        let y_out = std::mem::take(out);
+                        let done = Samples {
+                            grid,
+                            dim: width,
+                            y: y_out,
+                            stats: ls.stats,
                         };
-                        write_sample(
-                            &mut outputs[l],
-                            columns,
-                            grid.samples,
-                            ls.next.index,
-                            state,
-                            l,
-                        );
-                        ls.next.advance(&grid);
+                        // The sink may hand the buffer back for the lane's next run.
+                        if let Some(buffer) = sink(ls.member, Ok(done)) {
+                            *out = buffer;
+                        }
+                        ls.member = usize::MAX;
                     }
                 }
-            }
-            // The observer, where there is one, reads the step of every lane at once, before
-            // any run can end (k[0] = f(y), and k[6] = f(y1), the FSAL stage). Without one the
-            // step loop holds no call.
-            if let Some(o) = observer.as_mut() {
-                let mask = (0..LANES).fold(0u32, |m, l| m | (u32::from(accepted[l]) << l));
-                if mask != 0 {
-                    o(&StepLanes {
-                        accepted: mask,
-                        members: std::array::from_fn(|l| lane[l].member),
-                        t0: std::array::from_fn(|l| lane[l].t),
-                        t1: t_new,
-                        y0: y,
-                        y1,
-                        f0: &wk.k[0],
-                        f1: &wk.k[6],
-                    });
-                }
-            }
-            for l in 0..LANES {
-                if !accepted[l] {
-                    continue;
-                }
-                let ls = &mut lane[l];
-                let out = &mut outputs[l];
-                let t_new = t_new[l];
-                // A non-finite y1 makes the error norm NaN (caught above), so accepted states are
-                // finite.
-                ls.t = t_new;
-                if ls.t >= grid.t_end {
-                    let y_out = std::mem::take(out);
-                    let done = Samples {
-                        grid,
-                        dim: width,
-                        y: y_out,
-                        stats: ls.stats,
-                    };
-                    // The sink may hand the buffer back for the lane's next run.
-                    if let Some(buffer) = sink(ls.member, Ok(done)) {
-                        *out = buffer;
+                // Accepted lanes move on (FSAL: k7 becomes k1); rejected lanes keep y and k1.
+                let mask = V::load(&std::array::from_fn(
+                    |l| if accepted[l] { 1.0 } else { 0.0 },
+                ));
+                {
+                    let [k1, .., k7] = &mut wk.k;
+                    let (y, y1, k1, k7) =
+                        (&mut wk.y[..dim], &wk.y1[..dim], &mut k1[..dim], &k7[..dim]);
+                    for i in 0..dim {
+                        V::select(mask, V::load(&y1[i]), V::load(&y[i])).store(&mut y[i]);
+                        V::select(mask, V::load(&k7[i]), V::load(&k1[i])).store(&mut k1[i]);
                     }
-                    ls.member = usize::MAX;
-                }
-            }
-            // Accepted lanes move on (FSAL: k7 becomes k1); rejected lanes keep y and k1.
-            let mask = V::load(&std::array::from_fn(
-                |l| if accepted[l] { 1.0 } else { 0.0 },
-            ));
-            {
-                let [k1, .., k7] = &mut wk.k;
-                let (y, y1, k1, k7) = (&mut wk.y[..dim], &wk.y1[..dim], &mut k1[..dim], &k7[..dim]);
-                for i in 0..dim {
-                    V::select(mask, V::load(&y1[i]), V::load(&y[i])).store(&mut y[i]);
-                    V::select(mask, V::load(&k7[i]), V::load(&k1[i])).store(&mut k1[i]);
                 }
             }
         }
@@ -1065,7 +1085,6 @@ impl EnsembleSolver {
     /// # Safety
     /// As [`EnsembleSolver::solve_inner`].
     #[inline(always)]
-    #[allow(unsafe_op_in_unsafe_fn)]
     unsafe fn initial_step<V: Simd, const RATES: bool>(
         &self,
         s: &Structure,
@@ -1074,28 +1093,32 @@ impl EnsembleSolver {
         l: usize,
         h_max: f64,
     ) -> f64 {
-        let dim = wk.y.len();
-        let (mut dnf, mut dny) = (0.0, 0.0);
-        for i in 0..dim {
-            let sk = self.atol + self.rtol * wk.y[i][l].abs();
-            dnf += (wk.k[0][i][l] / sk).powi(2);
-            dny += (wk.y[i][l] / sk).powi(2);
-        }
-        hinit(5.0, NormKind::Mean, dim, dnf, dny, h_max, |h| {
-            for i in 0..dim {
-                for ll in 0..LANES {
-                    wk.yt[i][ll] = wk.y[i][ll] + if ll == l { h * wk.k[0][i][ll] } else { 0.0 };
-                }
-            }
-            let [k1, k2, ..] = &mut wk.k;
-            rhs::<V, RATES>(s, p, &wk.yt, k2);
-            let mut der2 = 0.0;
+        // SAFETY: the CPU runs `V`'s instructions (this function's contract, as
+        // `solve_inner`'s), which is all the unsafe calls below require.
+        unsafe {
+            let dim = wk.y.len();
+            let (mut dnf, mut dny) = (0.0, 0.0);
             for i in 0..dim {
                 let sk = self.atol + self.rtol * wk.y[i][l].abs();
-                der2 += ((k2[i][l] - k1[i][l]) / sk).powi(2);
+                dnf += (wk.k[0][i][l] / sk).powi(2);
+                dny += (wk.y[i][l] / sk).powi(2);
             }
-            der2
-        })
+            hinit(5.0, NormKind::Mean, dim, dnf, dny, h_max, |h| {
+                for i in 0..dim {
+                    for ll in 0..LANES {
+                        wk.yt[i][ll] = wk.y[i][ll] + if ll == l { h * wk.k[0][i][ll] } else { 0.0 };
+                    }
+                }
+                let [k1, k2, ..] = &mut wk.k;
+                rhs::<V, RATES>(s, p, &wk.yt, k2);
+                let mut der2 = 0.0;
+                for i in 0..dim {
+                    let sk = self.atol + self.rtol * wk.y[i][l].abs();
+                    der2 += ((k2[i][l] - k1[i][l]) / sk).powi(2);
+                }
+                der2
+            })
+        }
     }
 }
 

@@ -43,13 +43,16 @@ fn first_crossing(g: f64, r: f64, q: f64) -> f64 {
 /// kink prediction runs it first and leaves the exact root to the few lanes it cannot rule out.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
 unsafe fn may_cross<V: Simd>(g: V, r: V, dr: V, inv_dt: V, h: V) -> u8 {
-    let q_bound = V::splat(0.5).mul(dr.abs()).mul(inv_dt);
-    let reach = r.abs().mul(h).add(q_bound.mul(h).mul(h));
-    g.abs()
-        .not_greater(V::splat(CANNOT_CROSS_MARGIN).mul(reach))
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        let q_bound = V::splat(0.5).mul(dr.abs()).mul(inv_dt);
+        let reach = r.abs().mul(h).add(q_bound.mul(h).mul(h));
+        g.abs()
+            .not_greater(V::splat(CANNOT_CROSS_MARGIN).mul(reach))
+    }
 }
 
 /// [`may_cross`]'s allowance for rounding.
@@ -121,7 +124,6 @@ impl Kinks {
     /// was an eighth of a DOPRI5 solve; the vector form does the same arithmetic, lane by lane.
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
-    #[allow(unsafe_op_in_unsafe_fn)]
     #[inline(always)]
     pub(super) unsafe fn predict<V: Simd>(
         &mut self,
@@ -130,43 +132,47 @@ impl Kinks {
         x: f64,
         h: f64,
     ) -> f64 {
-        let nsw = self.nsw;
-        if nsw == 0 || self.predicted || self.landing {
-            return h;
-        }
-        self.predicted = true;
-        if self.rates_given {
-            self.rates_given = false;
-        } else {
-            sw.switching(k1, flat_mut(&mut self.rate, nsw));
-        }
-        let dt = self.x_rate.map_or(0.0, |xr| x - xr);
-        let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
-        let (hv, inv) = (V::splat(h), V::splat(inv_dt));
-        let mut tau = f64::INFINITY;
-        for i in 0..self.g0.len() {
-            let r = V::load(&self.rate[i]).sub(V::load(&self.g_zero[i]));
-            let dr = r.sub(V::load(&self.rate_prev[i]));
-            r.store(&mut self.rate_prev[i]);
-            dr.store(&mut self.rate_change[i]);
-            let mut candidates = may_cross(V::load(&self.g0[i]), r, dr, inv, hv);
-            while candidates != 0 {
-                let j = i * W + candidates.trailing_zeros() as usize;
-                candidates &= candidates - 1;
-                let t = self.crossing(j, dt);
-                // A kink right at the start (a landing that stopped a hair short) is harmless
-                // and must not hide the next one.
-                if t > KINK_THETA_MIN * h {
-                    tau = tau.min(t);
+        // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+        // unsafe calls below require.
+        unsafe {
+            let nsw = self.nsw;
+            if nsw == 0 || self.predicted || self.landing {
+                return h;
+            }
+            self.predicted = true;
+            if self.rates_given {
+                self.rates_given = false;
+            } else {
+                sw.switching(k1, flat_mut(&mut self.rate, nsw));
+            }
+            let dt = self.x_rate.map_or(0.0, |xr| x - xr);
+            let inv_dt = if dt > 0.0 { 1.0 / dt } else { 0.0 };
+            let (hv, inv) = (V::splat(h), V::splat(inv_dt));
+            let mut tau = f64::INFINITY;
+            for i in 0..self.g0.len() {
+                let r = V::load(&self.rate[i]).sub(V::load(&self.g_zero[i]));
+                let dr = r.sub(V::load(&self.rate_prev[i]));
+                r.store(&mut self.rate_prev[i]);
+                dr.store(&mut self.rate_change[i]);
+                let mut candidates = may_cross(V::load(&self.g0[i]), r, dr, inv, hv);
+                while candidates != 0 {
+                    let j = i * W + candidates.trailing_zeros() as usize;
+                    candidates &= candidates - 1;
+                    let t = self.crossing(j, dt);
+                    // A kink right at the start (a landing that stopped a hair short) is harmless
+                    // and must not hide the next one.
+                    if t > KINK_THETA_MIN * h {
+                        tau = tau.min(t);
+                    }
                 }
             }
-        }
-        self.x_rate = Some(x);
-        if tau < h {
-            self.landing = true;
-            tau * (1.0 + self.overshoot)
-        } else {
-            h
+            self.x_rate = Some(x);
+            if tau < h {
+                self.landing = true;
+                tau * (1.0 + self.overshoot)
+            } else {
+                h
+            }
         }
     }
 
@@ -252,19 +258,23 @@ mod tests {
         };
         /// # Safety
         /// The CPU must run `V`.
-        #[allow(unsafe_op_in_unsafe_fn)]
         unsafe fn mask<V: Simd>(g: &Lane, r: &Lane, dr: &Lane, inv_dt: &Lane, h: &Lane) -> u8 {
-            may_cross(
-                V::load(g),
-                V::load(r),
-                V::load(dr),
-                V::load(inv_dt),
-                V::load(h),
-            )
+            // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all
+            // `V::load` and `may_cross` require.
+            unsafe {
+                may_cross(
+                    V::load(g),
+                    V::load(r),
+                    V::load(dr),
+                    V::load(inv_dt),
+                    V::load(h),
+                )
+            }
         }
         let (mut ruled_out, mut kept) = (0, 0);
         for _ in 0..25_000 {
             let mut lanes = [[0.0; W]; 5];
+            #[allow(clippy::needless_range_loop, reason = "`l` indexes five rows of lanes")]
             for l in 0..W {
                 lanes[0][l] = uniform(-1.0, 1.0) * 10f64.powf(uniform(-8.0, 0.0));
                 lanes[1][l] = uniform(-3.0, 3.0);

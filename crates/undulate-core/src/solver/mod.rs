@@ -442,7 +442,7 @@ pub(crate) fn report(
     x: f64,
     grid: &TimeGrid,
 ) -> Result<(), SolveError> {
-    if step % PROGRESS_EVERY == 0
+    if step.is_multiple_of(PROGRESS_EVERY)
         && progress
             .update(Phase::Solve, x - grid.t_start, grid.t_end - grid.t_start)
             .is_break()

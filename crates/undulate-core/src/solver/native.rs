@@ -80,7 +80,6 @@ pub fn solve_observed_with(
 /// Checks the input and runs the chosen method on vector type `V`.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
 unsafe fn solve_impl<V: Simd>(
     rhs: &dyn OdeRhs,
@@ -89,14 +88,18 @@ unsafe fn solve_impl<V: Simd>(
     settings: &SolverSettings,
     progress: &dyn Progress,
 ) -> Result<Samples, SolveError> {
-    check_input(rhs, y0, grid)?;
-    match settings.method {
-        Method::Dop853 => super::dop853::solve::<V>(rhs, y0, grid, settings, progress),
-        Method::Dopri5 => super::dopri5::solve::<V>(rhs, y0, grid, settings, progress),
-        other => Err(SolveError::BadInput(format!(
-            "the native backend implements dop853 and dopri5, not {} (use solver.backend = \"crate\")",
-            other.name()
-        ))),
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        check_input(rhs, y0, grid)?;
+        match settings.method {
+            Method::Dop853 => super::dop853::solve::<V>(rhs, y0, grid, settings, progress),
+            Method::Dopri5 => super::dopri5::solve::<V>(rhs, y0, grid, settings, progress),
+            other => Err(SolveError::BadInput(format!(
+                "the native backend implements dop853 and dopri5, not {} (use solver.backend = \"crate\")",
+                other.name()
+            ))),
+        }
     }
 }
 

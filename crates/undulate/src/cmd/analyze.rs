@@ -12,6 +12,7 @@ use undulate_core::output::write_json;
 /// Arguments of `analyze`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Print JSON instead of the readable table.

@@ -25,6 +25,7 @@ pub enum CircuitCommand {
 /// Arguments of `circuit netlist`.
 #[derive(clap::Args, Debug)]
 pub struct NetlistArgs {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Netlist file (written atomically); stdout without it.
@@ -60,6 +61,7 @@ pub struct ExperimentArgs {
     /// single, pair or head.
     #[arg(value_enum)]
     pub which: Experiment,
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Print the results as JSON on stdout.
@@ -143,8 +145,8 @@ pub fn run(cmd: CircuitCommand) -> Result<()> {
     match cmd {
         CircuitCommand::Netlist(a) => {
             let loaded = a.model.load_unchecked()?;
-            let net = CircuitNetwork::from_model(&loaded.model)
-                .map_err(|v| anyhow::anyhow!("{}: {}: {}", v.key, v.value, v.reason))?;
+            let net =
+                CircuitNetwork::from_model(&loaded.model).map_err(|v| anyhow::anyhow!("{v}"))?;
             let tr = model_transient(&net, &loaded.model, &a.data);
             let title = format!(
                 "undulate {} circuit netlist of {} (model {})",

@@ -9,6 +9,7 @@ use undulate_render::diffraction::{DiffractionOptions, render_diffraction};
 /// Arguments of `diffraction`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Output folder (created if missing).

@@ -11,6 +11,7 @@ use undulate_core::output::Provenance;
 /// Arguments of `dynamics`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// The fast nonlinearity to analyse (default: the class's own).

@@ -54,7 +54,7 @@ pub fn run(cmd: ModelCommand) -> Result<()> {
                 check_memory(&loaded)?
             };
             let net = undulate_core::Network::from_model(&loaded.model)
-                .map_err(|v| anyhow::anyhow!("{}: {}: {}", v.key, v.value, v.reason))?;
+                .map_err(|v| anyhow::anyhow!("{v}"))?;
             println!(
                 "{}: ok ({} neurons, {} couplings, t {}..{}, {} samples, {} at rtol {:e}; a run needs {})",
                 args.file.display(),

@@ -10,6 +10,7 @@ use undulate_neuroml::{ExportOptions, default_name, export as export_model, impo
 /// Arguments of `export neuroml`.
 #[derive(clap::Args, Debug)]
 pub struct ExportArgs {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Output folder: DIR/NAME.net.nml, DIR/undulate_types.xml and DIR/LEMS_NAME.xml.

@@ -9,6 +9,7 @@ use undulate_render::{RenderOptions, render_run};
 /// Arguments of `render`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Output folder (created if missing).

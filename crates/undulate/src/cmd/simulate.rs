@@ -17,6 +17,7 @@ pub enum Format {
 /// Arguments of `simulate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Output folder (created if missing).

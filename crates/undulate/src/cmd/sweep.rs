@@ -24,8 +24,10 @@ pub enum FormatArg {
 #[derive(clap::Args, Debug)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct Args {
+    /// A subcommand of `sweep` (`merge`, `plot`, ...), or none to run a spec.
     #[command(subcommand)]
     pub command: Option<SweepCommand>,
+    /// The run of a spec, without a subcommand.
     #[command(flatten)]
     pub run: RunArgs,
 }

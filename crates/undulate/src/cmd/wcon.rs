@@ -85,6 +85,7 @@ pub fn read(args: ReadArgs) -> Result<()> {
 /// Arguments of `export wcon`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Output file.

@@ -10,6 +10,7 @@ use undulate_core::output::write_atomic;
 /// Arguments of `export ode`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    /// The model: a file or the embedded default, with `--set` overrides.
     #[command(flatten)]
     pub model: ModelArgs,
     /// Output file.
@@ -32,8 +33,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let loaded = args.model.load_unchecked()?;
     let model = &loaded.model;
-    let net = Network::from_model(model)
-        .map_err(|v| anyhow::anyhow!("{}: {}: {}", v.key, v.value, v.reason))?;
+    let net = Network::from_model(model).map_err(|v| anyhow::anyhow!("{v}"))?;
     let mut opts = XppOptions::from_model(model);
     opts.method = args.method.clone();
     opts.tol = args.tol;

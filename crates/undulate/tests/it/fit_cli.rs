@@ -69,9 +69,7 @@ fn bad_specs_give_one_line_errors() {
         &["target[0]", "uncertainty = 0"],
     );
     assert_one_line_error(
-        &format!(
-            "[circuit]\n[[free]]\nkey = \"CH2.c22\"\ntolerance = 0.2\n[[target]]\nmetric = \"lag_s\"\nvalue = -0.07\nuncertainty = 0.005\n"
-        ),
+        "[circuit]\n[[free]]\nkey = \"CH2.c22\"\ntolerance = 0.2\n[[target]]\nmetric = \"lag_s\"\nvalue = -0.07\nuncertainty = 0.005\n",
         &["CH2.c22", "did you mean `c2`"],
     );
     // A metric that analyze does not report, found when the start is evaluated.

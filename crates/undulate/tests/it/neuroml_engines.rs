@@ -84,11 +84,11 @@ fn period_and_lags(t: &[f64], columns: &[Vec<f64>], pairs: usize, t_min: f64) ->
         let mut sum = 0.0;
         let mut n = 0;
         for &c in up {
-            if let Some(&d) = down.iter().find(|&&d| d >= c) {
-                if d - c < period {
-                    sum += d - c;
-                    n += 1;
-                }
+            if let Some(&d) = down.iter().find(|&&d| d >= c)
+                && d - c < period
+            {
+                sum += d - c;
+                n += 1;
             }
         }
         assert!(n >= 3, "pair {k}: too few matched crossings");

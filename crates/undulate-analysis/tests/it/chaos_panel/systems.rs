@@ -68,11 +68,11 @@ pub trait Flow {
 }
 
 /// One classical RK4 step of the state and the tangent vectors together.
-fn rk4_step(sys: &dyn Flow, x: &mut Vec<f64>, us: &mut [Vec<f64>], h: f64) {
+fn rk4_step(sys: &dyn Flow, x: &mut [f64], us: &mut [Vec<f64>], h: f64) {
     let d = sys.dim();
     let m = us.len();
     // The extended state [x, u_1..u_m] as one vector.
-    let mut y: Vec<f64> = x.clone();
+    let mut y: Vec<f64> = x.to_vec();
     for u in us.iter() {
         y.extend_from_slice(u);
     }
