@@ -5,7 +5,7 @@ use super::Model;
 
 /// Every key of the network sections with its meaning. `*` stands for any name (a neuron class, a
 /// neuron of `[initial]`) or an array index. The other sections document their keys beside their
-/// types ([`super::body::DOCS`], [`super::circuit::DOCS`]); [`all_docs`] joins them.
+/// types (`super::body::DOCS`, `super::circuit::DOCS`); [`all_docs`] joins them.
 pub const KEY_DOCS: &[(&str, &str)] = &[
     ("simulation", "Time span and the uniform output grid."),
     (

@@ -7,7 +7,7 @@
 //! block by block, each block takes its own steps, short only around its own spikes and kinks,
 //! and reads its upstream blocks through their dense output.
 //!
-//! Each block is integrated by the native DOPRI5 ([`super::dopri5`]: the same stages, controller
+//! Each block is integrated by the native DOPRI5 (`super::dopri5`: the same stages, controller
 //! and modes, kinks landed on) as a [`crate::system::NetworkSystem`] of its own neurons plus a
 //! copy of each upstream neuron that couples into it (an *input*). An input's membrane potential
 //! is a state of the block whose rate is the derivative of the upstream block's dense output

@@ -2,7 +2,7 @@
 //! controller, his initial-step heuristic, and the walk over the output grid.
 //!
 //! The methods and layouts differ in how they form their stages and reduce the error over their
-//! components (one run in padded `[f64; 8]` chunks for [`super::dopri5`] and [`super::dop853`],
+//! components (one run in padded `[f64; 8]` chunks for `super::dopri5` and `super::dop853`,
 //! eight runs in lanes for [`super::ensemble`]); what follows from the error norm, and which grid
 //! times a step covers, is decided here, the same way for all of them.
 

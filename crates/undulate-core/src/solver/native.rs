@@ -1,13 +1,13 @@
 //! The native integrators (`solver.backend = "native"`): allocation-free DOP853
-//! ([`super::dop853`], the default method) and DOPRI5 ([`super::dopri5`], `solver.method =
-//! "dopri5"`), both ending or switching on the system's kinks ([`super::kinks`]).
+//! (`super::dop853`, the default method) and DOPRI5 (`super::dopri5`, `solver.method =
+//! "dopri5"`), both ending or switching on the system's kinks (`super::kinks`).
 //!
 //! Why hand-written integrators when the `differential-equations` crate already has DOP853
 //! ([`super::CrateIntegrator`], kept as the reference path and tested against these)? No
 //! general-purpose crate offers step control on switching surfaces, which is what the rectified
 //! couplings need; the crate also clones its `Vec` state for every stage, where these work over
 //! preallocated buffers. States are padded to whole `[f64; 8]` chunks so every stage loop runs
-//! without a remainder ([`super::kernels`]), and each method is compiled for the baseline, AVX2
+//! without a remainder (`super::kernels`), and each method is compiled for the baseline, AVX2
 //! and AVX-512 and picks the widest at run time ([`crate::isa`]); all paths give the same bits.
 
 use super::{Integrator, OdeRhs, Samples, SolveError, SolverSettings, TimeGrid, check_input};
