@@ -24,8 +24,8 @@
 //! samples there) and refine on a cubic through exact slopes, so they find the same firings;
 //! the times differ by the two interpolants' errors: the sampled cubic spans 0.5 time units (the
 //! sweeps' metrics grid), the step's about 0.2, against a firing's upstroke of a few time units.
-//! How close the two paths are is asserted by `tests/online_metrics.rs` (and `undulate-sweep`'s
-//! `tests/online_rows.rs`), within the sweep-against-`analyze` test's tolerances; the figures
+//! How close the two paths are is asserted by `tests/it/online_metrics.rs` (and `undulate-sweep`'s
+//! `tests/it/online_rows.rs`), within the sweep-against-`analyze` test's tolerances; the figures
 //! measured are in `docs/perf/2026-12-18-online-metrics.md`.
 //!
 //! ```
@@ -90,6 +90,10 @@ impl OnlineFirings {
     /// hysteresis` arms, and an armed `x0 < threshold <= x1` is a firing, refined on the step's
     /// cubic Hermite interpolant and counted from `t_min` on.
     #[inline]
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "one step's ends: times, values and slopes"
+    )]
     pub fn step_neuron(&mut self, k: usize, t0: f64, t1: f64, x0: f64, x1: f64, m0: f64, m1: f64) {
         let armed = u32::from(self.armed[k]);
         let (finite, low, cross) = Levels::of(self.threshold, self.low).bits(x0, x1);

@@ -7,7 +7,7 @@
 //! block by block, each block takes its own steps, short only around its own spikes and kinks,
 //! and reads its upstream blocks through their dense output.
 //!
-//! Each block is integrated by the native DOPRI5 ([`super::dopri5`]: the same stages, controller
+//! Each block is integrated by the native DOPRI5 (`super::dopri5`: the same stages, controller
 //! and modes, kinks landed on) as a [`crate::system::NetworkSystem`] of its own neurons plus a
 //! copy of each upstream neuron that couples into it (an *input*). An input's membrane potential
 //! is a state of the block whose rate is the derivative of the upstream block's dense output
@@ -18,7 +18,7 @@
 //! potentials cross), and puts the input's error under the block's own error control.
 //!
 //! The result is the same model to the tolerance, not the same bits as the whole-system path
-//! (`tests/cascade.rs` compares both with the SciPy reference). Every instruction-set path gives
+//! (`tests/it/cascade.rs` compares both with the SciPy reference). Every instruction-set path gives
 //! the same bits, as the whole-system path does.
 //!
 //! A network of one block keeps the whole-system path.
@@ -439,7 +439,6 @@ impl PiecewiseSmooth for BlockRhs<'_> {
 /// gathers their own neurons' samples into the network's rows.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
 unsafe fn solve_impl<V: Simd>(
     cascade: &Cascade,
@@ -448,6 +447,9 @@ unsafe fn solve_impl<V: Simd>(
     settings: &SolverSettings,
     progress: &dyn crate::progress::Progress,
 ) -> Result<Samples, SolveError> {
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
     let start = Instant::now();
     let n = cascade.neurons;
     let dim = 2 * n;
@@ -498,4 +500,5 @@ unsafe fn solve_impl<V: Simd>(
     }
     stats.wall_s = start.elapsed().as_secs_f64();
     Samples::complete(grid, dim, out, stats)
+    }
 }

@@ -1,13 +1,13 @@
 //! The native integrators (`solver.backend = "native"`): allocation-free DOP853
-//! ([`super::dop853`], the default method) and DOPRI5 ([`super::dopri5`], `solver.method =
-//! "dopri5"`), both ending or switching on the system's kinks ([`super::kinks`]).
+//! (`super::dop853`, the default method) and DOPRI5 (`super::dopri5`, `solver.method =
+//! "dopri5"`), both ending or switching on the system's kinks (`super::kinks`).
 //!
 //! Why hand-written integrators when the `differential-equations` crate already has DOP853
 //! ([`super::CrateIntegrator`], kept as the reference path and tested against these)? No
 //! general-purpose crate offers step control on switching surfaces, which is what the rectified
 //! couplings need; the crate also clones its `Vec` state for every stage, where these work over
 //! preallocated buffers. States are padded to whole `[f64; 8]` chunks so every stage loop runs
-//! without a remainder ([`super::kernels`]), and each method is compiled for the baseline, AVX2
+//! without a remainder (`super::kernels`), and each method is compiled for the baseline, AVX2
 //! and AVX-512 and picks the widest at run time ([`crate::isa`]); all paths give the same bits.
 
 use super::{Integrator, OdeRhs, Samples, SolveError, SolverSettings, TimeGrid, check_input};
@@ -80,7 +80,6 @@ pub fn solve_observed_with(
 /// Checks the input and runs the chosen method on vector type `V`.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
-#[allow(unsafe_op_in_unsafe_fn)]
 #[inline(always)]
 unsafe fn solve_impl<V: Simd>(
     rhs: &dyn OdeRhs,
@@ -89,14 +88,18 @@ unsafe fn solve_impl<V: Simd>(
     settings: &SolverSettings,
     progress: &dyn Progress,
 ) -> Result<Samples, SolveError> {
-    check_input(rhs, y0, grid)?;
-    match settings.method {
-        Method::Dop853 => super::dop853::solve::<V>(rhs, y0, grid, settings, progress),
-        Method::Dopri5 => super::dopri5::solve::<V>(rhs, y0, grid, settings, progress),
-        other => Err(SolveError::BadInput(format!(
-            "the native backend implements dop853 and dopri5, not {} (use solver.backend = \"crate\")",
-            other.name()
-        ))),
+    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
+    // unsafe calls below require.
+    unsafe {
+        check_input(rhs, y0, grid)?;
+        match settings.method {
+            Method::Dop853 => super::dop853::solve::<V>(rhs, y0, grid, settings, progress),
+            Method::Dopri5 => super::dopri5::solve::<V>(rhs, y0, grid, settings, progress),
+            other => Err(SolveError::BadInput(format!(
+                "the native backend implements dop853 and dopri5, not {} (use solver.backend = \"crate\")",
+                other.name()
+            ))),
+        }
     }
 }
 
