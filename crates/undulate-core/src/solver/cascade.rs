@@ -450,55 +450,55 @@ unsafe fn solve_impl<V: Simd>(
     // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
     // unsafe calls below require.
     unsafe {
-    let start = Instant::now();
-    let n = cascade.neurons;
-    let dim = 2 * n;
-    let mut out = super::output_buffer(dim * grid.samples);
-    out.resize(dim * grid.samples, 0.0);
-    let mut records: Vec<StepRecord> = Vec::with_capacity(cascade.blocks.len());
-    let mut stats = SolveStats {
-        path: SolvePath::Cascade,
-        ..SolveStats::default()
-    };
-    for block in &cascade.blocks {
-        let m = block.own.len();
-        let nn = m + block.inputs.len();
-        let rhs = BlockRhs {
-            block,
-            upstream: block
-                .sources
-                .iter()
-                .map(|&(b, l)| (&records[b], l, Cell::new(0)))
-                .collect(),
+        let start = Instant::now();
+        let n = cascade.neurons;
+        let dim = 2 * n;
+        let mut out = super::output_buffer(dim * grid.samples);
+        out.resize(dim * grid.samples, 0.0);
+        let mut records: Vec<StepRecord> = Vec::with_capacity(cascade.blocks.len());
+        let mut stats = SolveStats {
+            path: SolvePath::Cascade,
+            ..SolveStats::default()
         };
-        let mut by0 = vec![0.0; 2 * nn];
-        for (l, &g) in block.own.iter().chain(&block.inputs).enumerate() {
-            by0[l] = y0[g];
-            by0[nn + l] = y0[n + g];
-        }
-        super::check_input(&rhs, &by0, grid)?;
-        let mut record = block.read.then(|| StepRecord::new(m));
-        let s = super::dopri5::solve_recording::<V>(
-            &rhs,
-            &by0,
-            grid,
-            settings,
-            progress,
-            record.as_mut(),
-        )?;
-        for i in 0..grid.samples {
-            let (row, src) = (&mut out[i * dim..(i + 1) * dim], s.state(i));
-            for (l, &g) in block.own.iter().enumerate() {
-                row[g] = src[l];
-                row[n + g] = src[nn + l];
+        for block in &cascade.blocks {
+            let m = block.own.len();
+            let nn = m + block.inputs.len();
+            let rhs = BlockRhs {
+                block,
+                upstream: block
+                    .sources
+                    .iter()
+                    .map(|&(b, l)| (&records[b], l, Cell::new(0)))
+                    .collect(),
+            };
+            let mut by0 = vec![0.0; 2 * nn];
+            for (l, &g) in block.own.iter().chain(&block.inputs).enumerate() {
+                by0[l] = y0[g];
+                by0[nn + l] = y0[n + g];
             }
+            super::check_input(&rhs, &by0, grid)?;
+            let mut record = block.read.then(|| StepRecord::new(m));
+            let s = super::dopri5::solve_recording::<V>(
+                &rhs,
+                &by0,
+                grid,
+                settings,
+                progress,
+                record.as_mut(),
+            )?;
+            for i in 0..grid.samples {
+                let (row, src) = (&mut out[i * dim..(i + 1) * dim], s.state(i));
+                for (l, &g) in block.own.iter().enumerate() {
+                    row[g] = src[l];
+                    row[n + g] = src[nn + l];
+                }
+            }
+            stats.steps += s.stats.steps;
+            stats.rejected_steps += s.stats.rejected_steps;
+            stats.rhs_evaluations += s.stats.rhs_evaluations;
+            records.push(record.unwrap_or_default());
         }
-        stats.steps += s.stats.steps;
-        stats.rejected_steps += s.stats.rejected_steps;
-        stats.rhs_evaluations += s.stats.rhs_evaluations;
-        records.push(record.unwrap_or_default());
-    }
-    stats.wall_s = start.elapsed().as_secs_f64();
-    Samples::complete(grid, dim, out, stats)
+        stats.wall_s = start.elapsed().as_secs_f64();
+        Samples::complete(grid, dim, out, stats)
     }
 }
