@@ -1345,7 +1345,7 @@ pub const SPAN_DELAYS: usize = 4;
 /// Unlike [`rosenstein`] (which follows `nolds.lyap_r` exactly, first `trajectory_len` steps
 /// fitted), every embedded point is a reference point and the curve is followed until it
 /// saturates: with no trajectory length given it is doubled from 64 steps until the second half
-/// of the curve is flat ([`saturated`]), at most a quarter of the series.
+/// of the curve is flat (`saturated`), at most a quarter of the series.
 ///
 /// **Observation noise.** Nearest neighbours chosen on noisy values are mostly pairs whose true
 /// separation lies far below the noise: their distance stays at the noise floor for several
@@ -1362,9 +1362,9 @@ pub const SPAN_DELAYS: usize = 4;
 ///
 /// **Sampled flows.** How each pair's separation is measured along the curves (`separation`)
 /// is module-level: each neighbour's orbit is followed from its closest approach between
-/// samples ([`alignment`]), and on a phase-coherent oscillation (the curve levels off short of
+/// samples (`alignment`), and on a phase-coherent oscillation (the curve levels off short of
 /// unrelated points but at the level of unrelated points at the same phase) only across the
-/// orbit ([`transverse_dist`]).
+/// orbit (`transverse_dist`).
 ///
 /// ```
 /// use undulate_analysis::lyapunov::{estimate_series, SeriesOptions};

@@ -237,7 +237,7 @@ pub struct Report {
     pub notes: Vec<String>,
 }
 
-/// Analyses a finished run of `model` ([`undulate_body::simulate`]'s, whatever its body).
+/// Analyses a finished run of `model` ([`undulate_body::simulate()`]'s, whatever its body).
 /// `provenance` is recorded in the report as given. With an elastic body the eigenworms and the
 /// locomotion come from the mechanical postures and track, the body's curvature wave is
 /// reported, and the Lyapunov exponents are those of the whole closed loop

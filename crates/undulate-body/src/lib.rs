@@ -18,7 +18,7 @@
 //! * [`locomotion`]: resistive force theory, the track of a posture sequence (open loop).
 //! * [`mechanics`]: the elastic body in a resistive medium, integrated with the neurons (closed
 //!   loop, `body.mechanics = "elastic"`), and proprioceptive feedback.
-//! * [`simulate`]: the one function that runs any model, kinematic or elastic ([`Simulated`]).
+//! * [`simulate()`]: the one function that runs any model, kinematic or elastic ([`Simulated`]).
 //! * [`wcon`]: the worm trackers' JSON format, writer and reader.
 //! * [`diffraction`]: silhouettes and their Fraunhofer patterns (rustfft).
 //!

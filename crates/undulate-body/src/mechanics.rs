@@ -38,7 +38,7 @@
 //! with `K = A^T A` (on the angles) and `Q` any applied generalised force. The matrix is
 //! symmetric and positive definite when both drag coefficients are positive (the drag alone
 //! resists the rigid motions, which bend no joint), so each evaluation is one small Cholesky
-//! solve ([`cholesky_solve`], in place on a reused buffer). Divided by `L^2`, lengths in body lengths: the stiffness
+//! solve (`cholesky_solve`, in place on a reused buffer). Divided by `L^2`, lengths in body lengths: the stiffness
 //! `k = EI N / L^3` and damping `eta' = eta I N / L^3` meet the whole-body drag coefficients
 //! (kg/s) of [`Environment`] in the same units.
 //!

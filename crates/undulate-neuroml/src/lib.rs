@@ -1,7 +1,7 @@
 //! NeuroML2 / LEMS: a model's network written for jNeuroML, NEURON and the other tools of the
 //! NeuroML chain, and read back (docs/neuroml.md).
 //!
-//! [`export`] turns a [`Model`] into three documents ([`Export`]): `NAME.net.nml` (the network:
+//! [`export`] turns a [`Model`](undulate_core::Model) into three documents ([`Export`]): `NAME.net.nml` (the network:
 //! one population of size 1 per neuron, one continuous projection per coupling, the run's
 //! settings as `undulate:` properties), `undulate_types.xml` (the LEMS component types: the
 //! neurons with an input current, in NeuroML's dimensions, and the rectified and plain one-way
@@ -11,7 +11,7 @@
 //! Morris-Lecar neurons) is refused with the key at fault.
 //!
 //! [`import_path`] reads such a network back (and networks of uncoupled core
-//! `fitzHughNagumo1969Cell`s) as a [`Model`] whose trajectory is the original's bit for bit: the
+//! `fitzHughNagumo1969Cell`s) as a [`Model`](undulate_core::Model) whose trajectory is the original's bit for bit: the
 //! same neurons in the same order with the same numbers, the same couplings in the same order,
 //! and every initial state written out.
 //!

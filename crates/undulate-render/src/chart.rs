@@ -5,7 +5,7 @@
 //! bundled font ([`crate::font`]) and written through undulate-core's atomic writer.
 //!
 //! A chart is anything that implements [`Chart`]; [`encode`] renders it into the bytes of a
-//! [`Format`] (SVG, PNG or JPEG) and [`write`] writes those bytes to a file that appears whole or
+//! [`Format`] (SVG, PNG or JPEG) and [`write()`] writes those bytes to a file that appears whole or
 //! not at all. Bitmaps are encoded by `image`, the encoder plotters' own bitmap backend uses, so a
 //! figure has the same bytes as plotters would write to a path of that extension.
 //!

@@ -198,7 +198,7 @@ fn body_err(what: &'static str) -> impl Fn(BodyError) -> RenderError {
     move |source| RenderError::Body { what, source }
 }
 
-/// Renders `sim` (a run of `model`, [`undulate_body::simulate`]'s) into `dir` (created if missing): `dashboard.png`, `dashboard.svg`,
+/// Renders `sim` (a run of `model`, [`undulate_body::simulate()`]'s) into `dir` (created if missing): `dashboard.png`, `dashboard.svg`,
 /// `nullclines.png`, with `opts.video` also `worm.gif` (and `worm.mp4` when `opts.mp4` and an
 /// ffmpeg is found), and last `render.json`; every file atomically, with `provenance`.
 ///

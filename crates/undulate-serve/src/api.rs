@@ -237,7 +237,7 @@ impl Progress for Watch<'_> {
     }
 }
 
-/// Solves a resolved model, whatever its body ([`undulate_body::simulate`]); the errors as
+/// Solves a resolved model, whatever its body ([`undulate_body::simulate()`]); the errors as
 /// `PyModel._simulate` and the command line word them. A solve stopped by `watch` is 409
 /// cancelled when its ticket was, else 422 naming the time budget it passed.
 pub fn simulate(r: &Resolved, watch: &Watch) -> Result<undulate_body::Simulated, ApiError> {

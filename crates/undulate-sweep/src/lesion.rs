@@ -94,7 +94,7 @@ impl Lesion {
         Lesion::parse("<lesion>", 0, &v)
     }
 
-    /// Parses `lesions[i]` of spec `origin` (serde: [`crate::spec_file::LesionFile`]).
+    /// Parses `lesions[i]` of spec `origin` (serde: `LesionFile`).
     pub fn parse(origin: &str, i: usize, v: &toml::Value) -> Result<Lesion, SpecError> {
         let at = format!("lesions[{i}]");
         let err = |m: String| SpecError {
