@@ -348,11 +348,10 @@ pub fn of_model(model: &crate::Model, network: &Network) -> Option<Cascade> {
 ///
 /// The cascade pays only where its blocks keep their own schedules, so that each takes a small
 /// share of the whole system's steps, and are large enough that a block's step costs a small
-/// share of a whole step. Measured (`docs/perf/2026-12-24-cascade.md`,
-/// `examples/cascade_crossover.rs`, chains of rings of oscillators, each ring with its own time
-/// scale): 2.2x faster as a cascade with 8 rings of 64, 0.2-0.8x with fewer or smaller rings;
-/// the paper's chain, whose 23 blocks all follow the head's rhythm, runs about 30x slower as a
-/// cascade at equal accuracy. A network's steps are not known before it is solved; blocks of
+/// share of a whole step: on chains of rings of oscillators with their own time scales it pays
+/// from [`MIN_BLOCKS`] rings of [`MIN_BLOCK_NEURONS`], and on the paper's chain, whose blocks all
+/// follow the head's rhythm, it does not (the crossover and its measurements:
+/// `docs/perf/2026-12-24-cascade.md`, rerun with `examples/cascade_crossover.rs`). A network's steps are not known before it is solved; blocks of
 /// identical neurons are the structural sign of a shared rhythm (a chain driven by one
 /// oscillator), distinct ones of the independent schedules the cascade needs.
 pub fn pays(cascade: &Cascade) -> bool {

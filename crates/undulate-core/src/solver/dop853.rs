@@ -458,8 +458,8 @@ pub(super) unsafe fn solve<V: Simd>(
                         hnew = hmax;
                     }
                     // After a kink the controller starts again from the landing step's own estimate:
-                    // resuming the step size from before the kink was measured to cost accuracy (the
-                    // dynamics change at a kink: a neuron starts to receive current) for few saved
+                    // resuming the step size from before the kink costs accuracy (the dynamics
+                    // change at a kink: a neuron starts to receive current) for few saved
                     // evaluations.
                     if kinks.landing {
                         kinks.landing = false;
