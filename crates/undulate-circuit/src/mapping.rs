@@ -27,9 +27,11 @@
 //! against [`crate::system::CircuitSystem`].
 
 use crate::components::{Components, SeriesDiode};
-use crate::network::{CircuitNetwork, StageKind};
+use crate::network::{CircuitNetwork, Stage, StageKind};
 use serde::Serialize;
-use undulate_core::model::InhibitoryDiode;
+use undulate_core::coupling::{EdgeRole, Rectification};
+use undulate_core::model::{BiasMode, CouplingMode, InhibitoryDiode, Model};
+use undulate_core::network::Network;
 use undulate_core::solver::OdeRhs;
 
 /// The scales and dimensionless parameters of a neuron unit.
@@ -273,4 +275,68 @@ pub fn core_model(net: &CircuitNetwork) -> undulate_core::Model {
         });
     }
     model
+}
+/// Building a circuit from a model: this is where the model's couplings and biases are mapped to
+/// components, so it lives beside [`Mapping`].
+impl CircuitNetwork {
+    /// The circuit of a model's network: one unit per neuron (bias by `circuit.bias`), one stage
+    /// per non-zero edge (resistor by `circuit.coupling`; a rectified edge gets a diode, a plain
+    /// one a bare resistor; `D > 0` excitatory, `D < 0` inhibitory).
+    pub fn from_model(model: &Model) -> Result<Self, undulate_core::model::Violation> {
+        let net = Network::from_model(model)?;
+        // The op-amp unit is a FitzHugh-Nagumo-type neuron (Keener's piecewise-linear `f`); a
+        // class of another form has no circuit to map to.
+        if let Some(n) = net
+            .neurons
+            .iter()
+            .find(|n| n.params.model == undulate_core::neuron::ModelKind::MorrisLecar)
+        {
+            return Err(undulate_core::model::Violation {
+                key: format!("neurons.{}.model", n.class),
+                value: "\"morris_lecar\"".into(),
+                reason: "the analog circuit realises the FitzHugh-Nagumo-type neurons (\"fhn\", \"keener\") only".into(),
+            });
+        }
+        let c = &model.circuit;
+        let mut out = CircuitNetwork::empty(c);
+        let map = Mapping::new(&out.components);
+        for n in &net.neurons {
+            let vb = match c.bias {
+                BiasMode::Fixed => {
+                    if n.class == "head" {
+                        c.vb_head
+                    } else {
+                        c.vb_body
+                    }
+                }
+                BiasMode::Alpha => map.vb_for_alpha(n.params.alpha),
+            };
+            out.add_unit(&n.name, vb);
+        }
+        for e in &net.edges {
+            if e.strength == 0.0 {
+                continue;
+            }
+            let kind = if e.strength > 0.0 {
+                StageKind::Excitatory
+            } else {
+                StageKind::Inhibitory
+            };
+            let r_c = match (c.coupling, e.role) {
+                (CouplingMode::Fixed, EdgeRole::GapJunction) => c.r_gap,
+                (CouplingMode::Fixed, EdgeRole::HeadInhibition) => c.r_head,
+                (CouplingMode::Fixed, EdgeRole::BodyInhibition) => c.r_body,
+                _ => map.r_c_for_d(e.strength),
+            };
+            out.stages.push(Stage {
+                from: e.from,
+                to: e.to,
+                kind,
+                r_c,
+                diode: e.rectification == Rectification::Rectified,
+                role: e.role,
+            });
+        }
+        Ok(out)
+    }
 }

@@ -1,9 +1,8 @@
 //! A network of Keener neuron units joined by follower-resistor-diode coupling stages, in SI units.
 
 use crate::components::{Components, SeriesDiode};
-use undulate_core::coupling::{EdgeRole, Rectification};
-use undulate_core::model::{BiasMode, CircuitConfig, CouplingMode, InhibitoryDiode, Model};
-use undulate_core::network::Network;
+use undulate_core::coupling::EdgeRole;
+use undulate_core::model::{CircuitConfig, InhibitoryDiode};
 
 /// One analog neuron: a Keener unit with its own bias source.
 #[derive(Debug, Clone, PartialEq)]
@@ -134,67 +133,6 @@ impl CircuitNetwork {
         });
     }
 
-    /// The circuit of a model's network: one unit per neuron (bias by `circuit.bias`), one stage
-    /// per non-zero edge (resistor by `circuit.coupling`; a rectified edge gets a diode, a plain
-    /// one a bare resistor; `D > 0` excitatory, `D < 0` inhibitory).
-    pub fn from_model(model: &Model) -> Result<Self, undulate_core::model::Violation> {
-        let net = Network::from_model(model)?;
-        // The op-amp unit is a FitzHugh-Nagumo-type neuron (Keener's piecewise-linear `f`); a
-        // class of another form has no circuit to map to.
-        if let Some(n) = net
-            .neurons
-            .iter()
-            .find(|n| n.params.model == undulate_core::neuron::ModelKind::MorrisLecar)
-        {
-            return Err(undulate_core::model::Violation {
-                key: format!("neurons.{}.model", n.class),
-                value: "\"morris_lecar\"".into(),
-                reason: "the analog circuit realises the FitzHugh-Nagumo-type neurons (\"fhn\", \"keener\") only".into(),
-            });
-        }
-        let c = &model.circuit;
-        let mut out = CircuitNetwork::empty(c);
-        let map = crate::mapping::Mapping::new(&out.components);
-        for n in &net.neurons {
-            let vb = match c.bias {
-                BiasMode::Fixed => {
-                    if n.class == "head" {
-                        c.vb_head
-                    } else {
-                        c.vb_body
-                    }
-                }
-                BiasMode::Alpha => map.vb_for_alpha(n.params.alpha),
-            };
-            out.add_unit(&n.name, vb);
-        }
-        for e in &net.edges {
-            if e.strength == 0.0 {
-                continue;
-            }
-            let kind = if e.strength > 0.0 {
-                StageKind::Excitatory
-            } else {
-                StageKind::Inhibitory
-            };
-            let r_c = match (c.coupling, e.role) {
-                (CouplingMode::Fixed, EdgeRole::GapJunction) => c.r_gap,
-                (CouplingMode::Fixed, EdgeRole::HeadInhibition) => c.r_head,
-                (CouplingMode::Fixed, EdgeRole::BodyInhibition) => c.r_body,
-                _ => map.r_c_for_d(e.strength),
-            };
-            out.stages.push(Stage {
-                from: e.from,
-                to: e.to,
-                kind,
-                r_c,
-                diode: e.rectification == Rectification::Rectified,
-                role: e.role,
-            });
-        }
-        Ok(out)
-    }
-
     /// The current (A) that stage `s` drives into its driven unit at membrane voltages `v`.
     #[inline]
     pub fn stage_current(&self, s: &Stage, v_from: f64, v_to: f64) -> f64 {
@@ -215,22 +153,6 @@ impl CircuitNetwork {
                 }
             }
         }
-    }
-
-    /// The starting circuit state `[V.., u..]` for a model: neurons the model's `[initial]` lists
-    /// start at its `(v, w)` mapped to volts (`V = s v`, `u = m w`); the others at their circuit
-    /// operating point.
-    pub fn initial_state(&self, model: &Model) -> Vec<f64> {
-        let map = crate::mapping::Mapping::new(&self.components);
-        let mut y = crate::system::CircuitSystem::new(self).rest();
-        let n = self.units.len();
-        for (i, u) in self.units.iter().enumerate() {
-            if let Some([v, w]) = model.initial.get(&u.name) {
-                y[i] = map.s * v;
-                y[n + i] = map.m * w;
-            }
-        }
-        y
     }
 
     /// Index of the unit called `name`.

@@ -10,8 +10,9 @@
 //! ```
 //! with `U1(V) = clip(G V)`, `G = 1 + rf/rg`, `clip` at the op-amp swing `+-vsat`.
 
+use crate::mapping::Mapping;
 use crate::network::CircuitNetwork;
-use undulate_core::model::Method;
+use undulate_core::model::{Method, Model};
 use undulate_core::solver::{Integrator, OdeRhs, SolveError, SolveStats, SolverSettings, TimeGrid};
 
 /// The circuit compiled for evaluation.
@@ -177,4 +178,22 @@ pub fn solve(
         &samples,
         integrator.name(settings),
     ))
+}
+/// The starting state of a circuit needs its rest point, which the system computes.
+impl CircuitNetwork {
+    /// The starting circuit state `[V.., u..]` for a model: neurons the model's `[initial]` lists
+    /// start at its `(v, w)` mapped to volts (`V = s v`, `u = m w`); the others at their circuit
+    /// operating point.
+    pub fn initial_state(&self, model: &Model) -> Vec<f64> {
+        let map = Mapping::new(&self.components);
+        let mut y = CircuitSystem::new(self).rest();
+        let n = self.units.len();
+        for (i, u) in self.units.iter().enumerate() {
+            if let Some([v, w]) = model.initial.get(&u.name) {
+                y[i] = map.s * v;
+                y[n + i] = map.m * w;
+            }
+        }
+        y
+    }
 }

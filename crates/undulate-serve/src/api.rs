@@ -3,13 +3,14 @@
 
 use crate::AppState;
 use crate::draw::{self, View};
+use crate::error::ApiError;
 use crate::pool::Ticket;
-use crate::request::{ModelRequest, Resolved};
+use crate::request::{ModelRequest, Resolved, parse_body, resolve};
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
 use axum::extract::{DefaultBodyLimit, Path, State};
-use axum::http::{HeaderValue, StatusCode, header};
+use axum::http::{HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use serde::Deserialize;
@@ -18,89 +19,6 @@ use std::sync::Arc;
 use std::time::Instant;
 use tokio_stream::StreamExt as _;
 use undulate_core::progress::{Phase, Progress};
-
-/// An error answer: a status and the one-line message of `{"error": ...}`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ApiError {
-    /// The HTTP status.
-    pub status: StatusCode,
-    /// The message, one line.
-    pub message: String,
-}
-
-impl ApiError {
-    /// 422: the request was understood and refused (bad model, value out of range, a limit).
-    pub fn unprocessable(message: impl Into<String>) -> ApiError {
-        ApiError {
-            status: StatusCode::UNPROCESSABLE_ENTITY,
-            message: one_line(message.into()),
-        }
-    }
-
-    /// 413: the body is over the limit.
-    pub fn too_large(limit: usize) -> ApiError {
-        ApiError {
-            status: StatusCode::PAYLOAD_TOO_LARGE,
-            message: format!(
-                "request body: more than the {limit} bytes this server reads (see docs/serve.md)"
-            ),
-        }
-    }
-
-    /// 409: a newer request of the same page (or a disconnect) cancelled this one.
-    pub fn cancelled() -> ApiError {
-        ApiError {
-            status: StatusCode::CONFLICT,
-            message: crate::pool::SUPERSEDED.into(),
-        }
-    }
-
-    /// Whether this is [`ApiError::cancelled`].
-    pub fn is_cancelled(&self) -> bool {
-        self.status == StatusCode::CONFLICT
-    }
-
-    /// 503: too many requests are waiting.
-    pub fn busy(queued: usize) -> ApiError {
-        ApiError {
-            status: StatusCode::SERVICE_UNAVAILABLE,
-            message: format!("busy: {queued} requests are already waiting; try again shortly"),
-        }
-    }
-
-    /// 500: a fault of the server, not of the request.
-    pub fn internal(message: &str) -> ApiError {
-        ApiError {
-            status: StatusCode::INTERNAL_SERVER_ERROR,
-            message: one_line(message.to_string()),
-        }
-    }
-
-    /// 404.
-    pub fn not_found(what: &str) -> ApiError {
-        ApiError {
-            status: StatusCode::NOT_FOUND,
-            message: format!("{what}: no such route (see docs/serve.md)"),
-        }
-    }
-}
-
-fn one_line(s: String) -> String {
-    if s.contains('\n') {
-        s.replace('\n', " ")
-    } else {
-        s
-    }
-}
-
-impl IntoResponse for ApiError {
-    fn into_response(self) -> Response {
-        let mut r = (self.status, axum::Json(json!({ "error": self.message }))).into_response();
-        r.headers_mut()
-            .insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));
-        r
-    }
-}
 
 /// The body of `simulate` and `export`: the model (see [`ModelRequest`]), the page's session and
 /// what to draw ([`View`]; each field optional).
@@ -149,46 +67,6 @@ impl SimulateRequest {
             lyapunov_time: self.lyapunov_time.unwrap_or(d.lyapunov_time),
         }
     }
-}
-
-/// The body of a request as JSON of type `T`: 413 over the size limit, 422 when it is not such
-/// JSON (the message names the field at fault).
-pub fn parse_body<T: serde::de::DeserializeOwned>(
-    state: &AppState,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<T, ApiError> {
-    let bytes = body.map_err(|e| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::too_large(state.limits.max_body_bytes)
-        } else {
-            ApiError::unprocessable(format!("request body: {e}"))
-        }
-    })?;
-    if bytes.len() > state.limits.max_body_bytes {
-        return Err(ApiError::too_large(state.limits.max_body_bytes));
-    }
-    let text = if bytes.iter().all(u8::is_ascii_whitespace) {
-        "{}".as_bytes()
-    } else {
-        &bytes[..]
-    };
-    serde_json::from_slice(text).map_err(|e| {
-        ApiError::unprocessable(format!(
-            "request body: {}",
-            undulate_core::model::clip(&e.to_string())
-        ))
-    })
-}
-
-/// Resolves and bounds-checks a request's model (cheap: no solve), 422 with the command line's
-/// message when it is refused.
-pub fn resolve(state: &AppState, req: &ModelRequest) -> Result<Resolved, ApiError> {
-    let r = req.resolve(&state.base).map_err(ApiError::unprocessable)?;
-    state
-        .limits
-        .check_model(&r.model, &r.source, &r.sets)
-        .map_err(ApiError::unprocessable)?;
-    Ok(r)
 }
 
 /// Watches a job's solve ([`Progress`]): stops it once its ticket is cancelled (a newer request

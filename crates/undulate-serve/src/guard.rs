@@ -19,7 +19,7 @@
 //! A refusal answers `{"error": "<one line>"}`: 403 for `Host`, `Origin` and a wrong token, 401
 //! for a missing token, 415 for the content type.
 
-use crate::api::ApiError;
+use crate::error::ApiError;
 use axum::extract::Request;
 use axum::http::{HeaderMap, HeaderValue, Method, StatusCode, header};
 use axum::middleware::Next;

@@ -39,6 +39,7 @@
 pub mod api;
 pub mod assets;
 pub mod draw;
+pub mod error;
 pub mod guard;
 pub mod limits;
 pub mod peer;

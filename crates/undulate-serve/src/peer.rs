@@ -7,7 +7,7 @@
 //! client left, and the job's cancel flag goes up. Peeking reads nothing, so a pipelined next
 //! request is left for hyper.
 
-use crate::api::ApiError;
+use crate::error::ApiError;
 use crate::pool::Ticket;
 use axum::extract::connect_info::Connected;
 use axum::serve::IncomingStream;

@@ -11,14 +11,13 @@
 //! disconnects. A cancelled job that is still waiting never starts; one that runs stops at its
 //! next stage (the stages check [`Ticket::check`]) and its permit goes to the next job.
 
-use crate::api::ApiError;
+use crate::error::ApiError;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use tokio::sync::Semaphore;
 
 /// Why a job stopped early.
-pub const SUPERSEDED: &str = "cancelled: a newer request from the same page replaced this one";
 
 /// One job's cancel flag, and its place among its page's requests.
 #[derive(Debug, Clone)]

@@ -1,7 +1,11 @@
 //! The model part of a request: `{"set": {"coupling.gap": 0.06}}` and/or `{"toml": "..."}`,
 //! resolved exactly as `undulate ... [MODEL.toml] --set KEY=VALUE` resolves them.
 
-use crate::BaseModel;
+use crate::error::ApiError;
+use crate::{AppState, BaseModel};
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
+use axum::http::StatusCode;
 use serde::Deserialize;
 use undulate_core::Model;
 
@@ -96,6 +100,46 @@ impl ModelRequest {
             sets,
         })
     }
+}
+
+/// The body of a request as JSON of type `T`: 413 over the size limit, 422 when it is not such
+/// JSON (the message names the field at fault).
+pub fn parse_body<T: serde::de::DeserializeOwned>(
+    state: &AppState,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<T, ApiError> {
+    let bytes = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::too_large(state.limits.max_body_bytes)
+        } else {
+            ApiError::unprocessable(format!("request body: {e}"))
+        }
+    })?;
+    if bytes.len() > state.limits.max_body_bytes {
+        return Err(ApiError::too_large(state.limits.max_body_bytes));
+    }
+    let text = if bytes.iter().all(u8::is_ascii_whitespace) {
+        "{}".as_bytes()
+    } else {
+        &bytes[..]
+    };
+    serde_json::from_slice(text).map_err(|e| {
+        ApiError::unprocessable(format!(
+            "request body: {}",
+            undulate_core::model::clip(&e.to_string())
+        ))
+    })
+}
+
+/// Resolves and bounds-checks a request's model (cheap: no solve), 422 with the command line's
+/// message when it is refused.
+pub fn resolve(state: &AppState, req: &ModelRequest) -> Result<Resolved, ApiError> {
+    let r = req.resolve(&state.base).map_err(ApiError::unprocessable)?;
+    state
+        .limits
+        .check_model(&r.model, &r.source, &r.sets)
+        .map_err(ApiError::unprocessable)?;
+    Ok(r)
 }
 
 #[cfg(test)]

@@ -16,8 +16,9 @@
 //! the row loop checks between chunks.
 
 use crate::AppState;
-use crate::api::{ApiError, parse_body, resolve};
+use crate::error::ApiError;
 use crate::pool::Ticket;
+use crate::request::{parse_body, resolve};
 use axum::body::Bytes;
 use axum::extract::State;
 use axum::extract::rejection::BytesRejection;
@@ -227,7 +228,7 @@ fn run_sweep(p: &Prepared, ticket: &Ticket, send: &dyn Fn(&str, serde_json::Valu
     let mut done = 0u64;
     while done < total {
         if ticket.cancelled() {
-            send("error", json!({ "error": crate::pool::SUPERSEDED }));
+            send("error", json!({ "error": crate::error::SUPERSEDED }));
             return;
         }
         let indices: Vec<u64> = (done..(done + chunk).min(total)).collect();
