@@ -23,7 +23,7 @@ use crate::lyapunov::{SeriesOptions, estimate_series};
 use crate::report::EigenwormRecord;
 use serde::Serialize;
 use std::path::Path;
-use undulate_body::wcon::{WconFile, read_path};
+use undulate_body::wcon::{WconFile, Worm, read_path};
 
 /// Positions of the curvature amplitude profile, head to tail.
 pub const PROFILE_POINTS: usize = 12;
@@ -152,49 +152,15 @@ pub fn analyze_recording(
         })?,
     };
     let basis = Basis::n2();
-    let mut angles: Vec<[f64; ANGLES]> = Vec::new();
-    let mut t: Vec<f64> = Vec::new();
-    let mut lengths = Vec::new();
-    // Each used frame's centroid and the direction from it to the head.
-    let mut centres: Vec<[f64; 2]> = Vec::new();
-    let mut heading = [0.0, 0.0];
-    let mut skipped = 0;
-    let mut any_points = false;
-    for (f, (xs, ys)) in rec.x.iter().zip(&rec.y).enumerate() {
-        if !xs.is_empty() {
-            any_points = true;
-        }
-        let pts: Option<Vec<[f64; 2]>> = xs
-            .iter()
-            .zip(ys)
-            .map(|(a, b)| Some([(*a)?, (*b)?]))
-            .collect();
-        let Some(pts) = pts.filter(|p| p.len() >= 3) else {
-            skipped += 1;
-            continue;
-        };
-        let ventral_ccw = rec.ventral.get(f).and_then(|v| v.as_deref()) != Some("CW");
-        match posture_angles(&pts, ventral_ccw) {
-            Ok(a) => {
-                angles.push(a);
-                t.push(rec.t[f]);
-                let c = undulate_body::locomotion::centroid(&pts);
-                let (dx, dy) = (pts[0][0] - c[0], pts[0][1] - c[1]);
-                let l = dx.hypot(dy);
-                if l > 0.0 {
-                    heading[0] += dx / l;
-                    heading[1] += dy / l;
-                }
-                centres.push(c);
-                lengths.push(
-                    pts.windows(2)
-                        .map(|p| ((p[1][0] - p[0][0]).powi(2) + (p[1][1] - p[0][1]).powi(2)).sqrt())
-                        .sum::<f64>(),
-                );
-            }
-            Err(_) => skipped += 1,
-        }
-    }
+    let Frames {
+        angles,
+        t,
+        lengths,
+        centres,
+        heading,
+        skipped,
+        any_points,
+    } = Frames::of(rec);
     if !any_points {
         return Err(bad(format!(
             "worm {:?}: no skeleton points in any of its {} frames",
@@ -245,102 +211,11 @@ pub fn analyze_recording(
     };
     // Demodulate each tangent angle at the frequency.
     let (wavelength, direction, profile) = match frequency {
-        Some(f) => {
-            let c: Vec<(f64, f64)> = (0..ANGLES)
-                .map(|j| {
-                    angles
-                        .iter()
-                        .zip(&t)
-                        .fold((0.0, 0.0), |(re, im), (a, &tt)| {
-                            let (s, co) = (std::f64::consts::TAU * f * tt).sin_cos();
-                            (re + a[j] * co, im - a[j] * s)
-                        })
-                })
-                .collect();
-            // The wave's phase along the body is the curvature's (neighbouring tangent angles'
-            // difference, at arc length (j + 1) / ANGLES), where it bends (at least a tenth of
-            // its largest amplitude), as `analyze` measures a run's body wave
-            // (`gait::BodyWave`).
-            let curvature: Vec<(f64, f64, f64)> = c
-                .windows(2)
-                .enumerate()
-                .map(|(j, w)| {
-                    let (dr, di) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
-                    ((j as f64 + 1.0) / ANGLES as f64, di.atan2(dr), dr.hypot(di))
-                })
-                .collect();
-            let top = curvature.iter().map(|x| x.2).fold(0.0, f64::max);
-            let mut s: Vec<f64> = Vec::new();
-            let mut phase: Vec<f64> = Vec::new();
-            for &(x, ph, a) in &curvature {
-                if a < 0.1 * top {
-                    continue;
-                }
-                let ph = match phase.last() {
-                    Some(&l) => {
-                        let tau = std::f64::consts::TAU;
-                        l + (ph - l - tau * ((ph - l) / tau).round())
-                    }
-                    None => ph,
-                };
-                s.push(x);
-                phase.push(ph);
-            }
-            let k = s.len().max(1) as f64;
-            let ms = s.iter().sum::<f64>() / k;
-            let mp = phase.iter().sum::<f64>() / k;
-            let sxy: f64 = s.iter().zip(&phase).map(|(a, b)| (a - ms) * (b - mp)).sum();
-            let sxx: f64 = s.iter().map(|a| (a - ms).powi(2)).sum();
-            let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-            let wl = (slope.abs() > 1e-9).then(|| std::f64::consts::TAU / slope.abs());
-            let dir = if slope < 0.0 {
-                "head_to_tail"
-            } else {
-                "tail_to_head"
-            };
-            // Curvature: difference of neighbouring complex amplitudes per arc length.
-            let n = angles.len() as f64;
-            let ds = 1.0 / ANGLES as f64;
-            let curv: Vec<f64> = c
-                .windows(2)
-                .map(|w| {
-                    let (dr, di) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
-                    2.0 * (dr * dr + di * di).sqrt() / n / ds
-                })
-                .collect();
-            let profile = (0..PROFILE_POINTS)
-                .map(|p| {
-                    let a = p * curv.len() / PROFILE_POINTS;
-                    let b = ((p + 1) * curv.len() / PROFILE_POINTS).max(a + 1);
-                    curv[a..b].iter().sum::<f64>() / (b - a) as f64
-                })
-                .collect();
-            (wl, dir, profile)
-        }
+        Some(f) => body_wave(&angles, &t, f),
         None => (None, "none", Vec::new()),
     };
     // Lyapunov exponents of a1..a4 over the longest uniformly spaced stretch.
-    let (a, b) = longest_uniform_run(&t);
-    let mut modes = Vec::new();
-    if b - a >= 100 {
-        let dt = (t[b - 1] - t[a]) / (b - 1 - a) as f64;
-        for k in 0..4 {
-            let x: Vec<f64> = summary.amplitudes[a..b].iter().map(|v| v[k]).collect();
-            if let Ok(r) = estimate_series(&x, dt, &SeriesOptions::default()) {
-                modes.push(ModeLyapunov {
-                    mode: k + 1,
-                    lyapunov_max: r.lyapunov_max,
-                    std_error: r.std_error,
-                    kantz: r.kantz.lyapunov_max,
-                    verdict: r.verdict,
-                    emb_dim: r.emb_dim,
-                    lag: r.lag,
-                    min_tsep: r.min_tsep,
-                    trajectory_len: r.trajectory_len,
-                });
-            }
-        }
-    }
+    let modes = mode_lyapunov(&summary.amplitudes, &t);
     Ok(RecordingReport {
         program: "undulate",
         version: undulate_core::VERSION,
@@ -368,6 +243,181 @@ pub fn analyze_recording(
         eigenworm_lyapunov: modes,
         note,
     })
+}
+
+/// The frames of a worm whose skeleton is complete: their tangent angles, times, body lengths
+/// and centroids, the summed unit direction from the centroid to the head, the frames skipped, and
+/// whether any frame had a point at all.
+struct Frames {
+    angles: Vec<[f64; ANGLES]>,
+    t: Vec<f64>,
+    lengths: Vec<f64>,
+    centres: Vec<[f64; 2]>,
+    heading: [f64; 2],
+    skipped: usize,
+    any_points: bool,
+}
+
+impl Frames {
+    fn of(rec: &Worm) -> Frames {
+        let mut angles: Vec<[f64; ANGLES]> = Vec::new();
+        let mut t: Vec<f64> = Vec::new();
+        let mut lengths = Vec::new();
+        // Each used frame's centroid and the direction from it to the head.
+        let mut centres: Vec<[f64; 2]> = Vec::new();
+        let mut heading = [0.0, 0.0];
+        let mut skipped = 0;
+        let mut any_points = false;
+        for (f, (xs, ys)) in rec.x.iter().zip(&rec.y).enumerate() {
+            if !xs.is_empty() {
+                any_points = true;
+            }
+            let pts: Option<Vec<[f64; 2]>> = xs
+                .iter()
+                .zip(ys)
+                .map(|(a, b)| Some([(*a)?, (*b)?]))
+                .collect();
+            let Some(pts) = pts.filter(|p| p.len() >= 3) else {
+                skipped += 1;
+                continue;
+            };
+            let ventral_ccw = rec.ventral.get(f).and_then(|v| v.as_deref()) != Some("CW");
+            match posture_angles(&pts, ventral_ccw) {
+                Ok(a) => {
+                    angles.push(a);
+                    t.push(rec.t[f]);
+                    let c = undulate_body::locomotion::centroid(&pts);
+                    let (dx, dy) = (pts[0][0] - c[0], pts[0][1] - c[1]);
+                    let l = dx.hypot(dy);
+                    if l > 0.0 {
+                        heading[0] += dx / l;
+                        heading[1] += dy / l;
+                    }
+                    centres.push(c);
+                    lengths.push(
+                        pts.windows(2)
+                            .map(|p| {
+                                ((p[1][0] - p[0][0]).powi(2) + (p[1][1] - p[0][1]).powi(2)).sqrt()
+                            })
+                            .sum::<f64>(),
+                    );
+                }
+                Err(_) => skipped += 1,
+            }
+        }
+        Frames {
+            angles,
+            t,
+            lengths,
+            centres,
+            heading,
+            skipped,
+            any_points,
+        }
+    }
+}
+
+/// The body wave at frequency `f`: each tangent angle demodulated at `f`, then the wavelength
+/// (body lengths) and direction from the curvature's phase along the body, and the curvature
+/// amplitude profile at [`PROFILE_POINTS`] positions.
+fn body_wave(angles: &[[f64; ANGLES]], t: &[f64], f: f64) -> (Option<f64>, &'static str, Vec<f64>) {
+    let c: Vec<(f64, f64)> = (0..ANGLES)
+        .map(|j| {
+            angles
+                .iter()
+                .zip(t)
+                .fold((0.0, 0.0), |(re, im), (a, &tt)| {
+                    let (s, co) = (std::f64::consts::TAU * f * tt).sin_cos();
+                    (re + a[j] * co, im - a[j] * s)
+                })
+        })
+        .collect();
+    // The wave's phase along the body is the curvature's (neighbouring tangent angles'
+    // difference, at arc length (j + 1) / ANGLES), where it bends (at least a tenth of
+    // its largest amplitude), as `analyze` measures a run's body wave
+    // (`gait::BodyWave`).
+    let curvature: Vec<(f64, f64, f64)> = c
+        .windows(2)
+        .enumerate()
+        .map(|(j, w)| {
+            let (dr, di) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+            ((j as f64 + 1.0) / ANGLES as f64, di.atan2(dr), dr.hypot(di))
+        })
+        .collect();
+    let top = curvature.iter().map(|x| x.2).fold(0.0, f64::max);
+    let mut s: Vec<f64> = Vec::new();
+    let mut phase: Vec<f64> = Vec::new();
+    for &(x, ph, a) in &curvature {
+        if a < 0.1 * top {
+            continue;
+        }
+        let ph = match phase.last() {
+            Some(&l) => {
+                let tau = std::f64::consts::TAU;
+                l + (ph - l - tau * ((ph - l) / tau).round())
+            }
+            None => ph,
+        };
+        s.push(x);
+        phase.push(ph);
+    }
+    let k = s.len().max(1) as f64;
+    let ms = s.iter().sum::<f64>() / k;
+    let mp = phase.iter().sum::<f64>() / k;
+    let sxy: f64 = s.iter().zip(&phase).map(|(a, b)| (a - ms) * (b - mp)).sum();
+    let sxx: f64 = s.iter().map(|a| (a - ms).powi(2)).sum();
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let wl = (slope.abs() > 1e-9).then(|| std::f64::consts::TAU / slope.abs());
+    let dir = if slope < 0.0 {
+        "head_to_tail"
+    } else {
+        "tail_to_head"
+    };
+    // Curvature: difference of neighbouring complex amplitudes per arc length.
+    let n = angles.len() as f64;
+    let ds = 1.0 / ANGLES as f64;
+    let curv: Vec<f64> = c
+        .windows(2)
+        .map(|w| {
+            let (dr, di) = (w[1].0 - w[0].0, w[1].1 - w[0].1);
+            2.0 * (dr * dr + di * di).sqrt() / n / ds
+        })
+        .collect();
+    let profile = (0..PROFILE_POINTS)
+        .map(|p| {
+            let a = p * curv.len() / PROFILE_POINTS;
+            let b = ((p + 1) * curv.len() / PROFILE_POINTS).max(a + 1);
+            curv[a..b].iter().sum::<f64>() / (b - a) as f64
+        })
+        .collect();
+    (wl, dir, profile)
+}
+
+/// Lyapunov estimates of the amplitudes `a1..a4` over the longest uniformly spaced stretch of
+/// the frames (none when it holds fewer than 100 frames).
+fn mode_lyapunov(amplitudes: &[Vec<f64>], t: &[f64]) -> Vec<ModeLyapunov> {
+    let (a, b) = longest_uniform_run(t);
+    let mut modes = Vec::new();
+    if b - a >= 100 {
+        let dt = (t[b - 1] - t[a]) / (b - 1 - a) as f64;
+        for k in 0..4 {
+            let x: Vec<f64> = amplitudes[a..b].iter().map(|v| v[k]).collect();
+            if let Ok(r) = estimate_series(&x, dt, &SeriesOptions::default()) {
+                modes.push(ModeLyapunov {
+                    mode: k + 1,
+                    lyapunov_max: r.lyapunov_max,
+                    std_error: r.std_error,
+                    kantz: r.kantz.lyapunov_max,
+                    verdict: r.verdict,
+                    emb_dim: r.emb_dim,
+                    lag: r.lag,
+                    min_tsep: r.min_tsep,
+                    trajectory_len: r.trajectory_len,
+                });
+            }
+        }
+    }
+    modes
 }
 
 /// The largest standard deviation over time of any tangent angle (radians): how much the

@@ -91,6 +91,57 @@ pub fn bending_of(t: &[f64], x: &[f64], period: f64, t_min: f64) -> Option<Bendi
 /// Samples per sigma at which the harmonic path evaluates the muscle filter's gain, at least.
 const MIN_TAPS_PER_SIGMA: f64 = 40.0;
 
+/// cos and sin of every harmonic h w t, by the angle-addition recurrence from the
+/// fundamental's (sin, cos). They are the same for every pair, so they are tabulated once; each
+/// pair's projection is then a plain multiply-add over the harmonics (the same operations in
+/// the same order as running the recurrence per pair, so the same bits).
+fn harmonic_table(fundamental: impl Iterator<Item = (f64, f64)>, harmonics: usize) -> Vec<f64> {
+    let (lower, _) = fundamental.size_hint();
+    let mut table = Vec::with_capacity(lower * 2 * harmonics);
+    for (s1, c1) in fundamental {
+        let (mut c, mut s) = (c1, s1);
+        for _ in 0..harmonics {
+            table.push(c);
+            table.push(s);
+            let cn = c * c1 - s * s1;
+            s = s * c1 + c * s1;
+            c = cn;
+        }
+    }
+    table
+}
+
+/// The weighted bending drive `w_i (relu(v_V) - relu(v_D))` of every pair over the samples of
+/// `window` (a missing neuron contributes 0; `None` for a pair with a non-finite sample).
+fn weighted_drives(
+    traj: &Potentials<'_>,
+    pairs: &[(Option<usize>, Option<usize>)],
+    window: std::ops::Range<usize>,
+    weights: &[f64],
+) -> Vec<Option<Vec<f64>>> {
+    let (lo, hi) = (window.start, window.end);
+    let none = vec![0.0; hi - lo];
+    pairs
+        .iter()
+        .map(|&(iv, id)| {
+            let series = |k: Option<usize>| k.map_or(&none[..], |k| &traj.v[k][lo..hi]);
+            let (vs, ds) = (series(iv), series(id));
+            let mut finite = true;
+            let d: Vec<f64> = vs
+                .iter()
+                .zip(ds)
+                .zip(weights)
+                .map(|((a, b), w)| {
+                    let x = a.max(0.0) - b.max(0.0);
+                    finite &= x.is_finite();
+                    w * x
+                })
+                .collect();
+            finite.then_some(d)
+        })
+        .collect()
+}
+
 /// Fourier coefficients of `relu(v_V) - relu(v_D)` at the head's harmonics over whole cycles,
 /// times the muscle filter's gain: the periodic bending drive without filtering series.
 pub(super) fn harmonic_bending(
@@ -142,25 +193,6 @@ pub(super) fn harmonic_bending(
     }
     let mut re = vec![0.0; harmonics];
     let mut im = vec![0.0; harmonics];
-    // cos and sin of every harmonic h w t, by the angle-addition recurrence from the
-    // fundamental's (sin, cos). They are the same for every pair, so they are tabulated once; each
-    // pair's projection is then a plain multiply-add over the harmonics (the same operations in
-    // the same order as running the recurrence per pair, so the same bits).
-    fn harmonic_table(fundamental: impl Iterator<Item = (f64, f64)>, harmonics: usize) -> Vec<f64> {
-        let (lower, _) = fundamental.size_hint();
-        let mut table = Vec::with_capacity(lower * 2 * harmonics);
-        for (s1, c1) in fundamental {
-            let (mut c, mut s) = (c1, s1);
-            for _ in 0..harmonics {
-                table.push(c);
-                table.push(s);
-                let cn = c * c1 - s * s1;
-                s = s * c1 + c * s1;
-                c = cn;
-            }
-        }
-        table
-    }
     // Trapezoid weights and harmonics at every sample of the window, and on the reconstruction
     // grid of one period.
     let weights: Vec<f64> = (lo..hi)
@@ -181,27 +213,7 @@ pub(super) fn harmonic_bending(
     // for each column `j` of the table (cos and sin of each harmonic), summed in sample order.
     // Running over the samples once for a few pairs at a time keeps their sums side by side in
     // cache and vectorises over the table's columns.
-    // The drive is relu(v_V) - relu(v_D); a missing neuron contributes 0.
-    let none = vec![0.0; hi - lo];
-    let drive: Vec<Option<Vec<f64>>> = pairs
-        .iter()
-        .map(|&(iv, id)| {
-            let series = |k: Option<usize>| k.map_or(&none[..], |k| &traj.v[k][lo..hi]);
-            let (vs, ds) = (series(iv), series(id));
-            let mut finite = true;
-            let d: Vec<f64> = vs
-                .iter()
-                .zip(ds)
-                .zip(&weights)
-                .map(|((a, b), w)| {
-                    let x = a.max(0.0) - b.max(0.0);
-                    finite &= x.is_finite();
-                    w * x
-                })
-                .collect();
-            finite.then_some(d)
-        })
-        .collect();
+    let drive = weighted_drives(traj, pairs, lo..hi, &weights);
     let mut w_sum = 0.0;
     for &w in &weights {
         w_sum += w;
