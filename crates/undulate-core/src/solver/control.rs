@@ -4,9 +4,13 @@
 //! The methods and layouts differ in how they form their stages and reduce the error over their
 //! components (one run in padded `[f64; 8]` chunks for `super::dopri5` and `super::dop853`,
 //! eight runs in lanes for [`super::ensemble`]); what follows from the error norm, and which grid
-//! times a step covers, is decided here, the same way for all of them.
+//! times a step covers, is decided here, the same way for all of them. The two single-run methods
+//! also share their step loop's bookkeeping ([`Stepper`]: the checks before an attempt, the
+//! verdict on its error, what an accepted or rejected step does to the time and step size).
 
-use super::{OdeRhs, SolverSettings, TimeGrid};
+use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid};
+use crate::progress::Progress;
+use std::time::Instant;
 
 /// Hairer's PI step-size controller (`dopri5.f`, `dop853.f`): after a step of size `h` with error
 /// norm `err`, the next step is `h / fac` with
@@ -219,4 +223,222 @@ pub(super) fn initial_step(
         }
         der2
     })
+}
+
+/// What the controller makes of an attempt's error norm ([`Stepper::judge`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Verdict {
+    /// `err <= 1`: the step proposed next, and `facold^beta` to keep if the step is kept.
+    Accept { hnew: f64, facold_beta: f64 },
+    /// `err > 1`: `err^expo1`, from which [`Stepper::rejected`] shrinks the step.
+    Reject { fac11: f64 },
+}
+
+/// The step loop of one run as DOPRI5 and DOP853 share it: the time and step size, the
+/// controller and its memory, the step budget, the output rows and the next grid sample. Each
+/// method's loop reads
+///
+/// ```text
+/// begin (progress, budget, step floor) -> its aim (kinks) -> aim_at_end -> its attempt (stages)
+///   -> its error norm -> check_trial -> judge -> accepted .. its samples .. next_step
+///                                              | rejected .. retry
+/// ```
+///
+/// and only the stages, the error norm, the dense output and the kink handling are its own.
+pub(super) struct Stepper {
+    /// Start of the current step.
+    pub x: f64,
+    /// The step being attempted (or proposed).
+    pub h: f64,
+    /// The largest step.
+    pub hmax: f64,
+    pub control: PiController,
+    /// `facold^beta` of the last accepted step, computed once per accepted step rather than for
+    /// every attempt.
+    pub facold_beta: f64,
+    /// Whether the last attempt was rejected (the next accepted step may then not grow).
+    pub reject: bool,
+    /// Whether the current attempt ends the run.
+    pub last: bool,
+    /// Attempts so far.
+    pub nstep: usize,
+    pub stats: SolveStats,
+    /// The rows written so far, and the next sample to write.
+    pub out: Vec<f64>,
+    pub next: GridCursor,
+    pub grid: TimeGrid,
+    max_steps: usize,
+    started: Instant,
+}
+
+impl Stepper {
+    /// At the grid's start with the first row `y0` written; `h` is the caller's to set (its
+    /// initial step).
+    pub(super) fn new(
+        control: PiController,
+        grid: &TimeGrid,
+        settings: &SolverSettings,
+        y0: &[f64],
+    ) -> Self {
+        let started = Instant::now();
+        let mut out = super::output_buffer(y0.len() * grid.samples);
+        out.extend_from_slice(y0);
+        let x = grid.t_start;
+        let hmax = if settings.max_step.is_finite() {
+            settings.max_step
+        } else {
+            grid.t_end - x
+        };
+        Stepper {
+            x,
+            h: 0.0,
+            hmax,
+            control,
+            facold_beta: control.initial_facold_beta(),
+            reject: false,
+            last: false,
+            nstep: 0,
+            stats: SolveStats::default(),
+            out,
+            next: GridCursor::at(grid, 1),
+            grid: *grid,
+            max_steps: settings.max_steps,
+            started,
+        }
+    }
+
+    /// Before an attempt: reports progress (the observer may stop the run), and stops at the step
+    /// budget or where the step no longer moves the time ([`step_floor`]).
+    #[inline(always)]
+    pub(super) fn begin(&self, progress: &dyn Progress) -> Result<(), SolveError> {
+        super::report(progress, self.nstep, self.x, &self.grid)?;
+        if self.nstep >= self.max_steps {
+            return Err(SolveError::MaxSteps {
+                t: self.x,
+                steps: self.nstep,
+            });
+        }
+        let h_min = step_floor(self.x, self.grid.t_end - self.grid.t_start);
+        if self.h.abs() <= h_min {
+            return Err(SolveError::StepSize { t: self.x, h_min });
+        }
+        Ok(())
+    }
+
+    /// Counts the attempt; with `stretch`, a step that would leave a sliver before the grid's
+    /// end (within 1%) ends there instead, as the run's last.
+    #[inline(always)]
+    pub(super) fn aim_at_end(&mut self, stretch: bool) {
+        if stretch && (self.x + 1.01 * self.h - self.grid.t_end) > 0.0 {
+            self.h = self.grid.t_end - self.x;
+            self.last = true;
+        }
+        self.nstep += 1;
+    }
+
+    /// A non-finite trial state stops the run with its time and component; a non-finite norm
+    /// from finite states (an overflow) is rejected by the controller like any large error.
+    #[inline(always)]
+    pub(super) fn check_trial(
+        &self,
+        err: f64,
+        rhs: &dyn OdeRhs,
+        ynew: &[f64],
+    ) -> Result<(), SolveError> {
+        if !err.is_finite()
+            && let Some(i) = ynew.iter().position(|v| !v.is_finite())
+        {
+            return Err(SolveError::NonFinite {
+                t: self.x + self.h,
+                component: rhs.component_name(i),
+            });
+        }
+        Ok(())
+    }
+
+    /// The controller's verdict on the attempt's error norm.
+    #[inline(always)]
+    pub(super) fn judge(&self, err: f64) -> Verdict {
+        let (fac11, facold_beta) = self.control.powers(err);
+        let hnew = self.control.proposal(self.h, fac11, self.facold_beta);
+        if err <= 1.0 {
+            Verdict::Accept { hnew, facold_beta }
+        } else {
+            Verdict::Reject { fac11 }
+        }
+    }
+
+    /// The step is kept: the controller remembers its error.
+    #[inline(always)]
+    pub(super) fn accepted(&mut self, facold_beta: f64) {
+        self.facold_beta = facold_beta;
+        self.stats.steps += 1;
+    }
+
+    /// `hnew` at most the largest step.
+    #[inline(always)]
+    pub(super) fn capped(&self, hnew: f64) -> f64 {
+        if hnew.abs() > self.hmax {
+            self.hmax
+        } else {
+            hnew
+        }
+    }
+
+    /// Hairer's rule after a rejection: the accepted step that follows one proposes no growth.
+    #[inline(always)]
+    pub(super) fn no_growth_after_rejection(&self, hnew: f64) -> f64 {
+        if self.reject {
+            hnew.abs().min(self.h.abs())
+        } else {
+            hnew
+        }
+    }
+
+    /// After an accepted step (with `x` moved to its end): on with step `hnew`. Whether the run
+    /// is done.
+    #[inline(always)]
+    pub(super) fn next_step(&mut self, hnew: f64) -> bool {
+        self.reject = false;
+        self.h = hnew;
+        self.last
+    }
+
+    /// The step is rejected: the step to retry with (which the caller may cut further, then
+    /// [`Stepper::retry`]). A rejection before the first accepted step is not counted, as in
+    /// Hairer's codes.
+    #[inline(always)]
+    pub(super) fn rejected(&mut self, fac11: f64) -> f64 {
+        let hnew = self.control.after_rejection(self.h, fac11);
+        self.reject = true;
+        if self.stats.steps >= 1 {
+            self.stats.rejected_steps += 1;
+        }
+        self.last = false;
+        hnew
+    }
+
+    /// Retry from the same start with step `h`.
+    #[inline(always)]
+    pub(super) fn retry(&mut self, h: f64) {
+        self.h = h;
+    }
+
+    /// The samples of the finished run of dimension `dim`.
+    pub(super) fn finish(mut self, dim: usize) -> Result<Samples, SolveError> {
+        self.stats.wall_s = self.started.elapsed().as_secs_f64();
+        Samples::complete(&self.grid, dim, self.out, self.stats)
+    }
+}
+
+/// A non-finite value in an accepted state `y` at time `t` stops the run, naming its component.
+#[inline(always)]
+pub(super) fn finite(rhs: &dyn OdeRhs, t: f64, y: &[f64]) -> Result<(), SolveError> {
+    if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+        return Err(SolveError::NonFinite {
+            t,
+            component: rhs.component_name(i),
+        });
+    }
+    Ok(())
 }

@@ -45,13 +45,12 @@
 //! only through the prediction.
 
 use super::cascade::StepRecord;
-use super::control::{GridCursor, PiController, initial_step, step_floor};
+use super::control::{PiController, Stepper, Verdict, initial_step};
 use super::dopri5_tableau::*;
 use super::kernels::{Chunk, W, combine, dopri5_dense, dopri5_error_sum, flat, flat_mut};
 use super::kinks::{KINK_THETA_MIN, Kinks};
-use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, Switching, TimeGrid};
+use super::{OdeRhs, Samples, SolveError, SolverSettings, Switching, TimeGrid};
 use crate::simd::{Lane, Simd};
-use std::time::Instant;
 
 /// The largest error allowed for switching a mode early or late, as a fraction of the kinked
 /// component's error scale `atol + rtol |y|`.
@@ -384,7 +383,7 @@ pub(super) unsafe fn solve<V: Simd>(
 
 /// [`solve`], also handing every accepted step to `record` (the dense output a cascade's
 /// downstream blocks read, [`super::cascade`]). Recording only reads the step: the samples are
-/// the same bits with or without it.
+/// the same bits with or without it. The step loop, in named phases.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[inline(always)]
@@ -394,122 +393,185 @@ pub(super) unsafe fn solve_recording<V: Simd>(
     grid: &TimeGrid,
     settings: &SolverSettings,
     progress: &dyn crate::progress::Progress,
-    mut record: Option<&mut StepRecord>,
+    record: Option<&mut StepRecord>,
 ) -> Result<Samples, SolveError> {
     // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
     // unsafe calls below require.
     unsafe {
-        let start = Instant::now();
+        let mut run = Run::start(rhs, y0, grid, settings, record);
+        loop {
+            run.st.begin(progress)?;
+            run.start_step::<V>();
+            // A step redone to end on a kink keeps its end, even close to `t_end`: stretched to
+            // `t_end` it would cross the kink again and be redone forever.
+            run.st.aim_at_end(run.redo_next.is_none());
+            run.attempt::<V>();
+            let err = run.error_norm::<V>();
+            run.st.check_trial(err, rhs, flat(&run.ynew, run.n))?;
+            match run.st.judge(err) {
+                Verdict::Accept { hnew, facold_beta } => {
+                    if run.keeps::<V>(hnew) && run.accept::<V>(hnew, facold_beta) {
+                        break;
+                    }
+                }
+                Verdict::Reject { fac11 } => run.reject(fac11),
+            }
+        }
+        run.st.finish(run.n)
+    }
+}
+
+/// One DOPRI5 run between the phases of its step loop: the shared bookkeeping ([`Stepper`]),
+/// the buffers, the modes and the kink landings.
+struct Run<'a, 'r> {
+    rhs: &'a dyn OdeRhs,
+    sw: Switching<'a>,
+    n: usize,
+    /// Chunks per state.
+    c: usize,
+    rtol: f64,
+    atol: f64,
+    /// The stages k[1..=7], 1-based as in the literature (k[0] is unused); k[7] = f(y_new) is the
+    /// next step's k[1] (FSAL).
+    k: [Vec<Chunk>; 8],
+    y: Vec<Chunk>,
+    yt: Vec<Chunk>,
+    ynew: Vec<Chunk>,
+    tail: Lane,
+    /// 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
+    pad: Vec<Chunk>,
+    modes: Option<Modes>,
+    kinks: Kinks,
+    st: Stepper,
+    record: Option<&'r mut StepRecord>,
+    /// Whether this step's start has been looked at (modes switched there, kink predicted).
+    started: bool,
+    /// A step cut to end on a predicted kink: the step size it was cut from.
+    uncut: Option<f64>,
+    /// A step redone to end on a crossing: the step size the discarded attempt proposed.
+    redo_next: Option<f64>,
+    /// Modes switched at the current step's start so far ([`Crossings::AtStart`]).
+    switches_at_start: usize,
+}
+
+impl<'a, 'r> Run<'a, 'r> {
+    /// Start step: the modes at `y0`, `k1 = f(y0)` in its mode and Hairer's initial step.
+    fn start(
+        rhs: &'a dyn OdeRhs,
+        y0: &[f64],
+        grid: &TimeGrid,
+        settings: &SolverSettings,
+        record: Option<&'r mut StepRecord>,
+    ) -> Self {
         let n = rhs.dim();
         let c = n.div_ceil(W);
         let zeros = || vec![Chunk::default(); c];
-        let mut out = super::output_buffer(n * grid.samples);
-        out.extend_from_slice(y0);
-        let mut next = GridCursor::at(grid, 1);
-        // The stages k[1..=7], 1-based as in the literature (k[0] is unused); k[7] = f(y_new) is the
-        // next step's k[1] (FSAL).
+        let mut st = Stepper::new(PiController::DOPRI5, grid, settings, y0);
         let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
-        let (mut y, mut yt, mut ynew) = (zeros(), zeros(), zeros());
-        let mut tail: Lane = [0.0; W];
-        // 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
+        let (mut y, mut yt, ynew) = (zeros(), zeros(), zeros());
         let mut pad = zeros();
         for i in n..c * W {
             pad[i / W][i % W] = 1.0;
         }
         flat_mut(&mut y, n).copy_from_slice(y0);
-        let mut x = grid.t_start;
-        let x_end = grid.t_end;
-        let hmax = if settings.max_step.is_finite() {
-            settings.max_step
-        } else {
-            x_end - x
-        };
-        let (rtol, atol) = (settings.rtol, settings.atol);
-        let mut stats = SolveStats::default();
         let sw = Switching::of(rhs);
-        let mut modes = Modes::new(sw, y0);
-        eval(rhs, sw, &modes, x, flat(&y, n), flat_mut(&mut k[1], n));
-        stats.rhs_evaluations += 1;
-        let mut h = {
+        let modes = Modes::new(sw, y0);
+        eval(rhs, sw, &modes, st.x, flat(&y, n), flat_mut(&mut k[1], n));
+        st.stats.rhs_evaluations += 1;
+        st.h = {
             let [_, k1, k2, ..] = &mut k;
             let h = initial_step(
                 5.0,
                 rhs,
-                x,
+                st.x,
                 flat(&y, n),
                 flat(k1, n),
                 settings,
-                hmax,
+                st.hmax,
                 flat_mut(&mut yt, n),
                 flat_mut(k2, n),
             );
-            stats.rhs_evaluations += 1;
+            st.stats.rhs_evaluations += 1;
             h
         };
-        let control = PiController::DOPRI5;
-        // `facold^beta`, computed once per accepted step rather than for every attempt.
-        let mut facold_beta = control.initial_facold_beta();
-        let mut reject = false;
-        let mut last = false;
-        let mut nstep = 0usize;
-        let mut kinks = Kinks::new(sw, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
-        // Whether this step's start has been looked at (modes switched there, kink predicted).
-        let mut started = false;
-        // A step cut to end on a predicted kink: the step size it was cut from.
-        let mut uncut: Option<f64> = None;
-        // A step redone to end on a crossing: the step size the discarded attempt proposed.
-        let mut redo_next: Option<f64> = None;
-        // Modes switched at the current step's start so far ([`Crossings::AtStart`]).
-        let mut switches_at_start = 0usize;
-        loop {
-            super::report(progress, nstep, x, grid)?;
-            if nstep >= settings.max_steps {
-                return Err(SolveError::MaxSteps { t: x, steps: nstep });
+        let kinks = Kinks::new(sw, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
+        Run {
+            rhs,
+            sw,
+            n,
+            c,
+            rtol: settings.rtol,
+            atol: settings.atol,
+            k,
+            y,
+            yt,
+            ynew,
+            tail: [0.0; W],
+            pad,
+            modes,
+            kinks,
+            st,
+            record,
+            started: false,
+            uncut: None,
+            redo_next: None,
+            switches_at_start: 0,
+        }
+    }
+
+    /// At a new step's start (not at a retry of the same step): the modes that switch there, and
+    /// the step cut to end just past the next predicted kink.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn start_step<V: Simd>(&mut self) {
+        // SAFETY: this function's contract.
+        unsafe {
+            if self.started {
+                return;
             }
-            let h_min = step_floor(x, x_end - grid.t_start);
-            if h.abs() <= h_min {
-                return Err(SolveError::StepSize { t: x, h_min });
-            }
-            if !started {
-                started = true;
-                if let Some(m) = modes.as_mut() {
-                    if m.switch_at_start::<V>(sw, &y, flat(&k[1], n), atol, rtol) {
-                        sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
-                        stats.rhs_evaluations += 1;
-                    } else {
-                        kinks.given_rates(flat(&m.scratch, m.nsw));
-                    }
+            self.started = true;
+            let (sw, n, st, k) = (self.sw, self.n, &mut self.st, &mut self.k);
+            if let Some(m) = self.modes.as_mut() {
+                if m.switch_at_start::<V>(sw, &self.y, flat(&k[1], n), self.atol, self.rtol) {
+                    sw.rhs_mode(st.x, flat(&self.y, n), &m.coef, flat_mut(&mut k[1], n));
+                    st.stats.rhs_evaluations += 1;
+                } else {
+                    self.kinks.given_rates(flat(&m.scratch, m.nsw));
                 }
-                if modes.is_some() {
-                    let h_pre = h;
-                    h = kinks.predict::<V>(sw, flat(&k[1], n), x, h).min(h_pre);
-                    uncut = (h < h_pre).then_some(h_pre);
-                }
             }
-            // A step redone to end on a kink keeps its end, even close to `t_end`: stretched to
-            // `t_end` it would cross the kink again and be redone forever.
-            if redo_next.is_none() && (x + 1.01 * h - x_end) > 0.0 {
-                h = x_end - x;
-                last = true;
+            if self.modes.is_some() {
+                let h_pre = st.h;
+                st.h = self
+                    .kinks
+                    .predict::<V>(sw, flat(&k[1], n), st.x, st.h)
+                    .min(h_pre);
+                self.uncut = (st.h < h_pre).then_some(h_pre);
             }
-            nstep += 1;
+        }
+    }
+
+    /// Attempt: the six stages and the FSAL evaluation `k7 = f(y_new)`, all in the current mode.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn attempt<V: Simd>(&mut self) {
+        // SAFETY: this function's contract.
+        unsafe {
+            let (rhs, sw, n, x, h) = (self.rhs, self.sw, self.n, self.st.x, self.st.h);
+            let (y, yt, ynew) = (&self.y, &mut self.yt, &mut self.ynew);
             {
-                let [_, k1, k2, k3, k4, k5, k6, _] = &mut k;
-                let m = &modes;
-                combine::<V, 1>(&mut yt, &y, h, [(A21, &k1[..])]);
-                eval(rhs, sw, m, x + C2 * h, flat(&yt, n), flat_mut(k2, n));
-                combine::<V, 2>(&mut yt, &y, h, [(A31, &k1[..]), (A32, &k2[..])]);
-                eval(rhs, sw, m, x + C3 * h, flat(&yt, n), flat_mut(k3, n));
-                combine::<V, 3>(
-                    &mut yt,
-                    &y,
-                    h,
-                    [(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])],
-                );
-                eval(rhs, sw, m, x + C4 * h, flat(&yt, n), flat_mut(k4, n));
+                let [_, k1, k2, k3, k4, k5, k6, _] = &mut self.k;
+                let m = &self.modes;
+                combine::<V, 1>(yt, y, h, [(A21, &k1[..])]);
+                eval(rhs, sw, m, x + C2 * h, flat(yt, n), flat_mut(k2, n));
+                combine::<V, 2>(yt, y, h, [(A31, &k1[..]), (A32, &k2[..])]);
+                eval(rhs, sw, m, x + C3 * h, flat(yt, n), flat_mut(k3, n));
+                combine::<V, 3>(yt, y, h, [(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])]);
+                eval(rhs, sw, m, x + C4 * h, flat(yt, n), flat_mut(k4, n));
                 combine::<V, 4>(
-                    &mut yt,
-                    &y,
+                    yt,
+                    y,
                     h,
                     [
                         (A51, &k1[..]),
@@ -518,10 +580,10 @@ pub(super) unsafe fn solve_recording<V: Simd>(
                         (A54, &k4[..]),
                     ],
                 );
-                eval(rhs, sw, m, x + C5 * h, flat(&yt, n), flat_mut(k5, n));
+                eval(rhs, sw, m, x + C5 * h, flat(yt, n), flat_mut(k5, n));
                 combine::<V, 5>(
-                    &mut yt,
-                    &y,
+                    yt,
+                    y,
                     h,
                     [
                         (A61, &k1[..]),
@@ -531,10 +593,10 @@ pub(super) unsafe fn solve_recording<V: Simd>(
                         (A65, &k5[..]),
                     ],
                 );
-                eval(rhs, sw, m, x + h, flat(&yt, n), flat_mut(k6, n));
+                eval(rhs, sw, m, x + h, flat(yt, n), flat_mut(k6, n));
                 combine::<V, 5>(
-                    &mut ynew,
-                    &y,
+                    ynew,
+                    y,
                     h,
                     [
                         (A71, &k1[..]),
@@ -546,165 +608,207 @@ pub(super) unsafe fn solve_recording<V: Simd>(
                 );
             }
             {
-                let [_, _, _, _, _, _, _, k7] = &mut k;
-                eval(rhs, sw, &modes, x + h, flat(&ynew, n), flat_mut(k7, n));
+                let [_, _, _, _, _, _, _, k7] = &mut self.k;
+                eval(rhs, sw, &self.modes, x + h, flat(ynew, n), flat_mut(k7, n));
             }
-            stats.rhs_evaluations += 6;
+            self.st.stats.rhs_evaluations += 6;
+        }
+    }
+
+    /// Error norm: Hairer's root-mean-square norm of the embedded 4th-order error.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn error_norm<V: Simd>(&self) -> f64 {
+        // SAFETY: this function's contract.
+        unsafe {
             let mut err_l = [0.0; W];
             {
-                let [_, k1, _, k3, k4, k5, k6, k7] = &k;
+                let [_, k1, _, k3, k4, k5, k6, k7] = &self.k;
                 let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
-                dopri5_error_sum(V::splat(h), &y, &ynew, ks, Some(&pad), rtol, atol)
-                    .store(&mut err_l);
+                let h = V::splat(self.st.h);
+                dopri5_error_sum(
+                    h,
+                    &self.y,
+                    &self.ynew,
+                    ks,
+                    Some(&self.pad),
+                    self.rtol,
+                    self.atol,
+                )
+                .store(&mut err_l);
             }
-            let err = (err_l.iter().sum::<f64>() / n as f64).sqrt();
-            // A non-finite trial state stops the run with its time and component; a non-finite norm
-            // from finite states (an overflow) is rejected by the controller like any large error.
-            if !err.is_finite()
-                && let Some(i) = flat(&ynew, n).iter().position(|v| !v.is_finite())
-            {
-                return Err(SolveError::NonFinite {
-                    t: x + h,
-                    component: rhs.component_name(i),
-                });
-            }
-            let (fac11, facold_beta_next) = control.powers(err);
-            let mut hnew = control.proposal(h, fac11, facold_beta);
-            if err <= 1.0 {
-                // Kinks inside the step: keep it, redo it ending on the first, or switch at its start.
-                if let Some(m) = modes.as_mut() {
-                    match m.crossings::<V>(sw, n, flat(&ynew, n), &k, h, atol, rtol) {
-                        Crossings::Keep => {}
-                        Crossings::Redo(h_kink) => {
-                            // The discarded attempt counts as rejected: it was tried and not kept.
-                            stats.rejected_steps += 1;
-                            redo_next = Some(redo_next.unwrap_or(hnew.min(hmax)));
-                            h = h_kink;
-                            last = false;
-                            continue;
-                        }
-                        // A function that sits on zero (two potentials equal to rounding, as an
-                        // input copied into a cascade's block and a resting neuron can be) may
-                        // call for a switch at the start again and again, each undoing the last:
-                        // after as many switches at one start as there are functions, the step is
-                        // kept, and they switch at its end.
-                        Crossings::AtStart if switches_at_start < m.nsw => {
-                            switches_at_start += 1;
-                            stats.rejected_steps += 1;
-                            m.apply_switch(sw);
-                            sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
-                            stats.rhs_evaluations += 1;
-                            last = false;
-                            continue;
-                        }
-                        Crossings::AtStart => {}
-                    }
-                }
-                switches_at_start = 0;
-                facold_beta = facold_beta_next;
-                stats.steps += 1;
-                let xph = x + h;
-                // Grid samples inside (x, xph], from Hairer's 4th-order interpolant written as
-                // weights of the stages: y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i w_i k_i. At
-                // about one sample per step this reads less than forming dopri5.f's five
-                // coefficient vectors first.
-                while next.time <= xph {
-                    let t = next.time;
-                    if t == xph {
-                        out.extend_from_slice(flat(&ynew, n));
-                    } else {
-                        let (cy, wl) = dense_weights((t - x) / h, h);
-                        // No `array::map` (an out-of-line call: see `dopri5_error_sum`).
-                        let w = [
-                            V::splat(wl[0]),
-                            V::splat(wl[1]),
-                            V::splat(wl[2]),
-                            V::splat(wl[3]),
-                            V::splat(wl[4]),
-                            V::splat(wl[5]),
-                        ];
-                        let cy = V::splat(cy);
-                        let [_, k1, _, k3, k4, k5, k6, k7] = &k;
-                        // Cut to the `c` chunks up front: the loop below carries no bounds checks.
-                        let ks = [&k1[..c], &k3[..c], &k4[..c], &k5[..c], &k6[..c], &k7[..c]];
-                        let (y, ynew) = (&y[..c], &ynew[..c]);
-                        // Stored straight into the output's next row (no staging copy): whole
-                        // chunks directly, a partial last chunk through `tail`.
-                        out.reserve(n);
-                        let row = out.len();
-                        let dst = out.spare_capacity_mut().as_mut_ptr().cast::<f64>();
-                        for i in 0..c {
-                            let v = dopri5_dense(cy, &w, y, ynew, ks, i);
-                            if (i + 1) * W <= n {
-                                // SAFETY: lanes i*W..(i+1)*W of the row lie within the reserved
-                                // spare capacity.
-                                v.store_raw(dst.add(i * W));
-                            } else {
-                                v.store(&mut tail);
-                                let rest = n - i * W;
-                                // SAFETY: as above, for the row's last `rest` values.
-                                std::ptr::copy_nonoverlapping(tail.as_ptr(), dst.add(i * W), rest);
-                            }
-                        }
-                        // SAFETY: all n values of the row were written above.
-                        out.set_len(row + n);
-                    }
-                    next.advance(grid);
-                }
-                if let Some(r) = record.as_deref_mut() {
-                    let [_, k1, _, k3, k4, k5, k6, k7] = &k;
-                    let ks = [k1, k3, k4, k5, k6, k7].map(|k| flat(k, n));
-                    r.push(x, h, flat(&y, n), flat(&ynew, n), ks);
-                }
-                k.swap(1, 7);
-                std::mem::swap(&mut y, &mut ynew);
-                x = xph;
-                if hnew.abs() > hmax {
-                    hnew = hmax;
-                }
-                if let Some(m) = modes.as_mut() {
-                    std::mem::swap(&mut m.g0, &mut m.g1);
-                    if m.apply_switch(sw) {
-                        // The mode changed: the FSAL stage belongs to the old one.
-                        sw.rhs_mode(x, flat(&y, n), &m.coef, flat_mut(&mut k[1], n));
-                        stats.rhs_evaluations += 1;
-                    }
-                    if let Some(h_next) = redo_next.take() {
-                        hnew = h_next;
-                    } else if let Some(h_pre) = uncut {
-                        // The field is smooth on both sides of the kink: resume the step size it
-                        // was cut from.
-                        hnew = hnew.max(h_pre).min(hmax);
-                    } else if reject {
-                        hnew = hnew.abs().min(h.abs());
-                    }
-                    kinks.landing = false;
-                    kinks.accepted_at(flat(&m.g0, m.nsw));
-                } else if reject {
-                    hnew = hnew.abs().min(h.abs());
-                }
-                uncut = None;
-                started = false;
-                reject = false;
-                if last {
-                    break;
-                }
-            } else {
-                hnew = control.after_rejection(h, fac11);
-                reject = true;
-                redo_next = None;
-                // A cut step that failed the error test is no reason to resume the size it was cut
-                // from.
-                uncut = None;
-                if stats.steps >= 1 {
-                    stats.rejected_steps += 1;
-                }
-                last = false;
-            }
-            h = hnew;
+            (err_l.iter().sum::<f64>() / self.n as f64).sqrt()
         }
-        stats.wall_s = start.elapsed().as_secs_f64();
-        Samples::complete(grid, n, out, stats)
+    }
+
+    /// Kinks inside a step that passed the error test: whether to keep it. If not, it is retried:
+    /// redone to end on the first crossing, or with modes switched at its start. `hnew` is what
+    /// the controller proposed after it.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn keeps<V: Simd>(&mut self, hnew: f64) -> bool {
+        // SAFETY: this function's contract.
+        unsafe {
+            let Some(m) = self.modes.as_mut() else {
+                return true;
+            };
+            let (sw, n, st) = (self.sw, self.n, &mut self.st);
+            let ynew = flat(&self.ynew, n);
+            match m.crossings::<V>(sw, n, ynew, &self.k, st.h, self.atol, self.rtol) {
+                Crossings::Keep => true,
+                Crossings::Redo(h_kink) => {
+                    // The discarded attempt counts as rejected: it was tried and not kept.
+                    st.stats.rejected_steps += 1;
+                    self.redo_next = Some(self.redo_next.unwrap_or(hnew.min(st.hmax)));
+                    st.h = h_kink;
+                    st.last = false;
+                    false
+                }
+                // A function that sits on zero (two potentials equal to rounding, as an input
+                // copied into a cascade's block and a resting neuron can be) may call for a
+                // switch at the start again and again, each undoing the last: after as many
+                // switches at one start as there are functions, the step is kept, and they
+                // switch at its end.
+                Crossings::AtStart if self.switches_at_start < m.nsw => {
+                    self.switches_at_start += 1;
+                    st.stats.rejected_steps += 1;
+                    m.apply_switch(sw);
+                    sw.rhs_mode(st.x, flat(&self.y, n), &m.coef, flat_mut(&mut self.k[1], n));
+                    st.stats.rhs_evaluations += 1;
+                    st.last = false;
+                    false
+                }
+                Crossings::AtStart => true,
+            }
+        }
+    }
+
+    /// Accept: the samples the step covers, its record, and on to the next step (`hnew` as the
+    /// controller proposed it) in the mode that holds there. Whether the run is done.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn accept<V: Simd>(&mut self, hnew: f64, facold_beta: f64) -> bool {
+        // SAFETY: this function's contract.
+        unsafe {
+            let n = self.n;
+            self.switches_at_start = 0;
+            self.st.accepted(facold_beta);
+            let xph = self.st.x + self.st.h;
+            self.sample::<V>(xph);
+            if let Some(r) = self.record.as_deref_mut() {
+                let [_, k1, _, k3, k4, k5, k6, k7] = &self.k;
+                let ks = [k1, k3, k4, k5, k6, k7].map(|k| flat(k, n));
+                r.push(
+                    self.st.x,
+                    self.st.h,
+                    flat(&self.y, n),
+                    flat(&self.ynew, n),
+                    ks,
+                );
+            }
+            self.k.swap(1, 7);
+            std::mem::swap(&mut self.y, &mut self.ynew);
+            let st = &mut self.st;
+            st.x = xph;
+            let mut hnew = st.capped(hnew);
+            if let Some(m) = self.modes.as_mut() {
+                std::mem::swap(&mut m.g0, &mut m.g1);
+                if m.apply_switch(self.sw) {
+                    // The mode changed: the FSAL stage belongs to the old one.
+                    self.sw
+                        .rhs_mode(st.x, flat(&self.y, n), &m.coef, flat_mut(&mut self.k[1], n));
+                    st.stats.rhs_evaluations += 1;
+                }
+                if let Some(h_next) = self.redo_next.take() {
+                    hnew = h_next;
+                } else if let Some(h_pre) = self.uncut {
+                    // The field is smooth on both sides of the kink: resume the step size it
+                    // was cut from.
+                    hnew = hnew.max(h_pre).min(st.hmax);
+                } else {
+                    hnew = st.no_growth_after_rejection(hnew);
+                }
+                self.kinks.landing = false;
+                self.kinks.accepted_at(flat(&m.g0, m.nsw));
+            } else {
+                hnew = st.no_growth_after_rejection(hnew);
+            }
+            self.uncut = None;
+            self.started = false;
+            st.next_step(hnew)
+        }
+    }
+
+    /// Reject: the controller's smaller step, from the same start.
+    #[inline(always)]
+    fn reject(&mut self, fac11: f64) {
+        let hnew = self.st.rejected(fac11);
+        self.redo_next = None;
+        // A cut step that failed the error test is no reason to resume the size it was cut from.
+        self.uncut = None;
+        self.st.retry(hnew);
+    }
+
+    /// Sample: the grid times inside `(x, xph]` of the accepted step, from Hairer's 4th-order
+    /// interpolant written as weights of the stages: y0 + theta^2 (3 - 2 theta) (y1 - y0) + h sum_i
+    /// w_i k_i. At about one sample per step this reads less than forming dopri5.f's five
+    /// coefficient vectors first.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn sample<V: Simd>(&mut self, xph: f64) {
+        // SAFETY: this function's contract.
+        unsafe {
+            let (n, c, st) = (self.n, self.c, &mut self.st);
+            let (x, h) = (st.x, st.h);
+            while st.next.time <= xph {
+                let t = st.next.time;
+                if t == xph {
+                    st.out.extend_from_slice(flat(&self.ynew, n));
+                } else {
+                    let (cy, wl) = dense_weights((t - x) / h, h);
+                    // No `array::map` (an out-of-line call: see `dopri5_error_sum`).
+                    let w = [
+                        V::splat(wl[0]),
+                        V::splat(wl[1]),
+                        V::splat(wl[2]),
+                        V::splat(wl[3]),
+                        V::splat(wl[4]),
+                        V::splat(wl[5]),
+                    ];
+                    let cy = V::splat(cy);
+                    let [_, k1, _, k3, k4, k5, k6, k7] = &self.k;
+                    // Cut to the `c` chunks up front: the loop below carries no bounds checks.
+                    let ks = [&k1[..c], &k3[..c], &k4[..c], &k5[..c], &k6[..c], &k7[..c]];
+                    let (y, ynew) = (&self.y[..c], &self.ynew[..c]);
+                    // Stored straight into the output's next row (no staging copy): whole
+                    // chunks directly, a partial last chunk through `tail`.
+                    let out = &mut st.out;
+                    out.reserve(n);
+                    let row = out.len();
+                    let dst = out.spare_capacity_mut().as_mut_ptr().cast::<f64>();
+                    for i in 0..c {
+                        let v = dopri5_dense(cy, &w, y, ynew, ks, i);
+                        if (i + 1) * W <= n {
+                            // SAFETY: lanes i*W..(i+1)*W of the row lie within the reserved
+                            // spare capacity.
+                            v.store_raw(dst.add(i * W));
+                        } else {
+                            v.store(&mut self.tail);
+                            let rest = n - i * W;
+                            // SAFETY: as above, for the row's last `rest` values.
+                            std::ptr::copy_nonoverlapping(self.tail.as_ptr(), dst.add(i * W), rest);
+                        }
+                    }
+                    // SAFETY: all n values of the row were written above.
+                    out.set_len(row + n);
+                }
+                st.next.advance(&st.grid);
+            }
+        }
     }
 }
 
