@@ -15,7 +15,7 @@ use undulate_core::network::Network;
 use undulate_core::solver::native::NativeIntegrator;
 use undulate_core::solver::{CrateIntegrator, Integrator, SolverSettings};
 use undulate_core::system::NetworkSystem;
-use undulate_sweep::ensemble::{EnsembleSolver, LANES, Member};
+use undulate_sweep::ensemble::{EnsembleSolver, LANES, Layout, Member};
 
 fn model(sets: &[String]) -> Model {
     Model::from_toml_str("", "bench", sets).unwrap()
@@ -94,7 +94,8 @@ fn ensemble_runs(models: &[Model], parallel: bool) -> f64 {
                     let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     members.get(j).map(|m| (j, m.clone()))
                 };
-                solver.solve_stream_columns(&mut source, |_, r| {
+                let width = 2 * members[0].structure.neurons;
+                solver.solve_stream(&mut source, Layout::Columns { width }, None, |_, r| {
                     let c = r.unwrap();
                     steps.fetch_add(c.stats.steps, std::sync::atomic::Ordering::Relaxed);
                     Some(c.y)

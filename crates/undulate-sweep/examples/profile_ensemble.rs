@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 use undulate_core::{Model, Network, grid_of};
-use undulate_sweep::ensemble::{EnsembleSolver, Member};
+use undulate_sweep::ensemble::{EnsembleSolver, Layout, Member};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -43,8 +43,8 @@ fn main() {
         m0.solver.rtol,
         m0.solver.atol,
     );
-    // Best of three: the machine is shared. `solve_each` lends each run's samples from reused
-    // buffers, as a sweep does, so page faults of fresh buffers stay out of the timing.
+    // Best of three: the machine is shared. Each run's buffer is handed back for a later run, as a
+    // sweep does, so page faults of fresh buffers stay out of the timing.
     let mut wall = f64::INFINITY;
     let columns = std::env::var_os("PROFILE_COLUMNS").is_some();
     // Per member: steps, rejected steps, FNV-1a over every output bit (a change meant to keep the
@@ -54,8 +54,8 @@ fn main() {
         // Three timed passes, then one that checksums (hashing is not the solver's cost).
         let check = pass == 3;
         let start = Instant::now();
-        // One checksum for both layouts: rows (`solve_each`), or columns as a sweep takes them
-        // (`solve_each_columns`, with `PROFILE_COLUMNS` set), hashed in row order.
+        // One checksum for both layouts: rows, or columns as a sweep takes them (with
+        // `PROFILE_COLUMNS` set), hashed in row order.
         let mut record = |i: usize, y: &[f64], stats: undulate_core::solver::SolveStats| {
             let mut h = 0xcbf2_9ce4_8422_2325u64;
             if check {
@@ -73,18 +73,19 @@ fn main() {
             }
             seen[i] = (stats.steps, stats.rejected_steps, h);
         };
-        if columns {
-            solver.solve_each_columns(&members, |i, r| {
-                let c = r.expect("solves");
-                record(i, &c.y, c.stats);
-                Some(c.y)
-            });
+        let layout = if columns {
+            Layout::Columns {
+                width: 2 * members[0].structure.neurons,
+            }
         } else {
-            solver.solve_each(&members, |i, r| {
-                let r = r.as_ref().expect("solves");
-                record(i, &r.y, r.stats);
-            });
-        }
+            Layout::Rows
+        };
+        let mut source = members.iter().cloned().enumerate();
+        solver.solve_stream(&mut || source.next(), layout, None, |i, r| {
+            let r = r.expect("solves");
+            record(i, &r.y, r.stats);
+            Some(r.y)
+        });
         if !check {
             wall = wall.min(start.elapsed().as_secs_f64());
         }

@@ -22,7 +22,7 @@
 //!   then goes back to the lane. Noisy and single runs are measured from their samples
 //!   ([`WaveMetrics::from_run`], as `analyze`).
 
-use crate::ensemble::{EnsembleSolver, LANES, Member};
+use crate::ensemble::{EnsembleSolver, LANES, Layout, Member};
 use crate::lesion::Lesioned;
 use crate::rows::{Measured, Row, RowSchema};
 use crate::schedule::Plan;
@@ -431,7 +431,9 @@ fn stream_rows(
                     let times = grid.times();
                     if path == MetricsPath::Sampled {
                         let mut times = times;
-                        solver.solve_stream_columns(&mut source, |j, res| {
+                        let width = 2 * member.structure.neurons;
+                        let layout = Layout::Columns { width };
+                        solver.solve_stream(&mut source, layout, None, |j, res| {
                             let p = live.borrow_mut().remove(&j).expect("a run in flight");
                             let names = neuron_names(&p);
                             match res {
@@ -467,7 +469,9 @@ fn stream_rows(
                     let detectors =
                         std::cell::RefCell::new(LaneFirings::new(isa, n, opts, window[0]));
                     let mut observe = |s: &StepLanes<'_>| detectors.borrow_mut().observe(s);
-                    solver.solve_stream_observed(isa, &mut source, n, &mut observe, |j, res| {
+                    solver.isa = isa;
+                    let layout = Layout::Columns { width: n };
+                    solver.solve_stream(&mut source, layout, Some(&mut observe), |j, res| {
                         let p = live.borrow_mut().remove(&j).expect("a run in flight");
                         let (model, net) = (&p.model, &p.lesioned.network);
                         match res {

@@ -24,9 +24,12 @@
 //!   Because nothing crosses lanes, a run's result does not depend on which lane or which
 //!   neighbours it had: it is bit-identical however the runs are grouped or sharded.
 //! * **No allocation in the step**: the workspace (the stages) is allocated once per
-//!   [`EnsembleSolver::solve_all`] call, sized by the structure, and reused for every step and
-//!   every run; only each run's output samples are a fresh buffer ([`EnsembleSolver::solve_each`]
-//!   reuses those too).
+//!   [`EnsembleSolver::solve_stream`] call, sized by the structure, and reused for every step and
+//!   every run; only each run's output samples are a fresh buffer (unless the sink hands it back
+//!   for a later run).
+//! * **The step loop** (`EnsembleSolver::solve_inner`) reads as its phases over all lanes:
+//!   refill idle lanes (start step), step sizes, attempt with the error norm, judge (accept or
+//!   reject, per lane, by [`PiController::DOPRI5`]), sample, observe, finish, advance.
 //!
 //! ```
 //! use undulate_core::{model::Model, network::Network, simulate};
@@ -54,7 +57,7 @@ use crate::solver::{Samples, SolveError, SolveStats, TimeGrid};
 use crate::with_neuron_model;
 
 pub use crate::simd::LANES;
-use crate::simd::{Aligned, Lane, Portable, Simd};
+use crate::simd::{Aligned, Lane, Simd};
 
 pub use crate::network::Structure;
 
@@ -98,20 +101,6 @@ impl Member {
     }
 }
 
-/// One run's states on the grid in columns: component `i` (`v` of neurons `0..n`, then `w`) at
-/// sample `j` is `y[i * grid.samples + j]`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Columns {
-    /// The grid.
-    pub grid: TimeGrid,
-    /// State dimension.
-    pub dim: usize,
-    /// Column-major states.
-    pub y: Vec<f64>,
-    /// Cost.
-    pub stats: SolveStats,
-}
-
 /// Integrates many runs of one [`Structure`] on a uniform grid with DOPRI5 across [`LANES`] lanes.
 #[derive(Debug, Clone)]
 pub struct EnsembleSolver {
@@ -123,6 +112,10 @@ pub struct EnsembleSolver {
     pub max_step: f64,
     /// Step budget per run (accepted and rejected).
     pub max_steps: usize,
+    /// The instruction-set path ([`Isa::detect`] by default; one this CPU lacks falls back to
+    /// the baseline). Every path gives the same bits; [`Isa::Baseline`] is the portable
+    /// reference the vector paths are tested against.
+    pub isa: Isa,
 }
 
 // ln 2 split as in fdlibm: the high part has trailing zero bits, so `k * LN2_HI` is exact.
@@ -548,8 +541,26 @@ unsafe fn interpolate<V: Simd>(
     }
 }
 
+/// How [`EnsembleSolver::solve_stream`] lays out each run's samples (in [`Samples::y`], with
+/// [`Samples::dim`] the components sampled).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// Rows of the whole state (split layout, `v` of neurons `0..n`, then `w`), as the crate
+    /// path and [`Samples::state`] read them.
+    Rows,
+    /// Columns of the first `width` state components (e.g. `width = n`: the membrane
+    /// potentials): component `i` at sample `j` is `y[i * samples + j]`, as a
+    /// [`crate::trajectory::Trajectory`] keeps them, so that it can take them without a copy.
+    /// Every element is written, so a buffer handed back for a later run may hold anything.
+    Columns {
+        /// The components sampled, at most the state dimension.
+        width: usize,
+    },
+}
+
 impl EnsembleSolver {
-    /// A solver for runs of `structure` sampled on `grid` with tolerances `rtol`, `atol`.
+    /// A solver for runs of `structure` sampled on `grid` with tolerances `rtol`, `atol`, on the
+    /// widest instruction-set path this CPU has.
     pub fn new(structure: Structure, grid: TimeGrid, rtol: f64, atol: f64) -> Self {
         EnsembleSolver {
             structure,
@@ -558,6 +569,7 @@ impl EnsembleSolver {
             atol,
             max_step: f64::INFINITY,
             max_steps: 10_000_000,
+            isa: Isa::detect(),
         }
     }
 
@@ -567,222 +579,107 @@ impl EnsembleSolver {
     }
 
     /// Integrates every member (all of this solver's structure) and returns their samples in
-    /// member order (split state layout, as the crate path).
+    /// member order, in rows (split state layout, as the crate path): [`EnsembleSolver::solve_stream`]
+    /// over the slice.
     ///
     /// # Panics
     /// If a member has another structure (group members by [`Member::structure`] first).
     pub fn solve_all(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
-        self.check(members);
-        let mut results: Vec<Option<Result<Samples, SolveError>>> =
-            (0..members.len()).map(|_| None).collect();
-        self.dispatch(&mut slice_source(members), false, &mut |i, r| {
-            results[i] = Some(r);
-            None
-        });
-        collect(results)
-    }
-
-    /// Integrates every member and hands each result to `f` (member index, result) as soon as its
-    /// run ends, in completion order. The samples are only lent: their buffer is reused for a later
-    /// run, so a sweep that reduces each run to a few numbers allocates eight output buffers in
-    /// all instead of one per run.
-    ///
-    /// # Panics
-    /// As [`EnsembleSolver::solve_all`].
-    pub fn solve_each(
-        &self,
-        members: &[Member],
-        mut f: impl FnMut(usize, &Result<Samples, SolveError>),
-    ) {
-        self.check(members);
-        self.dispatch(&mut slice_source(members), false, &mut |i, r| {
-            f(i, &r);
-            r.ok().map(|s| s.y)
-        });
-    }
-
-    /// Integrates every member and hands each result to `f` (member index, result) as soon as its
-    /// run ends, in completion order, with the samples in columns (as a
-    /// [`crate::trajectory::Trajectory`] keeps them, so that it can take them without a
-    /// copy). The columns are handed over; `f` may give a buffer back for a later run to fill
-    /// (any length: it is resized), so a sweep that analyses each run and returns its buffer
-    /// allocates eight in all. Bit for bit the values of [`EnsembleSolver::solve_all`].
-    ///
-    /// # Panics
-    /// As [`EnsembleSolver::solve_all`].
-    pub fn solve_each_columns(
-        &self,
-        members: &[Member],
-        f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
-    ) {
-        self.check(members);
-        self.solve_stream_columns(&mut slice_source(members), f);
-    }
-
-    /// [`EnsembleSolver::solve_each_columns`] over members that `source` hands out one at a time,
-    /// each with the index that identifies its result, until it returns `None`. A lane that
-    /// finishes a run takes the next member at once, so a caller that feeds one solver per thread
-    /// from a shared queue keeps every lane busy until the queue runs dry (no lanes idle at the
-    /// end of each chunk of runs).
-    ///
-    /// # Panics
-    /// If a member has another structure.
-    pub fn solve_stream_columns(
-        &self,
-        source: &mut dyn FnMut() -> Option<(usize, Member)>,
-        mut f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
-    ) {
-        self.dispatch(source, true, &mut |i, r| {
-            f(
-                i,
-                r.map(|s| Columns {
-                    grid: s.grid,
-                    dim: s.dim,
-                    y: s.y,
-                    stats: s.stats,
-                }),
-            )
-        });
-    }
-
-    /// [`EnsembleSolver::solve_all`] on the portable path, whatever the CPU: the reference the
-    /// vector paths are tested against (they give the same bits).
-    pub fn solve_all_portable(&self, members: &[Member]) -> Vec<Result<Samples, SolveError>> {
-        self.check(members);
-        let mut results: Vec<Option<Result<Samples, SolveError>>> =
-            (0..members.len()).map(|_| None).collect();
-        // SAFETY: the portable path runs on every CPU.
-        unsafe {
-            let dim = 2 * self.structure.neurons;
-            let solve = if needs_rates(&self.structure) {
-                Self::solve_inner::<Portable, true>
-            } else {
-                Self::solve_inner::<Portable, false>
-            };
-            solve(
-                self,
-                &mut slice_source(members),
-                false,
-                dim,
-                None,
-                &mut |i, r| {
-                    results[i] = Some(r);
-                    None
-                },
-            )
-        };
-        collect(results)
-    }
-
-    fn check(&self, members: &[Member]) {
         for m in members {
             assert_eq!(
                 m.structure, self.structure,
                 "ensemble members must share one structure"
             );
         }
+        let mut results: Vec<Option<Result<Samples, SolveError>>> =
+            (0..members.len()).map(|_| None).collect();
+        self.solve_stream(&mut slice_source(members), Layout::Rows, None, |i, r| {
+            results[i] = Some(r);
+            None
+        });
+        results
+            .into_iter()
+            .map(|r| r.expect("every member finishes"))
+            .collect()
     }
 
-    /// Runs the widest path this CPU has.
-    fn dispatch(&self, source: &mut Source, columns: bool, sink: &mut Sink) {
+    /// Integrates the members that `source` hands out one at a time, each with the index that
+    /// identifies its result, until it returns `None`, and hands each result to `sink` (member
+    /// index, result) as soon as its run ends, in completion order, its samples laid out as
+    /// `layout` says. A lane that finishes a run takes the next member at once, so a caller that
+    /// feeds one solver per thread from a shared queue keeps every lane busy until the queue runs
+    /// dry.
+    ///
+    /// `sink` may give a buffer back for a later run to fill (any length: it is resized), so a
+    /// sweep that reduces each run to a few numbers allocates eight output buffers in all instead
+    /// of one per run. `observer`, where given, sees every step of the lanes ([`StepLanes`]:
+    /// which lanes accepted it, their ends, the states and the right-hand side there), in order,
+    /// before a lane's run is handed to `sink`: for measuring each run from the integrator's own
+    /// steps rather than from the grid. The observer only reads, and the layout only says where
+    /// values go: the steps, and so the sampled values, are bit for bit those of
+    /// [`EnsembleSolver::solve_all`] whatever the layout, observer, grouping or path
+    /// ([`EnsembleSolver::isa`]).
+    ///
+    /// # Panics
+    /// If a member has another structure, or a [`Layout::Columns`] width exceeds the state
+    /// dimension.
+    pub fn solve_stream(
+        &self,
+        source: &mut dyn FnMut() -> Option<(usize, Member)>,
+        layout: Layout,
+        observer: Option<&mut dyn FnMut(&StepLanes<'_>)>,
+        mut sink: impl FnMut(usize, Result<Samples, SolveError>) -> Option<Vec<f64>>,
+    ) {
         let dim = 2 * self.structure.neurons;
-        self.dispatch_observed(Isa::detect(), source, columns, dim, None, sink)
-    }
-
-    /// [`EnsembleSolver::dispatch`] on path `isa` (which this CPU must run), sampling only the
-    /// first `width` state components and showing every accepted step to `observer`.
-    fn dispatch_observed(
-        &self,
-        isa: Isa,
-        source: &mut Source,
-        columns: bool,
-        width: usize,
-        observer: Option<&mut Observer>,
-        sink: &mut Sink,
-    ) {
-        if needs_rates(&self.structure) {
-            self.dispatch_lanes_with_rates(isa, source, columns, width, observer, sink)
-        } else {
-            let solver = self;
-            crate::dispatch!(
-                isa,
-                solve_lanes(
-                    solver: &EnsembleSolver,
-                    source: &mut Source<'_>,
-                    columns: bool,
-                    width: usize,
-                    observer: Option<&mut Observer<'_>>,
-                    sink: &mut Sink<'_>
-                )
-            )
-        }
-    }
-
-    /// [`EnsembleSolver::dispatch_observed`] for a structure with a model that is evaluated lane
-    /// by lane ([`needs_rates`]).
-    fn dispatch_lanes_with_rates(
-        &self,
-        isa: Isa,
-        source: &mut Source,
-        columns: bool,
-        width: usize,
-        observer: Option<&mut Observer>,
-        sink: &mut Sink,
-    ) {
-        let solver = self;
+        let (columns, width) = match layout {
+            Layout::Rows => (false, dim),
+            Layout::Columns { width } => (true, width),
+        };
+        assert!(
+            width <= dim,
+            "sampled width {width} exceeds the state dimension"
+        );
+        let isa = crate::isa::usable(self.isa);
+        let rates = needs_rates(&self.structure);
+        let (solver, sink): (&EnsembleSolver, &mut Sink) = (self, &mut sink);
         crate::dispatch!(
             isa,
-            solve_lanes_with_rates(
+            solve_lanes(
                 solver: &EnsembleSolver,
                 source: &mut Source<'_>,
                 columns: bool,
                 width: usize,
                 observer: Option<&mut Observer<'_>>,
-                sink: &mut Sink<'_>
+                sink: &mut Sink<'_>,
+                rates: bool
             )
         )
     }
 
-    /// [`EnsembleSolver::solve_stream_columns`] for a caller that measures each run from the
-    /// integrator's own steps rather than from a sample grid: `observer` sees every step of the
-    /// lanes ([`StepLanes`]: which lanes accepted it, their ends, the states and the right-hand
-    /// side there), in order, before a lane's run is handed to `f`; and only the first `width` state
-    /// components (e.g. the membrane potentials, `v` of neurons `0..n`) are sampled on the grid,
-    /// in columns of [`Columns::dim`] `= width`. The observer only reads: the steps, and so the
-    /// sampled values, are bit for bit those of [`EnsembleSolver::solve_all`]. `isa` picks the
-    /// instruction-set path ([`Isa::detect`] for the fastest; a path the CPU lacks falls back to
-    /// the baseline), for tests that compare the paths.
+    /// [`EnsembleSolver::solve_stream`] on path `isa` (one this CPU lacks falls back to the
+    /// baseline) with the first `width` components in columns and every step shown to
+    /// `observer`: the form undulate-analysis' online measurements are tested through.
     ///
     /// # Panics
-    /// If a member has another structure, or `width` exceeds the state dimension.
+    /// As [`EnsembleSolver::solve_stream`].
     pub fn solve_stream_observed(
         &self,
         isa: Isa,
         source: &mut dyn FnMut() -> Option<(usize, Member)>,
         width: usize,
         observer: &mut dyn FnMut(&StepLanes<'_>),
-        mut f: impl FnMut(usize, Result<Columns, SolveError>) -> Option<Vec<f64>>,
+        sink: impl FnMut(usize, Result<Samples, SolveError>) -> Option<Vec<f64>>,
     ) {
-        assert!(
-            width <= 2 * self.structure.neurons,
-            "sampled width {width} exceeds the state dimension"
-        );
-        let isa = crate::isa::usable(isa);
-        self.dispatch_observed(isa, source, true, width, Some(observer), &mut |i, r| {
-            f(
-                i,
-                r.map(|s| Columns {
-                    grid: s.grid,
-                    dim: s.dim,
-                    y: s.y,
-                    stats: s.stats,
-                }),
-            )
-        });
+        let on_isa = EnsembleSolver {
+            isa,
+            ..self.clone()
+        };
+        on_isa.solve_stream(source, Layout::Columns { width }, Some(observer), sink);
     }
 
-    /// With `columns`, each run's samples are written column-major (component `i` at sample `j`
-    /// is `y[i * samples + j]`) rather than in rows.
+    /// The step loop over all lanes, in named phases. With `columns`, each run's samples are
+    /// written column-major (component `i` at sample `j` is `y[i * samples + j]`) rather than in
+    /// rows; only the first `width` components are sampled.
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
@@ -797,285 +694,19 @@ impl EnsembleSolver {
         // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
         // unsafe calls below require.
         unsafe {
-            let s = &self.structure;
-            let n = s.neurons;
-            let dim = 2 * n;
-            let grid = self.grid;
-            let zero = [0.0; LANES];
-            let lanes_of = |len: usize| vec![Aligned::default(); len];
-            let mut p = Params::new(s);
-            let mut wk = Work {
-                y: lanes_of(dim),
-                y1: lanes_of(dim),
-                yt: lanes_of(dim),
-                k: std::array::from_fn(|_| lanes_of(dim)),
-            };
-            let mut outputs: [Vec<f64>; LANES] = std::array::from_fn(|_| Vec::new());
-            let mut lane = [LaneState {
-                member: usize::MAX,
-                ..Default::default()
-            }; LANES];
-            let mut exhausted = false;
-            let span = grid.t_end - grid.t_start;
-            let h_max = if self.max_step.is_finite() {
-                self.max_step.min(span)
-            } else {
-                span
-            };
-
-            loop {
-                // Refill idle lanes.
-                let mut active = 0;
-                for l in 0..LANES {
-                    if lane[l].member == usize::MAX && !exhausted {
-                        let Some((id, m)) = source() else {
-                            exhausted = true;
-                            continue;
-                        };
-                        assert_eq!(
-                            m.structure, self.structure,
-                            "ensemble members must share one structure"
-                        );
-                        p.set_lane(l, &m);
-                        for i in 0..dim {
-                            wk.y[i][l] = m.y0[i];
-                        }
-                        let mut out = std::mem::take(&mut outputs[l]);
-                        if columns {
-                            // Every element is written before the run is handed out: a lent buffer
-                            // of the right length is not cleared.
-                            if out.len() != width * grid.samples {
-                                out.clear();
-                                out.resize(width * grid.samples, 0.0);
-                            }
-                            for (i, &y) in m.y0[..width].iter().enumerate() {
-                                out[i * grid.samples] = y;
-                            }
-                        } else {
-                            out.clear();
-                            if out.capacity() < width * grid.samples {
-                                out = crate::solver::output_buffer_busy(width * grid.samples);
-                            }
-                            out.extend_from_slice(&m.y0[..width]);
-                        }
-                        outputs[l] = out;
-                        lane[l] = LaneState {
-                            member: id,
-                            t: grid.t_start,
-                            h: 0.0,
-                            facold_beta: CONTROL.initial_facold_beta(),
-                            rejected_last: false,
-                            next: GridCursor::at(&grid, 1),
-                            stats: SolveStats::default(),
-                        };
-                        if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
-                            sink(
-                                id,
-                                Err(SolveError::NonFinite {
-                                    t: grid.t_start,
-                                    component: format!("y[{i}]"),
-                                }),
-                            );
-                            lane[l].member = usize::MAX;
-                            continue;
-                        }
-                        // k1 = f(y0) for the new lane (the other lanes' k1 are recomputed identically).
-                        rhs::<V, RATES>(s, &p, &wk.y, &mut wk.k[0]);
-                        lane[l].h = self.initial_step::<V, RATES>(s, &p, &mut wk, l, h_max);
-                        lane[l].stats.rhs_evaluations += 2;
-                    }
-                    if lane[l].member != usize::MAX {
-                        active += 1;
-                    }
-                }
-                if active == 0 {
-                    break;
-                }
-                // One step of every active lane, each with its own h (idle lanes take h = 0).
-                let mut h: Lane = zero;
-                for l in 0..LANES {
-                    if lane[l].member != usize::MAX {
-                        let left = grid.t_end - lane[l].t;
-                        let hl = lane[l].h.min(h_max);
-                        // Finish exactly at t_end, and avoid a sliver of a last step.
-                        h[l] = if hl >= left || 1.01 * hl >= left {
-                            left
-                        } else {
-                            hl
-                        };
-                    }
-                }
-                let err2 = stages::<V, RATES>(
-                    s, &p, &h, &wk.y, &mut wk.k, &mut wk.yt, &mut wk.y1, self.rtol, self.atol,
-                );
-                let (y, y1) = (&wk.y, &wk.y1);
-                let mut accepted = [false; LANES];
-                // The controller's powers for all lanes at once (idle lanes have err 0).
-                let errs: Lane = std::array::from_fn(|l| (err2[l] / dim as f64).sqrt());
-                let (fac11, facold_beta) = powf2_lanes(&errs, CONTROL.expo1, CONTROL.beta, 1e-4);
-                for l in 0..LANES {
-                    let ls = &mut lane[l];
-                    if ls.member == usize::MAX {
-                        continue;
-                    }
-                    ls.stats.rhs_evaluations += 6;
-                    let err = errs[l];
-                    if !err.is_finite() {
-                        // A non-finite trial state: shrink hard and retry (as a rejection), unless the
-                        // step is already at the resolution limit.
-                        ls.stats.rejected_steps += 1;
-                        ls.h = h[l] * 0.1;
-                        ls.rejected_last = true;
-                        if ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
-                            let i = (0..dim).find(|&i| !y1[i][l].is_finite()).unwrap_or(0);
-                            sink(
-                                ls.member,
-                                Err(SolveError::NonFinite {
-                                    t: ls.t + h[l],
-                                    component: component_name(n, i),
-                                }),
-                            );
-                            ls.member = usize::MAX;
-                        }
-                        continue;
-                    }
-                    let fac11 = fac11[l];
-                    let mut hnew = CONTROL.proposal(h[l], fac11, ls.facold_beta);
-                    if err <= 1.0 {
-                        ls.facold_beta = facold_beta[l];
-                        if ls.rejected_last {
-                            hnew = hnew.min(h[l]);
-                        }
-                        ls.rejected_last = false;
-                        ls.stats.steps += 1;
-                        accepted[l] = true;
-                        ls.h = hnew;
-                    } else {
-                        ls.stats.rejected_steps += 1;
-                        ls.rejected_last = true;
-                        ls.h = CONTROL.after_rejection(h[l], fac11);
-                    }
-                    if ls.stats.steps + ls.stats.rejected_steps >= self.max_steps {
-                        sink(
-                            ls.member,
-                            Err(SolveError::MaxSteps {
-                                t: ls.t,
-                                steps: self.max_steps,
-                            }),
-                        );
-                        ls.member = usize::MAX;
-                        accepted[l] = false;
-                    } else if !accepted[l] && ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
-                        let h_min = 1e-14 * ls.t.abs().max(1.0);
-                        sink(ls.member, Err(SolveError::StepSize { t: ls.t, h_min }));
-                        ls.member = usize::MAX;
-                    }
-                }
-                // Grid samples inside the accepted steps, in rounds: each round interpolates the next
-                // sample of every lane that has one, all lanes in one vector pass.
-                let t_new: [f64; LANES] = std::array::from_fn(|l| {
-                    if h[l] == grid.t_end - lane[l].t {
-                        grid.t_end
-                    } else {
-                        lane[l].t + h[l]
-                    }
-                });
-                // Round r takes the r-th sample inside the step of every lane that has one; the test
-                // is branch-free per lane (which lanes sample is close to random, and mispredicted
-                // branches cost more than the arithmetic). A sample at the step's end is y1 itself.
-                loop {
-                    let mut theta = [0.0; LANES];
-                    let mut take = [false; LANES];
-                    let mut at_end = [false; LANES];
-                    for l in 0..LANES {
-                        let ts = lane[l].next.time;
-                        let tk = accepted[l] & (ts <= t_new[l]);
-                        take[l] = tk;
-                        at_end[l] = ts == t_new[l];
-                        theta[l] = if tk { (ts - lane[l].t) / h[l] } else { 0.0 };
-                    }
-                    if !take.iter().any(|&x| x) {
-                        break;
-                    }
-                    if (0..LANES).any(|l| take[l] & !at_end[l]) {
-                        interpolate::<V>(&theta, &h, y, y1, &wk.k, &mut wk.yt[..width]);
-                    }
-                    for l in 0..LANES {
-                        if take[l] {
-                            let ls = &mut lane[l];
-                            let state: &[Aligned] = if at_end[l] {
-                                &y1[..width]
-                            } else {
-                                &wk.yt[..width]
-                            };
-                            write_sample(
-                                &mut outputs[l],
-                                columns,
-                                grid.samples,
-                                ls.next.index,
-                                state,
-                                l,
-                            );
-                            ls.next.advance(&grid);
-                        }
-                    }
-                }
-                // The observer, where there is one, reads the step of every lane at once, before
-                // any run can end (k[0] = f(y), and k[6] = f(y1), the FSAL stage). Without one the
-                // step loop holds no call.
+            let mut run = Lanes::new(self, columns, width);
+            while run.refill::<V, RATES>(source, sink) > 0 {
+                let h = run.step_sizes();
+                let errs = run.attempt::<V, RATES>(&h);
+                let accepted = run.judge(&h, &errs, sink);
+                let t_new = run.step_ends(&h);
+                run.sample::<V>(&h, &t_new, &accepted);
+                // Without an observer the step loop holds no call.
                 if let Some(o) = observer.as_mut() {
-                    let mask = (0..LANES).fold(0u32, |m, l| m | (u32::from(accepted[l]) << l));
-                    if mask != 0 {
-                        o(&StepLanes {
-                            accepted: mask,
-                            members: std::array::from_fn(|l| lane[l].member),
-                            t0: std::array::from_fn(|l| lane[l].t),
-                            t1: t_new,
-                            y0: y,
-                            y1,
-                            f0: &wk.k[0],
-                            f1: &wk.k[6],
-                        });
-                    }
+                    run.observe(o, &accepted, &t_new);
                 }
-                for l in 0..LANES {
-                    if !accepted[l] {
-                        continue;
-                    }
-                    let ls = &mut lane[l];
-                    let out = &mut outputs[l];
-                    let t_new = t_new[l];
-                    // A non-finite y1 makes the error norm NaN (caught above), so accepted states are
-                    // finite.
-                    ls.t = t_new;
-                    if ls.t >= grid.t_end {
-                        let y_out = std::mem::take(out);
-                        let done = Samples {
-                            grid,
-                            dim: width,
-                            y: y_out,
-                            stats: ls.stats,
-                        };
-                        // The sink may hand the buffer back for the lane's next run.
-                        if let Some(buffer) = sink(ls.member, Ok(done)) {
-                            *out = buffer;
-                        }
-                        ls.member = usize::MAX;
-                    }
-                }
-                // Accepted lanes move on (FSAL: k7 becomes k1); rejected lanes keep y and k1.
-                let mask = V::load(&std::array::from_fn(
-                    |l| if accepted[l] { 1.0 } else { 0.0 },
-                ));
-                {
-                    let [k1, .., k7] = &mut wk.k;
-                    let (y, y1, k1, k7) =
-                        (&mut wk.y[..dim], &wk.y1[..dim], &mut k1[..dim], &k7[..dim]);
-                    for i in 0..dim {
-                        V::select(mask, V::load(&y1[i]), V::load(&y[i])).store(&mut y[i]);
-                        V::select(mask, V::load(&k7[i]), V::load(&k1[i])).store(&mut k1[i]);
-                    }
-                }
+                run.finish(&accepted, &t_new, sink);
+                run.advance::<V>(&accepted);
             }
         }
     }
@@ -1122,6 +753,394 @@ impl EnsembleSolver {
     }
 }
 
+/// The eight lanes between the phases of the ensemble's step loop: their parameters, stages,
+/// runs and output buffers.
+struct Lanes<'s> {
+    solver: &'s EnsembleSolver,
+    p: Params,
+    wk: Work,
+    outputs: [Vec<f64>; LANES],
+    lane: [LaneState; LANES],
+    /// The source has no more members.
+    exhausted: bool,
+    h_max: f64,
+    columns: bool,
+    width: usize,
+}
+
+impl<'s> Lanes<'s> {
+    fn new(solver: &'s EnsembleSolver, columns: bool, width: usize) -> Self {
+        let s = &solver.structure;
+        let dim = 2 * s.neurons;
+        let lanes_of = |len: usize| vec![Aligned::default(); len];
+        let span = solver.grid.t_end - solver.grid.t_start;
+        let h_max = if solver.max_step.is_finite() {
+            solver.max_step.min(span)
+        } else {
+            span
+        };
+        Lanes {
+            solver,
+            p: Params::new(s),
+            wk: Work {
+                y: lanes_of(dim),
+                y1: lanes_of(dim),
+                yt: lanes_of(dim),
+                k: std::array::from_fn(|_| lanes_of(dim)),
+            },
+            outputs: std::array::from_fn(|_| Vec::new()),
+            lane: [LaneState {
+                member: usize::MAX,
+                ..Default::default()
+            }; LANES],
+            exhausted: false,
+            h_max,
+            columns,
+            width,
+        }
+    }
+
+    /// Start step: idle lanes take the source's next members (their parameters, initial state,
+    /// first row, `f(y0)` and initial step). How many lanes are running.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn refill<V: Simd, const RATES: bool>(
+        &mut self,
+        source: &mut Source,
+        sink: &mut Sink,
+    ) -> usize {
+        // SAFETY: this function's contract.
+        unsafe {
+            let solver = self.solver;
+            let (s, grid, width) = (&solver.structure, solver.grid, self.width);
+            let dim = 2 * s.neurons;
+            let mut active = 0;
+            for l in 0..LANES {
+                if self.lane[l].member == usize::MAX && !self.exhausted {
+                    let Some((id, m)) = source() else {
+                        self.exhausted = true;
+                        continue;
+                    };
+                    assert_eq!(
+                        m.structure, solver.structure,
+                        "ensemble members must share one structure"
+                    );
+                    self.p.set_lane(l, &m);
+                    for i in 0..dim {
+                        self.wk.y[i][l] = m.y0[i];
+                    }
+                    let mut out = std::mem::take(&mut self.outputs[l]);
+                    if self.columns {
+                        // Every element is written before the run is handed out: a lent buffer
+                        // of the right length is not cleared.
+                        if out.len() != width * grid.samples {
+                            out.clear();
+                            out.resize(width * grid.samples, 0.0);
+                        }
+                        for (i, &y) in m.y0[..width].iter().enumerate() {
+                            out[i * grid.samples] = y;
+                        }
+                    } else {
+                        out.clear();
+                        if out.capacity() < width * grid.samples {
+                            out = crate::solver::output_buffer_busy(width * grid.samples);
+                        }
+                        out.extend_from_slice(&m.y0[..width]);
+                    }
+                    self.outputs[l] = out;
+                    self.lane[l] = LaneState {
+                        member: id,
+                        t: grid.t_start,
+                        h: 0.0,
+                        facold_beta: CONTROL.initial_facold_beta(),
+                        rejected_last: false,
+                        next: GridCursor::at(&grid, 1),
+                        stats: SolveStats::default(),
+                    };
+                    if let Some(i) = m.y0.iter().position(|x| !x.is_finite()) {
+                        sink(
+                            id,
+                            Err(SolveError::NonFinite {
+                                t: grid.t_start,
+                                component: format!("y[{i}]"),
+                            }),
+                        );
+                        self.lane[l].member = usize::MAX;
+                        continue;
+                    }
+                    // k1 = f(y0) for the new lane (the other lanes' k1 are recomputed
+                    // identically).
+                    rhs::<V, RATES>(s, &self.p, &self.wk.y, &mut self.wk.k[0]);
+                    self.lane[l].h =
+                        solver.initial_step::<V, RATES>(s, &self.p, &mut self.wk, l, self.h_max);
+                    self.lane[l].stats.rhs_evaluations += 2;
+                }
+                if self.lane[l].member != usize::MAX {
+                    active += 1;
+                }
+            }
+            active
+        }
+    }
+
+    /// The step of every active lane, each its own (idle lanes take h = 0).
+    #[inline(always)]
+    fn step_sizes(&self) -> Lane {
+        let t_end = self.solver.grid.t_end;
+        let mut h: Lane = [0.0; LANES];
+        for l in 0..LANES {
+            if self.lane[l].member != usize::MAX {
+                let left = t_end - self.lane[l].t;
+                let hl = self.lane[l].h.min(self.h_max);
+                // Finish exactly at t_end, and avoid a sliver of a last step.
+                h[l] = if hl >= left || 1.01 * hl >= left {
+                    left
+                } else {
+                    hl
+                };
+            }
+        }
+        h
+    }
+
+    /// Attempt and error norm: the stages of every lane, its trial state `y1`, and its
+    /// root-mean-square error norm (idle lanes have err 0).
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn attempt<V: Simd, const RATES: bool>(&mut self, h: &Lane) -> Lane {
+        // SAFETY: this function's contract.
+        unsafe {
+            let (solver, wk) = (self.solver, &mut self.wk);
+            let s = &solver.structure;
+            let err2 = stages::<V, RATES>(
+                s,
+                &self.p,
+                h,
+                &wk.y,
+                &mut wk.k,
+                &mut wk.yt,
+                &mut wk.y1,
+                solver.rtol,
+                solver.atol,
+            );
+            let dim = 2 * s.neurons;
+            std::array::from_fn(|l| (err2[l] / dim as f64).sqrt())
+        }
+    }
+
+    /// Accept or reject, lane by lane: each lane's next step size and counts, and the runs that
+    /// end in an error (handed to `sink`). Which lanes accepted their step.
+    #[inline(always)]
+    fn judge(&mut self, h: &Lane, errs: &Lane, sink: &mut Sink) -> [bool; LANES] {
+        let solver = self.solver;
+        let n = solver.structure.neurons;
+        let dim = 2 * n;
+        let y1 = &self.wk.y1;
+        let mut accepted = [false; LANES];
+        // The controller's powers for all lanes at once.
+        let (fac11, facold_beta) = powf2_lanes(errs, CONTROL.expo1, CONTROL.beta, 1e-4);
+        for l in 0..LANES {
+            let ls = &mut self.lane[l];
+            if ls.member == usize::MAX {
+                continue;
+            }
+            ls.stats.rhs_evaluations += 6;
+            let err = errs[l];
+            if !err.is_finite() {
+                // A non-finite trial state: shrink hard and retry (as a rejection), unless the
+                // step is already at the resolution limit.
+                ls.stats.rejected_steps += 1;
+                ls.h = h[l] * 0.1;
+                ls.rejected_last = true;
+                if ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
+                    let i = (0..dim).find(|&i| !y1[i][l].is_finite()).unwrap_or(0);
+                    sink(
+                        ls.member,
+                        Err(SolveError::NonFinite {
+                            t: ls.t + h[l],
+                            component: component_name(n, i),
+                        }),
+                    );
+                    ls.member = usize::MAX;
+                }
+                continue;
+            }
+            let fac11 = fac11[l];
+            let mut hnew = CONTROL.proposal(h[l], fac11, ls.facold_beta);
+            if err <= 1.0 {
+                ls.facold_beta = facold_beta[l];
+                if ls.rejected_last {
+                    hnew = hnew.min(h[l]);
+                }
+                ls.rejected_last = false;
+                ls.stats.steps += 1;
+                accepted[l] = true;
+                ls.h = hnew;
+            } else {
+                ls.stats.rejected_steps += 1;
+                ls.rejected_last = true;
+                ls.h = CONTROL.after_rejection(h[l], fac11);
+            }
+            if ls.stats.steps + ls.stats.rejected_steps >= solver.max_steps {
+                sink(
+                    ls.member,
+                    Err(SolveError::MaxSteps {
+                        t: ls.t,
+                        steps: solver.max_steps,
+                    }),
+                );
+                ls.member = usize::MAX;
+                accepted[l] = false;
+            } else if !accepted[l] && ls.h.abs() <= 1e-14 * ls.t.abs().max(1.0) {
+                let h_min = 1e-14 * ls.t.abs().max(1.0);
+                sink(ls.member, Err(SolveError::StepSize { t: ls.t, h_min }));
+                ls.member = usize::MAX;
+            }
+        }
+        accepted
+    }
+
+    /// Where each lane's step ends (exactly `t_end` for a last step).
+    #[inline(always)]
+    fn step_ends(&self, h: &Lane) -> Lane {
+        let t_end = self.solver.grid.t_end;
+        std::array::from_fn(|l| {
+            if h[l] == t_end - self.lane[l].t {
+                t_end
+            } else {
+                self.lane[l].t + h[l]
+            }
+        })
+    }
+
+    /// Sample: the grid samples inside the accepted steps, in rounds: each round interpolates the
+    /// next sample of every lane that has one, all lanes in one vector pass.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn sample<V: Simd>(&mut self, h: &Lane, t_new: &Lane, accepted: &[bool; LANES]) {
+        // SAFETY: this function's contract.
+        unsafe {
+            let (grid, width, columns) = (self.solver.grid, self.width, self.columns);
+            let wk = &mut self.wk;
+            let (y, y1) = (&wk.y, &wk.y1);
+            let lane = &mut self.lane;
+            // Round r takes the r-th sample inside the step of every lane that has one; the test
+            // is branch-free per lane (which lanes sample is close to random, and mispredicted
+            // branches cost more than the arithmetic). A sample at the step's end is y1 itself.
+            loop {
+                let mut theta = [0.0; LANES];
+                let mut take = [false; LANES];
+                let mut at_end = [false; LANES];
+                for l in 0..LANES {
+                    let ts = lane[l].next.time;
+                    let tk = accepted[l] & (ts <= t_new[l]);
+                    take[l] = tk;
+                    at_end[l] = ts == t_new[l];
+                    theta[l] = if tk { (ts - lane[l].t) / h[l] } else { 0.0 };
+                }
+                if !take.iter().any(|&x| x) {
+                    break;
+                }
+                if (0..LANES).any(|l| take[l] & !at_end[l]) {
+                    interpolate::<V>(&theta, h, y, y1, &wk.k, &mut wk.yt[..width]);
+                }
+                for l in 0..LANES {
+                    if take[l] {
+                        let ls = &mut lane[l];
+                        let state: &[Aligned] = if at_end[l] {
+                            &y1[..width]
+                        } else {
+                            &wk.yt[..width]
+                        };
+                        write_sample(
+                            &mut self.outputs[l],
+                            columns,
+                            grid.samples,
+                            ls.next.index,
+                            state,
+                            l,
+                        );
+                        ls.next.advance(&grid);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Shows the step of every lane to `observer` at once, before any run can end (k[0] = f(y),
+    /// and k[6] = f(y1), the FSAL stage).
+    #[inline(always)]
+    fn observe(&self, observer: &mut Observer, accepted: &[bool; LANES], t_new: &Lane) {
+        let mask = (0..LANES).fold(0u32, |m, l| m | (u32::from(accepted[l]) << l));
+        if mask != 0 {
+            observer(&StepLanes {
+                accepted: mask,
+                members: std::array::from_fn(|l| self.lane[l].member),
+                t0: std::array::from_fn(|l| self.lane[l].t),
+                t1: *t_new,
+                y0: &self.wk.y,
+                y1: &self.wk.y1,
+                f0: &self.wk.k[0],
+                f1: &self.wk.k[6],
+            });
+        }
+    }
+
+    /// Accepted lanes move to their step's end; a run that reaches `t_end` goes to `sink`, which
+    /// may hand its buffer back for the lane's next run.
+    #[inline(always)]
+    fn finish(&mut self, accepted: &[bool; LANES], t_new: &Lane, sink: &mut Sink) {
+        let grid = self.solver.grid;
+        for l in 0..LANES {
+            if !accepted[l] {
+                continue;
+            }
+            let ls = &mut self.lane[l];
+            let out = &mut self.outputs[l];
+            // A non-finite y1 makes the error norm NaN (caught in `judge`), so accepted states
+            // are finite.
+            ls.t = t_new[l];
+            if ls.t >= grid.t_end {
+                let y_out = std::mem::take(out);
+                let done = Samples {
+                    grid,
+                    dim: self.width,
+                    y: y_out,
+                    stats: ls.stats,
+                };
+                if let Some(buffer) = sink(ls.member, Ok(done)) {
+                    *out = buffer;
+                }
+                ls.member = usize::MAX;
+            }
+        }
+    }
+
+    /// Accepted lanes move on (FSAL: k7 becomes k1); rejected lanes keep y and k1.
+    /// # Safety
+    /// The CPU must run `V`'s instructions (see [`Simd`]).
+    #[inline(always)]
+    unsafe fn advance<V: Simd>(&mut self, accepted: &[bool; LANES]) {
+        // SAFETY: this function's contract.
+        unsafe {
+            let dim = 2 * self.solver.structure.neurons;
+            let mask = V::load(&std::array::from_fn(
+                |l| if accepted[l] { 1.0 } else { 0.0 },
+            ));
+            let wk = &mut self.wk;
+            let [k1, .., k7] = &mut wk.k;
+            let (y, y1, k1, k7) = (&mut wk.y[..dim], &wk.y1[..dim], &mut k1[..dim], &k7[..dim]);
+            for i in 0..dim {
+                V::select(mask, V::load(&y1[i]), V::load(&y[i])).store(&mut y[i]);
+                V::select(mask, V::load(&k7[i]), V::load(&k1[i])).store(&mut k1[i]);
+            }
+        }
+    }
+}
+
 /// Lane `l` of `state` as sample `j` of `out`: appended as a row, or into its place in each
 /// column of `samples` values.
 #[inline(always)]
@@ -1142,7 +1161,9 @@ fn write_sample(
     }
 }
 
-/// [`EnsembleSolver::solve_inner`] as a free function, for [`crate::dispatch!`].
+/// [`EnsembleSolver::solve_inner`] as a free function, for [`crate::dispatch!`]: the one
+/// trampoline per instruction set, with the lane-by-lane fallback compiled in only where `rates`
+/// ([`needs_rates`]; each instance is its own step loop).
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[inline(always)]
@@ -1153,25 +1174,16 @@ unsafe fn solve_lanes<V: Simd>(
     width: usize,
     observer: Option<&mut Observer<'_>>,
     sink: &mut Sink<'_>,
+    rates: bool,
 ) {
     // SAFETY: the caller's promise.
-    unsafe { solver.solve_inner::<V, false>(source, columns, width, observer, sink) }
-}
-
-/// [`solve_lanes`] with the lane-by-lane fallback of the models without a vector form.
-/// # Safety
-/// As [`solve_lanes`].
-#[inline(always)]
-unsafe fn solve_lanes_with_rates<V: Simd>(
-    solver: &EnsembleSolver,
-    source: &mut Source<'_>,
-    columns: bool,
-    width: usize,
-    observer: Option<&mut Observer<'_>>,
-    sink: &mut Sink<'_>,
-) {
-    // SAFETY: the caller's promise.
-    unsafe { solver.solve_inner::<V, true>(source, columns, width, observer, sink) }
+    unsafe {
+        if rates {
+            solver.solve_inner::<V, true>(source, columns, width, observer, sink)
+        } else {
+            solver.solve_inner::<V, false>(source, columns, width, observer, sink)
+        }
+    }
 }
 
 /// Whether a neuron model of `s` has no vector form, so that the right-hand side evaluates it
@@ -1289,13 +1301,6 @@ fn slice_source(members: &[Member]) -> impl FnMut() -> Option<(usize, Member)> +
 /// Where finished runs go: (member index, result) -> a buffer to reuse for the next run, if any.
 type Sink<'a> = dyn FnMut(usize, Result<Samples, SolveError>) -> Option<Vec<f64>> + 'a;
 
-fn collect(results: Vec<Option<Result<Samples, SolveError>>>) -> Vec<Result<Samples, SolveError>> {
-    results
-        .into_iter()
-        .map(|r| r.expect("every member finishes"))
-        .collect()
-}
-
 fn component_name(n: usize, i: usize) -> String {
     if i < n {
         format!("neuron {i} (v)")
@@ -1341,6 +1346,7 @@ mod tests {
 
     use super::*;
     use crate::model::{Method, Model};
+    use crate::simd::Portable;
     use crate::solver::{CrateIntegrator, Integrator, OdeRhs, SolverSettings};
     use crate::system::NetworkSystem;
 
@@ -1582,7 +1588,11 @@ rectified = false
         let members = members_of(&models);
         let solver = default_solver(&members, &models[0]);
         let fast = solver.solve_all(&members);
-        let portable = solver.solve_all_portable(&members);
+        let portable = EnsembleSolver {
+            isa: Isa::Baseline,
+            ..solver.clone()
+        }
+        .solve_all(&members);
         for (a, b) in fast.iter().zip(&portable) {
             assert_eq!(a.as_ref().unwrap().y, b.as_ref().unwrap().y);
         }
@@ -1603,11 +1613,14 @@ rectified = false
             let mut last_t = vec![grid.t_start; members.len()];
             let mut steps = vec![0usize; members.len()];
             let mut seen = vec![0; members.len()];
-            solver.solve_stream_observed(
+            let on_isa = EnsembleSolver {
                 isa,
+                ..solver.clone()
+            };
+            on_isa.solve_stream(
                 &mut || it.next(),
-                n,
-                &mut |all| {
+                Layout::Columns { width: n },
+                Some(&mut |all: &StepLanes<'_>| {
                     for l in all.accepted_lanes() {
                         let s = all.lane(l);
                         assert_eq!(
@@ -1621,7 +1634,7 @@ rectified = false
                         steps[s.member] += 1;
                         assert!((0..2 * n).all(|i| s.y1(i).is_finite() && s.f1(i).is_finite()));
                     }
-                },
+                }),
                 |i, r| {
                     seen[i] += 1;
                     let c = r.unwrap();
@@ -1659,19 +1672,21 @@ rectified = false
         (members, solver)
     }
 
-    /// Lent results (buffers reused across runs) are those of `solve_all`, each member once.
+    /// Rows in buffers handed back for later runs are those of `solve_all`, each member once.
     #[test]
-    fn solve_each_lends_the_same_results() {
+    fn reused_row_buffers_hold_the_same_results() {
         let (members, solver) = eleven_gaps();
         let owned = solver.solve_all(&members);
         let mut seen = vec![0; members.len()];
-        solver.solve_each(&members, |i, r| {
+        let mut it = members.iter().cloned().enumerate();
+        solver.solve_stream(&mut || it.next(), Layout::Rows, None, |i, r| {
             seen[i] += 1;
             assert_eq!(
                 r.as_ref().unwrap().y,
                 owned[i].as_ref().unwrap().y,
                 "member {i}"
             );
+            r.ok().map(|s| s.y)
         });
         assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
     }
@@ -1682,25 +1697,32 @@ rectified = false
         let (members, solver) = eleven_gaps();
         let rows = solver.solve_all(&members);
         let mut seen = vec![0; members.len()];
-        solver.solve_each_columns(&members, |i, r| {
-            seen[i] += 1;
-            let c = r.unwrap();
-            let s = rows[i].as_ref().unwrap();
-            let m = c.grid.samples;
-            assert_eq!(c.y.len(), s.y.len());
-            assert_eq!(c.stats, s.stats);
-            for j in 0..m {
-                for d in 0..c.dim {
-                    assert_eq!(
-                        c.y[d * m + j].to_bits(),
-                        s.state(j)[d].to_bits(),
-                        "member {i}"
-                    );
+        let mut it = members.iter().cloned().enumerate();
+        let width = 2 * members[0].structure.neurons;
+        solver.solve_stream(
+            &mut || it.next(),
+            Layout::Columns { width },
+            None,
+            |i, r| {
+                seen[i] += 1;
+                let c = r.unwrap();
+                let s = rows[i].as_ref().unwrap();
+                let m = c.grid.samples;
+                assert_eq!(c.y.len(), s.y.len());
+                assert_eq!(c.stats, s.stats);
+                for j in 0..m {
+                    for d in 0..c.dim {
+                        assert_eq!(
+                            c.y[d * m + j].to_bits(),
+                            s.state(j)[d].to_bits(),
+                            "member {i}"
+                        );
+                    }
                 }
-            }
-            // Hand back a buffer of another length every other run: it must be resized.
-            Some(if i % 2 == 0 { c.y } else { vec![f64::NAN; 5] })
-        });
+                // Hand back a buffer of another length every other run: it must be resized.
+                Some(if i % 2 == 0 { c.y } else { vec![f64::NAN; 5] })
+            },
+        );
         assert!(seen.iter().all(|&c| c == 1), "{seen:?}");
     }
 
