@@ -23,6 +23,7 @@
 //! assert!(v0.iter().cloned().fold(f64::MIN, f64::max) > 1.5); // the head neuron fires
 //! ```
 
+pub mod config;
 pub mod coupling;
 pub mod fingerprint;
 pub mod foreign;

@@ -19,7 +19,9 @@
 //! default DOP853 agree within the tolerance, not to the bit, so a fitted model simulated by
 //! `undulate simulate` reproduces the fit's predictions within that tolerance.
 
-use crate::spec::{CIRCUIT_METRICS, FitSpec, TIME_SCALE_KEY, TargetKind, unit_component};
+use crate::spec::{
+    CIRCUIT_METRICS, FitSpec, TIME_SCALE_KEY, TargetKind, toml_float, unit_component,
+};
 use rayon::prelude::*;
 use undulate_analysis::report::{ReportOptions, analyze};
 use undulate_body::Simulated;
@@ -28,7 +30,7 @@ use undulate_circuit::experiments::{self, ScopeSimulation, scope_setup, simulate
 use undulate_circuit::signal::interpolate;
 use undulate_core::model::{Backend, CircuitScale};
 use undulate_core::network::Network;
-use undulate_core::output::{Provenance, fmt_float};
+use undulate_core::output::Provenance;
 use undulate_core::solver::ensemble::{EnsembleSolver, LANES, Member};
 use undulate_core::{Model, Run};
 use undulate_sweep::table::Cell;
@@ -61,17 +63,6 @@ pub fn sets_of(spec: &FitSpec, x: &[f64]) -> Vec<String> {
         .filter(|(f, _)| unit_component(&f.key).is_none() && f.key != TIME_SCALE_KEY)
         .map(|(f, v)| format!("{}={}", f.key, toml_float(*v)))
         .collect()
-}
-
-/// A float as a TOML float that reads back to the same bits (`2` as `2.0`, so that a float key
-/// never receives an integer).
-pub fn toml_float(x: f64) -> String {
-    let s = fmt_float(x);
-    if s.contains(['.', 'e', 'E', 'n', 'i']) {
-        s
-    } else {
-        format!("{s}.0")
-    }
 }
 
 /// The resolved model at `x` (the unit components of a circuit fit are not model keys).

@@ -9,18 +9,13 @@
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use undulate_core::Model;
+use undulate_core::config::{self, Fault, Step};
 use undulate_core::model::SpecModel;
 use undulate_core::suggest::did_you_mean;
 
-/// Why a spec was refused: the file and one line saying what is wrong where.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{origin}: {message}")]
-pub struct SpecError {
-    /// The spec file.
-    pub origin: String,
-    /// What is wrong, naming the key and value.
-    pub message: String,
-}
+/// Why a spec was refused: the configuration error of every file the project reads
+/// ([`undulate_core::config::ConfigError`]), one line naming the file, key and value.
+pub use undulate_core::config::ConfigError as SpecError;
 
 /// The component values of a breadboard unit that a circuit fit may free, per unit
 /// (`CH1.c2`, `CH2.r4`, ...).
@@ -270,15 +265,42 @@ pub struct FitSpec {
     pub conditions: Vec<Condition>,
 }
 
-fn unknown_field(msg: &str) -> Option<String> {
-    // serde: "unknown field `x`, expected one of `a`, `b`" (or "expected `a`").
-    let rest = msg.strip_prefix("unknown field `")?;
-    let (name, tail) = rest.split_once('`')?;
-    let cands: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
-    Some(format!(
-        "unknown key `{name}`{}",
-        did_you_mean(name, cands.iter().copied())
-    ))
+/// The one line of a fault in the spec's key syntax (`free[0].maxx: unknown key ...`).
+fn fault_message(fault: &Fault) -> (String, String) {
+    let steps = fault.steps();
+    let (at, message) = match fault {
+        Fault::UnknownKey { expected, .. } => {
+            let (name, parent) = match steps.split_last() {
+                Some((Step::Key(k), parent)) => (k.as_str(), parent),
+                _ => ("", steps),
+            };
+            (
+                config::quoted("", parent),
+                format!(
+                    "unknown key `{name}`{}",
+                    did_you_mean(name, expected.iter().map(String::as_str))
+                ),
+            )
+        }
+        Fault::Invalid { message, .. } => (config::quoted("", steps), message.clone()),
+    };
+    let key = config::quoted("", steps);
+    if at.is_empty() {
+        (key, message)
+    } else {
+        (key, format!("{at}: {message}"))
+    }
+}
+
+/// A float as a TOML float that reads back to the same bits (`2` as `2.0`, so that a float key
+/// never receives an integer).
+pub fn toml_float(x: f64) -> String {
+    let s = fmt_num(x);
+    if s.contains(['.', 'e', 'E', 'n', 'i']) {
+        s
+    } else {
+        format!("{s}.0")
+    }
 }
 
 fn fmt_num(x: f64) -> String {
@@ -290,34 +312,22 @@ impl FitSpec {
     pub fn load(path: &Path) -> Result<FitSpec, SpecError> {
         let origin = path.display().to_string();
         let text = undulate_core::input::read_text(path, undulate_core::model::MAX_MODEL_FILE)
-            .map_err(|e| SpecError {
-                origin: origin.clone(),
-                message: format!("cannot read: {}", e.reason),
-            })?;
+            .map_err(|e| SpecError::file(origin.clone(), format!("cannot read: {}", e.reason)))?;
         FitSpec::parse(&text, &origin, path.parent())
     }
 
     /// Parses and checks spec text; `origin` names it in errors, `dir` resolves relative paths.
     pub fn parse(text: &str, origin: &str, dir: Option<&Path>) -> Result<FitSpec, SpecError> {
-        let err = |message: String| SpecError {
-            origin: origin.to_string(),
-            message,
-        };
-        let de = toml::Deserializer::parse(text).map_err(|e| {
+        let err = |message: String| SpecError::file(origin, message);
+        let root: toml::Table = toml::from_str(text).map_err(|e| {
             err(format!(
                 "invalid TOML: {}",
                 e.message().lines().next().unwrap_or("")
             ))
         })?;
-        let raw: RawSpec = serde_path_to_error::deserialize(de).map_err(|e| {
-            let path = e.path().to_string();
-            let inner = e.inner().message().lines().next().unwrap_or("").to_string();
-            let msg = unknown_field(&inner).unwrap_or(inner);
-            if path == "." || path.is_empty() {
-                err(msg)
-            } else {
-                err(format!("{path}: {msg}"))
-            }
+        let raw: RawSpec = config::deserialize(toml::Value::Table(root)).map_err(|fault| {
+            let (key, message) = fault_message(&fault);
+            SpecError::at_key(origin, key, message)
         })?;
         let resolve = |s: &str| {
             let p = PathBuf::from(s);
@@ -506,7 +516,7 @@ impl FitSpec {
                     )));
                 }
                 for x in [min, max] {
-                    let set = format!("{}={}", f.key, crate::eval::toml_float(x));
+                    let set = format!("{}={}", f.key, toml_float(x));
                     for &c in &used {
                         model_with(&cond_sets(c, std::slice::from_ref(&set))).map_err(|e| {
                             let under = c.map_or(String::new(), |c| {
@@ -873,34 +883,27 @@ pub fn model_key_is_integer(model: &Model, key: &str) -> bool {
     matches!(model_leaf(model, key), Some(toml::Value::Integer(_)))
 }
 
+/// The value of a model key that stands in tables all the way down (an item of an array is
+/// no key a fit can free: `--set` sets an array whole).
 fn model_leaf(model: &Model, key: &str) -> Option<toml::Value> {
-    let table = model.to_table();
-    let mut cur: &toml::Value = table.get(key.split('.').next()?)?;
-    for part in key.split('.').skip(1) {
-        cur = cur.as_table()?.get(part)?;
-    }
-    Some(cur.clone())
+    model
+        .get(key)
+        .filter(|_| model.keys().iter().any(|k| k == key))
 }
 
 /// Every numeric dotted key of the resolved model (for suggestions).
 pub fn numeric_keys(model: &Model) -> Vec<String> {
-    fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
-        for (k, v) in t {
-            let key = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
-            match v {
-                toml::Value::Table(t) => walk(&key, t, out),
-                toml::Value::Float(_) | toml::Value::Integer(_) => out.push(key),
-                _ => {}
-            }
-        }
-    }
-    let mut out = Vec::new();
-    walk("", &model.to_table(), &mut out);
-    out
+    let table = model.to_table();
+    model
+        .keys()
+        .into_iter()
+        .filter(|k| {
+            matches!(
+                config::lookup(&table, k),
+                Some(toml::Value::Float(_) | toml::Value::Integer(_))
+            )
+        })
+        .collect()
 }
 
 fn check_channel(model: &Model, channel: &str) -> Result<(), String> {

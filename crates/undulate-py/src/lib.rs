@@ -126,35 +126,6 @@ fn set_arg(key: &str, value: &Bound<'_, PyAny>) -> PyResult<String> {
     Ok(format!("{key}={}", toml_of(value)?))
 }
 
-/// Every leaf of a TOML table as a dotted key, in table order.
-fn leaf_keys(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
-    for (k, v) in t {
-        let key = if prefix.is_empty() {
-            k.clone()
-        } else {
-            format!("{prefix}.{k}")
-        };
-        match v {
-            toml::Value::Table(sub) if !sub.is_empty() => leaf_keys(&key, sub, out),
-            _ => out.push(key),
-        }
-    }
-}
-
-/// The value at a dotted key (`coupling.gap`, `initial.V0.1`).
-fn lookup<'a>(t: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut parts = key.split('.');
-    let mut v = t.get(parts.next()?)?;
-    for p in parts {
-        v = match v {
-            toml::Value::Table(t) => t.get(p)?,
-            toml::Value::Array(a) => a.get(p.parse::<usize>().ok()?)?,
-            _ => return None,
-        };
-    }
-    Some(v)
-}
-
 fn json<T: Serialize>(value: &T) -> PyResult<String> {
     serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
@@ -284,9 +255,8 @@ impl PyModel {
 
     /// The value of a dotted key, e.g. `coupling.gap`.
     fn __getitem__<'py>(&self, py: Python<'py>, key: &str) -> PyResult<Bound<'py, PyAny>> {
-        let table = self.model.to_table();
-        match lookup(&table, key) {
-            Some(v) => py_of(py, v),
+        match self.model.get(key) {
+            Some(v) => py_of(py, &v),
             None => Err(PyKeyError::new_err(format!(
                 "unknown key `{key}` (Model.keys() lists them)"
             ))),
@@ -295,9 +265,7 @@ impl PyModel {
 
     /// Every key of the resolved model (the keys of `undulate model show`), in file order.
     fn keys(&self) -> Vec<String> {
-        let mut out = Vec::new();
-        leaf_keys("", &self.model.to_table(), &mut out);
-        out
+        self.model.keys()
     }
 
     /// The resolved model as TOML (every key; floats that read back exactly).
@@ -863,10 +831,10 @@ fn _toml_of_dict(d: &Bound<'_, PyDict>) -> PyResult<String> {
 #[pyfunction]
 fn _read_spec(path: PathBuf) -> PyResult<String> {
     undulate_core::input::read_text(&path, undulate_core::model::MAX_MODEL_FILE).map_err(|e| {
-        sweep_error(undulate_sweep::spec::SpecError {
-            origin: path.display().to_string(),
-            message: format!("cannot read: {}", e.reason),
-        })
+        sweep_error(undulate_sweep::spec::SpecError::file(
+            path.display().to_string(),
+            format!("cannot read: {}", e.reason),
+        ))
     })
 }
 

@@ -22,8 +22,8 @@
 //! assert_eq!(gaps(&net) - gaps(&cut), 2 * 5); // pairs 7..=11, dorsal and ventral
 //! ```
 
-use crate::spec::SpecError;
 use crate::spec_file::{LESION_KEYS, LesionFile, NeuronName, Word, typed};
+use undulate_core::config::ConfigError as SpecError;
 use undulate_core::coupling::EdgeRole;
 use undulate_core::network::Network;
 
@@ -87,20 +87,14 @@ impl Lesion {
     pub fn from_toml(text: &str) -> Result<Lesion, SpecError> {
         let v: toml::Value = toml::from_str::<toml::Table>(text)
             .map(toml::Value::Table)
-            .map_err(|e| SpecError {
-                origin: "<lesion>".into(),
-                message: e.message().to_string(),
-            })?;
+            .map_err(|e| SpecError::file("<lesion>", e.message()))?;
         Lesion::parse("<lesion>", 0, &v)
     }
 
     /// Parses `lesions[i]` of spec `origin` (serde: `LesionFile`).
     pub fn parse(origin: &str, i: usize, v: &toml::Value) -> Result<Lesion, SpecError> {
         let at = format!("lesions[{i}]");
-        let err = |m: String| SpecError {
-            origin: origin.to_string(),
-            message: m,
-        };
+        let err = |m: String| SpecError::file(origin, m);
         let t: LesionFile = typed(origin, &at, v)?;
         let Some(name) = t.name.map(|w| w.0) else {
             return Err(err(format!(
@@ -161,13 +155,14 @@ impl Lesion {
     pub fn check_names(origin: &str, lesions: &[Lesion]) -> Result<(), SpecError> {
         for (i, l) in lesions.iter().enumerate() {
             if let Some(j) = lesions[..i].iter().position(|k| k.name == l.name) {
-                return Err(SpecError {
-                    origin: origin.to_string(),
-                    message: format!(
-                        "lesions[{i}].name = {:?}: the name of lesions[{j}] already (each variant needs its own name in the `lesion` column)",
-                        l.name
+                return Err(SpecError::new(
+                    origin,
+                    format!("lesions[{i}].name"),
+                    format!("{:?}", l.name),
+                    format!(
+                        "the name of lesions[{j}] already (each variant needs its own name in the `lesion` column)"
                     ),
-                });
+                ));
             }
         }
         Ok(())

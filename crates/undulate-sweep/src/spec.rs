@@ -31,20 +31,15 @@
 //! ```
 
 use crate::lesion::Lesion;
-use crate::spec_file::{Finite, GridFile, RangeFile, SpecFile, typed};
+use crate::spec_file::{Finite, GridFile, RangeFile, SpecFile, show, typed};
 use std::path::Path;
 use undulate_core::model::{Model, SpecModel};
 use undulate_core::suggest::did_you_mean;
 
-/// Why a spec was refused. `Display` is one line naming the file, the key and the value.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{origin}: {message}")]
-pub struct SpecError {
-    /// The spec file.
-    pub origin: String,
-    /// What is wrong, starting with the key.
-    pub message: String,
-}
+/// Why a spec was refused: the configuration error of every file the project reads
+/// ([`undulate_core::config::ConfigError`]). `Display` is one line naming the file, the key and
+/// the value.
+pub use undulate_core::config::ConfigError as SpecError;
 
 /// A swept value, as it goes into a `--set` override and into its column.
 #[derive(Debug, Clone, PartialEq)]
@@ -287,28 +282,6 @@ fn permute(i: u64, n: u64, key: u64) -> u64 {
 /// A value as it appears in an error: TOML-like, on one line (strings with their escapes), and
 /// clipped to [`undulate_core::model::CLIP_CHARS`] characters plus its length when longer, so
 /// that a huge value (a 50 MB string) gives a short error.
-pub(crate) fn show(v: &toml::Value) -> String {
-    undulate_core::model::clip(&show_whole(v)).into_owned()
-}
-
-fn show_whole(v: &toml::Value) -> String {
-    match v {
-        toml::Value::String(s) => format!("{s:?}"),
-        toml::Value::Table(t) => {
-            let parts: Vec<String> = t
-                .iter()
-                .map(|(k, v)| format!("{k} = {}", show_whole(v)))
-                .collect();
-            format!("{{ {} }}", parts.join(", "))
-        }
-        toml::Value::Array(a) => format!(
-            "[{}]",
-            a.iter().map(show_whole).collect::<Vec<_>>().join(", ")
-        ),
-        other => other.to_string(),
-    }
-}
-
 fn fmt_num(x: f64) -> String {
     undulate_core::output::fmt_float(x)
 }
@@ -319,14 +292,11 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn err(&self, message: impl Into<String>) -> SpecError {
-        SpecError {
-            origin: self.origin.to_string(),
-            message: message.into(),
-        }
+        SpecError::file(self.origin, message)
     }
     fn bad(&self, key: &str, v: &toml::Value, reason: impl std::fmt::Display) -> SpecError {
         let key = undulate_core::model::clip(key);
-        self.err(format!("{key} = {}: {reason}", show(v)))
+        SpecError::new(self.origin, key, show(v), reason.to_string())
     }
 }
 
@@ -424,10 +394,7 @@ impl Spec {
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
         let origin = path.display().to_string();
         let text = undulate_core::input::read_text(path, undulate_core::model::MAX_MODEL_FILE)
-            .map_err(|e| SpecError {
-                origin: origin.clone(),
-                message: format!("cannot read: {}", e.reason),
-            })?;
+            .map_err(|e| SpecError::file(origin.clone(), format!("cannot read: {}", e.reason)))?;
         Spec::parse(&text, &origin, path.parent())
     }
 

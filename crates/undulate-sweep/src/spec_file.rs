@@ -2,8 +2,8 @@
 //! part of it with errors in the spec's format ([`typed`]).
 //!
 //! The sections are `#[derive(Deserialize)]` structs with `deny_unknown_fields`, parsed as model
-//! files are (undulate-core's `model`: serde through `serde_path_to_error`, so every error knows
-//! the key it is at). Every field is optional here: defaults and the checks that join several
+//! files are (through the configuration layer's adapter, [`undulate_core::config::deserialize`],
+//! so every error knows the key it is at). Every field is optional here: defaults and the checks that join several
 //! keys (a missing `sample.runs`, an empty range, a grid's direction) are the spec parser's, so
 //! that their messages can say what the key is for.
 //!
@@ -13,7 +13,6 @@
 //! ``unknown key `noise.strenght` (did you mean `strength`?)``, the suggestion drawn by
 //! [`undulate_core::suggest`] from the keys that serde says the table has.
 
-use crate::spec::{SpecError, show};
 use serde::Deserialize;
 use serde::de::{
     self, DeserializeOwned, Deserializer, IntoDeserializer, MapAccess, SeqAccess, Unexpected,
@@ -21,103 +20,72 @@ use serde::de::{
 };
 use std::fmt;
 use std::marker::PhantomData;
+use undulate_core::config::ConfigError as SpecError;
+use undulate_core::config::{self, Fault, Step};
 use undulate_core::suggest::did_you_mean;
 
-/// One step of the path to a value: a table key or a list index.
-#[derive(Debug, Clone, PartialEq)]
-enum Step {
-    Key(String),
-    Index(usize),
-}
-
-/// `prefix` followed by `steps`, as the spec's errors write keys: bare keys after a dot, others
-/// quoted (`parameters."coupling.gap"`), list indices in brackets (`lesions[0]`).
-fn join(prefix: &str, steps: &[Step]) -> String {
-    let mut out = prefix.to_string();
-    for s in steps {
-        match s {
-            Step::Key(k) => {
-                let bare = !k.is_empty()
-                    && k.chars()
-                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-                if !out.is_empty() {
-                    out.push('.');
-                }
-                if bare {
-                    out.push_str(k);
-                } else {
-                    out.push_str(&format!("{k:?}"));
-                }
-            }
-            Step::Index(i) => out.push_str(&format!("[{i}]")),
-        }
-    }
-    out
-}
-
-fn lookup<'v>(root: &'v toml::Value, steps: &[Step]) -> Option<&'v toml::Value> {
-    steps.iter().try_fold(root, |v, s| match s {
-        Step::Key(k) => v.as_table()?.get(k),
-        Step::Index(i) => v.as_array()?.get(*i),
-    })
-}
-
-/// The one-line message of a serde error `message` at `steps` below `prefix` in `root`.
-fn describe(prefix: &str, root: &toml::Value, mut steps: Vec<Step>, message: &str) -> String {
-    if message.starts_with("unknown field `") {
-        // "unknown field `x`, expected one of `a`, `b`": the names between backticks.
-        let names: Vec<&str> = message.split('`').skip(1).step_by(2).collect();
-        let field = names[0];
-        if steps.last() == Some(&Step::Key(field.to_string())) {
-            steps.pop();
-        }
-        steps.push(Step::Key(field.to_string()));
-        let key = join(prefix, &steps);
-        return format!(
-            "unknown key `{}`{}",
-            undulate_core::model::clip(&key),
-            did_you_mean(field, names[1..].iter().copied())
-        );
-    }
-    let key = join(prefix, &steps);
-    let shown = lookup(root, &steps).map_or_else(|| "(missing)".to_string(), show);
-    // serde's "invalid type: integer `5`, expected a table": the visitor's expectation is the
-    // reason (the value is shown as the file has it).
-    let reason = match message.rsplit_once(", expected ") {
-        Some((head, expected))
-            if head.starts_with("invalid type") || head.starts_with("invalid value") =>
-        {
-            format!("expected {expected}")
-        }
-        _ => message.lines().next().unwrap_or("").to_string(),
-    };
-    format!("{} = {shown}: {reason}", undulate_core::model::clip(&key))
-}
-
 /// Deserializes `value`, which stands at key `prefix` of spec `origin` ("" for the whole file),
-/// as a `T`; an error is one line naming the file, the key and the value.
+/// as a `T` (through the configuration layer's adapter, [`undulate_core::config::deserialize`]);
+/// an error is one line naming the file, the key and the value.
 pub(crate) fn typed<T: DeserializeOwned>(
     origin: &str,
     prefix: &str,
     value: &toml::Value,
 ) -> Result<T, SpecError> {
-    let mut track = serde_path_to_error::Track::new();
-    let de = serde_path_to_error::Deserializer::new(value.clone(), &mut track);
-    T::deserialize(de).map_err(|e| {
-        let steps = track
-            .path()
-            .iter()
-            .filter_map(|s| match s {
-                serde_path_to_error::Segment::Map { key } => Some(Step::Key(key.clone())),
-                serde_path_to_error::Segment::Seq { index } => Some(Step::Index(*index)),
-                _ => None,
-            })
-            .collect();
-        SpecError {
-            origin: origin.to_string(),
-            message: describe(prefix, value, steps, e.message()),
+    config::deserialize(value.clone()).map_err(|fault| {
+        let key = config::quoted(prefix, fault.steps());
+        match &fault {
+            Fault::UnknownKey { steps, expected } => {
+                let field = match steps.last() {
+                    Some(Step::Key(k)) => k.as_str(),
+                    _ => "",
+                };
+                SpecError::at_key(
+                    origin,
+                    key.clone(),
+                    format!(
+                        "unknown key `{}`{}",
+                        undulate_core::model::clip(&key),
+                        did_you_mean(field, expected.iter().map(String::as_str))
+                    ),
+                )
+            }
+            Fault::Invalid { .. } => {
+                let shown = config::value_at(value, fault.steps())
+                    .map_or_else(|| "(missing)".to_string(), show);
+                SpecError::new(
+                    origin,
+                    undulate_core::model::clip(&key),
+                    shown,
+                    fault.reason(),
+                )
+            }
         }
     })
+}
+
+/// A value as a spec's errors show it: strings quoted, tables inline, cut as
+/// [`undulate_core::model::clip`] cuts.
+pub(crate) fn show(v: &toml::Value) -> String {
+    undulate_core::model::clip(&show_whole(v)).into_owned()
+}
+
+fn show_whole(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => format!("{s:?}"),
+        toml::Value::Table(t) => {
+            let parts: Vec<String> = t
+                .iter()
+                .map(|(k, v)| format!("{k} = {}", show_whole(v)))
+                .collect();
+            format!("{{ {} }}", parts.join(", "))
+        }
+        toml::Value::Array(a) => format!(
+            "[{}]",
+            a.iter().map(show_whole).collect::<Vec<_>>().join(", ")
+        ),
+        other => other.to_string(),
+    }
 }
 
 /// A non-negative integer (seeds, counts).

@@ -1,6 +1,7 @@
 //! The sections of a model file that turn membrane potentials into a moving body:
 //! `[muscles]` and `[body]`. The stages that read them live in `undulate-body`.
 
+use super::{Violation, finite, fmt_f, violation};
 use serde::{Deserialize, Serialize};
 
 /// What each key of `[muscles]` and `[body]` means (shown by `undulate model show`).
@@ -180,3 +181,72 @@ pub const RANGES: &[(&str, super::ranges::Range)] = {
         ("body.radius_mm", positive(10.0, "millimetres")),
     ]
 };
+
+impl MuscleConfig {
+    /// Checks ranges: a positive finite width and reach.
+    pub(crate) fn validate(&self) -> Result<(), Violation> {
+        let m = self;
+        if !(m.sigma.is_finite() && m.sigma > 0.0) {
+            return Err(violation(
+                "muscles.sigma",
+                fmt_f(m.sigma),
+                "must be a positive finite number of time units",
+            ));
+        }
+        if !(m.truncate.is_finite() && m.truncate > 0.0) {
+            return Err(violation(
+                "muscles.truncate",
+                fmt_f(m.truncate),
+                "must be positive and finite",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl BodyConfig {
+    /// Checks ranges of the geometry and of the elastic body's material.
+    pub(crate) fn validate(&self) -> Result<(), Violation> {
+        let b = self;
+        if !(b.length.is_finite() && b.length > 0.0) {
+            return Err(violation(
+                "body.length",
+                fmt_f(b.length),
+                "must be positive and finite",
+            ));
+        }
+        finite("body.kappa", b.kappa)?;
+        if !(b.width.is_finite() && b.width > 0.0 && b.width < 1.0) {
+            return Err(violation(
+                "body.width",
+                fmt_f(b.width),
+                "must be a fraction of body.length between 0 and 1",
+            ));
+        }
+        if !(b.length_mm.is_finite() && b.length_mm > 0.0) {
+            return Err(violation(
+                "body.length_mm",
+                fmt_f(b.length_mm),
+                "must be a positive number of millimetres",
+            ));
+        }
+        for (key, v, what) in [
+            ("body.young_modulus", b.young_modulus, "pascals"),
+            (
+                "body.tissue_viscosity",
+                b.tissue_viscosity,
+                "pascal seconds",
+            ),
+            ("body.radius_mm", b.radius_mm, "millimetres"),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(violation(
+                    key,
+                    fmt_f(v),
+                    format!("must be a positive number of {what}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

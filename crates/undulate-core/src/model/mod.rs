@@ -42,6 +42,7 @@ pub use proprioception::{Direction, ProprioceptionConfig};
 pub use sections::*;
 pub use spec_model::{DEFAULT_ORIGIN, SpecModel};
 
+use crate::config::{self, Fault, lookup};
 use crate::suggest::closest;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -335,36 +336,14 @@ impl Model {
             }
         };
 
-        let mut unknown: Vec<String> = Vec::new();
-        let value = toml::Value::Table(merged.clone());
-        let mut track = serde_path_to_error::Track::new();
-        let de = serde_path_to_error::Deserializer::new(value, &mut track);
-        let result: Result<Model, _> =
-            serde_ignored::deserialize(de, |path| unknown.push(path.to_string()));
-        if let Some(key) = unknown.first() {
-            return Err(unknown_key(key, locate(key)));
-        }
-        let mut model = match result {
+        let mut model: Model = match config::deserialize(toml::Value::Table(merged.clone())) {
             Ok(m) => m,
-            Err(e) => {
-                // serde_path_to_error writes sequence indices as `[i]`; model keys use `.i`.
-                let path = track.path().to_string().replace('[', ".").replace(']', "");
-                let msg = e.to_string();
-                if let Some(field) = msg
-                    .strip_prefix("unknown field `")
-                    .and_then(|r| r.split('`').next())
-                {
-                    // The tracked path may or may not already end in the unknown field.
-                    let key = if path == "." || path.is_empty() {
-                        field.to_string()
-                    } else if path == field || path.ends_with(&format!(".{field}")) {
-                        path.clone()
-                    } else {
-                        format!("{path}.{field}")
-                    };
-                    return Err(unknown_key(&key, locate(&key)));
-                }
-                let key = if path == "." { String::new() } else { path };
+            Err(Fault::UnknownKey { steps, .. }) => {
+                let key = config::dotted(&steps);
+                return Err(unknown_key(&key, locate(&key)));
+            }
+            Err(Fault::Invalid { steps, message, .. }) => {
+                let key = config::dotted(&steps);
                 let value = lookup(&merged, &key)
                     .map(|v| v.to_string())
                     .unwrap_or_else(|| "(missing)".into());
@@ -372,7 +351,7 @@ impl Model {
                     at: locate(&key),
                     key,
                     value,
-                    reason: first_line(&msg),
+                    reason: message,
                 });
             }
         };
@@ -418,330 +397,39 @@ impl Model {
         crate::fingerprint::fnv1a_hex(self.to_toml().bytes())
     }
 
+    /// The value of a dotted key of the resolved model (`coupling.gap`; an array's items by
+    /// index, `initial.V0.1`), as its TOML; `None` for a key the model does not have.
+    ///
+    /// ```
+    /// let m = undulate_core::Model::paper();
+    /// assert_eq!(m.get("coupling.gap"), Some(toml::Value::Float(m.coupling.gap)));
+    /// assert_eq!(m.get("coupling.gpa"), None);
+    /// ```
+    pub fn get(&self, key: &str) -> Option<toml::Value> {
+        lookup(&self.to_table(), key).cloned()
+    }
+
+    /// Every key of the resolved model (the keys of `undulate model show`), dotted, in file
+    /// order: the keys whose values are not tables (an array is one key), and empty tables.
+    pub fn keys(&self) -> Vec<String> {
+        config::leaf_keys(&self.to_table())
+    }
+
     /// Checks ranges and cross-references. Deserialisation already checked types.
     pub fn validate(&self) -> Result<(), Violation> {
-        let s = &self.simulation;
-        finite("simulation.t_start", s.t_start)?;
-        finite("simulation.t_end", s.t_end)?;
-        if s.t_end <= s.t_start {
-            return Err(violation(
-                "simulation.t_end",
-                s.t_end,
-                format!("must be greater than simulation.t_start = {}", s.t_start),
-            ));
-        }
-        if s.samples < 2 {
-            return Err(violation(
-                "simulation.samples",
-                s.samples,
-                "must be at least 2",
-            ));
-        }
-        let v = &self.solver;
-        for (k, x) in [("solver.rtol", v.rtol), ("solver.atol", v.atol)] {
-            if !(x.is_finite() && x > 0.0) {
-                return Err(violation(k, fmt_f(x), "must be a positive finite number"));
-            }
-        }
-        if v.rtol < 1e-14 {
-            return Err(violation(
-                "solver.rtol",
-                fmt_f(v.rtol),
-                "below 1e-14 the error control cannot be met in double precision",
-            ));
-        }
-        if v.backend == Backend::Native && !matches!(v.method, Method::Dop853 | Method::Dopri5) {
-            return Err(violation(
-                "solver.method",
-                format!("{:?}", v.method.name()),
-                "the native backend implements dop853 and dopri5; set solver.backend = \"crate\" for other methods",
-            ));
-        }
-        if v.path == SolverPath::Cascade
-            && (v.backend, v.method) != (Backend::Native, Method::Dopri5)
-        {
-            return Err(violation(
-                "solver.path",
-                "\"cascade\"",
-                "the cascade integrates with the native dopri5: set solver.method = \"dopri5\" and solver.backend = \"native\" (or solver.path = \"whole\")",
-            ));
-        }
-        if !(v.max_step > 0.0) {
-            return Err(violation(
-                "solver.max_step",
-                fmt_f(v.max_step),
-                "must be positive (inf for no limit)",
-            ));
-        }
-        if v.max_steps == 0 {
-            return Err(violation("solver.max_steps", 0, "must be at least 1"));
-        }
-        for (name, p) in &self.neurons {
-            finite(&format!("neurons.{name}.epsilon"), p.epsilon)?;
-            finite(&format!("neurons.{name}.gamma"), p.gamma)?;
-            finite(&format!("neurons.{name}.alpha"), p.alpha)?;
-            if p.epsilon <= 0.0 {
-                return Err(violation(
-                    format!("neurons.{name}.epsilon"),
-                    p.epsilon,
-                    "must be positive",
-                ));
-            }
-            if p.gamma <= 0.0 {
-                return Err(violation(
-                    format!("neurons.{name}.gamma"),
-                    p.gamma,
-                    "must be positive",
-                ));
-            }
-            match (p.model, &p.morris_lecar) {
-                (crate::neuron::ModelKind::MorrisLecar, Some(q)) => {
-                    if let Some((k, x, why)) = q.violation() {
-                        return Err(violation(
-                            format!("neurons.{name}.morris_lecar.{k}"),
-                            fmt_f(x),
-                            why,
-                        ));
-                    }
-                }
-                (crate::neuron::ModelKind::MorrisLecar, None) | (_, None) => {}
-                (kind, Some(_)) => {
-                    return Err(violation(
-                        format!("neurons.{name}.morris_lecar"),
-                        "[table]",
-                        format!(
-                            "only a class with model = \"morris_lecar\" reads it (this one is \"{kind}\"); remove it or set neurons.{name}.model = \"morris_lecar\""
-                        ),
-                    ));
-                }
-            }
-        }
-        let c = &self.coupling;
-        for (k, x) in [
-            ("coupling.head_inhibition", c.head_inhibition),
-            ("coupling.body_inhibition", c.body_inhibition),
-            ("coupling.gap", c.gap),
-            ("coupling.drive", c.drive),
-        ] {
-            finite(k, x)?;
-        }
-        let n = &self.network;
-        match n.topology {
-            Topology::Chain => {
-                if n.pairs < 1 {
-                    return Err(violation("network.pairs", n.pairs, "must be at least 1"));
-                }
-                if n.pairs > MAX_PAIRS {
-                    return Err(violation(
-                        "network.pairs",
-                        n.pairs,
-                        format!(
-                            "at most {MAX_PAIRS} (a chain's neuron names alone would fill the \
-                             memory; the memory check refuses far fewer on any real machine)"
-                        ),
-                    ));
-                }
-                for class in ["head", "body"] {
-                    if !self.neurons.contains_key(class) {
-                        return Err(violation(
-                            format!("neurons.{class}"),
-                            "(missing)",
-                            "the chain topology needs this class",
-                        ));
-                    }
-                }
-                if !n.neurons.is_empty() {
-                    return Err(violation(
-                        "network.neurons",
-                        format!("[{} neurons]", n.neurons.len()),
-                        "only a custom topology lists neurons; set network.topology = \"custom\"",
-                    ));
-                }
-            }
-            Topology::Custom => {
-                if n.neurons.is_empty() {
-                    return Err(violation(
-                        "network.neurons",
-                        "[]",
-                        "a custom topology needs at least one neuron",
-                    ));
-                }
-            }
-        }
-        // Names in order, and by their lower case (names differ ignoring case): loading is linear
-        // in the network's size.
-        let mut names: Vec<String> = Vec::new();
-        let mut by_lower: std::collections::HashMap<String, usize> = Default::default();
-        match n.topology {
-            Topology::Chain => {
-                for k in 0..n.pairs {
-                    names.push(format!("V{k}"));
-                    names.push(format!("D{k}"));
-                }
-            }
-            Topology::Custom => {
-                for (i, spec) in n.neurons.iter().enumerate() {
-                    let key = format!("network.neurons.{i}.name");
-                    if spec.name.is_empty() {
-                        return Err(violation(key, "\"\"", "a neuron needs a name"));
-                    }
-                    if !is_identifier(&spec.name) {
-                        return Err(violation(
-                            key,
-                            format!("{:?}", spec.name),
-                            "a neuron name must be an identifier: ASCII letters, digits and `_`, \
-                             not starting with a digit (it names CSV columns, netlist nodes and \
-                             XPPAUT variables)",
-                        ));
-                    }
-                    if let Some(&j) = by_lower.get(&spec.name.to_ascii_lowercase()) {
-                        let why = if names[j] == spec.name {
-                            format!("names must be unique (neuron {j} has it too)")
-                        } else {
-                            format!(
-                                "names must be unique ignoring case (neuron {j} is {:?}; the \
-                                 netlist and XPPAUT do not tell case apart)",
-                                names[j]
-                            )
-                        };
-                        return Err(violation(key, format!("{:?}", spec.name), why));
-                    }
-                    if !self.neurons.contains_key(&spec.class) {
-                        return Err(violation(
-                            format!("network.neurons.{i}.class"),
-                            format!("{:?}", spec.class),
-                            unknown_of("neuron class", &spec.class, self.neurons.keys()),
-                        ));
-                    }
-                    finite(&format!("network.neurons.{i}.drive"), spec.drive)?;
-                    by_lower.insert(spec.name.to_ascii_lowercase(), names.len());
-                    names.push(spec.name.clone());
-                }
-            }
-        }
-        let known: std::collections::HashSet<&str> = names.iter().map(String::as_str).collect();
-        for (i, e) in n.edges.iter().enumerate() {
-            for (field, name) in [("from", &e.from), ("to", &e.to)] {
-                if !known.contains(name.as_str()) {
-                    return Err(violation(
-                        format!("network.edges.{i}.{field}"),
-                        format!("{name:?}"),
-                        unknown_of("neuron", name, names.iter()),
-                    ));
-                }
-            }
-            if e.from == e.to {
-                return Err(violation(
-                    format!("network.edges.{i}.to"),
-                    format!("{:?}", e.to),
-                    format!(
-                        "an edge from {:?} to itself couples nothing (max(v - v, 0) = 0)",
-                        e.from
-                    ),
-                ));
-            }
-            finite(&format!("network.edges.{i}.D"), e.d)?;
-        }
-        for (name, state) in &self.initial {
-            if !known.contains(name.as_str()) {
-                return Err(violation(
-                    format!("initial.{name}"),
-                    format!("[{}, {}]", state[0], state[1]),
-                    unknown_of("neuron", name, names.iter()),
-                ));
-            }
-            if !state.iter().all(|x| x.is_finite()) {
-                return Err(violation(
-                    format!("initial.{name}"),
-                    format!("[{}, {}]", state[0], state[1]),
-                    "must be finite",
-                ));
-            }
-        }
-        // Every class must be used: an unused one is almost always a misspelt section name.
-        let used: Vec<&str> = match n.topology {
-            Topology::Chain => vec!["head", "body"],
-            Topology::Custom => n.neurons.iter().map(|s| s.class.as_str()).collect(),
-        };
-        for class in self.neurons.keys() {
-            if !used.contains(&class.as_str())
-                && !(n.topology == Topology::Custom && (class == "head" || class == "body"))
-            {
-                let hint = closest(class, used.iter().copied())
-                    .map(|s| format!(" (did you mean `neurons.{s}`?)"))
-                    .unwrap_or_default();
-                return Err(violation(
-                    format!("neurons.{class}"),
-                    "{...}",
-                    format!("no neuron uses this class{hint}"),
-                ));
-            }
-        }
-        let m = &self.muscles;
-        if !(m.sigma.is_finite() && m.sigma > 0.0) {
-            return Err(violation(
-                "muscles.sigma",
-                fmt_f(m.sigma),
-                "must be a positive finite number of time units",
-            ));
-        }
-        if !(m.truncate.is_finite() && m.truncate > 0.0) {
-            return Err(violation(
-                "muscles.truncate",
-                fmt_f(m.truncate),
-                "must be positive and finite",
-            ));
-        }
-        let b = &self.body;
-        if !(b.length.is_finite() && b.length > 0.0) {
-            return Err(violation(
-                "body.length",
-                fmt_f(b.length),
-                "must be positive and finite",
-            ));
-        }
-        finite("body.kappa", b.kappa)?;
-        if !(b.width.is_finite() && b.width > 0.0 && b.width < 1.0) {
-            return Err(violation(
-                "body.width",
-                fmt_f(b.width),
-                "must be a fraction of body.length between 0 and 1",
-            ));
-        }
-        if !(b.length_mm.is_finite() && b.length_mm > 0.0) {
-            return Err(violation(
-                "body.length_mm",
-                fmt_f(b.length_mm),
-                "must be a positive number of millimetres",
-            ));
-        }
-        for (key, v, what) in [
-            ("body.young_modulus", b.young_modulus, "pascals"),
-            (
-                "body.tissue_viscosity",
-                b.tissue_viscosity,
-                "pascal seconds",
-            ),
-            ("body.radius_mm", b.radius_mm, "millimetres"),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(violation(
-                    key,
-                    fmt_f(v),
-                    format!("must be a positive number of {what}"),
-                ));
-            }
-        }
+        self.simulation.validate()?;
+        self.solver.validate()?;
+        sections::validate_classes(&self.neurons)?;
+        self.coupling.validate()?;
+        let names = self.network.validate(&self.neurons)?;
+        sections::validate_initial(&self.initial, &names)?;
+        self.network.validate_classes_used(&self.neurons)?;
+        self.muscles.validate()?;
+        self.body.validate()?;
         self.circuit.validate()?;
         self.environment.validate()?;
         self.proprioception.validate()?;
-        if self.proprioception.gain != 0.0 && self.body.mechanics == Mechanics::Kinematic {
-            return Err(violation(
-                "proprioception.gain",
-                fmt_f(self.proprioception.gain),
-                "needs body.mechanics = \"elastic\" (the kinematic body has no mechanics to sense)",
-            ));
-        }
+        self.proprioception.validate_with_body(&self.body)?;
         ranges::check_table(&self.to_table())?;
         self.validate_scales()
     }
@@ -954,21 +642,6 @@ fn find_line(
         }
         _ => line,
     }
-}
-
-/// The value at a dotted key of a table.
-fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut parts = key.split('.').filter(|s| !s.is_empty());
-    let first = parts.next()?;
-    let mut v = table.get(first)?;
-    for p in parts {
-        v = match v {
-            toml::Value::Table(t) => t.get(p)?,
-            toml::Value::Array(a) => a.get(p.parse::<usize>().ok()?)?,
-            _ => return None,
-        };
-    }
-    Some(v)
 }
 
 /// Merges the user's table onto the defaults. A new neuron class starts from `body`'s values.

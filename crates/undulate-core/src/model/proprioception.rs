@@ -68,6 +68,21 @@ impl ProprioceptionConfig {
         }
         Ok(())
     }
+
+    /// Checks that a gain has a body to sense: the elastic one.
+    pub(crate) fn validate_with_body(
+        &self,
+        body: &super::BodyConfig,
+    ) -> Result<(), super::Violation> {
+        if self.gain != 0.0 && body.mechanics == super::Mechanics::Kinematic {
+            return Err(super::violation(
+                "proprioception.gain",
+                super::fmt_f(self.gain),
+                "needs body.mechanics = \"elastic\" (the kinematic body has no mechanics to sense)",
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The ranges of the numeric keys of `[proprioception]` (see [`super::ranges`]).

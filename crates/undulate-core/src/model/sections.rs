@@ -1,6 +1,8 @@
 //! The sections of a model file that the network and its solve read.
 
+use super::{MAX_PAIRS, Violation, finite, fmt_f, is_identifier, unknown_of, violation};
 use crate::neuron::{ModelKind, NeuronParams};
+use crate::suggest::closest;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -356,3 +358,306 @@ pub const RANGES: &[(&str, super::ranges::Range)] = {
         ("initial.*", closed(-1e3, 1e3, "")),
     ]
 };
+
+impl Simulation {
+    /// Checks ranges: a finite span forwards in time, at least two samples.
+    pub(crate) fn validate(&self) -> Result<(), Violation> {
+        let s = self;
+        finite("simulation.t_start", s.t_start)?;
+        finite("simulation.t_end", s.t_end)?;
+        if s.t_end <= s.t_start {
+            return Err(violation(
+                "simulation.t_end",
+                s.t_end,
+                format!("must be greater than simulation.t_start = {}", s.t_start),
+            ));
+        }
+        if s.samples < 2 {
+            return Err(violation(
+                "simulation.samples",
+                s.samples,
+                "must be at least 2",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl SolverConfig {
+    /// Checks ranges and that the backend implements the method and path.
+    pub(crate) fn validate(&self) -> Result<(), Violation> {
+        let v = self;
+        for (k, x) in [("solver.rtol", v.rtol), ("solver.atol", v.atol)] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(violation(k, fmt_f(x), "must be a positive finite number"));
+            }
+        }
+        if v.rtol < 1e-14 {
+            return Err(violation(
+                "solver.rtol",
+                fmt_f(v.rtol),
+                "below 1e-14 the error control cannot be met in double precision",
+            ));
+        }
+        if v.backend == Backend::Native && !matches!(v.method, Method::Dop853 | Method::Dopri5) {
+            return Err(violation(
+                "solver.method",
+                format!("{:?}", v.method.name()),
+                "the native backend implements dop853 and dopri5; set solver.backend = \"crate\" for other methods",
+            ));
+        }
+        if v.path == SolverPath::Cascade
+            && (v.backend, v.method) != (Backend::Native, Method::Dopri5)
+        {
+            return Err(violation(
+                "solver.path",
+                "\"cascade\"",
+                "the cascade integrates with the native dopri5: set solver.method = \"dopri5\" and solver.backend = \"native\" (or solver.path = \"whole\")",
+            ));
+        }
+        if !(v.max_step > 0.0) {
+            return Err(violation(
+                "solver.max_step",
+                fmt_f(v.max_step),
+                "must be positive (inf for no limit)",
+            ));
+        }
+        if v.max_steps == 0 {
+            return Err(violation("solver.max_steps", 0, "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Checks every neuron class's ranges, and that only a Morris-Lecar class has Morris-Lecar
+/// parameters.
+pub(crate) fn validate_classes(classes: &NeuronClasses) -> Result<(), Violation> {
+    for (name, p) in classes {
+        finite(&format!("neurons.{name}.epsilon"), p.epsilon)?;
+        finite(&format!("neurons.{name}.gamma"), p.gamma)?;
+        finite(&format!("neurons.{name}.alpha"), p.alpha)?;
+        if p.epsilon <= 0.0 {
+            return Err(violation(
+                format!("neurons.{name}.epsilon"),
+                p.epsilon,
+                "must be positive",
+            ));
+        }
+        if p.gamma <= 0.0 {
+            return Err(violation(
+                format!("neurons.{name}.gamma"),
+                p.gamma,
+                "must be positive",
+            ));
+        }
+        match (p.model, &p.morris_lecar) {
+            (crate::neuron::ModelKind::MorrisLecar, Some(q)) => {
+                if let Some((k, x, why)) = q.violation() {
+                    return Err(violation(
+                        format!("neurons.{name}.morris_lecar.{k}"),
+                        fmt_f(x),
+                        why,
+                    ));
+                }
+            }
+            (crate::neuron::ModelKind::MorrisLecar, None) | (_, None) => {}
+            (kind, Some(_)) => {
+                return Err(violation(
+                    format!("neurons.{name}.morris_lecar"),
+                    "[table]",
+                    format!(
+                        "only a class with model = \"morris_lecar\" reads it (this one is \"{kind}\"); remove it or set neurons.{name}.model = \"morris_lecar\""
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+impl CouplingConfig {
+    /// Checks that every strength is finite.
+    pub(crate) fn validate(&self) -> Result<(), Violation> {
+        let c = self;
+        for (k, x) in [
+            ("coupling.head_inhibition", c.head_inhibition),
+            ("coupling.body_inhibition", c.body_inhibition),
+            ("coupling.gap", c.gap),
+            ("coupling.drive", c.drive),
+        ] {
+            finite(k, x)?;
+        }
+        Ok(())
+    }
+}
+
+impl NetworkConfig {
+    /// Checks the topology against the neuron classes, the neurons' names and the edges'
+    /// ends; returns the neurons' names in order.
+    pub(crate) fn validate(&self, classes: &NeuronClasses) -> Result<Vec<String>, Violation> {
+        let n = self;
+        match n.topology {
+            Topology::Chain => {
+                if n.pairs < 1 {
+                    return Err(violation("network.pairs", n.pairs, "must be at least 1"));
+                }
+                if n.pairs > MAX_PAIRS {
+                    return Err(violation(
+                        "network.pairs",
+                        n.pairs,
+                        format!(
+                            "at most {MAX_PAIRS} (a chain's neuron names alone would fill the \
+                             memory; the memory check refuses far fewer on any real machine)"
+                        ),
+                    ));
+                }
+                for class in ["head", "body"] {
+                    if !classes.contains_key(class) {
+                        return Err(violation(
+                            format!("neurons.{class}"),
+                            "(missing)",
+                            "the chain topology needs this class",
+                        ));
+                    }
+                }
+                if !n.neurons.is_empty() {
+                    return Err(violation(
+                        "network.neurons",
+                        format!("[{} neurons]", n.neurons.len()),
+                        "only a custom topology lists neurons; set network.topology = \"custom\"",
+                    ));
+                }
+            }
+            Topology::Custom => {
+                if n.neurons.is_empty() {
+                    return Err(violation(
+                        "network.neurons",
+                        "[]",
+                        "a custom topology needs at least one neuron",
+                    ));
+                }
+            }
+        }
+        // Names in order, and by their lower case (names differ ignoring case): loading is linear
+        // in the network's size.
+        let mut names: Vec<String> = Vec::new();
+        let mut by_lower: std::collections::HashMap<String, usize> = Default::default();
+        match n.topology {
+            Topology::Chain => {
+                for k in 0..n.pairs {
+                    names.push(format!("V{k}"));
+                    names.push(format!("D{k}"));
+                }
+            }
+            Topology::Custom => {
+                for (i, spec) in n.neurons.iter().enumerate() {
+                    let key = format!("network.neurons.{i}.name");
+                    if spec.name.is_empty() {
+                        return Err(violation(key, "\"\"", "a neuron needs a name"));
+                    }
+                    if !is_identifier(&spec.name) {
+                        return Err(violation(
+                            key,
+                            format!("{:?}", spec.name),
+                            "a neuron name must be an identifier: ASCII letters, digits and `_`, \
+                             not starting with a digit (it names CSV columns, netlist nodes and \
+                             XPPAUT variables)",
+                        ));
+                    }
+                    if let Some(&j) = by_lower.get(&spec.name.to_ascii_lowercase()) {
+                        let why = if names[j] == spec.name {
+                            format!("names must be unique (neuron {j} has it too)")
+                        } else {
+                            format!(
+                                "names must be unique ignoring case (neuron {j} is {:?}; the \
+                                 netlist and XPPAUT do not tell case apart)",
+                                names[j]
+                            )
+                        };
+                        return Err(violation(key, format!("{:?}", spec.name), why));
+                    }
+                    if !classes.contains_key(&spec.class) {
+                        return Err(violation(
+                            format!("network.neurons.{i}.class"),
+                            format!("{:?}", spec.class),
+                            unknown_of("neuron class", &spec.class, classes.keys()),
+                        ));
+                    }
+                    finite(&format!("network.neurons.{i}.drive"), spec.drive)?;
+                    by_lower.insert(spec.name.to_ascii_lowercase(), names.len());
+                    names.push(spec.name.clone());
+                }
+            }
+        }
+        let known: std::collections::HashSet<&str> = names.iter().map(String::as_str).collect();
+        for (i, e) in n.edges.iter().enumerate() {
+            for (field, name) in [("from", &e.from), ("to", &e.to)] {
+                if !known.contains(name.as_str()) {
+                    return Err(violation(
+                        format!("network.edges.{i}.{field}"),
+                        format!("{name:?}"),
+                        unknown_of("neuron", name, names.iter()),
+                    ));
+                }
+            }
+            if e.from == e.to {
+                return Err(violation(
+                    format!("network.edges.{i}.to"),
+                    format!("{:?}", e.to),
+                    format!(
+                        "an edge from {:?} to itself couples nothing (max(v - v, 0) = 0)",
+                        e.from
+                    ),
+                ));
+            }
+            finite(&format!("network.edges.{i}.D"), e.d)?;
+        }
+        Ok(names)
+    }
+
+    /// Checks that every neuron class is used: an unused one is almost always a misspelt
+    /// section name.
+    pub(crate) fn validate_classes_used(&self, classes: &NeuronClasses) -> Result<(), Violation> {
+        let used: Vec<&str> = match self.topology {
+            Topology::Chain => vec!["head", "body"],
+            Topology::Custom => self.neurons.iter().map(|s| s.class.as_str()).collect(),
+        };
+        for class in classes.keys() {
+            if !used.contains(&class.as_str())
+                && !(self.topology == Topology::Custom && (class == "head" || class == "body"))
+            {
+                let hint = closest(class, used.iter().copied())
+                    .map(|s| format!(" (did you mean `neurons.{s}`?)"))
+                    .unwrap_or_default();
+                return Err(violation(
+                    format!("neurons.{class}"),
+                    "{...}",
+                    format!("no neuron uses this class{hint}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that every initial state names a neuron of `names` and is finite.
+pub(crate) fn validate_initial(initial: &InitialStates, names: &[String]) -> Result<(), Violation> {
+    let known: std::collections::HashSet<&str> = names.iter().map(String::as_str).collect();
+    for (name, state) in initial {
+        if !known.contains(name.as_str()) {
+            return Err(violation(
+                format!("initial.{name}"),
+                format!("[{}, {}]", state[0], state[1]),
+                unknown_of("neuron", name, names.iter()),
+            ));
+        }
+        if !state.iter().all(|x| x.is_finite()) {
+            return Err(violation(
+                format!("initial.{name}"),
+                format!("[{}, {}]", state[0], state[1]),
+                "must be finite",
+            ));
+        }
+    }
+    Ok(())
+}
