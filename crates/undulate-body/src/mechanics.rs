@@ -50,7 +50,11 @@
 //! `lambda <= (EI/ds) / (eta I / ds) = E / eta` whatever `N` and the medium: the tissue's
 //! relaxation rate (10 per second by default, 0.5 per model time unit at the default time scale)
 //! bounds the step of an explicit method from below. [`Rod`]'s test
-//! `relaxation_rates_are_bounded_by_e_over_eta` checks the bound on water.
+//! `relaxation_rates_are_bounded_by_e_over_eta` checks the bound on water, and the eigenvalues of
+//! the whole closed loop's Jacobian along a run (docs/perf/2026-12-24-closed-loop-solver.md,
+//! the example `closed_loop_steps`) confirm it: the rod's block and the activations' (`1 /
+//! muscles.sigma`) are far slower than the steps the network's spikes take, so the closed loop
+//! is not stiff and an explicit method is the right one.
 //!
 //! # Driving it: muscles, closed loop
 //!
@@ -69,8 +73,16 @@
 //! the model's `[solver]` (the native DOP853 or DOPRI5) is the network's, then the `P`
 //! activations, then `(X, Y, theta)` (head position in `body.length` units, angles in radians);
 //! the body's rates are converted from seconds to model time with
-//! `environment.seconds_per_unit`. The network's kinks are offered to the integrator as they
-//! are ([`PiecewiseSmooth`]): they are the prefix of the state.
+//! `environment.seconds_per_unit`.
+//!
+//! **Kinks.** The drive's rectifiers `relu(v)` make the activations' rates kink wherever a motor
+//! neuron's potential crosses 0, and a step across a kink has a low-order local error whatever
+//! the method's order, so the controller rejects it and shrinks until the kink fits: left to the
+//! controller, these kinks cost most of the closed loop's steps and rejected steps. So the
+//! closed loop offers them to the integrator ([`PiecewiseSmooth`]) as switching functions
+//! `g = v` after the network's own, which it offers as they are (the network's state is the
+//! prefix of the closed loop's); a mode fixes each rectifier on or off
+//! ([`PiecewiseSmooth::rhs_mode`], for the native DOPRI5).
 //!
 //! # Proprioception
 //!
@@ -390,6 +402,9 @@ pub struct ClosedLoop {
     /// Posture units per body length (`body.length`).
     length: f64,
     feedback: Option<Feedback>,
+    /// The network indices of the motor neurons whose `relu(v)` drives a muscle, pair by pair
+    /// (ventral, then dorsal): the closed loop's own switching functions, after the network's.
+    rectified: Vec<usize>,
 }
 
 impl ClosedLoop {
@@ -437,12 +452,20 @@ impl ClosedLoop {
                 })
                 .collect(),
         });
+        let ventral: Vec<Option<usize>> = (0..pairs).map(|k| net.find(k, Side::Ventral)).collect();
+        let dorsal: Vec<Option<usize>> = (0..pairs).map(|k| net.find(k, Side::Dorsal)).collect();
+        let rectified = ventral
+            .iter()
+            .zip(&dorsal)
+            .flat_map(|(v, d)| [*v, *d])
+            .flatten()
+            .collect();
         Ok(ClosedLoop {
             net: NetworkSystem::new(net),
             neurons: net.neurons.len(),
             pairs,
-            ventral: (0..pairs).map(|k| net.find(k, Side::Ventral)).collect(),
-            dorsal: (0..pairs).map(|k| net.find(k, Side::Dorsal)).collect(),
+            ventral,
+            dorsal,
             rod,
             scale: body.kappa * pairs as f64 / n as f64,
             joint_pair,
@@ -451,7 +474,14 @@ impl ClosedLoop {
             seconds_per_unit: model.environment.seconds_per_unit,
             length: body.length,
             feedback,
+            rectified,
         })
+    }
+
+    /// The switching functions the closed loop adds to the network's: one per motor neuron that
+    /// drives a muscle (its potential, where the drive's `relu` kinks).
+    pub fn muscle_kinks(&self) -> usize {
+        self.rectified.len()
     }
 
     /// The rod.
@@ -509,8 +539,10 @@ impl ClosedLoop {
             .collect()
     }
 
-    /// Adds the proprioceptive currents to the network's rates and writes the body's.
-    fn body_rhs(&self, y: &[f64], dy: &mut [f64]) {
+    /// Adds the proprioceptive currents to the network's rates and writes the body's. With
+    /// `gates` (one per [`ClosedLoop::muscle_kinks`], 1 or 0: a mode's rectifiers fixed on or
+    /// off) the drive is `gate * v` instead of `relu(v)`.
+    fn body_rhs(&self, y: &[f64], gates: Option<&[f64]>, dy: &mut [f64]) {
         let o = self.body_offset();
         let p = self.pairs;
         let theta = &y[o + p + 2..];
@@ -531,10 +563,24 @@ impl ClosedLoop {
                 }
             }
         }
-        let relu = |i: Option<usize>| i.map_or(0.0, |i| y[i].max(0.0));
-        for k in 0..p {
-            let drive = relu(self.ventral[k]) - relu(self.dorsal[k]);
-            dy[o + k] = (drive - y[o + k]) / self.tau;
+        match gates {
+            None => {
+                let relu = |i: Option<usize>| i.map_or(0.0, |i| y[i].max(0.0));
+                for k in 0..p {
+                    let drive = relu(self.ventral[k]) - relu(self.dorsal[k]);
+                    dy[o + k] = (drive - y[o + k]) / self.tau;
+                }
+            }
+            Some(gates) => {
+                // The gates follow `rectified`'s order: pair by pair, ventral before dorsal.
+                let mut g = gates.iter();
+                let mut gated = |i: Option<usize>| i.map_or(0.0, |i| g.next().unwrap() * y[i]);
+                for k in 0..p {
+                    let v = gated(self.ventral[k]);
+                    let drive = v - gated(self.dorsal[k]);
+                    dy[o + k] = (drive - y[o + k]) / self.tau;
+                }
+            }
         }
         let mut pref = vec![0.0; self.rod.segments - 1];
         self.preferred(&y[o..o + p], &mut pref);
@@ -557,7 +603,7 @@ impl OdeRhs for ClosedLoop {
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         let o = self.body_offset();
         self.net.rhs(t, &y[..o], &mut dy[..o]);
-        self.body_rhs(y, dy);
+        self.body_rhs(y, None, dy);
     }
 
     fn component_name(&self, i: usize) -> String {
@@ -577,31 +623,63 @@ impl OdeRhs for ClosedLoop {
     }
 }
 
+/// The network's switching functions first, then the muscles' ([`ClosedLoop::muscle_kinks`]);
+/// a mode's coefficients likewise: the network's, then one gate per muscle rectifier.
 impl PiecewiseSmooth for ClosedLoop {
     fn switching_count(&self) -> usize {
-        self.net.switching_count()
+        self.net.switching_count() + self.rectified.len()
     }
 
     fn switching(&self, y: &[f64], g: &mut [f64]) {
-        self.net.switching(&y[..self.body_offset()], g)
+        let (net, muscles) = g.split_at_mut(self.net.switching_count());
+        self.net.switching(&y[..self.body_offset()], net);
+        for (g, &i) in muscles.iter_mut().zip(&self.rectified) {
+            *g = y[i];
+        }
     }
 
     fn mode_len(&self) -> usize {
-        self.net.mode_len()
+        self.net.mode_len() + self.rectified.len()
     }
 
     fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
-        self.net.mode_coefficients(positive, coef)
+        let ns = self.net.switching_count();
+        let (net, gates) = coef.split_at_mut(self.net.mode_len());
+        self.net.mode_coefficients(&positive[..ns], net);
+        for (c, &on) in gates.iter_mut().zip(&positive[ns..]) {
+            *c = if on { 1.0 } else { 0.0 };
+        }
     }
 
     fn rhs_mode(&self, t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
         let o = self.body_offset();
-        self.net.rhs_mode(t, &y[..o], coef, &mut dy[..o]);
-        self.body_rhs(y, dy);
+        let (net, gates) = coef.split_at(self.net.mode_len());
+        if net.is_empty() {
+            // A network that offers no modes is smooth.
+            self.net.rhs(t, &y[..o], &mut dy[..o]);
+        } else {
+            self.net.rhs_mode(t, &y[..o], net, &mut dy[..o]);
+        }
+        self.body_rhs(y, Some(gates), dy);
     }
 
     fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
-        self.net.kink_sizes(size, component)
+        let ns = self.net.switching_count();
+        let (net_size, muscle_size) = size.split_at_mut(ns);
+        let (net_component, muscle_component) = component.split_at_mut(ns);
+        self.net.kink_sizes(net_size, net_component);
+        // The activation's rate jumps by 1 / tau per unit of v across the rectifier.
+        let mut j = 0;
+        let o = self.body_offset();
+        for k in 0..self.pairs {
+            for side in [self.ventral[k], self.dorsal[k]] {
+                if side.is_some() {
+                    muscle_size[j] = 1.0 / self.tau;
+                    muscle_component[j] = o + k;
+                    j += 1;
+                }
+            }
+        }
     }
 }
 
