@@ -170,40 +170,56 @@ impl Rod {
 
     /// Writes the lower triangle of the dissipation matrix at `theta` into `s.a` (row-major,
     /// `2 + N` square).
+    ///
+    /// Column `x` of segment `j`'s velocity map `J_j` is a plane vector `u_x`: `e_x` or `e_y` for
+    /// the head's motion, `w n_l` for the angle of segment `l <= j` (`w = ds`, or `ds / 2` for
+    /// `l = j`). So `M_drag[x][y] = ds sum_j u_x^T D_j u_y` over the segments `j` that both
+    /// columns reach, and with the tail sums `S_l = sum_{j > l} D_j` each entry is one product:
+    /// `ds^3 n_l^T (D_l / 2 + S_l) n_l'` for `l' < l`, `ds^2 n_l^T (D_l / 2 + S_l) e_y` against
+    /// the head, `ds^3 n_l^T (D_l / 4 + S_l) n_l` on the diagonal, `ds sum_j D_j` for the head
+    /// alone: `O(N^2)` work instead of summing `N` outer products.
     fn assemble(&self, theta: &[f64], s: &mut Scratch) {
         let n = self.segments;
         let m = n + 2;
         let sigma = 1.0 / n as f64;
+        let s3 = sigma * sigma * sigma;
         let (ct, cn) = (self.c_tangential, self.c_normal);
-        let a = &mut s.a;
-        a.fill(0.0);
         for (sc, &t) in s.sin_cos.iter_mut().zip(theta) {
             *sc = t.sin_cos();
         }
-        // Components of J_j's columns along t_j (p) and n_j (r).
-        let (p, r) = (&mut s.p, &mut s.r);
-        for j in 0..n {
+        // D_j = c_T t_j t_j^T + c_N n_j n_j^T as (xx, xy, yy), t_j = (cos, sin), n_j = (-sin,
+        // cos); `tail[j]` = S_j.
+        let mut acc = [0.0; 3];
+        for j in (0..n).rev() {
             let (sj, cj) = s.sin_cos[j];
-            p[0] = cj;
-            r[0] = -sj;
-            p[1] = sj;
-            r[1] = cj;
-            for l in 0..=j {
-                let w = if l == j { 0.5 * sigma } else { sigma };
-                let (sl, cl) = s.sin_cos[l];
-                // n_l = (-sin, cos): t_j . n_l = sin(theta_j - theta_l), n_j . n_l = cos(..).
-                p[2 + l] = w * (sj * cl - cj * sl);
-                r[2 + l] = w * (sj * sl + cj * cl);
+            let d = [
+                ct * cj * cj + cn * sj * sj,
+                (ct - cn) * sj * cj,
+                ct * sj * sj + cn * cj * cj,
+            ];
+            s.d[j] = d;
+            s.tail[j] = acc;
+            acc = [acc[0] + d[0], acc[1] + d[1], acc[2] + d[2]];
+        }
+        let a = &mut s.a;
+        a[0] = sigma * acc[0];
+        a[m] = sigma * acc[1];
+        a[m + 1] = sigma * acc[2];
+        for l in 0..n {
+            let (sl, cl) = s.sin_cos[l];
+            let (d, t) = (s.d[l], s.tail[l]);
+            // g = (D_l / 2 + S_l) n_l and the diagonal's (D_l / 4 + S_l) n_l.
+            let half = [0.5 * d[0] + t[0], 0.5 * d[1] + t[1], 0.5 * d[2] + t[2]];
+            let g = [-sl * half[0] + cl * half[1], -sl * half[1] + cl * half[2]];
+            let quarter = [0.25 * d[0] + t[0], 0.25 * d[1] + t[1], 0.25 * d[2] + t[2]];
+            let row = &mut a[(2 + l) * m..(2 + l) * m + 3 + l];
+            row[0] = sigma * sigma * g[0];
+            row[1] = sigma * sigma * g[1];
+            for (e, &(s2, c2)) in row[2..2 + l].iter_mut().zip(&s.sin_cos[..l]) {
+                *e = s3 * (-s2 * g[0] + c2 * g[1]);
             }
-            let cols = j + 3;
-            for x in 0..cols {
-                let (px, rx) = (sigma * ct * p[x], sigma * cn * r[x]);
-                let row = &mut a[x * m..x * m + x + 1];
-                for ((e, &py), &ry) in row.iter_mut().zip(&p[..=x]).zip(&r[..=x]) {
-                    *e += px * py + rx * ry;
-                }
-            }
-            a[(2 + j) * m + 2 + j] += cn * sigma.powi(3) / 12.0;
+            let nn = sl * sl * quarter[0] - 2.0 * sl * cl * quarter[1] + cl * cl * quarter[2];
+            row[2 + l] = s3 * nn + cn * s3 / 12.0;
         }
         let eta = self.damping;
         for j in 1..n {
@@ -282,18 +298,19 @@ struct Scratch {
     /// The dissipation matrix (lower triangle, row-major), factorised in place.
     a: Vec<f64>,
     sin_cos: Vec<(f64, f64)>,
-    p: Vec<f64>,
-    r: Vec<f64>,
+    /// Each segment's drag tensor `D_j`, and the sum of those behind it (`Rod::assemble`).
+    d: Vec<[f64; 3]>,
+    tail: Vec<[f64; 3]>,
 }
 
 impl Scratch {
     /// Sizes the buffers for `m = 2 + N` coordinates.
     fn fit(&mut self, m: usize) {
-        if self.p.len() != m {
+        if self.sin_cos.len() + 2 != m {
             self.a = vec![0.0; m * m];
             self.sin_cos = vec![(0.0, 0.0); m - 2];
-            self.p = vec![0.0; m];
-            self.r = vec![0.0; m];
+            self.d = vec![[0.0; 3]; m - 2];
+            self.tail = vec![[0.0; 3]; m - 2];
         }
     }
 }
@@ -378,6 +395,20 @@ struct Feedback {
     gain: f64,
     /// Per pair, the pairs whose curvature it senses.
     regions: Vec<Vec<usize>>,
+}
+
+/// Values a right-hand-side evaluation keeps on the stack (more go to the heap).
+const STACK: usize = 64;
+
+/// `len` zeros in `stack` when they fit, else in `heap`: the closed loop's per-evaluation
+/// buffers without an allocation for the usual body sizes.
+fn buffer<'a>(stack: &'a mut [f64; STACK], heap: &'a mut Vec<f64>, len: usize) -> &'a mut [f64] {
+    if len <= STACK {
+        &mut stack[..len]
+    } else {
+        heap.resize(len, 0.0);
+        heap
+    }
 }
 
 /// The neurons, the muscle activations and the elastic rod as one first-order system (module
@@ -547,8 +578,10 @@ impl ClosedLoop {
         let p = self.pairs;
         let theta = &y[o + p + 2..];
         if let Some(fb) = &self.feedback {
-            let mut kappa = vec![0.0; p];
-            self.curvatures(theta, &mut kappa);
+            let mut stack = [0.0; STACK];
+            let mut heap = Vec::new();
+            let kappa = buffer(&mut stack, &mut heap, p);
+            self.curvatures(theta, kappa);
             for (k, region) in fb.regions.iter().enumerate() {
                 if region.is_empty() {
                     continue;
@@ -582,10 +615,12 @@ impl ClosedLoop {
                 }
             }
         }
-        let mut pref = vec![0.0; self.rod.segments - 1];
-        self.preferred(&y[o..o + p], &mut pref);
+        let mut stack = [0.0; STACK];
+        let mut heap = Vec::new();
+        let pref = buffer(&mut stack, &mut heap, self.rod.segments - 1);
+        self.preferred(&y[o..o + p], pref);
         let q = &mut dy[o + p..];
-        self.rod.rates(theta, &pref, &[], q);
+        self.rod.rates(theta, pref, &[], q);
         let s = self.seconds_per_unit;
         q[0] *= s * self.length;
         q[1] *= s * self.length;
@@ -920,6 +955,61 @@ mod tests {
             assert!(top <= bound * (1.0 + 1e-9), "N = {n}: {top} > {bound}");
             // The internal damping is what bounds it: the fastest mode comes close in water.
             assert!(top > 0.5 * bound, "N = {n}: {top}");
+        }
+    }
+
+    /// The dissipation matrix from its definition (module doc): `ds J_j^T D_j J_j` summed over
+    /// the segments, with `J_j` the map from `q'` to the velocity of segment `j`'s middle, plus
+    /// each segment's own rotation and the internal damping.
+    fn matrix_by_definition(rod: &Rod, theta: &[f64]) -> DMatrix<f64> {
+        let n = rod.segments;
+        let ds = 1.0 / n as f64;
+        let mut m = DMatrix::<f64>::zeros(n + 2, n + 2);
+        for j in 0..n {
+            let mut jac = DMatrix::<f64>::zeros(2, n + 2);
+            jac[(0, 0)] = 1.0;
+            jac[(1, 1)] = 1.0;
+            for l in 0..=j {
+                let w = if l == j { 0.5 * ds } else { ds };
+                jac[(0, 2 + l)] = -w * theta[l].sin();
+                jac[(1, 2 + l)] = w * theta[l].cos();
+            }
+            let t = DVector::from_column_slice(&[theta[j].cos(), theta[j].sin()]);
+            let nrm = DVector::from_column_slice(&[-theta[j].sin(), theta[j].cos()]);
+            let d = &t * t.transpose() * rod.c_tangential + &nrm * nrm.transpose() * rod.c_normal;
+            m += jac.transpose() * d * &jac * ds;
+            m[(2 + j, 2 + j)] += rod.c_normal * ds.powi(3) / 12.0;
+        }
+        for j in 1..n {
+            let (u, v) = (1 + j, 2 + j);
+            m[(u, u)] += rod.damping;
+            m[(v, v)] += rod.damping;
+            m[(u, v)] -= rod.damping;
+            m[(v, u)] -= rod.damping;
+        }
+        m
+    }
+
+    #[test]
+    fn dissipation_matrix_follows_its_definition() {
+        for (n, medium) in [(2, 1.0), (5, 0.3), (12, 1.0), (12, 0.0), (48, 1.0)] {
+            let mut model = Model::paper();
+            model.environment.medium = medium;
+            let rod = Rod::of_model(&model, n).unwrap();
+            let theta: Vec<f64> = (0..n).map(|j| 2.0 * (j as f64 * 1.3).sin()).collect();
+            let rows = rod.matrix(&theta);
+            let expected = matrix_by_definition(&rod, &theta);
+            let scale = expected.amax();
+            for x in 0..n + 2 {
+                for y in 0..n + 2 {
+                    assert!(
+                        (rows[x][y] - expected[(x, y)]).abs() <= 1e-13 * scale,
+                        "N = {n}, medium {medium}, [{x}][{y}]: {} vs {}",
+                        rows[x][y],
+                        expected[(x, y)]
+                    );
+                }
+            }
         }
     }
 
