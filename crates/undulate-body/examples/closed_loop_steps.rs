@@ -106,6 +106,10 @@ fn track_deviation(s: &Setup, a: &Samples, b: &Samples) -> f64 {
 }
 
 /// The Jacobian of the closed loop at `(t, y)` by central differences.
+#[allow(
+    clippy::needless_range_loop,
+    reason = "`c` indexes the state, its copy and a column"
+)]
 fn jacobian(sys: &ClosedLoop, t: f64, y: &[f64]) -> DMatrix<f64> {
     let n = y.len();
     let mut j = DMatrix::zeros(n, n);
@@ -118,8 +122,8 @@ fn jacobian(sys: &ClosedLoop, t: f64, y: &[f64]) -> DMatrix<f64> {
         yp[c] = y[c] - e;
         sys.rhs(t, &yp, &mut fm);
         yp[c] = y[c];
-        for r in 0..n {
-            j[(r, c)] = (fp[r] - fm[r]) / (2.0 * e);
+        for (r, (p, m)) in fp.iter().zip(&fm).enumerate() {
+            j[(r, c)] = (p - m) / (2.0 * e);
         }
     }
     j

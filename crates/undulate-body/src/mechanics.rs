@@ -706,8 +706,8 @@ impl PiecewiseSmooth for ClosedLoop {
         // The activation's rate jumps by 1 / tau per unit of v across the rectifier.
         let mut j = 0;
         let o = self.body_offset();
-        for k in 0..self.pairs {
-            for side in [self.ventral[k], self.dorsal[k]] {
+        for (k, (v, d)) in self.ventral.iter().zip(&self.dorsal).enumerate() {
+            for side in [v, d] {
                 if side.is_some() {
                     muscle_size[j] = 1.0 / self.tau;
                     muscle_component[j] = o + k;
@@ -961,6 +961,10 @@ mod tests {
     /// The dissipation matrix from its definition (module doc): `ds J_j^T D_j J_j` summed over
     /// the segments, with `J_j` the map from `q'` to the velocity of segment `j`'s middle, plus
     /// each segment's own rotation and the internal damping.
+    #[allow(
+        clippy::needless_range_loop,
+        reason = "segment indices index angles and columns"
+    )]
     fn matrix_by_definition(rod: &Rod, theta: &[f64]) -> DMatrix<f64> {
         let n = rod.segments;
         let ds = 1.0 / n as f64;
@@ -991,6 +995,10 @@ mod tests {
     }
 
     #[test]
+    #[allow(
+        clippy::needless_range_loop,
+        reason = "`x` and `y` index both matrices"
+    )]
     fn dissipation_matrix_follows_its_definition() {
         for (n, medium) in [(2, 1.0), (5, 0.3), (12, 1.0), (12, 0.0), (48, 1.0)] {
             let mut model = Model::paper();

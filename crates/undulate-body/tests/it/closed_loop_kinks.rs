@@ -60,13 +60,11 @@ fn muscle_rectifiers_follow_the_network_kinks_and_modes_match_the_rhs() {
         let (mut a, mut b) = (vec![0.0; dim], vec![0.0; dim]);
         sys.rhs(0.0, &y, &mut a);
         sys.rhs_mode(0.0, &y, &coef, &mut b);
-        for i in 0..dim {
+        for (i, (x, z)) in a.iter().zip(&b).enumerate() {
             assert!(
-                (a[i] - b[i]).abs() <= 1e-13 * a[i].abs().max(1.0),
-                "gain {gain}, {}: rhs {} vs mode {}",
-                sys.component_name(i),
-                a[i],
-                b[i]
+                (x - z).abs() <= 1e-13 * x.abs().max(1.0),
+                "gain {gain}, {}: rhs {x} vs mode {z}",
+                sys.component_name(i)
             );
         }
         // Another mode differs where a rectifier is flipped: the mode is not the rhs itself.
