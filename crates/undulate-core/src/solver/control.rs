@@ -8,6 +8,7 @@
 //! also share their step loop's bookkeeping ([`Stepper`]: the checks before an attempt, the
 //! verdict on its error, what an accepted or rejected step does to the time and step size).
 
+use super::kernels::{Chunk, flat};
 use super::{OdeRhs, Samples, SolveError, SolveStats, SolverSettings, TimeGrid};
 use crate::progress::Progress;
 use std::time::Instant;
@@ -235,8 +236,7 @@ pub(super) enum Verdict {
 }
 
 /// The step loop of one run as DOPRI5 and DOP853 share it: the time and step size, the
-/// controller and its memory, the step budget, the output rows and the next grid sample. Each
-/// method's loop reads
+/// controller and its memory, the step budget and the next grid sample. Each method's loop reads
 ///
 /// ```text
 /// begin (progress, budget, step floor) -> its aim (kinks) -> aim_at_end -> its attempt (stages)
@@ -245,7 +245,9 @@ pub(super) enum Verdict {
 /// ```
 ///
 /// and only the stages, the error norm, the dense output and the kink handling are its own.
-pub(super) struct Stepper {
+/// It holds only plain values and is used only by inlined methods, so that it stays in
+/// registers: the buffers, whose addresses reach out-of-line calls, are the method's own.
+pub(super) struct Stepper<'g> {
     /// Start of the current step.
     pub x: f64,
     /// The step being attempted (or proposed).
@@ -263,26 +265,20 @@ pub(super) struct Stepper {
     /// Attempts so far.
     pub nstep: usize,
     pub stats: SolveStats,
-    /// The rows written so far, and the next sample to write.
-    pub out: Vec<f64>,
+    /// The next sample to write.
     pub next: GridCursor,
-    pub grid: TimeGrid,
+    pub grid: &'g TimeGrid,
     max_steps: usize,
-    started: Instant,
 }
 
-impl Stepper {
-    /// At the grid's start with the first row `y0` written; `h` is the caller's to set (its
-    /// initial step).
+impl<'g> Stepper<'g> {
+    /// At the grid's start; `h` is the caller's to set (its initial step).
+    #[inline(always)]
     pub(super) fn new(
         control: PiController,
-        grid: &TimeGrid,
+        grid: &'g TimeGrid,
         settings: &SolverSettings,
-        y0: &[f64],
     ) -> Self {
-        let started = Instant::now();
-        let mut out = super::output_buffer(y0.len() * grid.samples);
-        out.extend_from_slice(y0);
         let x = grid.t_start;
         let hmax = if settings.max_step.is_finite() {
             settings.max_step
@@ -299,11 +295,9 @@ impl Stepper {
             last: false,
             nstep: 0,
             stats: SolveStats::default(),
-            out,
             next: GridCursor::at(grid, 1),
-            grid: *grid,
+            grid,
             max_steps: settings.max_steps,
-            started,
         }
     }
 
@@ -311,7 +305,7 @@ impl Stepper {
     /// budget or where the step no longer moves the time ([`step_floor`]).
     #[inline(always)]
     pub(super) fn begin(&self, progress: &dyn Progress) -> Result<(), SolveError> {
-        super::report(progress, self.nstep, self.x, &self.grid)?;
+        super::report(progress, self.nstep, self.x, self.grid)?;
         if self.nstep >= self.max_steps {
             return Err(SolveError::MaxSteps {
                 t: self.x,
@@ -336,17 +330,19 @@ impl Stepper {
         self.nstep += 1;
     }
 
-    /// A non-finite trial state stops the run with its time and component; a non-finite norm
-    /// from finite states (an overflow) is rejected by the controller like any large error.
+    /// A non-finite trial state `ynew` (its first `n` values, in chunks) stops the run with its
+    /// time and component; a non-finite norm from finite states (an overflow) is rejected by the
+    /// controller like any large error.
     #[inline(always)]
     pub(super) fn check_trial(
         &self,
         err: f64,
         rhs: &dyn OdeRhs,
-        ynew: &[f64],
+        ynew: &[Chunk],
+        n: usize,
     ) -> Result<(), SolveError> {
         if !err.is_finite()
-            && let Some(i) = ynew.iter().position(|v| !v.is_finite())
+            && let Some(i) = flat(ynew, n).iter().position(|v| !v.is_finite())
         {
             return Err(SolveError::NonFinite {
                 t: self.x + self.h,
@@ -359,12 +355,15 @@ impl Stepper {
     /// The controller's verdict on the attempt's error norm.
     #[inline(always)]
     pub(super) fn judge(&self, err: f64) -> Verdict {
-        let (fac11, facold_beta) = self.control.powers(err);
-        let hnew = self.control.proposal(self.h, fac11, self.facold_beta);
+        // The powers in each branch, so that a rejection computes only the one it needs.
         if err <= 1.0 {
+            let (fac11, facold_beta) = self.control.powers(err);
+            let hnew = self.control.proposal(self.h, fac11, self.facold_beta);
             Verdict::Accept { hnew, facold_beta }
         } else {
-            Verdict::Reject { fac11 }
+            Verdict::Reject {
+                fac11: self.control.powers(err).0,
+            }
         }
     }
 
@@ -424,11 +423,24 @@ impl Stepper {
         self.h = h;
     }
 
-    /// The samples of the finished run of dimension `dim`.
-    pub(super) fn finish(mut self, dim: usize) -> Result<Samples, SolveError> {
-        self.stats.wall_s = self.started.elapsed().as_secs_f64();
-        Samples::complete(&self.grid, dim, self.out, self.stats)
+    /// The samples of the finished run of dimension `dim`: its rows `out`, started at `started`.
+    #[inline(always)]
+    pub(super) fn finish(
+        mut self,
+        out: Vec<f64>,
+        started: Instant,
+        dim: usize,
+    ) -> Result<Samples, SolveError> {
+        self.stats.wall_s = started.elapsed().as_secs_f64();
+        Samples::complete(self.grid, dim, out, self.stats)
     }
+}
+
+/// The output rows of a run at the grid's start: `y0` written, room for the rest.
+pub(super) fn first_row(y0: &[f64], grid: &TimeGrid) -> Vec<f64> {
+    let mut out = super::output_buffer(y0.len() * grid.samples);
+    out.extend_from_slice(y0);
+    out
 }
 
 /// A non-finite value in an accepted state `y` at time `t` stops the run, naming its component.

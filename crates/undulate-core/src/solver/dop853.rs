@@ -15,12 +15,13 @@
 //! moves the worst deviations by up to 2x: compare variants over several tolerances, never at
 //! one. The measurements behind these choices are in `docs/perf/`.)
 
-use super::control::{PiController, Stepper, Verdict, finite, initial_step};
+use super::control::{PiController, Stepper, Verdict, finite, first_row, initial_step};
 use super::dop853_tableau::*;
 use super::kernels::{Chunk, W, combine, flat, flat_mut, sum};
 use super::kinks::Kinks;
 use super::{OdeRhs, Samples, SolveError, SolverSettings, Switching, TimeGrid};
 use crate::simd::Simd;
+use std::time::Instant;
 
 /// Buffers of one solve: stages `k[1..=16]`, the state, the trial state, the dense-output
 /// coefficients, all in zero-padded chunks.
@@ -108,28 +109,30 @@ pub(super) unsafe fn solve<V: Simd>(
     // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
     // unsafe calls below require.
     unsafe {
-        let mut run = Run::start(rhs, y0, grid, settings);
+        let started = Instant::now();
+        let mut st = Stepper::new(PiController::DOP853, grid, settings);
+        let mut run = Run::start(rhs, y0, settings, &mut st);
         loop {
-            run.st.begin(progress)?;
-            run.aim::<V>();
-            run.attempt::<V>();
-            let err = run.error_norm::<V>();
-            run.st.check_trial(err, rhs, flat(&run.w.ynew, run.n))?;
-            match run.st.judge(err) {
+            st.begin(progress)?;
+            run.aim::<V>(&mut st);
+            run.attempt::<V>(&mut st);
+            let err = run.error_norm::<V>(&st);
+            st.check_trial(err, rhs, &run.w.ynew, run.n)?;
+            match st.judge(err) {
                 Verdict::Accept { hnew, facold_beta } => {
-                    if run.accept::<V>(hnew, facold_beta)? {
+                    if run.accept::<V>(&mut st, hnew, facold_beta)? {
                         break;
                     }
                 }
-                Verdict::Reject { fac11 } => run.reject(fac11),
+                Verdict::Reject { fac11 } => run.reject(&mut st, fac11),
             }
         }
-        run.st.finish(run.n)
+        st.finish(run.out, started, run.n)
     }
 }
 
-/// One DOP853 run between the phases of its step loop: the shared bookkeeping ([`Stepper`]),
-/// the buffers and the kink landings.
+/// One DOP853 run between the phases of its step loop: the buffers, the output rows and the
+/// kink landings (the shared bookkeeping, [`Stepper`], is handed to each phase).
 struct Run<'a> {
     rhs: &'a dyn OdeRhs,
     sw: Switching<'a>,
@@ -137,15 +140,16 @@ struct Run<'a> {
     rtol: f64,
     atol: f64,
     w: Work,
-    st: Stepper,
+    out: Vec<f64>,
     kinks: Kinks,
 }
 
 impl<'a> Run<'a> {
-    /// Start step: `k1 = f(y0)` and Hairer's initial step.
-    fn start(rhs: &'a dyn OdeRhs, y0: &[f64], grid: &TimeGrid, settings: &SolverSettings) -> Self {
+    /// Start step: the first row, `k1 = f(y0)` and Hairer's initial step.
+    #[inline(always)]
+    fn start(rhs: &'a dyn OdeRhs, y0: &[f64], settings: &SolverSettings, st: &mut Stepper) -> Self {
         let n = rhs.dim();
-        let mut st = Stepper::new(PiController::DOP853, grid, settings, y0);
+        let out = first_row(y0, st.grid);
         let mut w = Work::new(n);
         flat_mut(&mut w.y, n).copy_from_slice(y0);
         rhs.rhs(st.x, flat(&w.y, n), flat_mut(&mut w.k[1], n));
@@ -175,7 +179,7 @@ impl<'a> Run<'a> {
             rtol: settings.rtol,
             atol: settings.atol,
             w,
-            st,
+            out,
             kinks,
         }
     }
@@ -184,10 +188,9 @@ impl<'a> Run<'a> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn aim<V: Simd>(&mut self) {
+    unsafe fn aim<V: Simd>(&mut self, st: &mut Stepper) {
         // SAFETY: this function's contract.
         unsafe {
-            let st = &mut self.st;
             st.h = self
                 .kinks
                 .predict::<V>(self.sw, flat(&self.w.k[1], self.n), st.x, st.h);
@@ -200,10 +203,10 @@ impl<'a> Run<'a> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn attempt<V: Simd>(&mut self) {
+    unsafe fn attempt<V: Simd>(&mut self, st: &mut Stepper) {
         // SAFETY: this function's contract.
         unsafe {
-            let (rhs, n, x, h) = (self.rhs, self.n, self.st.x, self.st.h);
+            let (rhs, n, x, h) = (self.rhs, self.n, st.x, st.h);
             let k = &mut self.w.k;
             let (y, yt) = (&self.w.y, &mut self.w.ytmp);
             stage!(rhs, n, x, h, k, yt, y; 2, C2, [(A2_1, 1)]);
@@ -276,7 +279,7 @@ impl<'a> Run<'a> {
                     (A12_11, 11)
                 ]
             );
-            self.st.stats.rhs_evaluations += 11;
+            st.stats.rhs_evaluations += 11;
             let (lo, hi) = k.split_at_mut(13);
             sum::<V, 8>(
                 &mut hi[0],
@@ -298,10 +301,10 @@ impl<'a> Run<'a> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn error_norm<V: Simd>(&mut self) -> f64 {
+    unsafe fn error_norm<V: Simd>(&mut self, st: &Stepper) -> f64 {
         // SAFETY: this function's contract.
         unsafe {
-            let (n, h, rtol, atol) = (self.n, self.st.h, self.rtol, self.atol);
+            let (n, h, rtol, atol) = (self.n, st.h, self.rtol, self.atol);
             let (k, y, ynew) = (&self.w.k, &self.w.y, &mut self.w.ynew);
             // Per-lane partial sums of the two error norms, added up in a fixed order at the end:
             // the same bits on every instruction-set path.
@@ -362,27 +365,31 @@ impl<'a> Run<'a> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn accept<V: Simd>(&mut self, hnew: f64, facold_beta: f64) -> Result<bool, SolveError> {
+    unsafe fn accept<V: Simd>(
+        &mut self,
+        st: &mut Stepper,
+        hnew: f64,
+        facold_beta: f64,
+    ) -> Result<bool, SolveError> {
         // SAFETY: this function's contract.
         unsafe {
             let n = self.n;
-            self.st.accepted(facold_beta);
-            let xph = self.st.x + self.st.h;
+            st.accepted(facold_beta);
+            let xph = st.x + st.h;
             let w = &mut self.w;
             self.rhs
                 .rhs(xph, flat(&w.ynew, n), flat_mut(&mut w.k[13], n));
-            self.st.stats.rhs_evaluations += 1;
+            st.stats.rhs_evaluations += 1;
             finite(self.rhs, xph, flat(&w.ynew, n))?;
-            if self.st.next.time < xph {
-                self.dense_coefficients::<V>();
+            if st.next.time < xph {
+                self.dense_coefficients::<V>(st);
             }
-            self.sample::<V>(xph);
+            self.sample::<V>(st, xph);
             // FSAL: f(x + h, y_new) is the next step's k1, and y_new its start. Both move by
             // swapping buffers (what is left in k13 and ynew is overwritten before it is read).
             let w = &mut self.w;
             w.k.swap(1, 13);
             std::mem::swap(&mut w.y, &mut w.ynew);
-            let st = &mut self.st;
             st.x = xph;
             let mut hnew = st.capped(hnew);
             // After a kink the controller starts again from the landing step's own estimate:
@@ -401,13 +408,13 @@ impl<'a> Run<'a> {
     /// Reject: the controller's smaller step, or, for a step rejected across a kink, the step
     /// that ends on it.
     #[inline(always)]
-    fn reject(&mut self, fac11: f64) {
-        let h = self.st.h;
-        let mut hnew = self.st.rejected(fac11);
+    fn reject(&mut self, st: &mut Stepper, fac11: f64) {
+        let h = st.h;
+        let mut hnew = st.rejected(fac11);
         if let Some(landing) = self.kinks.rejected(self.sw, flat(&self.w.ynew, self.n), h) {
             hnew = landing;
         }
-        self.st.retry(hnew);
+        st.retry(hnew);
     }
 
     /// The coefficients of the 7th-order dense output of the accepted step (Hairer's `cont`),
@@ -415,10 +422,10 @@ impl<'a> Run<'a> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn dense_coefficients<V: Simd>(&mut self) {
+    unsafe fn dense_coefficients<V: Simd>(&mut self, st: &mut Stepper) {
         // SAFETY: this function's contract.
         unsafe {
-            let (rhs, n, x, h) = (self.rhs, self.n, self.st.x, self.st.h);
+            let (rhs, n, x, h) = (self.rhs, self.n, st.x, st.h);
             let w = &mut self.w;
             let k = &mut w.k;
             let (y, ynew, yt) = (&w.y, &w.ynew, &mut w.ytmp);
@@ -505,7 +512,7 @@ impl<'a> Run<'a> {
                     (A16_15, 15)
                 ]
             );
-            self.st.stats.rhs_evaluations += 3;
+            st.stats.rhs_evaluations += 3;
             let c = y.len();
             let (k13, k14, k15, k16) = (&k[13][..c], &k[14][..c], &k[15][..c], &k[16][..c]);
             let [_, _, _, _, c4, c5, c6, c7] = &mut w.cont;
@@ -539,19 +546,19 @@ impl<'a> Run<'a> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn sample<V: Simd>(&mut self, xph: f64) {
+    unsafe fn sample<V: Simd>(&mut self, st: &mut Stepper, xph: f64) {
         // SAFETY: this function's contract.
         unsafe {
-            let (n, st, w) = (self.n, &mut self.st, &mut self.w);
+            let (n, w) = (self.n, &mut self.w);
             while st.next.time <= xph {
                 let t = st.next.time;
                 if t == xph {
-                    st.out.extend_from_slice(flat(&w.ynew, n));
+                    self.out.extend_from_slice(flat(&w.ynew, n));
                 } else {
                     dense::<V>(&w.cont, (t - st.x) / st.h, &mut w.sample);
-                    st.out.extend_from_slice(flat(&w.sample, n));
+                    self.out.extend_from_slice(flat(&w.sample, n));
                 }
-                st.next.advance(&st.grid);
+                st.next.advance(st.grid);
             }
         }
     }

@@ -45,12 +45,13 @@
 //! only through the prediction.
 
 use super::cascade::StepRecord;
-use super::control::{PiController, Stepper, Verdict, initial_step};
+use super::control::{PiController, Stepper, Verdict, first_row, initial_step};
 use super::dopri5_tableau::*;
 use super::kernels::{Chunk, W, combine, dopri5_dense, dopri5_error_sum, flat, flat_mut};
 use super::kinks::{KINK_THETA_MIN, Kinks};
 use super::{OdeRhs, Samples, SolveError, SolverSettings, Switching, TimeGrid};
 use crate::simd::{Lane, Simd};
+use std::time::Instant;
 
 /// The largest error allowed for switching a mode early or late, as a fraction of the kinked
 /// component's error scale `atol + rtol |y|`.
@@ -398,31 +399,51 @@ pub(super) unsafe fn solve_recording<V: Simd>(
     // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
     // unsafe calls below require.
     unsafe {
-        let mut run = Run::start(rhs, y0, grid, settings, record);
+        let started = Instant::now();
+        let mut st = Stepper::new(PiController::DOPRI5, grid, settings);
+        let sw = Switching::of(rhs);
+        let mut held = Held {
+            modes: Modes::new(sw, y0),
+            kinks: Kinks::new(sw, y0).aiming_past(LANDING_OVERSHOOT),
+            out: first_row(y0, grid),
+        };
+        let mut run = Run::start(rhs, y0, settings, &mut held, record, &mut st);
         loop {
-            run.st.begin(progress)?;
-            run.start_step::<V>();
+            st.begin(progress)?;
+            run.start_step::<V>(&mut st);
             // A step redone to end on a kink keeps its end, even close to `t_end`: stretched to
             // `t_end` it would cross the kink again and be redone forever.
-            run.st.aim_at_end(run.redo_next.is_none());
-            run.attempt::<V>();
-            let err = run.error_norm::<V>();
-            run.st.check_trial(err, rhs, flat(&run.ynew, run.n))?;
-            match run.st.judge(err) {
+            st.aim_at_end(run.redo_next.is_none());
+            run.attempt::<V>(&mut st);
+            let err = run.error_norm::<V>(&st);
+            st.check_trial(err, rhs, &run.ynew, run.n)?;
+            match st.judge(err) {
                 Verdict::Accept { hnew, facold_beta } => {
-                    if run.keeps::<V>(hnew) && run.accept::<V>(hnew, facold_beta) {
+                    if run.keeps::<V>(&mut st, hnew) && run.accept::<V>(&mut st, hnew, facold_beta)
+                    {
                         break;
                     }
                 }
-                Verdict::Reject { fac11 } => run.reject(fac11),
+                Verdict::Reject { fac11 } => run.reject(&mut st, fac11),
             }
         }
-        run.st.finish(run.n)
+        let n = run.n;
+        st.finish(held.out, started, n)
     }
 }
 
-/// One DOPRI5 run between the phases of its step loop: the shared bookkeeping ([`Stepper`]),
-/// the buffers, the modes and the kink landings.
+/// The parts of a DOPRI5 run whose addresses out-of-line calls take (the modes, the kink
+/// landings, the output rows), held apart from [`Run`], which only borrows them: so that `Run`'s
+/// own values (the buffers' pointers, the step's flags) can stay in registers.
+struct Held {
+    modes: Option<Modes>,
+    kinks: Kinks,
+    out: Vec<f64>,
+}
+
+/// One DOPRI5 run between the phases of its step loop: the buffers, the step's flags, and the
+/// modes, kink landings and output rows it borrows from [`Held`] (the shared bookkeeping,
+/// [`Stepper`], is handed to each phase).
 struct Run<'a, 'r> {
     rhs: &'a dyn OdeRhs,
     sw: Switching<'a>,
@@ -440,9 +461,9 @@ struct Run<'a, 'r> {
     tail: Lane,
     /// 1 on padding, added to the error scale so that padding adds exactly 0 to the norm.
     pad: Vec<Chunk>,
-    modes: Option<Modes>,
-    kinks: Kinks,
-    st: Stepper,
+    modes: &'r mut Option<Modes>,
+    kinks: &'r mut Kinks,
+    out: &'r mut Vec<f64>,
     record: Option<&'r mut StepRecord>,
     /// Whether this step's start has been looked at (modes switched there, kink predicted).
     started: bool,
@@ -455,18 +476,20 @@ struct Run<'a, 'r> {
 }
 
 impl<'a, 'r> Run<'a, 'r> {
-    /// Start step: the modes at `y0`, `k1 = f(y0)` in its mode and Hairer's initial step.
+    /// Start step: `k1 = f(y0)` in the mode at `y0`, and Hairer's initial step.
+    #[inline(always)]
     fn start(
         rhs: &'a dyn OdeRhs,
         y0: &[f64],
-        grid: &TimeGrid,
         settings: &SolverSettings,
+        held: &'r mut Held,
         record: Option<&'r mut StepRecord>,
+        st: &mut Stepper,
     ) -> Self {
         let n = rhs.dim();
         let c = n.div_ceil(W);
         let zeros = || vec![Chunk::default(); c];
-        let mut st = Stepper::new(PiController::DOPRI5, grid, settings, y0);
+        let Held { modes, kinks, out } = held;
         let mut k: [Vec<Chunk>; 8] = std::array::from_fn(|_| zeros());
         let (mut y, mut yt, ynew) = (zeros(), zeros(), zeros());
         let mut pad = zeros();
@@ -475,8 +498,7 @@ impl<'a, 'r> Run<'a, 'r> {
         }
         flat_mut(&mut y, n).copy_from_slice(y0);
         let sw = Switching::of(rhs);
-        let modes = Modes::new(sw, y0);
-        eval(rhs, sw, &modes, st.x, flat(&y, n), flat_mut(&mut k[1], n));
+        eval(rhs, sw, modes, st.x, flat(&y, n), flat_mut(&mut k[1], n));
         st.stats.rhs_evaluations += 1;
         st.h = {
             let [_, k1, k2, ..] = &mut k;
@@ -494,7 +516,6 @@ impl<'a, 'r> Run<'a, 'r> {
             st.stats.rhs_evaluations += 1;
             h
         };
-        let kinks = Kinks::new(sw, flat(&y, n)).aiming_past(LANDING_OVERSHOOT);
         Run {
             rhs,
             sw,
@@ -510,7 +531,7 @@ impl<'a, 'r> Run<'a, 'r> {
             pad,
             modes,
             kinks,
-            st,
+            out,
             record,
             started: false,
             uncut: None,
@@ -524,14 +545,14 @@ impl<'a, 'r> Run<'a, 'r> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn start_step<V: Simd>(&mut self) {
+    unsafe fn start_step<V: Simd>(&mut self, st: &mut Stepper) {
         // SAFETY: this function's contract.
         unsafe {
             if self.started {
                 return;
             }
             self.started = true;
-            let (sw, n, st, k) = (self.sw, self.n, &mut self.st, &mut self.k);
+            let (sw, n, k) = (self.sw, self.n, &mut self.k);
             if let Some(m) = self.modes.as_mut() {
                 if m.switch_at_start::<V>(sw, &self.y, flat(&k[1], n), self.atol, self.rtol) {
                     sw.rhs_mode(st.x, flat(&self.y, n), &m.coef, flat_mut(&mut k[1], n));
@@ -555,10 +576,10 @@ impl<'a, 'r> Run<'a, 'r> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn attempt<V: Simd>(&mut self) {
+    unsafe fn attempt<V: Simd>(&mut self, st: &mut Stepper) {
         // SAFETY: this function's contract.
         unsafe {
-            let (rhs, sw, n, x, h) = (self.rhs, self.sw, self.n, self.st.x, self.st.h);
+            let (rhs, sw, n, x, h) = (self.rhs, self.sw, self.n, st.x, st.h);
             let (y, yt, ynew) = (&self.y, &mut self.yt, &mut self.ynew);
             {
                 let [_, k1, k2, k3, k4, k5, k6, _] = &mut self.k;
@@ -611,7 +632,7 @@ impl<'a, 'r> Run<'a, 'r> {
                 let [_, _, _, _, _, _, _, k7] = &mut self.k;
                 eval(rhs, sw, &self.modes, x + h, flat(ynew, n), flat_mut(k7, n));
             }
-            self.st.stats.rhs_evaluations += 6;
+            st.stats.rhs_evaluations += 6;
         }
     }
 
@@ -619,14 +640,14 @@ impl<'a, 'r> Run<'a, 'r> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn error_norm<V: Simd>(&self) -> f64 {
+    unsafe fn error_norm<V: Simd>(&self, st: &Stepper) -> f64 {
         // SAFETY: this function's contract.
         unsafe {
             let mut err_l = [0.0; W];
             {
                 let [_, k1, _, k3, k4, k5, k6, k7] = &self.k;
                 let ks = [&k1[..], &k3[..], &k4[..], &k5[..], &k6[..], &k7[..]];
-                let h = V::splat(self.st.h);
+                let h = V::splat(st.h);
                 dopri5_error_sum(
                     h,
                     &self.y,
@@ -648,13 +669,13 @@ impl<'a, 'r> Run<'a, 'r> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn keeps<V: Simd>(&mut self, hnew: f64) -> bool {
+    unsafe fn keeps<V: Simd>(&mut self, st: &mut Stepper, hnew: f64) -> bool {
         // SAFETY: this function's contract.
         unsafe {
             let Some(m) = self.modes.as_mut() else {
                 return true;
             };
-            let (sw, n, st) = (self.sw, self.n, &mut self.st);
+            let (sw, n) = (self.sw, self.n);
             let ynew = flat(&self.ynew, n);
             match m.crossings::<V>(sw, n, ynew, &self.k, st.h, self.atol, self.rtol) {
                 Crossings::Keep => true,
@@ -690,28 +711,21 @@ impl<'a, 'r> Run<'a, 'r> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn accept<V: Simd>(&mut self, hnew: f64, facold_beta: f64) -> bool {
+    unsafe fn accept<V: Simd>(&mut self, st: &mut Stepper, hnew: f64, facold_beta: f64) -> bool {
         // SAFETY: this function's contract.
         unsafe {
             let n = self.n;
             self.switches_at_start = 0;
-            self.st.accepted(facold_beta);
-            let xph = self.st.x + self.st.h;
-            self.sample::<V>(xph);
+            st.accepted(facold_beta);
+            let xph = st.x + st.h;
+            self.sample::<V>(st, xph);
             if let Some(r) = self.record.as_deref_mut() {
                 let [_, k1, _, k3, k4, k5, k6, k7] = &self.k;
                 let ks = [k1, k3, k4, k5, k6, k7].map(|k| flat(k, n));
-                r.push(
-                    self.st.x,
-                    self.st.h,
-                    flat(&self.y, n),
-                    flat(&self.ynew, n),
-                    ks,
-                );
+                r.push(st.x, st.h, flat(&self.y, n), flat(&self.ynew, n), ks);
             }
             self.k.swap(1, 7);
             std::mem::swap(&mut self.y, &mut self.ynew);
-            let st = &mut self.st;
             st.x = xph;
             let mut hnew = st.capped(hnew);
             if let Some(m) = self.modes.as_mut() {
@@ -744,12 +758,12 @@ impl<'a, 'r> Run<'a, 'r> {
 
     /// Reject: the controller's smaller step, from the same start.
     #[inline(always)]
-    fn reject(&mut self, fac11: f64) {
-        let hnew = self.st.rejected(fac11);
+    fn reject(&mut self, st: &mut Stepper, fac11: f64) {
+        let hnew = st.rejected(fac11);
         self.redo_next = None;
         // A cut step that failed the error test is no reason to resume the size it was cut from.
         self.uncut = None;
-        self.st.retry(hnew);
+        st.retry(hnew);
     }
 
     /// Sample: the grid times inside `(x, xph]` of the accepted step, from Hairer's 4th-order
@@ -759,15 +773,15 @@ impl<'a, 'r> Run<'a, 'r> {
     /// # Safety
     /// The CPU must run `V`'s instructions (see [`Simd`]).
     #[inline(always)]
-    unsafe fn sample<V: Simd>(&mut self, xph: f64) {
+    unsafe fn sample<V: Simd>(&mut self, st: &mut Stepper, xph: f64) {
         // SAFETY: this function's contract.
         unsafe {
-            let (n, c, st) = (self.n, self.c, &mut self.st);
+            let (n, c) = (self.n, self.c);
             let (x, h) = (st.x, st.h);
             while st.next.time <= xph {
                 let t = st.next.time;
                 if t == xph {
-                    st.out.extend_from_slice(flat(&self.ynew, n));
+                    self.out.extend_from_slice(flat(&self.ynew, n));
                 } else {
                     let (cy, wl) = dense_weights((t - x) / h, h);
                     // No `array::map` (an out-of-line call: see `dopri5_error_sum`).
@@ -786,7 +800,7 @@ impl<'a, 'r> Run<'a, 'r> {
                     let (y, ynew) = (&self.y[..c], &self.ynew[..c]);
                     // Stored straight into the output's next row (no staging copy): whole
                     // chunks directly, a partial last chunk through `tail`.
-                    let out = &mut st.out;
+                    let out = &mut *self.out;
                     out.reserve(n);
                     let row = out.len();
                     let dst = out.spare_capacity_mut().as_mut_ptr().cast::<f64>();
@@ -806,7 +820,7 @@ impl<'a, 'r> Run<'a, 'r> {
                     // SAFETY: all n values of the row were written above.
                     out.set_len(row + n);
                 }
-                st.next.advance(&st.grid);
+                st.next.advance(st.grid);
             }
         }
     }
