@@ -5,7 +5,7 @@
 //! components (one run in padded `[f64; 8]` chunks for `super::dopri5` and `super::dop853`,
 //! eight runs in lanes for [`super::ensemble`]); what follows from the error norm, and which grid
 //! times a step covers, is decided here, the same way for all of them. The two single-run methods
-//! also share their step loop's bookkeeping ([`Stepper`]: the checks before an attempt, the
+//! also share their step loop's bookkeeping (`Stepper`: the checks before an attempt, the
 //! verdict on its error, what an accepted or rejected step does to the time and step size).
 
 use super::kernels::{Chunk, flat};
