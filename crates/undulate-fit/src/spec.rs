@@ -336,7 +336,8 @@ impl FitSpec {
                 _ => p,
             }
         };
-        let model = SpecModel::read(raw.model.as_deref(), dir).map_err(err)?;
+        let model = SpecModel::read(raw.model.as_deref(), dir)
+            .map_err(|v| SpecError::violation(origin, v))?;
         let model_with = |sets: &[String]| -> Result<Model, String> { model.with(&raw.set, sets) };
         let base = model_with(&[]).map_err(err)?;
         let conditions = check_conditions(&raw, &model, circuit_given(&raw)).map_err(err)?;

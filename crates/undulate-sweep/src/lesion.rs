@@ -170,22 +170,26 @@ impl Lesion {
 
     /// Applies the lesion to a copy of `net`. Errors name the lesion and the missing neuron, pair
     /// or edge.
-    pub fn apply(&self, net: &Network) -> Result<Lesioned, String> {
+    pub fn apply(&self, net: &Network) -> Result<Lesioned, LesionError> {
         let mut out = net.clone();
         let mut at_rest = Vec::new();
-        let who = |name: &str| -> Result<usize, String> {
-            net.index_of(name)
-                .ok_or_else(|| format!("lesion {:?}: no neuron {name:?} in the network", self.name))
+        let lesion = || self.name.clone();
+        let who = |name: &str| -> Result<usize, LesionError> {
+            net.index_of(name).ok_or_else(|| LesionError::NoNeuron {
+                lesion: lesion(),
+                neuron: name.to_string(),
+            })
         };
         for op in &self.ops {
             match op {
                 Op::RemoveEdge { from, to } | Op::ScaleEdge { from, to, .. } => {
                     let (f, t) = (who(from)?, who(to)?);
                     if !out.edges.iter().any(|e| e.from == f && e.to == t) {
-                        return Err(format!(
-                            "lesion {:?}: no coupling {from} -> {to} to change",
-                            self.name
-                        ));
+                        return Err(LesionError::NoCoupling {
+                            lesion: lesion(),
+                            from: from.clone(),
+                            to: to.clone(),
+                        });
                     }
                     match op {
                         Op::RemoveEdge { .. } => out.edges.retain(|e| !(e.from == f && e.to == t)),
@@ -199,11 +203,11 @@ impl Lesion {
                 }
                 Op::ScaleGapBelow { pair, factor } => {
                     if *pair >= net.pairs() {
-                        return Err(format!(
-                            "lesion {:?}: pair {pair} does not exist (the network has pairs 0..{})",
-                            self.name,
-                            net.pairs().saturating_sub(1)
-                        ));
+                        return Err(LesionError::NoPair {
+                            lesion: lesion(),
+                            pair: *pair,
+                            pairs: Some(net.pairs()),
+                        });
                     }
                     let below = |e: &undulate_core::network::Edge| {
                         e.role == EdgeRole::GapJunction
@@ -231,10 +235,11 @@ impl Lesion {
                         found = true;
                     }
                     if !found {
-                        return Err(format!(
-                            "lesion {:?}: pair {pair} does not exist",
-                            self.name
-                        ));
+                        return Err(LesionError::NoPair {
+                            lesion: lesion(),
+                            pair: *pair,
+                            pairs: None,
+                        });
                     }
                 }
             }
@@ -244,6 +249,39 @@ impl Lesion {
             at_rest,
         })
     }
+}
+
+/// Why a lesion does not fit a network: it names a neuron, coupling or pair the network lacks.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum LesionError {
+    /// A neuron the network does not have.
+    #[error("lesion {lesion:?}: no neuron {neuron:?} in the network")]
+    NoNeuron {
+        /// The lesion's name.
+        lesion: String,
+        /// The neuron it names.
+        neuron: String,
+    },
+    /// A coupling the network does not have.
+    #[error("lesion {lesion:?}: no coupling {from} -> {to} to change")]
+    NoCoupling {
+        /// The lesion's name.
+        lesion: String,
+        /// The coupling's source.
+        from: String,
+        /// Its target.
+        to: String,
+    },
+    /// A pair the network does not have.
+    #[error("lesion {lesion:?}: pair {pair} does not exist{}", pairs.map(|n| format!(" (the network has pairs 0..{})", n.saturating_sub(1))).unwrap_or_default())]
+    NoPair {
+        /// The lesion's name.
+        lesion: String,
+        /// The pair it names.
+        pair: usize,
+        /// The network's pairs, where the message states them.
+        pairs: Option<usize>,
+    },
 }
 
 fn out_pair(net: &Network, i: usize) -> Option<usize> {
@@ -383,12 +421,14 @@ mod tests {
         let e = Lesion::from_toml("name = \"x\"\nsilence = [\"V99\"]\n")
             .unwrap()
             .apply(&base)
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "lesion \"x\": no neuron \"V99\" in the network");
         let e = Lesion::from_toml("name = \"x\"\nremove_edge = [{ from = \"V2\", to = \"V5\" }]\n")
             .unwrap()
             .apply(&base)
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "lesion \"x\": no coupling V2 -> V5 to change");
         let e = Lesion::from_toml("name = \"x\"\nsilense = [\"V2\"]\n")
             .unwrap_err()

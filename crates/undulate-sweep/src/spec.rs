@@ -418,7 +418,7 @@ impl Spec {
                 .unwrap_or(toml::Value::Boolean(false))
         };
         let model = SpecModel::read(file.model.as_ref().map(|s| s.0.as_str()), dir)
-            .map_err(|e| cx.err(e))?;
+            .map_err(|v| SpecError::violation(origin, v))?;
         let seed = file.seed.map_or(0, |x| x.0);
         let batch = file.batch.map_or(256, |x| x.0);
         if batch == 0 {
@@ -703,7 +703,7 @@ impl Spec {
         }
         let net = undulate_core::Network::from_model(&base).map_err(|v| cx.err(v.to_string()))?;
         for l in &self.lesions {
-            l.apply(&net).map_err(|e| cx.err(e))?;
+            l.apply(&net).map_err(|e| cx.err(e.to_string()))?;
         }
         for n in &self.noise.neurons {
             if net.index_of(n).is_none() {

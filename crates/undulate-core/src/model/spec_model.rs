@@ -3,7 +3,7 @@
 //! fixed overrides and the run's own. Sweeps (`undulate-sweep`) and fits (`undulate-fit`) share it,
 //! so the two kinds of spec name, read and override their model the same way.
 
-use super::Model;
+use super::{Model, Violation};
 use std::path::{Path, PathBuf};
 
 /// How outputs and errors name the embedded default model.
@@ -29,9 +29,9 @@ pub struct SpecModel {
 
 impl SpecModel {
     /// Reads the model a spec names: `name` as written in the spec (relative to `dir`, the spec's
-    /// folder, when it has one), or the embedded default for `None`. The error is the one line a
-    /// spec reports: ``model = "PATH": cannot read it: REASON``.
-    pub fn read(name: Option<&str>, dir: Option<&Path>) -> Result<SpecModel, String> {
+    /// folder, when it has one), or the embedded default for `None`. The error is the spec's
+    /// key at fault: ``model = "PATH": cannot read it: REASON``.
+    pub fn read(name: Option<&str>, dir: Option<&Path>) -> Result<SpecModel, Violation> {
         let Some(name) = name else {
             return Ok(SpecModel::default());
         };
@@ -45,10 +45,11 @@ impl SpecModel {
                 super::ModelError::Io { source, .. } => source.to_string(),
                 other => other.to_string(),
             };
-            format!(
-                "model = {:?}: cannot read it: {why}",
-                path.display().to_string()
-            )
+            Violation {
+                key: "model".into(),
+                value: format!("{:?}", path.display().to_string()),
+                reason: format!("cannot read it: {why}"),
+            }
         })?;
         Ok(SpecModel {
             path: Some(path),

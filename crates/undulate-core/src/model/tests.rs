@@ -568,3 +568,52 @@ fn the_wall_time_budget_is_left_out_of_the_toml_at_its_default_and_bounds_every_
         );
     }
 }
+
+#[test]
+fn every_key_of_a_model_has_a_value_and_arrays_are_read_by_index() {
+    let m = load("", &["initial.V0=[0.5, -0.25]"]).unwrap();
+    let keys = m.keys();
+    assert_eq!(keys.first().map(String::as_str), Some("simulation.t_start"));
+    for k in ["coupling.gap", "neurons.head.alpha", "initial.V0"] {
+        assert!(keys.iter().any(|x| x == k), "{k} missing from {keys:?}");
+    }
+    for k in &keys {
+        assert!(m.get(k).is_some(), "{k} has no value");
+        // A leaf is no table, or an empty one.
+        assert!(
+            !matches!(m.get(k), Some(toml::Value::Table(t)) if !t.is_empty()),
+            "{k}"
+        );
+    }
+    assert_eq!(m.get("initial.V0.1"), Some(toml::Value::Float(-0.25)));
+    assert_eq!(
+        m.get("neurons.head"),
+        m.to_table()["neurons"].get("head").cloned()
+    );
+    for missing in [
+        "coupling.gpa",
+        "coupling..gap",
+        "initial.V0.2",
+        "coupling.gap.x",
+        "",
+    ] {
+        assert_eq!(m.get(missing), None, "{missing}");
+    }
+}
+
+#[test]
+fn a_section_reports_its_own_violation_with_its_key() {
+    // Each section validates itself; the model's validate reports the first in file order.
+    let e = err("[simulation]\nsamples = 1\n[muscles]\nsigma = -1.0\n", &[]);
+    assert_eq!(e, "m.toml:2: simulation.samples = 1: must be at least 2");
+    let e = err("[muscles]\nsigma = -1.0\n[body]\nlength = -1.0\n", &[]);
+    assert_eq!(
+        e,
+        "m.toml:2: muscles.sigma = -1.0: must be a positive finite number of time units"
+    );
+    let e = err("[proprioception]\ngain = 1.0\n", &[]);
+    assert!(
+        e.starts_with("m.toml:2: proprioception.gain = 1.0: needs body.mechanics"),
+        "{e}"
+    );
+}
