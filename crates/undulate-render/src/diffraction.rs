@@ -268,15 +268,7 @@ pub fn render_diffraction(
     let body_err = |what: &'static str| move |source| RenderError::Body { what, source };
     let length = model.body.length;
     let t = &run.trajectory.t;
-    let (t0, t1) = (t[0], t[t.len() - 1]);
-    let to = opts.to.unwrap_or(t1);
-    let from = opts.from.unwrap_or((to - 200.0).max(t0));
-    let frames = frame_indices(t, from, to, opts.frame_step);
-    if frames.is_empty() {
-        return Err(RenderError::Input(format!(
-            "--from {from} --to {to}: no samples of the run (t = {t0} .. {t1}) in that span"
-        )));
-    }
+    let frames = frame_span(opts, t)?;
     // The body that moved (for an elastic body, its own postures in the world's orientation;
     // a pattern's intensity does not depend on where the body is).
     let sk = sim.skeletons(model, &frames).map_err(body_err("posture"))?;
@@ -359,7 +351,57 @@ pub fn render_diffraction(
         }
     }
     let p = provenance;
-    write_atomic(&dir.join("detectors.csv"), |w| {
+    write_detectors_csv(&dir.join("detectors.csv"), p, &detectors, t, &frames, &rows)?;
+    let record = DiffractionRecord {
+        provenance: p,
+        grid: n,
+        field_body_lengths: opts.field,
+        pixel_body_lengths: opts.field / n as f64,
+        frequency_step_cycles_per_body_length: 1.0 / opts.field,
+        body_width: model.body.width,
+        frames: sk.len(),
+        frame_step: opts.frame_step,
+        detectors: detectors.iter().map(|&(a, b)| [a, b]).collect(),
+        frames_touching_edge: touching,
+        outputs: outputs.clone(),
+    };
+    let descriptor = "diffraction.json";
+    write_json(&dir.join(descriptor), &record)?;
+    Ok(DiffractionSummary {
+        outputs,
+        descriptor,
+        frames: sk.len(),
+        frames_touching_edge: touching,
+        notes,
+    })
+}
+
+/// The frames of `t` that `opts` asks for: every `frame_step` from `from` (default: 200 before
+/// `to`, or the run's start) to `to` (default: the run's end); none is an error.
+fn frame_span(opts: &DiffractionOptions, t: &[f64]) -> Result<Vec<usize>, RenderError> {
+    let (t0, t1) = (t[0], t[t.len() - 1]);
+    let to = opts.to.unwrap_or(t1);
+    let from = opts.from.unwrap_or((to - 200.0).max(t0));
+    let frames = frame_indices(t, from, to, opts.frame_step);
+    if frames.is_empty() {
+        return Err(RenderError::Input(format!(
+            "--from {from} --to {to}: no samples of the run (t = {t0} .. {t1}) in that span"
+        )));
+    }
+    Ok(frames)
+}
+
+/// Writes `detectors.csv` at `path`: a provenance comment, then one row per frame (time, frame
+/// number, the intensity at each detector relative to the centre).
+fn write_detectors_csv(
+    path: &Path,
+    p: &Provenance,
+    detectors: &[(i64, i64)],
+    t: &[f64],
+    frames: &[usize],
+    rows: &[Vec<f64>],
+) -> Result<(), RenderError> {
+    write_atomic(path, |w| {
         writeln!(
             w,
             "# {} {} model {} overrides [{}] fingerprint {}; intensity relative to the centre (zero frequency)",
@@ -384,26 +426,5 @@ pub fn render_diffraction(
         }
         Ok(())
     })?;
-    let record = DiffractionRecord {
-        provenance: p,
-        grid: n,
-        field_body_lengths: opts.field,
-        pixel_body_lengths: opts.field / n as f64,
-        frequency_step_cycles_per_body_length: 1.0 / opts.field,
-        body_width: model.body.width,
-        frames: sk.len(),
-        frame_step: opts.frame_step,
-        detectors: detectors.iter().map(|&(a, b)| [a, b]).collect(),
-        frames_touching_edge: touching,
-        outputs: outputs.clone(),
-    };
-    let descriptor = "diffraction.json";
-    write_json(&dir.join(descriptor), &record)?;
-    Ok(DiffractionSummary {
-        outputs,
-        descriptor,
-        frames: sk.len(),
-        frames_touching_edge: touching,
-        notes,
-    })
+    Ok(())
 }

@@ -55,6 +55,7 @@ fn clipped_runs(vs: &[f64], w: impl Fn(f64) -> f64, lo: f64, hi: f64) -> Vec<Vec
     runs
 }
 
+/// Draws the figure: the phase plane, and its legend beside it.
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     p: &PhasePlane,
@@ -72,8 +73,39 @@ fn draw<DB: DrawingBackend>(
         )
         .map_err(&e)?;
     let (plot, legend) = root.split_horizontally(root.dim_in_pixel().0 - 400);
+    let keys = phase_plane_panel(&plot, p)?;
+    legend_panel(&legend, &keys)?;
+    root.present().map_err(&e)?;
+    Ok(())
+}
+
+/// The phase-plane chart's coordinates.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The neuron of the figure with nonlinearity `model` and this `alpha`.
+fn neuron(p: &PhasePlane, model: ModelKind, alpha: f64) -> NeuronParams {
+    NeuronParams {
+        model,
+        epsilon: p.epsilon,
+        gamma: p.gamma,
+        alpha,
+        morris_lecar: None,
+    }
+}
+
+/// The phase plane: both v-nullclines, both w-nullclines, the trajectory and the equilibria.
+/// Returns the legend entries, in drawing order.
+fn phase_plane_panel<DB: DrawingBackend>(
+    plot: &DrawingArea<DB, Shift>,
+    p: &PhasePlane,
+) -> Result<Vec<(Key, String)>, RenderError> {
+    let e = draw_err::<DrawingAreaErrorKind<DB::ErrorType>>("nullclines");
     let (v0, v1, w0, w1) = (-2.6, 2.6, -1.2, 1.8);
-    let mut chart = ChartBuilder::on(&plot)
+    let mut chart = ChartBuilder::on(plot)
         .margin(16)
         .x_label_area_size(56)
         .y_label_area_size(70)
@@ -91,18 +123,27 @@ fn draw<DB: DrawingBackend>(
     let vs: Vec<f64> = (0..=1040)
         .map(|i| v0 + (v1 - v0) * i as f64 / 1040.0)
         .collect();
-    let params = |model: ModelKind, alpha: f64| NeuronParams {
-        model,
-        epsilon: p.epsilon,
-        gamma: p.gamma,
-        alpha,
-        morris_lecar: None,
-    };
     let mut keys: Vec<(Key, String)> = Vec::new();
+    draw_nullclines(&mut chart, p, &vs, (w0, w1), &mut keys)?;
+    draw_trajectory(&mut chart, p, &mut keys)?;
+    draw_equilibria(&mut chart, p, &mut keys)?;
+    Ok(keys)
+}
+
+/// The v-nullclines of both `f` (solid: cubic, dashed: piecewise-linear) and the w-nullclines of
+/// both alphas, each clipped to `w` in `ws`.
+fn draw_nullclines<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    p: &PhasePlane,
+    vs: &[f64],
+    (w0, w1): (f64, f64),
+    keys: &mut Vec<(Key, String)>,
+) -> Result<(), RenderError> {
+    let e = draw_err::<DrawingAreaErrorKind<DB::ErrorType>>("nullclines");
     // v-nullclines
-    let cubic = params(ModelKind::Fhn, 0.0);
-    let pwl = params(ModelKind::Keener, 0.0);
-    for run in clipped_runs(&vs, |v| cubic.nonlinearity().f(v), w0, w1) {
+    let cubic = neuron(p, ModelKind::Fhn, 0.0);
+    let pwl = neuron(p, ModelKind::Keener, 0.0);
+    for run in clipped_runs(vs, |v| cubic.nonlinearity().f(v), w0, w1) {
         chart
             .draw_series(LineSeries::new(run, BLACK.stroke_width(3)))
             .map_err(&e)?;
@@ -111,7 +152,7 @@ fn draw<DB: DrawingBackend>(
         Key::Line(BLACK, 3),
         "v-nullcline, cubic f(v) = v - v\u{b3}/3".into(),
     ));
-    for run in clipped_runs(&vs, |v| pwl.nonlinearity().f(v), w0, w1) {
+    for run in clipped_runs(vs, |v| pwl.nonlinearity().f(v), w0, w1) {
         chart
             .draw_series(DashedLineSeries::new(run, 10, 6, BLACK.stroke_width(2)))
             .map_err(&e)?;
@@ -125,7 +166,7 @@ fn draw<DB: DrawingBackend>(
         (p.alpha_oscillatory, OSC, "oscillatory"),
         (p.alpha_excitable, EXC, "excitable"),
     ] {
-        for run in clipped_runs(&vs, |v| (v + alpha) / p.gamma, w0, w1) {
+        for run in clipped_runs(vs, |v| (v + alpha) / p.gamma, w0, w1) {
             chart
                 .draw_series(LineSeries::new(run, color.stroke_width(3)))
                 .map_err(&e)?;
@@ -135,7 +176,16 @@ fn draw<DB: DrawingBackend>(
             format!("w-nullcline, alpha = {alpha} ({what})"),
         ));
     }
-    // trajectory
+    Ok(())
+}
+
+/// The trajectory (if any), a triangle at its start.
+fn draw_trajectory<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    p: &PhasePlane,
+    keys: &mut Vec<(Key, String)>,
+) -> Result<(), RenderError> {
+    let e = draw_err::<DrawingAreaErrorKind<DB::ErrorType>>("nullclines");
     if !p.trajectory.is_empty() {
         chart
             .draw_series(LineSeries::new(
@@ -154,11 +204,20 @@ fn draw<DB: DrawingBackend>(
         }
         keys.push((Key::Line(TRAJ, 2), p.trajectory_label.clone()));
     }
-    // equilibria of every (f, alpha) combination
+    Ok(())
+}
+
+/// The equilibria of every (f, alpha) combination: filled where stable, open where unstable.
+fn draw_equilibria<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    p: &PhasePlane,
+    keys: &mut Vec<(Key, String)>,
+) -> Result<(), RenderError> {
+    let e = draw_err::<DrawingAreaErrorKind<DB::ErrorType>>("nullclines");
     let (mut any_stable, mut any_unstable) = (false, false);
     for model in [ModelKind::Fhn, ModelKind::Keener] {
         for (alpha, color) in [(p.alpha_oscillatory, OSC), (p.alpha_excitable, EXC)] {
-            for eq in params(model, alpha).equilibria(0.0) {
+            for eq in neuron(p, model, alpha).equilibria(0.0) {
                 let style = if eq.is_stable() {
                     any_stable = true;
                     color.filled()
@@ -178,7 +237,15 @@ fn draw<DB: DrawingBackend>(
     if any_unstable {
         keys.push((Key::Dot(false), "equilibrium, unstable".into()));
     }
-    // legend panel beside the plot
+    Ok(())
+}
+
+/// The legend panel beside the plot: `keys` and a note on the markers.
+fn legend_panel<DB: DrawingBackend>(
+    legend: &DrawingArea<DB, Shift>,
+    keys: &[(Key, String)],
+) -> Result<(), RenderError> {
+    let e = draw_err::<DrawingAreaErrorKind<DB::ErrorType>>("nullclines");
     let text = (font::FAMILY, 16).into_font().color(&BLACK);
     legend
         .draw(&Text::new(
@@ -235,7 +302,6 @@ fn draw<DB: DrawingBackend>(
             ))
             .map_err(&e)?;
     }
-    root.present().map_err(&e)?;
     Ok(())
 }
 
