@@ -593,6 +593,9 @@ impl Reader {
         Ok(())
     }
 
+    /// Adds record `i` of `file` (read by [`raw_record`]): its values converted to standard
+    /// units and shifted by its origin, its custom data split into per-time values and the
+    /// worm's constants, its points appended to its worm's.
     fn add_record(
         &mut self,
         i: usize,
@@ -601,73 +604,58 @@ impl Reader {
         table: &UnitTable,
         file: &str,
     ) -> Result<(), WconError> {
-        let at = |f: &str| format!("data[{i}].{f}");
-        let need = |q: &str, d: Dimension| -> Result<&Unit, WconError> {
-            table.get(q, d).map_err(|f| f.in_file(file))
-        };
-        let ut = need("t", Dimension::TIME)?;
-        let ux = need("x", Dimension::LENGTH)?;
-        let uy = need("y", Dimension::LENGTH)?;
-        let n = raw.t.len();
-        let conv = |u: &Unit, v: Option<f64>, field: &str| -> Result<Option<f64>, WconError> {
-            match v {
-                None => Ok(None),
-                Some(v) => {
-                    let s = u.to_standard(v);
-                    if s.is_finite() {
-                        Ok(Some(s))
-                    } else {
-                        Err(Fault::at(
-                            field,
-                            format!(
-                                "{} is out of range once converted",
-                                undulate_core::output::fmt_float(v)
-                            ),
-                        )
-                        .in_file(file))
-                    }
-                }
-            }
-        };
-        let origin = match &raw.origin {
-            Some((ox, oy)) => {
-                let uox = need("ox", Dimension::LENGTH)?;
-                let uoy = need("oy", Dimension::LENGTH)?;
-                let mut o = Vec::with_capacity(n);
-                for j in 0..n {
-                    o.push((
-                        conv(uox, ox[j], &format!("{}[{j}]", at("ox")))?,
-                        conv(uoy, oy[j], &format!("{}[{j}]", at("oy")))?,
-                    ));
-                }
-                Some(o)
-            }
-            None => None,
-        };
-        let shift = |v: Option<f64>, o: Option<Option<f64>>| match o {
-            None => v,
-            Some(o) => match (v, o) {
-                (Some(v), Some(o)) => Some(v + o),
-                _ => None,
-            },
-        };
+        let ctx = RecordContext { i, table, file };
+        let ut = ctx.need("t", Dimension::TIME)?;
+        let ux = ctx.need("x", Dimension::LENGTH)?;
+        let uy = ctx.need("y", Dimension::LENGTH)?;
+        let origin = ctx.origin(&raw)?;
         let ucx = if raw.centroid.is_some() {
             Some((
-                need("cx", Dimension::LENGTH)?,
-                need("cy", Dimension::LENGTH)?,
+                ctx.need("cx", Dimension::LENGTH)?,
+                ctx.need("cy", Dimension::LENGTH)?,
             ))
         } else {
             None
         };
         let upx = if raw.perimeter.is_some() {
             Some((
-                need("px", Dimension::LENGTH)?,
-                need("py", Dimension::LENGTH)?,
+                ctx.need("px", Dimension::LENGTH)?,
+                ctx.need("py", Dimension::LENGTH)?,
             ))
         } else {
             None
         };
-        // Custom data of the record, converted, then split into per-time values and constants.
+        let per_time = self.record_custom(&ctx, &raw, record)?;
+        let units = PointUnits {
+            t: ut,
+            x: ux,
+            y: uy,
+            centroid: ucx,
+            perimeter: upx,
+        };
+        let points = ctx.points(&raw, &units, origin.as_deref(), per_time)?;
+        if !self.worms.contains_key(&raw.id) {
+            self.order.push(raw.id.clone());
+        }
+        let whence = format!("{file} data[{i}]");
+        self.worms
+            .entry(raw.id)
+            .or_default()
+            .extend(points.into_iter().map(|p| (p, whence.clone())));
+        Ok(())
+    }
+
+    /// Custom data of the record, converted, then split into per-time values (returned, one map
+    /// per time) and constants (kept as the worm's, the first record's where they differ).
+    fn record_custom(
+        &mut self,
+        ctx: &RecordContext<'_>,
+        raw: &RawRecord,
+        record: &Value,
+    ) -> Result<Vec<Map<String, Value>>, WconError> {
+        let (table, file) = (ctx.table, ctx.file);
+        let at = |f: &str| ctx.at(f);
+        let n = raw.t.len();
         let mut per_time: Vec<Map<String, Value>> = vec![Map::new(); n];
         let Value::Object(obj) = record else {
             unreachable!("raw_record accepted an object")
@@ -701,65 +689,7 @@ impl Reader {
                 }
             }
         }
-        let mut points = Vec::with_capacity(n);
-        for (j, custom) in per_time.into_iter().enumerate() {
-            let o = origin.as_ref().map(|o| o[j]);
-            let t = conv(ut, Some(raw.t[j]), &format!("{}[{j}]", at("t")))?.unwrap_or(f64::NAN);
-            let mut xs = Vec::with_capacity(raw.x[j].len());
-            for (k, v) in raw.x[j].iter().enumerate() {
-                xs.push(shift(
-                    conv(ux, *v, &format!("{}[{j}][{k}]", at("x")))?,
-                    o.map(|o| o.0),
-                ));
-            }
-            let mut ys = Vec::with_capacity(raw.y[j].len());
-            for (k, v) in raw.y[j].iter().enumerate() {
-                ys.push(shift(
-                    conv(uy, *v, &format!("{}[{j}][{k}]", at("y")))?,
-                    o.map(|o| o.1),
-                ));
-            }
-            let c = match (&raw.centroid, ucx) {
-                (Some((cx, cy)), Some((ucx, ucy))) => Some((
-                    shift(conv(ucx, cx[j], &at("cx"))?, o.map(|o| o.0)),
-                    shift(conv(ucy, cy[j], &at("cy"))?, o.map(|o| o.1)),
-                )),
-                _ => None,
-            };
-            let p = match (&raw.perimeter, upx) {
-                (Some((px, py)), Some((upx, upy))) => {
-                    let mut a = Vec::new();
-                    for v in &px[j] {
-                        a.push(shift(conv(upx, *v, &at("px"))?, o.map(|o| o.0)));
-                    }
-                    let mut b = Vec::new();
-                    for v in &py[j] {
-                        b.push(shift(conv(upy, *v, &at("py"))?, o.map(|o| o.1)));
-                    }
-                    Some((a, b))
-                }
-                _ => None,
-            };
-            points.push(Point {
-                t,
-                x: xs,
-                y: ys,
-                c,
-                p,
-                head: raw.head[j].clone(),
-                ventral: raw.ventral[j].clone(),
-                custom,
-            });
-        }
-        if !self.worms.contains_key(&raw.id) {
-            self.order.push(raw.id.clone());
-        }
-        let whence = format!("{file} data[{i}]");
-        self.worms
-            .entry(raw.id)
-            .or_default()
-            .extend(points.into_iter().map(|p| (p, whence.clone())));
-        Ok(())
+        Ok(per_time)
     }
 
     fn finish(mut self) -> Result<WconFile, WconError> {
@@ -836,6 +766,163 @@ impl Reader {
             files: self.files,
             notes: self.notes,
         })
+    }
+}
+
+/// Record `i` of `file`, with the file's units: where its values are, and their conversion.
+struct RecordContext<'a> {
+    i: usize,
+    table: &'a UnitTable,
+    file: &'a str,
+}
+
+/// The units of a record's values: time and spine always, centroid and perimeter where the
+/// record has them.
+struct PointUnits<'a> {
+    t: &'a Unit,
+    x: &'a Unit,
+    y: &'a Unit,
+    centroid: Option<(&'a Unit, &'a Unit)>,
+    perimeter: Option<(&'a Unit, &'a Unit)>,
+}
+
+/// A value shifted by its origin offset: unshifted where the record has no origin, missing
+/// where either is.
+fn shift(v: Option<f64>, o: Option<Option<f64>>) -> Option<f64> {
+    match o {
+        None => v,
+        Some(o) => match (v, o) {
+            (Some(v), Some(o)) => Some(v + o),
+            _ => None,
+        },
+    }
+}
+
+impl<'a> RecordContext<'a> {
+    /// Where field `f` of the record is, for errors.
+    fn at(&self, f: &str) -> String {
+        format!("data[{}].{f}", self.i)
+    }
+
+    /// The unit of quantity `q` (an error where the file gives none).
+    fn need(&self, q: &str, d: Dimension) -> Result<&'a Unit, WconError> {
+        self.table.get(q, d).map_err(|f| f.in_file(self.file))
+    }
+
+    /// `v` (in `u`, at `field`) in standard units; a value that overflows is an error.
+    fn conv(&self, u: &Unit, v: Option<f64>, field: &str) -> Result<Option<f64>, WconError> {
+        match v {
+            None => Ok(None),
+            Some(v) => {
+                let s = u.to_standard(v);
+                if s.is_finite() {
+                    Ok(Some(s))
+                } else {
+                    Err(Fault::at(
+                        field,
+                        format!(
+                            "{} is out of range once converted",
+                            undulate_core::output::fmt_float(v)
+                        ),
+                    )
+                    .in_file(self.file))
+                }
+            }
+        }
+    }
+
+    /// The record's origin per time, in standard units (`None` where it has none).
+    #[allow(
+        clippy::type_complexity,
+        reason = "x and y coordinates side by side, as WCON lays them out"
+    )]
+    fn origin(
+        &self,
+        raw: &RawRecord,
+    ) -> Result<Option<Vec<(Option<f64>, Option<f64>)>>, WconError> {
+        let at = |f: &str| self.at(f);
+        let n = raw.t.len();
+        Ok(match &raw.origin {
+            Some((ox, oy)) => {
+                let uox = self.need("ox", Dimension::LENGTH)?;
+                let uoy = self.need("oy", Dimension::LENGTH)?;
+                let mut o = Vec::with_capacity(n);
+                for j in 0..n {
+                    o.push((
+                        self.conv(uox, ox[j], &format!("{}[{j}]", at("ox")))?,
+                        self.conv(uoy, oy[j], &format!("{}[{j}]", at("oy")))?,
+                    ));
+                }
+                Some(o)
+            }
+            None => None,
+        })
+    }
+
+    /// The record's points, one per time: every value in standard units, positions shifted by
+    /// the origin, with the time's custom data.
+    fn points(
+        &self,
+        raw: &RawRecord,
+        units: &PointUnits<'_>,
+        origin: Option<&[(Option<f64>, Option<f64>)]>,
+        per_time: Vec<Map<String, Value>>,
+    ) -> Result<Vec<Point>, WconError> {
+        let at = |f: &str| self.at(f);
+        let conv = |u: &Unit, v: Option<f64>, field: &str| self.conv(u, v, field);
+        let (ut, ux, uy) = (units.t, units.x, units.y);
+        let n = raw.t.len();
+        let mut points = Vec::with_capacity(n);
+        for (j, custom) in per_time.into_iter().enumerate() {
+            let o = origin.map(|o| o[j]);
+            let t = conv(ut, Some(raw.t[j]), &format!("{}[{j}]", at("t")))?.unwrap_or(f64::NAN);
+            let mut xs = Vec::with_capacity(raw.x[j].len());
+            for (k, v) in raw.x[j].iter().enumerate() {
+                xs.push(shift(
+                    conv(ux, *v, &format!("{}[{j}][{k}]", at("x")))?,
+                    o.map(|o| o.0),
+                ));
+            }
+            let mut ys = Vec::with_capacity(raw.y[j].len());
+            for (k, v) in raw.y[j].iter().enumerate() {
+                ys.push(shift(
+                    conv(uy, *v, &format!("{}[{j}][{k}]", at("y")))?,
+                    o.map(|o| o.1),
+                ));
+            }
+            let c = match (&raw.centroid, units.centroid) {
+                (Some((cx, cy)), Some((ucx, ucy))) => Some((
+                    shift(conv(ucx, cx[j], &at("cx"))?, o.map(|o| o.0)),
+                    shift(conv(ucy, cy[j], &at("cy"))?, o.map(|o| o.1)),
+                )),
+                _ => None,
+            };
+            let p = match (&raw.perimeter, units.perimeter) {
+                (Some((px, py)), Some((upx, upy))) => {
+                    let mut a = Vec::new();
+                    for v in &px[j] {
+                        a.push(shift(conv(upx, *v, &at("px"))?, o.map(|o| o.0)));
+                    }
+                    let mut b = Vec::new();
+                    for v in &py[j] {
+                        b.push(shift(conv(upy, *v, &at("py"))?, o.map(|o| o.1)));
+                    }
+                    Some((a, b))
+                }
+                _ => None,
+            };
+            points.push(Point {
+                t,
+                x: xs,
+                y: ys,
+                c,
+                p,
+                head: raw.head[j].clone(),
+                ventral: raw.ventral[j].clone(),
+                custom,
+            });
+        }
+        Ok(points)
     }
 }
 
@@ -1193,26 +1280,65 @@ pub(crate) fn raw_record(i: usize, r: &Value) -> Result<RawRecord, Fault> {
         o.get(f)
             .ok_or_else(|| Fault::new(at(f), format!("{} is required", at(f))))
     };
-    let id = match get("id")? {
-        Value::String(s) => s.clone(),
-        Value::Number(n) => n.to_string(),
-        other => {
-            return Err(Fault::new(
-                at("id"),
-                format!(
-                    "{} must be single-valued (a string or number), found {}",
-                    at("id"),
-                    show(other)
-                ),
-            ));
-        }
+    let id = record_id(get("id")?, &at("id"))?;
+    let (t, arrayed) = record_times(get("t")?, &at("t"))?;
+    if t.is_empty() {
+        return Err(Fault::new(
+            at("t"),
+            format!("{} is required and must not be empty", at("t")),
+        ));
+    }
+    let fields = RecordFields {
+        i,
+        o,
+        n: t.len(),
+        arrayed,
     };
-    let (t, arrayed) = match get("t")? {
+    let x = fields.spines("x", get("x")?)?;
+    let y = fields.spines("y", get("y")?)?;
+    same_point_counts(i, ("x", &x), ("y", &y))?;
+    let origin = fields.pair("ox", "oy")?;
+    let centroid = fields.pair("cx", "cy")?;
+    let perimeter = fields.perimeter()?;
+    Ok(RawRecord {
+        id,
+        t,
+        arrayed,
+        x,
+        y,
+        origin,
+        centroid,
+        perimeter,
+        head: fields.labels("head")?,
+        ventral: fields.labels("ventral")?,
+    })
+}
+
+/// A record's `id` (at `at`): a string, or a number as written.
+fn record_id(v: &Value, at: &str) -> Result<String, Fault> {
+    match v {
+        Value::String(s) => Ok(s.clone()),
+        Value::Number(n) => Ok(n.to_string()),
+        other => Err(Fault::new(
+            at,
+            format!(
+                "{} must be single-valued (a string or number), found {}",
+                at,
+                show(other)
+            ),
+        )),
+    }
+}
+
+/// A record's times `t` (at `at`), and whether they were an array (a single number is one
+/// time); a null time is an error.
+fn record_times(v: &Value, at: &str) -> Result<(Vec<f64>, bool), Fault> {
+    Ok(match v {
         Value::Array(a) => (
             a.iter()
                 .enumerate()
                 .map(|(j, x)| {
-                    let f = format!("{}[{j}]", at("t"));
+                    let f = format!("{}[{j}]", at);
                     number(x, &f)?.ok_or_else(|| Fault::at(&f, "a time must be a number, not null"))
                 })
                 .collect::<Result<Vec<_>, _>>()?,
@@ -1220,22 +1346,54 @@ pub(crate) fn raw_record(i: usize, r: &Value) -> Result<RawRecord, Fault> {
         ),
         other => (
             vec![
-                number(other, &at("t"))?
-                    .ok_or_else(|| Fault::at(&at("t"), "a time must be a number, not null"))?,
+                number(other, at)?
+                    .ok_or_else(|| Fault::at(at, "a time must be a number, not null"))?,
             ],
             false,
         ),
-    };
-    if t.is_empty() {
-        return Err(Fault::new(
-            at("t"),
-            format!("{} is required and must not be empty", at("t")),
-        ));
+    })
+}
+
+/// Per time `j`, the two coordinate lists `a` and `b` of record `i` have as many points.
+fn same_point_counts(
+    i: usize,
+    (an, a): (&str, &[Vec<Option<f64>>]),
+    (bn, b): (&str, &[Vec<Option<f64>>]),
+) -> Result<(), Fault> {
+    for (j, (aj, bj)) in a.iter().zip(b).enumerate() {
+        if aj.len() != bj.len() {
+            return Err(Fault::new(
+                format!("data[{i}]"),
+                format!(
+                    "data[{i}]: {an}[{j}] has {} points but {bn}[{j}] has {}",
+                    aj.len(),
+                    bj.len()
+                ),
+            ));
+        }
     }
-    let n = t.len();
-    // Per-time values: arrays of arrays (or of single numbers), one entry per time.
-    let spines = |f: &str, v: &Value| -> Result<Vec<Vec<Option<f64>>>, Fault> {
-        if !arrayed {
+    Ok(())
+}
+
+/// The fields of record `i` (its object `o`, with `n` times, `arrayed` where `t` was an array),
+/// read one by one.
+struct RecordFields<'a> {
+    i: usize,
+    o: &'a Map<String, Value>,
+    n: usize,
+    arrayed: bool,
+}
+
+impl RecordFields<'_> {
+    /// Where field `f` is, for errors.
+    fn at(&self, f: &str) -> String {
+        format!("data[{}].{f}", self.i)
+    }
+
+    /// Per-time values: arrays of arrays (or of single numbers), one entry per time.
+    fn spines(&self, f: &str, v: &Value) -> Result<Vec<Vec<Option<f64>>>, Fault> {
+        let (at, n) = (|f: &str| self.at(f), self.n);
+        if !self.arrayed {
             return Ok(vec![numbers(v, &at(f))?]);
         }
         let Value::Array(a) = v else {
@@ -1261,75 +1419,74 @@ pub(crate) fn raw_record(i: usize, r: &Value) -> Result<RawRecord, Fault> {
             .enumerate()
             .map(|(j, e)| numbers(e, &format!("{}[{j}]", at(f))))
             .collect()
-    };
-    let x = spines("x", get("x")?)?;
-    let y = spines("y", get("y")?)?;
-    for (j, (xj, yj)) in x.iter().zip(&y).enumerate() {
-        if xj.len() != yj.len() {
+    }
+
+    /// One value per time.
+    fn scalars(&self, f: &str, v: &Value) -> Result<Vec<Option<f64>>, Fault> {
+        let vals = numbers(v, &self.at(f))?;
+        if vals.len() != self.n {
             return Err(Fault::new(
-                format!("data[{i}]"),
+                self.at(f),
                 format!(
-                    "data[{i}]: x[{j}] has {} points but y[{j}] has {}",
-                    xj.len(),
-                    yj.len()
+                    "{} has {} entries for {} times",
+                    self.at(f),
+                    vals.len(),
+                    self.n
                 ),
             ));
         }
-    }
-    // One value per time.
-    let scalars = |f: &str, v: &Value| -> Result<Vec<Option<f64>>, Fault> {
-        let vals = numbers(v, &at(f))?;
-        if vals.len() != n {
-            return Err(Fault::new(
-                at(f),
-                format!("{} has {} entries for {} times", at(f), vals.len(), n),
-            ));
-        }
         Ok(vals)
-    };
+    }
+
+    /// Two per-time coordinates given together (`ox` and `oy`, `cx` and `cy`), or neither.
     #[allow(
         clippy::type_complexity,
         reason = "x and y coordinates side by side, as WCON lays them out"
     )]
-    let pair = |a: &str, b: &str| -> Result<Option<(Vec<Option<f64>>, Vec<Option<f64>>)>, Fault> {
-        match (o.get(a), o.get(b)) {
+    fn pair(
+        &self,
+        a: &str,
+        b: &str,
+    ) -> Result<Option<(Vec<Option<f64>>, Vec<Option<f64>>)>, Fault> {
+        let i = self.i;
+        match (self.o.get(a), self.o.get(b)) {
             (None, None) => Ok(None),
-            (Some(va), Some(vb)) => Ok(Some((scalars(a, va)?, scalars(b, vb)?))),
+            (Some(va), Some(vb)) => Ok(Some((self.scalars(a, va)?, self.scalars(b, vb)?))),
             (Some(_), None) | (None, Some(_)) => Err(Fault::new(
                 format!("data[{i}]"),
                 format!("data[{i}]: {a} and {b} must be given together"),
             )),
         }
-    };
-    let origin = pair("ox", "oy")?;
-    let centroid = pair("cx", "cy")?;
-    let perimeter = match (o.get("px"), o.get("py")) {
-        (None, None) => None,
-        (Some(a), Some(b)) => {
-            let (a, b) = (spines("px", a)?, spines("py", b)?);
-            for (j, (pa, pb)) in a.iter().zip(&b).enumerate() {
-                if pa.len() != pb.len() {
-                    return Err(Fault::new(
-                        format!("data[{i}]"),
-                        format!(
-                            "data[{i}]: px[{j}] has {} points but py[{j}] has {}",
-                            pa.len(),
-                            pb.len()
-                        ),
-                    ));
-                }
+    }
+
+    /// The perimeter `px`, `py` (given together, or neither), as many points in each per time.
+    #[allow(
+        clippy::type_complexity,
+        reason = "x and y coordinates side by side, as WCON lays them out"
+    )]
+    fn perimeter(&self) -> Result<Option<(Vec<Vec<Option<f64>>>, Vec<Vec<Option<f64>>>)>, Fault> {
+        let i = self.i;
+        Ok(match (self.o.get("px"), self.o.get("py")) {
+            (None, None) => None,
+            (Some(a), Some(b)) => {
+                let (a, b) = (self.spines("px", a)?, self.spines("py", b)?);
+                same_point_counts(i, ("px", &a), ("py", &b))?;
+                Some((a, b))
             }
-            Some((a, b))
-        }
-        _ => {
-            return Err(Fault::new(
-                format!("data[{i}]"),
-                format!("data[{i}]: px and py must be given together"),
-            ));
-        }
-    };
-    let labels = |f: &str| -> Result<Vec<Option<String>>, Fault> {
-        match o.get(f) {
+            _ => {
+                return Err(Fault::new(
+                    format!("data[{i}]"),
+                    format!("data[{i}]: px and py must be given together"),
+                ));
+            }
+        })
+    }
+
+    /// A label per time (`head`, `ventral`): absent or null, one string for every time, or an
+    /// array of one per time.
+    fn labels(&self, f: &str) -> Result<Vec<Option<String>>, Fault> {
+        let n = self.n;
+        match self.o.get(f) {
             None | Some(Value::Null) => Ok(vec![None; n]),
             Some(Value::String(s)) => Ok(vec![Some(s.clone()); n]),
             Some(Value::Array(a)) if a.len() == n => a
@@ -1339,32 +1496,20 @@ pub(crate) fn raw_record(i: usize, r: &Value) -> Result<RawRecord, Fault> {
                     Value::String(s) => Ok(Some(s.clone())),
                     Value::Null => Ok(None),
                     other => Err(Fault::at(
-                        &format!("{}[{j}]", at(f)),
+                        &format!("{}[{j}]", self.at(f)),
                         format!("must be a string, found {}", show(other)),
                     )),
                 })
                 .collect(),
             Some(other) => Err(Fault::at(
-                &at(f),
+                &self.at(f),
                 format!(
                     "must be a string or an array of one per time, found {}",
                     show(other)
                 ),
             )),
         }
-    };
-    Ok(RawRecord {
-        id,
-        t,
-        arrayed,
-        x,
-        y,
-        origin,
-        centroid,
-        perimeter,
-        head: labels("head")?,
-        ventral: labels("ventral")?,
-    })
+    }
 }
 
 #[cfg(test)]
