@@ -261,79 +261,243 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
         },
         model.fingerprint()
     );
+    let doc = Document {
+        name,
+        note: &note,
+        model,
+        network: &network,
+        components: LemsComponents::of(&network, &initial),
+    };
+    let net = doc.network_nml();
+    let lems = doc.lems_xml(length, step);
+    Ok(Export {
+        name: name.clone(),
+        network: net,
+        types: TYPES_XML.to_string(),
+        lems,
+    })
+}
 
-    // Coupling components: one per distinct (kind, strength), in order of first use.
-    let mut couplings: Vec<(Rectification, u64)> = Vec::new();
-    let mut edge_component = Vec::new();
-    for e in &network.edges {
-        if e.strength == 0.0 {
-            // Adds exactly nothing (the compiled network drops it too).
-            continue;
-        }
-        let key = (e.rectification, e.strength.to_bits());
-        let k = match couplings.iter().position(|c| *c == key) {
-            Some(k) => k,
-            None => {
-                couplings.push(key);
-                couplings.len() - 1
+/// The components the exported network uses: couplings and cells, each written once.
+struct LemsComponents<'n> {
+    /// Coupling components: one per distinct (kind, strength bits), in order of first use.
+    couplings: Vec<(Rectification, u64)>,
+    /// The network's edges that add anything, each with its coupling component.
+    edge_component: Vec<(&'n undulate_core::network::Edge, usize)>,
+    /// Cell component lines (with `CELL_ID` for the id), one per distinct set of numbers.
+    cells: Vec<String>,
+    /// Each neuron's cell component.
+    cell_of: Vec<usize>,
+}
+
+impl<'n> LemsComponents<'n> {
+    /// The components of `network` (whose neurons start at `initial`).
+    fn of(network: &'n Network, initial: &[(f64, f64)]) -> Self {
+        // Coupling components: one per distinct (kind, strength), in order of first use.
+        let mut couplings: Vec<(Rectification, u64)> = Vec::new();
+        let mut edge_component = Vec::new();
+        for e in &network.edges {
+            if e.strength == 0.0 {
+                // Adds exactly nothing (the compiled network drops it too).
+                continue;
             }
-        };
-        edge_component.push((e, k));
+            let key = (e.rectification, e.strength.to_bits());
+            let k = match couplings.iter().position(|c| *c == key) {
+                Some(k) => k,
+                None => {
+                    couplings.push(key);
+                    couplings.len() - 1
+                }
+            };
+            edge_component.push((e, k));
+        }
+        // Cell components: one per distinct set of numbers (every body neuron of the chain
+        // shares one), so that NEURON compiles one mechanism for each.
+        let mut cells: Vec<String> = Vec::new();
+        let mut cell_of = Vec::new();
+        for (n, (v0, w0)) in network.neurons.iter().zip(initial) {
+            let p = &n.params;
+            let line = format!(
+                "<{} id=\"CELL_ID\" C=\"1pF\" epsilon=\"{}\" gamma=\"{}\" alpha=\"{}\" I=\"{}\" v0=\"{}mV\" w0=\"{}\"/>",
+                cell_type(p.model),
+                num(p.epsilon),
+                num(p.gamma),
+                num(p.alpha),
+                num(n.drive),
+                num(*v0),
+                num(*w0)
+            );
+            let k = match cells.iter().position(|c| *c == line) {
+                Some(k) => k,
+                None => {
+                    cells.push(line);
+                    cells.len() - 1
+                }
+            };
+            cell_of.push(k);
+        }
+        LemsComponents {
+            couplings,
+            edge_component,
+            cells,
+            cell_of,
+        }
     }
-    let coupling_id = |k: usize| {
-        let (r, _) = couplings[k];
+
+    /// The id of coupling component `k`.
+    fn coupling_id(&self, k: usize) -> String {
+        let (r, _) = self.couplings[k];
         match r {
             Rectification::Rectified => format!("rectified_{k}"),
             Rectification::Plain => format!("plain_{k}"),
         }
-    };
+    }
+}
 
-    // Cell components: one per distinct set of numbers (every body neuron of the chain shares
-    // one), so that NEURON compiles one mechanism for each.
-    let mut cells: Vec<String> = Vec::new();
-    let mut cell_of = Vec::new();
-    for (n, (v0, w0)) in network.neurons.iter().zip(&initial) {
-        let p = &n.params;
-        let line = format!(
-            "<{} id=\"CELL_ID\" C=\"1pF\" epsilon=\"{}\" gamma=\"{}\" alpha=\"{}\" I=\"{}\" v0=\"{}mV\" w0=\"{}\"/>",
-            cell_type(p.model),
-            num(p.epsilon),
-            num(p.gamma),
-            num(p.alpha),
-            num(n.drive),
-            num(*v0),
-            num(*w0)
+/// What both exported documents are written from.
+struct Document<'a> {
+    name: &'a str,
+    /// The provenance note both carry.
+    note: &'a str,
+    model: &'a Model,
+    network: &'a Network,
+    components: LemsComponents<'a>,
+}
+
+impl Document<'_> {
+    /// `NAME.net.nml`: the settings and the neurons' properties, one population per neuron and
+    /// one projection per coupling.
+    fn network_nml(&self) -> String {
+        let (name, network) = (self.name, self.network);
+        let mut net = String::new();
+        let _ = writeln!(net, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
+        let _ = writeln!(
+            net,
+            "<neuroml xmlns=\"http://www.neuroml.org/schema/neuroml2\" \
+             xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" \
+             xsi:schemaLocation=\"http://www.neuroml.org/schema/neuroml2 \
+             https://raw.github.com/NeuroML/NeuroML2/development/Schemas/NeuroML2/NeuroML_v2.3.xsd\" \
+             id=\"{name}\">"
         );
-        let k = match cells.iter().position(|c| *c == line) {
-            Some(k) => k,
-            None => {
-                cells.push(line);
-                cells.len() - 1
-            }
-        };
-        cell_of.push(k);
+        let _ = writeln!(
+            net,
+            "    <notes>{} The cells and couplings are components of the types in {TYPES_FILE}, \
+             defined in LEMS_{name}.xml.</notes>",
+            escape(self.note)
+        );
+        let _ = writeln!(net, "    <silentSynapse id=\"{SILENT_ID}\"/>");
+        let _ = writeln!(net, "    <network id=\"{NETWORK_ID}\">");
+        for (key, value) in recorded_settings(self.model) {
+            let _ = writeln!(
+                net,
+                "        <property tag=\"{PROPERTY_PREFIX}{key}\" value=\"{value}\"/>"
+            );
+        }
+        write_neuron_properties(&mut net, network);
+        for (n, k) in network.neurons.iter().zip(&self.components.cell_of) {
+            let _ = writeln!(
+                net,
+                "        <population id=\"{}\" component=\"cell_{k}\" size=\"1\" type=\"population\"/>",
+                n.name
+            );
+        }
+        for (j, (e, k)) in self.components.edge_component.iter().enumerate() {
+            let (from, to) = (&network.neurons[e.from].name, &network.neurons[e.to].name);
+            let _ = writeln!(
+                net,
+                "        <continuousProjection id=\"edge{j}_{from}_{to}\" presynapticPopulation=\"{from}\" postsynapticPopulation=\"{to}\">"
+            );
+            let _ = writeln!(
+                net,
+                "            <continuousConnection id=\"0\" preCell=\"0\" postCell=\"0\" preComponent=\"{SILENT_ID}\" postComponent=\"{}\"/>",
+                self.components.coupling_id(*k)
+            );
+            let _ = writeln!(net, "        </continuousProjection>");
+        }
+        let _ = writeln!(net, "    </network>");
+        let _ = writeln!(net, "</neuroml>");
+        net
     }
 
-    // NAME.net.nml
-    let mut net = String::new();
-    let _ = writeln!(net, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
-    let _ = writeln!(
-        net,
-        "<neuroml xmlns=\"http://www.neuroml.org/schema/neuroml2\" \
-         xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" \
-         xsi:schemaLocation=\"http://www.neuroml.org/schema/neuroml2 \
-         https://raw.github.com/NeuroML/NeuroML2/development/Schemas/NeuroML2/NeuroML_v2.3.xsd\" \
-         id=\"{name}\">"
-    );
-    let _ = writeln!(
-        net,
-        "    <notes>{} The cells and couplings are components of the types in {TYPES_FILE}, \
-         defined in LEMS_{name}.xml.</notes>",
-        escape(&note)
-    );
-    let _ = writeln!(net, "    <silentSynapse id=\"{SILENT_ID}\"/>");
-    let _ = writeln!(net, "    <network id=\"{NETWORK_ID}\">");
-    let settings = [
+    /// `LEMS_NAME.xml`: the components and a simulation of `length` at `step` recording every
+    /// neuron's potential.
+    fn lems_xml(&self, length: f64, step: f64) -> String {
+        let (name, model, network) = (self.name, self.model, self.network);
+        let (cells, couplings) = (&self.components.cells, &self.components.couplings);
+        let mut lems = String::new();
+        let _ = writeln!(lems, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
+        let _ = writeln!(lems, "<Lems>");
+        let _ = writeln!(lems, "    <!-- {} -->", escape(self.note));
+        let _ = writeln!(
+            lems,
+            "    <!-- Run with: jnml LEMS_{name}.xml (jLEMS, RK4) or pynml LEMS_{name}.xml -neuron -run (NEURON) -->"
+        );
+        let _ = writeln!(lems, "    <Target component=\"sim\"/>");
+        for inc in [
+            "Cells.xml",
+            "Networks.xml",
+            "Simulation.xml",
+            "Synapses.xml",
+        ] {
+            let _ = writeln!(lems, "    <Include file=\"{inc}\"/>");
+        }
+        let _ = writeln!(lems, "    <Include file=\"{TYPES_FILE}\"/>");
+        let _ = writeln!(lems, "    <Include file=\"{name}.net.nml\"/>");
+        for (k, line) in cells.iter().enumerate() {
+            let _ = writeln!(
+                lems,
+                "    {}",
+                line.replace("CELL_ID", &format!("cell_{k}"))
+            );
+        }
+        for (k, (r, bits)) in couplings.iter().enumerate() {
+            let _ = writeln!(
+                lems,
+                "    <{} id=\"{}\" D=\"{}\"/>",
+                coupling_type(*r),
+                self.components.coupling_id(k),
+                num(f64::from_bits(*bits))
+            );
+        }
+        let _ = writeln!(
+            lems,
+            "    <Simulation id=\"sim\" length=\"{}ms\" step=\"{}ms\" target=\"{NETWORK_ID}\" seed=\"0\">",
+            num(length),
+            num(step)
+        );
+        // jLEMS integrates with RK4 at the fixed step; NEURON with CVODE at the model's
+        // tolerances (its fixed-step method would take its first step from its own initial
+        // potential, -65 mV, before the cells set theirs).
+        let _ = writeln!(lems, "        <Meta for=\"jlems\" method=\"rk4\"/>");
+        let _ = writeln!(
+            lems,
+            "        <Meta for=\"neuron\" method=\"cvode\" abs_tolerance=\"{}\" rel_tolerance=\"{}\"/>",
+            num(model.solver.atol),
+            num(model.solver.rtol)
+        );
+        let _ = writeln!(
+            lems,
+            "        <OutputFile id=\"potentials\" fileName=\"{name}.v.dat\">"
+        );
+        for n in &network.neurons {
+            let _ = writeln!(
+                lems,
+                "            <OutputColumn id=\"{0}\" quantity=\"{0}[0]/v\"/>",
+                n.name
+            );
+        }
+        let _ = writeln!(lems, "        </OutputFile>");
+        let _ = writeln!(lems, "    </Simulation>");
+        let _ = writeln!(lems, "</Lems>");
+        lems
+    }
+}
+
+/// The simulation and solver settings the network records as properties (the import reads
+/// them back as overrides).
+fn recorded_settings(model: &Model) -> [(&'static str, String); 9] {
+    let sim = &model.simulation;
+    [
         ("simulation.t_start", num(sim.t_start)),
         ("simulation.t_end", num(sim.t_end)),
         ("simulation.samples", sim.samples.to_string()),
@@ -353,15 +517,12 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
             },
         ),
         ("solver.max_steps", model.solver.max_steps.to_string()),
-    ];
-    for (key, value) in settings {
-        let _ = writeln!(
-            net,
-            "        <property tag=\"{PROPERTY_PREFIX}{key}\" value=\"{value}\"/>"
-        );
-    }
-    // Each neuron's class and body place, as properties of the network (jLEMS does not build
-    // populations that have property children).
+    ]
+}
+
+/// Each neuron's class and body place, as properties of the network (jLEMS does not build
+/// populations that have property children).
+fn write_neuron_properties(net: &mut String, network: &Network) {
     for n in &network.neurons {
         let name = &n.name;
         let _ = writeln!(
@@ -386,102 +547,6 @@ pub fn export(model: &Model, options: &ExportOptions) -> Result<Export, NeuromlE
             );
         }
     }
-    for (n, k) in network.neurons.iter().zip(&cell_of) {
-        let _ = writeln!(
-            net,
-            "        <population id=\"{}\" component=\"cell_{k}\" size=\"1\" type=\"population\"/>",
-            n.name
-        );
-    }
-    for (j, (e, k)) in edge_component.iter().enumerate() {
-        let (from, to) = (&network.neurons[e.from].name, &network.neurons[e.to].name);
-        let _ = writeln!(
-            net,
-            "        <continuousProjection id=\"edge{j}_{from}_{to}\" presynapticPopulation=\"{from}\" postsynapticPopulation=\"{to}\">"
-        );
-        let _ = writeln!(
-            net,
-            "            <continuousConnection id=\"0\" preCell=\"0\" postCell=\"0\" preComponent=\"{SILENT_ID}\" postComponent=\"{}\"/>",
-            coupling_id(*k)
-        );
-        let _ = writeln!(net, "        </continuousProjection>");
-    }
-    let _ = writeln!(net, "    </network>");
-    let _ = writeln!(net, "</neuroml>");
-
-    // LEMS_NAME.xml
-    let mut lems = String::new();
-    let _ = writeln!(lems, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
-    let _ = writeln!(lems, "<Lems>");
-    let _ = writeln!(lems, "    <!-- {} -->", escape(&note));
-    let _ = writeln!(
-        lems,
-        "    <!-- Run with: jnml LEMS_{name}.xml (jLEMS, RK4) or pynml LEMS_{name}.xml -neuron -run (NEURON) -->"
-    );
-    let _ = writeln!(lems, "    <Target component=\"sim\"/>");
-    for inc in [
-        "Cells.xml",
-        "Networks.xml",
-        "Simulation.xml",
-        "Synapses.xml",
-    ] {
-        let _ = writeln!(lems, "    <Include file=\"{inc}\"/>");
-    }
-    let _ = writeln!(lems, "    <Include file=\"{TYPES_FILE}\"/>");
-    let _ = writeln!(lems, "    <Include file=\"{name}.net.nml\"/>");
-    for (k, line) in cells.iter().enumerate() {
-        let _ = writeln!(
-            lems,
-            "    {}",
-            line.replace("CELL_ID", &format!("cell_{k}"))
-        );
-    }
-    for (k, (r, bits)) in couplings.iter().enumerate() {
-        let _ = writeln!(
-            lems,
-            "    <{} id=\"{}\" D=\"{}\"/>",
-            coupling_type(*r),
-            coupling_id(k),
-            num(f64::from_bits(*bits))
-        );
-    }
-    let _ = writeln!(
-        lems,
-        "    <Simulation id=\"sim\" length=\"{}ms\" step=\"{}ms\" target=\"{NETWORK_ID}\" seed=\"0\">",
-        num(length),
-        num(step)
-    );
-    // jLEMS integrates with RK4 at the fixed step; NEURON with CVODE at the model's tolerances
-    // (its fixed-step method would take its first step from its own initial potential, -65 mV,
-    // before the cells set theirs).
-    let _ = writeln!(lems, "        <Meta for=\"jlems\" method=\"rk4\"/>");
-    let _ = writeln!(
-        lems,
-        "        <Meta for=\"neuron\" method=\"cvode\" abs_tolerance=\"{}\" rel_tolerance=\"{}\"/>",
-        num(model.solver.atol),
-        num(model.solver.rtol)
-    );
-    let _ = writeln!(
-        lems,
-        "        <OutputFile id=\"potentials\" fileName=\"{name}.v.dat\">"
-    );
-    for n in &network.neurons {
-        let _ = writeln!(
-            lems,
-            "            <OutputColumn id=\"{0}\" quantity=\"{0}[0]/v\"/>",
-            n.name
-        );
-    }
-    let _ = writeln!(lems, "        </OutputFile>");
-    let _ = writeln!(lems, "    </Simulation>");
-    let _ = writeln!(lems, "</Lems>");
-
-    Ok(Export {
-        name: name.clone(),
-        network: net,
-        types: TYPES_XML.to_string(),
-        lems,
-    })
 }
 
 #[cfg(test)]

@@ -231,252 +231,361 @@ pub fn import_str(
         couplings: BTreeMap::new(),
         silent: Vec::new(),
     };
-    let mut network = None;
-    for child in root.children().filter(|n| n.is_element()) {
-        match child.tag_name().name() {
-            "notes" | "annotation" | "property" => {}
-            "include" => {
-                let href = src.attr(child, "href")?;
-                if href != TYPES_FILE {
-                    return Err(src.error(
-                        child,
-                        format!(
-                            "href=\"{href}\": only undulate's {TYPES_FILE} can be included \
-                             (its components are read from the LEMS file beside the network)"
-                        ),
-                    ));
-                }
-            }
-            "network" => {
-                if network.replace(child).is_some() {
-                    return Err(src.error(child, "a second network (undulate reads one)"));
-                }
-            }
-            _ => {
-                if !src.component(child, &mut comps)? {
-                    return Err(src.error(
-                        child,
-                        "no undulate model has this element (undulate reads networks of its own \
-                         types and uncoupled fitzHughNagumo1969Cells)",
-                    ));
-                }
-            }
-        }
-    }
+    let network = src.document_components(root, &mut comps)?;
     if let Some((lems_origin, lems_text)) = lems {
-        let lsrc = Source { path: lems_origin };
-        let ldoc = lsrc.parse(lems_text)?;
-        for child in ldoc.root_element().children().filter(|n| n.is_element()) {
-            match child.tag_name().name() {
-                "Target" | "Include" | "Simulation" => {}
-                _ => {
-                    if !lsrc.component(child, &mut comps)? {
-                        return Err(lsrc.error(
-                            child,
-                            "no undulate model has this component (undulate reads the cells and \
-                             couplings of its own types)",
-                        ));
-                    }
-                }
-            }
-        }
+        lems_components(lems_origin, lems_text, &mut comps)?;
     }
     let Some(network) = network else {
         return Err(src.error(root, "has no <network>"));
     };
+    let parts = src.network(network, &comps)?;
+    let (classes, class_of) = neuron_classes(&parts.neurons);
+    let m = model_toml(&parts, &classes, &class_of);
+    Model::from_toml_str(&m, origin, &parts.settings).map_err(|source| NeuromlError::Invalid {
+        path: origin.to_string(),
+        source: Box::new(source),
+    })
+}
 
-    let mut settings: Vec<String> = Vec::new();
-    let mut neuron_props: BTreeMap<(String, String), String> = BTreeMap::new();
-    let mut neurons: Vec<Neuron> = Vec::new();
-    let mut pop_index: BTreeMap<String, (usize, usize)> = BTreeMap::new();
-    let mut edges: Vec<(usize, usize, Rectification, f64)> = Vec::new();
-    for child in network.children().filter(|n| n.is_element()) {
+/// One coupling: presynaptic and postsynaptic neuron (indices into the neurons), its kind and
+/// strength.
+type Edge = (usize, usize, Rectification, f64);
+
+/// What a `<network>` holds, in document order.
+#[derive(Default)]
+struct NetworkParts {
+    /// `simulation.*` and `solver.*` settings, as `key=value` overrides.
+    settings: Vec<String>,
+    /// `class`, `pair` and `side` of a neuron by name, from the network's properties.
+    neuron_props: BTreeMap<(String, String), String>,
+    /// The neurons in population order.
+    neurons: Vec<Neuron>,
+    /// Each population's first neuron and size, by id.
+    pop_index: BTreeMap<String, (usize, usize)>,
+    /// The couplings in projection order.
+    edges: Vec<Edge>,
+}
+
+/// Collects the components of the LEMS file beside the network (its name and text).
+fn lems_components(
+    lems_origin: &str,
+    lems_text: &str,
+    comps: &mut Components,
+) -> Result<(), NeuromlError> {
+    let lsrc = Source { path: lems_origin };
+    let ldoc = lsrc.parse(lems_text)?;
+    for child in ldoc.root_element().children().filter(|n| n.is_element()) {
         match child.tag_name().name() {
-            "notes" | "annotation" => {}
-            "property" => {
-                let tag = src.attr(child, "tag")?;
-                let value = src.attr(child, "value")?;
-                let Some(key) = tag.strip_prefix(PROPERTY_PREFIX) else {
-                    continue;
-                };
-                if key.starts_with("simulation.") || key.starts_with("solver.") {
-                    settings.push(format!("{key}={value}"));
-                    continue;
-                }
-                let Some((what, neuron)) = key
-                    .split_once('.')
-                    .filter(|(w, _)| ["class", "pair", "side"].contains(w))
-                else {
-                    return Err(src.error(
-                        child,
-                        format!(
-                            "tag=\"{tag}\": undulate reads simulation.*, solver.*, class.NEURON, \
-                             pair.NEURON and side.NEURON here"
-                        ),
-                    ));
-                };
-                neuron_props.insert((what.to_string(), neuron.to_string()), value.to_string());
-            }
-            "population" => {
-                let id = src.attr(child, "id")?;
-                let component = src.attr(child, "component")?;
-                let Some(cell) = comps.cells.get(component) else {
-                    return Err(src.error(
-                        child,
-                        format!(
-                            "component=\"{component}\": no cell of undulate's types or \
-                             fitzHughNagumo1969Cell has this id (in the network file or the LEMS \
-                             file beside it)"
-                        ),
-                    ));
-                };
-                let size = match child.attribute("size") {
-                    None => 1,
-                    Some(s) => s.parse::<usize>().map_err(|_| {
-                        src.error(child, format!("size=\"{s}\" is not a count of cells"))
-                    })?,
-                };
-                let mut props = BTreeMap::new();
-                for p in child.children().filter(|n| n.is_element()) {
-                    match p.tag_name().name() {
-                        "property" => {
-                            if let Some(k) = src.attr(p, "tag")?.strip_prefix(PROPERTY_PREFIX) {
-                                props.insert(k.to_string(), src.attr(p, "value")?.to_string());
-                            }
-                        }
-                        "notes" | "annotation" => {}
-                        _ => {
-                            return Err(src.error(
-                                p,
-                                "undulate's neurons have no position or layout (populations of \
-                                 size N without instances)",
-                            ));
-                        }
-                    }
-                }
-                if size == 0 {
-                    return Err(src.error(child, "size=\"0\": a population without cells"));
-                }
-                pop_index.insert(id.to_string(), (neurons.len(), size));
-                for k in 0..size {
-                    neurons.push(Neuron {
-                        name: if size == 1 {
-                            id.to_string()
-                        } else {
-                            format!("{id}_{k}")
-                        },
-                        class: props.get("class").cloned(),
-                        cell: cell.clone(),
-                        pair: props.get("pair").cloned(),
-                        side: props.get("side").cloned(),
-                    });
-                }
-            }
-            "continuousProjection" => {
-                let pop = |attr: &str| -> Result<(usize, usize), NeuromlError> {
-                    let p = src.attr(child, attr)?;
-                    pop_index.get(p).copied().ok_or_else(|| {
-                        src.error(
-                            child,
-                            format!("{attr}=\"{p}\": no population above has this id"),
-                        )
-                    })
-                };
-                let (pre, pre_size) = pop("presynapticPopulation")?;
-                let (post, post_size) = pop("postsynapticPopulation")?;
-                for c in child.children().filter(|n| n.is_element()) {
-                    let weight = match c.tag_name().name() {
-                        "continuousConnection" | "continuousConnectionInstance" => 1.0,
-                        "continuousConnectionInstanceW" => src.number(c, "weight")?,
-                        "notes" | "annotation" | "property" => continue,
-                        _ => return Err(src.error(c, "not a continuous connection")),
-                    };
-                    let index = |attr: &str, size: usize| -> Result<usize, NeuromlError> {
-                        let raw = src.attr(c, attr)?;
-                        // `3` (continuousConnection) or `../POP[3]` / `../POP/3/CELL` (instances).
-                        let digits = raw
-                            .rsplit(['[', '/'])
-                            .find(|s| s.trim_end_matches(']').parse::<usize>().is_ok())
-                            .map(|s| s.trim_end_matches(']'));
-                        match digits.and_then(|d| d.parse::<usize>().ok()) {
-                            Some(i) if i < size => Ok(i),
-                            _ => Err(src.error(
-                                c,
-                                format!("{attr}=\"{raw}\" is not a cell of its population"),
-                            )),
-                        }
-                    };
-                    let i = index("preCell", pre_size)?;
-                    let j = index("postCell", post_size)?;
-                    let pre_comp = src.attr(c, "preComponent")?;
-                    if !comps.silent.iter().any(|s| s == pre_comp) {
-                        return Err(src.error(
-                            c,
-                            format!(
-                                "preComponent=\"{pre_comp}\": undulate's couplings act on the \
-                                 post-synaptic cell only (the pre-synaptic end is a silentSynapse)"
-                            ),
-                        ));
-                    }
-                    let post_comp = src.attr(c, "postComponent")?;
-                    let Some(&(r, d)) = comps.couplings.get(post_comp) else {
-                        return Err(src.error(
-                            c,
-                            format!(
-                                "postComponent=\"{post_comp}\": no undulateRectifiedCoupling or \
-                                 undulateDiffusiveCoupling has this id"
-                            ),
-                        ));
-                    };
-                    edges.push((pre + i, post + j, r, d * weight));
-                }
-            }
+            "Target" | "Include" | "Simulation" => {}
             _ => {
-                return Err(src.error(
-                    child,
-                    "no undulate model has this element (undulate maps populations and \
-                     continuous projections)",
-                ));
+                if !lsrc.component(child, comps)? {
+                    return Err(lsrc.error(
+                        child,
+                        "no undulate model has this component (undulate reads the cells and \
+                         couplings of its own types)",
+                    ));
+                }
             }
         }
     }
-    if neurons.is_empty() {
-        return Err(src.error(network, "has no population"));
+    Ok(())
+}
+
+impl Source<'_> {
+    /// Collects the components of the `<neuroml>` element `root` and finds its one network
+    /// (`None` where it has none); includes other than undulate's types are refused.
+    fn document_components<'n, 'i>(
+        &self,
+        root: Node<'n, 'i>,
+        comps: &mut Components,
+    ) -> Result<Option<Node<'n, 'i>>, NeuromlError> {
+        let src = self;
+        let mut network = None;
+        for child in root.children().filter(|n| n.is_element()) {
+            match child.tag_name().name() {
+                "notes" | "annotation" | "property" => {}
+                "include" => {
+                    let href = src.attr(child, "href")?;
+                    if href != TYPES_FILE {
+                        return Err(src.error(
+                            child,
+                            format!(
+                                "href=\"{href}\": only undulate's {TYPES_FILE} can be included \
+                                 (its components are read from the LEMS file beside the network)"
+                            ),
+                        ));
+                    }
+                }
+                "network" => {
+                    if network.replace(child).is_some() {
+                        return Err(src.error(child, "a second network (undulate reads one)"));
+                    }
+                }
+                _ => {
+                    if !src.component(child, comps)? {
+                        return Err(src.error(
+                            child,
+                            "no undulate model has this element (undulate reads networks of its \
+                             own types and uncoupled fitzHughNagumo1969Cells)",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(network)
     }
-    for ((what, name), value) in neuron_props {
-        let Some(n) = neurons.iter_mut().find(|n| n.name == name) else {
+
+    /// Reads the `<network>` element: its properties, populations and projections, then the
+    /// neurons' properties applied and the couplings checked to reach only cells with a
+    /// synaptic current.
+    fn network(&self, network: Node, comps: &Components) -> Result<NetworkParts, NeuromlError> {
+        let src = self;
+        let mut parts = NetworkParts::default();
+        for child in network.children().filter(|n| n.is_element()) {
+            match child.tag_name().name() {
+                "notes" | "annotation" => {}
+                "property" => src.network_property(child, &mut parts)?,
+                "population" => src.population(child, comps, &mut parts)?,
+                "continuousProjection" => src.projection(child, comps, &mut parts)?,
+                _ => {
+                    return Err(src.error(
+                        child,
+                        "no undulate model has this element (undulate maps populations and \
+                         continuous projections)",
+                    ));
+                }
+            }
+        }
+        if parts.neurons.is_empty() {
+            return Err(src.error(network, "has no population"));
+        }
+        src.apply_neuron_props(network, &mut parts)?;
+        src.check_coupled_cells(network, &parts)?;
+        Ok(parts)
+    }
+
+    /// A `<property>` of the network: a simulation or solver setting, or a neuron's class, pair
+    /// or side (tags without undulate's prefix are skipped).
+    fn network_property(&self, child: Node, parts: &mut NetworkParts) -> Result<(), NeuromlError> {
+        let src = self;
+        let tag = src.attr(child, "tag")?;
+        let value = src.attr(child, "value")?;
+        let Some(key) = tag.strip_prefix(PROPERTY_PREFIX) else {
+            return Ok(());
+        };
+        if key.starts_with("simulation.") || key.starts_with("solver.") {
+            parts.settings.push(format!("{key}={value}"));
+            return Ok(());
+        }
+        let Some((what, neuron)) = key
+            .split_once('.')
+            .filter(|(w, _)| ["class", "pair", "side"].contains(w))
+        else {
             return Err(src.error(
-                network,
-                format!("property {PROPERTY_PREFIX}{what}.{name}: no neuron is called {name:?}"),
+                child,
+                format!(
+                    "tag=\"{tag}\": undulate reads simulation.*, solver.*, class.NEURON, \
+                     pair.NEURON and side.NEURON here"
+                ),
             ));
         };
-        match what.as_str() {
-            "class" => n.class = Some(value),
-            "pair" => n.pair = Some(value),
-            _ => n.side = Some(value),
-        }
+        parts
+            .neuron_props
+            .insert((what.to_string(), neuron.to_string()), value.to_string());
+        Ok(())
     }
-    if !edges.is_empty() && neurons.iter().any(|n| n.class.is_none()) {
-        // Core FitzHugh-Nagumo cells have no synaptic input in their equations.
-        for n in &neurons {
-            if n.class.is_none() && edges.iter().any(|e| neurons[e.1].name == n.name) {
+
+    /// A `<population>`: `size` neurons of one cell component (named `ID` for one, `ID_k` for
+    /// more), with the class, pair and side its properties give.
+    fn population(
+        &self,
+        child: Node,
+        comps: &Components,
+        parts: &mut NetworkParts,
+    ) -> Result<(), NeuromlError> {
+        let src = self;
+        let id = src.attr(child, "id")?;
+        let component = src.attr(child, "component")?;
+        let Some(cell) = comps.cells.get(component) else {
+            return Err(src.error(
+                child,
+                format!(
+                    "component=\"{component}\": no cell of undulate's types or \
+                     fitzHughNagumo1969Cell has this id (in the network file or the LEMS \
+                     file beside it)"
+                ),
+            ));
+        };
+        let size = match child.attribute("size") {
+            None => 1,
+            Some(s) => s
+                .parse::<usize>()
+                .map_err(|_| src.error(child, format!("size=\"{s}\" is not a count of cells")))?,
+        };
+        let mut props = BTreeMap::new();
+        for p in child.children().filter(|n| n.is_element()) {
+            match p.tag_name().name() {
+                "property" => {
+                    if let Some(k) = src.attr(p, "tag")?.strip_prefix(PROPERTY_PREFIX) {
+                        props.insert(k.to_string(), src.attr(p, "value")?.to_string());
+                    }
+                }
+                "notes" | "annotation" => {}
+                _ => {
+                    return Err(src.error(
+                        p,
+                        "undulate's neurons have no position or layout (populations of \
+                         size N without instances)",
+                    ));
+                }
+            }
+        }
+        if size == 0 {
+            return Err(src.error(child, "size=\"0\": a population without cells"));
+        }
+        parts
+            .pop_index
+            .insert(id.to_string(), (parts.neurons.len(), size));
+        for k in 0..size {
+            parts.neurons.push(Neuron {
+                name: if size == 1 {
+                    id.to_string()
+                } else {
+                    format!("{id}_{k}")
+                },
+                class: props.get("class").cloned(),
+                cell: cell.clone(),
+                pair: props.get("pair").cloned(),
+                side: props.get("side").cloned(),
+            });
+        }
+        Ok(())
+    }
+
+    /// A `<continuousProjection>` between two populations above: one coupling per connection,
+    /// its strength the coupling component's `D` times the connection's weight.
+    fn projection(
+        &self,
+        child: Node,
+        comps: &Components,
+        parts: &mut NetworkParts,
+    ) -> Result<(), NeuromlError> {
+        let src = self;
+        let pop_index = &parts.pop_index;
+        let pop = |attr: &str| -> Result<(usize, usize), NeuromlError> {
+            let p = src.attr(child, attr)?;
+            pop_index.get(p).copied().ok_or_else(|| {
+                src.error(
+                    child,
+                    format!("{attr}=\"{p}\": no population above has this id"),
+                )
+            })
+        };
+        let (pre, pre_size) = pop("presynapticPopulation")?;
+        let (post, post_size) = pop("postsynapticPopulation")?;
+        for c in child.children().filter(|n| n.is_element()) {
+            let weight = match c.tag_name().name() {
+                "continuousConnection" | "continuousConnectionInstance" => 1.0,
+                "continuousConnectionInstanceW" => src.number(c, "weight")?,
+                "notes" | "annotation" | "property" => continue,
+                _ => return Err(src.error(c, "not a continuous connection")),
+            };
+            let index = |attr: &str, size: usize| -> Result<usize, NeuromlError> {
+                let raw = src.attr(c, attr)?;
+                // `3` (continuousConnection) or `../POP[3]` / `../POP/3/CELL` (instances).
+                let digits = raw
+                    .rsplit(['[', '/'])
+                    .find(|s| s.trim_end_matches(']').parse::<usize>().is_ok())
+                    .map(|s| s.trim_end_matches(']'));
+                match digits.and_then(|d| d.parse::<usize>().ok()) {
+                    Some(i) if i < size => Ok(i),
+                    _ => Err(src.error(
+                        c,
+                        format!("{attr}=\"{raw}\" is not a cell of its population"),
+                    )),
+                }
+            };
+            let i = index("preCell", pre_size)?;
+            let j = index("postCell", post_size)?;
+            let pre_comp = src.attr(c, "preComponent")?;
+            if !comps.silent.iter().any(|s| s == pre_comp) {
                 return Err(src.error(
-                    network,
+                    c,
                     format!(
-                        "neuron {}: a fitzHughNagumo1969Cell has no synaptic current in its \
-                         equations, so it cannot receive a coupling",
-                        n.name
+                        "preComponent=\"{pre_comp}\": undulate's couplings act on the \
+                         post-synaptic cell only (the pre-synaptic end is a silentSynapse)"
                     ),
                 ));
             }
+            let post_comp = src.attr(c, "postComponent")?;
+            let Some(&(r, d)) = comps.couplings.get(post_comp) else {
+                return Err(src.error(
+                    c,
+                    format!(
+                        "postComponent=\"{post_comp}\": no undulateRectifiedCoupling or \
+                         undulateDiffusiveCoupling has this id"
+                    ),
+                ));
+            };
+            parts.edges.push((pre + i, post + j, r, d * weight));
         }
+        Ok(())
     }
 
-    // Classes: a neuron's own class where the file names one, else its cell component's
-    // parameters; neurons of one class share their parameters.
+    /// Gives each neuron the class, pair and side the network's properties name for it.
+    fn apply_neuron_props(
+        &self,
+        network: Node,
+        parts: &mut NetworkParts,
+    ) -> Result<(), NeuromlError> {
+        let neurons = &mut parts.neurons;
+        for ((what, name), value) in std::mem::take(&mut parts.neuron_props) {
+            let Some(n) = neurons.iter_mut().find(|n| n.name == name) else {
+                return Err(self.error(
+                    network,
+                    format!(
+                        "property {PROPERTY_PREFIX}{what}.{name}: no neuron is called {name:?}"
+                    ),
+                ));
+            };
+            match what.as_str() {
+                "class" => n.class = Some(value),
+                "pair" => n.pair = Some(value),
+                _ => n.side = Some(value),
+            }
+        }
+        Ok(())
+    }
+
+    /// No coupling reaches a core FitzHugh-Nagumo cell (one without a class): they have no
+    /// synaptic input in their equations.
+    fn check_coupled_cells(&self, network: Node, parts: &NetworkParts) -> Result<(), NeuromlError> {
+        let (neurons, edges) = (&parts.neurons, &parts.edges);
+        if !edges.is_empty() && neurons.iter().any(|n| n.class.is_none()) {
+            for n in neurons {
+                if n.class.is_none() && edges.iter().any(|e| neurons[e.1].name == n.name) {
+                    return Err(self.error(
+                        network,
+                        format!(
+                            "neuron {}: a fitzHughNagumo1969Cell has no synaptic current in its \
+                             equations, so it cannot receive a coupling",
+                            n.name
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Classes: a neuron's own class where the file names one, else its cell component's
+/// parameters; neurons of one class share their parameters (a class whose neurons differ is
+/// split as `CLASS_1`, `CLASS_2`, ...). The classes by name, and each neuron's.
+fn neuron_classes(neurons: &[Neuron]) -> (BTreeMap<String, Cell>, Vec<String>) {
     let mut classes: BTreeMap<String, Cell> = BTreeMap::new();
     let mut class_of = Vec::new();
-    for n in &neurons {
+    for n in neurons {
         let base = n.class.clone().unwrap_or_else(|| "cell".to_string());
         let mut name = base.clone();
         let mut k = 1;
@@ -502,13 +611,23 @@ pub fn import_str(
         }
         class_of.push(name);
     }
+    (classes, class_of)
+}
 
+/// The model file of the imported network: a custom network of the neurons (in population
+/// order) and couplings (in projection order), the classes' parameters and the initial state.
+fn model_toml(
+    parts: &NetworkParts,
+    classes: &BTreeMap<String, Cell>,
+    class_of: &[String],
+) -> String {
+    let (neurons, edges) = (&parts.neurons, &parts.edges);
     let f = |x: f64| toml::Value::Float(x).to_string();
     let s = |x: &str| toml::Value::String(x.to_string()).to_string();
     let mut m = String::new();
     let _ = writeln!(m, "[network]\ntopology = \"custom\"\n");
     let _ = writeln!(m, "[coupling]\ndrive = 0.0\n");
-    for (n, class) in neurons.iter().zip(&class_of) {
+    for (n, class) in neurons.iter().zip(class_of) {
         let _ = writeln!(m, "[[network.neurons]]");
         let _ = writeln!(m, "name = {}", s(&n.name));
         let _ = writeln!(m, "class = {}", s(class));
@@ -521,14 +640,14 @@ pub fn import_str(
         }
         let _ = writeln!(m);
     }
-    for (from, to, r, d) in &edges {
+    for (from, to, r, d) in edges {
         let _ = writeln!(m, "[[network.edges]]");
         let _ = writeln!(m, "from = {}", s(&neurons[*from].name));
         let _ = writeln!(m, "to = {}", s(&neurons[*to].name));
         let _ = writeln!(m, "D = {}", f(*d));
         let _ = writeln!(m, "rectified = {}\n", *r == Rectification::Rectified);
     }
-    for (name, c) in &classes {
+    for (name, c) in classes {
         let _ = writeln!(m, "[neurons.{}]", s(name));
         let _ = writeln!(m, "model = {}", s(c.model.nonlinearity().name()));
         let _ = writeln!(m, "epsilon = {}", f(c.epsilon));
@@ -536,11 +655,8 @@ pub fn import_str(
         let _ = writeln!(m, "alpha = {}\n", f(c.alpha));
     }
     let _ = writeln!(m, "[initial]");
-    for n in &neurons {
+    for n in neurons {
         let _ = writeln!(m, "{} = [{}, {}]", s(&n.name), f(n.cell.v0), f(n.cell.w0));
     }
-    Model::from_toml_str(&m, origin, &settings).map_err(|source| NeuromlError::Invalid {
-        path: origin.to_string(),
-        source: Box::new(source),
-    })
+    m
 }
