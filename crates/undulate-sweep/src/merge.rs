@@ -47,8 +47,71 @@ fn merge_inputs(
     if inputs.is_empty() {
         return Err(SweepError::NoInputs);
     }
-    // The output replaces its file only at the end, but an input read while it is replaced,
-    // or replaced by the merge of itself, would be lost: an output that is an input is refused.
+    refuse_output_among_inputs(inputs, out)?;
+    let metas = same_sweep_metas(inputs)?;
+    let fp = &metas[0]["spec_fingerprint"];
+    let params = recorded_parameters(&metas[0]);
+    let total = metas[0]["total_runs"].as_u64().unwrap_or(0);
+    check_shards(inputs, &metas, allow_missing)?;
+    let mut csv_tables = read_csv_inputs(inputs, &metas)?;
+    let (all_columns, schemas) = input_schemas(inputs, &csv_tables, &metas)?;
+    check_column_types(inputs, &schemas)?;
+    let schema = merged_schema(all_columns, &schemas, &params);
+    let run_col = schema
+        .iter()
+        .position(|c| c.0 == "run")
+        .ok_or(SweepError::NoRunColumn)?;
+
+    let run_of = |r: &Vec<Cell>| match r[run_col] {
+        Cell::U64(x) => Some(x),
+        Cell::I64(x) if x >= 0 => Some(x as u64),
+        _ => None,
+    };
+    sort_csv_tables_by_run(&mut csv_tables);
+    let meta = serde_json::json!({
+        "provenance": metas[0]["provenance"],
+        "spec_fingerprint": fp,
+        "spec": metas[0]["spec"],
+        "total_runs": total,
+        "shard": null,
+        "merged_from": inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        "parameters": params,
+        "integrator": metas[0]["integrator"],
+    });
+    // A k-way merge on `run`, memory holding one chunk per input, for inputs in run order (as
+    // sweeps write them). A Parquet input found out of order is read whole and sorted instead,
+    // and the merge starts again (the output is only committed at the end).
+    let mut whole = vec![false; inputs.len()];
+    let (sink, rows, per_input) = loop {
+        match merge_pass(
+            inputs,
+            &csv_tables,
+            &whole,
+            &schema,
+            &run_of,
+            out,
+            format,
+            &meta,
+        )? {
+            Pass::Done(sink, rows, per_input) => break (sink, rows, per_input),
+            Pass::Unsorted(i) => whole[i] = true,
+        }
+    };
+    check_row_counts(inputs, &metas, &per_input)?;
+    if !allow_missing && rows < total {
+        return Err(SweepError::MissingRuns { rows, total });
+    }
+    sink.finish()?;
+    Ok(MergeSummary {
+        rows,
+        missing: total.saturating_sub(rows),
+    })
+}
+
+/// Refuses an output that is one of the inputs (or shares its sidecar): the output replaces its
+/// file only at the end, but an input read while it is replaced, or replaced by the merge of
+/// itself, would be lost.
+fn refuse_output_among_inputs(inputs: &[PathBuf], out: &Path) -> Result<(), SweepError> {
     let out_sidecar = crate::store::sidecar(out);
     for p in inputs {
         if same_file(p, out) || same_file(&crate::store::sidecar(p), &out_sidecar) {
@@ -58,6 +121,12 @@ fn merge_inputs(
             });
         }
     }
+    Ok(())
+}
+
+/// The sidecar metadata of every input, checked to record the same spec fingerprint as the
+/// first.
+fn same_sweep_metas(inputs: &[PathBuf]) -> Result<Vec<serde_json::Value>, SweepError> {
     let metas: Vec<serde_json::Value> = inputs
         .iter()
         .map(|p| input_meta(p))
@@ -73,16 +142,27 @@ fn merge_inputs(
             });
         }
     }
-    let params: Vec<String> = metas[0]["parameters"]
+    Ok(metas)
+}
+
+/// The sweep's parameter names, in the order the metadata records them.
+fn recorded_parameters(meta: &serde_json::Value) -> Vec<String> {
+    meta["parameters"]
         .as_array()
         .map(|a| {
             a.iter()
                 .filter_map(|v| v.as_str().map(str::to_string))
                 .collect()
         })
-        .unwrap_or_default();
-    let total = metas[0]["total_runs"].as_u64().unwrap_or(0);
-    // Shards of one sweep: every one of them must be there.
+        .unwrap_or_default()
+}
+
+/// Shards of one sweep: none twice, and (unless `allow_missing`) every one of them there.
+fn check_shards(
+    inputs: &[PathBuf],
+    metas: &[serde_json::Value],
+    allow_missing: bool,
+) -> Result<(), SweepError> {
     let shards: Vec<Option<Shard>> = metas
         .iter()
         .map(|m| m["shard"].as_str().and_then(|s| s.parse().ok()))
@@ -114,10 +194,18 @@ fn merge_inputs(
             });
         }
     }
-    // CSV inputs: the whole table (read once, with the types their sidecar records), checked to
-    // end with a newline (every line undulate writes does: a file that does not was cut short).
+    Ok(())
+}
+
+/// CSV inputs: the whole table (read once, with the types their sidecar records), checked to
+/// end with a newline (every line undulate writes does: a file that does not was cut short).
+/// `None` for the Parquet inputs.
+fn read_csv_inputs(
+    inputs: &[PathBuf],
+    metas: &[serde_json::Value],
+) -> Result<Vec<Option<Table>>, SweepError> {
     let mut csv_tables: Vec<Option<Table>> = Vec::with_capacity(inputs.len());
-    for (p, m) in inputs.iter().zip(&metas) {
+    for (p, m) in inputs.iter().zip(metas) {
         if !crate::table::is_csv(p) {
             csv_tables.push(None);
             continue;
@@ -134,11 +222,22 @@ fn merge_inputs(
         }
         csv_tables.push(Some(t));
     }
-    // Every input's columns, and those whose type it tells: in a CSV without recorded types, a
-    // column without any value says nothing of its type.
-    let mut all_columns: Vec<(String, Kind)> = Vec::new();
-    let mut schemas: Vec<Vec<(String, Kind)>> = Vec::with_capacity(inputs.len());
-    for ((p, t), m) in inputs.iter().zip(&csv_tables).zip(&metas) {
+    Ok(csv_tables)
+}
+
+/// A list of columns with their types.
+type Columns = Vec<(String, Kind)>;
+
+/// Every input's columns, and per input those whose type it tells: in a CSV without recorded
+/// types, a column without any value says nothing of its type.
+fn input_schemas(
+    inputs: &[PathBuf],
+    csv_tables: &[Option<Table>],
+    metas: &[serde_json::Value],
+) -> Result<(Columns, Vec<Columns>), SweepError> {
+    let mut all_columns: Columns = Vec::new();
+    let mut schemas: Vec<Columns> = Vec::with_capacity(inputs.len());
+    for ((p, t), m) in inputs.iter().zip(csv_tables).zip(metas) {
         let s = match t {
             Some(t) => {
                 all_columns.extend(t.columns.iter().cloned());
@@ -158,8 +257,12 @@ fn merge_inputs(
         };
         schemas.push(s);
     }
-    // A column's type is the same in every input (integers widen to floats): a column that is
-    // a number in one input and a word in another is an error.
+    Ok((all_columns, schemas))
+}
+
+/// A column's type is the same in every input (integers widen to floats): a column that is a
+/// number in one input and a word in another is an error.
+fn check_column_types(inputs: &[PathBuf], schemas: &[Columns]) -> Result<(), SweepError> {
     for (i, s) in schemas.iter().enumerate() {
         for (name, kind) in s {
             for (j, other) in schemas[..i].iter().enumerate() {
@@ -181,30 +284,29 @@ fn merge_inputs(
             }
         }
     }
-    let untyped: Vec<(String, Kind)> = all_columns
+    Ok(())
+}
+
+/// The output's columns: the union of the inputs' typed columns and (last) the columns no input
+/// gives a type, in the canonical order of `params`.
+fn merged_schema(all_columns: Columns, schemas: &[Columns], params: &[String]) -> Columns {
+    let untyped: Columns = all_columns
         .into_iter()
         .filter(|c| !schemas.iter().flatten().any(|d| d.0 == c.0))
         .collect();
-    let schema = union_schema(
+    union_schema(
         schemas
             .iter()
             .map(|s| s.as_slice())
             .chain(std::iter::once(untyped.as_slice())),
-        &params,
-    );
-    let run_col = schema
-        .iter()
-        .position(|c| c.0 == "run")
-        .ok_or(SweepError::NoRunColumn)?;
+        params,
+    )
+}
 
-    let run_of = |r: &Vec<Cell>| match r[run_col] {
-        Cell::U64(x) => Some(x),
-        Cell::I64(x) if x >= 0 => Some(x as u64),
-        _ => None,
-    };
-    // CSV inputs are whole in memory: in run order from the start (a stable sort keeps a
-    // duplicated run's rows side by side, where the merge finds them; rows without a run come
-    // first, where it refuses them).
+/// CSV inputs are whole in memory: in run order from the start (a stable sort keeps a
+/// duplicated run's rows side by side, where the merge finds them; rows without a run come
+/// first, where it refuses them).
+fn sort_csv_tables_by_run(csv_tables: &mut [Option<Table>]) {
     for t in csv_tables.iter_mut().flatten() {
         let col = t.columns.iter().position(|c| c.0 == "run");
         if let Some(col) = col {
@@ -215,36 +317,15 @@ fn merge_inputs(
             });
         }
     }
-    let meta = serde_json::json!({
-        "provenance": metas[0]["provenance"],
-        "spec_fingerprint": fp,
-        "spec": metas[0]["spec"],
-        "total_runs": total,
-        "shard": null,
-        "merged_from": inputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-        "parameters": params,
-        "integrator": metas[0]["integrator"],
-    });
-    // A k-way merge on `run`, memory holding one chunk per input, for inputs in run order (as
-    // sweeps write them). A Parquet input found out of order is read whole and sorted instead,
-    // and the merge starts again (the output is only committed at the end).
-    let mut whole = vec![false; inputs.len()];
-    let (sink, rows, per_input) = loop {
-        match merge_pass(
-            inputs,
-            &csv_tables,
-            &whole,
-            &schema,
-            &run_of,
-            out,
-            format,
-            &meta,
-        )? {
-            Pass::Done(sink, rows, per_input) => break (sink, rows, per_input),
-            Pass::Unsorted(i) => whole[i] = true,
-        }
-    };
-    for ((p, m), n) in inputs.iter().zip(&metas).zip(&per_input) {
+}
+
+/// Each input holds as many rows as its sidecar records (where it records a count).
+fn check_row_counts(
+    inputs: &[PathBuf],
+    metas: &[serde_json::Value],
+    per_input: &[u64],
+) -> Result<(), SweepError> {
+    for ((p, m), n) in inputs.iter().zip(metas).zip(per_input) {
         if let Some(want) = m["runs_in_file"].as_u64()
             && *n != want
         {
@@ -255,14 +336,7 @@ fn merge_inputs(
             });
         }
     }
-    if !allow_missing && rows < total {
-        return Err(SweepError::MissingRuns { rows, total });
-    }
-    sink.finish()?;
-    Ok(MergeSummary {
-        rows,
-        missing: total.saturating_sub(rows),
-    })
+    Ok(())
 }
 
 /// How one merge pass ended.

@@ -350,7 +350,7 @@ fn stream_rows(
 ) -> Result<(), SweepError> {
     let schema = RowSchema::of(spec);
     let schema = &schema;
-    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::atomic::{AtomicBool, AtomicUsize};
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
     // Bounded: when the writer falls behind (a busy machine), the workers wait instead of queueing
@@ -358,174 +358,239 @@ fn stream_rows(
     let (tx, rx) = std::sync::mpsc::sync_channel::<(usize, Row)>(ROWS_IN_FLIGHT);
     std::thread::scope(|scope| {
         for _ in 0..threads.clamp(1, indices.len().max(1)) {
-            let tx = tx.clone();
-            let (next, stop) = (&next, &stop);
-            scope.spawn(move || {
-                let send = |j: usize, row: Row| {
-                    // A closed channel means the caller stopped: just drop the row.
-                    let _ = tx.send((j, row));
-                };
-                let mut cache = Cache::new();
-                // The next run from the queue, prepared; runs that cannot be prepared become
-                // error rows on the way.
-                let pull = |cache: &mut Cache| -> Option<(usize, Prepared)> {
-                    loop {
-                        if stop.load(Ordering::Relaxed) {
-                            return None;
-                        }
-                        let j = next.fetch_add(1, Ordering::Relaxed);
-                        let &i = indices.get(j)?;
-                        match prepare(spec, spec.run(i), cache) {
-                            Ok(p) => return Some((j, p)),
-                            Err((point, e)) => send(j, schema.failed(spec, &point, e)),
-                        }
-                    }
-                };
-                let mut aside: std::collections::VecDeque<(usize, Prepared)> = Default::default();
-                while let Some((j, p)) = aside.pop_front().or_else(|| pull(&mut cache)) {
-                    let Some((member, key)) = ensemble_kind(spec, &p) else {
-                        send(j, single_row(spec, schema, &p));
-                        continue;
-                    };
-                    let m = &p.model;
-                    let grid = undulate_core::grid_of(m);
-                    let mut solver = EnsembleSolver::new(
-                        member.structure.clone(),
-                        grid,
-                        m.solver.rtol,
-                        m.solver.atol,
-                    );
-                    solver.max_step = m.solver.max_step;
-                    solver.max_steps = m.solver.max_steps;
-                    let same = |q: &Prepared| {
-                        ensemble_kind(spec, q)
-                            .is_some_and(|(mq, kq)| mq.structure == member.structure && kq == key)
-                    };
-                    // The runs in flight, by position, for their rows.
-                    let live = std::cell::RefCell::new(HashMap::new());
-                    let mut first = Some((j, member.clone()));
-                    live.borrow_mut().insert(j, p);
-                    let mut source = || -> Option<(usize, Member)> {
-                        if let Some(f) = first.take() {
-                            return Some(f);
-                        }
-                        let found = if let Some(k) = aside.iter().position(|(_, q)| same(q)) {
-                            aside.remove(k)
-                        } else {
-                            loop {
-                                if aside.len() >= 8 * LANES {
-                                    break None;
-                                }
-                                let (j, q) = pull(&mut cache)?;
-                                if same(&q) {
-                                    break Some((j, q));
-                                }
-                                aside.push_back((j, q));
-                            }
-                        };
-                        let (j, q) = found?;
-                        let (mq, _) = ensemble_kind(spec, &q).expect("an ensemble run");
-                        live.borrow_mut().insert(j, q);
-                        Some((j, mq))
-                    };
-                    let times = grid.times();
-                    if path == MetricsPath::Sampled {
-                        let mut times = times;
-                        solver.solve_stream_columns(&mut source, |j, res| {
-                            let p = live.borrow_mut().remove(&j).expect("a run in flight");
-                            let names = neuron_names(&p);
-                            match res {
-                                Ok(c) => {
-                                    let t = std::mem::take(&mut times);
-                                    let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
-                                    send(j, row_of(spec, schema, &p, &traj));
-                                    #[allow(
-                                        clippy::unnecessary_literal_unwrap,
-                                        reason = "`row_of` takes the solve's result, here a success"
-                                    )]
-                                    let (t, columns) = traj.expect("ok").into_parts();
-                                    times = t;
-                                    Some(columns)
-                                }
-                                Err(e) => {
-                                    send(j, row_of(spec, schema, &p, &Err(e)));
-                                    None
-                                }
-                            }
-                        });
-                        continue;
-                    }
-                    // The online path: firings from every accepted step of each lane, only the
-                    // potentials (half the state) on the grid, for the bending metrics.
-                    let n = member.structure.neurons;
-                    let opts = &spec.metrics.wave;
-                    let window = match (times.first(), times.last()) {
-                        (Some(&a), Some(&b)) => [opts.window_start(a, b), b],
-                        _ => [opts.window_start(0.0, 0.0), 0.0],
-                    };
-                    let isa = Isa::detect();
-                    let detectors =
-                        std::cell::RefCell::new(LaneFirings::new(isa, n, opts, window[0]));
-                    let mut observe = |s: &StepLanes<'_>| detectors.borrow_mut().observe(s);
-                    solver.solve_stream_observed(isa, &mut source, n, &mut observe, |j, res| {
-                        let p = live.borrow_mut().remove(&j).expect("a run in flight");
-                        let (model, net) = (&p.model, &p.lesioned.network);
-                        match res {
-                            Ok(c) => {
-                                let names = neuron_names(&p);
-                                let samples = times.len();
-                                let potentials = Potentials {
-                                    t: &times,
-                                    v: c.y.chunks_exact(samples.max(1)).take(n).collect(),
-                                };
-                                let mut d = detectors.borrow_mut();
-                                let m = WaveMetrics::from_firings_on(
-                                    isa,
-                                    &names,
-                                    d.firings_of(j).unwrap_or(&[]),
-                                    window,
-                                    &potentials,
-                                    net,
-                                    &model.muscles,
-                                    opts,
-                                );
-                                d.release(j);
-                                let outcome = Ok((c.stats, m));
-                                send(
-                                    j,
-                                    schema.with_metrics(spec, &p.point, model, net, &p.y0, outcome),
-                                );
-                                Some(c.y)
-                            }
-                            Err(e) => {
-                                send(j, row_of(spec, schema, &p, &Err(e)));
-                                None
-                            }
-                        }
-                    });
-                }
-            });
+            let worker = Worker {
+                spec,
+                schema,
+                indices,
+                path,
+                next: &next,
+                stop: &stop,
+                tx: tx.clone(),
+            };
+            scope.spawn(move || worker.run());
         }
         drop(tx);
-        let mut result = Ok(());
-        for (j, row) in rx.iter() {
-            match on_row(j, row) {
-                Ok(true) => {}
-                Ok(false) => {
-                    stop.store(true, Ordering::Relaxed);
-                    break;
-                }
-                Err(e) => {
-                    stop.store(true, Ordering::Relaxed);
-                    result = Err(e);
-                    break;
-                }
+        hand_rows(rx, &stop, on_row)
+    })
+}
+
+/// The runs in flight in one ensemble, by position, for their rows.
+type Live = std::cell::RefCell<HashMap<usize, Prepared>>;
+
+/// One worker of [`stream_rows`]: the queue it shares with the others and its end of the row
+/// channel.
+struct Worker<'a> {
+    spec: &'a Spec,
+    schema: &'a RowSchema,
+    indices: &'a [u64],
+    path: MetricsPath,
+    /// The queue: the position in `indices` of the next run to take.
+    next: &'a std::sync::atomic::AtomicUsize,
+    /// Set when the caller stops: take no more runs.
+    stop: &'a std::sync::atomic::AtomicBool,
+    tx: std::sync::mpsc::SyncSender<(usize, Row)>,
+}
+
+impl Worker<'_> {
+    /// Hands a finished row to the caller's thread.
+    fn send(&self, j: usize, row: Row) {
+        // A closed channel means the caller stopped: just drop the row.
+        let _ = self.tx.send((j, row));
+    }
+
+    /// The next run from the queue, prepared; runs that cannot be prepared become error rows on
+    /// the way.
+    fn pull(&self, cache: &mut Cache) -> Option<(usize, Prepared)> {
+        use std::sync::atomic::Ordering;
+        loop {
+            if self.stop.load(Ordering::Relaxed) {
+                return None;
+            }
+            let j = self.next.fetch_add(1, Ordering::Relaxed);
+            let &i = self.indices.get(j)?;
+            match prepare(self.spec, self.spec.run(i), cache) {
+                Ok(p) => return Some((j, p)),
+                Err((point, e)) => self.send(j, self.schema.failed(self.spec, &point, e)),
             }
         }
-        // Dropping the receiver lets the workers' last sends fail quietly while they finish.
-        drop(rx);
-        result
-    })
+    }
+
+    /// Takes runs until the queue runs dry: each run that fits an ensemble starts one that is fed
+    /// with the runs of its kind (from those put aside, then from the queue, putting the others
+    /// aside); any other run is solved alone.
+    fn run(self) {
+        let spec = self.spec;
+        let mut cache = Cache::new();
+        let mut aside: std::collections::VecDeque<(usize, Prepared)> = Default::default();
+        while let Some((j, p)) = aside.pop_front().or_else(|| self.pull(&mut cache)) {
+            let Some((member, key)) = ensemble_kind(spec, &p) else {
+                self.send(j, single_row(spec, self.schema, &p));
+                continue;
+            };
+            let m = &p.model;
+            let grid = undulate_core::grid_of(m);
+            let mut solver =
+                EnsembleSolver::new(member.structure.clone(), grid, m.solver.rtol, m.solver.atol);
+            solver.max_step = m.solver.max_step;
+            solver.max_steps = m.solver.max_steps;
+            let same = |q: &Prepared| {
+                ensemble_kind(spec, q)
+                    .is_some_and(|(mq, kq)| mq.structure == member.structure && kq == key)
+            };
+            let live = Live::new(HashMap::new());
+            let mut first = Some((j, member.clone()));
+            live.borrow_mut().insert(j, p);
+            let mut source = || -> Option<(usize, Member)> {
+                if let Some(f) = first.take() {
+                    return Some(f);
+                }
+                let found = if let Some(k) = aside.iter().position(|(_, q)| same(q)) {
+                    aside.remove(k)
+                } else {
+                    loop {
+                        if aside.len() >= 8 * LANES {
+                            break None;
+                        }
+                        let (j, q) = self.pull(&mut cache)?;
+                        if same(&q) {
+                            break Some((j, q));
+                        }
+                        aside.push_back((j, q));
+                    }
+                };
+                let (j, q) = found?;
+                let (mq, _) = ensemble_kind(spec, &q).expect("an ensemble run");
+                live.borrow_mut().insert(j, q);
+                Some((j, mq))
+            };
+            let times = grid.times();
+            if self.path == MetricsPath::Sampled {
+                self.solve_sampled(&solver, &mut source, &live, times);
+                continue;
+            }
+            self.solve_online(&solver, &mut source, &live, member.structure.neurons, times);
+        }
+    }
+
+    /// The sampled path: each run's trajectory on the grid, its row from that (the columns go
+    /// back to the solver for the next run).
+    fn solve_sampled(
+        &self,
+        solver: &EnsembleSolver,
+        source: &mut dyn FnMut() -> Option<(usize, Member)>,
+        live: &Live,
+        times: Vec<f64>,
+    ) {
+        let (spec, schema) = (self.spec, self.schema);
+        let mut times = times;
+        solver.solve_stream_columns(source, |j, res| {
+            let p = live.borrow_mut().remove(&j).expect("a run in flight");
+            let names = neuron_names(&p);
+            match res {
+                Ok(c) => {
+                    let t = std::mem::take(&mut times);
+                    let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
+                    self.send(j, row_of(spec, schema, &p, &traj));
+                    #[allow(
+                        clippy::unnecessary_literal_unwrap,
+                        reason = "`row_of` takes the solve's result, here a success"
+                    )]
+                    let (t, columns) = traj.expect("ok").into_parts();
+                    times = t;
+                    Some(columns)
+                }
+                Err(e) => {
+                    self.send(j, row_of(spec, schema, &p, &Err(e)));
+                    None
+                }
+            }
+        });
+    }
+
+    /// The online path: firings from every accepted step of each lane, only the potentials (half
+    /// the state, the first `n` columns) on the grid, for the bending metrics.
+    fn solve_online(
+        &self,
+        solver: &EnsembleSolver,
+        source: &mut dyn FnMut() -> Option<(usize, Member)>,
+        live: &Live,
+        n: usize,
+        times: Vec<f64>,
+    ) {
+        let (spec, schema) = (self.spec, self.schema);
+        let opts = &spec.metrics.wave;
+        let window = match (times.first(), times.last()) {
+            (Some(&a), Some(&b)) => [opts.window_start(a, b), b],
+            _ => [opts.window_start(0.0, 0.0), 0.0],
+        };
+        let isa = Isa::detect();
+        let detectors = std::cell::RefCell::new(LaneFirings::new(isa, n, opts, window[0]));
+        let mut observe = |s: &StepLanes<'_>| detectors.borrow_mut().observe(s);
+        solver.solve_stream_observed(isa, source, n, &mut observe, |j, res| {
+            let p = live.borrow_mut().remove(&j).expect("a run in flight");
+            let (model, net) = (&p.model, &p.lesioned.network);
+            match res {
+                Ok(c) => {
+                    let names = neuron_names(&p);
+                    let samples = times.len();
+                    let potentials = Potentials {
+                        t: &times,
+                        v: c.y.chunks_exact(samples.max(1)).take(n).collect(),
+                    };
+                    let mut d = detectors.borrow_mut();
+                    let m = WaveMetrics::from_firings_on(
+                        isa,
+                        &names,
+                        d.firings_of(j).unwrap_or(&[]),
+                        window,
+                        &potentials,
+                        net,
+                        &model.muscles,
+                        opts,
+                    );
+                    d.release(j);
+                    let outcome = Ok((c.stats, m));
+                    self.send(
+                        j,
+                        schema.with_metrics(spec, &p.point, model, net, &p.y0, outcome),
+                    );
+                    Some(c.y)
+                }
+                Err(e) => {
+                    self.send(j, row_of(spec, schema, &p, &Err(e)));
+                    None
+                }
+            }
+        });
+    }
+}
+
+/// Hands the workers' rows to `on_row` on the calling thread as they come, until they run out
+/// or `on_row` stops (then `stop` tells the workers to start no more runs).
+fn hand_rows(
+    rx: std::sync::mpsc::Receiver<(usize, Row)>,
+    stop: &std::sync::atomic::AtomicBool,
+    on_row: &mut dyn FnMut(usize, Row) -> Result<bool, SweepError>,
+) -> Result<(), SweepError> {
+    use std::sync::atomic::Ordering;
+    let mut result = Ok(());
+    for (j, row) in rx.iter() {
+        match on_row(j, row) {
+            Ok(true) => {}
+            Ok(false) => {
+                stop.store(true, Ordering::Relaxed);
+                break;
+            }
+            Err(e) => {
+                stop.store(true, Ordering::Relaxed);
+                result = Err(e);
+                break;
+            }
+        }
+    }
+    // Dropping the receiver lets the workers' last sends fail quietly while they finish.
+    drop(rx);
+    result
 }
 
 /// Checks what can be checked of a sweep before any work: its size against `max_runs`, and that
