@@ -524,20 +524,7 @@ pub fn run_observed(
     let n = spec.free.len();
     let ck_path = opts.out.join(CHECKPOINT);
     claim_folder(spec, opts)?;
-    // Every objective known, by the bits of its (unreflected) candidate.
-    let cache: Mutex<HashMap<Vec<u64>, f64>> = Mutex::new(HashMap::new());
-    let mut from_checkpoint = std::collections::HashSet::new();
-    if opts.resume && ck_path.exists() {
-        let c = read_checkpoint(&ck_path, spec)?;
-        let mut m = cache.lock().expect("cache");
-        for (u, f) in c.evaluations {
-            from_checkpoint.insert(bits(&u));
-            m.insert(bits(&u), f);
-        }
-    }
-    // The candidates of the generation being replayed that are not known yet.
-    let pending: Mutex<Vec<Vec<f64>>> = Mutex::new(Vec::new());
-
+    let (cache, from_checkpoint) = known_objectives(spec, opts, &ck_path)?;
     let r0: Vec<f64> = spec
         .free
         .iter()
@@ -552,7 +539,154 @@ pub fn run_observed(
         path: opts.out.clone(),
         source,
     })?;
+    let found = match cma_search(spec, opts, progress, &cache, &r0)? {
+        Searched::Stopped { generations, best } => {
+            return Ok(Summary::Stopped { generations, best });
+        }
+        Searched::Done(found) => found,
+    };
+    let reused = {
+        let m = cache.lock().expect("cache");
+        m.keys().filter(|k| from_checkpoint.contains(*k)).count()
+    };
+    let (u_best, _) = found
+        .best
+        .ok_or_else(|| FitError::Optimizer("no candidate evaluated".into()))?;
+    let r_cma: Vec<f64> = u_best.iter().map(|&v| reflect(v)).collect();
+    let (r_best, polish_iterations, polish_evaluations) = polish(spec, r_cma);
+    let x_best = to_x(spec, &r_best);
+    let fitted = evaluate(spec, &x_best).map_err(|message| FitError::Start {
+        origin: spec.origin.clone(),
+        message: format!("the best candidate no longer evaluates: {message}"),
+    })?;
+    let unc = uncertainties(spec, &r_best, fitted.chi2);
+    let parameters = fitted_parameters(spec, &x_best, &r_best, unc.covariance.as_ref());
+    let targets = target_records(spec, &start, &fitted);
+    let data_points = eval::data_points(spec);
+    let dof = data_points as i64 - n as i64;
 
+    let fitted_model = eval::model_at(spec, &x_best).map_err(|message| FitError::Start {
+        origin: spec.origin.clone(),
+        message,
+    })?;
+    let overrides: Vec<String> = spec
+        .fixed
+        .iter()
+        .cloned()
+        .chain(eval::sets_of(spec, &x_best))
+        .collect();
+    let provenance = Provenance::new(&fitted_model, &spec.model.origin(), &overrides);
+    let files = ["model.toml", "fit.png", "fit.json"];
+    let b = spec.budget;
+    let record = FitRecord {
+        provenance,
+        spec: spec.origin.clone(),
+        spec_fingerprint: spec.fingerprint(),
+        fit: if spec.circuit.is_some() {
+            "circuit"
+        } else {
+            "model"
+        },
+        objective: fitted.chi2,
+        start_objective: start.chi2,
+        data_points,
+        degrees_of_freedom: dof,
+        chi2_per_dof: (dof > 0).then(|| fitted.chi2 / dof as f64),
+        parameters,
+        covariance: unc.covariance,
+        covariance_hessian: unc.hessian_cov,
+        uncertainty_note: unc.note,
+        targets,
+        conditions: condition_records(spec, &x_best, &start, &fitted)?,
+        optimizer: OptimizerRecord {
+            method: "CMA-ES (cmaes crate 0.2)",
+            integrator: eval::integrator_of(spec, &fitted_model),
+            seed: spec.seed,
+            population: b.population,
+            generations: found.generations,
+            max_generations: b.generations,
+            evaluations: found.evaluations,
+            termination: found
+                .termination
+                .reasons
+                .iter()
+                .map(|r| format!("{r:?}"))
+                .collect(),
+            polish_iterations,
+            polish_evaluations,
+            curvature_evaluations: unc.evaluations,
+            curvature_steps: unc.steps,
+        },
+        outputs: files.iter().map(|s| s.to_string()).collect(),
+    };
+    write_fit_outputs(spec, opts, &fitted_model, &start, &fitted, &record)?;
+    Ok(Summary::Done {
+        record: Box::new(record),
+        reused,
+    })
+}
+
+/// Every objective known, by the bits of its (unreflected) candidate.
+type Known = Mutex<HashMap<Vec<u64>, f64>>;
+
+/// The objectives known before the search: with `opts.resume`, those of the checkpoint at
+/// `ck_path` (also returned as the set of their candidates' bits), else none.
+#[allow(
+    clippy::type_complexity,
+    reason = "the objectives and the candidates they came from"
+)]
+fn known_objectives(
+    spec: &FitSpec,
+    opts: &Options,
+    ck_path: &Path,
+) -> Result<(Known, std::collections::HashSet<Vec<u64>>), FitError> {
+    let cache: Known = Mutex::new(HashMap::new());
+    let mut from_checkpoint = std::collections::HashSet::new();
+    if opts.resume && ck_path.exists() {
+        let c = read_checkpoint(ck_path, spec)?;
+        let mut m = cache.lock().expect("cache");
+        for (u, f) in c.evaluations {
+            from_checkpoint.insert(bits(&u));
+            m.insert(bits(&u), f);
+        }
+    }
+    Ok((cache, from_checkpoint))
+}
+
+/// What the search found.
+struct Found {
+    /// Generations run.
+    generations: usize,
+    /// Objective evaluations.
+    evaluations: usize,
+    /// The best candidate (unreflected) and its objective.
+    best: Option<(Vec<f64>, f64)>,
+    /// Why it stopped.
+    termination: cmaes::TerminationData,
+}
+
+/// How the search ended.
+enum Searched {
+    /// Stopped (by [`Options::stop_after`] or `progress`) after `generations`, checkpointed.
+    Stopped { generations: usize, best: f64 },
+    /// Finished.
+    Done(Found),
+}
+
+/// The CMA-ES search from the scaled start `r0`, its objectives from `cache`. Each generation
+/// whose candidates are not all known is discarded and its candidates evaluated together (and
+/// checkpointed); the search then starts again from its seed and replays every known
+/// generation, so that a resumed fit takes the same path as one never stopped.
+fn cma_search(
+    spec: &FitSpec,
+    opts: &Options,
+    progress: &dyn Progress,
+    cache: &Known,
+    r0: &[f64],
+) -> Result<Searched, FitError> {
+    let ck_path = opts.out.join(CHECKPOINT);
+    // The candidates of the generation being replayed that are not known yet.
+    let pending: Mutex<Vec<Vec<f64>>> = Mutex::new(Vec::new());
     // A known candidate's objective, or a placeholder while the candidate is recorded: a
     // generation with any placeholder is discarded and replayed once its candidates are known.
     let objective = |u: &DVector<f64>| -> f64 {
@@ -565,7 +699,7 @@ pub fn run_observed(
     };
     let b = spec.budget;
     let search = || {
-        CMAESOptions::new(r0.clone(), b.step)
+        CMAESOptions::new(r0.to_vec(), b.step)
             .population_size(b.population)
             .max_generations(b.generations)
             .seed(spec.seed)
@@ -574,26 +708,6 @@ pub fn run_observed(
             .build(&objective)
             .map_err(|e| FitError::Optimizer(format!("{e:?}")))
     };
-
-    let write_checkpoint = |generations: usize| -> Result<(), FitError> {
-        let mut all: Vec<(Vec<f64>, f64)> = cache
-            .lock()
-            .expect("cache")
-            .iter()
-            .map(|(k, f)| (k.iter().map(|b| f64::from_bits(*b)).collect(), *f))
-            .collect();
-        all.sort_by_key(|a| bits(&a.0));
-        let ck = Checkpoint {
-            spec_fingerprint: spec.fingerprint(),
-            spec: spec.origin.clone(),
-            seed: spec.seed,
-            generations,
-            evaluations: all,
-        };
-        write_atomic(&ck_path, |w| w.write_all(checkpoint_text(&ck)?.as_bytes()))?;
-        Ok(())
-    };
-
     let mut this_run = 0usize;
     let (cma, termination) = loop {
         let mut cma = search()?;
@@ -612,38 +726,21 @@ pub fn run_observed(
             break (cma, t);
         }
         let g = cma.generation();
-        let mut asked = std::mem::take(&mut *pending.lock().expect("pending"));
-        asked.sort_by_key(|u| bits(u));
-        asked.dedup_by(|a, b| bits(a) == bits(b));
-        let inside: Vec<Vec<f64>> = asked
-            .iter()
-            .map(|u| u.iter().map(|&v| reflect(v)).collect())
-            .collect();
-        let values = objectives_at(spec, &inside);
-        let best = {
-            let mut m = cache.lock().expect("cache");
-            for (u, f) in asked.iter().zip(values) {
-                m.insert(bits(u), f);
-            }
-            m.values().copied().fold(f64::INFINITY, f64::min)
-        };
+        let asked = std::mem::take(&mut *pending.lock().expect("pending"));
+        let best = evaluate_candidates(spec, cache, asked);
         this_run += 1;
-        write_checkpoint(g)?;
+        write_checkpoint(spec, &ck_path, cache, g)?;
         let told_to_stop = progress
             .update(Phase::Generations, g as f64, b.generations as f64)
             .is_break();
         if told_to_stop || opts.stop_after.is_some_and(|s| this_run >= s) {
-            return Ok(Summary::Stopped {
+            return Ok(Searched::Stopped {
                 generations: g,
                 best,
             });
         }
     };
-    write_checkpoint(cma.generation())?;
-    let reused = {
-        let m = cache.lock().expect("cache");
-        m.keys().filter(|k| from_checkpoint.contains(*k)).count()
-    };
+    write_checkpoint(spec, &ck_path, cache, cma.generation())?;
     let generations = cma.generation();
     let evaluations = cma.function_evals();
     let best = termination
@@ -652,34 +749,97 @@ pub fn run_observed(
         .or(cma.overall_best_individual())
         .map(|i| (i.point.iter().copied().collect::<Vec<f64>>(), i.value));
     drop(cma);
-    let (u_best, _) = best.ok_or_else(|| FitError::Optimizer("no candidate evaluated".into()))?;
-    let r_cma: Vec<f64> = u_best.iter().map(|&v| reflect(v)).collect();
-    let (r_best, polish_iterations, polish_evaluations) = polish(spec, r_cma);
-    let x_best = to_x(spec, &r_best);
-    let fitted = evaluate(spec, &x_best).map_err(|message| FitError::Start {
-        origin: spec.origin.clone(),
-        message: format!("the best candidate no longer evaluates: {message}"),
-    })?;
+    Ok(Searched::Done(Found {
+        generations,
+        evaluations,
+        best,
+        termination,
+    }))
+}
 
-    // Curvature of chi-square in the scaled coordinates, by central differences with a step
-    // per parameter chosen so that chi-square rises by about CURVATURE_RISE along it: large
-    // enough to stand above the solver's noise, small enough to stay in the quadratic bowl.
-    let f0 = fitted.chi2;
-    let eval_all = |points: &[Vec<f64>]| -> Vec<f64> { objectives_at(spec, points) };
-    let shifted = |d: &[(usize, f64)]| {
-        let mut r = r_best.clone();
-        for &(i, s) in d {
-            r[i] += s;
-        }
-        r
+/// Evaluates the candidates `asked` (each once, reflected into the box) together and records
+/// their objectives in `cache`; returns the best objective known.
+fn evaluate_candidates(spec: &FitSpec, cache: &Known, mut asked: Vec<Vec<f64>>) -> f64 {
+    asked.sort_by_key(|u| bits(u));
+    asked.dedup_by(|a, b| bits(a) == bits(b));
+    let inside: Vec<Vec<f64>> = asked
+        .iter()
+        .map(|u| u.iter().map(|&v| reflect(v)).collect())
+        .collect();
+    let values = objectives_at(spec, &inside);
+    let mut m = cache.lock().expect("cache");
+    for (u, f) in asked.iter().zip(values) {
+        m.insert(bits(u), f);
+    }
+    m.values().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// Writes the checkpoint at `ck_path`: every objective known (in the order of its candidate's
+/// bits) after `generations`.
+fn write_checkpoint(
+    spec: &FitSpec,
+    ck_path: &Path,
+    cache: &Known,
+    generations: usize,
+) -> Result<(), FitError> {
+    let mut all: Vec<(Vec<f64>, f64)> = cache
+        .lock()
+        .expect("cache")
+        .iter()
+        .map(|(k, f)| (k.iter().map(|b| f64::from_bits(*b)).collect(), *f))
+        .collect();
+    all.sort_by_key(|a| bits(&a.0));
+    let ck = Checkpoint {
+        spec_fingerprint: spec.fingerprint(),
+        spec: spec.origin.clone(),
+        seed: spec.seed,
+        generations,
+        evaluations: all,
     };
-    let mut steps = vec![b.hessian_step; n];
+    write_atomic(ck_path, |w| w.write_all(checkpoint_text(&ck)?.as_bytes()))?;
+    Ok(())
+}
+
+/// `r` with each `(i, s)` of `d` added to coordinate `i`.
+fn shifted(r: &[f64], d: &[(usize, f64)]) -> Vec<f64> {
+    let mut r = r.to_vec();
+    for &(i, s) in d {
+        r[i] += s;
+    }
+    r
+}
+
+/// The finite-difference Hessian of chi-square at the scaled optimum.
+struct Curvature {
+    /// The Hessian (scaled coordinates).
+    hess: nalgebra::DMatrix<f64>,
+    /// The step per parameter.
+    steps: Vec<f64>,
+    /// Objective evaluations it took.
+    evaluations: usize,
+    /// Whether the model could not be evaluated at some point of it.
+    failed: bool,
+}
+
+/// Curvature of chi-square (`f0` at `r_best`) in the scaled coordinates, by central
+/// differences with a step per parameter chosen so that chi-square rises by about
+/// CURVATURE_RISE along it: large enough to stand above the solver's noise, small enough to
+/// stay in the quadratic bowl.
+fn chi2_curvature(spec: &FitSpec, r_best: &[f64], f0: f64) -> Curvature {
+    let n = spec.free.len();
+    let eval_all = |points: &[Vec<f64>]| -> Vec<f64> { objectives_at(spec, points) };
+    let mut steps = vec![spec.budget.hessian_step; n];
     let mut diag = vec![0.0; n];
     let mut curvature_evaluations = 0;
     let mut failed = false;
     for _ in 0..12 {
         let points: Vec<Vec<f64>> = (0..n)
-            .flat_map(|i| [shifted(&[(i, steps[i])]), shifted(&[(i, -steps[i])])])
+            .flat_map(|i| {
+                [
+                    shifted(r_best, &[(i, steps[i])]),
+                    shifted(r_best, &[(i, -steps[i])]),
+                ]
+            })
             .collect();
         let v = eval_all(&points);
         curvature_evaluations += points.len();
@@ -711,10 +871,10 @@ pub fn run_observed(
         .flat_map(|&(i, j)| {
             let (hi, hj) = (steps[i], steps[j]);
             [
-                shifted(&[(i, hi), (j, hj)]),
-                shifted(&[(i, hi), (j, -hj)]),
-                shifted(&[(i, -hi), (j, hj)]),
-                shifted(&[(i, -hi), (j, -hj)]),
+                shifted(r_best, &[(i, hi), (j, hj)]),
+                shifted(r_best, &[(i, hi), (j, -hj)]),
+                shifted(r_best, &[(i, -hi), (j, hj)]),
+                shifted(r_best, &[(i, -hi), (j, -hj)]),
             ]
         })
         .collect();
@@ -727,45 +887,69 @@ pub fn run_observed(
         hess[(i, j)] = v;
         hess[(j, i)] = v;
     }
-    let ranges: Vec<f64> = spec.free.iter().map(|f| f.max - f.min).collect();
-    // The Gauss-Newton curvature 2 J^T J of the same steps (central differences of the
-    // residuals), a second estimate that needs no second derivatives.
-    let gauss_newton = {
-        let points: Vec<Vec<f64>> = (0..n)
-            .flat_map(|j| [shifted(&[(j, steps[j])]), shifted(&[(j, -steps[j])])])
-            .collect();
-        let res = residuals_many(spec, &points);
-        let cols: Vec<Option<Vec<f64>>> = (0..n)
-            .map(|j| {
-                let (p, m) = (res[2 * j].as_ref()?, res[2 * j + 1].as_ref()?);
-                Some(
-                    p.iter()
-                        .zip(m)
-                        .map(|(a, b)| (a - b) / (2.0 * steps[j]))
-                        .collect(),
-                )
-            })
-            .collect();
-        curvature_evaluations += 2 * n;
-        cols.into_iter()
-            .collect::<Option<Vec<Vec<f64>>>>()
-            .and_then(|cols| {
-                let m = cols[0].len();
-                let jac = nalgebra::DMatrix::from_fn(m, n, |i, j| cols[j][i]);
-                (jac.transpose() * &jac).cholesky()
-            })
-            .map(|c| {
-                let inv = c.inverse();
-                (0..n)
-                    .map(|i| {
-                        (0..n)
-                            .map(|j| inv[(i, j)] * ranges[i] * ranges[j])
-                            .collect()
-                    })
-                    .collect::<Vec<Vec<f64>>>()
-            })
-    };
-    let (hessian_cov, mut note) = if failed {
+    Curvature {
+        hess,
+        steps,
+        evaluations: curvature_evaluations,
+        failed,
+    }
+}
+
+/// The parameters' covariance (their units, `ranges` per scaled unit) from the Gauss-Newton
+/// curvature 2 J^T J of the same `steps` (central differences of the residuals), a second
+/// estimate that needs no second derivatives; `None` where it is singular or the model cannot
+/// be evaluated.
+fn gauss_newton_covariance(
+    spec: &FitSpec,
+    r_best: &[f64],
+    steps: &[f64],
+    ranges: &[f64],
+) -> Option<Vec<Vec<f64>>> {
+    let n = spec.free.len();
+    let points: Vec<Vec<f64>> = (0..n)
+        .flat_map(|j| {
+            [
+                shifted(r_best, &[(j, steps[j])]),
+                shifted(r_best, &[(j, -steps[j])]),
+            ]
+        })
+        .collect();
+    let res = residuals_many(spec, &points);
+    let cols: Vec<Option<Vec<f64>>> = (0..n)
+        .map(|j| {
+            let (p, m) = (res[2 * j].as_ref()?, res[2 * j + 1].as_ref()?);
+            Some(
+                p.iter()
+                    .zip(m)
+                    .map(|(a, b)| (a - b) / (2.0 * steps[j]))
+                    .collect(),
+            )
+        })
+        .collect();
+    cols.into_iter()
+        .collect::<Option<Vec<Vec<f64>>>>()
+        .and_then(|cols| {
+            let m = cols[0].len();
+            let jac = nalgebra::DMatrix::from_fn(m, n, |i, j| cols[j][i]);
+            (jac.transpose() * &jac).cholesky()
+        })
+        .map(|c| {
+            let inv = c.inverse();
+            (0..n)
+                .map(|i| {
+                    (0..n)
+                        .map(|j| inv[(i, j)] * ranges[i] * ranges[j])
+                        .collect()
+                })
+                .collect::<Vec<Vec<f64>>>()
+        })
+}
+
+/// The covariance `2 H^-1` from the Hessian (their units, `ranges` per scaled unit), or why
+/// there is none.
+fn hessian_covariance(c: &Curvature, ranges: &[f64]) -> (Option<Vec<Vec<f64>>>, Option<String>) {
+    let n = c.steps.len();
+    if c.failed {
         (
             None,
             Some(
@@ -774,7 +958,7 @@ pub fn run_observed(
             ),
         )
     } else {
-        match hess.clone().cholesky() {
+        match c.hess.clone().cholesky() {
             Some(ch) => {
                 let inv = ch.inverse() * 2.0;
                 let cov: Vec<Vec<f64>> = (0..n)
@@ -790,8 +974,32 @@ pub fn run_observed(
                 ),
             ),
         }
-    };
+    }
+}
 
+/// The uncertainties of the fit.
+struct Uncertainties {
+    /// The covariance the uncertainties are from (see [`FitRecord::covariance`]).
+    covariance: Option<Vec<Vec<f64>>>,
+    /// The Hessian's covariance.
+    hessian_cov: Option<Vec<Vec<f64>>>,
+    /// Why there is no uncertainty, when there is none.
+    note: Option<String>,
+    /// The curvature's steps.
+    steps: Vec<f64>,
+    /// Objective evaluations of the curvature.
+    evaluations: usize,
+}
+
+/// The uncertainties at the scaled optimum `r_best` (chi-square `f0`): the Gauss-Newton
+/// covariance where it exists, else the Hessian's.
+fn uncertainties(spec: &FitSpec, r_best: &[f64], f0: f64) -> Uncertainties {
+    let n = spec.free.len();
+    let c = chi2_curvature(spec, r_best, f0);
+    let ranges: Vec<f64> = spec.free.iter().map(|f| f.max - f.min).collect();
+    let gauss_newton = gauss_newton_covariance(spec, r_best, &c.steps, &ranges);
+    let evaluations = c.evaluations + 2 * n;
+    let (hessian_cov, mut note) = hessian_covariance(&c, &ranges);
     let covariance = match (&gauss_newton, &hessian_cov) {
         (Some(g), _) => {
             note = None;
@@ -799,14 +1007,30 @@ pub fn run_observed(
         }
         (None, h) => h.clone(),
     };
-    let parameters: Vec<FittedParameter> = spec
-        .free
+    Uncertainties {
+        covariance,
+        hessian_cov,
+        note,
+        steps: c.steps,
+        evaluations,
+    }
+}
+
+/// The fitted parameters at `x_best` (scaled `r_best`), with their uncertainties from
+/// `covariance`.
+fn fitted_parameters(
+    spec: &FitSpec,
+    x_best: &[f64],
+    r_best: &[f64],
+    covariance: Option<&Vec<Vec<f64>>>,
+) -> Vec<FittedParameter> {
+    spec.free
         .iter()
         .enumerate()
         .map(|(i, f)| FittedParameter {
             key: f.key.clone(),
             value: x_best[i],
-            uncertainty: covariance.as_ref().map(|c| c[i][i].sqrt()),
+            uncertainty: covariance.map(|c| c[i][i].sqrt()),
             min: f.min,
             max: f.max,
             start: f.start,
@@ -814,64 +1038,19 @@ pub fn run_observed(
             deviation_from_nominal: x_best[i] / f.nominal - 1.0,
             at_bound: r_best[i] < 1e-3 || r_best[i] > 1.0 - 1e-3,
         })
-        .collect();
-    let targets = target_records(spec, &start, &fitted);
-    let data_points = eval::data_points(spec);
-    let dof = data_points as i64 - n as i64;
+        .collect()
+}
 
-    let fitted_model = eval::model_at(spec, &x_best).map_err(|message| FitError::Start {
-        origin: spec.origin.clone(),
-        message,
-    })?;
-    let overrides: Vec<String> = spec
-        .fixed
-        .iter()
-        .cloned()
-        .chain(eval::sets_of(spec, &x_best))
-        .collect();
-    let provenance = Provenance::new(&fitted_model, &spec.model.origin(), &overrides);
-    let files = ["model.toml", "fit.png", "fit.json"];
-    let record = FitRecord {
-        provenance,
-        spec: spec.origin.clone(),
-        spec_fingerprint: spec.fingerprint(),
-        fit: if spec.circuit.is_some() {
-            "circuit"
-        } else {
-            "model"
-        },
-        objective: fitted.chi2,
-        start_objective: start.chi2,
-        data_points,
-        degrees_of_freedom: dof,
-        chi2_per_dof: (dof > 0).then(|| fitted.chi2 / dof as f64),
-        parameters,
-        covariance,
-        covariance_hessian: hessian_cov,
-        uncertainty_note: note,
-        targets,
-        conditions: condition_records(spec, &x_best, &start, &fitted)?,
-        optimizer: OptimizerRecord {
-            method: "CMA-ES (cmaes crate 0.2)",
-            integrator: eval::integrator_of(spec, &fitted_model),
-            seed: spec.seed,
-            population: b.population,
-            generations,
-            max_generations: b.generations,
-            evaluations,
-            termination: termination
-                .reasons
-                .iter()
-                .map(|r| format!("{r:?}"))
-                .collect(),
-            polish_iterations,
-            polish_evaluations,
-            curvature_evaluations,
-            curvature_steps: steps.clone(),
-        },
-        outputs: files.iter().map(|s| s.to_string()).collect(),
-    };
-
+/// Writes the fit's files into `opts.out` as one set: `model.toml` (the fitted model, under a
+/// header naming the fit), `fit.png` (data against fit) and last `fit.json` (`record`).
+fn write_fit_outputs(
+    spec: &FitSpec,
+    opts: &Options,
+    fitted_model: &undulate_core::model::Model,
+    start: &Outcome,
+    fitted: &Outcome,
+    record: &FitRecord,
+) -> Result<(), FitError> {
     let set = OutputSet::begin(&opts.out)?;
     let mut toml = format!(
         "# Fitted by undulate fit {} from {} (chi2 {}).\n",
@@ -884,18 +1063,15 @@ pub fn run_observed(
     }
     toml += &fitted_model.to_toml();
     write_atomic(&set.path("model.toml"), |w| w.write_all(toml.as_bytes()))?;
-    let panels = figure_panels(spec, &start, &fitted);
+    let panels = figure_panels(spec, start, fitted);
     write_fit_png(
         &set.path("fit.png"),
         &panels,
         &[("Software", format!("undulate {}", undulate_core::VERSION))],
     )?;
-    write_json(&set.path("fit.json"), &record)?;
+    write_json(&set.path("fit.json"), record)?;
     set.commit(&["model.toml", "fit.png"], "fit.json")?;
-    Ok(Summary::Done {
-        record: Box::new(record),
-        reused,
-    })
+    Ok(())
 }
 
 /// The residuals at scaled point `r` (`None` where the model cannot be evaluated).
