@@ -323,13 +323,10 @@ impl Frames {
 fn body_wave(angles: &[[f64; ANGLES]], t: &[f64], f: f64) -> (Option<f64>, &'static str, Vec<f64>) {
     let c: Vec<(f64, f64)> = (0..ANGLES)
         .map(|j| {
-            angles
-                .iter()
-                .zip(t)
-                .fold((0.0, 0.0), |(re, im), (a, &tt)| {
-                    let (s, co) = (std::f64::consts::TAU * f * tt).sin_cos();
-                    (re + a[j] * co, im - a[j] * s)
-                })
+            angles.iter().zip(t).fold((0.0, 0.0), |(re, im), (a, &tt)| {
+                let (s, co) = (std::f64::consts::TAU * f * tt).sin_cos();
+                (re + a[j] * co, im - a[j] * s)
+            })
         })
         .collect();
     // The wave's phase along the body is the curvature's (neighbouring tangent angles'
