@@ -72,6 +72,36 @@ fn mixes(l: &SeriesEstimate) -> bool {
         && top >= l.random_level.min(l.phase_level) - crate::scaling::MIXING_GAP
 }
 
+/// The power of time Rosenstein's curve must outgrow somewhere (its steepest octave,
+/// [`growth_power`]) before the fallback verdict may call it chaos. A limit cycle whose phase
+/// diffuses under dynamical noise separates neighbours like `sqrt(t)` (power 0.5), one whose
+/// neighbouring orbits turn at different rates (shear, a torus) like `t` (power 1): no
+/// non-exponential drift outgrows `t`. An exponential separation `e^(lambda t)` has the local
+/// power `lambda t`, which grows without bound until the neighbours mix (the panel's maps and
+/// funnel without a straight stretch: 1.6-2.2; the Van der Pol cycle with phase-diffusing noise:
+/// 0.5-0.7).
+pub const FALLBACK_POWER: f64 = 1.25;
+
+/// The steepest growth of Rosenstein's curve as a power of time: the largest
+/// `(y(2k) - y(k)) / ln 2` (the local slope of `ln d` against `ln t` over one octave of time)
+/// for `k` from one delay (on a sampled flow the curve wiggles with the orbit's rotation within
+/// a delay; on a map one step) while `2k` has not passed the curve's top. `NaN` when the curve is
+/// too short for one octave.
+pub fn growth_power(l: &SeriesEstimate) -> f64 {
+    let finite: Vec<f64> = l
+        .divergence
+        .iter()
+        .copied()
+        .take_while(|v| v.is_finite())
+        .collect();
+    let Some(top_at) = (1..finite.len()).max_by(|&a, &b| finite[a].total_cmp(&finite[b])) else {
+        return f64::NAN;
+    };
+    (l.lag.max(1)..=top_at / 2)
+        .map(|k| (finite[2 * k] - finite[k]) / std::f64::consts::LN_2)
+        .fold(f64::NAN, f64::max)
+}
+
 /// Settings of [`analyze`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ChaosOptions {
@@ -123,6 +153,10 @@ pub struct ChaosReport {
     pub zero_one: ZeroOne,
     /// Recurrence quantification.
     pub recurrence: Recurrence,
+    /// The steepest growth of Rosenstein's curve as a power of time ([`growth_power`]): where
+    /// the curve has no straight stretch, the fallback verdict asks for more than
+    /// [`FALLBACK_POWER`] (faster than any drift of a noisy cycle).
+    pub divergence_growth_power: f64,
     /// `"chaotic"`, `"periodic / not chaotic"` or `"noise"`.
     pub verdict: &'static str,
     /// Why, in words.
@@ -205,6 +239,7 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
         .as_ref()
         .and_then(|s| s.exponents.first().copied())
         .unwrap_or(f64::NAN);
+    let power = growth_power(&largest);
     let mut lyapunov_max = largest.lyapunov_max;
     let mut lyapunov_max_from = "rosenstein";
     let (verdict, reason) = match largest.verdict {
@@ -232,10 +267,15 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
         // not linear noise. The exponent is Kantz's in his curve's scaling region (averaging a
         // neighbourhood, his curve bends less), else the spectrum's largest (local Jacobians
         // need no straight stretch, but noise inflates them more).
+        // A noisy limit cycle also mixes without a straight stretch (its phase diffuses), and
+        // its series is not regular and not linear noise either: what tells them apart is how
+        // fast the separation grows, exponentially or no faster than a power of time
+        // (FALLBACK_POWER).
         _ if largest.scaling_region.is_none()
             && mixes(&largest)
             && zero_one.k > ZERO_ONE_CHAOS
             && surrogates.rejected
+            && power > FALLBACK_POWER
             && (largest.kantz.scaling_region.is_some_and(|r| r.slope > 0.0)
                 || spectrum_max > 0.0) =>
         {
@@ -251,9 +291,26 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
             (
                 "chaotic",
                 format!(
-                    "{}; but the 0-1 test says not regular (K = {:.2} > {ZERO_ONE_CHAOS}) and \
-                     the linear surrogates are rejected (p = {:.3}): chaotic, the exponent \
-                     from {how}",
+                    "{}; but it grows faster than a power of time (locally as t^{power:.2}, \
+                     over {FALLBACK_POWER}), the 0-1 test says not regular (K = {:.2} > \
+                     {ZERO_ONE_CHAOS}) and the linear surrogates are rejected (p = {:.3}): \
+                     chaotic, the exponent from {how}",
+                    largest.verdict_reason, zero_one.k, surrogates.p_value
+                ),
+            )
+        }
+        _ if largest.scaling_region.is_none()
+            && mixes(&largest)
+            && zero_one.k > ZERO_ONE_CHAOS
+            && surrogates.rejected =>
+        {
+            (
+                "periodic / not chaotic",
+                format!(
+                    "{}; the 0-1 test says not regular (K = {:.2}) and the linear surrogates \
+                     are rejected (p = {:.3}), but the separation grows no faster than t^{power:.2} \
+                     (at most {FALLBACK_POWER}; exponential growth outgrows every power): a \
+                     cycle or torus whose phase diffuses or drifts under noise, not chaos",
                     largest.verdict_reason, zero_one.k, surrogates.p_value
                 ),
             )
@@ -276,6 +333,7 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
         surrogates,
         zero_one,
         recurrence,
+        divergence_growth_power: power,
         verdict,
         reason,
         dt,

@@ -13,7 +13,7 @@
 mod systems;
 
 use systems::*;
-use undulate_analysis::chaos::{ChaosOptions, ChaosReport, analyze};
+use undulate_analysis::chaos::{ChaosOptions, ChaosReport, FALLBACK_POWER, analyze};
 
 fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f64) -> ChaosReport {
     let largest = truth.first().copied().unwrap_or(0.0);
@@ -314,24 +314,26 @@ fn noisy_van_der_pol(n: usize, dt: f64, sigma: f64, seed: u64) -> Vec<f64> {
     out
 }
 
+/// At dt 0.2 its divergence curve has no straight stretch but mixes, `K` is 0.80 and the
+/// surrogates are rejected, as for the maps the fallback verdict is for: only the growth as a
+/// power of time (`divergence_growth_power`, at most `t^1` for a noisy cycle) tells it apart.
 #[test]
-#[ignore = "known failure: Van der Pol with dynamical (phase-diffusing) noise, sigma 0.3, is \
-            periodic at dt 0.05 but at dt 0.2 called chaotic by the fallback verdict (0.125 from \
-            the spectrum: no straight stretch, a rise of 2.07 e-foldings to the mixed level, \
-            K = 0.80, surrogates rejected); the model's noisy CPG posture does the same"]
 fn a_cycle_with_dynamical_noise_is_not_chaos() {
     for dt in [0.05, 0.2] {
         let x = noisy_van_der_pol(10_000, dt, 0.3, 11);
         let r = analyze(&x, dt, &ChaosOptions::default()).unwrap();
         println!(
-            "| Van der Pol, dynamical noise 0.3, dt {dt} | {} | {:.4} ({}) | K {:.2} | p {:.3} | {} |",
+            "| Van der Pol, dynamical noise 0.3, dt {dt} | {} | {:.4} ({}) | t^{:.2} | K {:.2} | p {:.3} | {} |",
             r.verdict,
             r.lyapunov_max,
             r.lyapunov_max_from,
+            r.divergence_growth_power,
             r.zero_one.k,
             r.surrogates.p_value,
             r.reason
         );
         assert_ne!(r.verdict, "chaotic", "dt {dt}: {}", r.reason);
+        let p = r.divergence_growth_power;
+        assert!(!(p > FALLBACK_POWER), "dt {dt}: grows as t^{p}");
     }
 }
