@@ -116,7 +116,9 @@ fn rossler_fine_clean() {
 #[test]
 #[ignore = "known failure: with 1% noise (0.95% estimated, two passes of noise reduction) \
             Rosenstein's curve has no straight stretch and Kantz gives 0.0606 (-12%) on Rössler \
-            at dt 0.1"]
+            at dt 0.1; bound: the reduction reads 0.64% but leaves the series 1.44% from the \
+            clean one, and the clean curve between that floor and saturation rises at -13% \
+            (docs/chaos.md, example noise_passes)"]
 fn rossler_fine_noisy() {
     let (x, ex) = sample_flow(&rossler(), 0, 20_000, 0.1, 0.01, 200.0, 2000.0);
     run_at("Rössler dt 0.1", &x, 0.1, &ex, "chaotic", 0.01);
@@ -131,14 +133,17 @@ fn rossler_coarse_clean() {
 #[test]
 #[ignore = "known failure: with 1% noise (0.93% estimated, two passes of noise reduction) \
             Rosenstein's curve has no straight stretch and Kantz gives 0.0559 (-19%) on Rössler \
-            at dt 0.2"]
+            at dt 0.2; bound: the reduction leaves the series 1.52% from the clean one, and more \
+            passes break the maps (docs/chaos.md, example noise_passes)"]
 fn rossler_coarse_noisy() {
     let (x, ex) = sample_flow(&rossler(), 0, 10_000, 0.2, 0.01, 200.0, 2000.0);
     run_at("Rössler dt 0.2", &x, 0.2, &ex, "chaotic", 0.01);
 }
 
 #[test]
-#[ignore = "known failure: Rosenstein gives 0.180 against 0.160 (+12%) on the funnel attractor"]
+#[ignore = "known failure: Rosenstein gives 0.180 against 0.160 (+12%) on the funnel attractor; \
+            bound: the clean divergence curves themselves rise at 0.18-0.20 per unit over 5-18 \
+            units (docs/chaos.md)"]
 fn funnel_fine() {
     let (x, ex) = sample_flow(&funnel(), 0, 20_000, 0.05, 0.005, 200.0, 2000.0);
     assert!(ex[0] > 0.05, "{ex:?}");
