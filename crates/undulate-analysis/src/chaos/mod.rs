@@ -77,10 +77,12 @@ fn mixes(l: &SeriesEstimate) -> bool {
 /// diffuses under dynamical noise separates neighbours like `sqrt(t)` (power 0.5), one whose
 /// neighbouring orbits turn at different rates (shear, a torus) like `t` (power 1): no
 /// non-exponential drift outgrows `t`. An exponential separation `e^(lambda t)` has the local
-/// power `lambda t`, which grows without bound until the neighbours mix (the panel's maps and
-/// funnel without a straight stretch: 1.6-2.2; the Van der Pol cycle with phase-diffusing noise:
-/// 0.5-0.7).
-pub const FALLBACK_POWER: f64 = 1.25;
+/// power `lambda t`, which grows until the neighbours mix. Measured: the panel's maps and funnel
+/// without a straight stretch 1.6-2.2, Lorenz at dt 0.05 with 5% observation noise (whose
+/// raised floor leaves little of the exponential rise) 1.23; the Van der Pol cycle with
+/// phase-diffusing noise 0.92, the model's noisy CPG posture 0.86. The limit is a tenth above
+/// the fastest drift of a noisy cycle.
+pub const FALLBACK_POWER: f64 = 1.1;
 
 /// The steepest growth of Rosenstein's curve as a power of time: the largest
 /// `(y(2k) - y(k)) / ln 2` (the local slope of `ln d` against `ln t` over one octave of time)
