@@ -14,7 +14,7 @@
 //! * **Theiler window.** The mean period [`mean_period_samples`], as Rosenstein et al. (1993)
 //!   advise and `nolds` does: a neighbour must come from another pass of the orbit.
 
-use crate::lyapunov::{false_neighbour_fraction, mean_period_samples};
+use crate::delay::{false_neighbour_fraction, mean_period_samples};
 
 /// Largest embedding dimension tried.
 pub const MAX_EMB_DIM: usize = 10;

@@ -14,7 +14,7 @@
 //! [`MAX_REFERENCES`] reference points (evenly spaced) and the [`MAX_NEIGHBOURS`] nearest
 //! neighbours of each are used.
 
-use crate::lyapunov::{DelayTree, Separation, TREE_MAX_DIM, alignment, dist, separation};
+use crate::delay::{DelayTree, Separation, TREE_MAX_DIM, alignment, dist, separation};
 
 /// Reference points averaged over (evenly spaced through the series).
 pub const MAX_REFERENCES: usize = 20_000;

@@ -45,6 +45,7 @@
 pub mod chaos;
 pub mod closed_loop;
 pub mod compare;
+pub mod delay;
 pub mod dynamics;
 pub mod eigenworms;
 pub mod embedding;

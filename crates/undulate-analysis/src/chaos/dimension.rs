@@ -15,7 +15,7 @@
 //! point: the sum's statistics come from the pairs, and `references x points` distances keep the
 //! cost linear in the series' length.
 
-use crate::lyapunov::{dist, embed_len};
+use crate::delay::{dist, embed_len};
 use serde::Serialize;
 
 /// Log-spaced radii the correlation sum is evaluated at.

@@ -8,7 +8,7 @@
 //! * Its delay `L_k` is chosen as for one series ([`crate::embedding::choose_lag`]); the Theiler
 //!   window is the longest of the series' mean periods.
 //! * The delays per series `E` are the first with under 5% false nearest neighbours of the joint
-//!   embedding (Kennel's tests, as [`crate::lyapunov::false_neighbour_fraction`], the next
+//!   embedding (Kennel's tests, as [`crate::delay::false_neighbour_fraction`], the next
 //!   delay of every series added at once; the attractor's size is `sqrt(K)`), else the one with
 //!   the fewest, at most [`MAX_DELAYS`].
 //! * The points are laid out column by column, coordinate `d` of point `t` at `d M + t` (`M`
@@ -23,9 +23,9 @@
 //! not part of the joint report; the verdict is the divergence curve's.
 
 use super::dimension::{self, CorrelationDimension};
+use crate::delay::nearest_neighbours;
 use crate::lyapunov::{
     Chosen, LyapunovError, SeriesEstimate, SeriesOptions, check_series, estimate_embedded,
-    nearest_neighbours,
 };
 use serde::Serialize;
 

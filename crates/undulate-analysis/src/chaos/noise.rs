@@ -29,7 +29,7 @@
 //! `sigma sqrt(2 m)` of two noisy copies of one point. The pass is repeated with the level
 //! re-estimated, at most [`MAX_PASSES`] times, until the level is below [`MIN_LEVEL`].
 
-use crate::lyapunov::{DelayTree, TREE_MAX_DIM, embed_len};
+use crate::delay::{DelayTree, TREE_MAX_DIM, embed_len};
 use serde::Serialize;
 
 /// Reference points whose local fits estimate the level.

@@ -13,7 +13,7 @@
 //! * **laminarity**: the share on vertical lines of at least [`MIN_LINE`] (states that are
 //!   trapped for a while: laminar phases, intermittency).
 
-use crate::lyapunov::{dist, embed_len};
+use crate::delay::{dist, embed_len};
 use serde::Serialize;
 
 /// Most delay vectors of the recurrence matrix.

@@ -22,7 +22,7 @@
 //! attractor's dimension the extra ones are spurious (they describe the directions off the
 //! attractor, which the fits see only through noise) and are reported for completeness.
 
-use crate::lyapunov::{DelayTree, TREE_MAX_DIM, dist, embed_len, nearest_neighbours};
+use crate::delay::{DelayTree, TREE_MAX_DIM, dist, embed_len, nearest_neighbours};
 use serde::Serialize;
 
 /// Neighbours kept per fit (the nearest within `epsilon`).

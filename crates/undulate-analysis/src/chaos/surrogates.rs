@@ -19,7 +19,7 @@
 //! The test runs on at most [`MAX_LENGTH`] samples (the first), which keeps the Fourier transforms
 //! cheap; surrogates are drawn from ChaCha8 with a given seed, so the result is reproducible.
 
-use crate::lyapunov::{embed_len, nearest_neighbours};
+use crate::delay::{embed_len, nearest_neighbours};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 use rustfft::{FftPlanner, num_complex::Complex};

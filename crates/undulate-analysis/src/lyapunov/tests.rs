@@ -1,0 +1,155 @@
+//! Unit tests of the Lyapunov estimators and the delay machinery they share.
+
+use super::benettin::*;
+use super::rosenstein::*;
+use crate::delay::*;
+
+#[test]
+fn orthonormalise_returns_growths() {
+    let mut u = vec![3.0, 0.0, 0.0, 1.0, 2.0, 0.0];
+    let r = orthonormalise(&mut u, 3, 2);
+    assert!((r[0] - 3.0).abs() < 1e-15 && (r[1] - 2.0).abs() < 1e-15);
+    assert_eq!(u, vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+}
+
+/// The neighbour search as it was, a scan over every pair, for the tree to agree with.
+fn brute_force_neighbours(x: &[f64], emb: usize, lag: usize, m: usize, tsep: usize) -> Vec<usize> {
+    brute_force_beyond(x, emb, lag, m, tsep, 0.0)
+}
+
+/// The same among the points at least `min_dist` away.
+fn brute_force_beyond(
+    x: &[f64],
+    emb: usize,
+    lag: usize,
+    m: usize,
+    tsep: usize,
+    min_dist: f64,
+) -> Vec<usize> {
+    (0..m)
+        .map(|i| {
+            let mut best = (f64::INFINITY, 0usize);
+            for j in 0..m {
+                if i.abs_diff(j) <= tsep {
+                    continue;
+                }
+                let dd = dist(x, i, j, emb, lag);
+                if dd >= min_dist && dd < best.0 {
+                    best = (dd, j);
+                }
+            }
+            best.1
+        })
+        .collect()
+}
+
+#[test]
+fn the_tree_finds_the_neighbours_the_scan_finds() {
+    // A noisy oscillation, a chaotic map, and a coarsely quantised series full of ties.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let sine: Vec<f64> = (0..3000)
+        .map(|i| (i as f64 * 0.07).sin() + 0.05 * noise())
+        .collect();
+    let mut logistic = vec![0.1234];
+    for _ in 0..2500 {
+        let v = *logistic.last().unwrap();
+        logistic.push(4.0 * v * (1.0 - v));
+    }
+    let quantised: Vec<f64> = sine.iter().map(|v| (v * 8.0).round() / 8.0).collect();
+    for x in [&sine, &logistic, &quantised] {
+        for (emb, lag, tsep) in [(1, 1, 0), (2, 1, 10), (3, 5, 90), (7, 2, 40)] {
+            let m = embed_len(x.len(), emb, lag).unwrap();
+            let tree: Vec<usize> = nearest_neighbours(x, emb, lag, m, tsep, 0..m, 0)
+                .into_iter()
+                .map(|(_, j)| j)
+                .collect();
+            assert_eq!(
+                tree,
+                brute_force_neighbours(x, emb, lag, m, tsep),
+                "emb {emb} lag {lag} tsep {tsep}"
+            );
+            // Outside a ball too (estimate_series' pairs above the noise floor).
+            let beyond: Vec<usize> = nearest_neighbours_beyond(x, emb, lag, m, tsep, 0.05, 0..m, 0)
+                .into_iter()
+                .map(|(_, j)| j)
+                .collect();
+            assert_eq!(
+                beyond,
+                brute_force_beyond(x, emb, lag, m, tsep, 0.05),
+                "emb {emb} lag {lag} tsep {tsep}, beyond 0.05"
+            );
+        }
+    }
+    // Wider embeddings scan; the same answers either way.
+    let m = embed_len(sine.len(), TREE_MAX_DIM + 1, 1).unwrap();
+    let wide: Vec<usize> = nearest_neighbours(&sine, TREE_MAX_DIM + 1, 1, m, 5, 0..m, 0)
+        .into_iter()
+        .map(|(_, j)| j)
+        .collect();
+    assert_eq!(
+        wide,
+        brute_force_neighbours(&sine, TREE_MAX_DIM + 1, 1, m, 5)
+    );
+}
+
+#[test]
+fn constant_series_and_short_fits_are_errors() {
+    let e = rosenstein(&[0.25; 500], 1.0, &RosensteinOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "the series is constant (every sample is 0.25): it has no divergence to measure"
+    );
+    let x: Vec<f64> = (0..500).map(|i| (i as f64 * 0.3).sin()).collect();
+    for len in [0, 1] {
+        let opts = RosensteinOptions {
+            trajectory_len: len,
+            ..Default::default()
+        };
+        let e = rosenstein(&x, 1.0, &opts).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("trajectory_len = {len} must be at least 2")),
+            "{e}"
+        );
+    }
+    // A series that repeats exactly: every neighbour sits on its point.
+    let periodic: Vec<f64> = (0..600).map(|i| [0.0, 1.0, 3.0, 2.0][i % 4]).collect();
+    let opts = RosensteinOptions {
+        emb_dim: Some(2),
+        lag: Some(1),
+        min_tsep: Some(4),
+        trajectory_len: 5,
+        ..Default::default()
+    };
+    let e = rosenstein(&periodic, 1.0, &opts).unwrap_err().to_string();
+    assert!(
+        e.starts_with("every neighbour coincides with its point"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    assert!(rosenstein(&[1.0, f64::NAN, 2.0], 1.0, &RosensteinOptions::default()).is_err());
+    assert!(rosenstein(&[1.0; 5], 1.0, &RosensteinOptions::default()).is_err());
+    let opts = BenettinOptions {
+        exponents: 4,
+        ..Default::default()
+    };
+    assert!(
+        benettin(
+            &Lorenz::default(),
+            &[1.0, 1.0, 1.0],
+            &opts,
+            &undulate_core::solver::CrateIntegrator
+        )
+        .is_err()
+    );
+}
