@@ -392,46 +392,30 @@ pub(crate) struct Chosen {
     pub fresh: usize,
 }
 
-/// [`estimate_series`] after the embedding is chosen: point `i` has the coordinates
-/// `x[i + d lag]`, `d < emb`, and point `i + 1` is one sample later.
-pub(crate) fn estimate_embedded(
+/// The reference points and their neighbours that Rosenstein's curve follows, with every
+/// reference point's nearest neighbour (for Kantz's radius) and the floor of the separations.
+struct Pairs {
+    /// Each kept reference point's nearest neighbour: `(distance, index)`.
+    nearest: Vec<(f64, usize)>,
+    /// The reference points followed.
+    refs: Vec<usize>,
+    /// Their neighbours, at least `min_separation` away.
+    nb: Vec<usize>,
+    /// The separations' floor (module docs).
+    min_separation: f64,
+}
+
+/// Chooses [`Pairs`] on the embedding `(emb, lag)` of `x` (`m` points), neighbours at least
+/// `min_tsep` samples apart in time.
+fn reference_pairs(
     x: &[f64],
-    dt: f64,
-    opts: &SeriesOptions,
-    (lo, hi): (f64, f64),
-    c: Chosen,
-) -> Result<SeriesEstimate, LyapunovError> {
-    let Chosen {
-        emb,
-        emb_from,
-        false_neighbours,
-        lag,
-        lag_from,
-        min_tsep,
-        min_tsep_from,
-        step: delay_step,
-        fresh,
-    } = c;
-    let n = x.len();
-    let m = embed_len(n, emb, lag).ok_or_else(|| {
-        LyapunovError::Input(format!(
-            "{n} samples cannot be embedded with emb_dim {emb} and lag {lag}"
-        ))
-    })?;
-    if m < 2 * min_tsep + 8 {
-        return Err(LyapunovError::Input(format!(
-            "too few samples ({n}): {m} embedded points leave too few neighbours outside \
-             min_tsep = {min_tsep}"
-        )));
-    }
-    let max_len = (m / 4).max(8);
-    if let Some(t) = opts.trajectory_len.filter(|&t| t > m / 2) {
-        return Err(LyapunovError::Input(format!(
-            "{n} samples are too few to follow a trajectory of {t} steps (at most {} with \
-             emb_dim {emb} and lag {lag})",
-            m / 2
-        )));
-    }
+    emb: usize,
+    lag: usize,
+    m: usize,
+    min_tsep: usize,
+    delay_step: usize,
+    fresh: usize,
+) -> Result<Pairs, LyapunovError> {
     let step = m.div_ceil(MAX_ROSENSTEIN_REFERENCES).max(1);
     let refs: Vec<usize> = (0..m).step_by(step).collect();
     let found = nearest_neighbours(x, emb, lag, m, min_tsep, refs.iter().copied(), usize::MAX);
@@ -480,18 +464,109 @@ pub(crate) fn estimate_embedded(
              min_tsep = {min_tsep}"
         )));
     }
-    // A sampled flow (delay above one sample): each neighbour's orbit is followed from its
-    // closest approach between samples ([`alignment`]).
-    let follow = |sep: Separation| match opts.trajectory_len {
+    Ok(Pairs {
+        nearest: pairs,
+        refs,
+        nb,
+        min_separation,
+    })
+}
+
+/// What Kantz's estimate takes from Rosenstein's on the same embedding.
+struct KantzSettings<'a> {
+    opts: &'a SeriesOptions,
+    /// Every reference point's nearest neighbour (the radius, when not given: twice their median
+    /// distance).
+    nearest: &'a [(f64, usize)],
+    /// The series' range.
+    range: (f64, f64),
+    traj_len: usize,
+    sep: Separation,
+    /// Where Rosenstein's straight part starts.
+    from: usize,
+    /// Local slopes' span, samples.
+    span: usize,
+    dt: f64,
+}
+
+/// Kantz's estimate on the embedding `(emb, lag, m points, min_tsep)` of `x`.
+fn kantz_estimate(
+    x: &[f64],
+    (emb, lag, m, min_tsep): (usize, usize, usize, usize),
+    k: KantzSettings<'_>,
+) -> KantzEstimate {
+    let KantzSettings {
+        opts,
+        nearest,
+        range: (lo, hi),
+        traj_len,
+        sep,
+        from,
+        span,
+        dt,
+    } = k;
+    let (epsilon, epsilon_from) = match opts.kantz_epsilon {
+        Some(e) => (e, "given"),
+        None => {
+            let mut d: Vec<f64> = nearest.iter().map(|p| p.0).filter(|d| *d > 0.0).collect();
+            d.sort_by(f64::total_cmp);
+            let med = d.get(d.len() / 2).copied().unwrap_or((hi - lo) * 1e-3);
+            (2.0 * med, "2 x median nearest-neighbour distance")
+        }
+    };
+    let (kdiv, references) =
+        crate::kantz::kantz_curve(x, emb, lag, m, min_tsep, epsilon, traj_len, sep);
+    // Kantz's curve wiggles more (a mean of distances is ruled by the largest), so its local
+    // slopes are allowed twice the spread, over the same span as Rosenstein's.
+    // Its transient ends when Rosenstein's does: the search starts where his straight part does
+    // (`from`).
+    let kregion =
+        crate::scaling::scaling_region(&kdiv[from..], (2.0 * opts.slope_tolerance).min(0.5), span)
+            .map(|r| {
+                let (start, end) = (r.start + from, r.end + from);
+                let (slope, slope_std_error, intercept) =
+                    crate::scaling::fit_line(&kdiv, start, end);
+                ScalingRegion {
+                    start,
+                    end,
+                    slope,
+                    slope_std_error,
+                    intercept,
+                    rise: r.rise,
+                }
+            });
+    let (kslope, kse) = region_slope(&kdiv, kregion.as_ref());
+    KantzEstimate {
+        lyapunov_max: kslope / dt,
+        std_error: kse / dt,
+        epsilon,
+        epsilon_from,
+        references,
+        scaling_region: kregion,
+        divergence: kdiv,
+    }
+}
+
+/// Rosenstein's divergence curve of the pairs `(refs, nb)` with separation `sep`: `given` steps,
+/// or doubled from 64 until it saturates or reaches `max_len` (how long, and why).
+fn follow_pairs(
+    x: &[f64],
+    (emb, lag, m): (usize, usize, usize),
+    (refs, nb): (&[usize], &[usize]),
+    given: Option<usize>,
+    max_len: usize,
+    sep: Separation,
+) -> (usize, &'static str, Vec<f64>) {
+    match given {
         Some(t) => (
             t,
             "given",
-            divergence_curve(x, emb, lag, m, &refs, &nb, t, sep),
+            divergence_curve(x, emb, lag, m, refs, nb, t, sep),
         ),
         None => {
             let mut len = 64.min(max_len);
             loop {
-                let curve = divergence_curve(x, emb, lag, m, &refs, &nb, len, sep);
+                let curve = divergence_curve(x, emb, lag, m, refs, nb, len, sep);
                 if saturated(&curve) {
                     break (len, "saturated", curve);
                 }
@@ -501,6 +576,66 @@ pub(crate) fn estimate_embedded(
                 len = (2 * len).min(max_len);
             }
         }
+    }
+}
+
+/// [`estimate_series`] after the embedding is chosen: point `i` has the coordinates
+/// `x[i + d lag]`, `d < emb`, and point `i + 1` is one sample later.
+pub(crate) fn estimate_embedded(
+    x: &[f64],
+    dt: f64,
+    opts: &SeriesOptions,
+    (lo, hi): (f64, f64),
+    c: Chosen,
+) -> Result<SeriesEstimate, LyapunovError> {
+    let Chosen {
+        emb,
+        emb_from,
+        false_neighbours,
+        lag,
+        lag_from,
+        min_tsep,
+        min_tsep_from,
+        step: delay_step,
+        fresh,
+    } = c;
+    let n = x.len();
+    let m = embed_len(n, emb, lag).ok_or_else(|| {
+        LyapunovError::Input(format!(
+            "{n} samples cannot be embedded with emb_dim {emb} and lag {lag}"
+        ))
+    })?;
+    if m < 2 * min_tsep + 8 {
+        return Err(LyapunovError::Input(format!(
+            "too few samples ({n}): {m} embedded points leave too few neighbours outside \
+             min_tsep = {min_tsep}"
+        )));
+    }
+    let max_len = (m / 4).max(8);
+    if let Some(t) = opts.trajectory_len.filter(|&t| t > m / 2) {
+        return Err(LyapunovError::Input(format!(
+            "{n} samples are too few to follow a trajectory of {t} steps (at most {} with \
+             emb_dim {emb} and lag {lag})",
+            m / 2
+        )));
+    }
+    let Pairs {
+        nearest: pairs,
+        refs,
+        nb,
+        min_separation,
+    } = reference_pairs(x, emb, lag, m, min_tsep, delay_step, fresh)?;
+    // A sampled flow (delay above one sample): each neighbour's orbit is followed from its
+    // closest approach between samples ([`alignment`]).
+    let follow = |sep: Separation| {
+        follow_pairs(
+            x,
+            (emb, lag, m),
+            (&refs, &nb),
+            opts.trajectory_len,
+            max_len,
+            sep,
+        )
     };
     let mut sep = if delay_step > 1 {
         Separation::Aligned
@@ -543,47 +678,20 @@ pub(crate) fn estimate_embedded(
         fresh,
     );
     let (per_sample, se) = region_slope(&divergence, region.as_ref());
-    // Kantz on the same embedding.
-    let (epsilon, epsilon_from) = match opts.kantz_epsilon {
-        Some(e) => (e, "given"),
-        None => {
-            let mut d: Vec<f64> = pairs.iter().map(|p| p.0).filter(|d| *d > 0.0).collect();
-            d.sort_by(f64::total_cmp);
-            let med = d.get(d.len() / 2).copied().unwrap_or((hi - lo) * 1e-3);
-            (2.0 * med, "2 x median nearest-neighbour distance")
-        }
-    };
-    let (kdiv, references) =
-        crate::kantz::kantz_curve(x, emb, lag, m, min_tsep, epsilon, traj_len, sep);
-    // Kantz's curve wiggles more (a mean of distances is ruled by the largest), so its local
-    // slopes are allowed twice the spread, over the same span as Rosenstein's.
-    // Its transient ends when Rosenstein's does: the search starts where his straight part does.
-    let from = region.map_or(0, |r| r.start);
-    let kregion =
-        crate::scaling::scaling_region(&kdiv[from..], (2.0 * opts.slope_tolerance).min(0.5), span)
-            .map(|r| {
-                let (start, end) = (r.start + from, r.end + from);
-                let (slope, slope_std_error, intercept) =
-                    crate::scaling::fit_line(&kdiv, start, end);
-                ScalingRegion {
-                    start,
-                    end,
-                    slope,
-                    slope_std_error,
-                    intercept,
-                    rise: r.rise,
-                }
-            });
-    let (kslope, kse) = region_slope(&kdiv, kregion.as_ref());
-    let kantz = KantzEstimate {
-        lyapunov_max: kslope / dt,
-        std_error: kse / dt,
-        epsilon,
-        epsilon_from,
-        references,
-        scaling_region: kregion,
-        divergence: kdiv,
-    };
+    let kantz = kantz_estimate(
+        x,
+        (emb, lag, m, min_tsep),
+        KantzSettings {
+            opts,
+            nearest: &pairs,
+            range: (lo, hi),
+            traj_len,
+            sep,
+            from: region.map_or(0, |r| r.start),
+            span,
+            dt,
+        },
+    );
     if !per_sample.is_finite() {
         return Err(LyapunovError::Input(
             "the neighbours coincide with their reference points at every step, so there is no \
