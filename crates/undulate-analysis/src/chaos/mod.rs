@@ -178,9 +178,8 @@ pub struct ChaosReport {
     pub spectrum: Option<SpectrumEstimate>,
 }
 
-/// Every marker of chaos of `x` sampled every `dt`, on one embedding, with a verdict (module
-/// docs).
-pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, LyapunovError> {
+/// The options' own checks: at least one surrogate, `alpha` and `dimension_tolerance` in (0, 1).
+fn check_options(opts: &ChaosOptions) -> Result<(), LyapunovError> {
     if opts.surrogates == 0 {
         return Err(LyapunovError::Input(
             "surrogates = 0: the surrogate test needs at least one".into(),
@@ -198,50 +197,19 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
             opts.dimension_tolerance
         )));
     }
-    crate::lyapunov::check_series(x, dt)?;
-    // The noise level is read on the embedding the series as given asks for.
-    let so = &opts.series;
-    let tsep0 = so
-        .min_tsep
-        .unwrap_or_else(|| crate::embedding::choose_min_tsep(x).0);
-    let lag0 = so
-        .lag
-        .filter(|&l| l > 0)
-        .unwrap_or_else(|| crate::embedding::choose_lag(x).0);
-    let emb0 = so
-        .emb_dim
-        .filter(|&e| e > 0)
-        .unwrap_or_else(|| crate::embedding::choose_emb_dim(x, lag0, tsep0).0);
-    let (clean, noise) = noise::reduce(x, emb0, lag0, tsep0);
-    let y = &clean[..];
-    let largest = estimate_series(y, dt, &opts.series)?;
-    let (emb, lag, tsep) = (largest.emb_dim, largest.lag, largest.min_tsep);
-    let dimension = dimension::correlation_dimension(y, emb, lag, tsep, opts.dimension_tolerance);
-    let spec = spectrum::spectrum(y, dt, emb, lag, tsep, None);
-    // The surrogate test is of the data as measured.
-    let surrogates = surrogates::surrogate_test(
-        x,
-        emb,
-        lag,
-        tsep,
-        lag,
-        opts.surrogates,
-        opts.alpha,
-        opts.seed,
-    );
-    let zero_one = zero_one::zero_one(y, lag, opts.seed);
-    let recurrence =
-        recurrence::recurrence(y, emb, lag, lag.div_ceil(4), tsep).ok_or_else(|| {
-            LyapunovError::Input(format!(
-                "{} samples are too few for a recurrence plot",
-                x.len()
-            ))
-        })?;
-    let spectrum_max = spec
-        .as_ref()
-        .and_then(|s| s.exponents.first().copied())
-        .unwrap_or(f64::NAN);
-    let power = growth_power(&largest);
+    Ok(())
+}
+
+/// The verdict and its reason, and the largest exponent with the estimate it comes from: the
+/// divergence curve's verdict, checked against the surrogates, and where the curve has no straight
+/// stretch the fallback (the 0-1 test, the surrogates and the separation's growth power).
+fn decide(
+    largest: &SeriesEstimate,
+    surrogates: &SurrogateTest,
+    zero_one: &ZeroOne,
+    spectrum_max: f64,
+    power: f64,
+) -> (&'static str, String, f64, &'static str) {
     let mut lyapunov_max = largest.lyapunov_max;
     let mut lyapunov_max_from = "rosenstein";
     let (verdict, reason) = match largest.verdict {
@@ -322,6 +290,59 @@ pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, L
             format!("{}; 0-1 test K = {:.2}", largest.verdict_reason, zero_one.k),
         ),
     };
+    (verdict, reason, lyapunov_max, lyapunov_max_from)
+}
+
+/// Every marker of chaos of `x` sampled every `dt`, on one embedding, with a verdict (module
+/// docs).
+pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, LyapunovError> {
+    check_options(opts)?;
+    crate::lyapunov::check_series(x, dt)?;
+    // The noise level is read on the embedding the series as given asks for.
+    let so = &opts.series;
+    let tsep0 = so
+        .min_tsep
+        .unwrap_or_else(|| crate::embedding::choose_min_tsep(x).0);
+    let lag0 = so
+        .lag
+        .filter(|&l| l > 0)
+        .unwrap_or_else(|| crate::embedding::choose_lag(x).0);
+    let emb0 = so
+        .emb_dim
+        .filter(|&e| e > 0)
+        .unwrap_or_else(|| crate::embedding::choose_emb_dim(x, lag0, tsep0).0);
+    let (clean, noise) = noise::reduce(x, emb0, lag0, tsep0);
+    let y = &clean[..];
+    let largest = estimate_series(y, dt, &opts.series)?;
+    let (emb, lag, tsep) = (largest.emb_dim, largest.lag, largest.min_tsep);
+    let dimension = dimension::correlation_dimension(y, emb, lag, tsep, opts.dimension_tolerance);
+    let spec = spectrum::spectrum(y, dt, emb, lag, tsep, None);
+    // The surrogate test is of the data as measured.
+    let surrogates = surrogates::surrogate_test(
+        x,
+        emb,
+        lag,
+        tsep,
+        lag,
+        opts.surrogates,
+        opts.alpha,
+        opts.seed,
+    );
+    let zero_one = zero_one::zero_one(y, lag, opts.seed);
+    let recurrence =
+        recurrence::recurrence(y, emb, lag, lag.div_ceil(4), tsep).ok_or_else(|| {
+            LyapunovError::Input(format!(
+                "{} samples are too few for a recurrence plot",
+                x.len()
+            ))
+        })?;
+    let spectrum_max = spec
+        .as_ref()
+        .and_then(|s| s.exponents.first().copied())
+        .unwrap_or(f64::NAN);
+    let power = growth_power(&largest);
+    let (verdict, reason, lyapunov_max, lyapunov_max_from) =
+        decide(&largest, &surrogates, &zero_one, spectrum_max, power);
     let (lyapunov_spectrum, kaplan_yorke_dimension) = match &spec {
         Some(s) => (s.exponents.clone(), s.kaplan_yorke_dimension),
         None => (Vec::new(), f64::NAN),
