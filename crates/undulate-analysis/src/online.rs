@@ -17,7 +17,7 @@
 //! harmonic content over whole cycles of the head's period, which is only known once the run is
 //! over, or its filtered extremes when the chain does not lock), so they still read the
 //! membrane potentials on the metrics grid; an online caller samples only those (half the state:
-//! [`undulate_core::solver::ensemble::EnsembleSolver::solve_stream_observed`] with width `n`).
+//! [`undulate_core::solver::ensemble::EnsembleSolver::solve_stream`] with `Layout::Columns { width: n }`).
 //!
 //! ## Agreement with the sampled path
 //! Both detectors apply the hysteresis rule to points of the same trajectory (step ends here,

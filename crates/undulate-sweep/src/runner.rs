@@ -187,7 +187,7 @@ fn prepare(
         },
         Some(i) => match spec.lesions[i].apply(&net) {
             Ok(l) => l,
-            Err(e) => return Err((point, e)),
+            Err(e) => return Err((point, e.to_string())),
         },
     };
     let states = initial_states(&lesioned, &model, cache);

@@ -21,7 +21,7 @@ use undulate_analysis::wave::{Potentials, WaveMetrics, WaveOptions};
 use undulate_core::isa::Isa;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
-use undulate_core::solver::ensemble::{EnsembleSolver, Member};
+use undulate_core::solver::ensemble::{EnsembleSolver, Layout, Member};
 use undulate_core::solver::{SolveStats, TimeGrid};
 use undulate_core::system::NetworkSystem;
 use undulate_core::trajectory::Trajectory;
@@ -67,11 +67,12 @@ fn online(m: &Model, net: &Network, isa: Isa) -> Online {
     let mut det = OnlineFirings::new(n, &opts, window[0]);
     let mut first = Some((0, member));
     let mut out = None;
-    solver.solve_stream_observed(
-        isa,
+    let mut solver = solver;
+    solver.isa = isa;
+    solver.solve_stream(
         &mut || first.take(),
-        n,
-        &mut |s| s.accepted_lanes().for_each(|l| det.observe(&s.lane(l))),
+        Layout::Columns { width: n },
+        Some(&mut |s| s.accepted_lanes().for_each(|l| det.observe(&s.lane(l)))),
         |_, r| {
             out = Some(r.expect("solves"));
             None
@@ -298,16 +299,17 @@ fn the_lane_detector_gives_each_run_the_scalar_detectors_bits() {
         let mut from_lanes = vec![Vec::new(); members.len()];
         let mut it = members.iter().cloned().enumerate();
         let lanes = std::cell::RefCell::new(&mut lanes);
-        solver.solve_stream_observed(
-            isa,
+        let mut on_isa = solver.clone();
+        on_isa.isa = isa;
+        on_isa.solve_stream(
             &mut || it.next(),
-            n,
-            &mut |s| {
+            Layout::Columns { width: n },
+            Some(&mut |s| {
                 lanes.borrow_mut().observe(s);
                 for l in s.accepted_lanes() {
                     scalar[s.members[l]].observe(&s.lane(l));
                 }
-            },
+            }),
             |j, r| {
                 r.expect("solves");
                 let mut d = lanes.borrow_mut();

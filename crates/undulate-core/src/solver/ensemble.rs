@@ -656,27 +656,6 @@ impl EnsembleSolver {
         )
     }
 
-    /// [`EnsembleSolver::solve_stream`] on path `isa` (one this CPU lacks falls back to the
-    /// baseline) with the first `width` components in columns and every step shown to
-    /// `observer`: the form undulate-analysis' online measurements are tested through.
-    ///
-    /// # Panics
-    /// As [`EnsembleSolver::solve_stream`].
-    pub fn solve_stream_observed(
-        &self,
-        isa: Isa,
-        source: &mut dyn FnMut() -> Option<(usize, Member)>,
-        width: usize,
-        observer: &mut dyn FnMut(&StepLanes<'_>),
-        sink: impl FnMut(usize, Result<Samples, SolveError>) -> Option<Vec<f64>>,
-    ) {
-        let on_isa = EnsembleSolver {
-            isa,
-            ..self.clone()
-        };
-        on_isa.solve_stream(source, Layout::Columns { width }, Some(observer), sink);
-    }
-
     /// The step loop over all lanes, in named phases. With `columns`, each run's samples are
     /// written column-major (component `i` at sample `j` is `y[i * samples + j]`) rather than in
     /// rows; only the first `width` components are sampled.
@@ -1192,10 +1171,10 @@ fn needs_rates(s: &Structure) -> bool {
     !s.kinds.iter().all(|k| k.2.fhn_form())
 }
 
-/// What sees each step of the lanes (see [`EnsembleSolver::solve_stream_observed`]).
+/// What sees each step of the lanes (see [`EnsembleSolver::solve_stream`]).
 type Observer<'a> = dyn FnMut(&StepLanes<'_>) + 'a;
 
-/// One step of the integrator over all lanes, as [`EnsembleSolver::solve_stream_observed`] shows
+/// One step of the integrator over all lanes, as [`EnsembleSolver::solve_stream`] shows
 /// it to its observer: which lanes' steps were accepted, each lane's run and step ends, and the
 /// states and right-hand sides of all lanes at both ends. An observer that measures the eight
 /// runs side by side reads a component of all lanes at once ([`StepLanes::y0_lanes`] ...); one
