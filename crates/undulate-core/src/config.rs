@@ -291,11 +291,6 @@ impl ConfigError {
     pub fn file(origin: impl Into<String>, reason: impl Into<String>) -> ConfigError {
         ConfigError::at_key(origin, "", reason)
     }
-
-    /// A model's [`Violation`](crate::model::Violation) in `origin`.
-    pub fn violation(origin: impl Into<String>, v: crate::model::Violation) -> ConfigError {
-        ConfigError::new(origin, v.key, v.value, v.reason)
-    }
 }
 
 impl fmt::Display for ConfigError {

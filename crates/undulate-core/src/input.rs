@@ -140,11 +140,46 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, InputError> {
     })
 }
 
+/// The machine's memory, from `/proc/meminfo`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MachineMemory {
+    /// `MemTotal`.
+    pub total: u128,
+    /// `MemAvailable`: what can be allocated without swapping.
+    pub available: u128,
+}
+
+impl MachineMemory {
+    /// Reads `/proc/meminfo`; `None` where it does not exist or lacks the two fields (the check
+    /// is then skipped).
+    pub fn read() -> Option<MachineMemory> {
+        Self::parse(&std::fs::read_to_string("/proc/meminfo").ok()?)
+    }
+
+    /// Parses the text of `/proc/meminfo` (values in kB).
+    pub fn parse(text: &str) -> Option<MachineMemory> {
+        let field = |name: &str| -> Option<u128> {
+            let line = text.lines().find(|l| l.starts_with(name))?;
+            let kb: u128 = line[name.len()..]
+                .trim()
+                .trim_end_matches("kB")
+                .trim()
+                .parse()
+                .ok()?;
+            Some(kb * 1024)
+        };
+        Some(MachineMemory {
+            total: field("MemTotal:")?,
+            available: field("MemAvailable:")?,
+        })
+    }
+}
+
 /// The most text a parser that holds about `factor` times its input in memory may be handed:
 /// `limit`, or the machine's available memory over `factor` where that is less (on machines
 /// without `/proc/meminfo`, `limit`).
 pub fn memory_limit(limit: u64, factor: u64) -> u64 {
-    match crate::model::MachineMemory::read() {
+    match MachineMemory::read() {
         Some(m) => {
             let fits = m.available / u128::from(factor.max(1));
             limit.min(u64::try_from(fits).unwrap_or(u64::MAX))

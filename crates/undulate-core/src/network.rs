@@ -16,17 +16,8 @@
 use crate::coupling::{EdgeRole, Rectification};
 use crate::model::{Model, Topology, Violation};
 use crate::neuron::{ModelKind, NeuronParams};
-use serde::{Deserialize, Serialize};
 
-/// Which side of the body a neuron drives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Side {
-    /// Ventral (`V`).
-    Ventral,
-    /// Dorsal (`D`).
-    Dorsal,
-}
+pub use crate::model::Side;
 
 /// One neuron of a network.
 #[derive(Debug, Clone, PartialEq)]

@@ -29,7 +29,7 @@
 //! assert!(watch.0.load(Ordering::Relaxed) > 1);
 //! ```
 
-use crate::solver::SolveError;
+use crate::ode::SolveError;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};

@@ -9,7 +9,7 @@ use crate::coupling::Rectification;
 use crate::isa::Isa;
 use crate::network::Network;
 use crate::neuron::{ModelKind, NeuronModel, NeuronParams};
-use crate::solver::{OdeRhs, PiecewiseSmooth};
+use crate::ode::{OdeRhs, PiecewiseSmooth};
 use crate::with_neuron_model;
 use std::collections::BTreeMap;
 use std::ops::Range;

@@ -3,6 +3,7 @@
 //! instead of running toward an allocation failure.
 
 use super::{Model, Topology};
+use crate::input::MachineMemory;
 use std::fmt;
 
 /// Bytes of workspace per state variable: the integrator's stage, error and dense-output vectors
@@ -45,41 +46,6 @@ impl fmt::Display for MemoryEstimate {
             self.states,
             bytes(self.workspace)
         )
-    }
-}
-
-/// The machine's memory, from `/proc/meminfo`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct MachineMemory {
-    /// `MemTotal`.
-    pub total: u128,
-    /// `MemAvailable`: what can be allocated without swapping.
-    pub available: u128,
-}
-
-impl MachineMemory {
-    /// Reads `/proc/meminfo`; `None` where it does not exist or lacks the two fields (the check
-    /// is then skipped).
-    pub fn read() -> Option<MachineMemory> {
-        Self::parse(&std::fs::read_to_string("/proc/meminfo").ok()?)
-    }
-
-    /// Parses the text of `/proc/meminfo` (values in kB).
-    pub fn parse(text: &str) -> Option<MachineMemory> {
-        let field = |name: &str| -> Option<u128> {
-            let line = text.lines().find(|l| l.starts_with(name))?;
-            let kb: u128 = line[name.len()..]
-                .trim()
-                .trim_end_matches("kB")
-                .trim()
-                .parse()
-                .ok()?;
-            Some(kb * 1024)
-        };
-        Some(MachineMemory {
-            total: field("MemTotal:")?,
-            available: field("MemAvailable:")?,
-        })
     }
 }
 

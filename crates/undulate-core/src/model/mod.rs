@@ -33,11 +33,12 @@ pub mod ranges;
 mod sections;
 mod spec_model;
 
+pub use crate::input::MachineMemory;
 pub use body::{BodyConfig, Mechanics, MuscleConfig};
 pub use circuit::{BiasMode, CircuitConfig, CircuitScale, CouplingMode, InhibitoryDiode};
 pub use docs::{KEY_DOCS, all_docs};
 pub use environment::{DEFAULT_SECONDS_PER_UNIT, EnvironmentConfig};
-pub use memory::{MachineMemory, MemoryEstimate, TooLarge, bytes};
+pub use memory::{MemoryEstimate, TooLarge, bytes};
 pub use proprioception::{Direction, ProprioceptionConfig};
 pub use sections::*;
 pub use spec_model::{DEFAULT_ORIGIN, SpecModel};
@@ -798,6 +799,15 @@ fn apply_set(
     }
     t.insert(parts[parts.len() - 1].to_string(), value);
     Ok(())
+}
+
+/// A model's error in the one configuration layer's terms (the model depends on that layer, not
+/// the reverse).
+impl config::ConfigError {
+    /// A model's [`Violation`] in `origin`.
+    pub fn violation(origin: impl Into<String>, v: Violation) -> config::ConfigError {
+        config::ConfigError::new(origin, v.key, v.value, v.reason)
+    }
 }
 
 #[cfg(test)]

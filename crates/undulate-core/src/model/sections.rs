@@ -230,7 +230,7 @@ pub struct NeuronSpec {
     pub pair: Option<usize>,
     /// `"ventral"` or `"dorsal"`; read from a leading `V`/`D` of the name when not given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub side: Option<crate::network::Side>,
+    pub side: Option<Side>,
 }
 
 fn default_class_name() -> String {
@@ -660,4 +660,14 @@ pub(crate) fn validate_initial(initial: &InitialStates, names: &[String]) -> Res
         }
     }
     Ok(())
+}
+
+/// Which side of the body a neuron drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Side {
+    /// Ventral (`V`).
+    Ventral,
+    /// Dorsal (`D`).
+    Dorsal,
 }

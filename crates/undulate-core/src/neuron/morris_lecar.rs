@@ -228,10 +228,10 @@ impl NeuronModel for MorrisLecar {
 /// `undulate_core::model::ranges`), in the model's units (mV, ms, uF/cm^2, mS/cm^2,
 /// uA/cm^2): membranes of real cells, and potentials within a few hundred mV. A gate's slope
 /// `v2`, `v4` below 0.1 mV is a step no explicit solver resolves within its budget.
-pub const RANGES: &[(&str, crate::model::ranges::Range)] = {
-    use crate::model::ranges::closed;
-    const MV: crate::model::ranges::Range = closed(-500.0, 500.0, "mV");
-    const MS_CM2: crate::model::ranges::Range = closed(0.0, 1e3, "mS/cm^2");
+pub const RANGES: &[(&str, crate::range::Range)] = {
+    use crate::range::closed;
+    const MV: crate::range::Range = closed(-500.0, 500.0, "mV");
+    const MS_CM2: crate::range::Range = closed(0.0, 1e3, "mS/cm^2");
     &[
         ("neurons.*.morris_lecar.c", closed(0.1, 1e4, "uF/cm^2")),
         ("neurons.*.morris_lecar.g_l", closed(1e-3, 1e3, "mS/cm^2")),
