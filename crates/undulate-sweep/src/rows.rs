@@ -22,7 +22,7 @@
 use crate::spec::{RunPoint, Spec, Value};
 use crate::table::{Cell, Kind, Table, column_order, union_schema};
 use undulate_analysis::gait::BodyWave;
-use undulate_analysis::wave::WaveMetrics;
+use undulate_analysis::wave::{WaveMetrics, WaveOptions};
 use undulate_body::Simulated;
 use undulate_core::model::Model;
 use undulate_core::network::Network;
@@ -44,28 +44,42 @@ pub struct RowSchema {
     /// Whether rows measure the largest Lyapunov exponent (`lyapunov_max`, and
     /// `lyapunov_std_error` or `lyapunov_error`).
     pub lyapunov: bool,
+    /// The spec's lesions' names, by index: the values of the `lesion` column.
+    pub lesion_names: Vec<String>,
+    /// The options of the wave analysis every row's metrics come from.
+    pub wave: WaveOptions,
 }
 
 impl RowSchema {
-    /// The schema of `spec`'s rows.
+    /// The schema of `spec`'s rows: what its rows need of the spec, kept, so that rows are
+    /// made from the schema and the run alone.
     pub fn of(spec: &Spec) -> RowSchema {
         RowSchema {
             parameters: spec.parameter_keys(),
             lesion: !spec.lesions.is_empty(),
             replicate: spec.noise.replicates > 1,
             lyapunov: spec.metrics.lyapunov,
+            lesion_names: spec.lesions.iter().map(|l| l.name.clone()).collect(),
+            wave: spec.metrics.wave,
         }
     }
 
+    /// The `lesion` column's value of a run: its lesion's name, or `intact`.
+    fn lesion_name(&self, p: &RunPoint) -> String {
+        p.lesion
+            .map(|i| self.lesion_names[i].clone())
+            .unwrap_or_else(|| "intact".to_string())
+    }
+
     /// The identity cells of a run.
-    pub fn identity(&self, spec: &Spec, p: &RunPoint) -> Row {
+    pub fn identity(&self, p: &RunPoint) -> Row {
         let mut cells = vec![
             ("run".to_string(), Cell::U64(p.index)),
             ("seed".to_string(), Cell::U64(p.seed)),
         ];
         cells.extend(p.params.iter().map(|(k, v)| (k.clone(), value_cell(v))));
         if self.lesion {
-            cells.push(("lesion".into(), Cell::Str(spec.lesion_name(p))));
+            cells.push(("lesion".into(), Cell::Str(self.lesion_name(p))));
         }
         if self.replicate {
             cells.push(("replicate".into(), Cell::U64(p.replicate)));
@@ -74,21 +88,21 @@ impl RowSchema {
     }
 
     /// The row of a run that could not be set up (its model or lesion is invalid).
-    pub fn failed(&self, spec: &Spec, p: &RunPoint, error: String) -> Row {
-        let mut cells = self.identity(spec, p);
+    pub fn failed(&self, p: &RunPoint, error: String) -> Row {
+        let mut cells = self.identity(p);
         cells.push(("error".into(), Cell::Str(error)));
         cells
     }
 
     /// The row of an integrated run: its identity, its solver statistics and its metrics.
-    pub fn measured(&self, spec: &Spec, run: &Measured<'_>) -> Row {
+    pub fn measured(&self, run: &Measured<'_>) -> Row {
         let outcome = run.result.as_ref().map(|traj| {
             (
                 traj.stats,
-                WaveMetrics::from_run(traj, run.network, &run.model.muscles, &spec.metrics.wave),
+                WaveMetrics::from_run(traj, run.network, &run.model.muscles, &self.wave),
             )
         });
-        self.with_metrics(spec, run.point, run.model, run.network, run.y0, outcome)
+        self.with_metrics(run.point, run.model, run.network, run.y0, outcome)
     }
 
     /// The row of an integrated run whose wave metrics are already computed (by the online path:
@@ -97,14 +111,13 @@ impl RowSchema {
     /// [`RowSchema::measured`].
     pub fn with_metrics(
         &self,
-        spec: &Spec,
         point: &RunPoint,
         model: &Model,
         network: &Network,
         y0: &[f64],
         outcome: Result<(SolveStats, WaveMetrics), &SolveError>,
     ) -> Row {
-        let mut cells = self.identity(spec, point);
+        let mut cells = self.identity(point);
         let (stats, mut m) = match outcome {
             Err(e) => {
                 cells.push(("error".into(), Cell::Str(e.to_string())));
@@ -151,7 +164,6 @@ impl RowSchema {
     /// [`report::locomotion_of`]: undulate_analysis::report::locomotion_of
     pub fn simulated(
         &self,
-        spec: &Spec,
         point: &RunPoint,
         model: &Model,
         y0: &[f64],
@@ -160,21 +172,16 @@ impl RowSchema {
         let sim = match result {
             Ok(s) => s,
             Err(e) => {
-                let mut cells = self.identity(spec, point);
+                let mut cells = self.identity(point);
                 cells.push(("error".into(), Cell::Str(e)));
                 return cells;
             }
         };
         let run = &sim.run;
-        let m = WaveMetrics::from_run(
-            &run.trajectory,
-            &run.network,
-            &model.muscles,
-            &spec.metrics.wave,
-        );
+        let m = WaveMetrics::from_run(&run.trajectory, &run.network, &model.muscles, &self.wave);
         let stats = run.trajectory.stats;
         let Some(body) = &sim.body else {
-            return self.with_metrics(spec, point, model, &run.network, y0, Ok((stats, m)));
+            return self.with_metrics(point, model, &run.network, y0, Ok((stats, m)));
         };
         let t_min = m.window[0];
         let secs = model.environment.seconds_per_unit;
@@ -182,7 +189,7 @@ impl RowSchema {
         let locomotion =
             undulate_analysis::report::locomotion_of(model, sim, &m, t_min, secs, frame_step);
         let wave = BodyWave::of_run(body, t_min, secs);
-        let mut cells = self.with_metrics(spec, point, model, &run.network, y0, Ok((stats, m)));
+        let mut cells = self.with_metrics(point, model, &run.network, y0, Ok((stats, m)));
         match locomotion.map(serde_json::to_value) {
             Ok(Ok(v)) => crate::metrics::flatten("locomotion", &v, &mut cells),
             Ok(Err(e)) => cells.push(("locomotion_error".into(), Cell::Str(e.to_string()))),
@@ -261,7 +268,7 @@ mod tests {
         assert!(schema.lesion && schema.replicate && !schema.lyapunov);
         let p = spec.run(1);
         let names: Vec<String> = schema
-            .failed(&spec, &p, "bad".into())
+            .failed(&p, "bad".into())
             .into_iter()
             .map(|c| c.0)
             .collect();
@@ -277,8 +284,8 @@ mod tests {
                 "error"
             ]
         );
-        let t = schema.table([schema.failed(&spec, &p, "bad".into())]);
+        let t = schema.table([schema.failed(&p, "bad".into())]);
         assert_eq!(t.columns[3], ("network.pairs".to_string(), Kind::I64));
-        assert!(is_failure(&schema.failed(&spec, &p, "bad".into())));
+        assert!(is_failure(&schema.failed(&p, "bad".into())));
     }
 }

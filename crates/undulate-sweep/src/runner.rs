@@ -252,7 +252,6 @@ fn simulation<'a>(spec: &Spec, r: &'a Prepared) -> Simulation<'a> {
 fn single_row(spec: &Spec, schema: &RowSchema, r: &Prepared) -> Row {
     let result = simulation(spec, r).run(&Silent);
     schema.simulated(
-        spec,
         &r.point,
         &r.model,
         &r.y0,
@@ -261,22 +260,14 @@ fn single_row(spec: &Spec, schema: &RowSchema, r: &Prepared) -> Row {
 }
 
 /// The row of one integrated run.
-fn row_of(
-    spec: &Spec,
-    schema: &RowSchema,
-    p: &Prepared,
-    result: &Result<Trajectory, SolveError>,
-) -> Row {
-    schema.measured(
-        spec,
-        &Measured {
-            point: &p.point,
-            model: &p.model,
-            network: &p.lesioned.network,
-            y0: &p.y0,
-            result,
-        },
-    )
+fn row_of(schema: &RowSchema, p: &Prepared, result: &Result<Trajectory, SolveError>) -> Row {
+    schema.measured(&Measured {
+        point: &p.point,
+        model: &p.model,
+        network: &p.lesioned.network,
+        y0: &p.y0,
+        result,
+    })
 }
 
 fn neuron_names(p: &Prepared) -> Vec<String> {
@@ -410,7 +401,7 @@ impl Worker<'_> {
             let &i = self.indices.get(j)?;
             match prepare(self.spec, self.spec.run(i), cache) {
                 Ok(p) => return Some((j, p)),
-                Err((point, e)) => self.send(j, self.schema.failed(self.spec, &point, e)),
+                Err((point, e)) => self.send(j, self.schema.failed(&point, e)),
             }
         }
     }
@@ -488,7 +479,7 @@ impl Worker<'_> {
         neurons: usize,
         times: Vec<f64>,
     ) {
-        let (spec, schema) = (self.spec, self.schema);
+        let schema = self.schema;
         let mut times = times;
         let layout = Layout::Columns { width: 2 * neurons };
         solver.solve_stream(source, layout, None, |j, res| {
@@ -498,7 +489,7 @@ impl Worker<'_> {
                 Ok(c) => {
                     let t = std::mem::take(&mut times);
                     let traj = Ok(Trajectory::from_columns(t, names, c.y, c.stats));
-                    self.send(j, row_of(spec, schema, &p, &traj));
+                    self.send(j, row_of(schema, &p, &traj));
                     #[allow(
                         clippy::unnecessary_literal_unwrap,
                         reason = "`row_of` takes the solve's result, here a success"
@@ -508,7 +499,7 @@ impl Worker<'_> {
                     Some(columns)
                 }
                 Err(e) => {
-                    self.send(j, row_of(spec, schema, &p, &Err(e)));
+                    self.send(j, row_of(schema, &p, &Err(e)));
                     None
                 }
             }
@@ -560,14 +551,11 @@ impl Worker<'_> {
                     );
                     d.release(j);
                     let outcome = Ok((c.stats, m));
-                    self.send(
-                        j,
-                        schema.with_metrics(spec, &p.point, model, net, &p.y0, outcome),
-                    );
+                    self.send(j, schema.with_metrics(&p.point, model, net, &p.y0, outcome));
                     Some(c.y)
                 }
                 Err(e) => {
-                    self.send(j, row_of(spec, schema, &p, &Err(e)));
+                    self.send(j, row_of(schema, &p, &Err(e)));
                     None
                 }
             }
