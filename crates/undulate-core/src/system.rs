@@ -134,6 +134,18 @@ fn bands_of(edges: &[CompiledEdge]) -> (Vec<Band>, Vec<CompiledEdge>, Vec<Slot>)
 /// ```
 #[derive(Debug, Clone)]
 pub struct NetworkSystem {
+    /// Per-neuron arrays.
+    per_neuron: PerNeuron,
+    /// The couplings, in the views the evaluations use.
+    edges: EdgeViews,
+    /// The kinks and the modes' coefficient layout.
+    modes: ModeLayout,
+    isa: Isa,
+}
+
+/// Each neuron's parameters and names, and how the neurons' models are laid out.
+#[derive(Debug, Clone)]
+struct PerNeuron {
     n: usize,
     /// Maximal runs of consecutive neurons sharing a nonlinearity.
     runs: Vec<(Range<usize>, ModelKind)>,
@@ -150,16 +162,32 @@ pub struct NetworkSystem {
     /// (the paper's): then [`NetworkSystem::membrane_pass`] forms `f(v) + drive - w` and `dw` in
     /// one loop instead of two.
     fused: Option<ModelKind>,
+    names: Vec<String>,
+}
+
+/// The couplings as the right-hand side and the single-neuron rates read them.
+#[derive(Debug, Clone)]
+struct EdgeViews {
     rectified: Vec<CompiledEdge>,
-    /// The rectified edges as runs, for the switching functions.
-    switch_runs: Vec<SwitchRun>,
     plain: Vec<CompiledEdge>,
     /// The right-hand side's view of the edges: banded and scattered, rectified and plain.
     rect_bands: Vec<Band>,
     rect_rest: Vec<CompiledEdge>,
     plain_bands: Vec<Band>,
     plain_rest: Vec<CompiledEdge>,
-    isa: Isa,
+    /// Each neuron's incoming couplings for [`NetworkSystem::membrane_rate`]: those into neuron
+    /// `k` are `incoming[incoming_start[k]..incoming_start[k + 1]]`, rectified ones first, each
+    /// kind in edge order (the order of the sum).
+    incoming: Vec<(CompiledEdge, Rectification)>,
+    incoming_start: Vec<usize>,
+}
+
+/// The switching functions and the modes: rectified runs, corners, and where each part of a mode's
+/// coefficients starts.
+#[derive(Debug, Clone)]
+struct ModeLayout {
+    /// The rectified edges as runs, for the switching functions.
+    switch_runs: Vec<SwitchRun>,
     /// Neurons whose nonlinearity has corners ([`NeuronModel::corners`], two each: the
     /// piecewise-linear Keener f at v = +-1), in neuron order.
     corners: Vec<usize>,
@@ -171,12 +199,6 @@ pub struct NetworkSystem {
     band_base: Vec<usize>,
     /// Where the piecewise-linear neurons' clamps start in a mode's coefficients.
     corner_base: usize,
-    names: Vec<String>,
-    /// Each neuron's incoming couplings for [`NetworkSystem::membrane_rate`]: those into neuron
-    /// `k` are `incoming[incoming_start[k]..incoming_start[k + 1]]`, rectified ones first, each
-    /// kind in edge order (the order of the sum).
-    incoming: Vec<(CompiledEdge, Rectification)>,
-    incoming_start: Vec<usize>,
 }
 
 impl NetworkSystem {
@@ -258,32 +280,39 @@ impl NetworkSystem {
             }
             _ => None,
         };
+        let switch_runs = switch_runs(&rectified);
         NetworkSystem {
-            n,
-            runs,
-            rect_bands,
-            rect_rest,
-            plain_bands,
-            plain_rest,
+            per_neuron: PerNeuron {
+                n,
+                runs,
+                eps: c.epsilon,
+                gamma: c.gamma,
+                alpha: c.alpha,
+                drive: c.drive,
+                params: c.params,
+                all_fhn_form,
+                fused,
+                names: net.neurons.iter().map(|x| x.name.clone()).collect(),
+            },
+            edges: EdgeViews {
+                rectified,
+                plain,
+                rect_bands,
+                rect_rest,
+                plain_bands,
+                plain_rest,
+                incoming,
+                incoming_start,
+            },
+            modes: ModeLayout {
+                switch_runs,
+                corners: corner_neurons.iter().map(|&(i, _)| i).collect(),
+                corner_at: corner_neurons.iter().map(|&(_, c)| c).collect(),
+                mode_slots,
+                band_base,
+                corner_base,
+            },
             isa: Isa::detect(),
-            eps: c.epsilon,
-            gamma: c.gamma,
-            alpha: c.alpha,
-            drive: c.drive,
-            all_fhn_form,
-            fused,
-            params: c.params,
-            switch_runs: switch_runs(&rectified),
-            rectified,
-            plain,
-            corners: corner_neurons.iter().map(|&(i, _)| i).collect(),
-            corner_at: corner_neurons.iter().map(|&(_, c)| c).collect(),
-            mode_slots,
-            band_base,
-            corner_base,
-            names: net.neurons.iter().map(|x| x.name.clone()).collect(),
-            incoming,
-            incoming_start,
         }
     }
 
@@ -302,18 +331,25 @@ impl NetworkSystem {
     /// analyses that need one neuron's rate at a few samples without assembling whole states.
     pub fn membrane_rate(&self, k: usize, v: &dyn Fn(usize) -> f64, w_k: f64) -> f64 {
         let vk = v(k);
-        let mut dv = match self.runs.iter().find(|(r, _)| r.contains(&k)) {
+        let mut dv = match self.per_neuron.runs.iter().find(|(r, _)| r.contains(&k)) {
             // For the FitzHugh-Nagumo form `f(v) + (drive - w)`, as in the right-hand side.
             Some((_, m)) => {
                 m.nonlinearity()
-                    .rates(&self.params[k], vk, w_k, self.drive[k])
+                    .rates(
+                        &self.per_neuron.params[k],
+                        vk,
+                        w_k,
+                        self.per_neuron.drive[k],
+                    )
                     .0
             }
             None => return f64::NAN,
         };
         // Each neuron's couplings are indexed by target: a crossing search calls this twice per
         // firing, and scanning every edge for the few into `k` was most of its cost.
-        for (e, r) in &self.incoming[self.incoming_start[k]..self.incoming_start[k + 1]] {
+        for (e, r) in
+            &self.edges.incoming[self.edges.incoming_start[k]..self.edges.incoming_start[k + 1]]
+        {
             dv += match r {
                 Rectification::Rectified => e.d * (v(e.from) - vk).max(0.0),
                 Rectification::Plain => e.d * (v(e.from) - vk),
@@ -324,15 +360,15 @@ impl NetworkSystem {
 
     /// Number of neurons.
     pub fn neurons(&self) -> usize {
-        self.n
+        self.per_neuron.n
     }
 
     /// Packs per-neuron `(v, w)` into the state layout.
     pub fn pack(&self, states: &[(f64, f64)]) -> Vec<f64> {
-        let mut y = vec![0.0; 2 * self.n];
+        let mut y = vec![0.0; 2 * self.per_neuron.n];
         for (i, (v, w)) in states.iter().enumerate() {
             y[i] = *v;
-            y[self.n + i] = *w;
+            y[self.per_neuron.n + i] = *w;
         }
         y
     }
@@ -340,19 +376,19 @@ impl NetworkSystem {
     /// The Jacobian `d(dy/dt)/dy` at `y`, dense row-major `dim x dim`. The rectifier contributes a
     /// step (its derivative is `D` while `v_pre > v_post`, else 0).
     pub fn jacobian(&self, y: &[f64], jac: &mut [f64]) {
-        let n = self.n;
+        let n = self.per_neuron.n;
         let dim = 2 * n;
         jac.iter_mut().for_each(|x| *x = 0.0);
         let (v, _) = y.split_at(n);
-        for (r, m) in &self.runs {
+        for (r, m) in &self.per_neuron.runs {
             for i in r.clone() {
                 jac[i * dim + i] = m.nonlinearity().df(v[i]);
             }
         }
         for i in 0..n {
             jac[i * dim + n + i] = -1.0;
-            jac[(n + i) * dim + i] = self.eps[i];
-            jac[(n + i) * dim + n + i] = -self.eps[i] * self.gamma[i];
+            jac[(n + i) * dim + i] = self.per_neuron.eps[i];
+            jac[(n + i) * dim + n + i] = -self.per_neuron.eps[i] * self.per_neuron.gamma[i];
         }
         for (i, j) in self.other_form_jacobians(y) {
             jac[i * dim + i] = j[0][0];
@@ -361,8 +397,8 @@ impl NetworkSystem {
             jac[(n + i) * dim + n + i] = j[1][1];
         }
         for (edges, kind) in [
-            (&self.rectified, Rectification::Rectified),
-            (&self.plain, Rectification::Plain),
+            (&self.edges.rectified, Rectification::Rectified),
+            (&self.edges.plain, Rectification::Plain),
         ] {
             for e in edges {
                 let s = kind.slope(e.d, v[e.from], v[e.to]);
@@ -377,13 +413,14 @@ impl NetworkSystem {
         &'a self,
         y: &'a [f64],
     ) -> impl Iterator<Item = (usize, [[f64; 2]; 2])> + 'a {
-        let n = self.n;
-        self.runs
+        let n = self.per_neuron.n;
+        self.per_neuron
+            .runs
             .iter()
             .filter(|(_, m)| !m.fhn_form())
             .flat_map(move |(r, m)| {
                 r.clone().map(move |i| {
-                    let p = &self.params[i];
+                    let p = &self.per_neuron.params[i];
                     (i, m.nonlinearity().jacobian(p, y[i], y[n + i]))
                 })
             })
@@ -391,25 +428,25 @@ impl NetworkSystem {
 
     /// The Jacobian-vector product `J(y) u` without forming `J` (for variational equations).
     pub fn jacobian_times(&self, y: &[f64], u: &[f64], out: &mut [f64]) {
-        let n = self.n;
+        let n = self.per_neuron.n;
         let (v, _) = y.split_at(n);
         let (uv, uw) = u.split_at(n);
         let (ov, ow) = out.split_at_mut(n);
-        for (r, m) in &self.runs {
+        for (r, m) in &self.per_neuron.runs {
             for i in r.clone() {
                 ov[i] = m.nonlinearity().df(v[i]) * uv[i] - uw[i];
             }
         }
         for i in 0..n {
-            ow[i] = self.eps[i] * (uv[i] - self.gamma[i] * uw[i]);
+            ow[i] = self.per_neuron.eps[i] * (uv[i] - self.per_neuron.gamma[i] * uw[i]);
         }
         for (i, j) in self.other_form_jacobians(y) {
             ov[i] = j[0][0] * uv[i] + j[0][1] * uw[i];
             ow[i] = j[1][0] * uv[i] + j[1][1] * uw[i];
         }
         for (edges, kind) in [
-            (&self.rectified, Rectification::Rectified),
-            (&self.plain, Rectification::Plain),
+            (&self.edges.rectified, Rectification::Rectified),
+            (&self.edges.plain, Rectification::Plain),
         ] {
             for e in edges {
                 ov[e.to] += kind.slope(e.d, v[e.from], v[e.to]) * (uv[e.from] - uv[e.to]);
@@ -503,14 +540,14 @@ impl NetworkSystem {
     /// each caller, which passes a constant `None` or `Some`, so each gets its own loops.
     #[inline(always)]
     fn rhs_with(&self, y: &[f64], mode: Option<&[f64]>, dy: &mut [f64]) {
-        let n = self.n;
+        let n = self.per_neuron.n;
         let (v, w) = y.split_at(n);
         let (dv, dw) = dy.split_at_mut(n);
         let (w, dw) = (&w[..n], &mut dw[..n]);
-        if let Some(kind) = self.fused {
+        if let Some(kind) = self.per_neuron.fused {
             with_neuron_model!(kind, |nm| self.membrane_pass(nm, v, w, dv, dw));
         } else {
-            for (r, m) in &self.runs {
+            for (r, m) in &self.per_neuron.runs {
                 if !m.fhn_form() {
                     continue;
                 }
@@ -523,18 +560,18 @@ impl NetworkSystem {
                 }
             }
             let (eps, gamma, alpha, drive) = (
-                &self.eps[..n],
-                &self.gamma[..n],
-                &self.alpha[..n],
-                &self.drive[..n],
+                &self.per_neuron.eps[..n],
+                &self.per_neuron.gamma[..n],
+                &self.per_neuron.alpha[..n],
+                &self.per_neuron.drive[..n],
             );
-            if self.all_fhn_form {
+            if self.per_neuron.all_fhn_form {
                 for i in 0..n {
                     dv[i] += drive[i] - w[i];
                     dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
                 }
             } else {
-                for (r, m) in &self.runs {
+                for (r, m) in &self.per_neuron.runs {
                     if m.fhn_form() {
                         for i in r.clone() {
                             dv[i] += drive[i] - w[i];
@@ -542,7 +579,7 @@ impl NetworkSystem {
                         }
                     } else {
                         with_neuron_model!(*m, |nm| {
-                            rates(nm, r.clone(), &self.params, drive, v, w, dv, dw)
+                            rates(nm, r.clone(), &self.per_neuron.params, drive, v, w, dv, dw)
                         })
                     }
                 }
@@ -550,28 +587,28 @@ impl NetworkSystem {
         }
         match mode {
             None => {
-                for b in &self.rect_bands {
+                for b in &self.edges.rect_bands {
                     band(b, &b.d, v, dv, true);
                 }
-                for e in &self.rect_rest {
+                for e in &self.edges.rect_rest {
                     // from, to < n by construction (indices of the network's neurons).
                     dv[e.to] += e.d * (v[e.from] - v[e.to]).max(0.0);
                 }
             }
             Some(coef) => {
-                for (b, &base) in self.rect_bands.iter().zip(&self.band_base) {
+                for (b, &base) in self.edges.rect_bands.iter().zip(&self.modes.band_base) {
                     band(b, &coef[base..base + b.d.len()], v, dv, false);
                 }
-                let rest = &coef[self.corner_base - self.rect_rest.len()..];
-                for (e, &d) in self.rect_rest.iter().zip(rest) {
+                let rest = &coef[self.modes.corner_base - self.edges.rect_rest.len()..];
+                for (e, &d) in self.edges.rect_rest.iter().zip(rest) {
                     dv[e.to] += d * (v[e.from] - v[e.to]);
                 }
             }
         }
-        for b in &self.plain_bands {
+        for b in &self.edges.plain_bands {
             band(b, &b.d, v, dv, false);
         }
-        for e in &self.plain_rest {
+        for e in &self.edges.plain_rest {
             dv[e.to] += e.d * (v[e.from] - v[e.to]);
         }
     }
@@ -588,9 +625,9 @@ impl NetworkSystem {
     /// so every path gives the same bits.
     #[inline(always)]
     fn switching_impl(&self, y: &[f64], g: &mut [f64]) {
-        let v = &y[..self.n];
-        let r = self.rectified.len();
-        for run in &self.switch_runs {
+        let v = &y[..self.per_neuron.n];
+        let r = self.edges.rectified.len();
+        for run in &self.modes.switch_runs {
             // In range by construction: the run's edges are edges of the network.
             let out = &mut g[run.first..run.first + run.len];
             let pre = &v[run.from..run.from + run.len];
@@ -599,7 +636,13 @@ impl NetworkSystem {
                 out[i] = pre[i] - post[i];
             }
         }
-        for (j, (&i, ([hi, lo], _))) in self.corners.iter().zip(&self.corner_at).enumerate() {
+        for (j, (&i, ([hi, lo], _))) in self
+            .modes
+            .corners
+            .iter()
+            .zip(&self.modes.corner_at)
+            .enumerate()
+        {
             g[r + 2 * j] = v[i] - hi;
             g[r + 2 * j + 1] = v[i] - lo;
         }
@@ -618,11 +661,15 @@ impl NetworkSystem {
         dv: &mut [f64],
         dw: &mut [f64],
     ) {
-        let n = self.n;
+        let n = self.per_neuron.n;
         // Every slice cut to the neurons up front, so that the loop carries no bounds checks
         // and vectorises.
-        let (v, w, drive) = (&v[..n], &w[..n], &self.drive[..n]);
-        let (eps, gamma, alpha) = (&self.eps[..n], &self.gamma[..n], &self.alpha[..n]);
+        let (v, w, drive) = (&v[..n], &w[..n], &self.per_neuron.drive[..n]);
+        let (eps, gamma, alpha) = (
+            &self.per_neuron.eps[..n],
+            &self.per_neuron.gamma[..n],
+            &self.per_neuron.alpha[..n],
+        );
         let (dv, dw) = (&mut dv[..n], &mut dw[..n]);
         for i in 0..n {
             dv[i] = m.f(v[i]) + (drive[i] - w[i]);
@@ -643,7 +690,7 @@ impl NetworkSystem {
     ) {
         // The run's neurons are consecutive neurons with corners, so their clamps are
         // consecutive too.
-        let base = self.corner_base + 2 * self.corners.partition_point(|&c| c < first);
+        let base = self.modes.corner_base + 2 * self.modes.corners.partition_point(|&c| c < first);
         let clamps = &coef[base..base + 2 * v.len()];
         for (i, (o, &x)) in out.iter_mut().zip(v).enumerate() {
             // f with its clamp to the corners replaced by the segment's: [-inf, inf] on the
@@ -655,7 +702,7 @@ impl NetworkSystem {
 
 impl OdeRhs for NetworkSystem {
     fn dim(&self) -> usize {
-        2 * self.n
+        2 * self.per_neuron.n
     }
 
     fn rhs(&self, _t: f64, y: &[f64], dy: &mut [f64]) {
@@ -667,17 +714,17 @@ impl OdeRhs for NetworkSystem {
     }
 
     fn component_name(&self, i: usize) -> String {
-        if i < self.n {
-            format!("{} (v)", self.names[i])
+        if i < self.per_neuron.n {
+            format!("{} (v)", self.per_neuron.names[i])
         } else {
-            format!("{} (w)", self.names[i - self.n])
+            format!("{} (w)", self.per_neuron.names[i - self.per_neuron.n])
         }
     }
 }
 
 impl PiecewiseSmooth for NetworkSystem {
     fn switching_count(&self) -> usize {
-        self.rectified.len() + 2 * self.corners.len()
+        self.edges.rectified.len() + 2 * self.modes.corners.len()
     }
 
     fn switching(&self, y: &[f64], g: &mut [f64]) {
@@ -685,25 +732,31 @@ impl PiecewiseSmooth for NetworkSystem {
     }
 
     fn mode_len(&self) -> usize {
-        self.corner_base + 2 * self.corners.len()
+        self.modes.corner_base + 2 * self.modes.corners.len()
     }
 
     fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
         // Band slots without an edge stay 0.
         coef.fill(0.0);
-        for ((e, &slot), &on) in self.rectified.iter().zip(&self.mode_slots).zip(positive) {
+        for ((e, &slot), &on) in self
+            .edges
+            .rectified
+            .iter()
+            .zip(&self.modes.mode_slots)
+            .zip(positive)
+        {
             coef[slot] = if on { e.d } else { 0.0 };
         }
-        let r = self.rectified.len();
-        for (j, &([c_hi, c_lo], _)) in self.corner_at.iter().enumerate() {
+        let r = self.edges.rectified.len();
+        for (j, &([c_hi, c_lo], _)) in self.modes.corner_at.iter().enumerate() {
             // Switching functions v - c_hi and v - c_lo: above the upper corner, between, below.
             let (lo, hi) = match (positive[r + 2 * j], positive[r + 2 * j + 1]) {
                 (true, _) => (c_hi, c_hi),
                 (false, true) => (f64::NEG_INFINITY, f64::INFINITY),
                 (false, false) => (c_lo, c_lo),
             };
-            coef[self.corner_base + 2 * j] = lo;
-            coef[self.corner_base + 2 * j + 1] = hi;
+            coef[self.modes.corner_base + 2 * j] = lo;
+            coef[self.modes.corner_base + 2 * j + 1] = hi;
         }
     }
 
@@ -712,12 +765,18 @@ impl PiecewiseSmooth for NetworkSystem {
     }
 
     fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
-        let r = self.rectified.len();
-        for (j, e) in self.rectified.iter().enumerate() {
+        let r = self.edges.rectified.len();
+        for (j, e) in self.edges.rectified.iter().enumerate() {
             size[j] = e.d.abs();
             component[j] = e.to;
         }
-        for (j, (&i, &(_, jump))) in self.corners.iter().zip(&self.corner_at).enumerate() {
+        for (j, (&i, &(_, jump))) in self
+            .modes
+            .corners
+            .iter()
+            .zip(&self.modes.corner_at)
+            .enumerate()
+        {
             for s in [r + 2 * j, r + 2 * j + 1] {
                 size[s] = jump;
                 component[s] = i;
@@ -744,7 +803,7 @@ mod tests {
         let net = Network::from_model(&model).unwrap();
         let sys = NetworkSystem::new(&net);
         assert!(
-            !sys.rect_bands.is_empty(),
+            !sys.edges.rect_bands.is_empty(),
             "the chain's gap junctions form a band"
         );
         let n = sys.neurons();
@@ -848,11 +907,9 @@ rectified = false
             let net = Network::from_model(&model).unwrap();
             for isa in Isa::available() {
                 let fused = NetworkSystem::new(&net).with_isa(isa).unwrap();
-                assert!(fused.fused.is_some(), "{toml}");
-                let general = NetworkSystem {
-                    fused: None,
-                    ..fused.clone()
-                };
+                assert!(fused.per_neuron.fused.is_some(), "{toml}");
+                let mut general = fused.clone();
+                general.per_neuron.fused = None;
                 let n = fused.neurons();
                 let mut positive = vec![false; fused.switching_count()];
                 let mut coef = vec![0.0; fused.mode_len()];
@@ -880,6 +937,7 @@ rectified = false
                 .unwrap();
         assert!(
             NetworkSystem::new(&Network::from_model(&keener).unwrap())
+                .per_neuron
                 .fused
                 .is_none()
         );
@@ -891,13 +949,13 @@ rectified = false
     fn the_chains_switching_functions_are_one_run() {
         let net = Network::from_model(&Model::paper()).unwrap();
         let sys = NetworkSystem::new(&net);
-        let lens: Vec<usize> = sys.switch_runs.iter().map(|r| r.len).collect();
-        assert_eq!(lens.iter().sum::<usize>(), sys.rectified.len());
+        let lens: Vec<usize> = sys.modes.switch_runs.iter().map(|r| r.len).collect();
+        assert_eq!(lens.iter().sum::<usize>(), sys.edges.rectified.len());
         assert_eq!(
             *lens.last().unwrap(),
-            sys.rectified.len() - 2,
+            sys.edges.rectified.len() - 2,
             "{:?}",
-            sys.switch_runs
+            sys.modes.switch_runs
         );
     }
 
@@ -979,7 +1037,7 @@ rectified = false
                     // The first rectifier flipped: only its target's rate moves, by D * g.
                     let (mut size, mut comp) = (vec![0.0; nsw], vec![0; nsw]);
                     sys.kink_sizes(&mut size, &mut comp);
-                    let e = &sys.rectified[0];
+                    let e = &sys.edges.rectified[0];
                     assert_eq!((size[0], comp[0]), (e.d.abs(), e.to));
                     let mut flipped = positive.clone();
                     flipped[0] = !flipped[0];
