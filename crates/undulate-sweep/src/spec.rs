@@ -31,7 +31,10 @@
 //! ```
 
 use crate::lesion::Lesion;
-use crate::spec_file::{Finite, GridFile, RangeFile, SpecFile, show, typed};
+use crate::spec_file::{
+    Finite, GridFile, MetricsFile, NoiseFile, RangeFile, RawTable, SampleFile, SpecFile, show,
+    typed,
+};
 use std::path::Path;
 use undulate_core::model::{Model, SpecModel};
 use undulate_core::suggest::did_you_mean;
@@ -410,13 +413,6 @@ impl Spec {
         })?;
         let root = toml::Value::Table(root);
         let file: SpecFile = typed(origin, "", &root)?;
-        // The value at `key` as the file has it, for the checks that follow.
-        let raw = |path: &[&str]| {
-            path.iter()
-                .try_fold(&root, |v, k| v.get(k))
-                .cloned()
-                .unwrap_or(toml::Value::Boolean(false))
-        };
         let model = SpecModel::read(file.model.as_ref().map(|s| s.0.as_str()), dir)
             .map_err(|v| SpecError::violation(origin, v))?;
         let seed = file.seed.map_or(0, |x| x.0);
@@ -433,167 +429,16 @@ impl Spec {
             .map(|l| l.0.into_iter().map(|w| w.0).collect())
             .unwrap_or_default();
 
-        let mut axes = Vec::new();
-        for (key, val) in file.parameters.unwrap_or_default().0 {
-            let name = format!("parameters.{key:?}");
-            let values =
-                match &val {
-                    toml::Value::Array(a) => {
-                        if a.is_empty() {
-                            return Err(cx.bad(&name, &val, "empty list: give at least one value"));
-                        }
-                        a.iter()
-                            .map(|x| {
-                                Value::from_toml(x).ok_or_else(|| {
-                                    cx.bad(
-                                        &name,
-                                        &val,
-                                        "list values must be numbers, booleans or strings",
-                                    )
-                                })
-                            })
-                            .collect::<Result<Vec<_>, _>>()?
-                    }
-                    toml::Value::Table(_) => grid_values(&cx, &name, &val)?,
-                    other => vec![Value::from_toml(other).ok_or_else(|| {
-                        cx.bad(&name, &val, "expected a list or { from, to, step }")
-                    })?],
-                };
-            axes.push(Axis { key, values });
-        }
+        let axes = axes_of(&cx, file.parameters.unwrap_or_default())?;
 
         let sample = match file.sample {
             None => None,
-            Some(t) => {
-                let method = match t.method.as_ref().map(|w| w.0.as_str()) {
-                    Some("random") => SampleMethod::Random,
-                    _ => SampleMethod::LatinHypercube,
-                };
-                let Some(runs) = t.runs.map(|x| x.0) else {
-                    return Err(cx.err("sample.runs: missing (how many points to draw)"));
-                };
-                if runs == 0 {
-                    return Err(cx.bad(
-                        "sample.runs",
-                        &toml::Value::Integer(0),
-                        "must be at least 1 (empty sample)",
-                    ));
-                }
-                let sseed = t.seed.map_or(seed, |x| x.0);
-                let Some(rv) = t.ranges else {
-                    return Err(
-                        cx.err("sample.ranges: missing (the keys to sample and their ranges)")
-                    );
-                };
-                let mut ranges = Vec::new();
-                for (key, val) in rv.0 {
-                    let name = format!("sample.ranges.{key:?}");
-                    let r: RangeFile = typed(origin, &name, &val)?;
-                    let (Some(f), Some(to)) = (r.from, r.to) else {
-                        return Err(cx.bad(&name, &val, "a range needs `from` and `to`"));
-                    };
-                    let (f, to) = (f.0, to.0);
-                    if !(to > f) {
-                        return Err(cx.bad(
-                            &name,
-                            &val,
-                            "empty range: `to` must be greater than `from`",
-                        ));
-                    }
-                    if axes.iter().any(|a| a.key == key) {
-                        return Err(cx.bad(&name, &val, "this key is also in [parameters]"));
-                    }
-                    ranges.push((key, f, to));
-                }
-                if ranges.is_empty() {
-                    return Err(
-                        cx.err("sample.ranges: empty (name at least one key and its range)")
-                    );
-                }
-                Some(Sampler {
-                    method,
-                    runs,
-                    seed: sseed,
-                    ranges,
-                })
-            }
+            Some(t) => Some(sampler_of(&cx, t, seed, &axes)?),
         };
 
-        let mut noise = NoiseSpec::default();
-        if let Some(t) = file.noise {
-            if let Some(x) = t.strength {
-                noise.strength = x.0;
-                if noise.strength < 0.0 {
-                    let v = raw(&["noise", "strength"]);
-                    return Err(cx.bad("noise.strength", &v, "must not be negative"));
-                }
-            }
-            if let Some(x) = t.dt {
-                noise.dt = x.0;
-                if !(noise.dt > 0.0) {
-                    return Err(cx.bad("noise.dt", &raw(&["noise", "dt"]), "must be positive"));
-                }
-            }
-            if let Some(x) = t.replicates {
-                noise.replicates = x.0;
-                if noise.replicates == 0 {
-                    let v = raw(&["noise", "replicates"]);
-                    return Err(cx.bad("noise.replicates", &v, "must be at least 1"));
-                }
-            }
-            if let Some(l) = t.neurons {
-                noise.neurons = l.0.into_iter().map(|w| w.0).collect();
-            }
-        }
+        let noise = noise_of(&cx, &root, file.noise)?;
 
-        let mut metrics = MetricsSpec {
-            wave: Default::default(),
-            lyapunov: false,
-            dt: 0.5,
-        };
-        if let Some(t) = file.metrics {
-            if let Some(x) = t.dt {
-                metrics.dt = x.0;
-                if !(metrics.dt >= 0.0) {
-                    return Err(cx.bad(
-                        "metrics.dt",
-                        &raw(&["metrics", "dt"]),
-                        "must be positive (or 0 for the model's own grid)",
-                    ));
-                }
-            }
-            if let Some(x) = t.lyapunov {
-                metrics.lyapunov = x.0;
-            }
-            let w = &mut metrics.wave;
-            for (x, slot) in [
-                (t.threshold, &mut w.threshold),
-                (t.hysteresis, &mut w.hysteresis),
-                (t.lock_tolerance, &mut w.lock_tolerance),
-                (t.jitter_tolerance, &mut w.jitter_tolerance),
-            ] {
-                if let Some(x) = x {
-                    *slot = x.0;
-                }
-            }
-            if let Some(x) = t.t_min {
-                w.t_min = Some(x.0);
-            }
-            // The metrics filter with each run's own `[muscles]`; this older key is kept as a
-            // fixed `muscles.sigma` override of every run (swept values of `muscles.sigma` still
-            // apply after it).
-            if let Some(x) = t.muscle_sigma {
-                let sigma = x.0;
-                if !(sigma > 0.0) {
-                    return Err(cx.bad(
-                        "metrics.muscle_sigma",
-                        &raw(&["metrics", "muscle_sigma"]),
-                        "must be a positive number of time units (it sets muscles.sigma)",
-                    ));
-                }
-                fixed.push(format!("muscles.sigma={sigma:?}"));
-            }
-        }
+        let metrics = metrics_of(&cx, &root, file.metrics, &mut fixed)?;
 
         let lesions = file
             .lesions
@@ -832,6 +677,193 @@ impl Spec {
                 .chain(undulate_core::VERSION.bytes()),
         )
     }
+}
+
+/// The grid axes of `[parameters]`: each key's list of values, or its `{ from, to, step }` grid.
+fn axes_of(cx: &Ctx<'_>, parameters: RawTable) -> Result<Vec<Axis>, SpecError> {
+    let mut axes = Vec::new();
+    for (key, val) in parameters.0 {
+        let name = format!("parameters.{key:?}");
+        let values = match &val {
+            toml::Value::Array(a) => {
+                if a.is_empty() {
+                    return Err(cx.bad(&name, &val, "empty list: give at least one value"));
+                }
+                a.iter()
+                    .map(|x| {
+                        Value::from_toml(x).ok_or_else(|| {
+                            cx.bad(
+                                &name,
+                                &val,
+                                "list values must be numbers, booleans or strings",
+                            )
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?
+            }
+            toml::Value::Table(_) => grid_values(&cx, &name, &val)?,
+            other => vec![
+                Value::from_toml(other)
+                    .ok_or_else(|| cx.bad(&name, &val, "expected a list or { from, to, step }"))?,
+            ],
+        };
+        axes.push(Axis { key, values });
+    }
+    Ok(axes)
+}
+
+/// The random sample of `[sample]`: its method, size, seed (the spec's `seed` by default) and
+/// ranges, none of them a key of `axes`.
+fn sampler_of(cx: &Ctx<'_>, t: SampleFile, seed: u64, axes: &[Axis]) -> Result<Sampler, SpecError> {
+    let method = match t.method.as_ref().map(|w| w.0.as_str()) {
+        Some("random") => SampleMethod::Random,
+        _ => SampleMethod::LatinHypercube,
+    };
+    let Some(runs) = t.runs.map(|x| x.0) else {
+        return Err(cx.err("sample.runs: missing (how many points to draw)"));
+    };
+    if runs == 0 {
+        return Err(cx.bad(
+            "sample.runs",
+            &toml::Value::Integer(0),
+            "must be at least 1 (empty sample)",
+        ));
+    }
+    let sseed = t.seed.map_or(seed, |x| x.0);
+    let Some(rv) = t.ranges else {
+        return Err(cx.err("sample.ranges: missing (the keys to sample and their ranges)"));
+    };
+    let mut ranges = Vec::new();
+    for (key, val) in rv.0 {
+        let name = format!("sample.ranges.{key:?}");
+        let r: RangeFile = typed(cx.origin, &name, &val)?;
+        let (Some(f), Some(to)) = (r.from, r.to) else {
+            return Err(cx.bad(&name, &val, "a range needs `from` and `to`"));
+        };
+        let (f, to) = (f.0, to.0);
+        if !(to > f) {
+            return Err(cx.bad(&name, &val, "empty range: `to` must be greater than `from`"));
+        }
+        if axes.iter().any(|a| a.key == key) {
+            return Err(cx.bad(&name, &val, "this key is also in [parameters]"));
+        }
+        ranges.push((key, f, to));
+    }
+    if ranges.is_empty() {
+        return Err(cx.err("sample.ranges: empty (name at least one key and its range)"));
+    }
+    Ok(Sampler {
+        method,
+        runs,
+        seed: sseed,
+        ranges,
+    })
+}
+
+/// The settings of `[noise]`, checked.
+fn noise_of(
+    cx: &Ctx<'_>,
+    root: &toml::Value,
+    noise_file: Option<NoiseFile>,
+) -> Result<NoiseSpec, SpecError> {
+    let mut noise = NoiseSpec::default();
+    if let Some(t) = noise_file {
+        if let Some(x) = t.strength {
+            noise.strength = x.0;
+            if noise.strength < 0.0 {
+                let v = raw_at(root, &["noise", "strength"]);
+                return Err(cx.bad("noise.strength", &v, "must not be negative"));
+            }
+        }
+        if let Some(x) = t.dt {
+            noise.dt = x.0;
+            if !(noise.dt > 0.0) {
+                return Err(cx.bad(
+                    "noise.dt",
+                    &raw_at(root, &["noise", "dt"]),
+                    "must be positive",
+                ));
+            }
+        }
+        if let Some(x) = t.replicates {
+            noise.replicates = x.0;
+            if noise.replicates == 0 {
+                let v = raw_at(root, &["noise", "replicates"]);
+                return Err(cx.bad("noise.replicates", &v, "must be at least 1"));
+            }
+        }
+        if let Some(l) = t.neurons {
+            noise.neurons = l.0.into_iter().map(|w| w.0).collect();
+        }
+    }
+    Ok(noise)
+}
+
+/// The settings of `[metrics]`, checked; the older `muscle_sigma` key becomes a fixed
+/// `muscles.sigma` override in `fixed`.
+fn metrics_of(
+    cx: &Ctx<'_>,
+    root: &toml::Value,
+    metrics_file: Option<MetricsFile>,
+    fixed: &mut Vec<String>,
+) -> Result<MetricsSpec, SpecError> {
+    let mut metrics = MetricsSpec {
+        wave: Default::default(),
+        lyapunov: false,
+        dt: 0.5,
+    };
+    if let Some(t) = metrics_file {
+        if let Some(x) = t.dt {
+            metrics.dt = x.0;
+            if !(metrics.dt >= 0.0) {
+                return Err(cx.bad(
+                    "metrics.dt",
+                    &raw_at(root, &["metrics", "dt"]),
+                    "must be positive (or 0 for the model's own grid)",
+                ));
+            }
+        }
+        if let Some(x) = t.lyapunov {
+            metrics.lyapunov = x.0;
+        }
+        let w = &mut metrics.wave;
+        for (x, slot) in [
+            (t.threshold, &mut w.threshold),
+            (t.hysteresis, &mut w.hysteresis),
+            (t.lock_tolerance, &mut w.lock_tolerance),
+            (t.jitter_tolerance, &mut w.jitter_tolerance),
+        ] {
+            if let Some(x) = x {
+                *slot = x.0;
+            }
+        }
+        if let Some(x) = t.t_min {
+            w.t_min = Some(x.0);
+        }
+        // The metrics filter with each run's own `[muscles]`; this older key is kept as a
+        // fixed `muscles.sigma` override of every run (swept values of `muscles.sigma` still
+        // apply after it).
+        if let Some(x) = t.muscle_sigma {
+            let sigma = x.0;
+            if !(sigma > 0.0) {
+                return Err(cx.bad(
+                    "metrics.muscle_sigma",
+                    &raw_at(root, &["metrics", "muscle_sigma"]),
+                    "must be a positive number of time units (it sets muscles.sigma)",
+                ));
+            }
+            fixed.push(format!("muscles.sigma={sigma:?}"));
+        }
+    }
+    Ok(metrics)
+}
+
+/// The value at `path` as the file has it, for the checks that name it (`false` where absent).
+fn raw_at(root: &toml::Value, path: &[&str]) -> toml::Value {
+    path.iter()
+        .try_fold(root, |v, k| v.get(k))
+        .cloned()
+        .unwrap_or(toml::Value::Boolean(false))
 }
 
 #[cfg(test)]
