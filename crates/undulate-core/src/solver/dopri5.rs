@@ -630,7 +630,7 @@ impl<'a, 'r> Run<'a, 'r> {
             }
             {
                 let [_, _, _, _, _, _, _, k7] = &mut self.k;
-                eval(rhs, sw, &self.modes, x + h, flat(ynew, n), flat_mut(k7, n));
+                eval(rhs, sw, self.modes, x + h, flat(ynew, n), flat_mut(k7, n));
             }
             st.stats.rhs_evaluations += 6;
         }

@@ -868,12 +868,12 @@ impl<'s> Lanes<'s> {
     fn step_sizes(&self) -> Lane {
         let t_end = self.solver.grid.t_end;
         let mut h: Lane = [0.0; LANES];
-        for l in 0..LANES {
-            if self.lane[l].member != usize::MAX {
-                let left = t_end - self.lane[l].t;
-                let hl = self.lane[l].h.min(self.h_max);
+        for (hl_out, lane) in h.iter_mut().zip(&self.lane) {
+            if lane.member != usize::MAX {
+                let left = t_end - lane.t;
+                let hl = lane.h.min(self.h_max);
                 // Finish exactly at t_end, and avoid a sliver of a last step.
-                h[l] = if hl >= left || 1.01 * hl >= left {
+                *hl_out = if hl >= left || 1.01 * hl >= left {
                     left
                 } else {
                     hl
