@@ -329,25 +329,11 @@ impl FitSpec {
             let (key, message) = fault_message(&fault);
             SpecError::at_key(origin, key, message)
         })?;
-        let resolve = |s: &str| {
-            let p = PathBuf::from(s);
-            match dir {
-                Some(d) if p.is_relative() => d.join(p),
-                _ => p,
-            }
-        };
         let model = SpecModel::read(raw.model.as_deref(), dir)
             .map_err(|v| SpecError::violation(origin, v))?;
         let model_with = |sets: &[String]| -> Result<Model, String> { model.with(&raw.set, sets) };
         let base = model_with(&[]).map_err(err)?;
         let conditions = check_conditions(&raw, &model, circuit_given(&raw)).map_err(err)?;
-        let cond_sets = |c: Option<usize>, sets: &[String]| -> Vec<String> {
-            c.map_or(&[][..], |c| &conditions[c].set[..])
-                .iter()
-                .chain(sets)
-                .cloned()
-                .collect()
-        };
         // Every condition the targets are measured under (`None`: the spec's model alone).
         let mut used: Vec<Option<usize>> = Vec::new();
         for t in &raw.target {
@@ -363,52 +349,19 @@ impl FitSpec {
             .analysis
             .seconds_per_unit
             .unwrap_or(undulate_analysis::compare::DEFAULT_SECONDS_PER_TIME_UNIT);
+        let cx = Parse {
+            origin,
+            dir,
+            model: &model,
+            fixed: &raw.set,
+            conditions: &conditions,
+            used: &used,
+            base: &base,
+            circuit: raw.circuit.is_some(),
+            seconds_per_unit,
+        };
 
-        let circuit = raw
-            .circuit
-            .map(|c| -> Result<CircuitSetup, SpecError> {
-                let r_c = c.r_c.unwrap_or(10e6);
-                if !(r_c.is_finite() && (1e3..=1e9).contains(&r_c)) {
-                    return Err(err(format!(
-                        "circuit.r_c = {}: must be between 1e3 and 1e9 ohm",
-                        fmt_num(r_c)
-                    )));
-                }
-                let window = c.window.unwrap_or(2.5);
-                if !(window.is_finite() && window > 0.0 && window <= 100.0) {
-                    return Err(err(format!(
-                        "circuit.window = {}: must be between 0 and 100 s",
-                        fmt_num(window)
-                    )));
-                }
-                let mut recordings = Vec::new();
-                for (key, file) in [("circuit.ch1", c.ch1), ("circuit.ch2", c.ch2)] {
-                    let Some(file) = file else { continue };
-                    let path = resolve(&file);
-                    match std::fs::metadata(&path) {
-                        Ok(m) if m.is_file() => {}
-                        Ok(_) => {
-                            return Err(err(format!(
-                                "{key} = {file:?}: {} is not a file",
-                                path.display()
-                            )));
-                        }
-                        Err(e) => {
-                            return Err(err(format!(
-                                "{key} = {file:?}: cannot read {}: {e}",
-                                path.display()
-                            )));
-                        }
-                    }
-                    recordings.push(path);
-                }
-                Ok(CircuitSetup {
-                    r_c,
-                    window,
-                    recordings,
-                })
-            })
-            .transpose()?;
+        let circuit = raw.circuit.map(|c| circuit_setup(&cx, c)).transpose()?;
 
         if raw.free.is_empty() {
             return Err(err(
@@ -417,129 +370,8 @@ impl FitSpec {
         }
         let mut free: Vec<Free> = Vec::new();
         for (i, f) in raw.free.iter().enumerate() {
-            let at = format!("free[{i}] (key = {:?})", f.key);
-            if free.iter().any(|g| g.key == f.key) {
-                return Err(err(format!("{at}: the key is free twice")));
-            }
-            let nominal = match unit_component(&f.key) {
-                _ if f.key == TIME_SCALE_KEY => seconds_per_unit,
-                Some((u, comp)) => {
-                    if circuit.is_none() {
-                        return Err(err(format!(
-                            "{at}: a unit's component is free only in a circuit fit (add a [circuit] section)"
-                        )));
-                    }
-                    let _ = u;
-                    component_of(&base, comp)
-                }
-                None => {
-                    if f.key.starts_with("CH") && f.key.contains('.') {
-                        let comp = f.key.split_once('.').map(|x| x.1).unwrap_or("");
-                        return Err(err(format!(
-                            "{at}: unknown unit component `{comp}`{} (a unit's components: {})",
-                            did_you_mean(comp, UNIT_COMPONENTS),
-                            UNIT_COMPONENTS.join(", ")
-                        )));
-                    }
-                    if model_key_is_integer(&base, &f.key) {
-                        return Err(err(format!(
-                            "{at}: a whole-number key cannot be free: the search moves every free key continuously; \
-                             fix it with `set` (one fit per value to compare several)"
-                        )));
-                    }
-                    model_value(&base, &f.key).ok_or_else(|| {
-                        let mut keys = numeric_keys(&base);
-                        keys.push(TIME_SCALE_KEY.to_string());
-                        err(format!(
-                            "{at}: not a numeric model key{}",
-                            did_you_mean(&f.key, keys.iter().map(String::as_str))
-                        ))
-                    })?
-                }
-            };
-            let (min, max) = match (f.min, f.max, f.tolerance) {
-                (Some(a), Some(b), None) => (a, b),
-                (None, None, Some(t)) => {
-                    if !(t.is_finite() && t > 0.0 && t < 1.0) {
-                        return Err(err(format!(
-                            "{at}: tolerance = {}: must be a fraction between 0 and 1",
-                            fmt_num(t)
-                        )));
-                    }
-                    let (a, b) = (nominal * (1.0 - t), nominal * (1.0 + t));
-                    (a.min(b), a.max(b))
-                }
-                _ => {
-                    return Err(err(format!(
-                        "{at}: give either min and max, or tolerance (a fraction of the model's value)"
-                    )));
-                }
-            };
-            if !(min.is_finite() && max.is_finite()) {
-                return Err(err(format!("{at}: bounds must be finite numbers")));
-            }
-            if min >= max {
-                return Err(err(format!(
-                    "{at}: bounds reversed or empty: min = {} >= max = {}",
-                    fmt_num(min),
-                    fmt_num(max)
-                )));
-            }
-            let start = match f.start {
-                Some(s) if !(min..=max).contains(&s) => {
-                    return Err(err(format!(
-                        "{at}: start = {} lies outside [{}, {}]",
-                        fmt_num(s),
-                        fmt_num(min),
-                        fmt_num(max)
-                    )));
-                }
-                Some(s) => s,
-                None if (min..=max).contains(&nominal) => nominal,
-                None => 0.5 * (min + max),
-            };
-            if f.key == TIME_SCALE_KEY {
-                if min <= 0.0 {
-                    return Err(err(format!(
-                        "{at}: min = {}: a time scale must be positive",
-                        fmt_num(min)
-                    )));
-                }
-            } else if unit_component(&f.key).is_none() {
-                if let Some(c) = conditions
-                    .iter()
-                    .find(|c| c.set.iter().any(|s| set_key(s) == f.key))
-                {
-                    return Err(err(format!(
-                        "{at}: condition {:?} sets the free key: a free key is the same under \
-                         every condition",
-                        c.name
-                    )));
-                }
-                for x in [min, max] {
-                    let set = format!("{}={}", f.key, toml_float(x));
-                    for &c in &used {
-                        model_with(&cond_sets(c, std::slice::from_ref(&set))).map_err(|e| {
-                            let under = c.map_or(String::new(), |c| {
-                                format!(" (condition {:?})", conditions[c].name)
-                            });
-                            err(format!("{at}: bound {}{under}: {e}", fmt_num(x)))
-                        })?;
-                    }
-                }
-            } else if min <= 0.0 {
-                return Err(err(format!(
-                    "{at}: min = {}: a component value must be positive",
-                    fmt_num(min)
-                )));
-            }
-            free.push(Free {
-                key: f.key.clone(),
-                min,
-                max,
-                start,
-                nominal,
-            });
+            let checked = free_parameter(&cx, i, f, &free)?;
+            free.push(checked);
         }
 
         if raw.target.is_empty() {
@@ -547,133 +379,9 @@ impl FitSpec {
                 "no [[target]]: give at least one metric or trace to fit".into(),
             ));
         }
-        let mut targets = Vec::new();
-        for (i, t) in raw.target.iter().enumerate() {
-            let at = format!("target[{i}]");
-            let condition =
-                match &t.condition {
-                    None => None,
-                    Some(n) => Some(conditions.iter().position(|c| &c.name == n).ok_or_else(
-                        || {
-                            err(format!(
-                                "{at}: condition = {n:?}: no [[condition]] of that name{}",
-                                did_you_mean(n, conditions.iter().map(|c| c.name.as_str()))
-                            ))
-                        },
-                    )?),
-                };
-            // The model this target is measured on.
-            let base = match condition {
-                None => base.clone(),
-                Some(c) => model_with(&conditions[c].set).map_err(err)?,
-            };
-            if !(t.uncertainty.is_finite() && t.uncertainty > 0.0) {
-                return Err(err(format!(
-                    "{at}: uncertainty = {}: must be a positive number",
-                    fmt_num(t.uncertainty)
-                )));
-            }
-            let kind = match (&t.metric, &t.trace) {
-                (Some(m), None) => {
-                    if t.column.is_some() || t.channel.is_some() {
-                        return Err(err(format!(
-                            "{at}: column and channel belong to a trace target, not a metric"
-                        )));
-                    }
-                    let value = t
-                        .value
-                        .ok_or_else(|| err(format!("{at} (metric = {m:?}): missing `value`")))?;
-                    if !value.is_finite() {
-                        return Err(err(format!("{at}: value must be a finite number")));
-                    }
-                    if circuit.is_some()
-                        && !CIRCUIT_METRICS.contains(&m.as_str())
-                        && !is_experiment_metric(m)
-                    {
-                        let head = m.split_once('.').map_or(m.as_str(), |p| p.0);
-                        let known = CIRCUIT_METRICS.iter().chain(&CIRCUIT_EXPERIMENTS);
-                        return Err(err(format!(
-                            "{at}: metric = {m:?}: not a circuit metric{} (one of {}, or \
-                             single.KEY, pair.KEY, head.KEY: a key of `circuit experiment NAME \
-                             --json`)",
-                            did_you_mean(head, known.copied()),
-                            CIRCUIT_METRICS.join(", ")
-                        )));
-                    }
-                    TargetKind::Metric {
-                        name: m.clone(),
-                        value,
-                    }
-                }
-                (None, Some(file)) => {
-                    if circuit.is_some() {
-                        return Err(err(format!(
-                            "{at}: trace targets belong to model fits; a circuit fit targets {}",
-                            CIRCUIT_METRICS.join(", ")
-                        )));
-                    }
-                    let column = t
-                        .column
-                        .clone()
-                        .ok_or_else(|| err(format!("{at} (trace = {file:?}): missing `column`")))?;
-                    let channel = t.channel.clone().ok_or_else(|| {
-                        err(format!(
-                            "{at} (trace = {file:?}): missing `channel` (a model column such as \"V0_v\")"
-                        ))
-                    })?;
-                    check_channel(&base, &channel)
-                        .map_err(|m| err(format!("{at}: channel = {channel:?}: {m}")))?;
-                    let path = resolve(file);
-                    let s = undulate_analysis::series::read_series(&path, &column)
-                        .map_err(|e| err(format!("{at}: {e}")))?;
-                    if let Some((i, v)) = s.x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                        return Err(err(format!(
-                            "{at}: {}: column {column:?}, sample {}: {v} is not a finite number (a trace target compares every sample)",
-                            path.display(),
-                            i + 1
-                        )));
-                    }
-                    let tt = s.t.ok_or_else(|| {
-                        err(format!(
-                            "{at}: {}: no `t` column: a trace target needs sample times",
-                            path.display()
-                        ))
-                    })?;
-                    let (t0, t1) = (base.simulation.t_start, base.simulation.t_end);
-                    if let Some(bad) = tt.iter().find(|x| !(t0..=t1).contains(*x)) {
-                        return Err(err(format!(
-                            "{at}: {}: time {} lies outside the model's run [{}, {}]",
-                            path.display(),
-                            fmt_num(*bad),
-                            fmt_num(t0),
-                            fmt_num(t1)
-                        )));
-                    }
-                    TargetKind::Trace {
-                        path,
-                        column,
-                        channel,
-                        t: tt,
-                        x: s.x,
-                    }
-                }
-                (Some(_), Some(_)) => {
-                    return Err(err(format!(
-                        "{at}: give either `metric` or `trace`, not both"
-                    )));
-                }
-                (None, None) => {
-                    return Err(err(format!(
-                        "{at}: missing `metric` (or `trace`): what to fit"
-                    )));
-                }
-            };
-            targets.push(Target {
-                kind,
-                uncertainty: t.uncertainty,
-                condition,
-            });
-        }
+        let targets = (raw.target.iter().enumerate())
+            .map(|(i, t)| target(&cx, i, t))
+            .collect::<Result<Vec<_>, _>>()?;
 
         let o = &raw.optimizer;
         let n = free.len();
@@ -798,6 +506,349 @@ impl FitSpec {
             format!("{}\u{0}{}", self.text, self.model.text).bytes(),
         )
     }
+}
+
+/// What the checks of a spec's sections share: where errors point, how its paths resolve, its
+/// model, fixed overrides and conditions, and the targets' conditions.
+struct Parse<'a> {
+    origin: &'a str,
+    dir: Option<&'a Path>,
+    model: &'a SpecModel,
+    fixed: &'a [String],
+    conditions: &'a [Condition],
+    /// Every condition the targets are measured under (`None`: the spec's model alone).
+    used: &'a [Option<usize>],
+    /// The spec's model with its fixed overrides.
+    base: &'a Model,
+    /// Whether the spec has a `[circuit]` section.
+    circuit: bool,
+    seconds_per_unit: f64,
+}
+
+impl Parse<'_> {
+    fn err(&self, message: String) -> SpecError {
+        SpecError::file(self.origin, message)
+    }
+
+    /// `s` relative to the spec's folder.
+    fn resolve(&self, s: &str) -> PathBuf {
+        let p = PathBuf::from(s);
+        match self.dir {
+            Some(d) if p.is_relative() => d.join(p),
+            _ => p,
+        }
+    }
+
+    /// The model with the fixed overrides and `sets`.
+    fn model_with(&self, sets: &[String]) -> Result<Model, String> {
+        self.model.with(self.fixed, sets)
+    }
+
+    /// Condition `c`'s overrides followed by `sets`.
+    fn cond_sets(&self, c: Option<usize>, sets: &[String]) -> Vec<String> {
+        c.map_or(&[][..], |c| &self.conditions[c].set[..])
+            .iter()
+            .chain(sets)
+            .cloned()
+            .collect()
+    }
+}
+
+/// The `[circuit]` section: the coupling resistor, the window and the recordings, checked.
+fn circuit_setup(p: &Parse<'_>, c: RawCircuit) -> Result<CircuitSetup, SpecError> {
+    let r_c = c.r_c.unwrap_or(10e6);
+    if !(r_c.is_finite() && (1e3..=1e9).contains(&r_c)) {
+        return Err(p.err(format!(
+            "circuit.r_c = {}: must be between 1e3 and 1e9 ohm",
+            fmt_num(r_c)
+        )));
+    }
+    let window = c.window.unwrap_or(2.5);
+    if !(window.is_finite() && window > 0.0 && window <= 100.0) {
+        return Err(p.err(format!(
+            "circuit.window = {}: must be between 0 and 100 s",
+            fmt_num(window)
+        )));
+    }
+    let mut recordings = Vec::new();
+    for (key, file) in [("circuit.ch1", c.ch1), ("circuit.ch2", c.ch2)] {
+        let Some(file) = file else { continue };
+        let path = p.resolve(&file);
+        match std::fs::metadata(&path) {
+            Ok(m) if m.is_file() => {}
+            Ok(_) => {
+                return Err(p.err(format!(
+                    "{key} = {file:?}: {} is not a file",
+                    path.display()
+                )));
+            }
+            Err(e) => {
+                return Err(p.err(format!(
+                    "{key} = {file:?}: cannot read {}: {e}",
+                    path.display()
+                )));
+            }
+        }
+        recordings.push(path);
+    }
+    Ok(CircuitSetup {
+        r_c,
+        window,
+        recordings,
+    })
+}
+
+/// Free parameter `i` of the spec, `f`, checked against the ones before it (`free`), the model
+/// and every condition its bounds are tried under.
+fn free_parameter(p: &Parse<'_>, i: usize, f: &RawFree, free: &[Free]) -> Result<Free, SpecError> {
+    let at = format!("free[{i}] (key = {:?})", f.key);
+    if free.iter().any(|g| g.key == f.key) {
+        return Err(p.err(format!("{at}: the key is free twice")));
+    }
+    let nominal = match unit_component(&f.key) {
+        _ if f.key == TIME_SCALE_KEY => p.seconds_per_unit,
+        Some((u, comp)) => {
+            if !p.circuit {
+                return Err(p.err(format!(
+                    "{at}: a unit's component is free only in a circuit fit (add a [circuit] section)"
+                )));
+            }
+            let _ = u;
+            component_of(p.base, comp)
+        }
+        None => {
+            if f.key.starts_with("CH") && f.key.contains('.') {
+                let comp = f.key.split_once('.').map(|x| x.1).unwrap_or("");
+                return Err(p.err(format!(
+                    "{at}: unknown unit component `{comp}`{} (a unit's components: {})",
+                    did_you_mean(comp, UNIT_COMPONENTS),
+                    UNIT_COMPONENTS.join(", ")
+                )));
+            }
+            if model_key_is_integer(p.base, &f.key) {
+                return Err(p.err(format!(
+                    "{at}: a whole-number key cannot be free: the search moves every free key continuously; \
+                     fix it with `set` (one fit per value to compare several)"
+                )));
+            }
+            model_value(p.base, &f.key).ok_or_else(|| {
+                let mut keys = numeric_keys(p.base);
+                keys.push(TIME_SCALE_KEY.to_string());
+                p.err(format!(
+                    "{at}: not a numeric model key{}",
+                    did_you_mean(&f.key, keys.iter().map(String::as_str))
+                ))
+            })?
+        }
+    };
+    let (min, max) = match (f.min, f.max, f.tolerance) {
+        (Some(a), Some(b), None) => (a, b),
+        (None, None, Some(t)) => {
+            if !(t.is_finite() && t > 0.0 && t < 1.0) {
+                return Err(p.err(format!(
+                    "{at}: tolerance = {}: must be a fraction between 0 and 1",
+                    fmt_num(t)
+                )));
+            }
+            let (a, b) = (nominal * (1.0 - t), nominal * (1.0 + t));
+            (a.min(b), a.max(b))
+        }
+        _ => {
+            return Err(p.err(format!(
+                "{at}: give either min and max, or tolerance (a fraction of the model's value)"
+            )));
+        }
+    };
+    if !(min.is_finite() && max.is_finite()) {
+        return Err(p.err(format!("{at}: bounds must be finite numbers")));
+    }
+    if min >= max {
+        return Err(p.err(format!(
+            "{at}: bounds reversed or empty: min = {} >= max = {}",
+            fmt_num(min),
+            fmt_num(max)
+        )));
+    }
+    let start = match f.start {
+        Some(s) if !(min..=max).contains(&s) => {
+            return Err(p.err(format!(
+                "{at}: start = {} lies outside [{}, {}]",
+                fmt_num(s),
+                fmt_num(min),
+                fmt_num(max)
+            )));
+        }
+        Some(s) => s,
+        None if (min..=max).contains(&nominal) => nominal,
+        None => 0.5 * (min + max),
+    };
+    if f.key == TIME_SCALE_KEY {
+        if min <= 0.0 {
+            return Err(p.err(format!(
+                "{at}: min = {}: a time scale must be positive",
+                fmt_num(min)
+            )));
+        }
+    } else if unit_component(&f.key).is_none() {
+        if let Some(c) = p
+            .conditions
+            .iter()
+            .find(|c| c.set.iter().any(|s| set_key(s) == f.key))
+        {
+            return Err(p.err(format!(
+                "{at}: condition {:?} sets the free key: a free key is the same under \
+                 every condition",
+                c.name
+            )));
+        }
+        for x in [min, max] {
+            let set = format!("{}={}", f.key, toml_float(x));
+            for &c in p.used {
+                p.model_with(&p.cond_sets(c, std::slice::from_ref(&set)))
+                    .map_err(|e| {
+                        let under = c.map_or(String::new(), |c| {
+                            format!(" (condition {:?})", p.conditions[c].name)
+                        });
+                        p.err(format!("{at}: bound {}{under}: {e}", fmt_num(x)))
+                    })?;
+            }
+        }
+    } else if min <= 0.0 {
+        return Err(p.err(format!(
+            "{at}: min = {}: a component value must be positive",
+            fmt_num(min)
+        )));
+    }
+    Ok(Free {
+        key: f.key.clone(),
+        min,
+        max,
+        start,
+        nominal,
+    })
+}
+
+/// Target `i` of the spec, `t`: a metric or a trace, under its condition, checked.
+fn target(p: &Parse<'_>, i: usize, t: &RawTarget) -> Result<Target, SpecError> {
+    let at = format!("target[{i}]");
+    let condition = match &t.condition {
+        None => None,
+        Some(n) => Some(
+            p.conditions
+                .iter()
+                .position(|c| &c.name == n)
+                .ok_or_else(|| {
+                    p.err(format!(
+                        "{at}: condition = {n:?}: no [[condition]] of that name{}",
+                        did_you_mean(n, p.conditions.iter().map(|c| c.name.as_str()))
+                    ))
+                })?,
+        ),
+    };
+    // The model this target is measured on.
+    let base = match condition {
+        None => p.base.clone(),
+        Some(c) => p.model_with(&p.conditions[c].set).map_err(|m| p.err(m))?,
+    };
+    if !(t.uncertainty.is_finite() && t.uncertainty > 0.0) {
+        return Err(p.err(format!(
+            "{at}: uncertainty = {}: must be a positive number",
+            fmt_num(t.uncertainty)
+        )));
+    }
+    let kind = match (&t.metric, &t.trace) {
+        (Some(m), None) => {
+            if t.column.is_some() || t.channel.is_some() {
+                return Err(p.err(format!(
+                    "{at}: column and channel belong to a trace target, not a metric"
+                )));
+            }
+            let value = t
+                .value
+                .ok_or_else(|| p.err(format!("{at} (metric = {m:?}): missing `value`")))?;
+            if !value.is_finite() {
+                return Err(p.err(format!("{at}: value must be a finite number")));
+            }
+            if p.circuit && !CIRCUIT_METRICS.contains(&m.as_str()) && !is_experiment_metric(m) {
+                let head = m.split_once('.').map_or(m.as_str(), |p| p.0);
+                let known = CIRCUIT_METRICS.iter().chain(&CIRCUIT_EXPERIMENTS);
+                return Err(p.err(format!(
+                    "{at}: metric = {m:?}: not a circuit metric{} (one of {}, or \
+                     single.KEY, pair.KEY, head.KEY: a key of `circuit experiment NAME \
+                     --json`)",
+                    did_you_mean(head, known.copied()),
+                    CIRCUIT_METRICS.join(", ")
+                )));
+            }
+            TargetKind::Metric {
+                name: m.clone(),
+                value,
+            }
+        }
+        (None, Some(file)) => {
+            if p.circuit {
+                return Err(p.err(format!(
+                    "{at}: trace targets belong to model fits; a circuit fit targets {}",
+                    CIRCUIT_METRICS.join(", ")
+                )));
+            }
+            let column = t
+                .column
+                .clone()
+                .ok_or_else(|| p.err(format!("{at} (trace = {file:?}): missing `column`")))?;
+            let channel = t.channel.clone().ok_or_else(|| {
+                p.err(format!(
+                    "{at} (trace = {file:?}): missing `channel` (a model column such as \"V0_v\")"
+                ))
+            })?;
+            check_channel(&base, &channel)
+                .map_err(|m| p.err(format!("{at}: channel = {channel:?}: {m}")))?;
+            let path = p.resolve(file);
+            let s = undulate_analysis::series::read_series(&path, &column)
+                .map_err(|e| p.err(format!("{at}: {e}")))?;
+            if let Some((i, v)) = s.x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(p.err(format!(
+                    "{at}: {}: column {column:?}, sample {}: {v} is not a finite number (a trace target compares every sample)",
+                    path.display(),
+                    i + 1
+                )));
+            }
+            let tt = s.t.ok_or_else(|| {
+                p.err(format!(
+                    "{at}: {}: no `t` column: a trace target needs sample times",
+                    path.display()
+                ))
+            })?;
+            let (t0, t1) = (base.simulation.t_start, base.simulation.t_end);
+            if let Some(bad) = tt.iter().find(|x| !(t0..=t1).contains(*x)) {
+                return Err(p.err(format!(
+                    "{at}: {}: time {} lies outside the model's run [{}, {}]",
+                    path.display(),
+                    fmt_num(*bad),
+                    fmt_num(t0),
+                    fmt_num(t1)
+                )));
+            }
+            TargetKind::Trace {
+                path,
+                column,
+                channel,
+                t: tt,
+                x: s.x,
+            }
+        }
+        (Some(_), Some(_)) => {
+            return Err(p.err(format!("{at}: give either `metric` or `trace`, not both")));
+        }
+        (None, None) => {
+            return Err(p.err(format!("{at}: missing `metric` (or `trace`): what to fit")));
+        }
+    };
+    Ok(Target {
+        kind,
+        uncertainty: t.uncertainty,
+        condition,
+    })
 }
 
 fn circuit_given(raw: &RawSpec) -> bool {
