@@ -17,8 +17,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use tokio::sync::Semaphore;
 
-/// Why a job stopped early.
-
 /// One job's cancel flag, and its place among its page's requests.
 #[derive(Debug, Clone)]
 pub struct Ticket {

@@ -701,7 +701,7 @@ fn axes_of(cx: &Ctx<'_>, parameters: RawTable) -> Result<Vec<Axis>, SpecError> {
                     })
                     .collect::<Result<Vec<_>, _>>()?
             }
-            toml::Value::Table(_) => grid_values(&cx, &name, &val)?,
+            toml::Value::Table(_) => grid_values(cx, &name, &val)?,
             other => vec![
                 Value::from_toml(other)
                     .ok_or_else(|| cx.bad(&name, &val, "expected a list or { from, to, step }"))?,

@@ -242,7 +242,7 @@ fn decide(
         // fast the separation grows, exponentially or no faster than a power of time
         // (FALLBACK_POWER).
         _ if largest.scaling_region.is_none()
-            && mixes(&largest)
+            && mixes(largest)
             && zero_one.k > ZERO_ONE_CHAOS
             && surrogates.rejected
             && power > FALLBACK_POWER
@@ -270,7 +270,7 @@ fn decide(
             )
         }
         _ if largest.scaling_region.is_none()
-            && mixes(&largest)
+            && mixes(largest)
             && zero_one.k > ZERO_ONE_CHAOS
             && surrogates.rejected =>
         {
