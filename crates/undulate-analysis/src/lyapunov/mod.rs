@@ -5,7 +5,7 @@
 //!
 //! ## Benettin
 //! The state `x` and `m` tangent vectors `u_1..u_m` are integrated together,
-//! `x' = f(x)`, `u_j' = J(x) u_j`, through the project's [`Integrator`] (so the same error control
+//! `x' = f(x)`, `u_j' = J(x) u_j`, through the project's [`Integrator`](undulate_core::solver::Integrator) (so the same error control
 //! applies to the tangent vectors). Every `interval` time units the vectors are re-orthonormalised
 //! by a QR decomposition (modified Gram-Schmidt, applied twice); `ln |R_jj|` accumulates into the
 //! `j`-th exponent. For the network the rectifier's derivative is a step (its current is
