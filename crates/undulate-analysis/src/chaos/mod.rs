@@ -77,11 +77,9 @@ fn mixes(l: &SeriesEstimate) -> bool {
 /// diffuses under dynamical noise separates neighbours like `sqrt(t)` (power 0.5), one whose
 /// neighbouring orbits turn at different rates (shear, a torus) like `t` (power 1): no
 /// non-exponential drift outgrows `t`. An exponential separation `e^(lambda t)` has the local
-/// power `lambda t`, which grows until the neighbours mix. Measured: the panel's maps and funnel
-/// without a straight stretch 1.6-2.2, Lorenz at dt 0.05 with 5% observation noise (whose
-/// raised floor leaves little of the exponential rise) 1.23; the Van der Pol cycle with
-/// phase-diffusing noise 0.92, the model's noisy CPG posture 0.86. The limit is a tenth above
-/// the fastest drift of a noisy cycle.
+/// power `lambda t`, which grows until the neighbours mix. The limit is a tenth above the fastest
+/// drift of a noisy cycle; the powers the known-answer panel and the model's series reach, and
+/// how narrow the margins are, are in docs/chaos.md.
 pub const FALLBACK_POWER: f64 = 1.1;
 
 /// The steepest growth of Rosenstein's curve as a power of time: the largest
