@@ -340,6 +340,17 @@ impl Source {
                 reason: "the archive holds no files".into(),
             });
         }
+        // Every later message names the entry it is about, and a message is one line: a name
+        // with a line break or another control character is refused here, once, quoted.
+        if let Some(bad) = names.iter().find(|n| n.chars().any(char::is_control)) {
+            return Err(WconError::Archive {
+                file: name,
+                reason: format!(
+                    "an entry's name holds a control character: {}",
+                    undulate_core::model::clip(&bad.escape_debug().to_string())
+                ),
+            });
+        }
         if let Some(bad) = names
             .iter()
             .find(|n| !n.to_ascii_lowercase().ends_with(".wcon"))
@@ -1528,6 +1539,24 @@ mod tests {
             z.write_all(bytes).unwrap();
         }
         z.finish().unwrap();
+    }
+
+    #[test]
+    fn an_entry_name_with_a_line_break_is_refused_on_one_line() {
+        let d = tempfile::tempdir().unwrap();
+        let z = d.path().join("names.zip");
+        zip_of(
+            &z,
+            &[("a.wcon", OK.as_bytes()), ("b\nc.wcon", OK.as_bytes())],
+        );
+        let e = read_path(&z).unwrap_err().to_string();
+        assert!(
+            e.contains("names.zip")
+                && e.contains("control character")
+                && e.contains("b\\nc.wcon")
+                && !e.contains('\n'),
+            "{e}"
+        );
     }
 
     #[test]
