@@ -898,7 +898,8 @@ fn _sweep(
         cancel: Some(cancel.clone()),
     };
     let threads = match threads {
-        Some(n) => undulate_sweep::runner::check_threads(n).map_err(PyValueError::new_err)?,
+        Some(n) => undulate_sweep::runner::check_threads(n)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?,
         None => 0,
     };
     let pool = rayon::ThreadPoolBuilder::new()

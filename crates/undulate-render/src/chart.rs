@@ -30,12 +30,32 @@ use std::path::Path;
 /// What a chart draws on: any plotters backend (SVG or a bitmap).
 pub type Area<DB> = DrawingArea<DB, Shift>;
 
-/// A figure that can be drawn on any plotters backend. Errors are the backend's message.
+/// A figure that can be drawn on any plotters backend.
 pub trait Chart {
     /// Draws the whole figure (background included) on `root`.
-    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), ChartError>
     where
         DB::ErrorType: 'static;
+}
+
+/// Why a chart could not be drawn or encoded. `Display` is one line.
+#[derive(Debug, thiserror::Error)]
+pub enum ChartError {
+    /// The chart has nothing to draw: `a heat map needs at least one cell`.
+    #[error("{chart} needs at least one {item}")]
+    Empty {
+        /// The chart, with its article (`a heat map`).
+        chart: &'static str,
+        /// What it needs one of (`cell`).
+        item: &'static str,
+    },
+    /// The plotters backend failed. The message is the error's `Debug` form, which names the
+    /// backend's own error; it is not a `source`, whose text the message does not repeat.
+    #[error("{0:?}")]
+    Backend(Box<dyn std::error::Error + Send + Sync>),
+    /// The bitmap could not be encoded as PNG or JPEG.
+    #[error("cannot encode: {0}")]
+    Encode(#[source] image::ImageError),
 }
 
 /// The file formats a chart is written in.
@@ -71,12 +91,16 @@ impl Format {
     }
 }
 
-fn draw_err<E: std::fmt::Debug>(e: E) -> String {
-    format!("{e:?}")
+fn draw_err<E: std::error::Error + Send + Sync + 'static>(e: E) -> ChartError {
+    ChartError::Backend(Box::new(e))
 }
 
 /// Renders `chart` at `size` pixels into the bytes of a `format` file.
-pub fn encode<C: Chart>(chart: &C, size: (u32, u32), format: Format) -> Result<Vec<u8>, String> {
+pub fn encode<C: Chart>(
+    chart: &C,
+    size: (u32, u32),
+    format: Format,
+) -> Result<Vec<u8>, ChartError> {
     font::ensure();
     let (w, h) = size;
     let image_format = match format {
@@ -100,7 +124,7 @@ pub fn encode<C: Chart>(chart: &C, size: (u32, u32), format: Format) -> Result<V
     }
     let mut buf = std::io::Cursor::new(Vec::new());
     image::write_buffer_with_format(&mut buf, &rgb, w, h, image::ColorType::Rgb8, image_format)
-        .map_err(|e| format!("cannot encode: {e}"))?;
+        .map_err(ChartError::Encode)?;
     Ok(buf.into_inner())
 }
 
@@ -112,9 +136,9 @@ pub fn write_as<C: Chart>(
     format: Format,
     out: &Path,
 ) -> Result<(), RenderError> {
-    let bytes = encode(chart, size, format).map_err(|message| RenderError::Figure {
+    let bytes = encode(chart, size, format).map_err(|source| RenderError::Figure {
         path: out.display().to_string(),
-        message,
+        source,
     })?;
     undulate_core::output::write_atomic(out, |w| w.write_all(&bytes))?;
     Ok(())
@@ -178,13 +202,16 @@ pub struct LinePlot {
 }
 
 impl Chart for HeatMap {
-    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), ChartError>
     where
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE).map_err(draw_err)?;
         if self.cells.is_empty() {
-            return Err("a heat map needs at least one cell".into());
+            return Err(ChartError::Empty {
+                chart: "a heat map",
+                item: "cell",
+            });
         }
         let mut xs: Vec<f64> = self.cells.iter().map(|v| v.0).collect();
         let mut ys: Vec<f64> = self.cells.iter().map(|v| v.1).collect();
@@ -289,7 +316,7 @@ impl Chart for HeatMap {
 }
 
 impl Chart for LinePlot {
-    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), ChartError>
     where
         DB::ErrorType: 'static,
     {
@@ -300,7 +327,10 @@ impl Chart for LinePlot {
             .flat_map(|p| p.1.iter().copied())
             .collect();
         if all.is_empty() {
-            return Err("a line plot needs at least one point".into());
+            return Err(ChartError::Empty {
+                chart: "a line plot",
+                item: "point",
+            });
         }
         let (x0, x1) = all
             .iter()
@@ -426,7 +456,7 @@ fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
 }
 
 impl Chart for Stacked {
-    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Result<(), ChartError>
     where
         DB::ErrorType: 'static,
     {
@@ -608,7 +638,18 @@ mod tests {
             cells: vec![],
             ..heat_map()
         };
-        assert!(encode(&map, (200, 100), Format::Png).is_err());
+        let e = encode(&map, (200, 100), Format::Png).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ChartError::Empty {
+                    chart: "a heat map",
+                    item: "cell"
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), "a heat map needs at least one cell");
         let plot = LinePlot {
             title: String::new(),
             x_label: String::new(),
@@ -616,6 +657,20 @@ mod tests {
             series: vec![("a".into(), vec![])],
             legend: true,
         };
-        assert!(encode(&plot, (200, 100), Format::Svg).is_err());
+        let e = encode(&plot, (200, 100), Format::Svg).unwrap_err();
+        assert_eq!(e.to_string(), "a line plot needs at least one point");
+        // Written to a file, the message names the file and keeps the chart's reason.
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("empty.png");
+        let e = write(&plot, (200, 100), &out).unwrap_err();
+        assert!(matches!(e, RenderError::Figure { .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "cannot draw {}: a line plot needs at least one point",
+                out.display()
+            )
+        );
+        assert!(!out.exists());
     }
 }

@@ -98,25 +98,23 @@ impl RenderOptions {
 /// Checks a video frame size: both even and between 16 and 4096 pixels.
 pub fn check_size(w: u32, h: u32) -> Result<(), RenderError> {
     if !(16..=4096).contains(&w) || !(16..=4096).contains(&h) || w % 2 == 1 || h % 2 == 1 {
-        return Err(RenderError::Input(format!(
-            "{w}x{h}: sizes must be even and between 16 and 4096"
-        )));
+        return Err(RenderError::FrameSize {
+            width: w,
+            height: h,
+        });
     }
     Ok(())
 }
 
 /// Parses a frame size `WIDTHxHEIGHT` (or `WIDTHXHEIGHT`) and checks it ([`check_size`]).
-pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WIDTHxHEIGHT, got {s:?}"))?;
-    let p = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("expected WIDTHxHEIGHT, got {s:?}"))
+pub fn parse_size(s: &str) -> Result<(u32, u32), RenderError> {
+    let not_a_size = || RenderError::NotASize {
+        given: s.to_string(),
     };
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(not_a_size)?;
+    let p = |v: &str| v.trim().parse::<u32>().map_err(|_| not_a_size());
     let (w, h) = (p(w)?, p(h)?);
-    check_size(w, h).map_err(|e| e.to_string())?;
+    check_size(w, h)?;
     Ok((w, h))
 }
 
@@ -610,8 +608,30 @@ mod tests {
         assert!(bad(|o| o.window = f64::NAN).starts_with("--window NaN:"));
         assert!(bad(|o| o.fps = 0).starts_with("--fps 0:"));
         assert!(bad(|o| o.size = (641, 400)).starts_with("641x400: sizes must be even"));
-        assert_eq!(parse_size("640X400"), Ok((640, 400)));
-        assert!(parse_size("640").unwrap_err().contains("WIDTHxHEIGHT"));
+        assert_eq!(parse_size("640X400").unwrap(), (640, 400));
+        for bad in ["640", "640xwide", "x400"] {
+            let e = parse_size(bad).unwrap_err();
+            assert!(
+                matches!(&e, RenderError::NotASize { given } if given == bad),
+                "{e:?}"
+            );
+            assert_eq!(e.to_string(), format!("expected WIDTHxHEIGHT, got {bad:?}"));
+        }
+        let e = parse_size("641x400").unwrap_err();
+        assert!(
+            matches!(
+                e,
+                RenderError::FrameSize {
+                    width: 641,
+                    height: 400
+                }
+            ),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "641x400: sizes must be even and between 16 and 4096"
+        );
         assert!(
             check_frame_step(0.1, 0.5)
                 .unwrap_err()

@@ -59,12 +59,26 @@ pub enum RenderError {
         message: String,
     },
     /// Drawing a figure into a file failed.
-    #[error("cannot draw {path}: {message}")]
+    #[error("cannot draw {path}: {source}")]
     Figure {
         /// The file.
         path: String,
-        /// The backend's or encoder's message.
-        message: String,
+        /// Why the chart could not be drawn or encoded.
+        source: chart::ChartError,
+    },
+    /// A frame size that is not `WIDTHxHEIGHT`.
+    #[error("expected WIDTHxHEIGHT, got {given:?}")]
+    NotASize {
+        /// The text given.
+        given: String,
+    },
+    /// A video frame size that is odd or outside 16 to 4096 pixels.
+    #[error("{width}x{height}: sizes must be even and between 16 and 4096")]
+    FrameSize {
+        /// The width.
+        width: u32,
+        /// The height.
+        height: u32,
     },
     /// Nothing to draw, or inconsistent inputs.
     #[error("{0}")]

@@ -227,7 +227,8 @@ fn drawing_part<'a>(
         model: &r.model,
         solver: run.trajectory.stats,
         view,
-        drawing: draw::drawing(&r.model, sim, view).map_err(ApiError::unprocessable)?,
+        drawing: draw::drawing(&r.model, sim, view)
+            .map_err(|e| ApiError::unprocessable(e.to_string()))?,
     })
 }
 
@@ -275,10 +276,7 @@ async fn simulate_route(
     let req: SimulateRequest = parse_body(&state, body)?;
     let r = resolve(&state, &req.model())?;
     let view = req.view();
-    state
-        .limits
-        .check_view(&r.model, &view)
-        .map_err(ApiError::unprocessable)?;
+    state.limits.check_view(&r.model, &view)?;
     let ticket = state.pool.ticket(req.session.as_deref());
     if req.stream {
         return Ok(simulate_streamed(state.clone(), r, view, ticket, received));
@@ -394,14 +392,14 @@ fn simulate_streamed(
 }
 
 /// A file the library writes (a path), read back from a private temporary folder.
-fn via_file(
+fn via_file<E: std::fmt::Display>(
     name: &str,
-    write: impl FnOnce(&std::path::Path) -> Result<(), String>,
+    write: impl FnOnce(&std::path::Path) -> Result<(), E>,
 ) -> Result<Vec<u8>, ApiError> {
     let dir = tempfile::tempdir()
         .map_err(|e| ApiError::internal(&format!("cannot make a temporary folder: {e}")))?;
     let path = dir.path().join(name);
-    write(&path).map_err(ApiError::unprocessable)?;
+    write(&path).map_err(|e| ApiError::unprocessable(e.to_string()))?;
     std::fs::read(&path).map_err(|e| ApiError::internal(&format!("reading back {name}: {e}")))
 }
 
@@ -427,7 +425,7 @@ fn export_bytes(
     t.check()?;
     match kind {
         "csv" => via_file("trajectory.csv", |p| {
-            undulate_core::output::write_csv(p, &run.trajectory).map_err(|e| e.to_string())
+            undulate_core::output::write_csv(p, &run.trajectory)
         }),
         "wcon" => {
             let doc = undulate_body::wcon::export_run(
@@ -446,7 +444,7 @@ fn export_bytes(
             let traj = &run.trajectory;
             let frames = draw::frames_of(&traj.t, view);
             let (sk, _) = draw::skeletons_as_drawn(&r.model, &sim, &frames)
-                .map_err(ApiError::unprocessable)?;
+                .map_err(|e| ApiError::unprocessable(e.to_string()))?;
             let width = draw::body_width(&r.model);
             let (w, h) = GIF_SIZE;
             let wv = WormView::fit(&sk, width, w, h);
@@ -472,7 +470,6 @@ fn export_bytes(
                     },
                 )
                 .map(|_| ())
-                .map_err(|e| e.to_string())
             })
         }
         _ => unreachable!("checked by the route"),
@@ -501,10 +498,7 @@ async fn export_route(
     let r = resolve(&state, &req.model())?;
     let view = req.view();
     if kind == "gif" {
-        state
-            .limits
-            .check_view(&r.model, &view)
-            .map_err(ApiError::unprocessable)?;
+        state.limits.check_view(&r.model, &view)?;
     }
     let ticket = state.pool.ticket(None);
     let _guard = ticket.cancel_on_drop();

@@ -91,12 +91,12 @@ pub fn skeletons_as_drawn(
     model: &undulate_core::Model,
     sim: &undulate_body::Simulated,
     frames: &[usize],
-) -> Result<(Vec<undulate_body::posture::Skeleton>, Vec<[f64; 2]>), String> {
+) -> Result<(Vec<undulate_body::posture::Skeleton>, Vec<[f64; 2]>), undulate_body::BodyError> {
     if sim.body.is_none() {
-        let sk = sim.skeletons(model, frames).map_err(|e| e.to_string())?;
+        let sk = sim.skeletons(model, frames)?;
         return Ok((sk, Vec::new()));
     }
-    let (track, sk) = sim.motion(model, frames).map_err(|e| e.to_string())?;
+    let (track, sk) = sim.motion(model, frames)?;
     let placed = sk
         .into_iter()
         .enumerate()
@@ -114,7 +114,7 @@ pub fn drawing(
     model: &undulate_core::Model,
     sim: &undulate_body::Simulated,
     view: &View,
-) -> Result<Drawing, String> {
+) -> Result<Drawing, undulate_body::BodyError> {
     let run = &sim.run;
     let traj = &run.trajectory;
     let frames = frames_of(&traj.t, view);

@@ -72,11 +72,10 @@ impl BaseModel {
 
     /// Reads and checks a model file, as `undulate simulate MODEL.toml` does; the error is the
     /// command line's one line.
-    pub fn load(path: &std::path::Path) -> Result<BaseModel, String> {
+    pub fn load(path: &std::path::Path) -> Result<BaseModel, undulate_core::model::ModelError> {
         let source = path.display().to_string();
-        let text = undulate_core::model::read_model_file(path).map_err(|e| e.to_string())?;
-        undulate_core::Model::from_toml_str(&text, &source, &[] as &[&str])
-            .map_err(|e| e.to_string())?;
+        let text = undulate_core::model::read_model_file(path)?;
+        undulate_core::Model::from_toml_str(&text, &source, &[] as &[&str])?;
         Ok(BaseModel { text, source })
     }
 }
@@ -140,4 +139,31 @@ pub async fn serve_guarded(
         app.into_make_service_with_connect_info::<peer::Peer>(),
     )
     .await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_start_model_that_cannot_be_read_or_is_refused_gives_the_models_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("missing.toml");
+        let e = BaseModel::load(&missing).unwrap_err();
+        assert!(
+            matches!(e, undulate_core::model::ModelError::Io { .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("missing.toml"), "{e}");
+        let bad = dir.path().join("bad.toml");
+        std::fs::write(&bad, "[coupling]\ngpa = 0.1\n").unwrap();
+        let e = BaseModel::load(&bad).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "{}:2: unknown key `coupling.gpa` (did you mean `coupling.gap`?)",
+                bad.display()
+            )
+        );
+    }
 }

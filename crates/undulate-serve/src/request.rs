@@ -44,16 +44,50 @@ impl Resolved {
     }
 }
 
+/// Why the model of a request could not be resolved. `Display` is the command line's one line;
+/// as an answer it is a 422.
+#[derive(Debug, thiserror::Error)]
+pub enum RequestError {
+    /// A `set` value of `null` (which has no TOML form).
+    #[error("set {key}: null is not a model value")]
+    Null {
+        /// The key it was given for.
+        key: String,
+    },
+    /// A `set` number that is neither an `i64` nor an `f64`.
+    #[error("set {key}: {number} is not a number TOML can hold")]
+    Number {
+        /// The key it was given for.
+        key: String,
+        /// The number.
+        number: serde_json::Number,
+    },
+    /// The model refused the text or an override.
+    #[error(transparent)]
+    Model(#[from] undulate_core::model::ModelError),
+}
+
+impl From<RequestError> for ApiError {
+    fn from(e: RequestError) -> ApiError {
+        ApiError::unprocessable(e.to_string())
+    }
+}
+
 /// A JSON value as a TOML value, for `set` (null has no TOML form).
-fn toml_of(key: &str, v: &serde_json::Value) -> Result<toml::Value, String> {
+fn toml_of(key: &str, v: &serde_json::Value) -> Result<toml::Value, RequestError> {
     use serde_json::Value as J;
     Ok(match v {
-        J::Null => return Err(format!("set {key}: null is not a model value")),
+        J::Null => return Err(RequestError::Null { key: key.into() }),
         J::Bool(b) => toml::Value::Boolean(*b),
         J::Number(n) => match (n.as_i64(), n.as_f64()) {
             (Some(i), _) => toml::Value::Integer(i),
             (None, Some(x)) => toml::Value::Float(x),
-            _ => return Err(format!("set {key}: {n} is not a number TOML can hold")),
+            _ => {
+                return Err(RequestError::Number {
+                    key: key.into(),
+                    number: n.clone(),
+                });
+            }
         },
         J::String(s) => toml::Value::String(s.clone()),
         J::Array(a) => toml::Value::Array(
@@ -72,7 +106,7 @@ fn toml_of(key: &str, v: &serde_json::Value) -> Result<toml::Value, String> {
 }
 
 /// The `--set` argument for `key` and a JSON value (see [`ModelRequest::set`]).
-pub fn set_arg(key: &str, value: &serde_json::Value) -> Result<String, String> {
+pub fn set_arg(key: &str, value: &serde_json::Value) -> Result<String, RequestError> {
     match value {
         serde_json::Value::String(s) => Ok(format!("{key}={s}")),
         v => Ok(format!("{key}={}", toml_of(key, v)?)),
@@ -81,19 +115,19 @@ pub fn set_arg(key: &str, value: &serde_json::Value) -> Result<String, String> {
 
 impl ModelRequest {
     /// The overrides as `--set` arguments.
-    pub fn set_args(&self) -> Result<Vec<String>, String> {
+    pub fn set_args(&self) -> Result<Vec<String>, RequestError> {
         self.set.iter().map(|(k, v)| set_arg(k, v)).collect()
     }
 
     /// Resolves the model against the server's start model; the error is the command line's
     /// one line.
-    pub fn resolve(&self, base: &BaseModel) -> Result<Resolved, String> {
+    pub fn resolve(&self, base: &BaseModel) -> Result<Resolved, RequestError> {
         let sets = self.set_args()?;
         let (text, source) = match &self.toml {
             Some(t) => (t.as_str(), EDITOR_ORIGIN.to_string()),
             None => (base.text.as_str(), base.source.clone()),
         };
-        let model = Model::from_toml_str(text, &source, &sets).map_err(|e| e.to_string())?;
+        let model = Model::from_toml_str(text, &source, &sets)?;
         Ok(Resolved {
             model,
             source,
@@ -134,11 +168,8 @@ pub fn parse_body<T: serde::de::DeserializeOwned>(
 /// Resolves and bounds-checks a request's model (cheap: no solve), 422 with the command line's
 /// message when it is refused.
 pub fn resolve(state: &AppState, req: &ModelRequest) -> Result<Resolved, ApiError> {
-    let r = req.resolve(&state.base).map_err(ApiError::unprocessable)?;
-    state
-        .limits
-        .check_model(&r.model, &r.source, &r.sets)
-        .map_err(ApiError::unprocessable)?;
+    let r = req.resolve(&state.base)?;
+    state.limits.check_model(&r.model, &r.source, &r.sets)?;
     Ok(r)
 }
 
@@ -175,6 +206,8 @@ mod tests {
     fn a_bad_value_gives_the_clis_message() {
         let r = req(r#"{"set": {"neurons.body.epsilon": -0.1}}"#);
         let e = r.resolve(&BaseModel::default_model()).unwrap_err();
+        assert!(matches!(e, RequestError::Model(_)), "{e:?}");
+        let e = e.to_string();
         let cli = Model::from_toml_str("", "<default model>", &["neurons.body.epsilon=-0.1"])
             .unwrap_err()
             .to_string();
@@ -187,8 +220,33 @@ mod tests {
         let r = req(r#"{"toml": "[coupling]\ngpa = 0.1\n"}"#);
         let e = r.resolve(&BaseModel::default_model()).unwrap_err();
         assert_eq!(
-            e,
+            e.to_string(),
             "<editor>:2: unknown key `coupling.gpa` (did you mean `coupling.gap`?)"
+        );
+    }
+
+    #[test]
+    fn a_null_set_value_is_refused_naming_its_key_as_a_422() {
+        for body in [
+            r#"{"set": {"coupling.gap": null}}"#,
+            r#"{"set": {"coupling.gap": [0.1, null]}}"#,
+        ] {
+            let e = req(body).resolve(&BaseModel::default_model()).unwrap_err();
+            assert!(
+                matches!(&e, RequestError::Null { key } if key == "coupling.gap"),
+                "{e:?}"
+            );
+            assert_eq!(e.to_string(), "set coupling.gap: null is not a model value");
+            let answer = ApiError::from(e);
+            assert_eq!(answer.status, StatusCode::UNPROCESSABLE_ENTITY);
+            assert_eq!(
+                answer.message,
+                "set coupling.gap: null is not a model value"
+            );
+        }
+        assert_eq!(
+            set_arg("solver.method", &serde_json::json!("dopri5")).unwrap(),
+            "solver.method=dopri5"
         );
     }
 }

@@ -59,13 +59,33 @@ pub struct SweepRequest {
     pub metric: Option<String>,
 }
 
-/// A JSON value as TOML (for the spec).
-fn toml_value(v: &serde_json::Value) -> Result<toml::Value, String> {
-    toml::Value::try_from(v).map_err(|e| format!("{v}: {e}"))
+/// Why a sweep request could not be written as a spec. `Display` is one line; as an answer it is
+/// a 422.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepRequestError {
+    /// An axis whose values TOML cannot hold (a `null`, a mixed list).
+    #[error("{}: parameters.{key:?}: {value}: {source}", SWEEP_ORIGIN)]
+    Parameter {
+        /// The swept key.
+        key: String,
+        /// Its values as sent.
+        value: serde_json::Value,
+        /// Why TOML cannot hold them.
+        source: toml::ser::Error,
+    },
+    /// The spec could not be written as TOML.
+    #[error(transparent)]
+    Spec(toml::ser::Error),
+}
+
+impl From<SweepRequestError> for ApiError {
+    fn from(e: SweepRequestError) -> ApiError {
+        ApiError::unprocessable(e.to_string())
+    }
 }
 
 /// The spec text of a request (no `model` key: the model is set from text afterwards).
-pub fn spec_text(req: &SweepRequest, sets: &[String]) -> Result<String, String> {
+pub fn spec_text(req: &SweepRequest, sets: &[String]) -> Result<String, SweepRequestError> {
     let mut root = toml::Table::new();
     root.insert(
         "set".into(),
@@ -73,13 +93,15 @@ pub fn spec_text(req: &SweepRequest, sets: &[String]) -> Result<String, String> 
     );
     let mut params = toml::Table::new();
     for (k, v) in &req.parameters {
-        params.insert(
-            k.clone(),
-            toml_value(v).map_err(|e| format!("{SWEEP_ORIGIN}: parameters.{k:?}: {e}"))?,
-        );
+        let value = toml::Value::try_from(v).map_err(|source| SweepRequestError::Parameter {
+            key: k.clone(),
+            value: v.clone(),
+            source,
+        })?;
+        params.insert(k.clone(), value);
     }
     root.insert("parameters".into(), toml::Value::Table(params));
-    toml::to_string(&root).map_err(|e| e.to_string())
+    toml::to_string(&root).map_err(SweepRequestError::Spec)
 }
 
 /// A checked sweep, ready to run.
@@ -105,7 +127,7 @@ pub fn prepare(state: &AppState, req: &SweepRequest) -> Result<Prepared, ApiErro
             req.parameters.len()
         )));
     }
-    let text = spec_text(req, &base.sets).map_err(ApiError::unprocessable)?;
+    let text = spec_text(req, &base.sets)?;
     let mut spec = Spec::parse(&text, SWEEP_ORIGIN, None)
         .map_err(|e| ApiError::unprocessable(e.to_string()))?;
     spec.model = SpecModel {
@@ -193,7 +215,7 @@ fn axis_values(spec: &Spec, i: usize) -> Vec<serde_json::Value> {
 }
 
 /// The `sweep plot` figure of the rows as PNG bytes (drawn in memory by undulate-render).
-fn plot_png(p: &Prepared, table: &Table) -> Result<Vec<u8>, String> {
+fn plot_png(p: &Prepared, table: &Table) -> Result<Vec<u8>, undulate_sweep::plot::PlotError> {
     let spec = undulate_sweep::plot::PlotSpec {
         metric: p.metric.clone(),
         x: p.keys[0].clone(),
@@ -243,7 +265,10 @@ fn run_sweep(p: &Prepared, ticket: &Ticket, send: &dyn Fn(&str, serde_json::Valu
             for r in &rows {
                 t.push_row(r.clone());
             }
-            let why = plot_png(p, &t).err().unwrap_or_default();
+            let why = plot_png(p, &t)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default();
             send(
                 "error",
                 json!({ "error": format!("{SWEEP_ORIGIN}: metric {:?}: {why}", p.metric) }),
@@ -327,4 +352,36 @@ pub async fn sweep_route(
     Ok(Sse::new(stream)
         .keep_alive(KeepAlive::default())
         .into_response())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn request(json: &str) -> SweepRequest {
+        serde_json::from_str(json).unwrap()
+    }
+
+    #[test]
+    fn an_axis_toml_cannot_hold_is_a_422_naming_the_key() {
+        let req = request(r#"{"parameters": {"coupling.gap": [0.1, null]}}"#);
+        let e = spec_text(&req, &[]).unwrap_err();
+        let SweepRequestError::Parameter { key, value, source } = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(key, "coupling.gap");
+        assert_eq!(value, &json!([0.1, null]));
+        assert_eq!(
+            e.to_string(),
+            format!("<sweep request>: parameters.\"coupling.gap\": [0.1,null]: {source}")
+        );
+        let answer = ApiError::from(e);
+        assert_eq!(answer.status, axum::http::StatusCode::UNPROCESSABLE_ENTITY);
+
+        let ok = request(r#"{"parameters": {"coupling.gap": [0.1, 0.2]}}"#);
+        let text = spec_text(&ok, &["network.pairs=6".into()]).unwrap();
+        let spec = Spec::parse(&text, SWEEP_ORIGIN, None).unwrap();
+        assert_eq!(spec.total_runs(), 2);
+        assert_eq!(spec.fixed, ["network.pairs=6"]);
+    }
 }

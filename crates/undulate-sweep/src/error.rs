@@ -25,6 +25,14 @@ pub enum SweepError {
         /// The limit.
         max: u64,
     },
+    /// A worker count outside 1 to `max` ([`crate::runner::MAX_THREADS`]).
+    #[error("threads {threads}: must be between 1 and {max}")]
+    Threads {
+        /// The count asked for.
+        threads: usize,
+        /// The most there may be.
+        max: usize,
+    },
     /// `--out` names a folder.
     #[error("--out {}: is a folder; name a results file (e.g. {})", out.display(), out.join("results.parquet").display())]
     OutIsFolder {

@@ -28,39 +28,89 @@ pub struct PlotSpec {
 /// `(x bits, y bits) -> (x, y, sum, count)`: aggregation keyed by the exact parameter values.
 type Acc = BTreeMap<(u64, u64), (f64, f64, f64, usize)>;
 
-fn column(t: &Table, name: &str) -> Result<usize, String> {
-    t.column(name).ok_or_else(|| {
-        format!(
-            "no column `{name}` in the results{}",
-            undulate_core::suggest::did_you_mean(name, t.columns.iter().map(|c| c.0.as_str()))
-        )
+/// Why a figure of a results table could not be made. `Display` is one line, naming the column
+/// or the file at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The table has no column of that name.
+    #[error(
+        "no column `{name}` in the results{}",
+        suggestion.as_ref().map(|s| format!(" (did you mean `{s}`?)")).unwrap_or_default()
+    )]
+    NoColumn {
+        /// The name asked for.
+        name: String,
+        /// The closest column name, if one is close ([`undulate_core::suggest::closest`]).
+        suggestion: Option<String>,
+    },
+    /// A column of words where numbers are plotted.
+    #[error(
+        "{role} `{name}` is a column of words, not numbers, so it cannot be plotted (numeric columns: {})",
+        numeric.join(", ")
+    )]
+    NotNumeric {
+        /// What it was asked for: `metric`, `x` or `y`.
+        role: &'static str,
+        /// The column.
+        name: String,
+        /// The table's numeric columns.
+        numeric: Vec<String>,
+    },
+    /// No row has numbers in both plotted columns.
+    #[error("no rows with numeric `{x}` and `{other}`")]
+    NoRows {
+        /// The x column.
+        x: String,
+        /// The y column (heat map) or the metric (line plot).
+        other: String,
+    },
+    /// One table of several (a gait figure's variants) could not be plotted.
+    #[error("{label}: {source}")]
+    Variant {
+        /// The table's label.
+        label: String,
+        /// Why.
+        source: Box<PlotError>,
+    },
+    /// The output's format, or writing the figure into it.
+    #[error(transparent)]
+    Render(#[from] undulate_render::RenderError),
+    /// Drawing or encoding the figure in memory.
+    #[error(transparent)]
+    Chart(#[from] chart::ChartError),
+}
+
+fn column(t: &Table, name: &str) -> Result<usize, PlotError> {
+    t.column(name).ok_or_else(|| PlotError::NoColumn {
+        name: name.to_string(),
+        suggestion: undulate_core::suggest::closest(name, t.columns.iter().map(|c| c.0.as_str()))
+            .map(str::to_string),
     })
 }
 
 /// The column `name`, which must hold numbers (or booleans, plotted as fractions): a column of
 /// words (`wave_direction`, `lesion`) cannot be averaged onto an axis or a colour.
-fn numeric_column(t: &Table, name: &str, role: &str) -> Result<usize, String> {
+fn numeric_column(t: &Table, name: &str, role: &'static str) -> Result<usize, PlotError> {
     let j = column(t, name)?;
     if t.columns[j].1 == crate::table::Kind::Str {
-        let numeric: Vec<&str> = t
-            .columns
-            .iter()
-            .filter(|c| c.1 != crate::table::Kind::Str)
-            .map(|c| c.0.as_str())
-            .collect();
-        return Err(format!(
-            "{role} `{name}` is a column of words, not numbers, so it cannot be plotted (numeric columns: {})",
-            numeric.join(", ")
-        ));
+        return Err(PlotError::NotNumeric {
+            role,
+            name: name.to_string(),
+            numeric: t
+                .columns
+                .iter()
+                .filter(|c| c.1 != crate::table::Kind::Str)
+                .map(|c| c.0.clone())
+                .collect(),
+        });
     }
     Ok(j)
 }
 
 /// Checks that `out` names a figure format [`plot`] writes (before any work).
-pub fn check_out(out: &Path) -> Result<(), String> {
-    Format::from_path(out)
-        .map(|_| ())
-        .map_err(|e| e.to_string())
+pub fn check_out(out: &Path) -> Result<(), PlotError> {
+    Format::from_path(out)?;
+    Ok(())
 }
 
 /// The figure of `spec`: the table's rows averaged per cell (heat map) or per point and group
@@ -74,7 +124,7 @@ pub enum Figure {
 
 /// Aggregates the table into the chart `spec` asks for. Errors name the missing column (with a
 /// did-you-mean) or say that no row has the plotted values.
-pub fn figure(t: &Table, spec: &PlotSpec) -> Result<Figure, String> {
+pub fn figure(t: &Table, spec: &PlotSpec) -> Result<Figure, PlotError> {
     let m = numeric_column(t, &spec.metric, "metric")?;
     let x = numeric_column(t, &spec.x, "x")?;
     let num = |c: &Cell| c.as_f64().filter(|v| v.is_finite());
@@ -95,7 +145,10 @@ pub fn figure(t: &Table, spec: &PlotSpec) -> Result<Figure, String> {
                 }
             }
             if acc.is_empty() {
-                return Err(format!("no rows with numeric `{}` and `{yname}`", spec.x));
+                return Err(PlotError::NoRows {
+                    x: spec.x.clone(),
+                    other: yname.clone(),
+                });
             }
             Ok(Figure::Map(HeatMap {
                 title: format!("{} over {} x {}", spec.metric, spec.x, yname),
@@ -143,10 +196,10 @@ pub fn figure(t: &Table, spec: &PlotSpec) -> Result<Figure, String> {
                 })
                 .collect();
             if pts.iter().all(|p| p.1.is_empty()) {
-                return Err(format!(
-                    "no rows with numeric `{}` and `{}`",
-                    spec.x, spec.metric
-                ));
+                return Err(PlotError::NoRows {
+                    x: spec.x.clone(),
+                    other: spec.metric.clone(),
+                });
             }
             Ok(Figure::Lines(LinePlot {
                 title: format!("{} over {}", spec.metric, spec.x),
@@ -161,21 +214,21 @@ pub fn figure(t: &Table, spec: &PlotSpec) -> Result<Figure, String> {
 
 /// Draws the figure into `out`: PNG, SVG or JPEG by its extension (others are refused). The file
 /// appears whole or not at all ([`undulate_core::output::AtomicFile`]).
-pub fn plot(t: &Table, spec: &PlotSpec, out: &Path) -> Result<(), String> {
-    let format = Format::from_path(out).map_err(|e| e.to_string())?;
-    let written = match figure(t, spec)? {
-        Figure::Map(f) => chart::write_as(&f, spec.size, format, out),
-        Figure::Lines(f) => chart::write_as(&f, spec.size, format, out),
-    };
-    written.map_err(|e| e.to_string())
+pub fn plot(t: &Table, spec: &PlotSpec, out: &Path) -> Result<(), PlotError> {
+    let format = Format::from_path(out)?;
+    match figure(t, spec)? {
+        Figure::Map(f) => chart::write_as(&f, spec.size, format, out)?,
+        Figure::Lines(f) => chart::write_as(&f, spec.size, format, out)?,
+    }
+    Ok(())
 }
 
 /// The figure as the bytes of a `format` file, for callers that send it rather than store it.
-pub fn plot_bytes(t: &Table, spec: &PlotSpec, format: Format) -> Result<Vec<u8>, String> {
-    match figure(t, spec)? {
-        Figure::Map(f) => chart::encode(&f, spec.size, format),
-        Figure::Lines(f) => chart::encode(&f, spec.size, format),
-    }
+pub fn plot_bytes(t: &Table, spec: &PlotSpec, format: Format) -> Result<Vec<u8>, PlotError> {
+    Ok(match figure(t, spec)? {
+        Figure::Map(f) => chart::encode(&f, spec.size, format)?,
+        Figure::Lines(f) => chart::encode(&f, spec.size, format)?,
+    })
 }
 
 /// A published range drawn on the gait figure: `(medium, low, high, label)`; `low == high` is an
@@ -216,7 +269,7 @@ pub const GAIT_PANELS: [(&str, &str, &str, &[Range]); 3] = [
 /// `environment.medium`, frequency, wavelength and speed against the medium (runs of one
 /// medium averaged), one panel each, with the published ranges of [`GAIT_PANELS`] drawn as
 /// markers at their medium (low, middle and high end).
-pub fn gait_figure(tables: &[(String, &Table)]) -> Result<chart::Stacked, String> {
+pub fn gait_figure(tables: &[(String, &Table)]) -> Result<chart::Stacked, PlotError> {
     let x = "environment.medium";
     let mut panels = Vec::new();
     for (metric, title, unit, ranges) in GAIT_PANELS {
@@ -229,7 +282,10 @@ pub fn gait_figure(tables: &[(String, &Table)]) -> Result<chart::Stacked, String
                 by: None,
                 size: (0, 0),
             };
-            let pts = match figure(t, &spec).map_err(|e| format!("{label}: {e}"))? {
+            let pts = match figure(t, &spec).map_err(|e| PlotError::Variant {
+                label: label.clone(),
+                source: Box::new(e),
+            })? {
                 Figure::Lines(l) => l.series.into_iter().flat_map(|s| s.1).collect(),
                 Figure::Map(_) => Vec::new(),
             };
@@ -263,7 +319,7 @@ pub fn gait_figure(tables: &[(String, &Table)]) -> Result<chart::Stacked, String
 /// The gait table (docs/gait.md) in Markdown: one row per medium and variant, with the mean
 /// frequency (Hz), wavelength (body lengths) and speed (mm/s) of its runs ("-" where no run has
 /// a value).
-pub fn gait_table(tables: &[(String, &Table)]) -> Result<String, String> {
+pub fn gait_table(tables: &[(String, &Table)]) -> Result<String, PlotError> {
     let x = "environment.medium";
     let mut out = String::from(
         "| medium | variant | frequency (Hz) | wavelength (body lengths) | speed (mm/s) |\n|---|---|---|---|---|\n",
@@ -359,7 +415,7 @@ mod tests {
         }
         for name in ["map.gif", "map", "map.pdf"] {
             let out = dir.path().join(name);
-            let e = plot(&t, &spec, &out).unwrap_err();
+            let e = plot(&t, &spec, &out).unwrap_err().to_string();
             assert!(
                 e.contains("unknown figure format") && e.contains(name),
                 "{e}"
@@ -413,7 +469,68 @@ mod tests {
         .err()
         .unwrap();
         assert!(
-            e.contains("no column `mm`") && e.contains("did you mean `m`"),
+            matches!(&e, PlotError::NoColumn { name, suggestion: Some(s) } if name == "mm" && s == "m"),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "no column `mm` in the results (did you mean `m`?)"
+        );
+    }
+
+    #[test]
+    fn words_empty_figures_and_gait_variants_are_refused_naming_the_column() {
+        let mut t = table();
+        t.push_row(vec![
+            ("run".into(), Cell::U64(9)),
+            ("w".into(), Cell::Str("forward".into())),
+        ]);
+        let e = figure(
+            &t,
+            &PlotSpec {
+                metric: "w".into(),
+                ..spec(None)
+            },
+        )
+        .err()
+        .unwrap();
+        assert!(
+            matches!(&e, PlotError::NotNumeric { role: "metric", name, numeric } if name == "w" && numeric.len() == 4),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "metric `w` is a column of words, not numbers, so it cannot be plotted (numeric columns: run, a, b, m)"
+        );
+
+        let mut empty = Table::default();
+        empty.push_row(vec![
+            ("a".into(), Cell::Null),
+            ("b".into(), Cell::Null),
+            ("m".into(), Cell::F64(1.0)),
+        ]);
+        let e = figure(&empty, &spec(Some("b"))).err().unwrap();
+        assert!(matches!(&e, PlotError::NoRows { x, other } if x == "a" && other == "b"));
+        assert_eq!(e.to_string(), "no rows with numeric `a` and `b`");
+        let e = plot_bytes(&empty, &spec(None), Format::Svg).unwrap_err();
+        assert_eq!(e.to_string(), "no rows with numeric `a` and `m`");
+
+        let t = table();
+        let e = gait_figure(&[("intact".into(), &t)]).unwrap_err();
+        let PlotError::Variant { label, source } = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(label, "intact");
+        assert!(matches!(**source, PlotError::NoColumn { .. }), "{source:?}");
+        assert!(
+            e.to_string()
+                .starts_with("intact: no column `body_wave.frequency_hz` in the results"),
+            "{e}"
+        );
+        let e = gait_table(&[("intact".into(), &t)]).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("no column `environment.medium` in the results"),
             "{e}"
         );
     }

@@ -74,13 +74,14 @@ pub use crate::table::Format;
 pub const MAX_THREADS: usize = 1024;
 
 /// Checks a requested worker count (the Python `threads=`): 1 to [`MAX_THREADS`].
-pub fn check_threads(threads: usize) -> Result<usize, String> {
+pub fn check_threads(threads: usize) -> Result<usize, SweepError> {
     if (1..=MAX_THREADS).contains(&threads) {
         Ok(threads)
     } else {
-        Err(format!(
-            "threads {threads}: must be between 1 and {MAX_THREADS}"
-        ))
+        Err(SweepError::Threads {
+            threads,
+            max: MAX_THREADS,
+        })
     }
 }
 
@@ -174,7 +175,7 @@ fn prepare(
 ) -> Result<Prepared, (RunPoint, String)> {
     let model = match spec.run_model(&point) {
         Ok(m) => m,
-        Err(e) => return Err((point, e)),
+        Err(e) => return Err((point, e.to_string())),
     };
     let net = match Network::from_model(&model) {
         Ok(n) => n,
@@ -763,6 +764,23 @@ mod tests {
             cancel: None,
             force: false,
             max_runs: DEFAULT_MAX_RUNS,
+        }
+    }
+
+    #[test]
+    fn worker_counts_outside_one_to_the_maximum_are_refused() {
+        assert_eq!(check_threads(1).unwrap(), 1);
+        assert_eq!(check_threads(MAX_THREADS).unwrap(), MAX_THREADS);
+        for bad in [0, MAX_THREADS + 1] {
+            let e = check_threads(bad).unwrap_err();
+            assert!(
+                matches!(e, SweepError::Threads { threads, max: MAX_THREADS } if threads == bad),
+                "{e:?}"
+            );
+            assert_eq!(
+                e.to_string(),
+                format!("threads {bad}: must be between 1 and 1024")
+            );
         }
     }
 

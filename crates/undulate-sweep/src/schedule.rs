@@ -29,10 +29,18 @@ impl Default for Shard {
     }
 }
 
+/// A `--shard` that is not `K/N` with `1 <= K <= N`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--shard {given}: expected K/N with 1 <= K <= N, e.g. 3/8")]
+pub struct BadShard {
+    /// The text given.
+    pub given: String,
+}
+
 impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Shard, String> {
-        let bad = || format!("--shard {s}: expected K/N with 1 <= K <= N, e.g. 3/8");
+    type Err = BadShard;
+    fn from_str(s: &str) -> Result<Shard, BadShard> {
+        let bad = || BadShard { given: s.into() };
         let (k, n) = s.split_once('/').ok_or_else(bad)?;
         let (k, n): (u64, u64) = (
             k.trim().parse().map_err(|_| bad())?,
@@ -140,7 +148,14 @@ mod tests {
     fn shards_interleave_and_batches_cover_the_shard_once() {
         let s: Shard = "2/3".parse().unwrap();
         assert_eq!((s.len(10), s.global(0), s.global(2)), (3, 1, 7));
-        assert!("0/3".parse::<Shard>().is_err() && "4/3".parse::<Shard>().is_err());
+        for bad in ["0/3", "4/3", "3", "a/b", "1/0"] {
+            let e = bad.parse::<Shard>().unwrap_err();
+            assert_eq!(e, BadShard { given: bad.into() });
+            assert_eq!(
+                e.to_string(),
+                format!("--shard {bad}: expected K/N with 1 <= K <= N, e.g. 3/8")
+            );
+        }
         let text = "batch = 4\n[parameters]\n\"coupling.gap\" = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]\n";
         let spec = Spec::parse(text, "s.toml", None).unwrap();
         assert_eq!(spec.total_runs(), 10);

@@ -44,6 +44,13 @@ use undulate_core::suggest::did_you_mean;
 /// the value.
 pub use undulate_core::config::ConfigError as SpecError;
 
+/// Why the model of a run could not be built ([`Spec::model_with`]): the spec's model refused
+/// its fixed overrides or the run's. The source is the model's own error
+/// ([`undulate_core::model::SpecModel::with`]); `Display` is its message, on one line.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct RunModelError(#[source] pub Box<dyn std::error::Error + Send + Sync>);
+
 /// A swept value, as it goes into a `--set` override and into its column.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Value {
@@ -483,7 +490,7 @@ impl Spec {
         let cx = Ctx {
             origin: &self.origin,
         };
-        let base = self.model_with(&[]).map_err(|e| cx.err(e))?;
+        let base = self.model_with(&[]).map_err(|e| cx.err(e.to_string()))?;
         let (t0, t1) = (base.simulation.t_start, base.simulation.t_end);
         self.metrics
             .wave
@@ -560,7 +567,7 @@ impl Spec {
 
     /// The model of a run as the sweep integrates it: [`Spec::model_with`] the run's overrides,
     /// on the metrics grid (`[metrics] dt`) when the model's grid is finer.
-    pub fn run_model(&self, run: &RunPoint) -> Result<Model, String> {
+    pub fn run_model(&self, run: &RunPoint) -> Result<Model, RunModelError> {
         let mut m = self.model_with(&run.sets(self))?;
         let s = &mut m.simulation;
         if self.metrics.dt > 0.0 && s.dt() < self.metrics.dt {
@@ -573,8 +580,10 @@ impl Spec {
     ///
     /// An elastic body is run through the closed loop by the runner (never the ensemble, which
     /// integrates the network alone).
-    pub fn model_with(&self, sets: &[String]) -> Result<Model, String> {
-        self.model.with(&self.fixed, sets)
+    pub fn model_with(&self, sets: &[String]) -> Result<Model, RunModelError> {
+        self.model
+            .with(&self.fixed, sets)
+            .map_err(|e| RunModelError(e.into()))
     }
 
     fn total_runs_checked(&self) -> Option<u64> {
@@ -872,6 +881,25 @@ mod tests {
 
     fn parse(text: &str) -> Result<Spec, SpecError> {
         Spec::parse(text, "s.toml", None)
+    }
+
+    #[test]
+    fn a_run_model_the_model_refuses_keeps_the_models_error() {
+        let s = parse("set = [\"network.pairs=6\"]\n[parameters]\n\"coupling.gap\" = [0.03]\n")
+            .unwrap();
+        assert_eq!(s.model_with(&[]).unwrap().network.pairs, 6);
+        let e = s.model_with(&["coupling.gpa=1".into()]).unwrap_err();
+        let cli = Model::from_toml_str(
+            "",
+            "<default model>",
+            &["network.pairs=6", "coupling.gpa=1"],
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(e.to_string(), cli);
+        assert!(cli.contains("did you mean `coupling.gap`"), "{cli}");
+        let source = std::error::Error::source(&e).expect("the model's error is the source");
+        assert_eq!(source.to_string(), cli);
     }
 
     #[test]

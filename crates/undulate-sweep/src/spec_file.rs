@@ -465,39 +465,52 @@ pub(crate) struct AlphaFile {
 mod tests {
     use super::*;
 
-    fn parse<T: DeserializeOwned>(prefix: &str, text: &str) -> Result<T, String> {
+    fn parse<T: DeserializeOwned>(prefix: &str, text: &str) -> Result<T, SpecError> {
         let v = toml::Value::Table(toml::from_str(text).unwrap());
-        typed("f.toml", prefix, &v).map_err(|e| e.to_string())
+        typed("f.toml", prefix, &v)
     }
 
     #[test]
     fn keys_values_and_reasons_come_from_the_types() {
-        let e = parse::<NoiseFile>("noise", "replicates = -2\n").unwrap_err();
+        let e = parse::<NoiseFile>("noise", "replicates = -2\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "f.toml: noise.replicates = -2: expected a non-negative integer"
         );
-        let e = parse::<NoiseFile>("noise", "neurons = [\"V1\", 3]\n").unwrap_err();
+        let e = parse::<NoiseFile>("noise", "neurons = [\"V1\", 3]\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "f.toml: noise.neurons[1] = 3: expected neuron names");
-        let e = parse::<GridFile>("parameters.\"a.b\"", "from = 1\nstpe = 2\n").unwrap_err();
+        let e = parse::<GridFile>("parameters.\"a.b\"", "from = 1\nstpe = 2\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "f.toml: unknown key `parameters.\"a.b\".stpe` (did you mean `step`?)"
         );
-        let e = parse::<SpecFile>("", "[sample]\nmethod = \"sobol\"\n").unwrap_err();
+        let e = parse::<SpecFile>("", "[sample]\nmethod = \"sobol\"\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "f.toml: sample.method = \"sobol\": expected \"random\" or \"latin_hypercube\""
         );
-        let e = parse::<SpecFile>("", "sample = 3\n").unwrap_err();
+        let e = parse::<SpecFile>("", "sample = 3\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "f.toml: sample = 3: expected a table");
-        let e = parse::<SpecFile>("", "[metrics]\nhysteresis = inf\n").unwrap_err();
+        let e = parse::<SpecFile>("", "[metrics]\nhysteresis = inf\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "f.toml: metrics.hysteresis = inf: expected a finite number"
         );
         let e = parse::<LesionFile>("lesions[2]", "alpha = [{ pair = -1, value = 0.4 }]\n")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "f.toml: lesions[2].alpha[0].pair = -1: expected a pair index (0 is the head)"
@@ -518,12 +531,15 @@ mod tests {
             "lesions[0]",
             "scale_edge = [{ from = \"V2\", to = \"V3\", factr = 0.5 }]\n",
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert_eq!(
             e,
             "f.toml: unknown key `lesions[0].scale_edge[0].factr` (did you mean `factor`?)"
         );
-        let e = parse::<NoiseFile>("noise", "neurons = \"V1\"\n").unwrap_err();
+        let e = parse::<NoiseFile>("noise", "neurons = \"V1\"\n")
+            .unwrap_err()
+            .to_string();
         assert_eq!(
             e,
             "f.toml: noise.neurons = \"V1\": expected a list of neuron names"

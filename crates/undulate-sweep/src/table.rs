@@ -272,13 +272,39 @@ pub enum TableError {
         /// The error.
         source: std::io::Error,
     },
-    /// Parquet or Arrow.
+    /// A CSV file that is not a table of its columns' types.
     #[error("{path}: {message}")]
     Format {
         /// The file.
         path: String,
-        /// What went wrong.
+        /// What went wrong, naming the line and the column.
         message: String,
+    },
+    /// Parquet could not write or read the file.
+    #[error("{path}: {source}")]
+    Parquet {
+        /// The file.
+        path: String,
+        /// Parquet's error.
+        source: parquet::errors::ParquetError,
+    },
+    /// Arrow could not build or decode a record batch of the file.
+    #[error("{path}: {source}")]
+    Arrow {
+        /// The file.
+        path: String,
+        /// Arrow's error.
+        source: arrow_schema::ArrowError,
+    },
+    /// A Parquet column of a type the tables do not hold.
+    #[error("{path}: column {column} has unsupported type {data_type}")]
+    UnsupportedColumn {
+        /// The file.
+        path: String,
+        /// The column.
+        column: String,
+        /// Its Arrow type.
+        data_type: DataType,
     },
     /// A CSV output's atomic file could not be started or committed.
     #[error(transparent)]
@@ -297,13 +323,23 @@ fn open_input(path: &Path) -> Result<std::fs::File, TableError> {
 }
 
 impl TableError {
-    fn format(path: &Path, message: impl std::fmt::Display) -> TableError {
-        TableError::Format {
+    fn parquet(path: &Path) -> impl Fn(parquet::errors::ParquetError) -> TableError + '_ {
+        move |source| TableError::Parquet {
             path: path.display().to_string(),
-            message: message.to_string(),
+            source,
+        }
+    }
+
+    fn arrow(path: &Path) -> impl Fn(arrow_schema::ArrowError) -> TableError + '_ {
+        move |source| TableError::Arrow {
+            path: path.display().to_string(),
+            source,
         }
     }
 }
+
+/// A results file's key-value metadata (Parquet's footer), by key.
+pub type Metadata = BTreeMap<String, String>;
 
 impl From<OutputError> for TableError {
     fn from(e: OutputError) -> TableError {
@@ -418,7 +454,7 @@ impl Table {
         )
     }
 
-    fn record_batch(&self, schema: Arc<Schema>) -> Result<RecordBatch, String> {
+    fn record_batch(&self, schema: Arc<Schema>) -> Result<RecordBatch, arrow_schema::ArrowError> {
         let arrays: Vec<ArrayRef> = self
             .columns
             .iter()
@@ -472,7 +508,7 @@ impl Table {
                 }
             })
             .collect();
-        RecordBatch::try_new(schema, arrays).map_err(|e| e.to_string())
+        RecordBatch::try_new(schema, arrays)
     }
 
     /// Writes the table as Parquet (Snappy), atomically, with key-value metadata.
@@ -497,7 +533,7 @@ impl Table {
     }
 
     /// Reads a Parquet or CSV table (by extension) and, for Parquet, its key-value metadata.
-    pub fn read(path: &Path) -> Result<(Table, BTreeMap<String, String>), TableError> {
+    pub fn read(path: &Path) -> Result<(Table, Metadata), TableError> {
         let mut out = Table::default();
         let mut meta = BTreeMap::new();
         if is_csv(path) {
@@ -514,25 +550,16 @@ impl Table {
     }
 
     /// The schema of a Parquet file without reading its rows.
-    #[allow(
-        clippy::type_complexity,
-        reason = "the columns and the metadata, read together"
-    )]
-    pub fn read_schema(
-        path: &Path,
-    ) -> Result<(Vec<(String, Kind)>, BTreeMap<String, String>), TableError> {
-        let fmt = |m: String| TableError::Format {
-            path: path.display().to_string(),
-            message: m,
-        };
+    pub fn read_schema(path: &Path) -> Result<(Vec<(String, Kind)>, Metadata), TableError> {
         if is_csv(path) {
             let (t, m) = Table::read(path)?;
             return Ok((t.columns, m));
         }
         let file = open_input(path)?;
-        let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt(e.to_string()))?;
+        let b =
+            ParquetRecordBatchReaderBuilder::try_new(file).map_err(TableError::parquet(path))?;
         let meta = kv_of(b.metadata().file_metadata().key_value_metadata());
-        let cols = column_kinds(b.schema()).map_err(fmt)?;
+        let cols = column_kinds(path, b.schema())?;
         Ok((cols, meta))
     }
 }
@@ -544,17 +571,19 @@ pub fn is_csv(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
 }
 
-/// The name and kind of every column of an Arrow schema, or a message naming the first column of
-/// a type the tables do not hold.
-fn column_kinds(schema: &Schema) -> Result<Vec<(String, Kind)>, String> {
+/// The name and kind of every column of the Arrow schema of `path`, or the first column of a
+/// type the tables do not hold.
+fn column_kinds(path: &Path, schema: &Schema) -> Result<Vec<(String, Kind)>, TableError> {
     schema
         .fields()
         .iter()
         .map(|f| {
             kind_of(f.data_type())
                 .map(|k| (f.name().clone(), k))
-                .ok_or_else(|| {
-                    format!("column {} has unsupported type {}", f.name(), f.data_type())
+                .ok_or_else(|| TableError::UnsupportedColumn {
+                    path: path.display().to_string(),
+                    column: f.name().clone(),
+                    data_type: f.data_type().clone(),
                 })
         })
         .collect()
@@ -571,7 +600,7 @@ fn kind_of(dt: &DataType) -> Option<Kind> {
     })
 }
 
-fn kv_of(kv: Option<&Vec<KeyValue>>) -> BTreeMap<String, String> {
+fn kv_of(kv: Option<&Vec<KeyValue>>) -> Metadata {
     kv.map(|v| {
         v.iter()
             .filter_map(|k| k.value.clone().map(|x| (k.key.clone(), x)))
@@ -830,12 +859,8 @@ impl ParquetSink {
             .set_statistics_enabled(parquet::file::properties::EnabledStatistics::Chunk)
             .set_key_value_metadata(Some(kv))
             .build();
-        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(|e| {
-            TableError::Format {
-                path: path.display().to_string(),
-                message: e.to_string(),
-            }
-        })?;
+        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))
+            .map_err(TableError::parquet(path))?;
         Ok(ParquetSink {
             writer,
             path: path.to_path_buf(),
@@ -853,10 +878,10 @@ impl ParquetSink {
         }
         let batch = t
             .record_batch(self.schema.clone())
-            .map_err(|m| TableError::format(&self.path, m))?;
+            .map_err(TableError::arrow(&self.path))?;
         self.writer
             .write(&batch)
-            .map_err(|e| TableError::format(&self.path, e))
+            .map_err(TableError::parquet(&self.path))
     }
 
     /// Closes the file, syncs it and renames it into place.
@@ -864,7 +889,7 @@ impl ParquetSink {
         let file = self
             .writer
             .into_inner()
-            .map_err(|e| TableError::format(&self.path, e))?;
+            .map_err(TableError::parquet(&self.path))?;
         file.commit().map_err(TableError::from)
     }
 }
@@ -887,27 +912,20 @@ pub struct ParquetChunks {
 
 impl ParquetChunks {
     /// Opens a file; its key-value metadata goes into `meta`.
-    pub fn open(
-        path: &Path,
-        meta: &mut BTreeMap<String, String>,
-    ) -> Result<ParquetChunks, TableError> {
-        let p = path.display().to_string();
-        let fmt = |m: String| TableError::Format {
-            path: p.clone(),
-            message: m,
-        };
+    pub fn open(path: &Path, meta: &mut Metadata) -> Result<ParquetChunks, TableError> {
         let file = open_input(path)?;
-        let b = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| fmt(e.to_string()))?;
+        let b =
+            ParquetRecordBatchReaderBuilder::try_new(file).map_err(TableError::parquet(path))?;
         *meta = kv_of(b.metadata().file_metadata().key_value_metadata());
-        let columns = column_kinds(b.schema()).map_err(fmt)?;
+        let columns = column_kinds(path, b.schema())?;
         let reader = b
             .with_batch_size(4096)
             .build()
-            .map_err(|e| fmt(e.to_string()))?;
+            .map_err(TableError::parquet(path))?;
         Ok(ParquetChunks {
             reader,
             columns,
-            path: p,
+            path: path.display().to_string(),
         })
     }
 }
@@ -917,10 +935,10 @@ impl Iterator for ParquetChunks {
     fn next(&mut self) -> Option<Self::Item> {
         let batch = match self.reader.next()? {
             Ok(b) => b,
-            Err(e) => {
-                return Some(Err(TableError::Format {
+            Err(source) => {
+                return Some(Err(TableError::Arrow {
                     path: self.path.clone(),
-                    message: e.to_string(),
+                    source,
                 }));
             }
         };
@@ -1110,5 +1128,40 @@ mod tests {
             vec![("x".into(), Kind::F64), ("y".into(), Kind::Bool)]
         );
         assert_eq!(t.rows[0], vec![Cell::F64(1.0), Cell::Null]);
+    }
+
+    #[test]
+    fn parquet_files_that_are_not_tables_are_errors_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("int32.parquet");
+        let schema = Arc::new(Schema::new(vec![Field::new("n", DataType::Int32, true)]));
+        let col: ArrayRef = Arc::new(arrow_array::Int32Array::from(vec![1, 2]));
+        let batch = RecordBatch::try_new(schema.clone(), vec![col]).unwrap();
+        let mut w =
+            ArrowWriter::try_new(std::fs::File::create(&path).unwrap(), schema, None).unwrap();
+        w.write(&batch).unwrap();
+        w.close().unwrap();
+        for e in [
+            Table::read(&path).unwrap_err(),
+            Table::read_schema(&path).unwrap_err(),
+        ] {
+            assert!(
+                matches!(&e, TableError::UnsupportedColumn { column, data_type: DataType::Int32, .. } if column == "n"),
+                "{e:?}"
+            );
+            assert_eq!(
+                e.to_string(),
+                format!("{}: column n has unsupported type Int32", path.display())
+            );
+        }
+
+        let junk = dir.path().join("junk.parquet");
+        std::fs::write(&junk, b"not a parquet file at all").unwrap();
+        let e = Table::read(&junk).unwrap_err();
+        let TableError::Parquet { path, source } = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(path, &junk.display().to_string());
+        assert_eq!(e.to_string(), format!("{path}: {source}"));
     }
 }

@@ -47,7 +47,7 @@ pub struct Args {
 
 /// Parses `WIDTHxHEIGHT` (`undulate_render::figures::parse_size`).
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    undulate_render::figures::parse_size(s)
+    undulate_render::figures::parse_size(s).map_err(|e| e.to_string())
 }
 
 /// Runs `render`: the options go to `undulate_render::render_run`, which lays out and writes

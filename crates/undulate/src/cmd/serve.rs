@@ -34,7 +34,7 @@ pub struct Args {
 /// Runs `serve` until the process is stopped.
 pub fn run(args: Args) -> Result<()> {
     let base = match &args.model {
-        Some(p) => undulate_serve::BaseModel::load(p).map_err(anyhow::Error::msg)?,
+        Some(p) => undulate_serve::BaseModel::load(p)?,
         None => undulate_serve::BaseModel::default_model(),
     };
     let state =

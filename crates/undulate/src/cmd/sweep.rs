@@ -161,7 +161,7 @@ fn run_spec(a: RunArgs) -> Result<()> {
     };
     let spec = Spec::load(&path)?;
     let shard: Shard = match &a.shard {
-        Some(s) => s.parse().map_err(anyhow::Error::msg)?,
+        Some(s) => s.parse()?,
         None => Shard::default(),
     };
     let format = format_of(a.format, &a.out);
@@ -270,7 +270,7 @@ fn merge(m: MergeArgs) -> Result<()> {
 }
 
 fn plot_cmd(p: PlotArgs) -> Result<()> {
-    undulate_sweep::plot::check_out(&p.out).map_err(anyhow::Error::msg)?;
+    undulate_sweep::plot::check_out(&p.out)?;
     let (table, meta) = Table::read(&p.results)?;
     let meta_json = meta
         .get(runner::META_KEY)
@@ -306,9 +306,7 @@ fn plot_cmd(p: PlotArgs) -> Result<()> {
         by: p.by.clone(),
         size: (900, 650),
     };
-    plot(&table, &spec, &p.out)
-        .map_err(anyhow::Error::msg)
-        .with_context(|| format!("plotting {}", p.results.display()))?;
+    plot(&table, &spec, &p.out).with_context(|| format!("plotting {}", p.results.display()))?;
     eprintln!(
         "{} -> {}",
         if spec.y.is_some() {
@@ -322,7 +320,7 @@ fn plot_cmd(p: PlotArgs) -> Result<()> {
 }
 
 fn gait_cmd(g: GaitArgs) -> Result<()> {
-    undulate_sweep::plot::check_out(&g.out).map_err(anyhow::Error::msg)?;
+    undulate_sweep::plot::check_out(&g.out)?;
     let mut tables = Vec::new();
     for p in &g.results {
         let (t, _) = Table::read(p)?;
@@ -333,8 +331,8 @@ fn gait_cmd(g: GaitArgs) -> Result<()> {
         tables.push((label, t));
     }
     let refs: Vec<(String, &Table)> = tables.iter().map(|(l, t)| (l.clone(), t)).collect();
-    let fig = undulate_sweep::plot::gait_figure(&refs).map_err(anyhow::Error::msg)?;
-    let table = undulate_sweep::plot::gait_table(&refs).map_err(anyhow::Error::msg)?;
+    let fig = undulate_sweep::plot::gait_figure(&refs)?;
+    let table = undulate_sweep::plot::gait_table(&refs)?;
     undulate_render::chart::write(&fig, (900, 1200), &g.out)?;
     print!("{table}");
     eprintln!("gait figure -> {}", g.out.display());
