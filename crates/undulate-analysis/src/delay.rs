@@ -11,12 +11,46 @@ pub(crate) fn embed_len(n: usize, emb: usize, lag: usize) -> Option<usize> {
 
 #[inline]
 pub(crate) fn dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64 {
+    sq_dist(x, i, j, emb, lag).sqrt()
+}
+
+/// The squared distance of delay vectors `i` and `j`: [`dist`] before its square root.
+#[inline]
+pub(crate) fn sq_dist(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -> f64 {
     let mut s = 0.0;
     for k in 0..emb {
         let d = x[i + k * lag] - x[j + k * lag];
         s += d * d;
     }
-    s.sqrt()
+    s
+}
+
+/// `out[t] = sq_dist(x, i, j0 + t, emb, lag)` for every `t`, with the same operations in the same
+/// order (so the same bits), one coordinate at a time over contiguous `j`, which vectorises.
+pub(crate) fn sq_dists_from(
+    x: &[f64],
+    i: usize,
+    j0: usize,
+    out: &mut [f64],
+    emb: usize,
+    lag: usize,
+) {
+    for k in 0..emb {
+        let xi = x[i + k * lag];
+        let xs = &x[j0 + k * lag..j0 + k * lag + out.len()];
+        if k == 0 {
+            // `0.0 + d * d` is `d * d`, bit for bit (a square is never -0).
+            for (o, &v) in out.iter_mut().zip(xs) {
+                let d = xi - v;
+                *o = d * d;
+            }
+        } else {
+            for (o, &v) in out.iter_mut().zip(xs) {
+                let d = xi - v;
+                *o += d * d;
+            }
+        }
+    }
 }
 
 /// How the separation of a pair is measured along the divergence curves of
