@@ -1,7 +1,9 @@
-//! Observation noise: its level, estimated from the data, and Schreiber's simple nonlinear noise
-//! reduction (Schreiber 1993, "Extremely simple nonlinear noise-reduction method", Phys. Rev. E
-//! 47, 2401; TISEAN's `lazy`), which [`super::analyze`] applies before estimating when the level
-//! is high enough to flatten the divergence curves.
+//! Observation noise: its level, estimated from the data, and two nonlinear noise reductions
+//! that [`super::analyze`] applies, in this order, before estimating when the level is high
+//! enough to flatten the divergence curves: local projective noise reduction ([`project_pass`];
+//! Grassberger et al. 1993, TISEAN's `project`/`ghkss`) and Schreiber's simple one (Schreiber
+//! 1993, "Extremely simple nonlinear noise-reduction method", Phys. Rev. E 47, 2401; TISEAN's
+//! `lazy`).
 //!
 //! **Level.** Where a delay embedding of dimension `m` unfolds the attractor, the sample one step
 //! after a delay vector's last coordinate is a smooth function of the vector. At each of at most
@@ -28,6 +30,15 @@
 //! attractor's curvature only. `r` is [`RADIUS_SIGMAS`] times the noise's Euclidean spread
 //! `sigma sqrt(2 m)` of two noisy copies of one point. The pass is repeated with the level
 //! re-estimated, at most [`MAX_PASSES`] times, until the level is below [`MIN_LEVEL`].
+//!
+//! **Projection first.** Averaging one coordinate moves a flow's samples along the orbit as
+//! well as across it; projecting each delay vector onto its neighbourhood's local plane
+//! ([`project_pass`]: `emb - 1` dimensions in `emb + 2`, [`PROJECTION_EXTRA_DIM`]) removes
+//! only the displacement off the attractor. [`reduce`] applies at most [`MAX_PROJECTIONS`]
+//! projections (radius as above, in the projection's dimension), then the simple reduction's
+//! passes while the level is still above [`MIN_LEVEL`]. Measured on the chaos panel
+//! (docs/chaos.md, example `noise_projection`): Hénon with 5% noise ends 1.47% from the clean
+//! series after two projections (2.69% after two simple passes), Rössler with 1% 0.85% (1.44%).
 
 use crate::delay::{DelayTree, TREE_MAX_DIM, embed_len};
 use serde::Serialize;
@@ -45,6 +56,11 @@ pub const RADIUS_SIGMAS: f64 = 2.0;
 pub const MAX_PASSES: usize = 2;
 /// Most neighbours averaged per sample (the nearest within the radius).
 pub const MAX_AVERAGED: usize = 64;
+/// Most passes of the local projection ([`project_pass`]), before the simple reduction's.
+pub const MAX_PROJECTIONS: usize = 2;
+/// Delays added to the analysis' embedding for the projection: its planes are fitted in
+/// `emb + 2` dimensions, so that each sample is an inner coordinate of several vectors.
+pub const PROJECTION_EXTRA_DIM: usize = 2;
 
 /// What [`reduce`] did (`noise` in the JSON of `undulate chaos`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -62,6 +78,14 @@ pub struct NoiseReduction {
     pub lag: usize,
     /// Radius of the first pass, in the series' units.
     pub radius: f64,
+    /// Local projection passes applied before the simple reduction's ([`project_pass`]).
+    pub projection_passes: usize,
+    /// Embedding dimension of the projection (the delay is `lag`).
+    pub projection_emb_dim: usize,
+    /// Dimension of the local planes projected onto (the analysis' embedding dimension less one).
+    pub manifold_dim: usize,
+    /// Radius of the first projection pass, in the series' units.
+    pub projection_radius: f64,
     /// Why it was or was not applied.
     pub reason: String,
 }
@@ -204,9 +228,159 @@ pub fn reduce_pass(x: &[f64], emb: usize, lag: usize, theiler: usize, r: f64) ->
     out
 }
 
+/// Fewest neighbours of a local projection ([`project_pass`]; TISEAN's `project -k`): the
+/// radius grows by `sqrt 2` (at most [`GROWTH_STEPS`] times) until a vector has them.
+pub const MIN_PROJECTED: usize = 30;
+/// Most times a projection's radius is grown to find [`MIN_PROJECTED`] neighbours.
+pub const GROWTH_STEPS: usize = 6;
+
+/// The nearest (at most [`MAX_AVERAGED`]) delay vectors within `r` of vector `i`, outside the
+/// Theiler window, the radius grown as [`MIN_PROJECTED`] says; `i` itself is appended. Empty
+/// when too few are found.
+fn projection_neighbours(
+    tree: &DelayTree,
+    i: usize,
+    r: f64,
+    theiler: usize,
+    found: &mut Vec<(f64, usize)>,
+) {
+    let mut r = r;
+    for _ in 0..=GROWTH_STEPS {
+        found.clear();
+        tree.within(i, r, theiler, found);
+        if found.len() >= MIN_PROJECTED {
+            break;
+        }
+        r *= std::f64::consts::SQRT_2;
+    }
+    if found.len() < MIN_PROJECTED {
+        found.clear();
+        return;
+    }
+    if found.len() > MAX_AVERAGED {
+        found.select_nth_unstable_by(MAX_AVERAGED, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        found.truncate(MAX_AVERAGED);
+    }
+    found.push((0.0, i));
+}
+
+/// One pass of local projective noise reduction (Grassberger, Hegger, Kantz, Schaffrath and
+/// Schreiber 1993, "On noise reduction methods for chaotic data", Chaos 3, 127; the
+/// `project` program of Kantz and Schreiber's book and TISEAN, whose weights and
+/// curvature correction this follows): in each delay vector's neighbourhood (within `r`,
+/// outside the Theiler window) the attractor is locally a `q`-dimensional piece of a plane
+/// through the neighbourhood's centre; the vector's displacement from that centre along the
+/// other `emb - q` directions (the smallest eigenvectors of the neighbourhood's covariance) is
+/// noise, and is removed. The covariance weights the first and last coordinates 10^4 times the
+/// others, so that the correction falls on the inner ones (each sample is inner in `emb - 2`
+/// vectors, whose corrections add up to their mean). The centre is corrected for the
+/// attractor's curvature (twice the neighbourhood's mean minus the mean of the neighbours'
+/// means). `q` must be under `emb`; otherwise, or where the series is too short, it is returned
+/// as it is.
+pub fn project_pass(
+    x: &[f64],
+    emb: usize,
+    lag: usize,
+    theiler: usize,
+    r: f64,
+    q: usize,
+) -> Vec<f64> {
+    let mut out = x.to_vec();
+    let Some(m) = embed_len(x.len(), emb, lag) else {
+        return out;
+    };
+    if emb > TREE_MAX_DIM || emb < 3 || q == 0 || q >= emb {
+        return out;
+    }
+    let small = 1e-4;
+    let sr = 2.0 * small + emb as f64 - 2.0; // the inverse weights sum to 1
+    let wt: Vec<f64> = (0..emb)
+        .map(|c| {
+            if c == 0 || c == emb - 1 {
+                sr / small
+            } else {
+                sr
+            }
+        })
+        .collect();
+    let tree = DelayTree::new(x, emb, lag, m);
+    // First sweep: each vector's neighbours and their centre of mass.
+    let mut found = Vec::new();
+    let mut start = Vec::with_capacity(m + 1);
+    let mut nbrs: Vec<usize> = Vec::new();
+    let mut cm = vec![0.0; m * emb];
+    start.push(0);
+    for i in 0..m {
+        projection_neighbours(&tree, i, r, theiler, &mut found);
+        if found.is_empty() {
+            // Too few neighbours: not corrected, and its own centre is itself.
+            found.push((0.0, i));
+        } else {
+            nbrs.extend(found.iter().map(|&(_, j)| j));
+        }
+        for &(_, j) in &found {
+            for c in 0..emb {
+                cm[i * emb + c] += x[j + c * lag];
+            }
+        }
+        for c in 0..emb {
+            cm[i * emb + c] /= found.len() as f64;
+        }
+        start.push(nbrs.len());
+    }
+    // Second sweep: project each vector onto its neighbourhood's plane.
+    let mut centre = vec![0.0; emb];
+    let mut cov = nalgebra::DMatrix::<f64>::zeros(emb, emb);
+    for i in 0..m {
+        let js = &nbrs[start[i]..start[i + 1]];
+        if js.is_empty() {
+            continue;
+        }
+        let n = js.len() as f64;
+        for c in 0..emb {
+            let s: f64 = js.iter().map(|&k| cm[k * emb + c]).sum();
+            centre[c] = 2.0 * cm[i * emb + c] - s / n;
+        }
+        cov.fill(0.0);
+        for &j in js {
+            for a in 0..emb {
+                let da = x[j + a * lag] - centre[a];
+                for b in a..emb {
+                    cov[(a, b)] += da * (x[j + b * lag] - centre[b]);
+                }
+            }
+        }
+        for a in 0..emb {
+            for b in a..emb {
+                let v = wt[a] * wt[b] * cov[(a, b)] / n;
+                cov[(a, b)] = v;
+                cov[(b, a)] = v;
+            }
+        }
+        let eig = nalgebra::SymmetricEigen::new(cov.clone());
+        let mut order: Vec<usize> = (0..emb).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        for &e in &order[..emb - q] {
+            let v = eig.eigenvectors.column(e);
+            let along: f64 = (0..emb)
+                .map(|c| v[c] * wt[c] * (x[i + c * lag] - centre[c]))
+                .sum();
+            for c in 0..emb {
+                out[i + c * lag] -= along * v[c] / (wt[c] * wt[c]);
+            }
+        }
+    }
+    out
+}
+
 /// The series with its observation noise reduced, and what was done (module docs): `emb` is
 /// made odd (at least 3) for the reduction's embedding.
 pub fn reduce(x: &[f64], emb: usize, lag: usize, theiler: usize) -> (Vec<f64>, NoiseReduction) {
+    let manifold = emb.saturating_sub(1).max(1);
+    let projection_emb = (emb + PROJECTION_EXTRA_DIM)
+        .max(manifold + 1)
+        .max(3)
+        .min(TREE_MAX_DIM);
     let emb = (emb.max(2) | 1).min(TREE_MAX_DIM - 1);
     let sd = std_dev(x);
     let level = noise_level(x, emb, lag, theiler).map(|s| s / sd);
@@ -217,6 +391,10 @@ pub fn reduce(x: &[f64], emb: usize, lag: usize, theiler: usize) -> (Vec<f64>, N
         emb_dim: emb,
         lag,
         radius: 0.0,
+        projection_passes: 0,
+        projection_emb_dim: projection_emb,
+        manifold_dim: manifold,
+        projection_radius: 0.0,
         reason: String::new(),
     };
     let Some(level) = level else {
@@ -241,9 +419,19 @@ pub fn reduce(x: &[f64], emb: usize, lag: usize, theiler: usize) -> (Vec<f64>, N
         );
         return (x.to_vec(), report);
     }
-    let spread = (2.0 * emb as f64).sqrt();
     let mut y = x.to_vec();
     let mut cur = level;
+    let spread = (2.0 * projection_emb as f64).sqrt();
+    while report.projection_passes < MAX_PROJECTIONS && cur >= MIN_LEVEL {
+        let r = RADIUS_SIGMAS * cur * sd * spread;
+        if report.projection_passes == 0 {
+            report.projection_radius = r;
+        }
+        y = project_pass(&y, projection_emb, lag, theiler, r, manifold);
+        report.projection_passes += 1;
+        cur = noise_level(&y, emb, lag, theiler).map_or(0.0, |s| s / sd);
+    }
+    let spread = (2.0 * emb as f64).sqrt();
     while report.passes < MAX_PASSES && cur >= MIN_LEVEL {
         let r = RADIUS_SIGMAS * cur * sd * spread;
         if report.passes == 0 {
@@ -255,11 +443,14 @@ pub fn reduce(x: &[f64], emb: usize, lag: usize, theiler: usize) -> (Vec<f64>, N
     }
     report.residual_level = cur;
     report.reason = format!(
-        "noise level {:.2}% of the standard deviation: {} pass(es) of simple nonlinear noise \
-         reduction (embedding {emb}, delay {lag}, first radius {:.3}) leave {:.2}%",
+        "noise level {:.2}% of the standard deviation: {} pass(es) of local projective noise \
+         reduction ({manifold}-dimensional planes in embedding {projection_emb}, delay {lag}, \
+         first radius {:.3}) and {} of simple nonlinear noise reduction (embedding {emb}) leave \
+         {:.2}%",
         100.0 * level,
+        report.projection_passes,
+        report.projection_radius,
         report.passes,
-        report.radius,
         100.0 * cur
     );
     (y, report)
@@ -313,7 +504,7 @@ mod tests {
             let (lo, hi) = if level < 0.02 { (0.8, 1.2) } else { (0.5, 1.0) };
             assert!((lo..hi).contains(&(est / level)), "{level}: {est}");
             let (z, rep) = reduce(&y, 3, 1, 10);
-            assert!(rep.passes > 0, "{rep:?}");
+            assert!(rep.projection_passes + rep.passes > 0, "{rep:?}");
             // Closer to the clean series than the noisy one was.
             let err = |a: &[f64]| {
                 (a.iter().zip(&x).map(|(p, q)| (p - q).powi(2)).sum::<f64>() / x.len() as f64)
@@ -327,6 +518,31 @@ mod tests {
                 err(&y)
             );
         }
+    }
+
+    #[test]
+    fn the_projection_moves_a_noisy_map_towards_the_clean_one() {
+        // Hénon with 5% noise: two passes in 5 dimensions onto planes of 2 (docs/chaos.md's
+        // table: 5.06% from the clean series before, 1.47% after).
+        let x = henon(5000);
+        let sd = std_dev(&x);
+        let y: Vec<f64> = x
+            .iter()
+            .zip(gauss(x.len(), 11))
+            .map(|(v, g)| v + 0.05 * sd * g)
+            .collect();
+        let err = |a: &[f64]| {
+            (a.iter().zip(&x).map(|(p, q)| (p - q).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+                / sd
+        };
+        let mut z = y.clone();
+        for _ in 0..2 {
+            let level = noise_level(&z, 3, 1, 10).unwrap();
+            z = project_pass(&z, 5, 1, 10, RADIUS_SIGMAS * level * 10f64.sqrt(), 2);
+        }
+        assert!(err(&z) < 0.4 * err(&y), "{} vs {}", err(&z), err(&y));
+        // A plane as wide as the embedding projects nothing away.
+        assert_eq!(project_pass(&y, 5, 1, 10, 0.1, 5), y);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! surrogate test (rejected for chaos, not for AR(1)). The cases the estimators do not yet get
 //! right are `#[ignore]`d with the reason (run them with `-- --include-ignored`), among them
 //! 5% observation noise; docs/chaos.md has the table this prints (its last columns: the
-//! estimated noise level, the noise-reduction passes, the level left, and Kantz's estimate with
+//! estimated noise level, the noise-reduction passes (projections + simple), the level left, and Kantz's estimate with
 //! whether his curve has a scaling region).
 
 mod systems;
@@ -20,7 +20,7 @@ fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f6
     let y = noisy(x, level, 100 + (level * 1000.0) as u64);
     let r = analyze(&y, dt, &ChaosOptions::default()).unwrap();
     println!(
-        "| {name} | {:.0}% | {} | {:.4} | {:.4} | {:?} | {:.3} | {:?} | {:.3} | {:.2} | {:.3} / {:.3} / {:.3} | {:.2}% ({}) {:.2}% | {:.4} {} | top {:.2} mixed {:.2} |",
+        "| {name} | {:.0}% | {} | {:.4} | {:.4} | {:?} | {:.3} | {:?} | {:.3} | {:.2} | {:.3} / {:.3} / {:.3} | {:.2}% ({} + {}) {:.2}% | {:.4} {} | top {:.2} mixed {:.2} |",
         level * 100.0,
         r.verdict,
         largest,
@@ -37,6 +37,7 @@ fn run_at(name: &str, x: &[f64], dt: f64, truth: &[f64], expect: &str, level: f6
         r.recurrence.determinism,
         r.recurrence.laminarity,
         100.0 * r.noise.level,
+        r.noise.projection_passes,
         r.noise.passes,
         100.0 * r.noise.residual_level,
         r.largest.kantz.lyapunov_max,
@@ -114,11 +115,12 @@ fn rossler_fine_clean() {
 }
 
 #[test]
-#[ignore = "known failure: with 1% noise (0.95% estimated, two passes of noise reduction) \
-            Rosenstein's curve has no straight stretch and Kantz gives 0.0606 (-12%) on Rössler \
-            at dt 0.1; bound: the reduction reads 0.64% but leaves the series 1.44% from the \
-            clean one, and the clean curve between that floor and saturation rises at -13% \
-            (docs/chaos.md, example noise_passes)"]
+#[ignore = "known failure: with 1% noise (0.95% estimated; two passes of local projection \
+            leave 0.47%, under the 0.5% at which the simple reduction would follow) Rosenstein \
+            gives 0.0563 (-18%) and Kantz 0.0584 (-15%) on Rössler at dt 0.1; the projection \
+            leaves the series 0.85% from the clean one, and the clean curve between that floor \
+            and saturation rises at -13% (docs/chaos.md, examples noise_passes and \
+            noise_projection)"]
 fn rossler_fine_noisy() {
     let (x, ex) = sample_flow(&rossler(), 0, 20_000, 0.1, 0.01, 200.0, 2000.0);
     run_at("Rössler dt 0.1", &x, 0.1, &ex, "chaotic", 0.01);
@@ -131,10 +133,6 @@ fn rossler_coarse_clean() {
 }
 
 #[test]
-#[ignore = "known failure: with 1% noise (0.93% estimated, two passes of noise reduction) \
-            Rosenstein's curve has no straight stretch and Kantz gives 0.0559 (-19%) on Rössler \
-            at dt 0.2; bound: the reduction leaves the series 1.52% from the clean one, and more \
-            passes break the maps (docs/chaos.md, example noise_passes)"]
 fn rossler_coarse_noisy() {
     let (x, ex) = sample_flow(&rossler(), 0, 10_000, 0.2, 0.01, 200.0, 2000.0);
     run_at("Rössler dt 0.2", &x, 0.2, &ex, "chaotic", 0.01);
@@ -193,9 +191,6 @@ fn logistic_long_noisy() {
 }
 
 #[test]
-#[ignore = "known failure: 20000 samples of the Ikeda map with 1% noise give 0.450 against 0.505 \
-            (-10.9%); the other three variants pass (clean: Kantz 0.462 and Rosenstein 0.473, \
-            the spectrum's largest 0.67; 5000 with 1% noise 0.527)"]
 fn ikeda() {
     let (x, ex) = sample_map(&Ikeda, 5000, 100_000);
     run("Ikeda", &x, 1.0, &ex, "chaotic");
@@ -273,10 +268,11 @@ fn noise_is_noise() {
 }
 
 #[test]
-#[ignore = "known failure: with 5% noise Lorenz dt 0.05 (0.839, -7%) and Hénon (0.383, -9%) \
-            pass; Lorenz dt 0.01 gives 0.788 (-13%), Rössler dt 0.1 0.048 (-30%), and the \
-            logistic map is called noise (noise level estimated 3.6-4.3%, two passes of noise \
-            reduction)"]
+#[ignore = "known failure: with 5% noise Lorenz dt 0.01 (0.852, -6%) and dt 0.05 (0.875, \
+            -3%) and Hénon (0.413, -2%) pass; the logistic map gives 0.616 (-11%), and Rössler \
+            dt 0.1 is called periodic (its separation grows by 2.1 e-foldings along no straight \
+            stretch; Kantz 0.057); noise level estimated 3.6-4.3%, two passes of local \
+            projection and as many of the simple reduction as the level asks"]
 fn five_percent_noise() {
     let mut bad = Vec::new();
     let mut check = |name: &str, x: &[f64], dt: f64, ex: &[f64]| {
