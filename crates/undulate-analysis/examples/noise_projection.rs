@@ -5,8 +5,8 @@
 //! docs/chaos.md.
 //!
 //! `cargo run --release -p undulate-analysis --example noise_projection [-- EMB_EXTRA RADIUS]`;
-//! with `analyze` after them, `chaos::analyze` on each panel series with observation noise
-//! after two passes of the projection (the level re-estimated), against the exact exponent.
+//! with `analyze` after them, `chaos::analyze` (whose noise reduction projects first) on each
+//! panel series with observation noise, against the exact exponent.
 
 #[path = "../tests/it/chaos_panel/systems.rs"]
 mod systems;
@@ -46,17 +46,9 @@ fn passes(name: &str, x: &[f64], level: f64, extra: usize, radius: f64) {
     );
 }
 
-/// Two passes of the projection on `x` with `level` noise, then `chaos::analyze`.
-#[allow(clippy::too_many_arguments, reason = "a table row")]
-fn analysed(name: &str, x: &[f64], dt: f64, truth: f64, level: f64, extra: usize, radius: f64) {
+/// `chaos::analyze` (its noise reductions included) on `x` with `level` noise.
+fn analysed(name: &str, x: &[f64], dt: f64, truth: f64, level: f64) {
     let y = noisy(x, level, 100 + (level * 1000.0) as u64);
-    let s = sd(&y);
-    let tsep = choose_min_tsep(&y).0;
-    let lag = choose_lag(&y).0;
-    let emb = choose_emb_dim(&y, lag, tsep).0;
-    let q = emb.saturating_sub(1).max(1);
-    let e = (emb + extra).max(q + 1).max(3);
-    let _ = (s, q, e, extra, radius);
     let r = analyze(&y, dt, &ChaosOptions::default()).unwrap();
     let off = if truth > 0.0 {
         format!("{:+.1}%", 100.0 * (r.lyapunov_max / truth - 1.0))
@@ -77,7 +69,7 @@ fn analysed(name: &str, x: &[f64], dt: f64, truth: f64, level: f64, extra: usize
     );
 }
 
-fn analyse_panel(extra: usize, radius: f64) {
+fn analyse_panel() {
     let rossler = Rossler {
         a: 0.2,
         b: 0.2,
@@ -87,37 +79,29 @@ fn analyse_panel(extra: usize, radius: f64) {
         "| system | noise | verdict | exact | lyapunov_max (from) | off | level (projection + simple passes) left |"
     );
     let (x, ex) = sample_flow(&rossler, 0, 20_000, 0.1, 0.01, 200.0, 2000.0);
-    analysed("Rössler dt 0.1", &x, 0.1, ex[0], 0.01, extra, radius);
-    analysed("Rössler dt 0.1", &x, 0.1, ex[0], 0.05, extra, radius);
+    analysed("Rössler dt 0.1", &x, 0.1, ex[0], 0.01);
+    analysed("Rössler dt 0.1", &x, 0.1, ex[0], 0.05);
     let (x, ex) = sample_flow(&rossler, 0, 10_000, 0.2, 0.01, 200.0, 2000.0);
-    analysed("Rössler dt 0.2", &x, 0.2, ex[0], 0.01, extra, radius);
+    analysed("Rössler dt 0.2", &x, 0.2, ex[0], 0.01);
     let (x, ex) = sample_map(&Ikeda, 20_000, 100_000);
-    analysed("Ikeda, 20000", &x, 1.0, ex[0], 0.01, extra, radius);
+    analysed("Ikeda, 20000", &x, 1.0, ex[0], 0.01);
     let (x, ex) = sample_flow(&Lorenz, 0, 10_000, 0.01, 0.0025, 50.0, 2000.0);
-    analysed("Lorenz dt 0.01", &x, 0.01, ex[0], 0.01, extra, radius);
-    analysed("Lorenz dt 0.01", &x, 0.01, ex[0], 0.05, extra, radius);
+    analysed("Lorenz dt 0.01", &x, 0.01, ex[0], 0.01);
+    analysed("Lorenz dt 0.01", &x, 0.01, ex[0], 0.05);
     let (x, ex) = sample_flow(&Lorenz, 0, 10_000, 0.05, 0.0025, 50.0, 2000.0);
-    analysed("Lorenz dt 0.05", &x, 0.05, ex[0], 0.01, extra, radius);
-    analysed("Lorenz dt 0.05", &x, 0.05, ex[0], 0.05, extra, radius);
+    analysed("Lorenz dt 0.05", &x, 0.05, ex[0], 0.01);
+    analysed("Lorenz dt 0.05", &x, 0.05, ex[0], 0.05);
     let (x, ex) = sample_map(&Henon, 5000, 100_000);
-    analysed("Hénon", &x, 1.0, ex[0], 0.01, extra, radius);
-    analysed("Hénon", &x, 1.0, ex[0], 0.05, extra, radius);
+    analysed("Hénon", &x, 1.0, ex[0], 0.01);
+    analysed("Hénon", &x, 1.0, ex[0], 0.05);
     let (x, ex) = sample_map(&Logistic(4.0), 5000, 100_000);
-    analysed("logistic", &x, 1.0, ex[0], 0.01, extra, radius);
-    analysed("logistic", &x, 1.0, ex[0], 0.05, extra, radius);
+    analysed("logistic", &x, 1.0, ex[0], 0.01);
+    analysed("logistic", &x, 1.0, ex[0], 0.05);
     let (x, ex) = sample_map(&Ikeda, 5000, 100_000);
-    analysed("Ikeda", &x, 1.0, ex[0], 0.01, extra, radius);
+    analysed("Ikeda", &x, 1.0, ex[0], 0.01);
     let (x, ex) = sample_map(&GeneralisedHenon, 10_000, 100_000);
-    analysed("generalised Hénon", &x, 1.0, ex[0], 0.01, extra, radius);
-    analysed(
-        "2-torus dt 0.1",
-        &torus(10_000, 0.1),
-        0.1,
-        0.0,
-        0.01,
-        extra,
-        radius,
-    );
+    analysed("generalised Hénon", &x, 1.0, ex[0], 0.01);
+    analysed("2-torus dt 0.1", &torus(10_000, 0.1), 0.1, 0.0, 0.01);
 }
 
 fn main() {
@@ -125,7 +109,7 @@ fn main() {
     let extra: usize = a.get(1).and_then(|v| v.parse().ok()).unwrap_or(2);
     let radius: f64 = a.get(2).and_then(|v| v.parse().ok()).unwrap_or(2.0);
     if a.get(3).is_some_and(|v| v == "analyze") {
-        analyse_panel(extra, radius);
+        analyse_panel();
         return;
     }
     let rossler = Rossler {

@@ -289,7 +289,7 @@ pub fn project_pass(
     let Some(m) = embed_len(x.len(), emb, lag) else {
         return out;
     };
-    if emb > TREE_MAX_DIM || emb < 3 || q == 0 || q >= emb {
+    if !(3..=TREE_MAX_DIM).contains(&emb) || q == 0 || q >= emb {
         return out;
     }
     let small = 1e-4;
@@ -379,8 +379,7 @@ pub fn reduce(x: &[f64], emb: usize, lag: usize, theiler: usize) -> (Vec<f64>, N
     let manifold = emb.saturating_sub(1).max(1);
     let projection_emb = (emb + PROJECTION_EXTRA_DIM)
         .max(manifold + 1)
-        .max(3)
-        .min(TREE_MAX_DIM);
+        .clamp(3, TREE_MAX_DIM);
     let emb = (emb.max(2) | 1).min(TREE_MAX_DIM - 1);
     let sd = std_dev(x);
     let level = noise_level(x, emb, lag, theiler).map(|s| s / sd);
