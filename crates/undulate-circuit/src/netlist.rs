@@ -204,7 +204,7 @@ pub enum SpiceError {
         /// The string.
         value: String,
         /// Why.
-        reason: String,
+        reason: undulate_core::foreign::WordError,
     },
     /// The data file has an unexpected shape.
     #[error("{file}:{line}: {reason}")]

@@ -53,32 +53,53 @@ pub fn xml_comment(s: &str) -> String {
 /// Characters a [`check_word`] word may hold besides letters and digits.
 pub const WORD_PUNCTUATION: &str = "._/+-:~,@%=";
 
+/// Why [`check_word`] refused a word; `Display` says why in one line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum WordError {
+    /// The word is empty.
+    #[error("it is empty")]
+    Empty,
+    /// The word is longer than 4096 bytes.
+    #[error("it is {bytes} bytes long, more than 4096")]
+    TooLong {
+        /// Its length in bytes.
+        bytes: usize,
+    },
+    /// The word holds a character outside letters, digits and [`WORD_PUNCTUATION`].
+    #[error(
+        "it holds {found:?}, and another program would read it as something other than one word \
+         (letters, digits and {} only)",
+        WORD_PUNCTUATION
+    )]
+    Character {
+        /// The first such character.
+        found: char,
+    },
+}
+
 /// Checks that `s` can stand unquoted as one word in another program's command language (a file
 /// name after ngspice's `wrdata`, ...): not empty, at most 4096 bytes, only letters, digits
 /// (any script) and `._/+-:~,@%=`. So no space, quote, `;`, `$`, `\`, backquote, bracket or
 /// control character, none of which every such language reads alike. The error says why.
 ///
 /// ```
-/// use undulate_core::foreign::check_word;
+/// use undulate_core::foreign::{check_word, WordError};
 /// assert!(check_word("out/run_1.data").is_ok());
+/// assert_eq!(check_word("a b"), Err(WordError::Character { found: ' ' }));
 /// assert!(check_word("x.data\nshell touch pwned").is_err());
-/// assert!(check_word("a b").is_err());
 /// ```
-pub fn check_word(s: &str) -> Result<(), String> {
+pub fn check_word(s: &str) -> Result<(), WordError> {
     if s.is_empty() {
-        return Err("it is empty".into());
+        return Err(WordError::Empty);
     }
     if s.len() > 4096 {
-        return Err(format!("it is {} bytes long, more than 4096", s.len()));
+        return Err(WordError::TooLong { bytes: s.len() });
     }
     match s
         .chars()
         .find(|&c| !(c.is_alphanumeric() || WORD_PUNCTUATION.contains(c)))
     {
-        Some(c) => Err(format!(
-            "it holds {c:?}, and another program would read it as something other than one word \
-             (letters, digits and {WORD_PUNCTUATION} only)"
-        )),
+        Some(found) => Err(WordError::Character { found }),
         None => Ok(()),
     }
 }
@@ -119,9 +140,24 @@ mod tests {
             "", "a b", "a\tb", "a\nb", "a\rb", "a;b", "$HOME", "`x`", "a\"b", "a'b", "a\\b", "(x)",
             "a\0b", "a{b}",
         ] {
-            let e = check_word(bad).unwrap_err();
+            let e = check_word(bad).unwrap_err().to_string();
             assert!(!e.contains('\n'), "{e}");
         }
-        assert!(check_word(&"a".repeat(4097)).is_err());
+        assert_eq!(check_word(""), Err(WordError::Empty));
+        assert_eq!(
+            check_word(&"a".repeat(4097)),
+            Err(WordError::TooLong { bytes: 4097 })
+        );
+        assert_eq!(check_word("a;b"), Err(WordError::Character { found: ';' }));
+        assert_eq!(check_word("").unwrap_err().to_string(), "it is empty");
+        assert_eq!(
+            check_word(&"a".repeat(4097)).unwrap_err().to_string(),
+            "it is 4097 bytes long, more than 4096"
+        );
+        assert_eq!(
+            check_word("a;b").unwrap_err().to_string(),
+            "it holds ';', and another program would read it as something other than one word \
+             (letters, digits and ._/+-:~,@%= only)"
+        );
     }
 }

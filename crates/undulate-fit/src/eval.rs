@@ -23,17 +23,87 @@ use crate::spec::{
     CIRCUIT_METRICS, FitSpec, TIME_SCALE_KEY, TargetKind, toml_float, unit_component,
 };
 use rayon::prelude::*;
-use undulate_analysis::report::{ReportOptions, analyze};
-use undulate_body::Simulated;
+use undulate_analysis::report::{ReportError, ReportOptions, analyze};
+use undulate_body::{BodyError, Simulated};
 use undulate_circuit::components::Components;
-use undulate_circuit::experiments::{self, ScopeSimulation, scope_setup, simulate_scope};
+use undulate_circuit::experiments::{
+    self, ExperimentError, ScopeSimulation, scope_setup, simulate_scope,
+};
 use undulate_circuit::signal::interpolate;
-use undulate_core::model::{Backend, CircuitScale};
+use undulate_core::model::{Backend, CircuitScale, SpecModelError, Violation};
 use undulate_core::network::Network;
+use undulate_core::ode::SolveError;
 use undulate_core::output::Provenance;
 use undulate_core::solver::ensemble::{EnsembleSolver, LANES, Member};
 use undulate_core::{Model, Run};
 use undulate_sweep::table::Cell;
+
+/// Why a candidate could not be evaluated. `Display` is one line.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The model refused the candidate's overrides.
+    #[error(transparent)]
+    Model(#[from] SpecModelError),
+    /// The candidate's network could not be built.
+    #[error(transparent)]
+    Network(#[from] Violation),
+    /// The ensemble's solve of the candidate failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    /// The run of a model the ensemble does not take failed.
+    #[error(transparent)]
+    Simulate(#[from] BodyError),
+    /// The scope setup's simulation (a circuit fit) failed.
+    #[error(transparent)]
+    Scope(ExperimentError),
+    /// An experiment of `circuit experiment` that a target names failed.
+    #[error("circuit experiment {which}: {source}")]
+    Experiment {
+        /// The experiment (`single`, `pair`, `head`).
+        which: String,
+        /// Why.
+        source: ExperimentError,
+    },
+    /// analyze's report of the candidate's run failed.
+    #[error(transparent)]
+    Analyze(#[from] ReportError),
+    /// A report could not be turned into JSON to read its keys.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// A metric target names no key of the report it is read from.
+    #[error(
+        "metric {name:?}: not a key of {what}{}",
+        nearest.as_ref().map(|k| format!(" (did you mean `{k}`?)")).unwrap_or_default()
+    )]
+    UnknownMetric {
+        /// The metric.
+        name: String,
+        /// The report (`analyze's report`).
+        what: String,
+        /// The report's key closest to it ([`undulate_core::suggest::closest`]), if one is close.
+        nearest: Option<String>,
+    },
+    /// A metric that is no finite number for this candidate (not measured, or not a number).
+    #[error("metric {name:?} is undefined here")]
+    UndefinedMetric {
+        /// The metric.
+        name: String,
+    },
+    /// A trace target's channel is not a column of the run's trajectory.
+    #[error("channel {channel:?}: no such column")]
+    NoColumn {
+        /// The channel.
+        channel: String,
+    },
+    /// The evaluation under one of the spec's conditions failed.
+    #[error("condition {name:?}: {source}")]
+    Condition {
+        /// The condition's name.
+        name: String,
+        /// Why.
+        source: Box<EvalError>,
+    },
+}
 
 /// What the model predicts for one target.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,12 +136,12 @@ pub fn sets_of(spec: &FitSpec, x: &[f64]) -> Vec<String> {
 }
 
 /// The resolved model at `x` (the unit components of a circuit fit are not model keys).
-pub fn model_at(spec: &FitSpec, x: &[f64]) -> Result<Model, String> {
+pub fn model_at(spec: &FitSpec, x: &[f64]) -> Result<Model, SpecModelError> {
     spec.model_with(&sets_of(spec, x))
 }
 
 /// The resolved model at `x` under condition `c` (`None`: the spec's model alone).
-pub fn model_under(spec: &FitSpec, c: Option<usize>, x: &[f64]) -> Result<Model, String> {
+pub fn model_under(spec: &FitSpec, c: Option<usize>, x: &[f64]) -> Result<Model, SpecModelError> {
     spec.model_under(c, &sets_of(spec, x))
 }
 
@@ -104,7 +174,7 @@ pub fn integrator_of(spec: &FitSpec, model: &Model) -> String {
 
 /// Runs and measures the model at parameter values `x` (in the spec's order of `free`): a
 /// batch of one of [`evaluate_many`], the same bits.
-pub fn evaluate(spec: &FitSpec, x: &[f64]) -> Result<Outcome, String> {
+pub fn evaluate(spec: &FitSpec, x: &[f64]) -> Result<Outcome, EvalError> {
     evaluate_many(spec, &[x.to_vec()])
         .pop()
         .expect("one outcome per candidate")
@@ -112,7 +182,7 @@ pub fn evaluate(spec: &FitSpec, x: &[f64]) -> Result<Outcome, String> {
 
 /// Runs and measures the model at every candidate of `xs`, in parallel (module docs): one
 /// outcome per candidate, in order.
-pub fn evaluate_many(spec: &FitSpec, xs: &[Vec<f64>]) -> Vec<Result<Outcome, String>> {
+pub fn evaluate_many(spec: &FitSpec, xs: &[Vec<f64>]) -> Vec<Result<Outcome, EvalError>> {
     if spec.circuit.is_some() {
         return xs.par_iter().map(|x| evaluate_circuit(spec, x)).collect();
     }
@@ -121,18 +191,19 @@ pub fn evaluate_many(spec: &FitSpec, xs: &[Vec<f64>]) -> Vec<Result<Outcome, Str
     let jobs: Vec<(usize, Option<usize>)> = (0..xs.len())
         .flat_map(|i| used.iter().map(move |&c| (i, c)))
         .collect();
-    let models: Vec<Result<Model, String>> = jobs
+    let models: Vec<Result<Model, SpecModelError>> = jobs
         .iter()
         .map(|&(i, c)| model_under(spec, c, &xs[i]))
         .collect();
     let runs = simulate_many(&models);
-    let measured: Vec<Result<Vec<(usize, Prediction)>, String>> = models
-        .par_iter()
+    let measured: Vec<Result<Vec<(usize, Prediction)>, EvalError>> = models
+        .into_par_iter()
         .zip(runs.into_par_iter())
         .zip(jobs.par_iter())
         .map(|((m, run), &(i, c))| {
-            let model = m.as_ref().map_err(|e| e.clone())?;
-            measure(spec, c, &xs[i], model, &run?)
+            let model = m?;
+            let sim = run.expect("a run of every model")?;
+            measure(spec, c, &xs[i], &model, &sim)
         })
         .collect();
     let mut measured = measured.into_iter();
@@ -146,7 +217,10 @@ pub fn evaluate_many(spec: &FitSpec, xs: &[Vec<f64>]) -> Vec<Result<Outcome, Str
                     Err(e) if first_err.is_none() => {
                         first_err = Some(match c {
                             None => e,
-                            Some(_) => format!("condition {:?}: {e}", spec.condition_name(c)),
+                            Some(_) => EvalError::Condition {
+                                name: spec.condition_name(c).to_string(),
+                                source: Box::new(e),
+                            },
                         })
                     }
                     Err(_) => {}
@@ -174,20 +248,20 @@ struct Lane {
     member: Member,
 }
 
-/// Simulates every model (`Err` ones stay errors): the ensemble's models eight to an ensemble,
-/// grouped by structure and solver settings, the ensembles and the single runs in parallel.
-fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Simulated, String>> {
-    let mut out: Vec<Option<Result<Simulated, String>>> = (0..models.len()).map(|_| None).collect();
+/// Simulates every model (`None` for the `Err` ones): the ensemble's models eight to an
+/// ensemble, grouped by structure and solver settings, the ensembles and the single runs in
+/// parallel.
+fn simulate_many(
+    models: &[Result<Model, SpecModelError>],
+) -> Vec<Option<Result<Simulated, EvalError>>> {
+    let mut out: Vec<Option<Result<Simulated, EvalError>>> =
+        (0..models.len()).map(|_| None).collect();
     let mut singles = Vec::new();
     // Groups of one structure and solver key, in the order their first member appears.
     let mut groups: Vec<(usize, Vec<Lane>)> = Vec::new();
     for (i, m) in models.iter().enumerate() {
-        let model = match m {
-            Ok(model) => model,
-            Err(e) => {
-                out[i] = Some(Err(e.clone()));
-                continue;
-            }
+        let Ok(model) = m else {
+            continue;
         };
         if !ensemble_takes(model) {
             singles.push(i);
@@ -196,7 +270,7 @@ fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Simulated, Stri
         let network = match Network::from_model(model) {
             Ok(n) => n,
             Err(v) => {
-                out[i] = Some(Err(v.to_string()));
+                out[i] = Some(Err(v.into()));
                 continue;
             }
         };
@@ -222,7 +296,7 @@ fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Simulated, Stri
             chunks.push((g, std::mem::replace(&mut lanes, rest)));
         }
     }
-    let ensemble_runs: Vec<Vec<(usize, Result<Simulated, String>)>> = chunks
+    let ensemble_runs: Vec<Vec<(usize, Result<Simulated, EvalError>)>> = chunks
         .into_par_iter()
         .map(|(g, lanes)| {
             let model = models[g].as_ref().expect("a model");
@@ -241,7 +315,7 @@ fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Simulated, Stri
                 .into_iter()
                 .zip(lanes)
                 .map(|(res, lane)| {
-                    let run = res.map_err(|e| e.to_string()).map(|s| Simulated {
+                    let run = res.map_err(EvalError::from).map(|s| Simulated {
                         run: Run {
                             trajectory: undulate_core::trajectory::Trajectory::from_samples(
                                 &lane.network,
@@ -257,23 +331,21 @@ fn simulate_many(models: &[Result<Model, String>]) -> Vec<Result<Simulated, Stri
                 .collect()
         })
         .collect();
-    let single_runs: Vec<(usize, Result<Simulated, String>)> = singles
+    let single_runs: Vec<(usize, Result<Simulated, EvalError>)> = singles
         .into_par_iter()
         .map(|i| {
             let model = models[i].as_ref().expect("a model");
-            (i, undulate_body::simulate(model).map_err(|e| e.to_string()))
+            (i, undulate_body::simulate(model).map_err(EvalError::from))
         })
         .collect();
     for (i, r) in ensemble_runs.into_iter().flatten().chain(single_runs) {
         out[i] = Some(r);
     }
-    out.into_iter()
-        .map(|r| r.expect("every candidate simulated"))
-        .collect()
+    out
 }
 
 /// The circuit fit's evaluation: the scope setup with the free components at `x`.
-fn evaluate_circuit(spec: &FitSpec, x: &[f64]) -> Result<Outcome, String> {
+fn evaluate_circuit(spec: &FitSpec, x: &[f64]) -> Result<Outcome, EvalError> {
     let model = model_at(spec, x)?;
     let setup = spec.circuit.as_ref().expect("a circuit fit");
     let mut net = scope_setup(&model.circuit, setup.r_c);
@@ -302,7 +374,7 @@ fn evaluate_circuit(spec: &FitSpec, x: &[f64]) -> Result<Outcome, String> {
     let sim = (names.iter().any(|n| CIRCUIT_METRICS.contains(n)) || !setup.recordings.is_empty())
         .then(|| simulate_scope(&net, setup.window))
         .transpose()
-        .map_err(|e| e.to_string())?;
+        .map_err(EvalError::Scope)?;
     // Each experiment a target names, run once on the candidate's (shared) components.
     let mut runs: Vec<(&str, Vec<(String, Cell)>)> = Vec::new();
     let mut predictions = Vec::with_capacity(names.len());
@@ -337,35 +409,42 @@ fn evaluate_circuit(spec: &FitSpec, x: &[f64]) -> Result<Outcome, String> {
 /// The result of `circuit experiment which` (single, pair or head) on `model`'s circuit,
 /// flattened as sweep columns are, each key prefixed with the experiment's name
 /// (`head.lag_s`, `single.breadboard.period_s`).
-fn experiment_cells(model: &Model, which: &str) -> Result<Vec<(String, Cell)>, String> {
+fn experiment_cells(model: &Model, which: &str) -> Result<Vec<(String, Cell)>, EvalError> {
     let cfg = &model.circuit;
-    let context = |e: experiments::ExperimentError| format!("circuit experiment {which}: {e}");
+    let context = |source| EvalError::Experiment {
+        which: which.to_string(),
+        source,
+    };
     let json = match which {
         "single" => serde_json::to_value(experiments::single(cfg, None).map_err(context)?),
         "pair" => serde_json::to_value(experiments::pair(cfg, None).map_err(context)?),
         _ => serde_json::to_value(
             experiments::head(cfg, model.coupling.head_inhibition, None).map_err(context)?,
         ),
-    }
-    .map_err(|e| e.to_string())?;
+    }?;
     let mut cells = Vec::new();
     undulate_sweep::metrics::flatten(which, &json, &mut cells);
     Ok(cells)
 }
 
-/// The finite number `name` among flattened `cells` of `what` (a report), or a one-line error
-/// with the nearest key.
-fn cell_value(cells: &[(String, Cell)], name: &str, what: &str) -> Result<f64, String> {
-    let cell = cells.iter().find(|(k, _)| k == name).ok_or_else(|| {
-        format!(
-            "metric {name:?}: not a key of {what}{}",
-            undulate_core::suggest::did_you_mean(name, cells.iter().map(|(k, _)| k.as_str()))
-        )
-    })?;
+/// The finite number `name` among flattened `cells` of `what` (a report), or the error with
+/// the nearest key.
+fn cell_value(cells: &[(String, Cell)], name: &str, what: &str) -> Result<f64, EvalError> {
+    let cell = cells
+        .iter()
+        .find(|(k, _)| k == name)
+        .ok_or_else(|| EvalError::UnknownMetric {
+            name: name.to_string(),
+            what: what.to_string(),
+            nearest: undulate_core::suggest::closest(name, cells.iter().map(|(k, _)| k.as_str()))
+                .map(str::to_string),
+        })?;
     cell.1
         .as_f64()
         .filter(|v| v.is_finite())
-        .ok_or_else(|| format!("metric {name:?} is undefined here"))
+        .ok_or_else(|| EvalError::UndefinedMetric {
+            name: name.to_string(),
+        })
 }
 
 /// Measures a model fit's run at `x` under condition `c` against the targets of that
@@ -376,7 +455,7 @@ fn measure(
     x: &[f64],
     model: &Model,
     sim: &Simulated,
-) -> Result<Vec<(usize, Prediction)>, String> {
+) -> Result<Vec<(usize, Prediction)>, EvalError> {
     let run = &sim.run;
     let targets = || {
         spec.targets
@@ -398,8 +477,8 @@ fn measure(
             ..Default::default()
         };
         let prov = Provenance::new(model, &spec.model.origin(), &[]);
-        let report = analyze(model, prov, sim, &opts).map_err(|e| e.to_string())?;
-        let json = serde_json::to_value(&report).map_err(|e| e.to_string())?;
+        let report = analyze(model, prov, sim, &opts)?;
+        let json = serde_json::to_value(&report)?;
         let mut cells = Vec::new();
         undulate_sweep::metrics::flatten("", &json, &mut cells);
         cells
@@ -416,9 +495,9 @@ fn measure(
                 }
                 TargetKind::Trace { channel, t: ts, .. } => {
                     let traj = &run.trajectory;
-                    let col = traj
-                        .column(channel)
-                        .ok_or_else(|| format!("channel {channel:?}: no such column"))?;
+                    let col = traj.column(channel).ok_or_else(|| EvalError::NoColumn {
+                        channel: channel.clone(),
+                    })?;
                     Prediction::Trace(ts.iter().map(|&s| interpolate(&traj.t, col, s)).collect())
                 }
             },

@@ -102,13 +102,25 @@ const CHECKSUM_SEP: &str = "\",\"checkpoint\":";
 /// Why a fit stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
-    /// The spec's model cannot be evaluated where the search starts.
-    #[error("{origin}: the model at the start values cannot be evaluated: {message}")]
+    /// The spec's model cannot be evaluated where the search starts (or, for a condition the
+    /// fit reports on, at the fitted values).
+    #[error("{origin}: the model at the start values cannot be evaluated: {source}")]
     Start {
         /// The spec.
         origin: String,
         /// Why.
-        message: String,
+        source: eval::EvalError,
+    },
+    /// The best candidate the search found no longer evaluates.
+    #[error(
+        "{origin}: the model at the start values cannot be evaluated: the best candidate no \
+         longer evaluates: {source}"
+    )]
+    Best {
+        /// The spec.
+        origin: String,
+        /// Why.
+        source: eval::EvalError,
     },
     /// The checkpoint is unreadable or belongs to another spec.
     #[error("{path}: {message}")]
@@ -439,27 +451,63 @@ fn read_checkpoint(path: &Path, spec: &FitSpec) -> Result<Checkpoint, FitError> 
     Ok(c)
 }
 
+/// Why the spec whose fit a folder holds cannot be told ([`folder_owner`]).
+#[derive(Debug, thiserror::Error)]
+enum OwnerError {
+    /// Its `fit.json` cannot be read.
+    #[error("{}: cannot read: {}", .path.display(), .source.reason)]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: undulate_core::input::InputError,
+    },
+    /// Its `fit.json` is not JSON.
+    #[error("{}: not a fit.json: {source}", .path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The JSON parser's error.
+        source: serde_json::Error,
+    },
+    /// Its `fit.json` has no `spec_fingerprint`.
+    #[error("{}: names no spec_fingerprint", .path.display())]
+    NoFingerprint {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Its checkpoint is unreadable.
+    #[error(transparent)]
+    Checkpoint(Box<FitError>),
+}
+
 /// Whose fit `out` holds: the spec fingerprint and file of its `fit.json`, else of its
 /// checkpoint; `None` for a folder without either. A file that cannot be read answers
 /// `Err(why)`, since the folder's owner cannot then be told.
-fn folder_owner(out: &Path) -> Result<Option<(String, String)>, String> {
+fn folder_owner(out: &Path) -> Result<Option<(String, String)>, OwnerError> {
     let json = out.join("fit.json");
     if json.exists() {
         let text =
             undulate_core::input::read_text(&json, undulate_core::input::memory_limit(1 << 30, 8))
-                .map_err(|e| format!("{}: cannot read: {}", json.display(), e.reason))?;
-        let v: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: not a fit.json: {e}", json.display()))?;
+                .map_err(|source| OwnerError::Read {
+                    path: json.clone(),
+                    source,
+                })?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|source| OwnerError::Json {
+                path: json.clone(),
+                source,
+            })?;
         let fp = v["spec_fingerprint"].as_str();
         let spec = v["spec"].as_str().unwrap_or("?");
         return match fp {
             Some(fp) => Ok(Some((fp.to_string(), spec.to_string()))),
-            None => Err(format!("{}: names no spec_fingerprint", json.display())),
+            None => Err(OwnerError::NoFingerprint { path: json }),
         };
     }
     let ck = out.join(CHECKPOINT);
     if ck.exists() {
-        let c = read_checkpoint_file(&ck).map_err(|e| e.to_string())?;
+        let c = read_checkpoint_file(&ck).map_err(|e| OwnerError::Checkpoint(Box::new(e)))?;
         let spec = if c.spec.is_empty() {
             "?".into()
         } else {
@@ -531,9 +579,9 @@ pub fn run_observed(
         .map(|f| (f.start - f.min) / (f.max - f.min))
         .collect();
     let x0 = to_x(spec, &r0);
-    let start = evaluate(spec, &x0).map_err(|message| FitError::Start {
+    let start = evaluate(spec, &x0).map_err(|source| FitError::Start {
         origin: spec.origin.clone(),
-        message,
+        source,
     })?;
     std::fs::create_dir_all(&opts.out).map_err(|source| undulate_core::output::OutputError {
         path: opts.out.clone(),
@@ -555,9 +603,9 @@ pub fn run_observed(
     let r_cma: Vec<f64> = u_best.iter().map(|&v| reflect(v)).collect();
     let (r_best, polish_iterations, polish_evaluations) = polish(spec, r_cma);
     let x_best = to_x(spec, &r_best);
-    let fitted = evaluate(spec, &x_best).map_err(|message| FitError::Start {
+    let fitted = evaluate(spec, &x_best).map_err(|source| FitError::Best {
         origin: spec.origin.clone(),
-        message: format!("the best candidate no longer evaluates: {message}"),
+        source,
     })?;
     let unc = uncertainties(spec, &r_best, fitted.chi2);
     let parameters = fitted_parameters(spec, &x_best, &r_best, unc.covariance.as_ref());
@@ -565,9 +613,9 @@ pub fn run_observed(
     let data_points = eval::data_points(spec);
     let dof = data_points as i64 - n as i64;
 
-    let fitted_model = eval::model_at(spec, &x_best).map_err(|message| FitError::Start {
+    let fitted_model = eval::model_at(spec, &x_best).map_err(|e| FitError::Start {
         origin: spec.origin.clone(),
-        message,
+        source: e.into(),
     })?;
     let overrides: Vec<String> = spec
         .fixed
@@ -1241,11 +1289,13 @@ fn condition_records(
         .iter()
         .enumerate()
         .map(|(c, cond)| {
-            let model =
-                eval::model_under(spec, Some(c), x_best).map_err(|message| FitError::Start {
-                    origin: spec.origin.clone(),
-                    message: format!("condition {:?}: {message}", cond.name),
-                })?;
+            let model = eval::model_under(spec, Some(c), x_best).map_err(|e| FitError::Start {
+                origin: spec.origin.clone(),
+                source: eval::EvalError::Condition {
+                    name: cond.name.clone(),
+                    source: Box::new(e.into()),
+                },
+            })?;
             let mut chi2 = 0.0;
             let mut predictions = serde_json::Map::new();
             let mut starts = serde_json::Map::new();
@@ -1399,4 +1449,77 @@ fn figure_panels(spec: &FitSpec, start: &Outcome, fitted: &Outcome) -> Vec<FitPa
         panels.push(FitPanel::Metrics(metrics));
     }
     panels
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_folder_whose_owner_cannot_be_told_says_why() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path();
+        assert!(matches!(folder_owner(out), Ok(None)));
+        let json = out.join("fit.json");
+
+        std::fs::create_dir(&json).unwrap();
+        let e = folder_owner(out).unwrap_err();
+        assert!(
+            matches!(&e, OwnerError::Read { path, .. } if *path == json),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}: cannot read: ", json.display())),
+            "{e}"
+        );
+        std::fs::remove_dir(&json).unwrap();
+
+        std::fs::write(&json, "{").unwrap();
+        let e = folder_owner(out).unwrap_err();
+        assert!(
+            matches!(&e, OwnerError::Json { path, .. } if *path == json),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}: not a fit.json: ", json.display())),
+            "{e}"
+        );
+
+        std::fs::write(&json, "{\"spec\": \"s.toml\"}").unwrap();
+        let e = folder_owner(out).unwrap_err();
+        assert!(
+            matches!(&e, OwnerError::NoFingerprint { path } if *path == json),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            format!("{}: names no spec_fingerprint", json.display())
+        );
+
+        std::fs::write(
+            &json,
+            "{\"spec\": \"s.toml\", \"spec_fingerprint\": \"ab\"}",
+        )
+        .unwrap();
+        assert_eq!(
+            folder_owner(out).unwrap(),
+            Some(("ab".to_string(), "s.toml".to_string()))
+        );
+        std::fs::remove_file(&json).unwrap();
+
+        let ck = out.join(CHECKPOINT);
+        std::fs::write(&ck, "").unwrap();
+        let e = folder_owner(out).unwrap_err();
+        assert!(
+            matches!(&e, OwnerError::Checkpoint(f) if matches!(**f, FitError::Checkpoint { .. })),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}: damaged (empty)", ck.display())),
+            "{e}"
+        );
+    }
 }

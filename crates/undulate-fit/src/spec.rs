@@ -10,7 +10,7 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use undulate_core::Model;
 use undulate_core::config::{self, Fault, Step};
-use undulate_core::model::SpecModel;
+use undulate_core::model::{SpecModel, SpecModelError};
 use undulate_core::suggest::did_you_mean;
 
 /// Why a spec was refused: the configuration error of every file the project reads
@@ -331,9 +331,8 @@ impl FitSpec {
         })?;
         let model = SpecModel::read(raw.model.as_deref(), dir)
             .map_err(|v| SpecError::violation(origin, v))?;
-        let model_with = |sets: &[String]| -> Result<Model, String> { model.with(&raw.set, sets) };
-        let base = model_with(&[]).map_err(err)?;
-        let conditions = check_conditions(&raw, &model, circuit_given(&raw)).map_err(err)?;
+        let base = model.with(&raw.set, &[]).map_err(|e| err(e.to_string()))?;
+        let conditions = check_conditions(origin, &raw, &model, circuit_given(&raw))?;
         // Every condition the targets are measured under (`None`: the spec's model alone).
         let mut used: Vec<Option<usize>> = Vec::new();
         for t in &raw.target {
@@ -468,7 +467,7 @@ impl FitSpec {
 
     /// The model under condition `c` (`None`: the spec's model alone) with the free keys'
     /// overrides `sets`: the fixed overrides, the condition's, then `sets`.
-    pub fn model_under(&self, c: Option<usize>, sets: &[String]) -> Result<Model, String> {
+    pub fn model_under(&self, c: Option<usize>, sets: &[String]) -> Result<Model, SpecModelError> {
         let all: Vec<String> = c
             .map_or(&[][..], |c| &self.conditions[c].set[..])
             .iter()
@@ -496,7 +495,7 @@ impl FitSpec {
     }
 
     /// The model with the fixed overrides and then `sets`; errors as one line.
-    pub fn model_with(&self, sets: &[String]) -> Result<Model, String> {
+    pub fn model_with(&self, sets: &[String]) -> Result<Model, SpecModelError> {
         self.model.with(&self.fixed, sets)
     }
 
@@ -540,7 +539,7 @@ impl Parse<'_> {
     }
 
     /// The model with the fixed overrides and `sets`.
-    fn model_with(&self, sets: &[String]) -> Result<Model, String> {
+    fn model_with(&self, sets: &[String]) -> Result<Model, SpecModelError> {
         self.model.with(self.fixed, sets)
     }
 
@@ -748,7 +747,9 @@ fn target(p: &Parse<'_>, i: usize, t: &RawTarget) -> Result<Target, SpecError> {
     // The model this target is measured on.
     let base = match condition {
         None => p.base.clone(),
-        Some(c) => p.model_with(&p.conditions[c].set).map_err(|m| p.err(m))?,
+        Some(c) => p
+            .model_with(&p.conditions[c].set)
+            .map_err(|e| p.err(e.to_string()))?,
     };
     if !(t.uncertainty.is_finite() && t.uncertainty > 0.0) {
         return Err(p.err(format!(
@@ -801,8 +802,7 @@ fn target(p: &Parse<'_>, i: usize, t: &RawTarget) -> Result<Target, SpecError> {
                     "{at} (trace = {file:?}): missing `channel` (a model column such as \"V0_v\")"
                 ))
             })?;
-            check_channel(&base, &channel)
-                .map_err(|m| p.err(format!("{at}: channel = {channel:?}: {m}")))?;
+            check_channel(p, &at, &base, &channel)?;
             let path = p.resolve(file);
             let s = undulate_analysis::series::read_series(&path, &column)
                 .map_err(|e| p.err(format!("{at}: {e}")))?;
@@ -863,32 +863,47 @@ fn set_key(set: &str) -> &str {
 /// Checks the `[[condition]]` tables: named, each name once, overrides that the model takes
 /// (model fits only).
 fn check_conditions(
+    origin: &str,
     raw: &RawSpec,
     model: &SpecModel,
     circuit: bool,
-) -> Result<Vec<Condition>, String> {
+) -> Result<Vec<Condition>, SpecError> {
     let mut out: Vec<Condition> = Vec::new();
     for (i, c) in raw.condition.iter().enumerate() {
         let at = format!("condition[{i}] (name = {:?})", c.name);
+        // The message names the condition by index and name; the key is the spec's own.
+        let refuse = |key: &str, message: String| {
+            SpecError::at_key(origin, format!("condition[{i}]{key}"), message)
+        };
         if circuit {
-            return Err(format!(
-                "{at}: conditions belong to model fits, not to a [circuit] fit"
+            return Err(refuse(
+                "",
+                format!("{at}: conditions belong to model fits, not to a [circuit] fit"),
             ));
         }
         if c.name.trim().is_empty() {
-            return Err(format!("condition[{i}]: name must not be empty"));
+            return Err(refuse(
+                ".name",
+                format!("condition[{i}]: name must not be empty"),
+            ));
         }
         if out.iter().any(|d| d.name == c.name) {
-            return Err(format!("{at}: two conditions of that name"));
+            return Err(refuse(
+                ".name",
+                format!("{at}: two conditions of that name"),
+            ));
         }
         if c.set.is_empty() {
-            return Err(format!(
-                "{at}: no `set`: a condition's overrides (set = [\"environment.medium=1\"])"
+            return Err(refuse(
+                ".set",
+                format!(
+                    "{at}: no `set`: a condition's overrides (set = [\"environment.medium=1\"])"
+                ),
             ));
         }
         model
             .with(&raw.set, &c.set)
-            .map_err(|e| format!("{at}: {e}"))?;
+            .map_err(|e| refuse(".set", format!("{at}: {e}")))?;
         out.push(Condition {
             name: c.name.clone(),
             set: c.set.clone(),
@@ -958,8 +973,17 @@ pub fn numeric_keys(model: &Model) -> Vec<String> {
         .collect()
 }
 
-fn check_channel(model: &Model, channel: &str) -> Result<(), String> {
-    let net = undulate_core::Network::from_model(model).map_err(|v| v.to_string())?;
+/// Checks that the `channel` of the trace target at `at` (`target[0]`) is a column of the
+/// trajectory of `model`, the model the target is measured on.
+fn check_channel(p: &Parse<'_>, at: &str, model: &Model, channel: &str) -> Result<(), SpecError> {
+    let refuse = |why: &dyn std::fmt::Display| {
+        SpecError::at_key(
+            p.origin,
+            format!("{at}.channel"),
+            format!("{at}: channel = {channel:?}: {why}"),
+        )
+    };
+    let net = undulate_core::Network::from_model(model).map_err(|v| refuse(&v))?;
     let names: Vec<String> = net
         .neurons
         .iter()
@@ -968,9 +992,9 @@ fn check_channel(model: &Model, channel: &str) -> Result<(), String> {
     if names.iter().any(|n| n == channel) {
         Ok(())
     } else {
-        Err(format!(
+        Err(refuse(&format!(
             "not a column of the model's trajectory{}",
             did_you_mean(channel, names.iter().map(String::as_str))
-        ))
+        )))
     }
 }

@@ -438,28 +438,32 @@ impl PyModel {
         use undulate_circuit::experiments;
         let cfg = self.model.circuit.clone();
         let d_head = self.model.coupling.head_inhibition;
-        let text = py.detach(|| -> Result<String, String> {
+        let failed = |what: &str, e: &dyn std::fmt::Display| {
+            PyValueError::new_err(format!("{what} experiment: {e}"))
+        };
+        py.detach(|| -> PyResult<String> {
             let r = match which {
                 "single" => experiments::single(&cfg, None)
                     .map(serde_json::to_value)
-                    .map_err(|e| format!("single-neuron experiment: {e}"))?,
+                    .map_err(|e| failed("single-neuron", &e))?,
                 "pair" => experiments::pair(&cfg, None)
                     .map(serde_json::to_value)
-                    .map_err(|e| format!("driven-pair experiment: {e}"))?,
+                    .map_err(|e| failed("driven-pair", &e))?,
                 "head" => experiments::head(&cfg, d_head, None)
                     .map(serde_json::to_value)
-                    .map_err(|e| format!("head-oscillator experiment: {e}"))?,
+                    .map_err(|e| failed("head-oscillator", &e))?,
                 other => {
-                    return Err(format!("{other:?}: expected single, pair or head"));
+                    return Err(PyValueError::new_err(format!(
+                        "{other:?}: expected single, pair or head"
+                    )));
                 }
             };
-            let mut v = r.map_err(|e| e.to_string())?;
+            let mut v = r.map_err(|e| PyValueError::new_err(e.to_string()))?;
             if let serde_json::Value::Object(o) = &mut v {
                 o.insert("experiment".into(), which.into());
             }
             Ok(v.to_string())
-        });
-        text.map_err(PyValueError::new_err)
+        })
     }
 
     /// The circuit simulated on the model's `[circuit]` beside an oscilloscope recording (CH1,
@@ -481,13 +485,14 @@ impl PyModel {
             )));
         }
         let cfg = self.model.circuit.clone();
-        py.detach(|| -> Result<String, String> {
-            let c1 = read_tektronix(&ch1).map_err(|e| e.to_string())?;
+        let invalid = |e: &dyn std::fmt::Display| PyValueError::new_err(e.to_string());
+        py.detach(|| -> PyResult<String> {
+            let c1 = read_tektronix(&ch1).map_err(|e| invalid(&e))?;
             let c2 = ch2
                 .as_deref()
                 .map(read_tektronix)
                 .transpose()
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| invalid(&e))?;
             let r = undulate_circuit::experiments::compare(
                 &cfg,
                 &c1,
@@ -495,10 +500,9 @@ impl PyModel {
                 r_c,
                 figure.as_deref(),
             )
-            .map_err(|e| format!("comparing with the recording: {e}"))?;
-            serde_json::to_string(&r).map_err(|e| e.to_string())
+            .map_err(|e| invalid(&format_args!("comparing with the recording: {e}")))?;
+            serde_json::to_string(&r).map_err(|e| invalid(&e))
         })
-        .map_err(PyValueError::new_err)
     }
 }
 
@@ -734,22 +738,26 @@ impl PyRun {
         };
         let (model, sim) = (&self.model.model, &self.sim);
         let provenance = self.model.provenance();
-        py.detach(|| -> Result<usize, String> {
-            let doc = export_run(model, &provenance, sim, &opts).map_err(|e| e.to_string())?;
+        let invalid = |e: &dyn std::fmt::Display| PyValueError::new_err(e.to_string());
+        py.detach(|| -> PyResult<usize> {
+            let doc = export_run(model, &provenance, sim, &opts).map_err(|e| invalid(&e))?;
             let frames = doc.data.first().map_or(0, |r| r.t.len());
             let text = doc.to_json_string();
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| format!("cannot create output folder {}: {e}", dir.display()))?;
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    invalid(&format_args!(
+                        "cannot create output folder {}: {e}",
+                        dir.display()
+                    ))
+                })?;
             }
             undulate_core::output::write_atomic(&path, |w| {
                 w.write_all(text.as_bytes())?;
                 w.write_all(b"\n")
             })
-            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+            .map_err(|e| invalid(&format_args!("writing {}: {e}", path.display())))?;
             Ok(frames)
         })
-        .map_err(PyValueError::new_err)
     }
 
     /// Sample indices of the frames every `step` time units from `t_min` to `t_max`; `step`

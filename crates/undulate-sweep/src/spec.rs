@@ -574,7 +574,9 @@ impl Spec {
     /// An elastic body is run through the closed loop by the runner (never the ensemble, which
     /// integrates the network alone).
     pub fn model_with(&self, sets: &[String]) -> Result<Model, String> {
-        self.model.with(&self.fixed, sets)
+        self.model
+            .with(&self.fixed, sets)
+            .map_err(|e| e.to_string())
     }
 
     fn total_runs_checked(&self) -> Option<u64> {

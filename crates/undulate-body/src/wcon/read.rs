@@ -20,7 +20,7 @@
 //!
 //! Files the spec forbids give a [`WconError`] naming the file and the field at fault.
 
-use super::units::{Dimension, Unit};
+use super::units::{Dimension, Unit, UnitError};
 use serde_json::{Map, Value};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -1057,7 +1057,7 @@ struct UnitTable {
     /// Quantities whose unit string the reader does not know: kept as they are.
     unknown: BTreeMap<String, String>,
     /// Why each unknown one was not understood.
-    why: BTreeMap<String, String>,
+    why: BTreeMap<String, UnitError>,
 }
 
 /// Quantities the reader must interpret, and what they measure.

@@ -77,6 +77,60 @@ impl Dimension {
     }
 }
 
+/// Why [`Unit::parse`] refused a unit string. `Display` says what is wrong, without the string
+/// itself (the reader's error names the field and quotes its value before it).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum UnitError {
+    /// A character that no part of a unit string is made of.
+    #[error("unexpected character {found:?}")]
+    Character {
+        /// The character.
+        found: char,
+    },
+    /// Digits and points that do not read as a number (`1.2.3`).
+    #[error("{text:?} is not a number")]
+    Number {
+        /// The text read as a number.
+        text: String,
+    },
+    /// A part where the grammar has none (`mm)`, `*mm`).
+    #[error("unexpected {found}")]
+    Unexpected {
+        /// The part.
+        found: Token,
+    },
+    /// A power that is not a whole number from -64 to 64 (`mm^0.5`).
+    #[error("a power must be a whole number from -64 to 64, found {found}")]
+    Power {
+        /// What stands after `^`.
+        found: Token,
+    },
+    /// Nothing after `^`.
+    #[error("a power is missing after '^'")]
+    PowerMissing,
+    /// The string ends where the grammar wants a number, a word or `(` (`2*`).
+    #[error("the unit ends early")]
+    EndsEarly,
+    /// Parentheses nested deeper than the parser accepts.
+    #[error("parentheses nested more than {} deep", MAX_DEPTH)]
+    TooDeep,
+    /// A `(` without its `)`.
+    #[error("a '(' is not closed")]
+    Unclosed,
+    /// A word that is no unit of the specification's (`furlong`, `msecond`).
+    #[error("{word:?} is not a unit the WCON specification defines")]
+    UnknownWord {
+        /// The word.
+        word: String,
+    },
+    /// A unit whose size is zero, negative or not finite (`0*mm`).
+    #[error("the unit's size must be a positive finite number")]
+    Size {
+        /// The size, in standard units.
+        factor: f64,
+    },
+}
+
 /// A parsed unit: `standard = value * factor + zero`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Unit {
@@ -95,7 +149,7 @@ impl Unit {
     }
 
     /// Parses a unit string. The error says what is wrong, without the string itself.
-    pub fn parse(text: &str) -> Result<Unit, String> {
+    pub fn parse(text: &str) -> Result<Unit, UnitError> {
         let tokens = tokenize(text)?;
         if tokens.is_empty() {
             return Ok(Unit {
@@ -111,10 +165,12 @@ impl Unit {
         };
         let (factor, dimension, lone) = p.expr()?;
         if p.pos != p.tokens.len() {
-            return Err(format!("unexpected {}", p.tokens[p.pos].describe()));
+            return Err(UnitError::Unexpected {
+                found: p.tokens[p.pos].clone(),
+            });
         }
         if !(factor.is_finite() && factor > 0.0) {
-            return Err("the unit's size must be a positive finite number".into());
+            return Err(UnitError::Size { factor });
         }
         let zero = match lone {
             Some(z) if dimension == Dimension::TEMPERATURE => z,
@@ -128,24 +184,28 @@ impl Unit {
     }
 }
 
+/// A part of a unit string. `Display` names it as errors do: `number 2`, `word "mm"`, `')'`.
 #[derive(Debug, Clone, PartialEq)]
-enum Token {
+pub enum Token {
+    /// A number.
     Num(f64),
+    /// A unit word, with any prefix.
     Word(String),
+    /// One of `*`, `/`, `^`, `(`, `)`.
     Op(char),
 }
 
-impl Token {
-    fn describe(&self) -> String {
+impl std::fmt::Display for Token {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Token::Num(x) => format!("number {x}"),
-            Token::Word(w) => format!("word {w:?}"),
-            Token::Op(c) => format!("{c:?}"),
+            Token::Num(x) => write!(f, "number {x}"),
+            Token::Word(w) => write!(f, "word {w:?}"),
+            Token::Op(c) => write!(f, "{c:?}"),
         }
     }
 }
 
-fn tokenize(text: &str) -> Result<Vec<Token>, String> {
+fn tokenize(text: &str) -> Result<Vec<Token>, UnitError> {
     let chars: Vec<char> = text.chars().collect();
     let mut out = Vec::new();
     let mut i = 0;
@@ -178,7 +238,9 @@ fn tokenize(text: &str) -> Result<Vec<Token>, String> {
                 }
             }
             let s: String = chars[start..i].iter().collect();
-            let x: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+            let x: f64 = s
+                .parse()
+                .map_err(|_| UnitError::Number { text: s.clone() })?;
             out.push(Token::Num(x));
         } else if c.is_alphabetic() || c == '%' {
             let start = i;
@@ -188,7 +250,7 @@ fn tokenize(text: &str) -> Result<Vec<Token>, String> {
             }
             out.push(Token::Word(chars[start..i].iter().collect()));
         } else {
-            return Err(format!("unexpected character {c:?}"));
+            return Err(UnitError::Character { found: c });
         }
     }
     Ok(out)
@@ -207,7 +269,7 @@ const MAX_DEPTH: usize = 16;
 type Parsed = (f64, Dimension, Option<f64>);
 
 impl Parser {
-    fn expr(&mut self) -> Result<Parsed, String> {
+    fn expr(&mut self) -> Result<Parsed, UnitError> {
         let (mut f, mut d, mut lone) = self.power()?;
         while let Some(Token::Op(op @ ('*' | '/'))) = self.tokens.get(self.pos).cloned() {
             self.pos += 1;
@@ -227,7 +289,7 @@ impl Parser {
         Ok((f, d, lone))
     }
 
-    fn power(&mut self) -> Result<Parsed, String> {
+    fn power(&mut self) -> Result<Parsed, UnitError> {
         let (f, d, lone) = self.atom()?;
         if self.tokens.get(self.pos) != Some(&Token::Op('^')) {
             return Ok((f, d, lone));
@@ -243,20 +305,17 @@ impl Parser {
                 }
                 Ok((f.powi(p), dim, if p == 1 { lone } else { None }))
             }
-            Some(t) => Err(format!(
-                "a power must be a whole number from -64 to 64, found {}",
-                t.describe()
-            )),
-            None => Err("a power is missing after '^'".into()),
+            Some(t) => Err(UnitError::Power { found: t.clone() }),
+            None => Err(UnitError::PowerMissing),
         }
     }
 
-    fn atom(&mut self) -> Result<Parsed, String> {
+    fn atom(&mut self) -> Result<Parsed, UnitError> {
         let t = self
             .tokens
             .get(self.pos)
             .cloned()
-            .ok_or_else(|| "the unit ends early".to_string())?;
+            .ok_or(UnitError::EndsEarly)?;
         self.pos += 1;
         match t {
             Token::Num(x) => Ok((x, Dimension::NONE, None)),
@@ -264,17 +323,17 @@ impl Parser {
             Token::Op('(') => {
                 self.depth += 1;
                 if self.depth > MAX_DEPTH {
-                    return Err(format!("parentheses nested more than {MAX_DEPTH} deep"));
+                    return Err(UnitError::TooDeep);
                 }
                 let inner = self.expr()?;
                 self.depth -= 1;
                 if self.tokens.get(self.pos) != Some(&Token::Op(')')) {
-                    return Err("a '(' is not closed".into());
+                    return Err(UnitError::Unclosed);
                 }
                 self.pos += 1;
                 Ok(inner)
             }
-            other => Err(format!("unexpected {}", other.describe())),
+            other => Err(UnitError::Unexpected { found: other }),
         }
     }
 }
@@ -354,7 +413,7 @@ const PREFIXED_SHORT: [&str; 13] = [
 ];
 
 /// Units that take a prefix (the prefix scales the size; prefixed temperatures have no zero).
-fn word(w: &str) -> Result<Parsed, String> {
+fn word(w: &str) -> Result<Parsed, UnitError> {
     if let Some(p) = full_name(w).or_else(|| short_name(w)) {
         return Ok(p);
     }
@@ -372,9 +431,9 @@ fn word(w: &str) -> Result<Parsed, String> {
             return Ok((f * k, d, None));
         }
     }
-    Err(format!(
-        "{w:?} is not a unit the WCON specification defines"
-    ))
+    Err(UnitError::UnknownWord {
+        word: w.to_string(),
+    })
 }
 
 #[cfg(test)]
@@ -521,6 +580,85 @@ mod tests {
             "mms",
         ] {
             assert!(Unit::parse(s).is_err(), "{s} accepted");
+        }
+    }
+
+    #[test]
+    fn each_fault_is_its_own_error_with_its_message() {
+        let deep = format!(
+            "{}mm{}",
+            "(".repeat(MAX_DEPTH + 1),
+            ")".repeat(MAX_DEPTH + 1)
+        );
+        for (s, e, shown) in [
+            (
+                "mm#",
+                UnitError::Character { found: '#' },
+                "unexpected character '#'",
+            ),
+            (
+                "1.2.3*mm",
+                UnitError::Number {
+                    text: "1.2.3".into(),
+                },
+                "\"1.2.3\" is not a number",
+            ),
+            (
+                "mm)",
+                UnitError::Unexpected {
+                    found: Token::Op(')'),
+                },
+                "unexpected ')'",
+            ),
+            (
+                "mm 2",
+                UnitError::Unexpected {
+                    found: Token::Num(2.0),
+                },
+                "unexpected number 2",
+            ),
+            (
+                "mm^0.5",
+                UnitError::Power {
+                    found: Token::Num(0.5),
+                },
+                "a power must be a whole number from -64 to 64, found number 0.5",
+            ),
+            (
+                "mm^s",
+                UnitError::Power {
+                    found: Token::Word("s".into()),
+                },
+                "a power must be a whole number from -64 to 64, found word \"s\"",
+            ),
+            (
+                "mm^",
+                UnitError::PowerMissing,
+                "a power is missing after '^'",
+            ),
+            ("2*", UnitError::EndsEarly, "the unit ends early"),
+            (
+                &deep,
+                UnitError::TooDeep,
+                "parentheses nested more than 16 deep",
+            ),
+            ("(mm", UnitError::Unclosed, "a '(' is not closed"),
+            (
+                "msecond",
+                UnitError::UnknownWord {
+                    word: "msecond".into(),
+                },
+                "\"msecond\" is not a unit the WCON specification defines",
+            ),
+            (
+                "0*mm",
+                UnitError::Size { factor: 0.0 },
+                "the unit's size must be a positive finite number",
+            ),
+        ] {
+            let got = Unit::parse(s).unwrap_err();
+            assert_eq!(got, e, "{s}");
+            assert_eq!(got.to_string(), shown, "{s}");
         }
     }
 }

@@ -41,7 +41,7 @@ pub use environment::{DEFAULT_SECONDS_PER_UNIT, EnvironmentConfig};
 pub use memory::{MemoryEstimate, TooLarge, bytes};
 pub use proprioception::{Direction, ProprioceptionConfig};
 pub use sections::*;
-pub use spec_model::{DEFAULT_ORIGIN, SpecModel};
+pub use spec_model::{DEFAULT_ORIGIN, SpecModel, SpecModelError};
 
 use crate::config::{self, Fault, lookup};
 use crate::suggest::closest;

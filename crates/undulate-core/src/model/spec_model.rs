@@ -3,7 +3,7 @@
 //! fixed overrides and the run's own. Sweeps (`undulate-sweep`) and fits (`undulate-fit`) share it,
 //! so the two kinds of spec name, read and override their model the same way.
 
-use super::{Model, Violation};
+use super::{Model, ModelError, Violation};
 use std::path::{Path, PathBuf};
 
 /// How outputs and errors name the embedded default model.
@@ -17,7 +17,9 @@ pub const DEFAULT_ORIGIN: &str = "<default model>";
 /// assert_eq!(m.origin(), "<default model>");
 /// let model = m.with(&["network.pairs=6".into()], &["coupling.gap=0.05".into()]).unwrap();
 /// assert_eq!((model.network.pairs, model.coupling.gap), (6, 0.05));
-/// assert!(m.with(&[], &["coupling.gpa=1".into()]).unwrap_err().contains("did you mean"));
+/// let e = m.with(&[], &["coupling.gpa=1".into()]).unwrap_err();
+/// assert!(matches!(e.0, undulate_core::model::ModelError::UnknownKey { .. }));
+/// assert!(e.to_string().contains("did you mean"));
 /// ```
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct SpecModel {
@@ -64,11 +66,38 @@ impl SpecModel {
             .map_or_else(|| DEFAULT_ORIGIN.into(), |p| p.display().to_string())
     }
 
-    /// The model with `fixed` (the spec's own overrides) and then `sets` (a run's) applied. The
-    /// error is one line even when the model's message quotes a value with a line break in it.
-    pub fn with(&self, fixed: &[String], sets: &[String]) -> Result<Model, String> {
+    /// The model with `fixed` (the spec's own overrides) and then `sets` (a run's) applied.
+    pub fn with(&self, fixed: &[String], sets: &[String]) -> Result<Model, SpecModelError> {
         let all: Vec<&str> = fixed.iter().chain(sets).map(String::as_str).collect();
-        Model::from_toml_str(&self.text, &self.origin(), &all)
-            .map_err(|e| e.to_string().replace('\n', "\\n"))
+        Model::from_toml_str(&self.text, &self.origin(), &all).map_err(SpecModelError)
+    }
+}
+
+/// Why [`SpecModel::with`] refused a spec's model with its overrides: the model's own error.
+/// `Display` is that error's message on one line, even where it quotes a value with a line break
+/// in it (shown as `\n`), since a spec's errors name the spec's line before it.
+#[derive(Debug, thiserror::Error)]
+#[error("{}", .0.to_string().replace('\n', "\\n"))]
+pub struct SpecModelError(
+    /// The model's error.
+    pub ModelError,
+);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_refused_model_keeps_its_error_and_shows_it_on_one_line() {
+        let m = SpecModel {
+            path: None,
+            text: "[network\npairs = 6\n".into(),
+        };
+        let e = m.with(&[], &[]).unwrap_err();
+        assert!(matches!(e.0, ModelError::Syntax { .. }), "{e:?}");
+        let shown = e.to_string();
+        assert!(!shown.contains('\n'), "{shown}");
+        assert_eq!(shown, e.0.to_string().replace('\n', "\\n"));
+        assert!(shown.starts_with("<default model>"), "{shown}");
     }
 }

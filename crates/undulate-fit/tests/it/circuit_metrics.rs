@@ -3,7 +3,7 @@
 //! bad metric names are one-line errors naming the target, before or at the start evaluation.
 
 use undulate_circuit::experiments;
-use undulate_fit::eval::{Prediction, evaluate};
+use undulate_fit::eval::{EvalError, Prediction, evaluate};
 use undulate_fit::spec::FitSpec;
 
 fn spec(targets: &str) -> Result<FitSpec, String> {
@@ -61,11 +61,22 @@ fn bad_experiment_metrics_are_one_line_errors() {
     let s = spec(&target("head.lagg_s")).unwrap();
     let e = evaluate(&s, &[0.0]).unwrap_err();
     assert!(
+        matches!(&e, EvalError::UnknownMetric { name, nearest: Some(k), .. }
+            if name == "head.lagg_s" && k == "head.lag_s"),
+        "{e:?}"
+    );
+    let e = e.to_string();
+    assert!(
         e.contains("head.lagg_s") && e.contains("did you mean `head.lag_s`") && !e.contains('\n'),
         "{e}"
     );
     // A key that is not a number (the circuit's scale, a word).
     let s = spec(&target("head.scale")).unwrap();
     let e = evaluate(&s, &[0.0]).unwrap_err();
+    assert!(
+        matches!(&e, EvalError::UndefinedMetric { name } if name == "head.scale"),
+        "{e:?}"
+    );
+    let e = e.to_string();
     assert!(e.contains("head.scale") && e.contains("undefined"), "{e}");
 }

@@ -209,7 +209,7 @@ fn check(text: &str) {
             if small {
                 let start: Vec<f64> = spec.free.iter().map(|f| f.start).collect();
                 if let Err(m) = evaluate(&spec, &start) {
-                    one_line("evaluation error", text, &m);
+                    one_line("evaluation error", text, &m.to_string());
                 }
             }
         }
