@@ -539,3 +539,106 @@ pub fn data_points(spec: &FitSpec) -> usize {
         })
         .sum()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::Target;
+
+    /// A one-pair spec freeing `neurons.head.epsilon`, with `sets` and `extra` tables.
+    fn spec(sets: &[&str], extra: &str) -> FitSpec {
+        let mut all = vec![
+            "network.pairs=1",
+            "simulation.t_end=20",
+            "simulation.samples=201",
+        ];
+        all.extend(sets);
+        let text = format!(
+            "set = {all:?}\n{extra}\
+             [[free]]\nkey = \"neurons.head.epsilon\"\nmin = 0.07\nmax = 0.1\n"
+        );
+        let text = if text.contains("[[target]]") {
+            text
+        } else {
+            format!("{text}[[target]]\nmetric = \"period\"\nvalue = 1.0\nuncertainty = 0.1\n")
+        };
+        FitSpec::parse(&text, "s.toml", None).unwrap_or_else(|e| panic!("{e}\n{text}"))
+    }
+
+    #[test]
+    fn a_candidate_the_model_refuses_is_a_model_error() {
+        let e = evaluate(&spec(&[], ""), &[-1.0]).unwrap_err();
+        assert!(matches!(&e, EvalError::Model(_)), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "--set neurons.head.epsilon=-1.0: neurons.head.epsilon = -1: must be positive"
+        );
+    }
+
+    #[test]
+    fn a_failure_under_a_condition_names_the_condition() {
+        let s = spec(
+            &[],
+            "[[condition]]\nname = \"cold\"\nset = [\"neurons.head.gamma=0.75\"]\n\
+             [[target]]\nmetric = \"period\"\nvalue = 1.0\nuncertainty = 0.1\ncondition = \"cold\"\n",
+        );
+        let e = evaluate(&s, &[-1.0]).unwrap_err();
+        match &e {
+            EvalError::Condition { name, source } => {
+                assert_eq!(name, "cold");
+                assert!(matches!(**source, EvalError::Model(_)), "{source:?}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(e.to_string().starts_with("condition \"cold\": "), "{e}");
+    }
+
+    #[test]
+    fn a_solve_that_fails_is_a_solve_or_simulate_error() {
+        // The ensemble (native backend) and the model's own integrator (crate backend).
+        let e = evaluate(&spec(&["solver.max_steps=1"], ""), &[0.08]).unwrap_err();
+        assert!(matches!(&e, EvalError::Solve(_)), "{e:?}");
+        let s = spec(&["solver.max_steps=1", "solver.backend=crate"], "");
+        let e = evaluate(&s, &[0.08]).unwrap_err();
+        assert!(matches!(&e, EvalError::Simulate(_)), "{e:?}");
+    }
+
+    #[test]
+    fn a_trace_of_no_column_and_an_unknown_metric_are_their_own_errors() {
+        let mut s = spec(&[], "");
+        let metric = s.targets[0].clone();
+        s.targets[0] = Target {
+            kind: TargetKind::Trace {
+                path: "t.csv".into(),
+                column: "v".into(),
+                channel: "V9_v".into(),
+                t: vec![1.0],
+                x: vec![0.0],
+            },
+            ..metric.clone()
+        };
+        let e = evaluate(&s, &[0.08]).unwrap_err();
+        assert!(
+            matches!(&e, EvalError::NoColumn { channel } if channel == "V9_v"),
+            "{e:?}"
+        );
+        assert_eq!(e.to_string(), "channel \"V9_v\": no such column");
+        s.targets[0] = Target {
+            kind: TargetKind::Metric {
+                name: "perod".into(),
+                value: 1.0,
+            },
+            ..metric
+        };
+        let e = evaluate(&s, &[0.08]).unwrap_err();
+        assert!(
+            matches!(&e, EvalError::UnknownMetric { name, nearest: Some(k), .. }
+                if name == "perod" && k == "period"),
+            "{e:?}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "metric \"perod\": not a key of analyze's report (did you mean `period`?)"
+        );
+    }
+}
