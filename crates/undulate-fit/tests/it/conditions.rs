@@ -177,6 +177,17 @@ fn bad_conditions_are_refused_with_one_line() {
             assert!(e.contains(w), "{e:?} lacks {w:?}");
         }
     }
+    // The error names the condition's key at fault.
+    for (set, name, key) in [
+        ("\"environment.mediumm=0\"", "water", "condition[0].set"),
+        ("", "water", "condition[0].set"),
+        ("\"environment.medium=0\"", " ", "condition[0].name"),
+    ] {
+        let text = format!("{}{FREE}{}", cond(name, set), target(name));
+        let e = FitSpec::parse(&text, "spec.toml", None).unwrap_err();
+        assert_eq!(e.key, key, "{e}");
+        assert_eq!(e.origin, "spec.toml");
+    }
     // A spec without conditions is as before.
     let plain = FitSpec::parse(
         &format!("{FREE}[[target]]\nmetric = \"period\"\nvalue = 35\nuncertainty = 0.1\n"),

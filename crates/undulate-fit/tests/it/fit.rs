@@ -328,3 +328,15 @@ fn a_batch_runs_in_ensembles_with_the_bits_of_each_candidate_alone() {
         _ => panic!("trace predictions"),
     }
 }
+
+#[test]
+fn a_trace_of_no_model_column_is_refused_at_its_channel_key() {
+    let text = spec_text(&[("neurons.head.epsilon", 0.07, 0.1)], &["V0_vv"], 0.05, "");
+    let e = FitSpec::parse(&text, "spec.toml", None).unwrap_err();
+    assert_eq!(e.key, "target[0].channel", "{e}");
+    assert_eq!(
+        e.to_string(),
+        "spec.toml: target[0]: channel = \"V0_vv\": not a column of the model's trajectory \
+         (did you mean `V0_v`?)"
+    );
+}
