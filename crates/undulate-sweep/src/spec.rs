@@ -49,7 +49,7 @@ pub use undulate_core::config::ConfigError as SpecError;
 /// ([`undulate_core::model::SpecModel::with`]); `Display` is its message, on one line.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
-pub struct RunModelError(#[source] pub Box<dyn std::error::Error + Send + Sync>);
+pub struct RunModelError(#[source] pub undulate_core::model::SpecModelError);
 
 /// A swept value, as it goes into a `--set` override and into its column.
 #[derive(Debug, Clone, PartialEq)]
@@ -581,9 +581,7 @@ impl Spec {
     /// An elastic body is run through the closed loop by the runner (never the ensemble, which
     /// integrates the network alone).
     pub fn model_with(&self, sets: &[String]) -> Result<Model, RunModelError> {
-        self.model
-            .with(&self.fixed, sets)
-            .map_err(|e| RunModelError(e.into()))
+        self.model.with(&self.fixed, sets).map_err(RunModelError)
     }
 
     fn total_runs_checked(&self) -> Option<u64> {
