@@ -23,7 +23,7 @@ use crate::spec::{RunPoint, Spec, Value};
 use crate::table::{Cell, Kind, Table, column_order, union_schema};
 use undulate_analysis::gait::BodyWave;
 use undulate_analysis::wave::{WaveMetrics, WaveOptions};
-use undulate_body::Simulated;
+use undulate_body::{BodyError, Simulated};
 use undulate_core::model::Model;
 use undulate_core::network::Network;
 use undulate_core::solver::{SolveError, SolveStats};
@@ -167,13 +167,13 @@ impl RowSchema {
         point: &RunPoint,
         model: &Model,
         y0: &[f64],
-        result: Result<&Simulated, String>,
+        result: Result<&Simulated, &BodyError>,
     ) -> Row {
         let sim = match result {
             Ok(s) => s,
             Err(e) => {
                 let mut cells = self.identity(point);
-                cells.push(("error".into(), Cell::Str(e)));
+                cells.push(("error".into(), Cell::Str(e.to_string())));
                 return cells;
             }
         };

@@ -252,12 +252,7 @@ fn simulation<'a>(spec: &Spec, r: &'a Prepared) -> Simulation<'a> {
 /// The row of one prepared run that does not go into an ensemble.
 fn single_row(spec: &Spec, schema: &RowSchema, r: &Prepared) -> Row {
     let result = simulation(spec, r).run(&Silent);
-    schema.simulated(
-        &r.point,
-        &r.model,
-        &r.y0,
-        result.as_ref().map_err(|e| e.to_string()),
-    )
+    schema.simulated(&r.point, &r.model, &r.y0, result.as_ref())
 }
 
 /// The row of one integrated run.
