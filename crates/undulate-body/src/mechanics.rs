@@ -105,6 +105,8 @@ use undulate_core::solver::{OdeRhs, PiecewiseSmooth, Samples};
 use undulate_core::system::NetworkSystem;
 use undulate_core::{Run, Trajectory};
 
+mod downstream;
+
 /// The elastic rod's constants, lengths in body lengths and time in seconds (module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rod {
@@ -323,40 +325,50 @@ impl Scratch {
 /// body) and factorised at every right-hand-side evaluation, where nalgebra's dynamically sized
 /// factorisation and its per-call allocation cost more than the whole network's right-hand
 /// side (measured in docs/perf/2026-12-22-mechanics.md).
+///
+/// The inner products run over slices (rows split off the matrix), so that they carry no index
+/// checks; the operations and their order are those of the textbook loops.
 fn cholesky_solve(a: &mut [f64], m: usize, b: &mut [f64]) -> bool {
+    let a = &mut a[..m * m];
+    let b = &mut b[..m];
     for j in 0..m {
-        let mut d = a[j * m + j];
-        for k in 0..j {
-            d -= a[j * m + k] * a[j * m + k];
+        let (above, rest) = a.split_at_mut((j + 1) * m);
+        let row_j = &mut above[j * m..];
+        let (lj, diag) = row_j.split_at_mut(j);
+        let mut d = diag[0];
+        for &l in lj.iter() {
+            d -= l * l;
         }
         if !(d > 0.0) {
             return false;
         }
         let ljj = d.sqrt();
-        a[j * m + j] = ljj;
-        for i in j + 1..m {
-            let mut x = a[i * m + j];
-            for k in 0..j {
-                x -= a[i * m + k] * a[j * m + k];
+        diag[0] = ljj;
+        for row_i in rest.chunks_exact_mut(m) {
+            let (li, x) = row_i.split_at_mut(j);
+            let mut v = x[0];
+            for (&p, &q) in li.iter().zip(lj.iter()) {
+                v -= p * q;
             }
-            a[i * m + j] = x / ljj;
+            x[0] = v / ljj;
         }
     }
     // L y = b, then L^T x = y.
-    for i in 0..m {
-        let row = &a[i * m..i * m + i];
-        let mut x = b[i];
-        for (k, l) in row.iter().enumerate() {
-            x -= l * b[k];
+    for (i, row) in a.chunks_exact(m).enumerate() {
+        let (done, todo) = b.split_at_mut(i);
+        let mut x = todo[0];
+        for (l, y) in row[..i].iter().zip(done.iter()) {
+            x -= l * y;
         }
-        b[i] = x / a[i * m + i];
+        todo[0] = x / row[i];
     }
     for i in (0..m).rev() {
-        let mut x = b[i];
-        for k in i + 1..m {
-            x -= a[k * m + i] * b[k];
+        let (head, tail) = b.split_at_mut(i + 1);
+        let mut x = head[i];
+        for (row, y) in a[(i + 1) * m..].chunks_exact(m).zip(tail.iter()) {
+            x -= row[i] * y;
         }
-        b[i] = x / a[i * m + i];
+        head[i] = x / a[i * m + i];
     }
     true
 }
@@ -577,25 +589,42 @@ impl ClosedLoop {
         let o = self.body_offset();
         let p = self.pairs;
         let theta = &y[o + p + 2..];
-        if let Some(fb) = &self.feedback {
-            let mut stack = [0.0; STACK];
-            let mut heap = Vec::new();
-            let kappa = buffer(&mut stack, &mut heap, p);
-            self.curvatures(theta, kappa);
-            for (k, region) in fb.regions.iter().enumerate() {
-                if region.is_empty() {
-                    continue;
-                }
-                let mean = region.iter().map(|&m| kappa[m]).sum::<f64>() / region.len() as f64;
-                let i = fb.gain * mean;
-                if let Some(v) = self.ventral[k] {
-                    dy[v] += i;
-                }
-                if let Some(d) = self.dorsal[k] {
-                    dy[d] -= i;
-                }
+        self.feedback_currents(theta, dy);
+        self.activation_rates(y, gates, dy);
+        self.rod_rates(&y[o..o + p], theta, &mut dy[o + p..]);
+    }
+
+    /// Adds the proprioceptive currents at the angles `theta` to the network's rates in `dy`
+    /// (none without feedback).
+    fn feedback_currents(&self, theta: &[f64], dy: &mut [f64]) {
+        let Some(fb) = &self.feedback else {
+            return;
+        };
+        let mut stack = [0.0; STACK];
+        let mut heap = Vec::new();
+        let kappa = buffer(&mut stack, &mut heap, self.pairs);
+        self.curvatures(theta, kappa);
+        for (k, region) in fb.regions.iter().enumerate() {
+            if region.is_empty() {
+                continue;
+            }
+            let mean = region.iter().map(|&m| kappa[m]).sum::<f64>() / region.len() as f64;
+            let i = fb.gain * mean;
+            if let Some(v) = self.ventral[k] {
+                dy[v] += i;
+            }
+            if let Some(d) = self.dorsal[k] {
+                dy[d] -= i;
             }
         }
+    }
+
+    /// Writes the muscle activations' rates (`dy[o..o + P]`, `o` = [`ClosedLoop::body_offset`])
+    /// from the network's potentials and the activations in `y` (the closed loop's state, or its
+    /// first `o + P` components); with `gates` as in [`ClosedLoop::body_rhs`].
+    fn activation_rates(&self, y: &[f64], gates: Option<&[f64]>, dy: &mut [f64]) {
+        let o = self.body_offset();
+        let p = self.pairs;
         match gates {
             None => {
                 let relu = |i: Option<usize>| i.map_or(0.0, |i| y[i].max(0.0));
@@ -615,11 +644,15 @@ impl ClosedLoop {
                 }
             }
         }
+    }
+
+    /// Writes the rod's rates `q = (X', Y', theta')` (per model time unit, `X` and `Y` in
+    /// posture units) at the angles `theta` for the activations `a`.
+    fn rod_rates(&self, a: &[f64], theta: &[f64], q: &mut [f64]) {
         let mut stack = [0.0; STACK];
         let mut heap = Vec::new();
         let pref = buffer(&mut stack, &mut heap, self.rod.segments - 1);
-        self.preferred(&y[o..o + p], pref);
-        let q = &mut dy[o + p..];
+        self.preferred(a, pref);
         self.rod.rates(theta, pref, &[], q);
         let s = self.seconds_per_unit;
         q[0] *= s * self.length;

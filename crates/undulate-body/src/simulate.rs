@@ -31,11 +31,13 @@ use crate::BodyError;
 use crate::locomotion::Track;
 use crate::mechanics::{ClosedLoop, MechanicalRun};
 use crate::posture::Skeleton;
-use undulate_core::model::{Mechanics, Model};
+use undulate_core::model::{Backend, Mechanics, Method, Model, SolverPath};
 use undulate_core::network::Network;
 use undulate_core::progress::{Progress, Silent};
 use undulate_core::solver::noise::{NoiseSettings, solve_noisy_observed};
-use undulate_core::solver::{OdeRhs, Samples, SolveError, SolverSettings};
+use undulate_core::solver::{
+    BodyPath, BodyStats, Integrator, NativeIntegrator, OdeRhs, Samples, SolveError, SolverSettings,
+};
 use undulate_core::system::NetworkSystem;
 use undulate_core::{Run, SimulateError, Trajectory};
 
@@ -151,9 +153,30 @@ impl<'a> Simulation<'a> {
                 // The noise goes on the potentials, the first `n` components of the closed
                 // loop's state, as for the network alone.
                 let potentials = network.neurons.len();
-                let (samples, integrator) =
-                    integrate(model, &sys, &y0, noise, Some(potentials), progress)?;
-                let (run, body) = sys.run_of(network, samples, integrator + " (elastic body)");
+                let (samples, integrator) = if noise.is_none() && downstream(model, &sys) {
+                    // One-way coupling: the rod after the network and its muscles, with steps
+                    // of its own (`mechanics::ClosedLoop::solve_downstream`).
+                    let settings = SolverSettings::from(&model.solver);
+                    let grid = undulate_core::grid_of(model);
+                    let samples = sys
+                        .solve_downstream(&y0, &grid, &settings, progress)
+                        .map_err(|e| BodyError::Simulate(SimulateError::Solve(e)))?;
+                    let name = NativeIntegrator.name(&settings);
+                    (samples, name + " (elastic body, rod downstream)")
+                } else {
+                    let (mut samples, name) =
+                        integrate(model, &sys, &y0, noise, Some(potentials), progress)?;
+                    let s = samples.stats;
+                    samples.stats.body = Some(BodyStats {
+                        path: BodyPath::Coupled,
+                        steps: s.steps,
+                        rejected_steps: s.rejected_steps,
+                        rhs_evaluations: s.rhs_evaluations,
+                        wall_s: s.wall_s,
+                    });
+                    (samples, name + " (elastic body)")
+                };
+                let (run, body) = sys.run_of(network, samples, integrator);
                 Ok(Simulated {
                     run,
                     body: Some(body),
@@ -161,6 +184,18 @@ impl<'a> Simulation<'a> {
             }
         }
     }
+}
+
+/// Whether the closed loop `sys` of `model` (noiseless) is integrated as the network and its
+/// muscles first, then the rod downstream ([`ClosedLoop::solve_downstream`]): where the coupling
+/// runs one way (no proprioception), with the native methods (which keep the dense output the rod
+/// reads), unless `solver.path = "whole"` asks for the closed loop as one system.
+fn downstream(model: &Model, sys: &ClosedLoop) -> bool {
+    let s = &model.solver;
+    sys.one_way()
+        && s.backend == Backend::Native
+        && matches!(s.method, Method::Dop853 | Method::Dopri5)
+        && s.path != SolverPath::Whole
 }
 
 /// Whether a run of `model` with noise of `noise_strength` is the network alone without noise:

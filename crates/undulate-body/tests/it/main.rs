@@ -6,6 +6,7 @@
 mod external;
 mod support;
 
+mod closed_loop_downstream;
 mod closed_loop_kinks;
 mod diffraction_aperture;
 mod fuzz_wcon;

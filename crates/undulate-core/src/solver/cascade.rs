@@ -23,7 +23,7 @@
 //!
 //! A network of one block keeps the whole-system path.
 
-use super::dopri5_tableau::{dense_rates, dense_weights};
+use super::record::StepRecord;
 use super::{
     OdeRhs, PiecewiseSmooth, Samples, SolveError, SolvePath, SolveStats, SolverSettings, TimeGrid,
 };
@@ -34,70 +34,6 @@ use crate::simd::Simd;
 use crate::system::NetworkSystem;
 use std::cell::Cell;
 use std::time::Instant;
-
-/// The accepted steps of a block's solve, enough to evaluate the derivative of its dense
-/// output for its first `components` state components (the block's own membrane potentials).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct StepRecord {
-    components: usize,
-    /// Each step's start and size; step `j` ends where step `j + 1` starts.
-    x: Vec<f64>,
-    h: Vec<f64>,
-    /// Per step and component: `y0, y1, k1, k3, k4, k5, k6, k7`.
-    data: Vec<f64>,
-}
-
-impl StepRecord {
-    fn new(components: usize) -> Self {
-        StepRecord {
-            components,
-            ..StepRecord::default()
-        }
-    }
-
-    /// Records the accepted step `(x, x + h]` from `y` to `ynew` with stages k1, k3, ..., k7.
-    #[inline]
-    pub(crate) fn push(&mut self, x: f64, h: f64, y: &[f64], ynew: &[f64], k: [&[f64]; 6]) {
-        self.x.push(x);
-        self.h.push(h);
-        for c in 0..self.components {
-            self.data.extend_from_slice(&[
-                y[c], ynew[c], k[0][c], k[1][c], k[2][c], k[3][c], k[4][c], k[5][c],
-            ]);
-        }
-    }
-
-    /// The dense output of component `c` at `t` and its derivative, found from the step
-    /// `cursor` last pointed at (the stages of a block's step move a little forward and back in
-    /// time).
-    fn value_and_rate(&self, t: f64, c: usize, cursor: &Cell<usize>) -> (f64, f64) {
-        let last = self.x.len() - 1;
-        let mut j = cursor.get().min(last);
-        while j > 0 && t < self.x[j] {
-            j -= 1;
-        }
-        while j < last && t > self.x[j] + self.h[j] {
-            j += 1;
-        }
-        cursor.set(j);
-        let h = self.h[j];
-        let theta = ((t - self.x[j]) / h).clamp(0.0, 1.0);
-        let d = &self.data[(j * self.components + c) * 8..][..8];
-        let (cy, w) = dense_weights(theta, h);
-        let value = d[0]
-            + cy * (d[1] - d[0])
-            + (w[0] * d[2] + w[1] * d[3] + w[2] * d[4] + w[3] * d[5] + w[4] * d[6] + w[5] * d[7]);
-        let (cy, w) = dense_rates(theta);
-        let rate = cy * (d[1] - d[0]) / h
-            + w[0] * d[2]
-            + w[1] * d[3]
-            + w[2] * d[4]
-            + w[3] * d[5]
-            + w[4] * d[6]
-            + w[5] * d[7];
-        (value, rate)
-    }
-}
 
 /// One block: its own neurons, its inputs, and the system of both.
 #[derive(Debug, Clone)]
@@ -476,7 +412,7 @@ unsafe fn solve_impl<V: Simd>(
                 by0[nn + l] = y0[n + g];
             }
             super::check_input(&rhs, &by0, grid)?;
-            let mut record = block.read.then(|| StepRecord::new(m));
+            let mut record = block.read.then(|| StepRecord::new(0..m));
             let s = super::dopri5::solve_recording::<V>(
                 &rhs,
                 &by0,

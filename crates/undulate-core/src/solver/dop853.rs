@@ -19,6 +19,7 @@ use super::control::{PiController, Stepper, Verdict, finite, first_row, initial_
 use super::dop853_tableau::*;
 use super::kernels::{Chunk, W, combine, flat, flat_mut, sum};
 use super::kinks::Kinks;
+use super::record::StepRecord;
 use super::{OdeRhs, Samples, SolveError, SolverSettings, Switching, TimeGrid};
 use crate::simd::Simd;
 use std::time::Instant;
@@ -94,24 +95,32 @@ macro_rules! stage {
     }};
 }
 
-/// Solves with DOP853 (called by [`super::native::solve_with`] after its input checks): the
-/// step loop, in named phases.
+/// Solves with DOP853 (called by [`super::native`] after its input checks), handing every
+/// accepted step's dense output to `record` (what downstream systems read,
+/// [`super::record`]). Recording only reads the step: the samples are the same bits with or
+/// without it. The step loop, in named phases.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[inline(always)]
-pub(super) unsafe fn solve<V: Simd>(
+pub(super) unsafe fn solve_recording<V: Simd>(
     rhs: &dyn OdeRhs,
     y0: &[f64],
     grid: &TimeGrid,
     settings: &SolverSettings,
     progress: &dyn crate::progress::Progress,
+    record: Option<&mut StepRecord>,
 ) -> Result<Samples, SolveError> {
     // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
     // unsafe calls below require.
     unsafe {
         let started = Instant::now();
+        let mut record = record;
+        if let Some(r) = record.as_deref_mut() {
+            r.begin(crate::model::Method::Dop853);
+        }
         let mut st = Stepper::new(PiController::DOP853, grid, settings);
         let mut run = Run::start(rhs, y0, settings, &mut st);
+        run.record = record;
         loop {
             st.begin(progress)?;
             run.aim::<V>(&mut st);
@@ -142,6 +151,8 @@ struct Run<'a> {
     w: Work,
     out: Vec<f64>,
     kinks: Kinks,
+    /// Where every accepted step's dense output goes, if anywhere.
+    record: Option<&'a mut StepRecord>,
 }
 
 impl<'a> Run<'a> {
@@ -181,6 +192,7 @@ impl<'a> Run<'a> {
             w,
             out,
             kinks,
+            record: None,
         }
     }
 
@@ -381,8 +393,12 @@ impl<'a> Run<'a> {
                 .rhs(xph, flat(&w.ynew, n), flat_mut(&mut w.k[13], n));
             st.stats.rhs_evaluations += 1;
             finite(self.rhs, xph, flat(&w.ynew, n))?;
-            if st.next.time < xph {
+            if st.next.time < xph || self.record.is_some() {
                 self.dense_coefficients::<V>(st);
+            }
+            if let Some(r) = self.record.as_deref_mut() {
+                let cont = &self.w.cont;
+                r.push_dop853(st.x, st.h, std::array::from_fn(|i| flat(&cont[i], n)));
             }
             self.sample::<V>(st, xph);
             // FSAL: f(x + h, y_new) is the next step's k1, and y_new its start. Both move by

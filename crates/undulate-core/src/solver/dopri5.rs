@@ -44,11 +44,11 @@
 //! seen; the kink prediction makes that rare, and its error is bounded by the step's tolerance
 //! only through the prediction.
 
-use super::cascade::StepRecord;
 use super::control::{PiController, Stepper, Verdict, first_row, initial_step};
 use super::dopri5_tableau::*;
 use super::kernels::{Chunk, W, combine, dopri5_dense, dopri5_error_sum, flat, flat_mut};
 use super::kinks::{KINK_THETA_MIN, Kinks};
+use super::record::StepRecord;
 use super::{OdeRhs, Samples, SolveError, SolverSettings, Switching, TimeGrid};
 use crate::simd::{Lane, Simd};
 use std::time::Instant;
@@ -365,26 +365,10 @@ fn eval(
     }
 }
 
-/// Solves with DOPRI5 (called by [`super::native::solve_with`] for `Method::Dopri5`, after its
-/// input checks).
-/// # Safety
-/// The CPU must run `V`'s instructions (see [`Simd`]).
-#[inline(always)]
-pub(super) unsafe fn solve<V: Simd>(
-    rhs: &dyn OdeRhs,
-    y0: &[f64],
-    grid: &TimeGrid,
-    settings: &SolverSettings,
-    progress: &dyn crate::progress::Progress,
-) -> Result<Samples, SolveError> {
-    // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
-    // unsafe calls below require.
-    unsafe { solve_recording::<V>(rhs, y0, grid, settings, progress, None) }
-}
-
-/// [`solve`], also handing every accepted step to `record` (the dense output a cascade's
-/// downstream blocks read, [`super::cascade`]). Recording only reads the step: the samples are
-/// the same bits with or without it. The step loop, in named phases.
+/// Solves with DOPRI5 (called by [`super::native`] and [`super::cascade`] after their input
+/// checks), handing every accepted step to `record` (the dense output downstream systems read,
+/// [`super::record`]). Recording only reads the step: the samples are the same bits with or
+/// without it. The step loop, in named phases.
 /// # Safety
 /// The CPU must run `V`'s instructions (see [`Simd`]).
 #[inline(always)]
@@ -400,6 +384,10 @@ pub(super) unsafe fn solve_recording<V: Simd>(
     // unsafe calls below require.
     unsafe {
         let started = Instant::now();
+        let mut record = record;
+        if let Some(r) = record.as_deref_mut() {
+            r.begin(crate::model::Method::Dopri5);
+        }
         let mut st = Stepper::new(PiController::DOPRI5, grid, settings);
         let sw = Switching::of(rhs);
         let mut held = Held {

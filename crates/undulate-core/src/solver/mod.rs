@@ -29,6 +29,7 @@ mod kernels;
 mod kinks;
 pub mod native;
 pub mod noise;
+pub mod record;
 
 pub use crate::ode::{OdeRhs, PiecewiseSmooth, SolveError};
 pub use native::NativeIntegrator;
@@ -176,6 +177,49 @@ pub struct SolveStats {
     /// the blocks, each block's evaluation covering only its own neurons and inputs.
     #[serde(default)]
     pub path: SolvePath,
+    /// An elastic body's rod (`solver.body` in `run.json`; absent for the network alone): how it
+    /// was integrated and what its own solve cost. On the downstream path the counts above are
+    /// the network's (with its muscles'), the rod's are here, and `wall_s` covers both.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<BodyStats>,
+}
+
+/// What an elastic body's rod cost ([`SolveStats::body`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct BodyStats {
+    /// How the rod was integrated.
+    pub path: BodyPath,
+    /// The rod's accepted steps (on the coupled path: the closed loop's).
+    pub steps: usize,
+    /// The rod's rejected steps.
+    pub rejected_steps: usize,
+    /// Evaluations of the rod's right-hand side.
+    pub rhs_evaluations: usize,
+    /// Wall time of the rod's own solve in seconds (on the coupled path: the closed loop's).
+    pub wall_s: f64,
+}
+
+/// How an elastic body's rod was integrated ([`BodyStats::path`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BodyPath {
+    /// In one system with the network and the muscles (the closed loop with feedback, or
+    /// `solver.path = "whole"`).
+    #[default]
+    Coupled,
+    /// After them, with its own steps, reading the muscles through their dense output (the
+    /// one-way coupling of a body without proprioception).
+    Downstream,
+}
+
+impl BodyPath {
+    /// The `run.json` spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            BodyPath::Coupled => "coupled",
+            BodyPath::Downstream => "downstream",
+        }
+    }
 }
 
 /// Which path integrated a network ([`SolveStats::path`]).
@@ -540,6 +584,7 @@ impl Integrator for CrateIntegrator {
                 rhs_evaluations: solution.evals.function,
                 wall_s,
                 path: SolvePath::Whole,
+                body: None,
             },
         )
     }

@@ -10,6 +10,7 @@
 //! without a remainder (`super::kernels`), and each method is compiled for the baseline, AVX2
 //! and AVX-512 and picks the widest at run time ([`crate::isa`]); all paths give the same bits.
 
+use super::record::StepRecord;
 use super::{Integrator, OdeRhs, Samples, SolveError, SolverSettings, TimeGrid, check_input};
 use crate::isa::Isa;
 use crate::model::Method;
@@ -59,6 +60,47 @@ pub fn solve_observed_with(
     settings: &SolverSettings,
     progress: &dyn Progress,
 ) -> Result<Samples, SolveError> {
+    solve_recording_with(isa, rhs, y0, grid, settings, progress, None)
+}
+
+/// [`NativeIntegrator::solve_observed`], also keeping the dense output of `record`'s components
+/// over the whole run in `record` ([`StepRecord`]: what a downstream system reads its upstream
+/// through). The samples are the same bits as without the record.
+pub fn solve_recording(
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+    progress: &dyn Progress,
+    record: &mut StepRecord,
+) -> Result<Samples, SolveError> {
+    if record.components().end > rhs.dim() {
+        return Err(SolveError::BadInput(format!(
+            "a record of components {:?} of a system of {}",
+            record.components(),
+            rhs.dim()
+        )));
+    }
+    solve_recording_with(
+        Isa::detect(),
+        rhs,
+        y0,
+        grid,
+        settings,
+        progress,
+        Some(record),
+    )
+}
+
+fn solve_recording_with(
+    isa: Isa,
+    rhs: &dyn OdeRhs,
+    y0: &[f64],
+    grid: &TimeGrid,
+    settings: &SolverSettings,
+    progress: &dyn Progress,
+    record: Option<&mut StepRecord>,
+) -> Result<Samples, SolveError> {
     if !Isa::available().contains(&isa) {
         return Err(SolveError::BadInput(format!(
             "this CPU has no {} instructions",
@@ -72,7 +114,8 @@ pub fn solve_observed_with(
             y0: &[f64],
             grid: &TimeGrid,
             settings: &SolverSettings,
-            progress: &dyn Progress
+            progress: &dyn Progress,
+            record: Option<&mut StepRecord>
         ) -> Result<Samples, SolveError>
     )
 }
@@ -87,14 +130,19 @@ unsafe fn solve_impl<V: Simd>(
     grid: &TimeGrid,
     settings: &SolverSettings,
     progress: &dyn Progress,
+    record: Option<&mut StepRecord>,
 ) -> Result<Samples, SolveError> {
     // SAFETY: the CPU runs `V`'s instructions (this function's contract), which is all the
     // unsafe calls below require.
     unsafe {
         check_input(rhs, y0, grid)?;
         match settings.method {
-            Method::Dop853 => super::dop853::solve::<V>(rhs, y0, grid, settings, progress),
-            Method::Dopri5 => super::dopri5::solve::<V>(rhs, y0, grid, settings, progress),
+            Method::Dop853 => {
+                super::dop853::solve_recording::<V>(rhs, y0, grid, settings, progress, record)
+            }
+            Method::Dopri5 => {
+                super::dopri5::solve_recording::<V>(rhs, y0, grid, settings, progress, record)
+            }
             other => Err(SolveError::BadInput(format!(
                 "the native backend implements dop853 and dopri5, not {} (use solver.backend = \"crate\")",
                 other.name()

@@ -8,5 +8,6 @@ mod external;
 mod cascade;
 mod docs;
 mod fuzz_model;
+mod record;
 mod reference;
 mod scipy_morris_lecar;

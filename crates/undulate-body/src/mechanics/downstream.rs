@@ -1,0 +1,198 @@
+//! The closed loop without proprioception as two systems in turn: the network with its muscles,
+//! then the rod downstream of them ([`ClosedLoop::solve_downstream`]).
+//!
+//! Without feedback (`proprioception.gain = 0`) the coupling runs one way: network -> muscle
+//! activations -> rod. Integrated as one system, every step of the rod is as short as the
+//! network's spikes make it (the closed loop's accepted steps are the network's), and every
+//! step costs a dozen evaluations of the rod, whose right-hand side (a matrix assembly and a
+//! Cholesky solve) is tens of times the network's. The rod's own rates are slow (at most
+//! `E / eta`, the module doc of [`super`]) and it sees the spikes only through the muscles'
+//! low-pass filter, so here it takes steps of its own:
+//!
+//! 1. the *drive*, the network and the `P` muscle activations (the closed loop's first
+//!    `2n + P` components, with the network's kinks and the muscles' rectifiers offered to the
+//!    integrator as in the coupled system), is integrated by the model's native method, which
+//!    keeps the activations' dense output over the run
+//!    ([`undulate_core::solver::record::StepRecord`]);
+//! 2. the rod (`X`, `Y` and the angles) is integrated by the same method with its own steps and
+//!    the same tolerances, reading the activations from that dense output.
+//!
+//! The activations stay with the network because their rates kink where a motor neuron's
+//! potential crosses 0, kinks the drive's integrator lands on; what the rod reads is the
+//! filtered drive, continuous with its first derivative, so its own steps need no landings.
+//! The samples of both are the closed loop's state on the grid, as the coupled solve gives it.
+
+use super::ClosedLoop;
+use crate::mechanics::{STACK, buffer};
+use std::cell::Cell;
+use std::time::Instant;
+use undulate_core::progress::Progress;
+use undulate_core::solver::native::solve_recording;
+use undulate_core::solver::record::StepRecord;
+use undulate_core::solver::{
+    BodyPath, BodyStats, Integrator, NativeIntegrator, OdeRhs, PiecewiseSmooth, Samples,
+    SolveError, SolverSettings, TimeGrid,
+};
+
+/// The network and the muscle activations: the closed loop's first `2n + P` components, with
+/// its kinks and modes.
+struct Drive<'a>(&'a ClosedLoop);
+
+impl Drive<'_> {
+    fn width(&self) -> usize {
+        self.0.body_offset() + self.0.pairs
+    }
+}
+
+impl OdeRhs for Drive<'_> {
+    fn dim(&self) -> usize {
+        self.width()
+    }
+
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        let o = self.0.body_offset();
+        self.0.net.rhs(t, &y[..o], &mut dy[..o]);
+        self.0.activation_rates(y, None, dy);
+    }
+
+    fn component_name(&self, i: usize) -> String {
+        self.0.component_name(i)
+    }
+
+    fn piecewise(&self) -> Option<&dyn PiecewiseSmooth> {
+        Some(self)
+    }
+}
+
+/// The closed loop's switching functions (they read only the network's potentials) and its
+/// modes, without the rod.
+impl PiecewiseSmooth for Drive<'_> {
+    fn switching_count(&self) -> usize {
+        self.0.switching_count()
+    }
+
+    fn switching(&self, y: &[f64], g: &mut [f64]) {
+        self.0.switching(y, g)
+    }
+
+    fn mode_len(&self) -> usize {
+        self.0.mode_len()
+    }
+
+    fn mode_coefficients(&self, positive: &[bool], coef: &mut [f64]) {
+        self.0.mode_coefficients(positive, coef)
+    }
+
+    fn rhs_mode(&self, t: f64, y: &[f64], coef: &[f64], dy: &mut [f64]) {
+        let o = self.0.body_offset();
+        let (net, gates) = coef.split_at(self.0.net.mode_len());
+        if net.is_empty() {
+            self.0.net.rhs(t, &y[..o], &mut dy[..o]);
+        } else {
+            self.0.net.rhs_mode(t, &y[..o], net, &mut dy[..o]);
+        }
+        self.0.activation_rates(y, Some(gates), dy);
+    }
+
+    fn kink_sizes(&self, size: &mut [f64], component: &mut [usize]) {
+        self.0.kink_sizes(size, component)
+    }
+}
+
+/// The rod, driven by the activations' dense output: `X`, `Y` and the angles.
+struct Rod<'a> {
+    sys: &'a ClosedLoop,
+    activations: &'a StepRecord,
+    /// The drive's step the last evaluation read.
+    cursor: Cell<usize>,
+}
+
+impl OdeRhs for Rod<'_> {
+    fn dim(&self) -> usize {
+        2 + self.sys.rod.segments
+    }
+
+    fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
+        let mut stack = [0.0; STACK];
+        let mut heap = Vec::new();
+        let a = buffer(&mut stack, &mut heap, self.sys.pairs);
+        self.activations.values(t, a, &self.cursor);
+        self.sys.rod_rates(a, &y[2..], dy);
+    }
+
+    fn component_name(&self, i: usize) -> String {
+        self.sys
+            .component_name(self.sys.body_offset() + self.sys.pairs + i)
+    }
+}
+
+impl ClosedLoop {
+    /// Whether the coupling runs one way, network -> muscles -> rod (no proprioceptive
+    /// feedback): what [`ClosedLoop::solve_downstream`] needs.
+    pub fn one_way(&self) -> bool {
+        self.feedback.is_none()
+    }
+
+    /// Integrates the closed loop from `y0` on `grid` as the drive (network and muscles) and
+    /// then the rod downstream of it (module doc), both by the native method of `settings`.
+    /// The samples are the closed loop's whole state; their counts are the drive's, with the
+    /// rod's in [`undulate_core::solver::SolveStats::body`] and the wall time of both.
+    ///
+    /// An error for a closed loop with feedback ([`ClosedLoop::one_way`]), which only the
+    /// coupled system integrates.
+    pub fn solve_downstream(
+        &self,
+        y0: &[f64],
+        grid: &TimeGrid,
+        settings: &SolverSettings,
+        progress: &dyn Progress,
+    ) -> Result<Samples, SolveError> {
+        if !self.one_way() {
+            return Err(SolveError::BadInput(
+                "the rod feeds back into the network (proprioception.gain != 0): integrate the \
+                 closed loop as one system"
+                    .into(),
+            ));
+        }
+        if y0.len() != self.dim() {
+            return Err(SolveError::BadInput(format!(
+                "initial state has {} components, the closed loop {}",
+                y0.len(),
+                self.dim()
+            )));
+        }
+        let started = Instant::now();
+        let drive = Drive(self);
+        let width = drive.width();
+        let mut record = StepRecord::new(self.body_offset()..width);
+        let upstream =
+            solve_recording(&drive, &y0[..width], grid, settings, progress, &mut record)?;
+        let rod = Rod {
+            sys: self,
+            activations: &record,
+            cursor: Cell::new(0),
+        };
+        let body = NativeIntegrator.solve_observed(&rod, &y0[width..], grid, settings, progress)?;
+        let dim = self.dim();
+        let mut y = undulate_core::solver::output_buffer(dim * grid.samples);
+        for i in 0..grid.samples {
+            y.extend_from_slice(upstream.state(i));
+            y.extend_from_slice(body.state(i));
+        }
+        let mut stats = upstream.stats;
+        stats.body = Some(BodyStats {
+            path: BodyPath::Downstream,
+            steps: body.stats.steps,
+            rejected_steps: body.stats.rejected_steps,
+            rhs_evaluations: body.stats.rhs_evaluations,
+            wall_s: body.stats.wall_s,
+        });
+        stats.wall_s = started.elapsed().as_secs_f64();
+        Ok(Samples {
+            grid: *grid,
+            dim,
+            y,
+            stats,
+        })
+    }
+}

@@ -1,0 +1,220 @@
+//! The dense output of a solve kept over the whole run ([`StepRecord`]): what a downstream
+//! system reads its upstream through, a cascade's block its upstream blocks
+//! ([`super::cascade`]) and an elastic body's rod the network and its muscles
+//! (`undulate_body::mechanics`).
+//!
+//! A native solve that records ([`super::native::solve_recording`]) hands every accepted step
+//! to the record, which keeps, for a range of the state's components, the coefficients of the
+//! method's own interpolant on that step: DOPRI5's 4th-order one (`y0, y1, k1, k3 .. k7`,
+//! [`super::dopri5_tableau::dense_weights`]) or DOP853's 7th-order one (Hairer's `cont`).
+//! Recording only reads the steps: the samples are the same bits with or without it.
+
+use super::dopri5_tableau::{dense_rates, dense_weights};
+use crate::model::Method;
+use std::cell::Cell;
+use std::ops::Range;
+
+/// The accepted steps of a solve, enough to evaluate its dense output (and the output's time
+/// derivative) for a range of its state's components anywhere in the run.
+#[derive(Debug, Clone)]
+pub struct StepRecord {
+    /// The recorded components of the state.
+    components: Range<usize>,
+    /// Whose interpolant the coefficients are.
+    method: Method,
+    /// Each step's start and size; step `j` ends where step `j + 1` starts.
+    x: Vec<f64>,
+    h: Vec<f64>,
+    /// Per step and recorded component, 8 coefficients: DOPRI5's `y0, y1, k1, k3, k4, k5, k6,
+    /// k7`, DOP853's `cont[0..8]`.
+    data: Vec<f64>,
+}
+
+impl Default for StepRecord {
+    fn default() -> Self {
+        StepRecord::new(0..0)
+    }
+}
+
+impl StepRecord {
+    /// An empty record of the state's `components`.
+    pub fn new(components: Range<usize>) -> Self {
+        StepRecord {
+            components,
+            method: Method::Dopri5,
+            x: Vec::new(),
+            h: Vec::new(),
+            data: Vec::new(),
+        }
+    }
+
+    /// The recorded components.
+    pub fn components(&self) -> Range<usize> {
+        self.components.clone()
+    }
+
+    /// Accepted steps recorded.
+    pub fn steps(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Starts recording a solve by `method` (forgetting any earlier one).
+    pub(super) fn begin(&mut self, method: Method) {
+        self.method = method;
+        self.x.clear();
+        self.h.clear();
+        self.data.clear();
+    }
+
+    /// Records the accepted DOPRI5 step `(x, x + h]` from `y` to `ynew` with stages k1, k3, ...,
+    /// k7.
+    #[inline]
+    pub(super) fn push(&mut self, x: f64, h: f64, y: &[f64], ynew: &[f64], k: [&[f64]; 6]) {
+        self.x.push(x);
+        self.h.push(h);
+        for c in self.components.clone() {
+            self.data.extend_from_slice(&[
+                y[c], ynew[c], k[0][c], k[1][c], k[2][c], k[3][c], k[4][c], k[5][c],
+            ]);
+        }
+    }
+
+    /// Records the accepted DOP853 step `(x, x + h]` with its dense-output coefficients.
+    #[inline]
+    pub(super) fn push_dop853(&mut self, x: f64, h: f64, cont: [&[f64]; 8]) {
+        self.x.push(x);
+        self.h.push(h);
+        for c in self.components.clone() {
+            self.data
+                .extend_from_slice(&cont.map(|coefficients| coefficients[c]));
+        }
+    }
+
+    /// The step holding `t`, found from the step `cursor` last pointed at (the stages of a
+    /// downstream step move a little forward and back in time), and `t`'s place in it (clamped
+    /// to the run: before its start the first step's start, after its end the last step's end).
+    #[inline]
+    fn locate(&self, t: f64, cursor: &Cell<usize>) -> (usize, f64) {
+        let last = self.x.len() - 1;
+        let mut j = cursor.get().min(last);
+        while j > 0 && t < self.x[j] {
+            j -= 1;
+        }
+        while j < last && t > self.x[j] + self.h[j] {
+            j += 1;
+        }
+        cursor.set(j);
+        (j, ((t - self.x[j]) / self.h[j]).clamp(0.0, 1.0))
+    }
+
+    /// The coefficients of recorded component `c` (counted from the range's start) on step `j`.
+    #[inline]
+    fn coefficients(&self, j: usize, c: usize) -> &[f64; 8] {
+        let n = self.components.len();
+        self.data[(j * n + c) * 8..][..8].try_into().unwrap()
+    }
+
+    /// The dense output of recorded component `c` (counted from the range's start) at `t` and
+    /// its time derivative.
+    pub fn value_and_rate(&self, t: f64, c: usize, cursor: &Cell<usize>) -> (f64, f64) {
+        let (j, theta) = self.locate(t, cursor);
+        let (h, d) = (self.h[j], self.coefficients(j, c));
+        match self.method {
+            Method::Dop853 => dop853_value_and_rate(d, theta, h),
+            _ => {
+                let (cy, w) = dense_weights(theta, h);
+                let value = d[0]
+                    + cy * (d[1] - d[0])
+                    + (w[0] * d[2]
+                        + w[1] * d[3]
+                        + w[2] * d[4]
+                        + w[3] * d[5]
+                        + w[4] * d[6]
+                        + w[5] * d[7]);
+                let (cy, w) = dense_rates(theta);
+                let rate = cy * (d[1] - d[0]) / h
+                    + w[0] * d[2]
+                    + w[1] * d[3]
+                    + w[2] * d[4]
+                    + w[3] * d[5]
+                    + w[4] * d[6]
+                    + w[5] * d[7];
+                (value, rate)
+            }
+        }
+    }
+
+    /// The dense output of every recorded component at `t`, into `out` (one value per
+    /// component).
+    pub fn values(&self, t: f64, out: &mut [f64], cursor: &Cell<usize>) {
+        let (j, theta) = self.locate(t, cursor);
+        let h = self.h[j];
+        for (c, o) in out.iter_mut().enumerate() {
+            let d = self.coefficients(j, c);
+            *o = match self.method {
+                Method::Dop853 => dop853_value(d, theta),
+                _ => {
+                    let (cy, w) = dense_weights(theta, h);
+                    d[0] + cy * (d[1] - d[0])
+                        + (w[0] * d[2]
+                            + w[1] * d[3]
+                            + w[2] * d[4]
+                            + w[3] * d[5]
+                            + w[4] * d[6]
+                            + w[5] * d[7])
+                }
+            };
+        }
+    }
+}
+
+/// DOP853's 7th-order dense output at `s` from its coefficients (Hairer's `contd8`, in the
+/// order of the integrator's own `dense`, so that a recorded value is the sample's bits).
+#[inline(always)]
+fn dop853_value(d: &[f64; 8], s: f64) -> f64 {
+    let s1 = 1.0 - s;
+    let conpar = d[4] + s * (d[5] + s1 * (d[6] + s * d[7]));
+    d[0] + s * (d[1] + s1 * (d[2] + s * (d[3] + s1 * conpar)))
+}
+
+/// [`dop853_value`] and its time derivative on a step of size `h`.
+#[inline(always)]
+fn dop853_value_and_rate(d: &[f64; 8], s: f64, h: f64) -> (f64, f64) {
+    let s1 = 1.0 - s;
+    // Each nested factor and its derivative in `s`, innermost first.
+    let q3 = d[6] + s * d[7];
+    let q2 = s1 * q3;
+    let dq2 = -q3 + s1 * d[7];
+    let p = d[4] + s * (d[5] + q2);
+    let dp = d[5] + q2 + s * dq2;
+    let r3 = d[3] + s1 * p;
+    let dr3 = -p + s1 * dp;
+    let r2 = d[2] + s * r3;
+    let dr2 = r3 + s * dr3;
+    let r1 = d[1] + s1 * r2;
+    let dr1 = -r2 + s1 * dr2;
+    (dop853_value(d, s), (r1 + s * dr1) / h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The rate of DOP853's interpolant is its derivative (central differences).
+    #[test]
+    fn dop853_rate_differentiates_the_value() {
+        let d = [0.3, -1.2, 0.7, 2.1, -0.4, 0.9, -1.7, 0.25];
+        let h = 0.37;
+        let eps = 1e-6;
+        for i in 0..=20 {
+            let s = i as f64 / 20.0;
+            let (v, rate) = dop853_value_and_rate(&d, s, h);
+            assert_eq!(v, dop853_value(&d, s));
+            let fd = (dop853_value(&d, s + eps) - dop853_value(&d, s - eps)) / (2.0 * eps * h);
+            assert!((fd - rate).abs() < 1e-7 * rate.abs().max(1.0), "s {s}");
+        }
+        // The ends: y0 at s = 0 and y0 + ydiff at s = 1.
+        assert_eq!(dop853_value(&d, 0.0), d[0]);
+        assert!((dop853_value(&d, 1.0) - (d[0] + d[1])).abs() < 1e-15);
+    }
+}
