@@ -73,7 +73,9 @@
 //! the model's `[solver]` (the native DOP853 or DOPRI5) is the network's, then the `P`
 //! activations, then `(X, Y, theta)` (head position in `body.length` units, angles in radians);
 //! the body's rates are converted from seconds to model time with
-//! `environment.seconds_per_unit`.
+//! `environment.seconds_per_unit`. Without proprioception the coupling runs one way and
+//! [`crate::simulate`] integrates the same state in two passes instead, the network with its
+//! muscles and then the rod with steps of its own ([`ClosedLoop::solve_downstream`]).
 //!
 //! **Kinks.** The drive's rectifiers `relu(v)` make the activations' rates kink wherever a motor
 //! neuron's potential crosses 0, and a step across a kink has a low-order local error whatever

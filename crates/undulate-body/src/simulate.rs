@@ -7,7 +7,9 @@
 //!   postures ([`crate::locomotion`]). [`Simulated::body`] is `None`.
 //! * An elastic body: the network, the muscles, the rod in its `[environment]` and the
 //!   `[proprioception]` are one closed-loop system ([`crate::mechanics::ClosedLoop`]);
-//!   [`Simulated::body`] holds the body's state on the same grid.
+//!   [`Simulated::body`] holds the body's state on the same grid. Without proprioception the
+//!   rod is integrated downstream of the network and its muscles, with steps of its own
+//!   ([`ClosedLoop::solve_downstream`]; `run.json`'s `solver.body.path` says which ran).
 //!
 //! Either way [`Simulated::motion`] gives the body that moved: the 49-point skeletons of the
 //! chosen samples and its track in the world frame, which is what the video, the WCON export and

@@ -18,9 +18,15 @@
 //!    the same tolerances, reading the activations from that dense output.
 //!
 //! The activations stay with the network because their rates kink where a motor neuron's
-//! potential crosses 0, kinks the drive's integrator lands on; what the rod reads is the
-//! filtered drive, continuous with its first derivative, so its own steps need no landings.
-//! The samples of both are the closed loop's state on the grid, as the coupled solve gives it.
+//! potential crosses 0, kinks the drive's integrator lands on. What the rod reads is the
+//! filtered drive, continuous with its first derivative, but its second derivative still jumps
+//! there, and a rod step across such a time has a low-order error that the controller rejects
+//! (87 % of the rod's steps, left to it): so the record keeps the motor neurons' potentials too,
+//! their sign changes ([`StepRecord::sign_changes`]) are the drive's kink times, and the rod
+//! offers them to its integrator as switching functions `clock - T` of a clock it carries as
+//! one more state component (rate 1), which DOP853 ends its steps on as on any kink.
+//! The samples of both are the closed loop's state on the grid, as the coupled solve gives it
+//! (the clock left out).
 
 use super::ClosedLoop;
 use crate::mechanics::{STACK, buffer};
@@ -99,30 +105,66 @@ impl PiecewiseSmooth for Drive<'_> {
     }
 }
 
-/// The rod, driven by the activations' dense output: `X`, `Y` and the angles.
+/// The rod, driven by the activations' dense output: `X`, `Y` and the angles, then a clock
+/// (the time itself, rate 1) whose switching functions `clock - T` end the rod's steps on the
+/// times `T` where the drive kinks.
 struct Rod<'a> {
     sys: &'a ClosedLoop,
-    activations: &'a StepRecord,
+    record: &'a StepRecord,
+    /// The activations' place in the record.
+    first: usize,
+    /// Where a muscle's rectifier switches (the activations' rates kink), ascending.
+    kinks: Vec<f64>,
     /// The drive's step the last evaluation read.
     cursor: Cell<usize>,
 }
 
+impl Rod<'_> {
+    fn coordinates(&self) -> usize {
+        2 + self.sys.rod.segments
+    }
+}
+
 impl OdeRhs for Rod<'_> {
     fn dim(&self) -> usize {
-        2 + self.sys.rod.segments
+        self.coordinates() + 1
     }
 
     fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64]) {
         let mut stack = [0.0; STACK];
         let mut heap = Vec::new();
         let a = buffer(&mut stack, &mut heap, self.sys.pairs);
-        self.activations.values(t, a, &self.cursor);
-        self.sys.rod_rates(a, &y[2..], dy);
+        self.record.values(t, self.first, a, &self.cursor);
+        let m = self.coordinates();
+        self.sys.rod_rates(a, &y[2..m], &mut dy[..m]);
+        dy[m] = 1.0;
     }
 
     fn component_name(&self, i: usize) -> String {
+        if i == self.coordinates() {
+            return "clock".into();
+        }
         self.sys
             .component_name(self.sys.body_offset() + self.sys.pairs + i)
+    }
+
+    fn piecewise(&self) -> Option<&dyn PiecewiseSmooth> {
+        (!self.kinks.is_empty()).then_some(self as &dyn PiecewiseSmooth)
+    }
+}
+
+/// The drive's kinks as switching functions of the clock, `g_j = clock - T_j`: affine in the
+/// state, as the integrators' kink prediction needs, so that the rod's steps end on them.
+impl PiecewiseSmooth for Rod<'_> {
+    fn switching_count(&self) -> usize {
+        self.kinks.len()
+    }
+
+    fn switching(&self, y: &[f64], g: &mut [f64]) {
+        let clock = y[self.coordinates()];
+        for (g, &t) in g.iter_mut().zip(&self.kinks) {
+            *g = clock - t;
+        }
     }
 }
 
@@ -164,20 +206,36 @@ impl ClosedLoop {
         let started = Instant::now();
         let drive = Drive(self);
         let width = drive.width();
-        let mut record = StepRecord::new(self.body_offset()..width);
+        // The motor neurons' potentials (where the muscles' rectifiers switch), then the
+        // activations.
+        let muscles = self.rectified.len();
+        let mut components = self.rectified.clone();
+        components.extend(self.body_offset()..width);
+        let mut record = StepRecord::of_components(components);
         let upstream =
             solve_recording(&drive, &y0[..width], grid, settings, progress, &mut record)?;
+        let mut kinks: Vec<f64> = (0..muscles)
+            .flat_map(|c| record.sign_changes(c))
+            .filter(|&t| t > grid.t_start && t < grid.t_end)
+            .collect();
+        kinks.sort_by(f64::total_cmp);
+        kinks.dedup();
         let rod = Rod {
             sys: self,
-            activations: &record,
+            record: &record,
+            first: muscles,
+            kinks,
             cursor: Cell::new(0),
         };
-        let body = NativeIntegrator.solve_observed(&rod, &y0[width..], grid, settings, progress)?;
+        let mut rod0 = y0[width..].to_vec();
+        rod0.push(grid.t_start);
+        let body = NativeIntegrator.solve_observed(&rod, &rod0, grid, settings, progress)?;
         let dim = self.dim();
+        let m = rod.coordinates();
         let mut y = undulate_core::solver::output_buffer(dim * grid.samples);
         for i in 0..grid.samples {
             y.extend_from_slice(upstream.state(i));
-            y.extend_from_slice(body.state(i));
+            y.extend_from_slice(&body.state(i)[..m]);
         }
         let mut stats = upstream.stats;
         stats.body = Some(BodyStats {

@@ -3,8 +3,9 @@
 //! runs for an elastic body with `proprioception.gain = 0`): the head track within 2.1e-4 body
 //! lengths (the coupled solve's accuracy before the muscle kinks were offered) of a
 //! tight-tolerance coupled reference, on agar and in water, for both native methods, with far
-//! fewer evaluations of the rod than the coupled solve; the same bits run to run; and the coupled
-//! path where the rod feeds back (or `solver.path = "whole"` asks for it).
+//! fewer evaluations of the rod than the coupled solve and (DOP853, landing on the drive's kinks)
+//! few rejected steps; the same bits run to run; and the coupled path where the rod feeds back
+//! (or `solver.path = "whole"` asks for it).
 
 use undulate_body::mechanics::ClosedLoop;
 use undulate_core::model::{Mechanics, Method, SolverPath};
@@ -94,6 +95,14 @@ fn the_rod_downstream_keeps_the_track_accuracy_on_agar_and_in_water() {
                 dev < 2.1e-4,
                 "medium {medium}, {method:?}: track {dev:e} off"
             );
+            // The rod's steps end on the drive's kinks (DOP853 lands on them), so few are
+            // rejected (left to the controller, 87 % were).
+            if method == Method::Dop853 {
+                assert!(
+                    (rod.rejected_steps as f64) < 0.15 * rod.steps as f64,
+                    "medium {medium}: {rod:?}"
+                );
+            }
             // The point of the path: the rod is evaluated far less often than in one system.
             assert!(
                 (rod.rhs_evaluations as f64) < 0.5 * coupled.stats.rhs_evaluations as f64,

@@ -48,7 +48,7 @@ pub const KEY_DOCS: &[(&str, &str)] = &[
     ),
     (
         "solver.path",
-        "How the network is integrated (default \"auto\"): \"whole\" as one system; \"cascade\" block by block along its dependency graph (its strongly connected components in topological order, each block with its own steps, reading its upstream blocks' dense output; native dopri5 only; a network of one block is integrated whole); \"auto\" the cascade where it pays (dopri5, at least eight blocks of at least 64 neurons, no two alike), else whole. run.json's solver.path records which ran.",
+        "How the network is integrated (default \"auto\"): \"whole\" as one system; \"cascade\" block by block along its dependency graph (its strongly connected components in topological order, each block with its own steps, reading its upstream blocks' dense output; native dopri5 only; a network of one block is integrated whole); \"auto\" the cascade where it pays (dopri5, at least eight blocks of at least 64 neurons, no two alike), else whole. run.json's solver.path records which ran. For an elastic body without proprioception, \"whole\" also keeps the closed loop one system; any other path integrates the rod downstream of the network and its muscles (run.json's solver.body.path).",
     ),
     (
         "neurons",

@@ -74,7 +74,7 @@ pub fn solve_recording(
     progress: &dyn Progress,
     record: &mut StepRecord,
 ) -> Result<Samples, SolveError> {
-    if record.components().end > rhs.dim() {
+    if record.components().iter().any(|&c| c >= rhs.dim()) {
         return Err(SolveError::BadInput(format!(
             "a record of components {:?} of a system of {}",
             record.components(),

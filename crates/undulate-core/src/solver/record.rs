@@ -18,8 +18,8 @@ use std::ops::Range;
 /// derivative) for a range of its state's components anywhere in the run.
 #[derive(Debug, Clone)]
 pub struct StepRecord {
-    /// The recorded components of the state.
-    components: Range<usize>,
+    /// The recorded components of the state, in the record's order.
+    components: Vec<usize>,
     /// Whose interpolant the coefficients are.
     method: Method,
     /// Each step's start and size; step `j` ends where step `j + 1` starts.
@@ -39,6 +39,12 @@ impl Default for StepRecord {
 impl StepRecord {
     /// An empty record of the state's `components`.
     pub fn new(components: Range<usize>) -> Self {
+        StepRecord::of_components(components.collect())
+    }
+
+    /// An empty record of the state's `components` (indices, in the order the record numbers
+    /// them).
+    pub fn of_components(components: Vec<usize>) -> Self {
         StepRecord {
             components,
             method: Method::Dopri5,
@@ -49,13 +55,27 @@ impl StepRecord {
     }
 
     /// The recorded components.
-    pub fn components(&self) -> Range<usize> {
-        self.components.clone()
+    pub fn components(&self) -> &[usize] {
+        &self.components
     }
 
     /// Accepted steps recorded.
     pub fn steps(&self) -> usize {
         self.x.len()
+    }
+
+    /// Each recorded step's start time (step `j` ends where step `j + 1` starts, the last at
+    /// [`StepRecord::end`]).
+    pub fn step_starts(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Where the last recorded step ends (NaN for an empty record).
+    pub fn end(&self) -> f64 {
+        match (self.x.last(), self.h.last()) {
+            (Some(x), Some(h)) => x + h,
+            _ => f64::NAN,
+        }
     }
 
     /// Starts recording a solve by `method` (forgetting any earlier one).
@@ -72,7 +92,7 @@ impl StepRecord {
     pub(super) fn push(&mut self, x: f64, h: f64, y: &[f64], ynew: &[f64], k: [&[f64]; 6]) {
         self.x.push(x);
         self.h.push(h);
-        for c in self.components.clone() {
+        for &c in &self.components {
             self.data.extend_from_slice(&[
                 y[c], ynew[c], k[0][c], k[1][c], k[2][c], k[3][c], k[4][c], k[5][c],
             ]);
@@ -84,7 +104,7 @@ impl StepRecord {
     pub(super) fn push_dop853(&mut self, x: f64, h: f64, cont: [&[f64]; 8]) {
         self.x.push(x);
         self.h.push(h);
-        for c in self.components.clone() {
+        for &c in &self.components {
             self.data
                 .extend_from_slice(&cont.map(|coefficients| coefficients[c]));
         }
@@ -107,15 +127,15 @@ impl StepRecord {
         (j, ((t - self.x[j]) / self.h[j]).clamp(0.0, 1.0))
     }
 
-    /// The coefficients of recorded component `c` (counted from the range's start) on step `j`.
+    /// The coefficients of recorded component `c` (its place in the record) on step `j`.
     #[inline]
     fn coefficients(&self, j: usize, c: usize) -> &[f64; 8] {
         let n = self.components.len();
         self.data[(j * n + c) * 8..][..8].try_into().unwrap()
     }
 
-    /// The dense output of recorded component `c` (counted from the range's start) at `t` and
-    /// its time derivative.
+    /// The dense output of recorded component `c` (its place in the record) at `t` and its time
+    /// derivative.
     pub fn value_and_rate(&self, t: f64, c: usize, cursor: &Cell<usize>) -> (f64, f64) {
         let (j, theta) = self.locate(t, cursor);
         let (h, d) = (self.h[j], self.coefficients(j, c));
@@ -144,27 +164,57 @@ impl StepRecord {
         }
     }
 
-    /// The dense output of every recorded component at `t`, into `out` (one value per
-    /// component).
-    pub fn values(&self, t: f64, out: &mut [f64], cursor: &Cell<usize>) {
+    /// The dense output at `t` of the recorded components from place `first` on, one per value
+    /// of `out`.
+    pub fn values(&self, t: f64, first: usize, out: &mut [f64], cursor: &Cell<usize>) {
         let (j, theta) = self.locate(t, cursor);
-        let h = self.h[j];
         for (c, o) in out.iter_mut().enumerate() {
-            let d = self.coefficients(j, c);
-            *o = match self.method {
-                Method::Dop853 => dop853_value(d, theta),
-                _ => {
-                    let (cy, w) = dense_weights(theta, h);
-                    d[0] + cy * (d[1] - d[0])
-                        + (w[0] * d[2]
-                            + w[1] * d[3]
-                            + w[2] * d[4]
-                            + w[3] * d[5]
-                            + w[4] * d[6]
-                            + w[5] * d[7])
-                }
-            };
+            *o = self.value_on(j, first + c, theta);
         }
+    }
+
+    /// The dense output of recorded component `c` at `theta` on step `j`.
+    #[inline]
+    fn value_on(&self, j: usize, c: usize, theta: f64) -> f64 {
+        let d = self.coefficients(j, c);
+        match self.method {
+            Method::Dop853 => dop853_value(d, theta),
+            _ => {
+                let (cy, w) = dense_weights(theta, self.h[j]);
+                d[0] + cy * (d[1] - d[0])
+                    + (w[0] * d[2]
+                        + w[1] * d[3]
+                        + w[2] * d[4]
+                        + w[3] * d[5]
+                        + w[4] * d[6]
+                        + w[5] * d[7])
+            }
+        }
+    }
+
+    /// The times where recorded component `c` changes sign over the run, in order: one per
+    /// step whose ends have opposite signs, located on the step's dense output by bisection to
+    /// rounding (an integrator that lands on the component's zeros, as the native ones land on
+    /// switching functions, ends a step on each).
+    pub fn sign_changes(&self, c: usize) -> Vec<f64> {
+        let mut times = Vec::new();
+        for j in 0..self.x.len() {
+            let (a, b) = (self.value_on(j, c, 0.0), self.value_on(j, c, 1.0));
+            if !((a < 0.0 && b >= 0.0) || (a > 0.0 && b <= 0.0)) {
+                continue;
+            }
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if (self.value_on(j, c, mid) < 0.0) == (a < 0.0) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            times.push(self.x[j] + hi * self.h[j]);
+        }
+        times
     }
 }
 

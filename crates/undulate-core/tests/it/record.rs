@@ -47,7 +47,7 @@ fn a_record_changes_no_bit_and_gives_the_samples_and_rates_anywhere() {
         for i in (0..grid.samples).rev() {
             let t = grid.time(i);
             let y = plain.state(i);
-            record.values(t, &mut values, &cursor);
+            record.values(t, 0, &mut values, &cursor);
             sys.rhs(t, y, &mut dy);
             for (c, v) in values.iter().enumerate() {
                 worst_value = worst_value.max((v - y[n / 2 + c]).abs());
@@ -64,6 +64,35 @@ fn a_record_changes_no_bit_and_gives_the_samples_and_rates_anywhere() {
         );
         assert!(worst_value < 1e-13, "{method:?}: {worst_value:e}");
         assert!(worst_rate < 1e-4 * scale, "{method:?}: {worst_rate:e}");
+    }
+    // Where the potentials change sign: on the record's interpolant to rounding, and where
+    // the samples change sign (each sign change of the samples has one of the record's between).
+    let settings = SolverSettings::from(&m.solver);
+    let mut record = StepRecord::new(0..n / 2);
+    let plain = solve_recording(&sys, &y0, &grid, &settings, &Silent, &mut record).unwrap();
+    let cursor = Cell::new(0);
+    for c in 0..n / 2 {
+        let times = record.sign_changes(c);
+        let mut samples = 0;
+        for i in 1..grid.samples {
+            let (a, b) = (plain.state(i - 1)[c], plain.state(i)[c]);
+            if (a < 0.0) != (b < 0.0) {
+                samples += 1;
+                let (t0, t1) = (grid.time(i - 1), grid.time(i));
+                assert!(
+                    times.iter().any(|&t| t0 <= t && t <= t1),
+                    "neuron {c}: no sign change recorded in [{t0}, {t1}]"
+                );
+            }
+        }
+        assert!(samples > 10, "neuron {c}: {samples} sign changes");
+        for &t in &times {
+            let (v, rate) = record.value_and_rate(t, c, &cursor);
+            assert!(
+                v.abs() < 1e-12 * rate.abs().max(1.0),
+                "neuron {c} at {t}: {v:e}"
+            );
+        }
     }
     // A range beyond the system is refused.
     let mut record = StepRecord::new(0..n + 1);
