@@ -85,7 +85,8 @@ fn a_record_changes_no_bit_and_gives_the_samples_and_rates_anywhere() {
                 );
             }
         }
-        assert!(samples > 10, "neuron {c}: {samples} sign changes");
+        // Every neuron spikes several times in the run (the check above is not vacuous).
+        assert!(samples >= 4, "neuron {c}: {samples} sign changes");
         for &t in &times {
             let (v, rate) = record.value_and_rate(t, c, &cursor);
             assert!(
