@@ -31,8 +31,9 @@
 use super::ClosedLoop;
 use crate::mechanics::{STACK, buffer};
 use std::cell::Cell;
+use std::ops::ControlFlow;
 use std::time::Instant;
-use undulate_core::progress::Progress;
+use undulate_core::progress::{Phase, Progress};
 use undulate_core::solver::native::solve_recording;
 use undulate_core::solver::record::StepRecord;
 use undulate_core::solver::{
@@ -168,6 +169,30 @@ impl PiecewiseSmooth for Rod<'_> {
     }
 }
 
+/// One of the two passes as its share of the whole solve's progress: its `done` of `total`
+/// model time units is reported as `total * offset + share * done`, so that an observer sees one
+/// count rising to `total` over both passes (the drive's third, then the rod's two thirds: about
+/// how their work divides on the default model).
+struct Pass<'a> {
+    inner: &'a dyn Progress,
+    offset: f64,
+    share: f64,
+}
+
+/// The drive's share of the solve's progress ([`Pass`]).
+const DRIVE_SHARE: f64 = 1.0 / 3.0;
+
+impl Progress for Pass<'_> {
+    fn update(&self, phase: Phase, done: f64, total: f64) -> ControlFlow<()> {
+        self.inner
+            .update(phase, total * self.offset + self.share * done, total)
+    }
+
+    fn stopped(&self, t: f64) -> SolveError {
+        self.inner.stopped(t)
+    }
+}
+
 impl ClosedLoop {
     /// Whether the coupling runs one way, network -> muscles -> rod (no proprioceptive
     /// feedback): what [`ClosedLoop::solve_downstream`] needs.
@@ -212,8 +237,19 @@ impl ClosedLoop {
         let mut components = self.rectified.clone();
         components.extend(self.body_offset()..width);
         let mut record = StepRecord::of_components(components);
-        let upstream =
-            solve_recording(&drive, &y0[..width], grid, settings, progress, &mut record)?;
+        let drive_pass = Pass {
+            inner: progress,
+            offset: 0.0,
+            share: DRIVE_SHARE,
+        };
+        let upstream = solve_recording(
+            &drive,
+            &y0[..width],
+            grid,
+            settings,
+            &drive_pass,
+            &mut record,
+        )?;
         let mut kinks: Vec<f64> = (0..muscles)
             .flat_map(|c| record.sign_changes(c))
             .filter(|&t| t > grid.t_start && t < grid.t_end)
@@ -229,7 +265,12 @@ impl ClosedLoop {
         };
         let mut rod0 = y0[width..].to_vec();
         rod0.push(grid.t_start);
-        let body = NativeIntegrator.solve_observed(&rod, &rod0, grid, settings, progress)?;
+        let rod_pass = Pass {
+            inner: progress,
+            offset: DRIVE_SHARE,
+            share: 1.0 - DRIVE_SHARE,
+        };
+        let body = NativeIntegrator.solve_observed(&rod, &rod0, grid, settings, &rod_pass)?;
         let dim = self.dim();
         let m = rod.coordinates();
         let mut y = undulate_core::solver::output_buffer(dim * grid.samples);

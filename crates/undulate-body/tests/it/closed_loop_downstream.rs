@@ -179,3 +179,37 @@ fn feedback_keeps_the_coupled_path() {
         .unwrap_err();
     assert!(matches!(err, SolveError::BadInput(_)), "{err:?}");
 }
+
+/// Records every progress report.
+struct Reports(std::sync::Mutex<Vec<(f64, f64)>>);
+
+impl undulate_core::progress::Progress for Reports {
+    fn update(
+        &self,
+        _: undulate_core::progress::Phase,
+        done: f64,
+        total: f64,
+    ) -> std::ops::ControlFlow<()> {
+        self.0.lock().unwrap().push((done, total));
+        std::ops::ControlFlow::Continue(())
+    }
+}
+
+#[test]
+fn the_two_passes_report_one_rising_progress() {
+    let m = elastic(1.0, 300.0);
+    let reports = Reports(Default::default());
+    undulate_body::simulate_observed(&m, &reports).unwrap();
+    let r = reports.0.into_inner().unwrap();
+    assert!(r.len() > 10, "{r:?}");
+    for w in r.windows(2) {
+        assert!(w[1].0 >= w[0].0, "progress went back: {w:?}");
+    }
+    let total = m.simulation.t_end - m.simulation.t_start;
+    assert!(
+        r.iter()
+            .all(|&(d, t)| t == total && (0.0..=total).contains(&d))
+    );
+    // Both passes report: the count passes the drive's share.
+    assert!(r.last().unwrap().0 > 0.5 * total, "{r:?}");
+}
