@@ -5,7 +5,7 @@
 //! (network order) has `v<i>` and `w<i>`; a comment line maps each number to the neuron's name.
 //! Every neuron gets its own parameters (for the FitzHugh-Nagumo form `eps<i>`, `gam<i>`,
 //! `alf<i>`; for Morris-Lecar `cm<i>`, `gl<i>`, `gca<i>`, ...: the model's
-//! `NeuronModel::xpp_neuron`) and `drv<i>`, and every coupling `d<k>`, so AUTO can continue in any
+//! `XppExport::xpp_neuron`) and `drv<i>`, and every coupling `d<k>`, so AUTO can continue in any
 //! of them. The rectified coupling is
 //! `d * max(v_pre - v_post, 0)` exactly as in `undulate_core::coupling`; the piecewise-linear
 //! `f` is written `(2/3) (2 max(-1, min(1, v)) - v)`.
@@ -66,15 +66,16 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
         undulate_core::VERSION,
         undulate_core::foreign::comment_line(source)
     );
-    let _ = writeln!(
-        s,
-        "# dv/dt = f(v) - w + drive + coupling; dw/dt = eps (v - gam w + alf)"
-    );
-    if net.neurons.iter().any(|n| !n.params.model.fhn_form()) {
-        let _ = writeln!(
-            s,
-            "# morris_lecar: dv/dt = (iap - gl (v - vl) - gca m_inf(v) (v - vca) - gk w (v - vk))/cm + drive + coupling; dw/dt = phi (w_inf(v) - w) cosh((v - vc)/(2 vd))"
-        );
+    // The FitzHugh-Nagumo form's equations head every file; each other form's follow, once.
+    let mut forms = vec![undulate_core::neuron::fhn_form::XPP_FORM];
+    for n in &net.neurons {
+        let form = n.params.nonlinearity().xpp_form();
+        if !forms.contains(&form) {
+            forms.push(form);
+        }
+    }
+    for form in forms {
+        let _ = writeln!(s, "# {form}");
     }
     let _ = writeln!(
         s,
@@ -153,4 +154,37 @@ pub fn ode_file(net: &Network, initial: &[(f64, f64)], opts: &XppOptions, source
     );
     let _ = writeln!(s, "done");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The `.ode` text of the paper's network with the body neurons of model `body`.
+    fn ode_of(body: &str) -> String {
+        let model = Model::from_toml_str("", "t", &[format!("neurons.body.model={body}")]).unwrap();
+        let net = Network::from_model(&model).unwrap();
+        let opts = XppOptions::from_model(&model);
+        ode_file(&net, &net.initial_states(&model), &opts, "t")
+    }
+
+    #[test]
+    fn each_form_of_the_network_is_named_once() {
+        let fhn = "# dv/dt = f(v) - w + drive + coupling; dw/dt = eps (v - gam w + alf)";
+        let ml = "# morris_lecar: dv/dt = (iap - gl (v - vl) - gca m_inf(v) (v - vca) - gk w (v - vk))/cm + drive + coupling; dw/dt = phi (w_inf(v) - w) cosh((v - vc)/(2 vd))";
+        for (body, forms) in [
+            ("fhn", vec![fhn]),
+            ("keener", vec![fhn]),
+            ("morris_lecar", vec![fhn, ml]),
+        ] {
+            let text = ode_of(body);
+            let header: Vec<&str> = text
+                .lines()
+                .filter(|l| l.starts_with("# dv/dt") || l.starts_with("# morris_lecar:"))
+                .collect();
+            assert_eq!(header, forms, "{body}");
+            // The form's comment lines follow the first line.
+            assert_eq!(text.lines().nth(1), Some(fhn), "{body}");
+        }
+    }
 }

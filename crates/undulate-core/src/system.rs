@@ -8,7 +8,7 @@
 use crate::coupling::Rectification;
 use crate::isa::Isa;
 use crate::network::Network;
-use crate::neuron::{ModelKind, NeuronModel, NeuronParams};
+use crate::neuron::{FhnForm, ModelKind, NeuronModel, NeuronParams};
 use crate::ode::{OdeRhs, PiecewiseSmooth};
 use crate::with_neuron_model;
 use std::collections::BTreeMap;
@@ -188,7 +188,7 @@ struct EdgeViews {
 struct ModeLayout {
     /// The rectified edges as runs, for the switching functions.
     switch_runs: Vec<SwitchRun>,
-    /// Neurons whose nonlinearity has corners ([`NeuronModel::corners`], two each: the
+    /// Neurons whose nonlinearity has corners ([`FhnForm::corners`], two each: the
     /// piecewise-linear Keener f at v = +-1), in neuron order.
     corners: Vec<usize>,
     /// Each of those neurons' corners, highest first, and how much the slope jumps there.
@@ -226,11 +226,11 @@ impl NetworkSystem {
             .iter()
             .enumerate()
             .filter_map(|(i, x)| {
-                let m = x.params.model.nonlinearity();
+                let m = x.params.model.fhn()?;
                 match *m.corners() {
                     [] => None,
                     [hi, lo] => Some((i, ([hi, lo], m.corner_jump()))),
-                    _ => unreachable!("a neuron model with corners has two (NeuronModel::corners)"),
+                    _ => unreachable!("a neuron model with corners has two (FhnForm::corners)"),
                 }
             })
             .collect();
@@ -273,11 +273,9 @@ impl NetworkSystem {
             incoming[next[e.to]] = (e, r);
             next[e.to] += 1;
         }
-        let all_fhn_form = runs.iter().all(|(_, m)| m.fhn_form());
+        let all_fhn_form = runs.iter().all(|(_, m)| m.fhn().is_some());
         let fused = match runs.as_slice() {
-            [(r, m)] if *r == (0..n) && m.fhn_form() && m.nonlinearity().corners().is_empty() => {
-                Some(*m)
-            }
+            [(r, m)] if *r == (0..n) && m.fhn().is_some_and(|f| f.corners().is_empty()) => Some(*m),
             _ => None,
         };
         let switch_runs = switch_runs(&rectified);
@@ -380,9 +378,12 @@ impl NetworkSystem {
         let dim = 2 * n;
         jac.iter_mut().for_each(|x| *x = 0.0);
         let (v, _) = y.split_at(n);
+        // The FitzHugh-Nagumo-form neurons' df; the others' whole blocks follow.
         for (r, m) in &self.per_neuron.runs {
-            for i in r.clone() {
-                jac[i * dim + i] = m.nonlinearity().df(v[i]);
+            if let Some(f) = m.fhn() {
+                for i in r.clone() {
+                    jac[i * dim + i] = f.df(v[i]);
+                }
             }
         }
         for i in 0..n {
@@ -417,7 +418,7 @@ impl NetworkSystem {
         self.per_neuron
             .runs
             .iter()
-            .filter(|(_, m)| !m.fhn_form())
+            .filter(|(_, m)| m.fhn().is_none())
             .flat_map(move |(r, m)| {
                 r.clone().map(move |i| {
                     let p = &self.per_neuron.params[i];
@@ -432,9 +433,12 @@ impl NetworkSystem {
         let (v, _) = y.split_at(n);
         let (uv, uw) = u.split_at(n);
         let (ov, ow) = out.split_at_mut(n);
+        // The FitzHugh-Nagumo-form neurons' rows; the others' follow.
         for (r, m) in &self.per_neuron.runs {
-            for i in r.clone() {
-                ov[i] = m.nonlinearity().df(v[i]) * uv[i] - uw[i];
+            if let Some(f) = m.fhn() {
+                for i in r.clone() {
+                    ov[i] = f.df(v[i]) * uv[i] - uw[i];
+                }
             }
         }
         for i in 0..n {
@@ -457,7 +461,7 @@ impl NetworkSystem {
 
 /// `out[i] = f(v[i])`, statically dispatched so that it inlines into the vector loop.
 #[inline(always)]
-fn nonlinearity<M: NeuronModel>(m: &M, v: &[f64], out: &mut [f64]) {
+fn nonlinearity<M: FhnForm>(m: &M, v: &[f64], out: &mut [f64]) {
     for (o, &x) in out.iter_mut().zip(v) {
         *o = m.f(x);
     }
@@ -545,19 +549,26 @@ impl NetworkSystem {
         let (dv, dw) = dy.split_at_mut(n);
         let (w, dw) = (&w[..n], &mut dw[..n]);
         if let Some(kind) = self.per_neuron.fused {
-            with_neuron_model!(kind, |nm| self.membrane_pass(nm, v, w, dv, dw));
+            with_neuron_model!(
+                kind,
+                fhn = |nm| self.membrane_pass(nm, v, w, dv, dw),
+                other = |_nm| unreachable!("a fused network's model is of FitzHugh-Nagumo form")
+            );
         } else {
             for (r, m) in &self.per_neuron.runs {
-                if !m.fhn_form() {
-                    continue;
-                }
-                let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
-                match mode {
-                    Some(coef) if !m.nonlinearity().corners().is_empty() => {
-                        with_neuron_model!(*m, |nm| self.segment_mode(nm, r.start, vr, coef, o))
-                    }
-                    _ => with_neuron_model!(*m, |nm| nonlinearity(nm, vr, o)),
-                }
+                with_neuron_model!(
+                    *m,
+                    fhn = |nm| {
+                        let (vr, o) = (&v[r.clone()], &mut dv[r.clone()]);
+                        match mode {
+                            Some(coef) if !nm.corners().is_empty() => {
+                                self.segment_mode(nm, r.start, vr, coef, o)
+                            }
+                            _ => nonlinearity(nm, vr, o),
+                        }
+                    },
+                    other = |_nm| ()
+                )
             }
             let (eps, gamma, alpha, drive) = (
                 &self.per_neuron.eps[..n],
@@ -572,16 +583,18 @@ impl NetworkSystem {
                 }
             } else {
                 for (r, m) in &self.per_neuron.runs {
-                    if m.fhn_form() {
-                        for i in r.clone() {
-                            dv[i] += drive[i] - w[i];
-                            dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
-                        }
-                    } else {
-                        with_neuron_model!(*m, |nm| {
+                    with_neuron_model!(
+                        *m,
+                        fhn = |_nm| {
+                            for i in r.clone() {
+                                dv[i] += drive[i] - w[i];
+                                dw[i] = eps[i] * (v[i] - gamma[i] * w[i] + alpha[i]);
+                            }
+                        },
+                        other = |nm| {
                             rates(nm, r.clone(), &self.per_neuron.params, drive, v, w, dv, dw)
-                        })
-                    }
+                        }
+                    )
                 }
             }
         }
@@ -653,7 +666,7 @@ impl NetworkSystem {
     /// `dw = eps (v - gamma w + alpha)` in one loop. Each value is the same expression, in the
     /// same order, as the general layout's two passes form it, so both give the same bits.
     #[inline(always)]
-    fn membrane_pass<M: NeuronModel>(
+    fn membrane_pass<M: FhnForm>(
         &self,
         m: &M,
         v: &[f64],
@@ -680,7 +693,7 @@ impl NetworkSystem {
     /// The piecewise-linear `f` of the consecutive neurons from `first` (values `v`) on their
     /// mode's segments. Out of line: inlined, it slowed the cubic neurons' loop beside it.
     #[inline(never)]
-    fn segment_mode<M: NeuronModel>(
+    fn segment_mode<M: FhnForm>(
         &self,
         m: &M,
         first: usize,
@@ -813,7 +826,12 @@ mod tests {
         let mut expected = vec![0.0; 2 * n];
         for i in 0..n {
             let p = &net.neurons[i];
-            expected[i] = p.params.nonlinearity().f(y[i]) - y[n + i] + p.drive;
+            let f = p
+                .params
+                .model
+                .fhn()
+                .expect("the chain's neurons are of FitzHugh-Nagumo form");
+            expected[i] = f.f(y[i]) - y[n + i] + p.drive;
             expected[n + i] =
                 p.params.epsilon * (y[i] - p.params.gamma * y[n + i] + p.params.alpha);
         }

@@ -6,7 +6,7 @@
 use crate::{RenderError, draw_err, font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use undulate_core::neuron::{ModelKind, NeuronParams};
+use undulate_core::neuron::{Cubic, FhnForm, ModelKind, NeuronParams, PiecewiseLinear};
 
 /// What the phase-plane figure shows.
 #[derive(Debug, Clone)]
@@ -141,9 +141,7 @@ fn draw_nullclines<DB: DrawingBackend>(
 ) -> Result<(), RenderError> {
     let e = draw_err::<DrawingAreaErrorKind<DB::ErrorType>>("nullclines");
     // v-nullclines
-    let cubic = neuron(p, ModelKind::Fhn, 0.0);
-    let pwl = neuron(p, ModelKind::Keener, 0.0);
-    for run in clipped_runs(vs, |v| cubic.nonlinearity().f(v), w0, w1) {
+    for run in clipped_runs(vs, |v| Cubic.f(v), w0, w1) {
         chart
             .draw_series(LineSeries::new(run, BLACK.stroke_width(3)))
             .map_err(&e)?;
@@ -152,7 +150,7 @@ fn draw_nullclines<DB: DrawingBackend>(
         Key::Line(BLACK, 3),
         "v-nullcline, cubic f(v) = v - v\u{b3}/3".into(),
     ));
-    for run in clipped_runs(vs, |v| pwl.nonlinearity().f(v), w0, w1) {
+    for run in clipped_runs(vs, |v| PiecewiseLinear.f(v), w0, w1) {
         chart
             .draw_series(DashedLineSeries::new(run, 10, 6, BLACK.stroke_width(2)))
             .map_err(&e)?;

@@ -1,190 +1,165 @@
-//! Single-neuron dynamics: an exchangeable neuron model behind one trait, [`NeuronModel`].
+//! Single-neuron dynamics: what every neuron model has ([`NeuronModel`]), the capabilities some
+//! have ([`FhnForm`], the FitzHugh-Nagumo form), and the XPPAUT export every one offers
+//! ([`XppExport`]).
 //!
-//! The FitzHugh-Nagumo-form neurons obey
+//! Most neurons here are of FitzHugh-Nagumo form ([`fhn_form`]),
 //!
 //! ```text
 //! dv/dt = f(v) - w + I_syn + I_ext
 //! dw/dt = epsilon (v - gamma w + alpha)
 //! ```
 //!
-//! with an exchangeable fast nonlinearity `f`. Two such models ship:
+//! with an exchangeable fast nonlinearity `f`. Two such models ship: [`Cubic`] (`model = "fhn"`,
+//! `f(v) = v - v^3/3`, the classical FitzHugh-Nagumo cubic) and [`PiecewiseLinear`]
+//! (`model = "keener"`, the saturating op-amp of Keener's analog neuron, with its knees where the
+//! cubic's are). A third is not of that form: [`MorrisLecar`] (`model = "morris_lecar"`), the
+//! reduced two-variable Morris-Lecar neuron in mV and ms, whose slow variable has its own rate.
 //!
-//! * [`Cubic`] (`model = "fhn"`): `f(v) = v - v^3/3`, the classical FitzHugh-Nagumo cubic, whose
-//!   local minimum and maximum (the "knees") are at `v = -1, f = -2/3` and `v = +1, f = +2/3`.
-//! * [`PiecewiseLinear`] (`model = "keener"`): the polygonal curve produced by the saturating op-amp of
-//!   Keener's analog neuron, scaled so that its knees sit exactly where the cubic's do:
+//! The split follows what the machinery asks. Every model has a name, its rates
+//! ([`NeuronModel::rates`]), their Jacobian, its fixed points and, where it has one, its Hopf
+//! point in `alpha`: that is [`NeuronModel`]. Only a model of FitzHugh-Nagumo form has an `f`,
+//! and with it a slope, corners to step on and a vector form the ensemble inlines: that is the
+//! capability [`FhnForm`], which a model offers through [`NeuronModel::fhn`] (`None` for
+//! Morris-Lecar), as an ODE crate's equations offer an optional mass matrix or root function
+//! through an accessor that returns an `Option`. Code that needs `f` branches on the capability
+//! (`if let Some(f) = model.fhn()`), so a model of another form cannot be asked for one; where
+//! the network's right-hand sides run a kind statically, [`crate::with_neuron_model!`] gives the
+//! FitzHugh-Nagumo-form kinds and the others to different arms. The form's arithmetic (rates,
+//! Jacobian, fixed points, XPPAUT equations) is written once, in [`fhn_form`], and the models of
+//! the form call it, in the operations and order the right-hand sides use, so a value has the
+//! same bits whichever path computed it. XPPAUT export is its own trait, [`XppExport`], a
+//! supertrait of [`NeuronModel`] because `undulate xpp` writes any network.
 //!
-//!   ```text
-//!   f(v) = (2/3) v               for |v| <= 1
-//!   f(v) = (2/3) (2 sign(v) - v)  for |v| >  1
-//!   ```
-//!
-//!   The inner and outer slopes are equal and opposite (+2/3 and -2/3), as in the circuit, where the
-//!   unsaturated branch draws `(2V - V)/R3` and the saturated one `(Vsat - V)/R3`. Because the knees
-//!   coincide, the same `alpha` gives the same oscillatory/excitable split to first approximation: for
-//!   this `f` the resting state loses stability exactly when it crosses the knee at `v = -1`, i.e. at
-//!   `alpha = 1 - 2 gamma / 3` (0.4667 for gamma = 0.8, the paper's "alpha_0 ~ 0.467").
-//!
-//! A third model is not of that form: [`MorrisLecar`] (`model = "morris_lecar"`, its own file),
-//! the reduced two-variable Morris-Lecar neuron in mV and ms, whose slow variable has its own rate
-//! `w' = phi (w_inf(V) - w) / tau_w(V)`. The trait therefore carries the whole neuron: its rates
-//! ([`NeuronModel::rates`]), their Jacobian, its fixed points, its Hopf point in `alpha` where it
-//! has one, and its XPPAUT equations, each with a default that is the FitzHugh-Nagumo form's
-//! arithmetic, so that `fhn` and `keener` only supply `f`. A new model is its own file, its
-//! [`ModelKind`] variant and one line of [`crate::with_neuron_model!`].
+//! A new model is its own file, its [`ModelKind`] variant and one line of
+//! [`crate::with_neuron_model!`] (in the arm of its form).
 
-use crate::simd::{Aligned, Simd};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
+mod cubic;
+pub mod fhn_form;
+mod keener;
 mod morris_lecar;
+pub use cubic::Cubic;
+pub use fhn_form::FhnForm;
+pub use keener::PiecewiseLinear;
 pub(crate) use morris_lecar::RANGES as MORRIS_LECAR_RANGES;
 pub use morris_lecar::{MorrisLecar, MorrisLecarParams};
 
-/// A neuron model: the rates of one neuron's membrane potential `v` and slow variable `w`, and
-/// everything the machinery asks of them.
-///
-/// Most models are of FitzHugh-Nagumo form ([`NeuronModel::fhn_form`]): `dv/dt = f(v) - w + I`,
-/// `dw/dt = epsilon (v - gamma w + alpha)`, and supply only their fast nonlinearity `f` (for one
-/// value, for a vector of lanes, its slope and corners); every other method's default is that
-/// form's arithmetic, in the operations and order the right-hand sides have always used, so the
-/// bits do not depend on which method computed them. A model of another form
-/// ([`MorrisLecar`]) overrides [`NeuronModel::rates`], [`NeuronModel::jacobian`],
-/// [`NeuronModel::equilibria`] and [`NeuronModel::xpp_neuron`]; the vector paths evaluate it
-/// lane by lane through `rates`.
+/// A neuron model: what every model has, whatever its form. The rates of one neuron's membrane
+/// potential `v` and slow variable `w`, their Jacobian, the neuron's fixed points and its Hopf
+/// point in `alpha`, and the capabilities it offers ([`NeuronModel::fhn`]); its XPPAUT equations
+/// come with it ([`XppExport`]).
 ///
 /// Implementations must be cheap and pure. The network's right-hand side calls the built-in models
-/// statically, so that `f` inlines into its vector loop; [`NeuronModel::f_slice`] evaluates a whole
-/// run of neurons with one call where only a `dyn NeuronModel` is at hand.
+/// statically ([`crate::with_neuron_model!`]), so that `f` inlines into its vector loop, and
+/// evaluates a model without the FitzHugh-Nagumo form lane by lane through
+/// [`NeuronModel::rates`].
+///
+/// A model of FitzHugh-Nagumo form supplies its `f` and `df` ([`FhnForm`]); its dynamics and its
+/// XPPAUT equations are the form's ([`fhn_form`]):
 ///
 /// ```
-/// use undulate_core::neuron::{Cubic, NeuronModel, PiecewiseLinear};
-/// // Both curves pass through the same knees.
-/// for m in [&Cubic as &dyn NeuronModel, &PiecewiseLinear] {
-///     assert!((m.f(1.0) - 2.0 / 3.0).abs() < 1e-15);
-///     assert!((m.f(-1.0) + 2.0 / 3.0).abs() < 1e-15);
+/// use undulate_core::neuron::fhn_form::{self, FhnForm};
+/// use undulate_core::neuron::{
+///     Equilibrium, ModelKind, NeuronModel, NeuronParams, XppExport, XppNeuron,
+/// };
+///
+/// /// A steeper cubic, f(v) = 3v/2 - v^3/2, with its knees at (+-1, +-1).
+/// #[derive(Debug)]
+/// struct Steep;
+///
+/// impl FhnForm for Steep {
+///     fn f(&self, v: f64) -> f64 {
+///         1.5 * v - 0.5 * v * v * v
+///     }
+///     fn df(&self, v: f64) -> f64 {
+///         1.5 - 1.5 * v * v
+///     }
 /// }
+///
+/// impl NeuronModel for Steep {
+///     fn name(&self) -> &'static str {
+///         "steep"
+///     }
+///     fn fhn(&self) -> Option<&dyn FhnForm> {
+///         Some(self)
+///     }
+///     fn rates(&self, p: &NeuronParams, v: f64, w: f64, i: f64) -> (f64, f64) {
+///         fhn_form::rates(self, p, v, w, i)
+///     }
+///     fn jacobian(&self, p: &NeuronParams, v: f64, _w: f64) -> [[f64; 2]; 2] {
+///         fhn_form::jacobian(self, p, v)
+///     }
+///     fn equilibria(&self, p: &NeuronParams, i: f64) -> Vec<Equilibrium> {
+///         fhn_form::equilibria(self, p, i)
+///     }
+/// }
+///
+/// impl XppExport for Steep {
+///     fn xpp_neuron(&self, p: &NeuronParams, i: usize) -> XppNeuron {
+///         fhn_form::xpp_neuron(p, i, |v| format!("1.5*{v}-0.5*{v}^3"))
+///     }
+///     fn xpp_form(&self) -> &'static str {
+///         fhn_form::XPP_FORM
+///     }
+/// }
+///
+/// // epsilon, gamma and alpha of a class (its `model` is not read here).
+/// let p = NeuronParams { model: ModelKind::Fhn, epsilon: 0.08, gamma: 0.8, alpha: 0.7, morris_lecar: None };
+/// let rest = Steep.equilibria(&p, 0.0);
+/// assert_eq!(rest.len(), 1);
+/// assert!(rest[0].v < -1.0 && rest[0].is_stable());
+/// let (dv, dw) = Steep.rates(&p, rest[0].v, rest[0].w, 0.0);
+/// assert!(dv.abs() < 1e-12 && dw.abs() < 1e-12);
+/// // Code that needs f asks for the capability.
+/// let m: &dyn NeuronModel = &Steep;
+/// assert_eq!(m.fhn().map(|f| f.f(1.0)), Some(1.0));
+/// assert_eq!(m.xpp_neuron(&p, 3).dv, "1.5*v3-0.5*v3^3-w3");
 /// ```
-pub trait NeuronModel: Send + Sync + fmt::Debug {
+///
+/// A model of another form ([`MorrisLecar`]) writes its own `rates`, `jacobian`, `equilibria`
+/// ([`bracket_roots`] finds the roots of a one-variable function) and XPPAUT equations, and
+/// answers `None` from [`NeuronModel::fhn`].
+pub trait NeuronModel: XppExport + Send + Sync + fmt::Debug {
     /// The model-file name of this model (`"fhn"`, `"keener"`, `"morris_lecar"`).
     fn name(&self) -> &'static str;
-    /// Whether the neuron is of FitzHugh-Nagumo form, `dv/dt = f(v) - w + I` and
-    /// `dw/dt = epsilon (v - gamma w + alpha)` (the default). The right-hand sides evaluate such
-    /// models with `f` (and `f_vector`) and the per-neuron `epsilon`, `gamma`, `alpha`; any other
-    /// model through [`NeuronModel::rates`].
-    fn fhn_form(&self) -> bool {
-        true
-    }
-    /// `f(v)`, the fast nonlinearity of a FitzHugh-Nagumo-form model. A model of another form has
-    /// none: NaN (the default).
-    fn f(&self, _v: f64) -> f64 {
-        f64::NAN
-    }
-    /// `df/dv` (for the piecewise-linear curve, the slope of the piece `v` lies on); NaN (the
-    /// default) where the model has no `f`.
-    fn df(&self, _v: f64) -> f64 {
-        f64::NAN
-    }
-    /// `out[i] = f(v[i])` for a run of neurons sharing this model.
-    fn f_slice(&self, v: &[f64], out: &mut [f64]) {
-        for (o, &x) in out.iter_mut().zip(v) {
-            *o = self.f(x);
-        }
-    }
-    /// `f` of every lane of a vector of membrane potentials: the same operations in the same
-    /// order as [`NeuronModel::f`], so that each lane gets `f`'s bits on every instruction set
-    /// (the ensemble's right-hand side calls it). The default evaluates [`NeuronModel::f`] lane
-    /// by lane, which gives those bits too, only slower.
-    #[inline(always)]
-    fn f_vector<V: Simd>(&self, v: V) -> V
-    where
-        Self: Sized,
-    {
-        let mut lanes = Aligned::default();
-        v.store(&mut lanes);
-        for x in lanes.iter_mut() {
-            *x = self.f(*x);
-        }
-        // SAFETY: a value of `V` exists, so the CPU runs `V`'s instructions.
-        unsafe { V::load(&lanes) }
-    }
-    /// The membrane potentials where `f` has a corner (its slope jumps), highest first; empty
-    /// for a smooth `f` (the default). A model with corners writes `f` as a function of
-    /// `clamp(v, lowest, highest)` ([`NeuronModel::f_clamped`]), so that the integrators can hold
-    /// a neuron on one segment between corners and step on the corners exactly.
-    fn corners(&self) -> &'static [f64] {
-        &[]
-    }
-    /// `f(v)` with the clamp of `v` to the corners replaced by `clamp(v, lo, hi)`: `lo = -inf,
-    /// hi = inf` is the middle segment's line, `lo = hi = c` the outer segment beyond corner `c`.
-    /// Only called for models with [`NeuronModel::corners`].
-    fn f_clamped(&self, v: f64, _lo: f64, _hi: f64) -> f64 {
-        self.f(v)
-    }
-    /// How much the slope of `f` jumps at its corners.
-    fn corner_jump(&self) -> f64 {
-        0.0
-    }
-    /// `f(v)` as an XPPAUT expression of the variable named `v` (`"NaN"` where the model has no
-    /// `f`, the default; such a model writes its equations in [`NeuronModel::xpp_neuron`]).
-    fn xpp(&self, _v: &str) -> String {
-        "NaN".into()
-    }
+    /// The model as one of FitzHugh-Nagumo form, `dv/dt = f(v) - w + I` and
+    /// `dw/dt = epsilon (v - gamma w + alpha)`, or `None` for a model of another form. The
+    /// right-hand sides evaluate a model of the form with its `f` ([`FhnForm`]) and the
+    /// per-neuron `epsilon`, `gamma`, `alpha`, and step on its corners; any other model through
+    /// [`NeuronModel::rates`].
+    fn fhn(&self) -> Option<&dyn FhnForm>;
     /// The rates `(dv/dt, dw/dt)` of one neuron of class `p` at `(v, w)` under the input `i`
     /// (its constant drive, in units of `dv/dt`; the network adds the couplings to `dv/dt`
-    /// after). The default is the FitzHugh-Nagumo form, in the order of the network's
-    /// right-hand side: `(f(v) + (i - w), epsilon (v - gamma w + alpha))`.
-    #[inline(always)]
-    fn rates(&self, p: &NeuronParams, v: f64, w: f64, i: f64) -> (f64, f64) {
-        (self.f(v) + (i - w), p.epsilon * (v - p.gamma * w + p.alpha))
-    }
-    /// The Jacobian of [`NeuronModel::rates`] in `(v, w)` at `(v, w)`, row-major. The default is
-    /// the FitzHugh-Nagumo form's `[[df/dv, -1], [epsilon, -epsilon gamma]]`.
-    fn jacobian(&self, p: &NeuronParams, v: f64, _w: f64) -> [[f64; 2]; 2] {
-        [[self.df(v), -1.0], [p.epsilon, -p.epsilon * p.gamma]]
-    }
+    /// after). For the FitzHugh-Nagumo form [`fhn_form::rates`].
+    fn rates(&self, p: &NeuronParams, v: f64, w: f64, i: f64) -> (f64, f64);
+    /// The Jacobian of [`NeuronModel::rates`] in `(v, w)` at `(v, w)`, row-major. For the
+    /// FitzHugh-Nagumo form [`fhn_form::jacobian`].
+    fn jacobian(&self, p: &NeuronParams, v: f64, w: f64) -> [[f64; 2]; 2];
     /// Every fixed point of an isolated neuron of class `p` under a constant input `i`, ordered
-    /// by `v`. The default is the FitzHugh-Nagumo form's: `w = (v + alpha)/gamma` and the roots of
-    /// `f(v) - (v + alpha)/gamma + i`, bracketed on a fine grid over a range that contains them
-    /// all (outside it the nonlinearity's decreasing outer branches dominate) and refined by
-    /// bisection to machine precision ([`bracket_roots`]).
-    fn equilibria(&self, p: &NeuronParams, i: f64) -> Vec<Equilibrium> {
-        let h = |v: f64| self.f(v) - (v + p.alpha) / p.gamma + i;
-        let reach = 10.0 + 2.0 * (p.alpha.abs() + i.abs() * p.gamma.abs()).cbrt().max(1.0) * 4.0;
-        bracket_roots(h, -reach, reach)
-            .into_iter()
-            .map(|v| {
-                let w = (v + p.alpha) / p.gamma;
-                Equilibrium {
-                    v,
-                    w,
-                    jacobian: self.jacobian(p, v, w),
-                }
-            })
-            .collect()
-    }
+    /// by `v`. For the FitzHugh-Nagumo form [`fhn_form::equilibria`].
+    fn equilibria(&self, p: &NeuronParams, i: f64) -> Vec<Equilibrium>;
     /// Where the resting state of a neuron of class `p` loses stability as `alpha` decreases, for
     /// the models that have such a point (`None`, the default, for the others).
     fn hopf_in_alpha(&self, _p: &NeuronParams) -> Option<AlphaHopf> {
         None
     }
-    /// The equations of neuron `i` (network order) of class `p` for XPPAUT, its state variables
-    /// named `v<i>` and `w<i>`. The default is the FitzHugh-Nagumo form with the parameters
-    /// `eps<i>`, `gam<i>`, `alf<i>`.
-    fn xpp_neuron(&self, p: &NeuronParams, i: usize) -> XppNeuron {
-        XppNeuron {
-            pars: vec![
-                (format!("eps{i}"), p.epsilon),
-                (format!("gam{i}"), p.gamma),
-                (format!("alf{i}"), p.alpha),
-            ],
-            dv: format!("{}-w{i}", self.xpp(&format!("v{i}"))),
-            dw: format!("eps{i}*(v{i}-gam{i}*w{i}+alf{i})"),
-        }
-    }
 }
 
-/// One neuron's equations for XPPAUT ([`NeuronModel::xpp_neuron`]).
+/// A neuron model's equations for XPPAUT (`undulate xpp`), its state variables named `v<i>` and
+/// `w<i>`.
+pub trait XppExport {
+    /// The equations of neuron `i` (network order) of class `p`. For the FitzHugh-Nagumo form
+    /// [`fhn_form::xpp_neuron`], with the parameters `eps<i>`, `gam<i>`, `alf<i>`.
+    fn xpp_neuron(&self, p: &NeuronParams, i: usize) -> XppNeuron;
+    /// The model's equations in one comment line of the `.ode` file, the same for every model of
+    /// one form (for the FitzHugh-Nagumo form [`fhn_form::XPP_FORM`]), so that a file names each
+    /// form once.
+    fn xpp_form(&self) -> &'static str;
+}
+
+/// One neuron's equations for XPPAUT ([`XppExport::xpp_neuron`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct XppNeuron {
     /// Its parameters, name and value, in the order they are declared.
@@ -255,158 +230,47 @@ pub fn bracket_roots(h: impl Fn(f64) -> f64, lo: f64, hi: f64) -> Vec<f64> {
     roots
 }
 
-/// Runs `$body` with `$m` bound to the `&'static` [`NeuronModel`] of `$kind` (a [`ModelKind`]),
-/// statically typed, so that `$m.f(..)` and `$m.f_vector(..)` inline into the caller's loop.
-/// This is where a kind meets its type: a new neuron model is its own type and one line here
-/// (plus its variant of [`ModelKind`]).
+/// Runs a body with a name bound to the `&'static` model of `kind` (a [`ModelKind`]), statically
+/// typed, so that `m.f(..)` and `m.f_vector(..)` inline into the caller's loop. This is where a
+/// kind meets its type: a new neuron model is its own type and one line here, in the arm of its
+/// form (plus its variant of [`ModelKind`]).
+///
+/// `with_neuron_model!(kind, |m| body)` runs `body` for any model (it may use [`NeuronModel`]
+/// only); `with_neuron_model!(kind, fhn = |m| a, other = |m| b)` runs `a` for a model of
+/// FitzHugh-Nagumo form (where `m` is an [`FhnForm`]) and `b` for the others.
 ///
 /// ```
-/// use undulate_core::neuron::{ModelKind, NeuronModel};
-/// let f = |kind: ModelKind, v: f64| undulate_core::with_neuron_model!(kind, |m| m.f(v));
-/// assert!((f(ModelKind::Fhn, 1.0) - 2.0 / 3.0).abs() < 1e-15);
-/// assert_eq!(f(ModelKind::Keener, 2.0), 0.0);
+/// use undulate_core::neuron::{FhnForm, ModelKind, NeuronModel};
+/// let f = |kind: ModelKind, v: f64| {
+///     undulate_core::with_neuron_model!(kind, fhn = |m| Some(m.f(v)), other = |_m| None)
+/// };
+/// assert!((f(ModelKind::Fhn, 1.0).unwrap() - 2.0 / 3.0).abs() < 1e-15);
+/// assert_eq!(f(ModelKind::Keener, 2.0), Some(0.0));
+/// assert_eq!(f(ModelKind::MorrisLecar, 2.0), None);
+/// let name = |kind: ModelKind| undulate_core::with_neuron_model!(kind, |m| m.name());
+/// assert_eq!(name(ModelKind::MorrisLecar), "morris_lecar");
 /// ```
 #[macro_export]
 macro_rules! with_neuron_model {
     ($kind:expr, |$m:ident| $body:expr) => {
+        $crate::with_neuron_model!($kind, fhn = |$m| $body, other = |$m| $body)
+    };
+    ($kind:expr, fhn = |$f:ident| $fhn:expr, other = |$o:ident| $other:expr) => {
         match $kind {
             $crate::neuron::ModelKind::Fhn => {
-                let $m: &'static $crate::neuron::Cubic = &$crate::neuron::Cubic;
-                $body
+                let $f: &'static $crate::neuron::Cubic = &$crate::neuron::Cubic;
+                $fhn
             }
             $crate::neuron::ModelKind::Keener => {
-                let $m: &'static $crate::neuron::PiecewiseLinear = &$crate::neuron::PiecewiseLinear;
-                $body
+                let $f: &'static $crate::neuron::PiecewiseLinear = &$crate::neuron::PiecewiseLinear;
+                $fhn
             }
             $crate::neuron::ModelKind::MorrisLecar => {
-                let $m: &'static $crate::neuron::MorrisLecar = &$crate::neuron::MorrisLecar;
-                $body
+                let $o: &'static $crate::neuron::MorrisLecar = &$crate::neuron::MorrisLecar;
+                $other
             }
         }
     };
-}
-
-/// The FitzHugh-Nagumo cubic `f(v) = v - v^3/3`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Cubic;
-
-impl NeuronModel for Cubic {
-    fn name(&self) -> &'static str {
-        "fhn"
-    }
-    #[inline]
-    fn f(&self, v: f64) -> f64 {
-        v - v * v * v * (1.0 / 3.0)
-    }
-    #[inline]
-    fn df(&self, v: f64) -> f64 {
-        1.0 - v * v
-    }
-    fn f_slice(&self, v: &[f64], out: &mut [f64]) {
-        for (o, &x) in out.iter_mut().zip(v) {
-            *o = x - x * x * x * (1.0 / 3.0);
-        }
-    }
-    #[inline(always)]
-    fn f_vector<V: Simd>(&self, x: V) -> V {
-        // SAFETY: a value of `V` exists, so the CPU runs `V`'s instructions.
-        let third = unsafe { V::splat(1.0 / 3.0) };
-        x.sub(x.mul(x).mul(x).mul(third))
-    }
-    fn xpp(&self, v: &str) -> String {
-        format!("{v}-{v}^3/3")
-    }
-    fn hopf_in_alpha(&self, p: &NeuronParams) -> Option<AlphaHopf> {
-        // The trace 1 - v^2 - epsilon gamma vanishes at v* = -sqrt(1 - epsilon gamma), the rest
-        // state when alpha = gamma f(v*) - v*.
-        let (e, g) = (p.epsilon, p.gamma);
-        if !(e * g < 1.0) {
-            return None;
-        }
-        let v = -(1.0 - e * g).sqrt();
-        let alpha = g * (v - v * v * v / 3.0) - v;
-        let a = [[1.0 - v * v, -1.0], [e, -e * g]];
-        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        if det <= 0.0 {
-            return None;
-        }
-        // f'' = -2v, f''' = -2.
-        Some(AlphaHopf {
-            alpha,
-            v,
-            jacobian: a,
-            derivatives: Some((-2.0 * v, -2.0)),
-        })
-    }
-}
-
-/// The piecewise-linear nonlinearity of Keener's op-amp neuron, knees at `(+-1, +-2/3)`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct PiecewiseLinear;
-
-impl NeuronModel for PiecewiseLinear {
-    fn name(&self) -> &'static str {
-        "keener"
-    }
-    #[inline]
-    fn f(&self, v: f64) -> f64 {
-        // (2/3) * (v - 2 * (v - clamp(v, -1, 1))) written branch-free so the loop vectorises.
-        let c = v.clamp(-1.0, 1.0);
-        (2.0 / 3.0) * (2.0 * c - v)
-    }
-    #[inline]
-    fn df(&self, v: f64) -> f64 {
-        if v.abs() <= 1.0 {
-            2.0 / 3.0
-        } else {
-            -2.0 / 3.0
-        }
-    }
-    fn f_slice(&self, v: &[f64], out: &mut [f64]) {
-        for (o, &x) in out.iter_mut().zip(v) {
-            let c = x.clamp(-1.0, 1.0);
-            *o = (2.0 / 3.0) * (2.0 * c - x);
-        }
-    }
-    #[inline(always)]
-    fn f_vector<V: Simd>(&self, x: V) -> V {
-        // SAFETY: a value of `V` exists, so the CPU runs `V`'s instructions.
-        let (lo, hi, two, slope) = unsafe {
-            (
-                V::splat(-1.0),
-                V::splat(1.0),
-                V::splat(2.0),
-                V::splat(2.0 / 3.0),
-            )
-        };
-        let c = x.max(lo).min(hi);
-        slope.mul(two.mul(c).sub(x))
-    }
-    fn corners(&self) -> &'static [f64] {
-        &[1.0, -1.0]
-    }
-    #[inline]
-    fn f_clamped(&self, v: f64, lo: f64, hi: f64) -> f64 {
-        let c = v.max(lo).min(hi);
-        (2.0 / 3.0) * (2.0 * c - v)
-    }
-    fn corner_jump(&self) -> f64 {
-        // The slope jumps from 2/3 to -2/3.
-        4.0 / 3.0
-    }
-    fn xpp(&self, v: &str) -> String {
-        format!("(2/3)*(2*max(-1,min(1,{v}))-{v})")
-    }
-    fn hopf_in_alpha(&self, p: &NeuronParams) -> Option<AlphaHopf> {
-        // The equilibrium sits on the knee v = -1, w = f(-1) = -2/3: alpha = gamma w - v.
-        let (e, g) = (p.epsilon, p.gamma);
-        Some(AlphaHopf {
-            alpha: 1.0 - 2.0 * g / 3.0,
-            v: -1.0,
-            jacobian: [[2.0 / 3.0, -1.0], [e, -e * g]],
-            derivatives: None,
-        })
-    }
 }
 
 /// Which [`NeuronModel`] a neuron uses, as written in a model file (`model = "fhn"`, `"keener"`
@@ -428,11 +292,15 @@ impl ModelKind {
     pub fn nonlinearity(self) -> &'static dyn NeuronModel {
         crate::with_neuron_model!(self, |m| m as &'static dyn NeuronModel)
     }
-    /// Whether this kind's model is of FitzHugh-Nagumo form ([`NeuronModel::fhn_form`]),
-    /// resolved statically.
+    /// This kind's model as one of FitzHugh-Nagumo form ([`NeuronModel::fhn`]), or `None`,
+    /// resolved statically (by the arm of [`crate::with_neuron_model!`] the kind sits in).
     #[inline(always)]
-    pub fn fhn_form(self) -> bool {
-        crate::with_neuron_model!(self, |m| m.fhn_form())
+    pub fn fhn(self) -> Option<&'static dyn FhnForm> {
+        crate::with_neuron_model!(
+            self,
+            fhn = |m| Some(m as &'static dyn FhnForm),
+            other = |_m| None
+        )
     }
     /// Every kind, for help texts and "did you mean".
     pub const ALL: [ModelKind; 3] = [ModelKind::Fhn, ModelKind::Keener, ModelKind::MorrisLecar];
@@ -517,13 +385,12 @@ impl NeuronParams {
     /// The right-hand side of the isolated neuron with a constant input current `i`.
     pub fn rhs(&self, v: f64, w: f64, i: f64) -> (f64, f64) {
         let m = self.nonlinearity();
-        if m.fhn_form() {
-            (
+        match m.fhn() {
+            Some(m) => (
                 m.f(v) - w + i,
                 self.epsilon * (v - self.gamma * w + self.alpha),
-            )
-        } else {
-            m.rates(self, v, w, i)
+            ),
+            None => m.rates(self, v, w, i),
         }
     }
 
@@ -653,16 +520,17 @@ mod tests {
     }
 
     #[test]
-    fn piecewise_linear_shape() {
-        let m = PiecewiseLinear;
-        assert_abs_diff_eq!(m.f(0.5), 1.0 / 3.0, epsilon = 1e-15);
-        assert_abs_diff_eq!(m.f(2.0), 0.0, epsilon = 1e-15);
-        assert_abs_diff_eq!(m.f(-3.0), (2.0 / 3.0) * (-2.0 + 3.0), epsilon = 1e-15);
-        let v = [-3.0, -1.0, -0.2, 0.0, 0.7, 1.0, 2.5];
-        let mut out = [0.0; 7];
-        m.f_slice(&v, &mut out);
-        for (x, o) in v.iter().zip(out) {
-            assert_eq!(o, m.f(*x));
+    fn a_kind_and_its_model_offer_the_same_form() {
+        // The arm of `with_neuron_model!` a kind sits in and its model's own answer agree.
+        for kind in ModelKind::ALL {
+            let model = kind.nonlinearity();
+            assert_eq!(kind.fhn().is_some(), model.fhn().is_some(), "{kind}");
+            if let Some(f) = kind.fhn() {
+                assert_eq!(f.name(), model.name());
+                assert_eq!(f.f(0.5).to_bits(), model.fhn().unwrap().f(0.5).to_bits());
+            }
         }
+        assert!(ModelKind::Fhn.fhn().is_some() && ModelKind::Keener.fhn().is_some());
+        assert!(ModelKind::MorrisLecar.fhn().is_none());
     }
 }

@@ -19,7 +19,7 @@
 //! lane by lane through [`NeuronModel::rates`] (`tanh` and `cosh` are the platform's, the same
 //! calls on every instruction-set path).
 
-use super::{Equilibrium, NeuronModel, NeuronParams, XppNeuron, bracket_roots};
+use super::{Equilibrium, FhnForm, NeuronModel, NeuronParams, XppExport, XppNeuron, bracket_roots};
 use serde::{Deserialize, Serialize};
 
 /// The Morris-Lecar neuron ([`super::ModelKind::MorrisLecar`], `model = "morris_lecar"`).
@@ -148,8 +148,9 @@ impl NeuronModel for MorrisLecar {
     fn name(&self) -> &'static str {
         "morris_lecar"
     }
-    fn fhn_form(&self) -> bool {
-        false
+    /// Not of FitzHugh-Nagumo form: no `f`.
+    fn fhn(&self) -> Option<&dyn FhnForm> {
+        None
     }
     #[inline]
     fn rates(&self, p: &NeuronParams, v: f64, w: f64, i: f64) -> (f64, f64) {
@@ -202,6 +203,9 @@ impl NeuronModel for MorrisLecar {
             })
             .collect()
     }
+}
+
+impl XppExport for MorrisLecar {
     fn xpp_neuron(&self, p: &NeuronParams, i: usize) -> XppNeuron {
         let q = p.morris_lecar();
         let names = [
@@ -221,6 +225,9 @@ impl NeuronModel for MorrisLecar {
                 "phi{i}*(0.5*(1+tanh((v{i}-vc{i})/vd{i}))-w{i})*cosh((v{i}-vc{i})/(2*vd{i}))"
             ),
         }
+    }
+    fn xpp_form(&self) -> &'static str {
+        "morris_lecar: dv/dt = (iap - gl (v - vl) - gca m_inf(v) (v - vca) - gk w (v - vk))/cm + drive + coupling; dw/dt = phi (w_inf(v) - w) cosh((v - vc)/(2 vd))"
     }
 }
 

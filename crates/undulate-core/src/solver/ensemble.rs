@@ -49,7 +49,7 @@
 
 use crate::isa::Isa;
 use crate::network::Network;
-use crate::neuron::{NeuronModel, NeuronParams};
+use crate::neuron::{FhnForm, NeuronModel, NeuronParams};
 use crate::solver::control::{GridCursor, NormKind, PiController, hinit};
 use crate::solver::dopri5_tableau::*;
 use crate::solver::kernels::{dopri5_dense, dopri5_error_sum};
@@ -369,8 +369,9 @@ unsafe fn rhs<V: Simd, const RATES: bool>(
         };
         let [ue, ug, ua, ud] = p.uniform;
         for &(a, b, kind) in &s.kinds {
-            with_neuron_model!(kind, |m| {
-                if m.fhn_form() {
+            with_neuron_model!(
+                kind,
+                fhn = |m| {
                     for i in a..b.min(n) {
                         let (x, g) = (V::load(&v[i]), V::load(&w[i]));
                         let f = m.f_vector(x);
@@ -379,9 +380,11 @@ unsafe fn rhs<V: Simd, const RATES: bool>(
                         f.add(dr.sub(g)).store(&mut dv[i]);
                         e.mul(x.sub(ga.mul(g)).add(al)).store(&mut dw[i]);
                     }
-                } else if !RATES {
-                    unreachable!("a structure with a model of another form runs with RATES");
-                } else {
+                },
+                other = |m| {
+                    if !RATES {
+                        unreachable!("a structure with a model of another form runs with RATES");
+                    }
                     // No vector form: lane by lane through the model's scalar rates, the same
                     // operations as the single-run system's, so each lane gets its bits.
                     for i in a..b.min(n) {
@@ -391,7 +394,7 @@ unsafe fn rhs<V: Simd, const RATES: bool>(
                         }
                     }
                 }
-            })
+            )
         }
         let zero = V::splat(0.0);
         // Consecutive edges of one strength in every lane (a chain's gap junctions) load it once.
@@ -1168,7 +1171,7 @@ unsafe fn solve_lanes<V: Simd>(
 /// Whether a neuron model of `s` has no vector form, so that the right-hand side evaluates it
 /// lane by lane through its scalar rates.
 fn needs_rates(s: &Structure) -> bool {
-    !s.kinds.iter().all(|k| k.2.fhn_form())
+    s.kinds.iter().any(|k| k.2.fhn().is_none())
 }
 
 /// What sees each step of the lanes (see [`EnsembleSolver::solve_stream`]).
@@ -1389,7 +1392,7 @@ rectified = false
             // SAFETY: the portable path runs everywhere.
             unsafe { rhs::<Portable, true>(s, &p, &y, &mut dy) };
             // The FitzHugh-Nagumo-form models need no fallback, and give the same values without it.
-            if s.kinds.iter().all(|k| k.2.fhn_form()) {
+            if s.kinds.iter().all(|k| k.2.fhn().is_some()) {
                 let mut plain = dy.clone();
                 // SAFETY: the portable path runs everywhere.
                 unsafe { rhs::<Portable, false>(s, &p, &y, &mut plain) };

@@ -64,7 +64,7 @@ pub fn run(args: Args) -> Result<()> {
         params.model = m;
     }
     anyhow::ensure!(
-        params.model.fhn_form(),
+        params.model.fhn().is_some(),
         "--class {}: the dynamics report is about the FitzHugh-Nagumo form's alpha and f; this class is model = \"{}\", which has neither (docs/model.md)",
         args.class,
         params.model
