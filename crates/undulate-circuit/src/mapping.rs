@@ -286,14 +286,10 @@ impl CircuitNetwork {
         let net = Network::from_model(model)?;
         // The op-amp unit is a FitzHugh-Nagumo-type neuron (Keener's piecewise-linear `f`); a
         // class of another form has no circuit to map to.
-        if let Some(n) = net
-            .neurons
-            .iter()
-            .find(|n| n.params.model == undulate_core::neuron::ModelKind::MorrisLecar)
-        {
+        if let Some(n) = net.neurons.iter().find(|n| n.params.model.fhn().is_none()) {
             return Err(undulate_core::model::Violation {
                 key: format!("neurons.{}.model", n.class),
-                value: "\"morris_lecar\"".into(),
+                value: format!("{:?}", n.params.model.to_string()),
                 reason: "the analog circuit realises the FitzHugh-Nagumo-type neurons (\"fhn\", \"keener\") only".into(),
             });
         }
