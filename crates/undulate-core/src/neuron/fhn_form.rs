@@ -1,5 +1,5 @@
 //! The FitzHugh-Nagumo form, as a capability: [`FhnForm`], and the form's arithmetic that its
-//! models' [`NeuronModel`] and [`XppExport`] impls call.
+//! models' [`NeuronModel`] and [`XppExport`](super::XppExport) impls call.
 //!
 //! A neuron of this form obeys
 //!
