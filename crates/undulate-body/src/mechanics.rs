@@ -74,7 +74,7 @@
 //! activations, then `(X, Y, theta)` (head position in `body.length` units, angles in radians);
 //! the body's rates are converted from seconds to model time with
 //! `environment.seconds_per_unit`. Without proprioception the coupling runs one way and
-//! [`crate::simulate`] integrates the same state in two passes instead, the network with its
+//! [`crate::simulate()`] integrates the same state in two passes instead, the network with its
 //! muscles and then the rod with steps of its own ([`ClosedLoop::solve_downstream`]).
 //!
 //! **Kinks.** The drive's rectifiers `relu(v)` make the activations' rates kink wherever a motor
