@@ -34,6 +34,8 @@ def strip_timings(info):
     info.pop("wall_s", None)
     info.pop("outputs", None)
     info["solver"].pop("wall_s", None)
+    # An elastic run's rod, integrated downstream of the network, has a time of its own.
+    info["solver"].get("body", {}).pop("wall_s", None)
     return info
 
 
