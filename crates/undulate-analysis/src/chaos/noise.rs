@@ -36,9 +36,8 @@
 //! ([`project_pass`]: `emb - 1` dimensions in `emb + 2`, [`PROJECTION_EXTRA_DIM`]) removes
 //! only the displacement off the attractor. [`reduce`] applies at most [`MAX_PROJECTIONS`]
 //! projections (radius as above, in the projection's dimension), then the simple reduction's
-//! passes while the level is still above [`MIN_LEVEL`]. Measured on the chaos panel
-//! (docs/chaos.md, example `noise_projection`): Hénon with 5% noise ends 1.47% from the clean
-//! series after two projections (2.69% after two simple passes), Rössler with 1% 0.85% (1.44%).
+//! passes while the level is still above [`MIN_LEVEL`]. docs/chaos.md gives how far each
+//! brings the chaos panel's noisy series to their clean ones (example `noise_projection`).
 
 use crate::delay::{DelayTree, TREE_MAX_DIM, embed_len};
 use serde::Serialize;

@@ -7,13 +7,12 @@
 //! few rejected steps; the same bits run to run; and the coupled path where the rod feeds back
 //! (or `solver.path = "whole"` asks for it).
 
+use crate::closed_loop_kinks::track_deviation;
 use undulate_body::mechanics::ClosedLoop;
 use undulate_core::model::{Mechanics, Method, SolverPath};
 use undulate_core::network::Network;
 use undulate_core::progress::Silent;
-use undulate_core::solver::{
-    BodyPath, Integrator, NativeIntegrator, Samples, SolveError, SolverSettings,
-};
+use undulate_core::solver::{BodyPath, Integrator, NativeIntegrator, SolveError, SolverSettings};
 use undulate_core::{Model, grid_of};
 
 fn elastic(medium: f64, t_end: f64) -> Model {
@@ -30,19 +29,6 @@ fn closed_loop(m: &Model) -> (ClosedLoop, Vec<f64>) {
     let sys = ClosedLoop::new(m, &net).unwrap();
     let y0 = sys.initial_state(&net.initial_states(m));
     (sys, y0)
-}
-
-/// The largest distance between the head positions of two runs of the closed loop, in body
-/// lengths.
-fn track_deviation(m: &Model, a: &Samples, b: &Samples) -> f64 {
-    let x = 2 * Network::from_model(m).unwrap().neurons.len() + m.network.pairs;
-    (0..a.grid.samples)
-        .map(|i| {
-            let (p, q) = (a.state(i), b.state(i));
-            (p[x] - q[x]).hypot(p[x + 1] - q[x + 1])
-        })
-        .fold(0.0, f64::max)
-        / m.body.length
 }
 
 #[test]

@@ -87,7 +87,7 @@ fn solve(m: &Model, settings: &SolverSettings) -> Samples {
 }
 
 /// The largest distance between the head positions of two runs, in body lengths.
-fn track_deviation(m: &Model, a: &Samples, b: &Samples) -> f64 {
+pub(crate) fn track_deviation(m: &Model, a: &Samples, b: &Samples) -> f64 {
     let x = 2 * Network::from_model(m).unwrap().neurons.len() + m.network.pairs;
     (0..a.grid.samples)
         .map(|i| {
