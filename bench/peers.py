@@ -20,6 +20,9 @@ on this machine, in one invocation, so that the ratios compare like with like wh
 3. The NeuroML engines (bench/_neuroml.py): the default model exported by `undulate export neuroml`
    and run by jNeuroML (jLEMS, RK4) and NEURON (CVODE) beside `undulate simulate`; skipped, with a
    note, without them. `python3 bench/_neuroml.py` runs this part alone.
+4. The closed loop (`body.mechanics = elastic`) on agar and in water: the solve's wall time from
+   run.json with its step and evaluation counts, against part 1's SciPy solve of the network alone
+   and, with `--old-undulate BINARY`, against another build timed interleaved with this one.
 
 Every timing is reported as wall time and as CPU time (user + system of the process or of its
 threads). On a shared machine the wall time moves with the load and the CPU time much less, so both
@@ -29,9 +32,10 @@ Install the peers with `python3 -m pip install -r bench/requirements-peers.txt` 
 with `cargo build --release -p undulate --bins` and
 `cargo build --release -p undulate-core -p undulate-sweep --examples`.
 
-Usage: python3 bench/peers.py [--runs 201] [--repeat 3] [--quick]
+Usage: python3 bench/peers.py [--runs 201] [--repeat 3] [--quick] [--old-undulate BINARY] [--out FILE]
 """
 import argparse
+import json
 import os
 import platform
 import re
@@ -300,6 +304,61 @@ def part1(args, peers, out):
             line += (f"; undulate / fastest numbalsoda ({best_peer[0].split(' (')[0]}): "
                      f"{best_peer[3] / best[3]:.1f}x wall, {best_peer[4] / best[4]:.1f}x CPU")
         summary.append(line)
+    return summary, base_wall, base_cpu
+
+
+# --- part 4: the closed loop -----------------------------------------------------------------------
+
+CLOSED_LOOP = [("agar", "1"), ("water", "0")]
+
+
+def closed_loop_run(binary, medium, work):
+    """One `undulate simulate` of the elastic closed loop; returns (solve wall s, process CPU s, solver)."""
+    cmd = [binary, "simulate", "--out", work, "--format", "npz", "--set", "body.mechanics=elastic",
+           "--set", f"environment.medium={medium}"]
+    _, cpu, _ = timed_process(cmd)
+    with open(os.path.join(work, "run.json")) as f:
+        rec = json.load(f)
+    return rec["solver"]["wall_s"], cpu, rec["solver"]
+
+
+def part4(args, base_wall, out):
+    """The elastic closed loop on agar and in water, against the paper's SciPy solve of the network alone
+    (part 1's baseline, this run) and, with --old-undulate, against another build interleaved with it."""
+    builds = [("this build", BINARIES["undulate"][0])]
+    if args.old_undulate:
+        builds.insert(0, ("--old-undulate", args.old_undulate))
+    out("## 4. The closed loop (`--set body.mechanics=elastic --set environment.medium=M`, the default run)")
+    out("")
+    best = {}
+    with tempfile.TemporaryDirectory() as work:
+        for _ in range(args.repeat):
+            for medium_name, medium in CLOSED_LOOP:
+                for label, binary in builds:
+                    wall, cpu, solver = closed_loop_run(binary, medium, work)
+                    key = (label, medium_name)
+                    if key not in best or wall < best[key][0]:
+                        best[key] = (wall, cpu, solver)
+    out("| build | medium | solve wall ms | process CPU ms | steps | rejected | rhs evals | jacobian evals "
+        "| body path: steps/rejected/rhs | SciPy network solve / it |")
+    out("|---|---|--:|--:|--:|--:|--:|--:|---|--:|")
+    for medium_name, _ in CLOSED_LOOP:
+        for label, _ in builds:
+            wall, cpu, s = best[(label, medium_name)]
+            b = s.get("body") or {}
+            body = (f"{b['path']}: {b['steps']}/{b['rejected_steps']}/{b['rhs_evaluations']}" if b else "-")
+            out(f"| {label} | {medium_name} | {wall * 1e3:.1f} | {cpu * 1e3:.0f} | {s['steps']} | "
+                f"{s['rejected_steps']} | {s['rhs_evaluations']} | {s.get('jacobian_evaluations', '-')} | {body} | "
+                f"{base_wall / wall:.1f}x |")
+    out("")
+    summary = []
+    for medium_name, _ in CLOSED_LOOP:
+        wall = best[("this build", medium_name)][0]
+        line = (f"closed loop on {medium_name}: {wall * 1e3:.1f} ms, {base_wall / wall:.1f}x the paper's SciPy "
+                "solve of the network alone (goal 60x on agar)")
+        if args.old_undulate:
+            line += f"; {best[('--old-undulate', medium_name)][0] / wall:.2f}x the --old-undulate build (goal 5x)"
+        summary.append(line)
     return summary
 
 
@@ -397,6 +456,8 @@ def main():
     ap.add_argument("--profile-runs", type=int, default=64, help="runs of profile_ensemble (default 64)")
     ap.add_argument("--quick", action="store_true", help="smoke run: 16 ensemble runs, every timing once")
     ap.add_argument("--out", help="also write the report (Markdown) to this file")
+    ap.add_argument("--old-undulate", metavar="BINARY",
+                    help="another build of undulate to time the closed loop against, interleaved (part 4)")
     args = ap.parse_args()
     if args.quick:
         args.runs, args.repeat, args.baseline_repeat, args.profile_runs = 16, 1, 1, 8
@@ -423,12 +484,14 @@ def main():
         f"{_dist_version('numbalsoda')}; {version}")
     out("")
     peers, threads = make_peers()
-    s1 = part1(args, peers, out)
+    s1, base_wall, _ = part1(args, peers, out)
     out("")
     s2 = part2(args, peers, threads, out)
     out("")
     from _neuroml import part as part3
     s2 += part3(BINARIES["undulate"][0], timed_process, out)
+    out("")
+    s2 += part4(args, base_wall, out)
     out("")
     out("## Ratios, side by side in this run")
     out("")

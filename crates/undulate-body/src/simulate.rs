@@ -178,6 +178,7 @@ impl<'a> Simulation<'a> {
                         steps: s.steps,
                         rejected_steps: s.rejected_steps,
                         rhs_evaluations: s.rhs_evaluations,
+                        jacobian_evaluations: s.jacobian_evaluations,
                         wall_s: s.wall_s,
                     });
                     sys.run_of(network, samples, name + " (elastic body)")

@@ -323,6 +323,7 @@ impl ClosedLoop {
             steps: body.stats.steps,
             rejected_steps: body.stats.rejected_steps,
             rhs_evaluations: body.stats.rhs_evaluations,
+            jacobian_evaluations: body.stats.jacobian_evaluations,
             wall_s: body.stats.wall_s,
         });
         stats.wall_s = started.elapsed().as_secs_f64();

@@ -107,6 +107,9 @@ fn simulate_chooses_the_path_and_repeats_its_bits() {
     let b = undulate_body::simulate(&m).unwrap();
     let stats = a.run.trajectory.stats;
     assert_eq!(stats.body.unwrap().path, BodyPath::Downstream);
+    // Both solves are explicit: no Jacobian is evaluated, and the counts say so.
+    assert_eq!(stats.jacobian_evaluations, 0);
+    assert_eq!(stats.body.unwrap().jacobian_evaluations, 0);
     assert!(
         a.run.integrator.contains("rod downstream"),
         "{}",

@@ -431,6 +431,7 @@ unsafe fn solve_impl<V: Simd>(
             stats.steps += s.stats.steps;
             stats.rejected_steps += s.stats.rejected_steps;
             stats.rhs_evaluations += s.stats.rhs_evaluations;
+            stats.jacobian_evaluations += s.stats.jacobian_evaluations;
             records.push(record.unwrap_or_default());
         }
         stats.wall_s = start.elapsed().as_secs_f64();

@@ -170,6 +170,9 @@ pub struct SolveStats {
     pub rejected_steps: usize,
     /// Right-hand-side evaluations.
     pub rhs_evaluations: usize,
+    /// Jacobian evaluations: 0 for the explicit Runge-Kutta methods, which need none.
+    #[serde(default)]
+    pub jacobian_evaluations: usize,
     /// Wall time of the solve in seconds.
     pub wall_s: f64,
     /// How the network was integrated: `whole` (one system) or `cascade` (block by block,
@@ -195,6 +198,9 @@ pub struct BodyStats {
     pub rejected_steps: usize,
     /// Evaluations of the rod's right-hand side.
     pub rhs_evaluations: usize,
+    /// Jacobian evaluations of the rod's solve: 0 for the explicit Runge-Kutta methods.
+    #[serde(default)]
+    pub jacobian_evaluations: usize,
     /// Wall time of the rod's own solve in seconds (on the coupled path: the closed loop's).
     pub wall_s: f64,
 }
@@ -582,6 +588,7 @@ impl Integrator for CrateIntegrator {
                 steps: solution.steps.accepted,
                 rejected_steps: solution.steps.rejected,
                 rhs_evaluations: solution.evals.function,
+                jacobian_evaluations: solution.evals.jacobian,
                 wall_s,
                 path: SolvePath::Whole,
                 body: None,

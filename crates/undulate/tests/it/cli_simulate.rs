@@ -42,6 +42,8 @@ fn simulate_writes_csv_and_run_json() {
         assert!(run["solver"][k].as_u64().is_some(), "solver.{k}");
     }
     assert!(run["solver"]["rhs_evaluations"].as_u64().unwrap() > 100);
+    // The default method is explicit: it evaluates no Jacobian, and says so.
+    assert_eq!(run["solver"]["jacobian_evaluations"].as_u64(), Some(0));
     // The recorded TOML reproduces the model exactly.
     let again: toml::Table = toml::from_str(run["model_toml"].as_str().unwrap()).unwrap();
     assert_eq!(again["simulation"]["t_end"].as_float(), Some(200.0));
