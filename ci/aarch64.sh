@@ -63,11 +63,35 @@ if [ "${1:-}" = --no-run ]; then
 fi
 echo "aarch64 tests under $(qemu-aarch64 --version | head -1)"
 # The chaos toolkit's known-answer panel (tests/it/chaos_panel.rs) checks accuracy, not bits, and
-# takes minutes natively: it runs on x86-64 only, not again under emulation.
+# takes minutes natively: it runs on x86-64 only, not again under emulation. With --exact, each
+# name below is a test's full path (a renamed test is no longer skipped: it runs here, slower).
 panel=(lorenz_fine lorenz_coarse rossler_fine_clean rossler_fine_noisy rossler_coarse_clean
   rossler_coarse_noisy funnel_fine funnel_coarse henon logistic logistic_long_noisy ikeda
   hyperchaos_spectrum hyperchaos_verdict cycles_and_tori_are_not_chaos noisy_cycles_are_not_chaos
   noise_is_noise)
 skips=()
 for t in "${panel[@]}"; do skips+=(--skip "chaos_panel::$t"); done
+# The same holds for the accuracy and behaviour tests below: each takes 10 s to 3 min under
+# emulation (about half of the emulated run in all), checks tolerances rather than bits, and
+# runs natively on x86-64. What they compute on aarch64 is pinned bit for bit by the fixed
+# fingerprints of tests/it/same_bits_everywhere.rs (trajectories of each method and path, the
+# elastic closed loop, metrics, ensemble, lesioned and noisy sweep rows), which run here.
+slow=(
+  chaos_panel::a_cycle_with_dynamical_noise_is_not_chaos
+  chaos::multivariate::tests::lorenz_x_and_z_together_give_its_exponent
+  closed_loop_lyapunov::both_methods_find_the_lorenz_exponent
+  closed_loop_lyapunov::the_two_methods_agree_on_a_small_closed_loop
+  closed_loop_rows::lesions_noise_and_engines_work_on_the_closed_loop
+  fuzz_model::a_huge_pair_count_is_refused_not_an_abort
+  gait::the_proprioceptive_rhythm_slows_and_its_wave_shortens_with_drag
+  lyapunov::tests::the_tree_finds_the_neighbours_the_scan_finds
+  lyapunov_defaults::lorenz_at_several_sampling_rates
+  lyapunov_defaults::periodic_series_and_noise_are_not_chaos
+  lyapunov_defaults::the_models_own_trace_is_periodic
+  metrics_follow_the_model::a_sweep_over_muscle_sigma_gives_the_bending_of_analyze
+  metrics_follow_the_model::every_key_that_feeds_a_metric_changes_the_sweep_row_as_it_changes_analyze
+  online_metrics::online_metrics_agree_with_the_sampled_reference_locked_unlocked_and_lesioned
+  online_rows::online_rows_agree_with_the_sampled_rows_locked_unlocked_and_lesioned
+)
+for t in "${slow[@]}"; do skips+=(--skip "$t"); done
 "${build[@]}" -- --exact "${skips[@]}" "$@"

@@ -71,8 +71,16 @@ fn forget_live(p: &Path) {
 /// Removes the temporary files of every [`AtomicFile`] not yet committed (for a signal handler
 /// that is about to end the process); returns how many it removed.
 pub fn remove_live_temporaries() -> usize {
+    remove_live_temporaries_where(|_| true)
+}
+
+/// [`remove_live_temporaries`] for the temporaries that `which` picks: its unit test removes its
+/// own, not those of the tests running beside it in the same process.
+fn remove_live_temporaries_where(which: impl Fn(&Path) -> bool) -> usize {
     let l = live().lock().unwrap_or_else(|e| e.into_inner());
-    l.iter().filter(|p| std::fs::remove_file(p).is_ok()).count()
+    l.iter()
+        .filter(|p| which(p) && std::fs::remove_file(p).is_ok())
+        .count()
 }
 
 /// Whether `name` is the name of one of [`AtomicFile`]'s temporary files for a destination
@@ -483,12 +491,204 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
 }
 
 /// Formats a float so that it reads back to the same bits (shortest round-trip form).
+///
+/// ```
+/// use undulate_core::output::fmt_float;
+/// assert_eq!(fmt_float(0.1), "0.1");
+/// assert_eq!(fmt_float(2000.0), "2000");
+/// assert_eq!(fmt_float(-3.5e-7), "-3.5e-7");
+/// assert_eq!(fmt_float(1e16), "1e16");
+/// ```
 pub fn fmt_float(x: f64) -> String {
-    let mut s = format!("{x:?}");
-    if s.ends_with(".0") {
-        s.truncate(s.len() - 2);
-    }
+    let mut s = String::with_capacity(24);
+    push_float(&mut s, x);
     s
+}
+
+/// Appends [`fmt_float`]'s form of `x` to `out`, without allocating: the form of Rust's `{:?}`
+/// less a trailing `.0`. That is the shortest digits that read back to the same bits, written
+/// as a decimal (`0.00123`, `12.5`, `2000`) where `1e-4 <= |x| < 1e16` or `x` is zero, and as
+/// `d.ddde±k` (`1.5e-7`, `1e16`) otherwise; `NaN`, `inf` and `-inf` as they are.
+///
+/// The writers of large tables (`trajectory.csv`, `body.csv`) call it once per value, where
+/// `format!` spent most of a run's time: its allocation and the formatting machinery around the
+/// digits. The shortest digits come from the `ryu` crate (Ryū: the shortest, correctly rounded
+/// digits, as the standard library's Grisu with its Dragon fallback finds them) and are laid out
+/// here by the standard library's rule; a unit test compares the two forms over millions of
+/// values.
+pub fn push_float(out: &mut String, x: f64) {
+    if !x.is_finite() {
+        out.push_str(if x.is_nan() {
+            "NaN"
+        } else if x > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        });
+        return;
+    }
+    let abs = x.abs();
+    let mut buf = ryu::Buffer::new();
+    // Where Ryū's own layout is `{:?}`'s (both decimal from 1e-4 to 1e16, both exponential below
+    // 1e-5 and from 1e21; the bounds here keep a margin) and no tie can arise, its text is the
+    // form less its `.0`. The rest, rare in a trajectory, is laid out from the digits.
+    let same_layout = (1e-4..1e16).contains(&abs) || !(9e-6..2e21).contains(&abs);
+    if same_layout && !may_be_halfway(abs) {
+        let text = buf.format_finite(x);
+        out.push_str(text.strip_suffix(".0").unwrap_or(text));
+        return;
+    }
+    if x.is_sign_negative() {
+        out.push('-');
+    }
+    if x == 0.0 {
+        out.push('0');
+        return;
+    }
+    let (mut digits, k) = ShortestDigits::of(buf.format_finite(abs));
+    digits.break_tie_upward(x.abs(), k);
+    let digits = digits.as_str();
+    let n = digits.len() as i32;
+    if !(1e-4..1e16).contains(&abs) {
+        // `{:?}`'s exponential form: d[.ddd]e(k-1).
+        out.push_str(&digits[..1]);
+        if n > 1 {
+            out.push('.');
+            out.push_str(&digits[1..]);
+        }
+        out.push('e');
+        push_exponent(out, k - 1);
+    } else if k <= 0 {
+        out.push_str("0.");
+        (0..-k).for_each(|_| out.push('0'));
+        out.push_str(digits);
+    } else if k < n {
+        out.push_str(&digits[..k as usize]);
+        out.push('.');
+        out.push_str(&digits[k as usize..]);
+    } else {
+        // An integer: `{:?}` would add `.0`, which this form drops.
+        out.push_str(digits);
+        (0..k - n).for_each(|_| out.push('0'));
+    }
+}
+
+/// The significant digits `d1 d2 .. dn` (no leading or trailing zeros) and the exponent `k` of
+/// a positive finite float's shortest decimal form, `0.d1d2..dn x 10^k`, read from `ryu`'s
+/// text (`"12.5"`, `"0.00123"`, `"1.5e-7"`, `"1e30"`, `"12340000000.0"`).
+struct ShortestDigits {
+    bytes: [u8; 32],
+    len: usize,
+}
+
+impl ShortestDigits {
+    fn of(text: &str) -> (ShortestDigits, i32) {
+        let (mantissa, exponent) = match text.split_once('e') {
+            Some((m, e)) => (m, e.parse::<i32>().unwrap_or(0)),
+            None => (text, 0),
+        };
+        let mut d = ShortestDigits {
+            bytes: [0; 32],
+            len: 0,
+        };
+        let (mut before_point, mut after_point, mut leading) = (0i32, false, true);
+        for b in mantissa.bytes() {
+            match b {
+                b'.' => after_point = true,
+                b'0' if leading => before_point -= i32::from(after_point),
+                b'0'..=b'9' if d.len < d.bytes.len() => {
+                    leading = false;
+                    d.bytes[d.len] = b;
+                    d.len += 1;
+                    before_point += i32::from(!after_point);
+                }
+                _ => {}
+            }
+        }
+        while d.len > 1 && d.bytes[d.len - 1] == b'0' {
+            d.len -= 1;
+        }
+        (d, before_point + exponent)
+    }
+
+    /// Where `|x|` lies exactly halfway between these digits and the next ones up (`d1..dn` and
+    /// `d1..dn + 1` in the last place), both are shortest forms that read back to `x`: Ryū then
+    /// keeps the even last digit, the standard library the larger one. This takes the larger,
+    /// so that the form is `{:?}`'s. (Ryū keeps the lower one only where its last digit is
+    /// even, so adding one never carries.)
+    fn break_tie_upward(&mut self, abs: f64, k: i32) {
+        let d = self.bytes[..self.len]
+            .iter()
+            .fold(0u64, |d, &b| d * 10 + u64::from(b - b'0'));
+        let q = k - self.len as i32;
+        if d % 2 == 0 && is_exactly_halfway(abs, d, q) {
+            self.bytes[self.len - 1] += 1;
+        }
+    }
+
+    fn as_str(&self) -> &str {
+        // ASCII digits only.
+        std::str::from_utf8(&self.bytes[..self.len]).unwrap_or("0")
+    }
+}
+
+/// Whether the positive finite `abs` is exactly `(d + 1/2) 10^q`, that is
+/// `(2d + 1) 5^q 2^(q - 1)`, compared in integers: `abs = m 2^e` with `m` odd.
+fn is_exactly_halfway(abs: f64, d: u64, q: i32) -> bool {
+    let (m, e) = odd_part(abs);
+    let m = u128::from(m);
+    let odd = 2 * u128::from(d) + 1;
+    let pow5 = |n: u32| 5u128.checked_pow(n);
+    if q >= 0 {
+        // m 2^e = (2d + 1) 5^q 2^(q - 1): the odd parts and the powers of two agree.
+        e == q - 1 && pow5(q as u32).and_then(|p| p.checked_mul(odd)) == Some(m)
+    } else {
+        // m 2^e 5^-q 2^(1 - q) = 2d + 1, which is odd.
+        e + 1 - q == 0 && pow5(q.unsigned_abs()).and_then(|p| p.checked_mul(m)) == Some(odd)
+    }
+}
+
+/// A positive finite float as `m 2^e` with `m` odd (`m = 0` for zero).
+fn odd_part(abs: f64) -> (u64, i32) {
+    let bits = abs.to_bits();
+    let (frac, biased) = (bits & ((1u64 << 52) - 1), (bits >> 52) as i32);
+    let (m, e) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), biased - 1075)
+    };
+    if m == 0 {
+        return (0, 0);
+    }
+    let tz = m.trailing_zeros();
+    (m >> tz, e + tz as i32)
+}
+
+/// Whether `abs` could lie halfway between two shortest forms ([`is_exactly_halfway`]): that
+/// needs `e = q - 1` with `5^-q <= 2d + 1 < 2 10^17` where `q < 0`, so `e >= -25`. A float of
+/// full precision (most of a trajectory's) has `e` near -52 and is never a tie.
+fn may_be_halfway(abs: f64) -> bool {
+    let (m, e) = odd_part(abs);
+    m != 0 && e >= -25
+}
+
+/// Appends a decimal exponent as `{:?}` writes it (`-7`, `16`).
+fn push_exponent(out: &mut String, k: i32) {
+    if k < 0 {
+        out.push('-');
+    }
+    let mut buf = [0u8; 10];
+    let mut i = buf.len();
+    let mut m = k.unsigned_abs();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (m % 10) as u8;
+        m /= 10;
+        if m == 0 {
+            break;
+        }
+    }
+    out.push_str(std::str::from_utf8(&buf[i..]).unwrap_or("0"));
 }
 
 /// Writes `trajectory.csv`: header `t,V0_v,V0_w,...`, one row per sample, round-trip floats.
@@ -502,7 +702,7 @@ pub fn write_csv(path: &Path, traj: &Trajectory) -> Result<(), OutputError> {
                 if j > 0 {
                     line.push(',');
                 }
-                line.push_str(&fmt_float(*x));
+                push_float(&mut line, *x);
             }
             line.push('\n');
             w.write_all(line.as_bytes())?;
@@ -690,6 +890,76 @@ pub fn write_json(path: &Path, value: &impl Serialize) -> Result<(), OutputError
 mod tests {
     use super::*;
 
+    /// `{:?}` less a trailing `.0`: the form [`push_float`] writes.
+    fn debug_form(x: f64) -> String {
+        let mut s = format!("{x:?}");
+        if s.ends_with(".0") {
+            s.truncate(s.len() - 2);
+        }
+        s
+    }
+
+    #[test]
+    fn push_float_writes_the_debug_form_that_reads_back_to_the_same_bits() {
+        use rand_core::{RngCore, SeedableRng};
+        let mut values = vec![
+            0.0,
+            -0.0,
+            1.0,
+            0.1,
+            2000.0,
+            0.30000000000000004,
+            123456789012345680.0,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::EPSILON,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        // Every power of ten and its neighbours: the form's thresholds (1e-4, 1e16) among them.
+        for e in -323..=308 {
+            let p: f64 = format!("1e{e}").parse().unwrap();
+            values.extend([
+                p,
+                f64::from_bits(p.to_bits() - 1),
+                f64::from_bits(p.to_bits() + 1),
+            ]);
+        }
+        // Exact ties between two shortest forms (`x.125` near 1.25e14 is `x.12` or `x.13`; large
+        // integers with 17 significant digits), where Ryū and `{:?}` break the tie differently.
+        for i in 0..20_000u32 {
+            values.push(1.2519799492755e14 + f64::from(i) + 0.125);
+            values.push(2f64.powi(53) + 2.0 * f64::from(i));
+            values.push(2f64.powi(55) + 8.0 * f64::from(i));
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed);
+        let unit =
+            |r: &mut rand_chacha::ChaCha8Rng| (r.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        for _ in 0..400_000 {
+            // Any bit pattern; a trajectory's typical values; any magnitude.
+            values.push(f64::from_bits(rng.next_u64()));
+            values.push(20.0 * unit(&mut rng) - 10.0);
+            values.push((unit(&mut rng) - 0.5) * 10f64.powf(600.0 * unit(&mut rng) - 300.0));
+        }
+        let mut s = String::new();
+        for x in values.into_iter().flat_map(|x| [x, -x]) {
+            s.clear();
+            push_float(&mut s, x);
+            assert_eq!(s, debug_form(x), "{x:e} (bits {:#018x})", x.to_bits());
+            let back: f64 = s.parse().unwrap();
+            assert!(
+                x.is_nan() && back.is_nan() || back.to_bits() == x.to_bits(),
+                "{s}"
+            );
+        }
+        assert_eq!(fmt_float(-0.0), "-0");
+        assert_eq!(fmt_float(1e-4), "0.0001");
+        assert_eq!(fmt_float(9.999999999999999e-5), "9.999999999999999e-5");
+        assert_eq!(fmt_float(1.5e300), "1.5e300");
+    }
+
     fn temporaries(dir: &Path) -> Vec<String> {
         let mut v: Vec<String> = std::fs::read_dir(dir)
             .unwrap()
@@ -757,7 +1027,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let f = AtomicFile::create(&dir.path().join("a.csv")).unwrap();
         assert!(f.temp_path().exists());
-        assert!(remove_live_temporaries() >= 1);
+        assert_eq!(
+            remove_live_temporaries_where(|p| p.starts_with(dir.path())),
+            1
+        );
         assert!(!f.temp_path().exists());
         drop(f);
     }

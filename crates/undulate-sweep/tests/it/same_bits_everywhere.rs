@@ -116,3 +116,42 @@ fn ensemble_and_noisy_sweeps_have_the_recorded_bits() {
         ("noisy sweep rows", noisy, "c87662fc71ac6384"),
     ]);
 }
+
+/// The fingerprint of an elastic closed loop's body: every sample's activations, head position
+/// and segment angles (the rod's sines and cosines come from libm).
+fn body_fingerprint(sets: &[&str]) -> String {
+    let model = Model::load(None, sets).expect("valid model");
+    let sim = undulate_body::simulate(&model).expect("solves");
+    let body = sim.body.expect("an elastic body");
+    bits((0..body.times().len()).flat_map(|i| body.state(i).to_vec()))
+}
+
+#[test]
+fn elastic_closed_loops_have_the_recorded_bits() {
+    let elastic = ["simulation.t_end=200", "body.mechanics=elastic"];
+    let agar = body_fingerprint(&[elastic[0], elastic[1], "environment.medium=1"]);
+    let water = body_fingerprint(&[elastic[0], elastic[1], "environment.medium=0"]);
+    let coupled = body_fingerprint(&[
+        elastic[0],
+        elastic[1],
+        "environment.medium=1",
+        "solver.path=whole",
+    ]);
+    check(&[
+        (
+            "elastic body on agar (rod downstream)",
+            agar,
+            "724932037be6fba4",
+        ),
+        (
+            "elastic body in water (rod downstream)",
+            water,
+            "21c5ff8a00c67ddf",
+        ),
+        (
+            "elastic body on agar (coupled)",
+            coupled,
+            "56d92c2862f2dda3",
+        ),
+    ]);
+}

@@ -85,7 +85,7 @@ fn write_body_csv(
     path: &std::path::Path,
     m: &undulate_body::mechanics::MechanicalRun,
 ) -> Result<()> {
-    use undulate_core::output::{fmt_float, write_atomic};
+    use undulate_core::output::{push_float, write_atomic};
     write_atomic(path, |w| {
         let mut head = vec!["t".to_string()];
         head.extend((0..m.pairs).map(|k| format!("a{k}")));
@@ -95,11 +95,11 @@ fn write_body_csv(
         let mut line = String::new();
         for (i, t) in m.times().iter().enumerate() {
             line.clear();
-            line.push_str(&fmt_float(*t));
+            push_float(&mut line, *t);
             let h = m.head(i);
             for x in m.activations(i).iter().chain(&h).chain(m.angles(i)) {
                 line.push(',');
-                line.push_str(&fmt_float(*x));
+                push_float(&mut line, *x);
             }
             line.push('\n');
             w.write_all(line.as_bytes())?;
