@@ -1,5 +1,5 @@
-//! The same model gives the same bits on every machine: fingerprints of trajectories, metrics and
-//! sweep rows, recorded once and checked wherever the tests run.
+//! The same model gives the same bits on every machine: fingerprints of trajectories, an elastic
+//! body, metrics and sweep rows, recorded once and checked wherever the tests run.
 //!
 //! The other bit-identity tests compare the instruction-set paths of one CPU with each other.
 //! These compare against fixed numbers, so that they also hold across architectures (x86-64 and
