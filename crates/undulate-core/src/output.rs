@@ -517,6 +517,7 @@ pub fn fmt_float(x: f64) -> String {
 /// here by the standard library's rule; a unit test compares the two forms over millions of
 /// values.
 pub fn push_float(out: &mut String, x: f64) {
+    use std::fmt::Write as _;
     if !x.is_finite() {
         out.push_str(if x.is_nan() {
             "NaN"
@@ -556,8 +557,8 @@ pub fn push_float(out: &mut String, x: f64) {
             out.push('.');
             out.push_str(&digits[1..]);
         }
-        out.push('e');
-        push_exponent(out, k - 1);
+        // Writing to a String cannot fail.
+        let _ = write!(out, "e{}", k - 1);
     } else if k <= 0 {
         out.push_str("0.");
         (0..-k).for_each(|_| out.push('0'));
@@ -670,25 +671,6 @@ fn odd_part(abs: f64) -> (u64, i32) {
 fn may_be_halfway(abs: f64) -> bool {
     let (m, e) = odd_part(abs);
     m != 0 && e >= -25
-}
-
-/// Appends a decimal exponent as `{:?}` writes it (`-7`, `16`).
-fn push_exponent(out: &mut String, k: i32) {
-    if k < 0 {
-        out.push('-');
-    }
-    let mut buf = [0u8; 10];
-    let mut i = buf.len();
-    let mut m = k.unsigned_abs();
-    loop {
-        i -= 1;
-        buf[i] = b'0' + (m % 10) as u8;
-        m /= 10;
-        if m == 0 {
-            break;
-        }
-    }
-    out.push_str(std::str::from_utf8(&buf[i..]).unwrap_or("0"));
 }
 
 /// Writes `trajectory.csv`: header `t,V0_v,V0_w,...`, one row per sample, round-trip floats.
