@@ -680,11 +680,13 @@ pub fn write_csv(path: &Path, traj: &Trajectory) -> Result<(), OutputError> {
         let mut line = String::new();
         for i in 0..traj.len() {
             line.clear();
-            for (j, x) in traj.row(i).iter().enumerate() {
-                if j > 0 {
+            // The row as `Trajectory::row` orders it, read in place rather than collected.
+            push_float(&mut line, traj.t[i]);
+            for k in 0..traj.neurons() {
+                for x in [traj.v(k)[i], traj.w(k)[i]] {
                     line.push(',');
+                    push_float(&mut line, x);
                 }
-                push_float(&mut line, *x);
             }
             line.push('\n');
             w.write_all(line.as_bytes())?;
