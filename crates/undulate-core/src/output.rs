@@ -547,7 +547,7 @@ pub fn push_float(out: &mut String, x: f64) {
         return;
     }
     let (mut digits, k) = ShortestDigits::of(buf.format_finite(abs));
-    digits.break_tie_upward(x.abs(), k);
+    digits.break_tie_upward(abs, k);
     let digits = digits.as_str();
     let n = digits.len() as i32;
     if !(1e-4..1e16).contains(&abs) {
@@ -680,13 +680,11 @@ pub fn write_csv(path: &Path, traj: &Trajectory) -> Result<(), OutputError> {
         let mut line = String::new();
         for i in 0..traj.len() {
             line.clear();
-            // The row as `Trajectory::row` orders it, read in place rather than collected.
-            push_float(&mut line, traj.t[i]);
-            for k in 0..traj.neurons() {
-                for x in [traj.v(k)[i], traj.w(k)[i]] {
+            for (j, x) in traj.row_values(i).enumerate() {
+                if j > 0 {
                     line.push(',');
-                    push_float(&mut line, x);
                 }
+                push_float(&mut line, x);
             }
             line.push('\n');
             w.write_all(line.as_bytes())?;
@@ -727,7 +725,7 @@ pub fn write_npz(path: &Path, traj: &Trajectory) -> Result<(), OutputError> {
             .writer(&mut npy)
             .begin_nd()?;
         for i in 0..traj.len() {
-            s.extend(traj.row(i)[1..].iter().copied())?;
+            s.extend(traj.row_values(i).skip(1))?;
         }
         s.finish()?;
         add_entry(&mut zw, "states", entry, &mut npy)?;

@@ -175,12 +175,12 @@ impl Trajectory {
 
     /// Row `i` in header order (`t` first, then `v, w` per neuron).
     pub fn row(&self, i: usize) -> Vec<f64> {
-        let mut r = Vec::with_capacity(1 + 2 * self.neurons());
-        r.push(self.t[i]);
-        for k in 0..self.neurons() {
-            r.push(self.v(k)[i]);
-            r.push(self.w(k)[i]);
-        }
-        r
+        self.row_values(i).collect()
+    }
+
+    /// [`Trajectory::row`]'s values read in place, for writers that need no `Vec` per row.
+    pub fn row_values(&self, i: usize) -> impl Iterator<Item = f64> + '_ {
+        std::iter::once(self.t[i])
+            .chain((0..self.neurons()).flat_map(move |k| [self.v(k)[i], self.w(k)[i]]))
     }
 }
