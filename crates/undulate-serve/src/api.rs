@@ -293,6 +293,8 @@ async fn simulate_route(
         t.check()?;
         let mut second = metrics_part(&r, &run, &view)?;
         let analysed = Instant::now();
+        // A page that changed during the analysis wants the newer answer, not this one.
+        t.check()?;
         second.insert(
             "timing_ms".into(),
             json!({
@@ -384,6 +386,7 @@ fn simulate_streamed(
                     "timing_ms".into(),
                     json!({ "analyze": ms(drawn, Instant::now()) }),
                 );
+                t.check()?;
                 send(to_text(&second)?, "metrics")
             })
             .await;
