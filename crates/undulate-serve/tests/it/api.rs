@@ -324,7 +324,15 @@ fn a_newer_request_of_the_same_page_cancels_the_older() {
     let slow = json!({"session": "page-A", "set": {"simulation.t_end": 20000, "simulation.samples": 200001}, "lyapunov_time": 0, "window": 100});
     let addr = s.addr;
     let first = std::thread::spawn(move || post(addr, "/api/simulate", &slow));
-    std::thread::sleep(Duration::from_millis(150));
+    // The newer request arrives while the older one runs, however fast this machine is.
+    let since = Instant::now();
+    while s.state.pool.sessions_in_flight() == 0 {
+        assert!(
+            since.elapsed() < Duration::from_secs(60),
+            "the first request never started"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let second = post(
         s.addr,
         "/api/simulate",
