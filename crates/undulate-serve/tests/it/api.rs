@@ -325,14 +325,7 @@ fn a_newer_request_of_the_same_page_cancels_the_older() {
     let addr = s.addr;
     let first = std::thread::spawn(move || post(addr, "/api/simulate", &slow));
     // The newer request arrives while the older one runs, however fast this machine is.
-    let since = Instant::now();
-    while s.state.pool.sessions_in_flight() == 0 {
-        assert!(
-            since.elapsed() < Duration::from_secs(60),
-            "the first request never started"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    s.wait_for_a_request_in_flight();
     let second = post(
         s.addr,
         "/api/simulate",

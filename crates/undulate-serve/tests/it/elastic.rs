@@ -5,7 +5,6 @@
 use crate::support::{post, same_json, start};
 use serde_json::json;
 use std::sync::atomic::Ordering;
-use std::time::{Duration, Instant};
 use undulate_core::Model;
 use undulate_serve::Limits;
 
@@ -137,14 +136,7 @@ fn a_newer_change_of_the_page_cancels_an_older_closed_loop_solve() {
     let first = std::thread::spawn(move || post(addr, "/api/simulate", &slow));
     // The newer change arrives while the older request runs (its solve, drawing or analysis:
     // every stage ends at a check of its ticket), however fast this machine solves it.
-    let since = Instant::now();
-    while s.state.pool.sessions_in_flight() == 0 {
-        assert!(
-            since.elapsed() < Duration::from_secs(60),
-            "the first request never started"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    s.wait_for_a_request_in_flight();
     let second = post(
         s.addr,
         "/api/simulate",

@@ -17,6 +17,21 @@ pub struct Server {
     pub state: Arc<AppState>,
 }
 
+impl Server {
+    /// Waits until some page has a request in flight (its ticket taken: waiting or running),
+    /// so that the next request of that page finds it there however fast this machine is.
+    pub fn wait_for_a_request_in_flight(&self) {
+        let since = std::time::Instant::now();
+        while self.state.pool.sessions_in_flight() == 0 {
+            assert!(
+                since.elapsed() < Duration::from_secs(60),
+                "no request came in flight within 60 s"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
 /// Starts a server on 127.0.0.1:0 with `workers` solves at a time, in a thread of its own.
 pub fn start(workers: usize, limits: Limits) -> Server {
     launch(workers, limits, None)
