@@ -32,6 +32,7 @@ pub mod spectrum;
 pub mod surrogates;
 pub mod zero_one;
 
+use crate::lyapunov::series::{check_series_options, choose_embedding, estimate_series_on};
 use crate::lyapunov::{LyapunovError, SeriesEstimate, SeriesOptions, estimate_series};
 use serde::Serialize;
 
@@ -296,23 +297,20 @@ fn decide(
 /// docs).
 pub fn analyze(x: &[f64], dt: f64, opts: &ChaosOptions) -> Result<ChaosReport, LyapunovError> {
     check_options(opts)?;
-    crate::lyapunov::check_series(x, dt)?;
     // The noise level is read on the embedding the series as given asks for.
     let so = &opts.series;
-    let tsep0 = so
-        .min_tsep
-        .unwrap_or_else(|| crate::embedding::choose_min_tsep(x).0);
-    let lag0 = so
-        .lag
-        .filter(|&l| l > 0)
-        .unwrap_or_else(|| crate::embedding::choose_lag(x).0);
-    let emb0 = so
-        .emb_dim
-        .filter(|&e| e > 0)
-        .unwrap_or_else(|| crate::embedding::choose_emb_dim(x, lag0, tsep0).0);
-    let (clean, noise) = noise::reduce(x, emb0, lag0, tsep0);
+    check_series_options(x, dt, so)?;
+    let chosen = choose_embedding(x, so)?;
+    let (clean, noise) = noise::reduce(x, chosen.emb, chosen.lag, chosen.min_tsep);
     let y = &clean[..];
-    let largest = estimate_series(y, dt, &opts.series)?;
+    // Where the noise reduction left every sample as it was, the embedding chosen on them is the
+    // one the estimate would choose again.
+    let unchanged = y.len() == x.len() && y.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+    let largest = if unchanged {
+        estimate_series_on(y, dt, so, chosen)?
+    } else {
+        estimate_series(y, dt, so)?
+    };
     let (emb, lag, tsep) = (largest.emb_dim, largest.lag, largest.min_tsep);
     let dimension = dimension::correlation_dimension(y, emb, lag, tsep, opts.dimension_tolerance);
     let spec = spectrum::spectrum(y, dt, emb, lag, tsep, None);

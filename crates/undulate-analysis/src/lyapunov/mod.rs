@@ -24,7 +24,7 @@
 
 mod benettin;
 mod rosenstein;
-mod series;
+pub(crate) mod series;
 #[cfg(test)]
 mod tests;
 

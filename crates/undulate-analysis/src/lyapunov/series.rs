@@ -311,6 +311,30 @@ pub fn estimate_series(
     dt: f64,
     opts: &SeriesOptions,
 ) -> Result<SeriesEstimate, LyapunovError> {
+    let range = check_series_options(x, dt, opts)?;
+    let chosen = choose_embedding(x, opts)?;
+    estimate_embedded(x, dt, opts, range, chosen)
+}
+
+/// [`estimate_series`] of `x` on an embedding [`choose_embedding`] chose with the same options
+/// on these same samples (so the same answer, without choosing again).
+pub(crate) fn estimate_series_on(
+    x: &[f64],
+    dt: f64,
+    opts: &SeriesOptions,
+    chosen: Chosen,
+) -> Result<SeriesEstimate, LyapunovError> {
+    let range = check_series_options(x, dt, opts)?;
+    estimate_embedded(x, dt, opts, range, chosen)
+}
+
+/// The checks [`estimate_series`] makes of its series and options, in its order; the series'
+/// range.
+pub(crate) fn check_series_options(
+    x: &[f64],
+    dt: f64,
+    opts: &SeriesOptions,
+) -> Result<(f64, f64), LyapunovError> {
     let (lo, hi) = check_series(x, dt)?;
     if let Some(t) = opts.trajectory_len.filter(|&t| t < 2) {
         return Err(LyapunovError::Input(format!(
@@ -335,6 +359,12 @@ pub fn estimate_series(
             "kantz_epsilon = {e} must be a positive number"
         )));
     }
+    Ok((lo, hi))
+}
+
+/// The embedding of `x` that [`estimate_series`] works on: each of `opts`' choices given or made
+/// from the data, with the rule that made it.
+pub(crate) fn choose_embedding(x: &[f64], opts: &SeriesOptions) -> Result<Chosen, LyapunovError> {
     let (min_tsep, min_tsep_from) = match opts.min_tsep {
         Some(t) => (t, "given"),
         None => crate::embedding::choose_min_tsep(x),
@@ -353,24 +383,17 @@ pub fn estimate_series(
         Some(e) => (e, "given", Vec::new()),
         None => crate::embedding::choose_emb_dim(x, lag, min_tsep),
     };
-    let fresh = (emb - 1) * lag + 1;
-    estimate_embedded(
-        x,
-        dt,
-        opts,
-        (lo, hi),
-        Chosen {
-            emb,
-            emb_from,
-            false_neighbours,
-            lag,
-            lag_from,
-            min_tsep,
-            min_tsep_from,
-            step: lag,
-            fresh,
-        },
-    )
+    Ok(Chosen {
+        emb,
+        emb_from,
+        false_neighbours,
+        lag,
+        lag_from,
+        min_tsep,
+        min_tsep_from,
+        step: lag,
+        fresh: (emb - 1) * lag + 1,
+    })
 }
 
 /// The embedding [`estimate_embedded`] works on, each choice with the rule that made it.
