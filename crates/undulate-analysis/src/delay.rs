@@ -161,6 +161,32 @@ pub(crate) fn aligned_dist(x: &[f64], i: usize, j: usize, tau: f64, emb: usize, 
     s.sqrt()
 }
 
+/// The neighbour `j`'s orbit shifted by `tau` samples, `out[t] = interpolate(x, (j + t) + tau)`
+/// for `t` in `0..count`: every sample [`aligned_dist`] reads along `count - (emb - 1) lag` steps
+/// of the pair, interpolated once instead of once per coordinate and step.
+pub(crate) fn shifted_orbit(x: &[f64], j: usize, tau: f64, count: usize, out: &mut Vec<f64>) {
+    out.extend((0..count).map(|t| interpolate(x, (j + t) as f64 + tau)));
+}
+
+/// [`aligned_dist`] of points `i` and `j + k` from the neighbour's [`shifted_orbit`] `orbit` of
+/// `j` (`tau != 0`): the same operations in the same order, so the same bits.
+#[inline]
+pub(crate) fn aligned_dist_along(
+    x: &[f64],
+    i: usize,
+    orbit: &[f64],
+    k: usize,
+    emb: usize,
+    lag: usize,
+) -> f64 {
+    let mut s = 0.0;
+    for c in 0..emb {
+        let d = x[i + c * lag] - orbit[k + c * lag];
+        s += d * d;
+    }
+    s.sqrt()
+}
+
 /// The time shift `tau` in `[-1, 1]` samples of the neighbour `j`'s orbit that brings it closest
 /// to point `i` (golden-section search on the interpolated orbit). On a sampled flow the nearest
 /// sample of another pass lies up to half a sample along the orbit: an offset in phase, which

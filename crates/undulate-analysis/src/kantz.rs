@@ -14,7 +14,10 @@
 //! [`MAX_REFERENCES`] reference points (evenly spaced) and the [`MAX_NEIGHBOURS`] nearest
 //! neighbours of each are used.
 
-use crate::delay::{DelayTree, Separation, TREE_MAX_DIM, alignment, dist, separation};
+use crate::delay::{
+    DelayTree, Separation, TREE_MAX_DIM, aligned_dist_along, alignment, dist, separation,
+    shifted_orbit,
+};
 
 /// Reference points averaged over (evenly spaced through the series).
 pub const MAX_REFERENCES: usize = 20_000;
@@ -47,6 +50,7 @@ pub(crate) fn kantz_curve(
     let mut used = 0;
     let mut found = Vec::new();
     let mut taus = Vec::new();
+    let mut orbits = Vec::new();
     for i in (0..m).step_by(step) {
         found.clear();
         match &tree {
@@ -80,14 +84,30 @@ pub(crate) fn kantz_curve(
                 0.0
             }
         }));
+        // Each aligned neighbour's orbit, interpolated once along the steps it is followed.
+        let width = len + (emb - 1) * lag;
+        orbits.clear();
+        for (&(_, j), &tau) in found.iter().zip(&taus) {
+            if tau != 0.0 {
+                shifted_orbit(x, j, tau, width.min(x.len() - j), &mut orbits);
+                orbits.resize(orbits.len().next_multiple_of(width), 0.0);
+            } else {
+                orbits.resize(orbits.len() + width, 0.0);
+            }
+        }
         for k in 0..len {
             if i + k >= m {
                 break;
             }
             let (mut s, mut c) = (0.0, 0usize);
-            for (&(_, j), &tau) in found.iter().zip(&taus) {
+            for (q, (&(_, j), &tau)) in found.iter().zip(&taus).enumerate() {
                 if j + k < m {
-                    s += separation(sep, x, i + k, j + k, tau, emb, lag, m);
+                    s += if sep == Separation::Aligned && tau != 0.0 {
+                        let orbit = &orbits[q * width..(q + 1) * width];
+                        aligned_dist_along(x, i + k, orbit, k, emb, lag)
+                    } else {
+                        separation(sep, x, i + k, j + k, tau, emb, lag, m)
+                    };
                     c += 1;
                 }
             }

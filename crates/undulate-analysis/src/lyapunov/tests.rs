@@ -153,3 +153,49 @@ fn bad_inputs_are_errors() {
         .is_err()
     );
 }
+
+#[test]
+fn a_shifted_orbit_gives_aligned_dist_bit_for_bit() {
+    // A sampled flow with a little noise, so that alignments land all over (-1, 1).
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let x: Vec<f64> = (0..4000)
+        .map(|i| (i as f64 * 0.05).sin() + 0.3 * (i as f64 * 0.131).cos() + 0.01 * noise())
+        .collect();
+    let (emb, lag, steps) = (4, 7, 40);
+    let width = steps + (emb - 1) * lag;
+    let mut checked = 0;
+    for (i, j) in [
+        (100, 1357),
+        (250, 2903),
+        (3000, 1200),
+        (17, 3800),
+        (500, 3950),
+    ] {
+        let tau = alignment(&x, i, j, emb, lag);
+        if tau == 0.0 {
+            continue;
+        }
+        let mut orbit = Vec::new();
+        shifted_orbit(&x, j, tau, width.min(x.len() - j), &mut orbit);
+        for k in 0..steps {
+            if j + k + (emb - 1) * lag >= x.len() {
+                break;
+            }
+            let along = aligned_dist_along(&x, i + k, &orbit, k, emb, lag);
+            let direct = aligned_dist(&x, i + k, j + k, tau, emb, lag);
+            assert_eq!(
+                along.to_bits(),
+                direct.to_bits(),
+                "pair ({i}, {j}) step {k}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 100, "{checked} distances compared");
+}
