@@ -131,7 +131,8 @@ pub(crate) fn separation(
 fn interpolate(x: &[f64], s: f64) -> f64 {
     let n = x.len();
     let s = s.clamp(0.0, (n - 1) as f64);
-    let f = (s.floor() as usize).min(n - 1);
+    // s >= 0, where truncation is the floor.
+    let f = (s as usize).min(n - 1);
     let t = s - f as f64;
     if t == 0.0 {
         return x[f];
@@ -224,7 +225,11 @@ pub(crate) fn alignment(x: &[f64], i: usize, j: usize, emb: usize, lag: usize) -
 /// A query gives exactly what a linear scan over `j` in `0..m` gives (the smallest [`dist`], ties
 /// to the smaller index, `j` with `|i - j| <= min_tsep` skipped), in about `log m` steps instead
 /// of `m`: distances are computed by the same [`dist`], and a subtree is skipped only when its
-/// splitting plane is farther than the best distance so far.
+/// splitting plane is farther than the best distance so far, or when its points' bounding box
+/// lies wholly farther than that or wholly inside the excluded ball of `min_dist` (the box's
+/// nearest and farthest distances bound every point's [`dist`] even after rounding, since they
+/// are summed over the same coordinates in the same order from differences that are each no
+/// larger, or no smaller, and rounding is monotonic).
 pub(crate) struct DelayTree<'a> {
     x: &'a [f64],
     emb: usize,
@@ -233,6 +238,9 @@ pub(crate) struct DelayTree<'a> {
     order: Vec<usize>,
     /// The splitting axis of the node at each position of `order`.
     axis: Vec<u8>,
+    /// The bounding box of each node's range of at least two points: `emb` lower corners, then
+    /// `emb` upper corners, at `2 emb` times the node's position in `order`.
+    boxes: Vec<f64>,
 }
 
 impl<'a> DelayTree<'a> {
@@ -243,6 +251,7 @@ impl<'a> DelayTree<'a> {
             lag,
             order: (0..m).collect(),
             axis: vec![0; m],
+            boxes: vec![0.0; 2 * emb * m],
         };
         t.build(0, m);
         t
@@ -258,6 +267,7 @@ impl<'a> DelayTree<'a> {
         if hi - lo <= 1 {
             return;
         }
+        let mid = lo + (hi - lo) / 2;
         let mut best = (f64::NEG_INFINITY, 0usize);
         for d in 0..self.emb {
             let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -266,12 +276,13 @@ impl<'a> DelayTree<'a> {
                 mn = mn.min(v);
                 mx = mx.max(v);
             }
+            self.boxes[2 * self.emb * mid + d] = mn;
+            self.boxes[2 * self.emb * mid + self.emb + d] = mx;
             if mx - mn > best.0 {
                 best = (mx - mn, d);
             }
         }
         let d = best.1;
-        let mid = lo + (hi - lo) / 2;
         let (x, lag) = (self.x, self.lag);
         self.order[lo..hi]
             .select_nth_unstable_by(mid - lo, |&a, &b| x[a + d * lag].total_cmp(&x[b + d * lag]));
@@ -279,6 +290,32 @@ impl<'a> DelayTree<'a> {
         self.axis[mid] = d as u8;
         self.build(lo, mid);
         self.build(mid + 1, hi);
+    }
+
+    /// The smallest and the largest distance from point `i` to the bounding box of the node at
+    /// position `mid` (a range of at least two points), computed as [`dist`] is: no point of the
+    /// range is nearer than the first or farther than the second.
+    #[inline]
+    fn box_bounds(&self, mid: usize, i: usize) -> (f64, f64) {
+        let b = &self.boxes[2 * self.emb * mid..2 * self.emb * (mid + 1)];
+        let (lower, upper) = b.split_at(self.emb);
+        let (mut near, mut far) = (0.0, 0.0);
+        for d in 0..self.emb {
+            let q = self.coord(i, d);
+            let below = lower[d] - q;
+            let above = q - upper[d];
+            let gap = if below > 0.0 {
+                below
+            } else if above > 0.0 {
+                above
+            } else {
+                0.0
+            };
+            near += gap * gap;
+            let span = (q - lower[d]).abs().max((upper[d] - q).abs());
+            far += span * span;
+        }
+        (near.sqrt(), far.sqrt())
     }
 
     /// The nearest point to point `i` with `|i - j| > min_tsep` and at least `min_dist` away,
@@ -320,6 +357,9 @@ impl<'a> DelayTree<'a> {
             return;
         }
         let mid = lo + (hi - lo) / 2;
+        if hi - lo > 1 && self.box_bounds(mid, i).0 > radius {
+            return;
+        }
         let j = self.order[mid];
         if i.abs_diff(j) > min_tsep {
             let dd = dist(self.x, i, j, self.emb, self.lag);
@@ -354,6 +394,15 @@ impl<'a> DelayTree<'a> {
             return;
         }
         let mid = lo + (hi - lo) / 2;
+        if hi - lo > 1 {
+            // Every point of the range is at least `near` and at most `far` away: none beats
+            // the best so far (a tie may have the smaller index, so only a farther box prunes),
+            // or none is outside the excluded ball.
+            let (near, far) = self.box_bounds(mid, i);
+            if near > best.0 || far < min_dist {
+                return;
+            }
+        }
         let j = self.order[mid];
         if i.abs_diff(j) > min_tsep {
             let dd = dist(self.x, i, j, self.emb, self.lag);

@@ -98,6 +98,65 @@ fn the_tree_finds_the_neighbours_the_scan_finds() {
     );
 }
 
+/// The tree's pruning by bounding boxes (a subtree wholly farther than the best so far, wholly
+/// outside a radius, or wholly inside the excluded ball) drops no answer: on white noise, where
+/// the ball of a large `min_dist` holds most points, and on a quantised sine full of ties.
+#[test]
+fn the_tree_finds_every_point_within_a_radius_and_beyond_a_ball_as_the_scan_does() {
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut noise = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let white: Vec<f64> = (0..2000).map(|_| noise()).collect();
+    let quantised: Vec<f64> = (0..2000)
+        .map(|i| ((i as f64 * 0.07).sin() * 4.0).round() / 4.0)
+        .collect();
+    for x in [&white, &quantised] {
+        for (emb, lag, tsep) in [(2, 1, 3), (4, 2, 10), (8, 1, 20)] {
+            let m = embed_len(x.len(), emb, lag).unwrap();
+            let scale = (emb as f64).sqrt() * 0.29;
+            for frac in [0.3, 1.0, 2.0] {
+                let min_dist = frac * scale;
+                let tree: Vec<(f64, usize)> =
+                    nearest_neighbours_beyond(x, emb, lag, m, tsep, min_dist, 0..m, usize::MAX);
+                let scan: Vec<(f64, usize)> = (0..m)
+                    .map(|i| {
+                        let mut best = (f64::INFINITY, usize::MAX);
+                        for j in 0..m {
+                            let d = dist(x, i, j, emb, lag);
+                            if i.abs_diff(j) > tsep && d >= min_dist && d < best.0 {
+                                best = (d, j);
+                            }
+                        }
+                        best
+                    })
+                    .collect();
+                assert_eq!(
+                    tree, scan,
+                    "emb {emb} lag {lag} tsep {tsep} beyond {min_dist}"
+                );
+            }
+            let tree = DelayTree::new(x, emb, lag, m);
+            for radius in [0.2 * scale, 0.6 * scale] {
+                for i in (0..m).step_by(7) {
+                    let mut found = Vec::new();
+                    tree.within(i, radius, tsep, &mut found);
+                    found.sort_by_key(|&(_, j)| j);
+                    let scan: Vec<(f64, usize)> = (0..m)
+                        .filter(|&j| i.abs_diff(j) > tsep)
+                        .map(|j| (dist(x, i, j, emb, lag), j))
+                        .filter(|&(d, _)| d <= radius)
+                        .collect();
+                    assert_eq!(found, scan, "emb {emb} lag {lag} point {i} within {radius}");
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn constant_series_and_short_fits_are_errors() {
     let e = rosenstein(&[0.25; 500], 1.0, &RosensteinOptions::default())
