@@ -155,33 +155,69 @@ fn divergence_curve(
     len: usize,
     sep: Separation,
 ) -> Vec<f64> {
-    let taus: Vec<f64> = if sep == Separation::Aligned {
-        refs.iter()
-            .zip(nb)
-            .map(|(&i, &j)| alignment(x, i, j, emb, lag))
-            .collect()
-    } else {
-        vec![0.0; refs.len()]
-    };
-    (0..len)
-        .map(|k| {
+    let mut curve = Vec::with_capacity(len);
+    Divergence::new(x, (emb, lag, m), (refs, nb), sep).extend_to(&mut curve, len);
+    curve
+}
+
+/// The pairs `(refs, nb)` followed with separation `sep`, each from its closest approach where
+/// `sep` is [`Separation::Aligned`]: a divergence curve whose every step is computed on its own,
+/// so a longer curve extends a shorter one with the same values.
+struct Divergence<'a> {
+    x: &'a [f64],
+    shape: (usize, usize, usize),
+    pairs: (&'a [usize], &'a [usize]),
+    taus: Vec<f64>,
+    sep: Separation,
+}
+
+impl<'a> Divergence<'a> {
+    fn new(
+        x: &'a [f64],
+        (emb, lag, m): (usize, usize, usize),
+        (refs, nb): (&'a [usize], &'a [usize]),
+        sep: Separation,
+    ) -> Self {
+        let taus = if sep == Separation::Aligned {
+            refs.iter()
+                .zip(nb)
+                .map(|(&i, &j)| alignment(x, i, j, emb, lag))
+                .collect()
+        } else {
+            vec![0.0; refs.len()]
+        };
+        Divergence {
+            x,
+            shape: (emb, lag, m),
+            pairs: (refs, nb),
+            taus,
+            sep,
+        }
+    }
+
+    /// Appends steps `curve.len()..len` to `curve`.
+    fn extend_to(&self, curve: &mut Vec<f64>, len: usize) {
+        let (emb, lag, m) = self.shape;
+        let (refs, nb) = self.pairs;
+        let x = self.x;
+        for k in curve.len()..len {
             let (mut s, mut c) = (0.0, 0usize);
-            for ((&i, &j), &tau) in refs.iter().zip(nb).zip(&taus) {
+            for ((&i, &j), &tau) in refs.iter().zip(nb).zip(&self.taus) {
                 if i + k < m && j + k < m {
-                    let d = separation(sep, x, i + k, j + k, tau, emb, lag, m);
+                    let d = separation(self.sep, x, i + k, j + k, tau, emb, lag, m);
                     if d > 0.0 {
                         s += d.ln();
                         c += 1;
                     }
                 }
             }
-            if c > 0 {
+            curve.push(if c > 0 {
                 s / c as f64
             } else {
                 f64::NEG_INFINITY
-            }
-        })
-        .collect()
+            });
+        }
+    }
 }
 
 /// Mean log distance of pairs of embedded points a third of the series apart (unrelated in
@@ -580,16 +616,17 @@ fn follow_pairs(
     max_len: usize,
     sep: Separation,
 ) -> (usize, &'static str, Vec<f64>) {
+    let pairs = Divergence::new(x, (emb, lag, m), (refs, nb), sep);
+    let mut curve = Vec::new();
     match given {
-        Some(t) => (
-            t,
-            "given",
-            divergence_curve(x, emb, lag, m, refs, nb, t, sep),
-        ),
+        Some(t) => {
+            pairs.extend_to(&mut curve, t);
+            (t, "given", curve)
+        }
         None => {
             let mut len = 64.min(max_len);
             loop {
-                let curve = divergence_curve(x, emb, lag, m, refs, nb, len, sep);
+                pairs.extend_to(&mut curve, len);
                 if saturated(&curve) {
                     break (len, "saturated", curve);
                 }
