@@ -292,26 +292,50 @@ impl<'a> DelayTree<'a> {
         self.build(mid + 1, hi);
     }
 
+    /// The bounding box of the node at position `mid` (a range of at least two points) and the
+    /// gap between point `i` and it along axis `d`: no point of the range is nearer along `d`.
+    #[inline]
+    fn box_gap(&self, lower: &[f64], upper: &[f64], i: usize, d: usize) -> f64 {
+        let q = self.coord(i, d);
+        // At most one of the two is positive (lower <= upper), so the sum is that one, exactly.
+        (lower[d] - q).max(0.0) + (q - upper[d]).max(0.0)
+    }
+
+    #[inline]
+    fn node_box(&self, mid: usize) -> (&[f64], &[f64]) {
+        self.boxes[2 * self.emb * mid..2 * self.emb * (mid + 1)].split_at(self.emb)
+    }
+
+    /// Whether every point of the node at position `mid` (a range of at least two points) is
+    /// farther from point `i` than `best`: the box's nearest distance, summed as [`dist`] is, is
+    /// no larger than any point's, and once its partial sum passes `best` squared (with a margin
+    /// for rounding) the rest can only add to it.
+    #[inline]
+    fn box_farther_than(&self, mid: usize, i: usize, best: f64) -> bool {
+        let (lower, upper) = self.node_box(mid);
+        let limit = best * best * (1.0 + 1e-12);
+        let mut near = 0.0;
+        for d in 0..self.emb {
+            let gap = self.box_gap(lower, upper, i, d);
+            near += gap * gap;
+            if near > limit {
+                return true;
+            }
+        }
+        near.sqrt() > best
+    }
+
     /// The smallest and the largest distance from point `i` to the bounding box of the node at
     /// position `mid` (a range of at least two points), computed as [`dist`] is: no point of the
     /// range is nearer than the first or farther than the second.
     #[inline]
     fn box_bounds(&self, mid: usize, i: usize) -> (f64, f64) {
-        let b = &self.boxes[2 * self.emb * mid..2 * self.emb * (mid + 1)];
-        let (lower, upper) = b.split_at(self.emb);
+        let (lower, upper) = self.node_box(mid);
         let (mut near, mut far) = (0.0, 0.0);
         for d in 0..self.emb {
-            let q = self.coord(i, d);
-            let below = lower[d] - q;
-            let above = q - upper[d];
-            let gap = if below > 0.0 {
-                below
-            } else if above > 0.0 {
-                above
-            } else {
-                0.0
-            };
+            let gap = self.box_gap(lower, upper, i, d);
             near += gap * gap;
+            let q = self.coord(i, d);
             let span = (q - lower[d]).abs().max((upper[d] - q).abs());
             far += span * span;
         }
@@ -357,7 +381,7 @@ impl<'a> DelayTree<'a> {
             return;
         }
         let mid = lo + (hi - lo) / 2;
-        if hi - lo > 1 && self.box_bounds(mid, i).0 > radius {
+        if hi - lo > 1 && self.box_farther_than(mid, i, radius) {
             return;
         }
         let j = self.order[mid];
@@ -398,8 +422,12 @@ impl<'a> DelayTree<'a> {
             // Every point of the range is at least `near` and at most `far` away: none beats
             // the best so far (a tie may have the smaller index, so only a farther box prunes),
             // or none is outside the excluded ball.
-            let (near, far) = self.box_bounds(mid, i);
-            if near > best.0 || far < min_dist {
+            if min_dist > 0.0 {
+                let (near, far) = self.box_bounds(mid, i);
+                if near > best.0 || far < min_dist {
+                    return;
+                }
+            } else if self.box_farther_than(mid, i, best.0) {
                 return;
             }
         }
