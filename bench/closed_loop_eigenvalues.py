@@ -1,6 +1,6 @@
 """Eigenvalues of the closed loop's Jacobian along a run, block by block.
 
-Reads the `J ...` lines that `cargo run --release -p undulate-body --example closed_loop_steps`
+Reads the `J ...` lines that `cargo run --release -p undulate-body --features examples --example closed_loop_steps`
 prints (one finite-difference Jacobian per line) and prints, per medium, the spectral radius and
 the most negative real part of the eigenvalues of the whole system and of its network, muscle
 activation and rod blocks (per model time unit), with the step a DOP853 step's stability bounds

@@ -6,7 +6,7 @@
 #   bash bench/compare_builds.sh OLD_DIR NEW_DIR [ROUNDS]
 #
 # Each DIR holds a release `undulate` binary and the examples `profile_solve` and
-# `profile_ensemble` (`cargo build --release --workspace --examples`, then copy
+# `profile_ensemble` (`cargo build --release --workspace --features examples --examples`, then copy
 # target/release/undulate and target/release/examples/profile_* into it). ROUNDS defaults to 5.
 set -euo pipefail
 old=$1

@@ -19,7 +19,7 @@ A fresh process's first solve is 0.2-1 ms slower than later ones (first touch of
 buffer, cold caches and predictors), and on a shared machine the fresh-process figure moves most.
 
 Usage: python3 bench/compare_scipy.py [--undulate target/release/undulate] [--repeat 5]
-(the in-process timing needs `cargo build --release --examples -p undulate-core`).
+(the in-process timing needs `cargo build --release --features examples --examples -p undulate-core`).
 """
 import argparse
 import os

@@ -30,7 +30,7 @@ ratios are printed; the load average at the start and at the end is in the heade
 
 Install the peers with `python3 -m pip install -r bench/requirements-peers.txt` and build undulate
 with `cargo build --release -p undulate --bins` and
-`cargo build --release -p undulate-core -p undulate-sweep --examples`.
+`cargo build --release -p undulate-core -p undulate-sweep --features examples --examples`.
 
 Usage: python3 bench/peers.py [--runs 201] [--repeat 3] [--quick] [--old-undulate BINARY] [--out FILE]
 """
@@ -53,9 +53,9 @@ RELEASE = os.path.join(ROOT, "target", "release")
 BINARIES = {
     "undulate": (os.path.join(RELEASE, "undulate"), "cargo build --release -p undulate --bins"),
     "profile_solve": (os.path.join(RELEASE, "examples", "profile_solve"),
-                      "cargo build --release -p undulate-core --examples"),
+                      "cargo build --release -p undulate-core --features examples --examples"),
     "profile_ensemble": (os.path.join(RELEASE, "examples", "profile_ensemble"),
-                         "cargo build --release -p undulate-sweep --examples"),
+                         "cargo build --release -p undulate-sweep --features examples --examples"),
 }
 # The tolerance scan for "equal accuracy": rtol = 10^-e, atol = rtol / 100 (compare_scipy.py's rule).
 SCAN = [3 + 0.5 * i for i in range(19)]  # 1e-3 .. 1e-12

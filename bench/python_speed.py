@@ -8,7 +8,7 @@ so the best repeat is the one closest to the idle machine. The medians are print
 
 1. The default solve: `Model().simulate()` from Python (wall time of the call, 20 calls a
    repeat) against the same library call, `undulate_core::simulate`, timed inside a Rust process
-   of its own (`cargo build --release -p undulate-py --example simulate_timing`), so that
+   of its own (`cargo build --release -p undulate-py --features examples --example simulate_timing`), so that
    neither includes a process start; and the extra cost of `run.states` (the one transposition
    into the CSV's layout, only when asked for).
 2. A sweep of N runs: `undulate.sweep(spec)` (the wall time of the call, reading the Parquet back

@@ -1,5 +1,5 @@
 //! The correlation sum alone, for bench/chaos.py to time beside `nolds.corr_dim` at equal
-//! settings: `cargo run --release -p undulate-analysis --example corr_dim -- FILE EMB LAG THEILER`
+//! settings: `cargo run --release -p undulate-analysis --features examples --example corr_dim -- FILE EMB LAG THEILER`
 //! reads one number per line and prints `{"dimension": .., "seconds": ..}` (the seconds of
 //! `chaos::dimension::correlation_dimension` only, reading excluded).
 

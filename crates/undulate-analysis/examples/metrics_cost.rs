@@ -1,6 +1,6 @@
 //! Times `WaveMetrics::from_run` on the default model and on a locked chain (gap 0.07), on the
 //! model's 0.1 grid and on the 0.5 grid sweeps use:
-//! `cargo run --release -p undulate-analysis --example metrics_cost [REPEAT]`.
+//! `cargo run --release -p undulate-analysis --features examples --example metrics_cost [REPEAT]`.
 
 use std::time::Instant;
 use undulate_analysis::wave::{WaveMetrics, WaveOptions};

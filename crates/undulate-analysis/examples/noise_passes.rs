@@ -3,7 +3,7 @@
 //! the true distance from the clean series (both in % of the standard deviation), on the
 //! embedding `chaos::analyze` would use. The measurements are in docs/chaos.md.
 //!
-//! `cargo run --release -p undulate-analysis --example noise_passes`
+//! `cargo run --release -p undulate-analysis --features examples --example noise_passes`
 
 #[path = "../tests/it/chaos_panel/systems.rs"]
 mod systems;

@@ -4,7 +4,7 @@
 //! from the clean series (both in % of the standard deviation). The measurements are in
 //! docs/chaos.md.
 //!
-//! `cargo run --release -p undulate-analysis --example noise_projection [-- EMB_EXTRA RADIUS]`;
+//! `cargo run --release -p undulate-analysis --features examples --example noise_projection [-- EMB_EXTRA RADIUS]`;
 //! with `analyze` after them, `chaos::analyze` (whose noise reduction projects first) on each
 //! panel series with observation noise, against the exact exponent.
 

@@ -5,7 +5,7 @@
 //! blocks) along the reference run, against the steps taken: the example prints the Jacobians
 //! and `bench/closed_loop_eigenvalues.py` reads them from its output.
 //!
-//! `cargo run --release -p undulate-body --example closed_loop_steps > steps.txt`, then
+//! `cargo run --release -p undulate-body --features examples --example closed_loop_steps > steps.txt`, then
 //! `python3 bench/closed_loop_eigenvalues.py steps.txt`
 //! (docs/perf/2026-12-24-closed-loop-solver.md).
 

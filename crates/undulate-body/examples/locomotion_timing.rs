@@ -1,6 +1,6 @@
 //! Times resistive force theory on the default run (every sample, 20001 frames of 49-point
 //! skeletons), separately from the skeletons themselves:
-//! `cargo run --release -p undulate-body --example locomotion_timing`.
+//! `cargo run --release -p undulate-body --features examples --example locomotion_timing`.
 
 use std::time::Instant;
 use undulate_body::locomotion::{Environment, Locomotion};

@@ -1,6 +1,6 @@
 //! Times the closed loop (`body.mechanics = "elastic"`) on the default 12-pair network against
 //! the network alone, for agar and water, and prints the real-time factor at the model's time
-//! scale: `cargo run --release -p undulate-body --example mechanics_timing`.
+//! scale: `cargo run --release -p undulate-body --features examples --example mechanics_timing`.
 
 use std::time::Instant;
 use undulate_core::Model;

@@ -4,7 +4,7 @@
 //! `backend:method:rtol:atol` (default: a scan). Used to pick the loosest tolerance that matches a
 //! given accuracy (the benchmark's "equal accuracy").
 //!
-//! `cargo run --release -p undulate-core --example accuracy -- native:dop853:1e-9:1e-11`
+//! `cargo run --release -p undulate-core --features examples --example accuracy -- native:dop853:1e-9:1e-11`
 
 use std::path::PathBuf;
 use undulate_core::{Model, simulate};

@@ -3,7 +3,7 @@
 //! (atol = rtol / 100; `PAIRS="3.2e-7:1e-11"` gives the whole system and the cascade each its
 //! own rtol).
 //!
-//! `cargo run --release -p undulate-core --example cascade_compare -- [--set KEY=VALUE ...]`
+//! `cargo run --release -p undulate-core --features examples --example cascade_compare -- [--set KEY=VALUE ...]`
 
 use std::time::Instant;
 use undulate_core::solver::cascade::Cascade;

@@ -4,7 +4,7 @@
 //! their own schedules), whole against cascade at one tolerance, side by side, best of five.
 //! Prints steps, evaluations times states, and the time ratio.
 //!
-//! `cargo run --release -p undulate-core --example cascade_crossover -- [RTOL [SAMPLES]]`
+//! `cargo run --release -p undulate-core --features examples --example cascade_crossover -- [RTOL [SAMPLES]]`
 
 use std::time::Instant;
 use undulate_core::coupling::{EdgeRole, Rectification};

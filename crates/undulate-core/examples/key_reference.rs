@@ -1,5 +1,5 @@
 //! Prints the model-file key reference as a Markdown table (the body of docs/model-file.md's
-//! reference section): `cargo run --release -p undulate-core --example key_reference`.
+//! reference section): `cargo run --release -p undulate-core --features examples --example key_reference`.
 
 fn main() {
     let defaults = undulate_core::Model::paper().to_table();

@@ -1,6 +1,6 @@
 //! Prints the cost of solving the default model with each backend at a few tolerances.
 //!
-//! `cargo run --release -p undulate-core --example solve_stats`
+//! `cargo run --release -p undulate-core --features examples --example solve_stats`
 
 use undulate_core::{Model, integrator_of, simulate_with};
 

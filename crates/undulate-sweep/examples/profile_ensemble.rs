@@ -1,6 +1,6 @@
 //! Solves `RUNS` default-network runs (gap 0.04..0.06) with the ensemble integrator on one thread
 //! and prints runs/s and a checksum of every output bit, for profilers:
-//! `cargo run --release -p undulate-sweep --example profile_ensemble -- 64 20001 [KEY=VALUE...]`
+//! `cargo run --release -p undulate-sweep --features examples --example profile_ensemble -- 64 20001 [KEY=VALUE...]`
 //! (`PROFILE_COLUMNS=1`: the samples in columns, as a sweep takes them).
 
 use std::time::Instant;

@@ -5,7 +5,7 @@
 //! dropped. Writes `OUT/detectors.csv` and `OUT/worm.wcon` for `undulate chaos`:
 //!
 //! ```text
-//! cargo run --release -p undulate --example chaos_cpg_noise -- SIGMA SEED OUT
+//! cargo run --release -p undulate --features examples --example chaos_cpg_noise -- SIGMA SEED OUT
 //! undulate chaos --series OUT/detectors.csv --column I_3_0 --dt 0.025
 //! undulate chaos --recording OUT/worm.wcon --column a2
 //! undulate chaos --recording OUT/worm.wcon

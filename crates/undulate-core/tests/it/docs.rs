@@ -11,6 +11,6 @@ fn model_file_reference_lists_every_key() {
         .collect();
     assert!(
         missing.is_empty(),
-        "docs/model-file.md lacks {missing:?}; regenerate its table with `cargo run --release -p undulate-core --example key_reference`"
+        "docs/model-file.md lacks {missing:?}; regenerate its table with `cargo run --release -p undulate-core --features examples --example key_reference`"
     );
 }
