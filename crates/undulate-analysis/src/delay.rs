@@ -381,7 +381,7 @@ impl<'a> DelayTree<'a> {
             return;
         }
         let mid = lo + (hi - lo) / 2;
-        if hi - lo > 1 && self.box_farther_than(mid, i, radius) {
+        if hi - lo >= BOX_TEST_MIN && self.box_farther_than(mid, i, radius) {
             return;
         }
         let j = self.order[mid];
@@ -418,7 +418,7 @@ impl<'a> DelayTree<'a> {
             return;
         }
         let mid = lo + (hi - lo) / 2;
-        if hi - lo > 1 {
+        if hi - lo >= BOX_TEST_MIN {
             // Every point of the range is at least `near` and at most `far` away: none beats
             // the best so far (a tie may have the smaller index, so only a farther box prunes),
             // or none is outside the excluded ball.
@@ -456,6 +456,10 @@ impl<'a> DelayTree<'a> {
         }
     }
 }
+
+/// The smallest range whose bounding box a search tests: near the leaves a box costs more than
+/// the few points it could skip.
+const BOX_TEST_MIN: usize = 32;
 
 /// Embedding dimensions up to this use [`DelayTree`]; wider ones (where a k-d tree prunes little)
 /// scan linearly.
