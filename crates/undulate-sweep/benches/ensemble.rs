@@ -1,6 +1,6 @@
 //! Side-by-side speed of the crate path and the ensemble path, and how the ensemble scales.
 //!
-//! `cargo bench -p undulate-sweep --bench ensemble` runs a short version (well under a minute);
+//! `cargo bench -p undulate-sweep --features bench --bench ensemble` runs a short version (well under a minute);
 //! `-- --full` runs the numbers quoted in docs/sweep.md. Timings are wall clock; the machine is
 //! shared, so read ratios rather than absolute values.
 //!
