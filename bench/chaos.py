@@ -13,8 +13,16 @@
    references with every point, nolds every pair). Each call is timed in its own process (the
    Rust one without reading the file).
 
+With --old-undulate OLD (docs/perf/2026-12-25-chaos-speed.md), only this instead: two builds of
+`undulate chaos --json` interleaved (old, new, old, new, ...) on a panel of series, each run
+pinned to one core, timed by its user + system CPU time (on a shared machine wall times swing by
+half), and their reports compared byte for byte: the Lorenz x (dt 0.01) at 10,000 and 100,000
+samples, the Rossler x (dt 0.1, 20,000 samples) with 1 % observation noise, and AR(1) noise
+(coefficient 0.9) at 10,000 and 100,000 samples.
+
 Usage: python3 bench/chaos.py [--undulate target/release/undulate] [--n 5000]
        [--corr-dim target/release/examples/corr_dim]
+       python3 bench/chaos.py --old-undulate OLD [--undulate NEW] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import tempfile
 import time
@@ -48,6 +57,80 @@ def lorenz_x(n: int, dt: float = 0.01, h: float = 0.0025) -> np.ndarray:
     return out
 
 
+def rossler_x(n: int, dt: float = 0.1, h: float = 0.01) -> np.ndarray:
+    """The Rossler x (a = b = 0.2, c = 5.7; largest exponent 0.0714), RK4 at step h."""
+    def f(s: np.ndarray) -> np.ndarray:
+        return np.array([-s[1] - s[2], s[0] + 0.2 * s[1], 0.2 + s[2] * (s[0] - 5.7)])
+
+    sub = int(round(dt / h))
+    s = np.array([1.0, 1.0, 0.0])
+    out = np.empty(n)
+    for i in range(n + 2000):
+        if i >= 2000:
+            out[i - 2000] = s[0]
+        for _ in range(sub):
+            k1 = f(s)
+            k2 = f(s + h / 2 * k1)
+            k3 = f(s + h / 2 * k2)
+            k4 = f(s + h * k3)
+            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return out
+
+
+def ar1(n: int, rng: np.random.Generator) -> np.ndarray:
+    e = rng.standard_normal(n)
+    x = np.empty(n)
+    x[0] = e[0]
+    for i in range(1, n):
+        x[i] = 0.9 * x[i - 1] + e[i]
+    return x
+
+
+def cpu_timed(cmd: list[str]) -> tuple[float, bytes]:
+    """Runs cmd; its user + system CPU seconds and its stdout."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run(cmd, check=True, capture_output=True).stdout
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), out
+
+
+def compare_builds(a: argparse.Namespace) -> None:
+    """Two builds of `undulate chaos`, interleaved on the panel of series."""
+    one_core = ["taskset", "-c", "0"] if shutil_which("taskset") else []
+    rng = np.random.default_rng(1)
+    with tempfile.TemporaryDirectory() as d:
+        lorenz = lorenz_x(100_000)
+        rossler = rossler_x(20_000)
+        rossler = rossler + 0.01 * rossler.std() * rng.standard_normal(rossler.size)
+        noise = ar1(100_000, rng)
+        panel = [
+            ("Lorenz x, 10000 samples", lorenz[:10_000], 0.01),
+            ("Lorenz x, 100000 samples", lorenz, 0.01),
+            ("Rossler x + 1% noise, 20000 samples", rossler, 0.1),
+            ("AR(1), 10000 samples", noise[:10_000], 1.0),
+            ("AR(1), 100000 samples", noise, 1.0),
+        ]
+        print(f"old: {a.old_undulate}\nnew: {a.undulate}\n"
+              f"CPU seconds of each run (user + system), one core, {a.rounds} rounds interleaved")
+        for name, x, dt in panel:
+            path = os.path.join(d, "series.csv")
+            write_csv(path, x, dt)
+            times: dict[str, list[float]] = {"old": [], "new": []}
+            reports: dict[str, set[bytes]] = {"old": set(), "new": set()}
+            for _ in range(a.rounds):
+                for which, exe in (("old", a.old_undulate), ("new", a.undulate)):
+                    t, out = cpu_timed(one_core + [exe, "chaos", "--series", path, "--column",
+                                                   "x", "--dt", repr(dt), "--json"])
+                    times[which].append(t)
+                    reports[which].add(out)
+            same = "the same report" if reports["old"] == reports["new"] and len(
+                reports["new"]) == 1 else "REPORTS DIFFER"
+            o, n = min(times["old"]), min(times["new"])
+            print(f"{name}: old {' '.join(f'{t:.2f}' for t in times['old'])} s, new "
+                  f"{' '.join(f'{t:.2f}' for t in times['new'])} s; best {o:.2f} -> {n:.2f} s "
+                  f"({o / n:.2f}x), {same}")
+
+
 def write_csv(path: str, x: np.ndarray, dt: float) -> None:
     with open(path, "w") as f:
         f.write("t,x\n")
@@ -67,10 +150,15 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=5000, help="samples of the side-by-side runs")
     ap.add_argument("--corr-dim", default="target/release/examples/corr_dim",
                     help="the corr_dim example (cargo build --release -p undulate-analysis "
-                         "--example corr_dim)")
+                         "--features examples --example corr_dim)")
     ap.add_argument("--only-corr-dim", action="store_true",
                     help="run part 3 only")
+    ap.add_argument("--old-undulate", help="an older build: compare the two on a panel of series")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds of --old-undulate's comparison")
     a = ap.parse_args()
+    if a.old_undulate:
+        compare_builds(a)
+        return
     if a.only_corr_dim:
         corr_dim_side_by_side(a)
         return
