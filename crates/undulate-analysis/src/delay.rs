@@ -292,8 +292,8 @@ impl<'a> DelayTree<'a> {
         self.build(mid + 1, hi);
     }
 
-    /// The bounding box of the node at position `mid` (a range of at least two points) and the
-    /// gap between point `i` and it along axis `d`: no point of the range is nearer along `d`.
+    /// The gap along axis `d` between point `i` and the box with corners `lower` and `upper`
+    /// (0 where `i` lies between them): no point in the box is nearer to `i` along `d`.
     #[inline]
     fn box_gap(&self, lower: &[f64], upper: &[f64], i: usize, d: usize) -> f64 {
         let q = self.coord(i, d);
@@ -301,6 +301,7 @@ impl<'a> DelayTree<'a> {
         (lower[d] - q).max(0.0) + (q - upper[d]).max(0.0)
     }
 
+    /// The lower and upper corners of the bounding box of the node at position `mid`.
     #[inline]
     fn node_box(&self, mid: usize) -> (&[f64], &[f64]) {
         self.boxes[2 * self.emb * mid..2 * self.emb * (mid + 1)].split_at(self.emb)
