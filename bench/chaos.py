@@ -38,16 +38,13 @@ import time
 import numpy as np
 
 
-def lorenz_x(n: int, dt: float = 0.01, h: float = 0.0025) -> np.ndarray:
-    def f(s: np.ndarray) -> np.ndarray:
-        return np.array([10 * (s[1] - s[0]), s[0] * (28 - s[2]) - s[1], s[0] * s[1] - 8 / 3 * s[2]])
-
+def rk4_first_coordinate(f, s: np.ndarray, n: int, dt: float, h: float, skip: int) -> np.ndarray:
+    """The first coordinate of the flow f from s, RK4 at step h, sampled every dt after skip samples."""
     sub = int(round(dt / h))
-    s = np.array([1.0, 1.0, 20.0])
     out = np.empty(n)
-    for i in range(n + 5000):
-        if i >= 5000:
-            out[i - 5000] = s[0]
+    for i in range(n + skip):
+        if i >= skip:
+            out[i - skip] = s[0]
         for _ in range(sub):
             k1 = f(s)
             k2 = f(s + h / 2 * k1)
@@ -55,6 +52,13 @@ def lorenz_x(n: int, dt: float = 0.01, h: float = 0.0025) -> np.ndarray:
             k4 = f(s + h * k3)
             s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return out
+
+
+def lorenz_x(n: int, dt: float = 0.01, h: float = 0.0025) -> np.ndarray:
+    def f(s: np.ndarray) -> np.ndarray:
+        return np.array([10 * (s[1] - s[0]), s[0] * (28 - s[2]) - s[1], s[0] * s[1] - 8 / 3 * s[2]])
+
+    return rk4_first_coordinate(f, np.array([1.0, 1.0, 20.0]), n, dt, h, 5000)
 
 
 def rossler_x(n: int, dt: float = 0.1, h: float = 0.01) -> np.ndarray:
@@ -62,19 +66,7 @@ def rossler_x(n: int, dt: float = 0.1, h: float = 0.01) -> np.ndarray:
     def f(s: np.ndarray) -> np.ndarray:
         return np.array([-s[1] - s[2], s[0] + 0.2 * s[1], 0.2 + s[2] * (s[0] - 5.7)])
 
-    sub = int(round(dt / h))
-    s = np.array([1.0, 1.0, 0.0])
-    out = np.empty(n)
-    for i in range(n + 2000):
-        if i >= 2000:
-            out[i - 2000] = s[0]
-        for _ in range(sub):
-            k1 = f(s)
-            k2 = f(s + h / 2 * k1)
-            k3 = f(s + h / 2 * k2)
-            k4 = f(s + h * k3)
-            s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return out
+    return rk4_first_coordinate(f, np.array([1.0, 1.0, 0.0]), n, dt, h, 2000)
 
 
 def ar1(n: int, rng: np.random.Generator) -> np.ndarray:

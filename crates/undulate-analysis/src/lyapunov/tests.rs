@@ -43,16 +43,21 @@ fn brute_force_beyond(
         .collect()
 }
 
-#[test]
-fn the_tree_finds_the_neighbours_the_scan_finds() {
-    // A noisy oscillation, a chaotic map, and a coarsely quantised series full of ties.
+/// Reproducible uniform noise in [-0.5, 0.5) (xorshift64), for test series.
+fn uniform_noise() -> impl FnMut() -> f64 {
     let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut noise = || {
+    move || {
         state ^= state << 13;
         state ^= state >> 7;
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    }
+}
+
+#[test]
+fn the_tree_finds_the_neighbours_the_scan_finds() {
+    // A noisy oscillation, a chaotic map, and a coarsely quantised series full of ties.
+    let mut noise = uniform_noise();
     let sine: Vec<f64> = (0..3000)
         .map(|i| (i as f64 * 0.07).sin() + 0.05 * noise())
         .collect();
@@ -103,13 +108,7 @@ fn the_tree_finds_the_neighbours_the_scan_finds() {
 /// the ball of a large `min_dist` holds most points, and on a quantised sine full of ties.
 #[test]
 fn the_tree_finds_every_point_within_a_radius_and_beyond_a_ball_as_the_scan_does() {
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut noise = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut noise = uniform_noise();
     let white: Vec<f64> = (0..2000).map(|_| noise()).collect();
     let quantised: Vec<f64> = (0..2000)
         .map(|i| ((i as f64 * 0.07).sin() * 4.0).round() / 4.0)
@@ -216,13 +215,7 @@ fn bad_inputs_are_errors() {
 #[test]
 fn a_shifted_orbit_gives_aligned_dist_bit_for_bit() {
     // A sampled flow with a little noise, so that alignments land all over (-1, 1).
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut noise = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut noise = uniform_noise();
     let x: Vec<f64> = (0..4000)
         .map(|i| (i as f64 * 0.05).sin() + 0.3 * (i as f64 * 0.131).cos() + 0.01 * noise())
         .collect();
